@@ -1,0 +1,37 @@
+//! Shared vocabulary of aeroswarm.
+//!
+//! Every crate of the workspace speaks in these types. Units are SI (metres, seconds, radians) and
+//! positions are in the **world frame, ENU** (x east, y north, z up) as in ROS REP 103. Adapters
+//! to frames that differ (MAVLink's NED) convert at their edge, never here.
+//!
+//! - [`Vec3`]: a position, velocity or acceleration in the world frame.
+//! - [`Aabb`]: an axis-aligned box, used for geofences and bounds.
+//! - [`DroneId`]: the index of a drone in its show (0-based).
+//! - [`spatial`]: a uniform grid over points for neighbour queries and the closest pair, shared
+//!   by the pattern library, the planner and the simulator.
+
+pub mod aabb;
+pub mod spatial;
+
+pub use aabb::Aabb;
+
+/// A vector in the ENU world frame, metres (or m/s, m/s² where the name says so).
+pub type Vec3 = nalgebra::Vector3<f64>;
+
+/// The index of a drone within its show, 0-based and dense.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(transparent)]
+pub struct DroneId(pub u32);
+
+impl std::fmt::Display for DroneId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "drone {}", self.0)
+    }
+}
+
+/// True when every coordinate of `v` is finite (neither NaN nor infinite).
+pub fn is_finite(v: &Vec3) -> bool {
+    v.iter().all(|c| c.is_finite())
+}

@@ -1,0 +1,273 @@
+//! A uniform grid over a point set, for neighbour queries and the closest pair.
+//!
+//! Written here rather than taken from a k-d tree crate because the same bucketing is the broad
+//! phase of the planner's separation certificate and of the simulator's neighbour search, and
+//! because a grid whose cell size matches the query radius is the fastest structure for the
+//! fixed-radius queries those need. Buckets are filled in index order, so every query visits
+//! candidates in a deterministic order.
+
+use crate::Vec3;
+use std::collections::HashMap;
+
+/// Integer coordinates of a grid cell.
+pub type CellKey = [i64; 3];
+
+/// A uniform grid of cubic cells over a fixed set of points.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    cell_m: f64,
+    /// Point indices sorted by cell.
+    order: Vec<u32>,
+    /// For each occupied cell, the range of `order` holding its points.
+    cells: HashMap<CellKey, (u32, u32)>,
+}
+
+impl Grid {
+    /// Buckets `points` into cubes of edge `cell_m` metres (must be finite and > 0).
+    pub fn build(points: &[Vec3], cell_m: f64) -> Self {
+        assert!(
+            cell_m.is_finite() && cell_m > 0.0,
+            "grid cell size must be positive and finite, got {cell_m}"
+        );
+        let keys: Vec<CellKey> = points.iter().map(|p| key_of(p, cell_m)).collect();
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        order.sort_by_key(|&i| (keys[i as usize], i));
+        let mut cells = HashMap::new();
+        let mut start = 0usize;
+        while start < order.len() {
+            let k = keys[order[start] as usize];
+            let mut end = start + 1;
+            while end < order.len() && keys[order[end] as usize] == k {
+                end += 1;
+            }
+            cells.insert(k, (start as u32, end as u32));
+            start = end;
+        }
+        Grid {
+            cell_m,
+            order,
+            cells,
+        }
+    }
+
+    /// Edge length of a cell (m).
+    pub fn cell_m(&self) -> f64 {
+        self.cell_m
+    }
+
+    /// The cell holding `p`.
+    pub fn key(&self, p: &Vec3) -> CellKey {
+        key_of(p, self.cell_m)
+    }
+
+    /// Indices of the points bucketed in cell `k`, in ascending order.
+    pub fn cell(&self, k: CellKey) -> &[u32] {
+        match self.cells.get(&k) {
+            Some(&(s, e)) => &self.order[s as usize..e as usize],
+            None => &[],
+        }
+    }
+
+    /// Calls `f` with the index of every point whose cell intersects the cube of half-width
+    /// `radius` around `p`: a superset of the points within `radius` of `p`.
+    pub fn for_each_candidate(&self, p: &Vec3, radius: f64, mut f: impl FnMut(usize)) {
+        let lo = key_of(&p.add_scalar(-radius), self.cell_m);
+        let hi = key_of(&p.add_scalar(radius), self.cell_m);
+        let span = (0..3).map(|i| (hi[i] - lo[i] + 1) as u128).product::<u128>();
+        if span as usize > self.cells.len() {
+            // The query box covers more cells than are occupied: walk the occupied ones.
+            for (k, &(s, e)) in &self.cells {
+                if (0..3).all(|i| k[i] >= lo[i] && k[i] <= hi[i]) {
+                    for &j in &self.order[s as usize..e as usize] {
+                        f(j as usize);
+                    }
+                }
+            }
+            return;
+        }
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    for &j in self.cell([x, y, z]) {
+                        f(j as usize);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Occupied cells, in no particular order.
+    pub fn occupied(&self) -> impl Iterator<Item = (&CellKey, &[u32])> {
+        self.cells
+            .iter()
+            .map(|(k, &(s, e))| (k, &self.order[s as usize..e as usize]))
+    }
+}
+
+fn key_of(p: &Vec3, cell_m: f64) -> CellKey {
+    [
+        (p.x / cell_m).floor() as i64,
+        (p.y / cell_m).floor() as i64,
+        (p.z / cell_m).floor() as i64,
+    ]
+}
+
+/// The two closest points of a set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosestPair {
+    /// Their distance (m).
+    pub distance_m: f64,
+    /// The smaller index of the pair.
+    pub a: usize,
+    /// The larger index of the pair.
+    pub b: usize,
+}
+
+/// The exact closest pair of `points` (ties broken by the smallest `(a, b)`), or `None` when
+/// there are fewer than two points. Expected cost near `O(n)` for spread-out sets.
+///
+/// The grid's cell size starts at an estimate of the typical spacing and doubles until some pair
+/// shares neighbouring cells; the best pair found then is exact, because any closer pair is
+/// within one cell of each other.
+pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    let bounds = crate::Aabb::from_points(points)?;
+    let diag = bounds.diagonal();
+    if !(diag.is_finite()) {
+        return None;
+    }
+    if diag == 0.0 {
+        return Some(ClosestPair {
+            distance_m: 0.0,
+            a: 0,
+            b: 1,
+        });
+    }
+    // The typical spacing of n points spread over the box's largest face.
+    let s = bounds.size();
+    let mut dims = [s.x, s.y, s.z];
+    dims.sort_by(|a, b| b.total_cmp(a));
+    let face = (dims[0] * dims[1]).max(dims[0] * dims[0] * 1e-6);
+    let mut cell = (face / n as f64).sqrt().max(diag * 1e-9);
+    loop {
+        let grid = Grid::build(points, cell);
+        let mut best: Option<ClosestPair> = None;
+        for (k, members) in grid.occupied() {
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let other = grid.cell([k[0] + dx, k[1] + dy, k[2] + dz]);
+                        for &i in members {
+                            for &j in other {
+                                if j <= i {
+                                    continue;
+                                }
+                                let d = (points[i as usize] - points[j as usize]).norm();
+                                let cand = ClosestPair {
+                                    distance_m: d,
+                                    a: i as usize,
+                                    b: j as usize,
+                                };
+                                best = Some(match best {
+                                    None => cand,
+                                    Some(b) => better(b, cand),
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(b) = best
+            && b.distance_m <= cell
+        {
+            return Some(b);
+        }
+        cell *= 2.0;
+    }
+}
+
+fn better(x: ClosestPair, y: ClosestPair) -> ClosestPair {
+    if (y.distance_m, y.a, y.b) < (x.distance_m, x.a, x.b) {
+        y
+    } else {
+        x
+    }
+}
+
+/// The closest pair by checking every pair: `O(n²)`, for tests and tiny sets.
+pub fn closest_pair_brute(points: &[Vec3]) -> Option<ClosestPair> {
+    let mut best: Option<ClosestPair> = None;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let cand = ClosestPair {
+                distance_m: (points[i] - points[j]).norm(),
+                a: i,
+                b: j,
+            };
+            best = Some(match best {
+                None => cand,
+                Some(b) => better(b, cand),
+            });
+        }
+    }
+    best
+}
+
+/// The smallest distance between two points of the set, `+∞` for fewer than two points.
+pub fn min_spacing(points: &[Vec3]) -> f64 {
+    closest_pair(points).map_or(f64::INFINITY, |c| c.distance_m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn pts() -> impl Strategy<Value = Vec<Vec3>> {
+        prop::collection::vec(
+            (-50.0..50.0f64, -50.0..50.0f64, prop_oneof![Just(0.0), -5.0..5.0f64])
+                .prop_map(|(x, y, z)| Vec3::new(x, y, z)),
+            0..120,
+        )
+    }
+
+    proptest! {
+        #[test]
+        fn grid_closest_pair_matches_brute_force(p in pts()) {
+            let fast = closest_pair(&p);
+            let slow = closest_pair_brute(&p);
+            match (fast, slow) {
+                (None, None) => {}
+                (Some(f), Some(s)) => prop_assert!((f.distance_m - s.distance_m).abs() < 1e-12),
+                other => prop_assert!(false, "mismatch {other:?}"),
+            }
+        }
+
+        #[test]
+        fn candidates_cover_the_ball(p in pts(), r in 0.1..30.0f64, cell in 0.5..20.0f64) {
+            prop_assume!(!p.is_empty());
+            let g = Grid::build(&p, cell);
+            let q = p[0];
+            let mut seen = vec![false; p.len()];
+            g.for_each_candidate(&q, r, |j| seen[j] = true);
+            for (j, pj) in p.iter().enumerate() {
+                if (pj - q).norm() <= r {
+                    prop_assert!(seen[j]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn duplicates_and_collinear() {
+        let p = vec![Vec3::zeros(); 3];
+        assert_eq!(closest_pair(&p).unwrap().distance_m, 0.0);
+        let line: Vec<Vec3> = (0..1000).map(|i| Vec3::new(i as f64 * 0.5, 0.0, 0.0)).collect();
+        assert!((min_spacing(&line) - 0.5).abs() < 1e-12);
+        assert_eq!(min_spacing(&line[..1]), f64::INFINITY);
+    }
+}
