@@ -126,6 +126,85 @@ fn heart_polyline(size: f64, segments: usize) -> Vec<Vec3> {
         .collect()
 }
 
+/// A heart that stays even in Euclidean distance, not only along the curve, and is mirror
+/// symmetric for every `n`. The notch is a cusp whose two branches meet tangentially, so points at
+/// equal arc length on either side of it nearly touch; instead the right half is sampled from a
+/// gap after the notch (where the mirrored pair is one spacing apart) to the bottom tip, and
+/// mirrored. An odd `n` puts its extra drone on the tip.
+fn heart_points(size: f64, n: usize) -> Vec<Vec3> {
+    let segments = (8 * n).max(4096);
+    // Right half: t from 0 (notch) to π (tip).
+    let half: Vec<Vec3> = heart_polyline(size, 2 * segments)[..=segments].to_vec();
+    let mut cum = vec![0.0];
+    for w in half.windows(2) {
+        cum.push(cum[cum.len() - 1] + (w[1] - w[0]).norm());
+    }
+    let h = cum[cum.len() - 1];
+    let at = |s: f64| -> Vec3 {
+        let i = cum.partition_point(|&c| c < s).clamp(1, cum.len() - 1);
+        let f = ((s - cum[i - 1]) / (cum[i] - cum[i - 1]).max(1e-300)).clamp(0.0, 1.0);
+        half[i - 1] + (half[i] - half[i - 1]) * f
+    };
+    let tip = half[half.len() - 1];
+    let odd = n % 2 == 1;
+    let m = n / 2;
+    if m == 0 {
+        return vec![tip];
+    }
+    // Largest separation reachable: the widest point of the lobe.
+    let widest = (0..=segments).max_by(|&a, &b| half[a].x.total_cmp(&half[b].x)).unwrap_or(0);
+    let s_wide = cum[widest];
+    if m == 1 {
+        let mut out = vec![at(s_wide), Vec3::new(-at(s_wide).x, at(s_wide).y, 0.0)];
+        if odd {
+            out.push(tip);
+        }
+        return out;
+    }
+    // Bisection for where a monotone separation first reaches `want`.
+    let solve = |lo: f64, hi: f64, want: f64, sep: &dyn Fn(f64) -> f64| {
+        let (mut a, mut b) = (lo, hi);
+        if sep(a) >= want {
+            return a;
+        }
+        if sep(b) < want {
+            return b;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (a + b);
+            if sep(mid) >= want { b = mid } else { a = mid }
+        }
+        b
+    };
+    let mirror_sep = |s: f64| 2.0 * at(s).x.abs();
+    let mut d = h / m as f64;
+    let (mut g, mut e) = (0.0, h);
+    for _ in 0..30 {
+        g = solve(0.0, s_wide, d, &mirror_sep);
+        e = if odd {
+            // The last right-hand point keeps one spacing from the tip drone.
+            h - solve(0.0, h - s_wide, d, &|u: f64| (at(h - u) - tip).norm())
+        } else {
+            h - solve(0.0, h - s_wide, d, &|u: f64| mirror_sep(h - u))
+        };
+        let next = (e - g) / (m - 1) as f64;
+        if (next - d).abs() < 1e-9 * h {
+            break;
+        }
+        d = 0.5 * (d + next);
+    }
+    let mut out = Vec::with_capacity(n);
+    for k in 0..m {
+        let p = at(g + (e - g) * k as f64 / (m - 1) as f64);
+        out.push(p);
+        out.push(Vec3::new(-p.x, p.y, p.z));
+    }
+    if odd {
+        out.push(tip);
+    }
+    out
+}
+
 fn polygon_sides(sides: Option<u32>) -> Result<u32, PatternError> {
     let s = sides.unwrap_or(6);
     if s < 3 {
@@ -765,8 +844,7 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
         }
         Shape::Heart { size } => {
             let s = or(*size, 10.0, "size")?;
-            let segments = (16 * n).max(4096).next_multiple_of(2);
-            even_along(&heart_polyline(s, segments), true, n)
+            heart_points(s, n)
         }
         Shape::Sphere { radius } => {
             let r = or(*radius, 10.0, "radius")?;

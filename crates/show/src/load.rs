@@ -1,0 +1,569 @@
+//! Reading a show file and checking it before anything is planned.
+//!
+//! Two stages, as in ripgrep's flags: serde reads the raw [`ShowFile`] (syntax, types, unknown
+//! keys — each error with its line and column), then [`check`] turns it into a [`Show`] whose
+//! numbers are known to be usable: every formation has exactly one point per drone, finite,
+//! inside the geofence and altitude band, and spaced at least the minimum separation.
+
+use crate::diag::{Diagnostic, Severity};
+use crate::model::{Duration, FORMAT_VERSION, FormationSpec, ShowFile, StartSpec};
+use crate::source::{TomlSpans, find_key};
+use crate::FileAssets;
+use aeroswarm_patterns::{Transform, formation};
+use aeroswarm_types::{Aabb, Vec3, spatial::closest_pair};
+use std::path::{Path, PathBuf};
+
+/// Why a show could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ShowError {
+    /// The file could not be read.
+    #[error("cannot read show file `{}`: {source}", path.display())]
+    Io {
+        /// The show file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The file was read but is not a valid show; every problem found, in file order.
+    #[error("{}", .0.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("\n"))]
+    Invalid(Vec<Diagnostic>),
+}
+
+/// The checked limits of a show, SI units.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Limits {
+    /// Smallest centre-to-centre distance (m).
+    pub min_separation_m: f64,
+    /// Largest horizontal speed (m/s).
+    pub max_speed_horizontal_mps: f64,
+    /// Largest vertical speed (m/s).
+    pub max_speed_vertical_mps: f64,
+    /// Largest acceleration (m/s²).
+    pub max_accel_mps2: f64,
+    /// Lowest formation altitude (m).
+    pub altitude_floor_m: f64,
+    /// Highest altitude (m).
+    pub altitude_ceiling_m: f64,
+    /// Box nothing may leave.
+    pub geofence: Option<Aabb>,
+}
+
+/// One checked formation, points in the world frame (ENU, m).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Formation {
+    /// Display name.
+    pub name: String,
+    /// One target point per drone slot, placed in the world.
+    pub points: Vec<Vec3>,
+    /// Smallest distance between two points (m).
+    pub min_spacing_m: f64,
+    /// Time to fly here from the previous formation.
+    pub transition: Duration,
+    /// Time to hold (s).
+    pub hold_s: f64,
+    /// RGB colour per point, when the show gives colours.
+    pub colors: Option<Vec<[u8; 3]>>,
+}
+
+/// A checked show, ready for the planner.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Show {
+    /// Title.
+    pub name: String,
+    /// Fleet size.
+    pub drones: usize,
+    /// Start position of every drone (m, ENU).
+    pub start: Vec<Vec3>,
+    /// Limits.
+    pub limits: Limits,
+    /// The formations in order.
+    pub formations: Vec<Formation>,
+}
+
+/// A loaded show with the warnings its checks raised.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The show.
+    pub show: Show,
+    /// Things worth a look that do not stop the show.
+    pub warnings: Vec<Diagnostic>,
+    /// The file as written.
+    pub raw: ShowFile,
+}
+
+/// Reads and checks the show file at `path` (TOML, or JSON when it ends in `.json`).
+pub fn load(path: &Path) -> Result<Loaded, ShowError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ShowError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_str(&text, path, &FileAssets::new(base))
+}
+
+/// Whether `path` names a JSON show.
+fn is_json(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+}
+
+/// Parses and checks a show from its text; `path` names it in messages and picks the format.
+pub fn load_str(text: &str, path: &Path, assets: &FileAssets) -> Result<Loaded, ShowError> {
+    let raw = parse(text, path)?;
+    let ctx = Ctx {
+        text,
+        path,
+        spans: (!is_json(path)).then(|| TomlSpans::new(text)),
+        diags: Vec::new(),
+    };
+    check(raw, ctx, assets)
+}
+
+fn parse(text: &str, path: &Path) -> Result<ShowFile, ShowError> {
+    if is_json(path) {
+        return serde_json::from_str(text).map_err(|e| {
+            let offset = line_col_to_offset(text, e.line(), e.column());
+            ShowError::Invalid(vec![Diagnostic::error(path, strip_position(&e.to_string())).at_offset(text, offset)])
+        });
+    }
+    toml::from_str(text).map_err(|e| {
+        let msg = e.message().trim().to_string();
+        let mut offset = e.span().map_or(0, |s| s.start);
+        if let Some(span) = e.span() {
+            // serde's messages name the key or value at fault; point at it, not at its table.
+            if let Some(name) = backticked(&msg) {
+                if msg.starts_with("unknown field") {
+                    offset = find_key(text, span.clone(), name).unwrap_or(offset);
+                } else if msg.starts_with("unknown variant") {
+                    offset = text[span.clone()].find(&format!("\"{name}\"")).map_or(offset, |i| span.start + i);
+                }
+            }
+        }
+        ShowError::Invalid(vec![Diagnostic::error(path, msg).at_offset(text, offset)])
+    })
+}
+
+fn backticked(msg: &str) -> Option<&str> {
+    let a = msg.find('`')?;
+    let b = msg[a + 1..].find('`')?;
+    Some(&msg[a + 1..a + 1 + b])
+}
+
+fn strip_position(msg: &str) -> String {
+    match msg.rfind(" at line ") {
+        Some(i) => msg[..i].to_string(),
+        None => msg.to_string(),
+    }
+}
+
+fn line_col_to_offset(text: &str, line: usize, col: usize) -> usize {
+    let mut off = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i + 1 == line {
+            return off + l.char_indices().nth(col.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+        }
+        off += l.len();
+    }
+    text.len()
+}
+
+struct Ctx<'a> {
+    text: &'a str,
+    path: &'a Path,
+    spans: Option<TomlSpans>,
+    diags: Vec<Diagnostic>,
+}
+
+impl Ctx<'_> {
+    fn diag(&self, severity: Severity, key: &str, message: String, help: Option<String>) -> Diagnostic {
+        let mut d = Diagnostic::error(self.path, message);
+        d.severity = severity;
+        d.key = Some(key.to_string());
+        d.help = help;
+        if let Some(off) = self.spans.as_ref().and_then(|s| s.offset(key)) {
+            d = d.at_offset(self.text, off);
+        }
+        d
+    }
+    fn error(&mut self, key: &str, message: impl Into<String>) {
+        let d = self.diag(Severity::Error, key, message.into(), None);
+        self.diags.push(d);
+    }
+    fn error_help(&mut self, key: &str, message: impl Into<String>, help: impl Into<String>) {
+        let d = self.diag(Severity::Error, key, message.into(), Some(help.into()));
+        self.diags.push(d);
+    }
+    fn warn(&mut self, key: &str, message: impl Into<String>) {
+        let d = self.diag(Severity::Warning, key, message.into(), None);
+        self.diags.push(d);
+    }
+    fn positive(&mut self, key: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.error(key, format!("must be a finite number, got {v}"));
+            false
+        } else if v <= 0.0 {
+            self.error(key, format!("must be greater than zero, got {v}"));
+            false
+        } else {
+            true
+        }
+    }
+    fn finite3(&mut self, key: &str, v: [f64; 3]) -> bool {
+        match v.iter().position(|c| !c.is_finite()) {
+            Some(i) => {
+                self.error(&format!("{key}[{i}]"), format!("must be a finite number, got {}", v[i]));
+                false
+            }
+            None => true,
+        }
+    }
+}
+
+fn parse_color(s: &str) -> Option<[u8; 3]> {
+    let h = s.strip_prefix('#')?;
+    if h.len() != 6 || !h.chars().all(|c| c.is_ascii_hexdigit()) {
+        return None;
+    }
+    let v = u32::from_str_radix(h, 16).ok()?;
+    Some([(v >> 16) as u8, (v >> 8) as u8, v as u8])
+}
+
+fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, ShowError> {
+    if raw.version != FORMAT_VERSION {
+        cx.error_help(
+            "version",
+            format!("unsupported show format version {}", raw.version),
+            format!("this aeroswarm reads version {FORMAT_VERSION}"),
+        );
+        return Err(ShowError::Invalid(cx.diags));
+    }
+    let n = raw.drones;
+    if n == 0 {
+        cx.error("drones", "a show needs at least one drone, got 0");
+    }
+    const MAX_DRONES: usize = 100_000;
+    if n > MAX_DRONES {
+        cx.error("drones", format!("at most {MAX_DRONES} drones are supported, got {n}"));
+    }
+
+    // Limits.
+    let l = &raw.limits;
+    for (k, v) in [
+        ("limits.min_separation", l.min_separation),
+        ("limits.max_speed_horizontal", l.max_speed_horizontal),
+        ("limits.max_speed_vertical", l.max_speed_vertical),
+        ("limits.max_acceleration", l.max_acceleration),
+        ("limits.altitude_ceiling", l.altitude_ceiling),
+    ] {
+        cx.positive(k, v);
+    }
+    if !l.altitude_floor.is_finite() {
+        cx.error("limits.altitude_floor", format!("must be a finite number, got {}", l.altitude_floor));
+    } else if l.altitude_floor >= l.altitude_ceiling {
+        cx.error(
+            "limits.altitude_floor",
+            format!("must be below altitude_ceiling ({} m), got {} m", l.altitude_ceiling, l.altitude_floor),
+        );
+    }
+    let geofence = match &l.geofence {
+        Some(g) => {
+            let ok = cx.finite3("limits.geofence.min", g.min) & cx.finite3("limits.geofence.max", g.max);
+            if ok && (0..3).any(|i| g.min[i] >= g.max[i]) {
+                let i = (0..3).find(|&i| g.min[i] >= g.max[i]).unwrap_or(0);
+                cx.error(
+                    "limits.geofence.max",
+                    format!("must exceed min on every axis; axis {} has min {} ≥ max {}", ["x", "y", "z"][i], g.min[i], g.max[i]),
+                );
+            }
+            Some(Aabb { min: Vec3::from(g.min), max: Vec3::from(g.max) })
+        }
+        None => None,
+    };
+    let limits = Limits {
+        min_separation_m: l.min_separation,
+        max_speed_horizontal_mps: l.max_speed_horizontal,
+        max_speed_vertical_mps: l.max_speed_vertical,
+        max_accel_mps2: l.max_acceleration,
+        altitude_floor_m: l.altitude_floor,
+        altitude_ceiling_m: l.altitude_ceiling,
+        geofence,
+    };
+    if !cx.diags.is_empty() {
+        return Err(ShowError::Invalid(cx.diags));
+    }
+
+    let start = start_positions(&raw.start, n, &mut cx, assets);
+    if let Some(start) = &start {
+        if let Some(g) = &limits.geofence
+            && let Some(i) = start.iter().position(|p| !g.contains(p))
+        {
+            cx.error("start", format!("drone {i} starts at {} outside the geofence", fmt3(&start[i])));
+        }
+        if let Some(c) = closest_pair(start)
+            && c.distance_m < limits.min_separation_m
+        {
+            cx.warn(
+                "start",
+                format!(
+                    "drones {} and {} start {:.2} m apart, closer than min_separation ({} m); the planner must take off in order",
+                    c.a, c.b, c.distance_m, limits.min_separation_m
+                ),
+            );
+        }
+    }
+
+    if raw.formations.is_empty() {
+        cx.error("formations", "a show needs at least one formation");
+    }
+    let mut formations = Vec::new();
+    for (i, f) in raw.formations.iter().enumerate() {
+        if let Some(fm) = check_formation(i, f, n, &limits, &mut cx, assets) {
+            formations.push(fm);
+        }
+    }
+
+    let errors = cx.diags.iter().any(|d| d.severity == Severity::Error);
+    if errors {
+        return Err(ShowError::Invalid(cx.diags));
+    }
+    let show = Show {
+        name: raw.name.clone().unwrap_or_else(|| {
+            cx.path.file_stem().map_or("show".into(), |s| s.to_string_lossy().into_owned())
+        }),
+        drones: n,
+        start: start.unwrap_or_default(),
+        limits,
+        formations,
+    };
+    Ok(Loaded { show, warnings: cx.diags, raw })
+}
+
+fn fmt3(p: &Vec3) -> String {
+    format!("({:.2}, {:.2}, {:.2})", p.x, p.y, p.z)
+}
+
+fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAssets) -> Option<Vec<Vec3>> {
+    use aeroswarm_patterns::Assets;
+    match s {
+        StartSpec::Grid { spacing, origin, columns } => {
+            if !cx.positive("start.spacing", *spacing) {
+                return None;
+            }
+            let o = origin.unwrap_or([0.0; 3]);
+            if !cx.finite3("start.origin", o) {
+                return None;
+            }
+            if *columns == Some(0) {
+                cx.error("start.columns", "must be at least 1");
+                return None;
+            }
+            let cols = columns.map_or_else(|| (n as f64).sqrt().ceil() as usize, |c| c as usize).max(1);
+            let rows = n.div_ceil(cols);
+            Some(
+                (0..n)
+                    .map(|i| {
+                        let (r, c) = (i / cols, i % cols);
+                        Vec3::new(
+                            o[0] + (c as f64 - (cols - 1) as f64 / 2.0) * spacing,
+                            o[1] + ((rows.max(1) - 1) as f64 / 2.0 - r as f64) * spacing,
+                            o[2],
+                        )
+                    })
+                    .collect(),
+            )
+        }
+        StartSpec::Random { seed, sigma, centre, min_altitude } => {
+            use rand_chacha::rand_core::SeedableRng;
+            use rand_distr::{Distribution, StandardNormal};
+            let sigma = sigma.unwrap_or(5.0);
+            if !cx.positive("start.sigma", sigma) {
+                return None;
+            }
+            let c = centre.unwrap_or([0.0; 3]);
+            if !cx.finite3("start.centre", c) {
+                return None;
+            }
+            let lift = min_altitude.unwrap_or(5.0);
+            if !lift.is_finite() {
+                cx.error("start.min_altitude", format!("must be a finite number, got {lift}"));
+                return None;
+            }
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
+            Some(
+                (0..n)
+                    .map(|_| {
+                        let mut d = [0.0; 3];
+                        for v in d.iter_mut() {
+                            *v = StandardNormal.sample(&mut rng);
+                        }
+                        Vec3::new(c[0] + d[0] * sigma, c[1] + d[1] * sigma, c[2] + (d[2] * sigma).abs() + lift)
+                    })
+                    .collect(),
+            )
+        }
+        StartSpec::File { file } => match assets.points(file) {
+            Ok(p) if p.len() == n => Some(p.to_vec()),
+            Ok(p) => {
+                cx.error("start.file", format!("`{file}` holds {} positions, but the show has {n} drones", p.len()));
+                None
+            }
+            Err(e) => {
+                cx.error("start.file", e);
+                None
+            }
+        },
+    }
+}
+
+fn check_formation(
+    i: usize,
+    f: &FormationSpec,
+    n: usize,
+    limits: &Limits,
+    cx: &mut Ctx<'_>,
+    assets: &FileAssets,
+) -> Option<Formation> {
+    let key = format!("formations[{i}]");
+    let name = f.name.clone().unwrap_or_else(|| format!("formation {}", i + 1));
+    let before = cx.diags.len();
+    match f.transition {
+        Duration::Secs(s) => {
+            cx.positive(&format!("{key}.transition"), s);
+        }
+        Duration::Auto => {}
+    }
+    let hold = f.hold.unwrap_or(0.0);
+    if !hold.is_finite() || hold < 0.0 {
+        cx.error(&format!("{key}.hold"), format!("must be a number of seconds ≥ 0, got {hold}"));
+    }
+    let colors = match (&f.color, &f.colors) {
+        (Some(_), Some(_)) => {
+            cx.error(&format!("{key}.colors"), "give `color` or `colors`, not both");
+            None
+        }
+        (Some(c), None) => match parse_color(c) {
+            Some(rgb) => Some(vec![rgb; n]),
+            None => {
+                cx.error(&format!("{key}.color"), format!("`{c}` is not a colour of the form #rrggbb"));
+                None
+            }
+        },
+        (None, Some(list)) => {
+            if list.len() != n {
+                cx.error(&format!("{key}.colors"), format!("has {} colours for {n} drones", list.len()));
+            }
+            let mut out = Vec::new();
+            for (j, c) in list.iter().enumerate() {
+                match parse_color(c) {
+                    Some(rgb) => out.push(rgb),
+                    None => cx.error(&format!("{key}.colors[{j}]"), format!("`{c}` is not a colour of the form #rrggbb")),
+                }
+            }
+            Some(out)
+        }
+        (None, None) => None,
+    };
+    let p = &f.placement;
+    let place = Transform {
+        translate: p.centre,
+        yaw: p.yaw,
+        pitch: p.pitch,
+        roll: p.roll,
+        yaw_deg: p.yaw_deg,
+        pitch_deg: p.pitch_deg,
+        roll_deg: p.roll_deg,
+        scale: p.scale,
+        mirror: None,
+    };
+    let resolved = match place.resolve() {
+        Ok(r) => Some(r),
+        Err(e) => {
+            let field = if e.field == "translate" || e.field.starts_with("translate[") {
+                e.field.replacen("translate", "centre", 1)
+            } else {
+                e.field.clone()
+            };
+            cx.error(&format!("{key}.placement.{field}"), e.message);
+            None
+        }
+    };
+    let built = match formation(&f.pattern, n, assets) {
+        Ok(b) => Some(b),
+        Err(e) => {
+            let at = if e.field.is_empty() { format!("{key}.pattern") } else { format!("{key}.pattern.{}", e.field) };
+            cx.error(&at, e.message);
+            None
+        }
+    };
+    let (Some(resolved), Some(built)) = (resolved, built) else {
+        return None;
+    };
+    if cx.diags.len() > before {
+        return None;
+    }
+    let mut points = built.points;
+    resolved.apply(&mut points);
+    let pattern_key = format!("{key}.pattern");
+    if let Some(j) = points.iter().position(|q| !aeroswarm_types::is_finite(q)) {
+        cx.error(&pattern_key, format!("formation `{name}`: point {j} is not finite"));
+        return None;
+    }
+    let spacing = built.min_spacing_m * resolved.scale;
+    if n >= 2 && spacing < limits.min_separation_m {
+        let cp = closest_pair(&points);
+        let need = resolved.scale * limits.min_separation_m / spacing;
+        cx.error_help(
+            &pattern_key,
+            format!(
+                "formation `{name}` cannot fit {n} drones {} m apart: its closest drones ({}) are {:.3} m apart",
+                limits.min_separation_m,
+                cp.map_or(String::new(), |c| format!("points {} and {}", c.a, c.b)),
+                spacing
+            ),
+            format!(
+                "the smallest scale that fits is {:.3}: set `placement.scale = {:.3}` (or enlarge the pattern, use fewer drones, or lower limits.min_separation)",
+                need,
+                (need * 1000.0).ceil() / 1000.0
+            ),
+        );
+    }
+    let place_key = format!("{key}.placement.centre");
+    if let Some(g) = &limits.geofence {
+        let outside: Vec<usize> = (0..n).filter(|&j| !g.contains(&points[j])).collect();
+        if let Some(&j) = outside.first() {
+            let b = Aabb::from_points(&points).expect("n ≥ 1");
+            cx.error(
+                &place_key,
+                format!(
+                    "formation `{name}`: {} of {n} points lie outside the geofence, first point {j} at {}; the formation spans {} to {}",
+                    outside.len(),
+                    fmt3(&points[j]),
+                    fmt3(&b.min),
+                    fmt3(&b.max)
+                ),
+            );
+        }
+    }
+    let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.z), b.max(q.z)));
+    if lo < limits.altitude_floor_m {
+        cx.error_help(
+            &place_key,
+            format!("formation `{name}` reaches down to z = {lo:.2} m, below altitude_floor ({} m)", limits.altitude_floor_m),
+            format!("raise `placement.centre` by at least {:.2} m", limits.altitude_floor_m - lo),
+        );
+    }
+    if hi > limits.altitude_ceiling_m {
+        cx.error_help(
+            &place_key,
+            format!("formation `{name}` reaches up to z = {hi:.2} m, above altitude_ceiling ({} m)", limits.altitude_ceiling_m),
+            format!("lower `placement.centre` by at least {:.2} m", hi - limits.altitude_ceiling_m),
+        );
+    }
+    Some(Formation {
+        name,
+        points,
+        min_spacing_m: spacing,
+        transition: f.transition,
+        hold_s: hold,
+        colors,
+    })
+}

@@ -1,0 +1,213 @@
+//! The show file as written: serde structs that mirror the TOML/JSON layout one to one.
+//!
+//! These are the raw, unchecked stage. [`crate::load`] turns them into a validated [`crate::Show`].
+//! The format is specified in `docs/show-format.md`.
+
+use aeroswarm_patterns::PatternNode;
+use serde::{Deserialize, Serialize};
+
+/// The show-file format version this build reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// A whole show file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShowFile {
+    /// Format version; must be [`FORMAT_VERSION`].
+    pub version: u32,
+    /// Title of the show.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Number of drones in the fleet.
+    pub drones: usize,
+    /// Where the drones are before the first formation.
+    pub start: StartSpec,
+    /// Safety and performance limits.
+    #[serde(default)]
+    pub limits: LimitsSpec,
+    /// The formations, flown in order.
+    pub formations: Vec<FormationSpec>,
+}
+
+/// The start layout.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum StartSpec {
+    /// A grid on the ground (or at `origin`'s height), row-major from the north-west corner.
+    Grid {
+        /// Distance between neighbours (m).
+        spacing: f64,
+        /// Centre of the grid (m, ENU); default the origin.
+        #[serde(default)]
+        origin: Option<[f64; 3]>,
+        /// Drones per row; default `ceil(sqrt(n))`.
+        #[serde(default)]
+        columns: Option<u32>,
+    },
+    /// The seed demo's random start: a normal scatter of `sigma` metres around `centre`, heights
+    /// folded to at least `min_altitude`. Deterministic in `seed`.
+    Random {
+        /// Seed of the generator.
+        seed: u64,
+        /// Standard deviation per axis (m); default 5 as in the seed.
+        #[serde(default)]
+        sigma: Option<f64>,
+        /// Centre of the scatter (m); default the origin.
+        #[serde(default)]
+        centre: Option<[f64; 3]>,
+        /// Height added to `|z|` (m); default 5 as in the seed.
+        #[serde(default)]
+        min_altitude: Option<f64>,
+    },
+    /// Positions from a CSV (`x,y,z`) or JSON file, one per drone in drone order.
+    File {
+        /// Path relative to the show file.
+        file: String,
+    },
+}
+
+/// Limits; every field has a default fitting a typical outdoor show.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSpec {
+    /// Smallest allowed centre-to-centre distance between drones (m); default 3.
+    pub min_separation: f64,
+    /// Largest horizontal speed (m/s); default 10.
+    pub max_speed_horizontal: f64,
+    /// Largest vertical speed (m/s); default 2.
+    pub max_speed_vertical: f64,
+    /// Largest acceleration magnitude (m/s²); default 4.
+    pub max_acceleration: f64,
+    /// Lowest altitude a formation may use (m above the origin); default 2.
+    pub altitude_floor: f64,
+    /// Highest altitude anything may reach (m); default 120.
+    pub altitude_ceiling: f64,
+    /// Box nothing may leave; default none.
+    pub geofence: Option<GeofenceSpec>,
+}
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        LimitsSpec {
+            min_separation: 3.0,
+            max_speed_horizontal: 10.0,
+            max_speed_vertical: 2.0,
+            max_acceleration: 4.0,
+            altitude_floor: 2.0,
+            altitude_ceiling: 120.0,
+            geofence: None,
+        }
+    }
+}
+
+/// An axis-aligned geofence.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeofenceSpec {
+    /// South-west-bottom corner (m, ENU).
+    pub min: [f64; 3],
+    /// North-east-top corner (m, ENU).
+    pub max: [f64; 3],
+}
+
+/// Seconds, or `"auto"` for the shortest duration the limits allow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Duration {
+    /// A fixed duration (s).
+    Secs(f64),
+    /// The shortest duration the limits allow.
+    Auto,
+}
+
+impl Serialize for Duration {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Duration::Secs(v) => s.serialize_f64(*v),
+            Duration::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Duration {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = Duration;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number of seconds or \"auto\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Duration, E> {
+                Ok(Duration::Secs(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Duration, E> {
+                Ok(Duration::Secs(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Duration, E> {
+                Ok(Duration::Secs(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Duration, E> {
+                if v == "auto" {
+                    Ok(Duration::Auto)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Where a formation's pattern is put in the world.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlacementSpec {
+    /// Position of the pattern's origin (m, ENU); default `[0, 0, 0]`.
+    #[serde(default)]
+    pub centre: Option<[f64; 3]>,
+    /// Rotation about z (rad).
+    #[serde(default)]
+    pub yaw: Option<f64>,
+    /// Rotation about y (rad).
+    #[serde(default)]
+    pub pitch: Option<f64>,
+    /// Rotation about x (rad).
+    #[serde(default)]
+    pub roll: Option<f64>,
+    /// `yaw` in degrees.
+    #[serde(default)]
+    pub yaw_deg: Option<f64>,
+    /// `pitch` in degrees.
+    #[serde(default)]
+    pub pitch_deg: Option<f64>,
+    /// `roll` in degrees.
+    #[serde(default)]
+    pub roll_deg: Option<f64>,
+    /// Uniform scale (> 0); default 1.
+    #[serde(default)]
+    pub scale: Option<f64>,
+}
+
+/// One formation of the sequence.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationSpec {
+    /// Name shown in reports and viewers; default `formation N`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// What the drones draw.
+    pub pattern: PatternNode,
+    /// Where it is drawn.
+    #[serde(default)]
+    pub placement: PlacementSpec,
+    /// Time to fly here from the previous formation (s, or `"auto"`).
+    pub transition: Duration,
+    /// Time to hold the formation (s); default 0.
+    #[serde(default)]
+    pub hold: Option<f64>,
+    /// One colour for every drone, `#rrggbb`.
+    #[serde(default)]
+    pub color: Option<String>,
+    /// One colour per drone, `#rrggbb`, in the order of the pattern's points.
+    #[serde(default)]
+    pub colors: Option<Vec<String>>,
+}
