@@ -38,7 +38,10 @@ pub fn farthest_point_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
     dims.sort_by(|a, b| b.total_cmp(a));
     // Cell near the final pick spacing, assuming the candidates span a surface.
     let face = (dims[0] * dims[1]).max(dims[0] * dims[0] * 1e-4);
-    let cell = (face / n as f64).sqrt().max(bounds.diagonal() * 1e-6).max(1e-9);
+    let cell = (face / n as f64)
+        .sqrt()
+        .max(bounds.diagonal() * 1e-6)
+        .max(1e-9);
     let grid = Grid::build(candidates, cell);
 
     let mut mind = vec![f64::INFINITY; m];
@@ -99,7 +102,9 @@ mod tests {
     #[test]
     fn matches_the_naive_loop() {
         let c: Vec<Vec3> = (0..40)
-            .flat_map(|i| (0..25).map(move |j| Vec3::new(i as f64 * 0.37, (j * j) as f64 * 0.05, 0.0)))
+            .flat_map(|i| {
+                (0..25).map(move |j| Vec3::new(i as f64 * 0.37, (j * j) as f64 * 0.05, 0.0))
+            })
             .collect();
         let fast = farthest_point_sample(&c, 60);
         let slow = naive(&c, 60, fast[0]);

@@ -9,7 +9,9 @@
 use crate::assets::Assets;
 use crate::error::{PatternError, positive};
 use crate::fps::farthest_point_sample;
-use crate::sample::{anchored_polygon, dense_along, even_along, largest_remainder, polyline_length};
+use crate::sample::{
+    anchored_polygon, dense_along, even_along, largest_remainder, polyline_length,
+};
 use crate::spec::{CubeVariant, PatternNode, Shape, Split};
 use crate::text::{TextStyle, strokes};
 use aeroswarm_types::{Vec3, spatial::min_spacing};
@@ -37,7 +39,11 @@ pub struct Formation {
 }
 
 /// Builds `n` points for `node` and measures their spacing.
-pub fn formation(node: &PatternNode, n: usize, assets: &dyn Assets) -> Result<Formation, PatternError> {
+pub fn formation(
+    node: &PatternNode,
+    n: usize,
+    assets: &dyn Assets,
+) -> Result<Formation, PatternError> {
     let points = build(node, n, assets)?;
     let min_spacing_m = min_spacing(&points);
     Ok(Formation {
@@ -58,7 +64,11 @@ pub fn build(node: &PatternNode, n: usize, assets: &dyn Assets) -> Result<Vec<Ve
             pts.len()
         )));
     }
-    if let Some((i, _)) = pts.iter().enumerate().find(|(_, p)| !aeroswarm_types::is_finite(p)) {
+    if let Some((i, _)) = pts
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !aeroswarm_types::is_finite(p))
+    {
         return Err(PatternError::node(format!(
             "point {i} of `{}` is not finite; check its parameters",
             node.kind()
@@ -118,7 +128,10 @@ fn heart_polyline(size: f64, segments: usize) -> Vec<Vec3> {
             let t = TAU * k as f64 / segments as f64;
             Vec3::new(
                 size * t.sin().powi(3),
-                size * (13.0 * t.cos() - 5.0 * (2.0 * t).cos() - 2.0 * (3.0 * t).cos() - (4.0 * t).cos())
+                size * (13.0 * t.cos()
+                    - 5.0 * (2.0 * t).cos()
+                    - 2.0 * (3.0 * t).cos()
+                    - (4.0 * t).cos())
                     / 16.0,
                 0.0,
             )
@@ -152,7 +165,9 @@ fn heart_points(size: f64, n: usize) -> Vec<Vec3> {
         return vec![tip];
     }
     // Largest separation reachable: the widest point of the lobe.
-    let widest = (0..=segments).max_by(|&a, &b| half[a].x.total_cmp(&half[b].x)).unwrap_or(0);
+    let widest = (0..=segments)
+        .max_by(|&a, &b| half[a].x.total_cmp(&half[b].x))
+        .unwrap_or(0);
     let s_wide = cum[widest];
     if m == 1 {
         let mut out = vec![at(s_wide), Vec3::new(-at(s_wide).x, at(s_wide).y, 0.0)];
@@ -181,11 +196,15 @@ fn heart_points(size: f64, n: usize) -> Vec<Vec3> {
     let (mut g, mut e) = (0.0, h);
     for _ in 0..30 {
         g = solve(0.0, s_wide, d, &mirror_sep);
+        // The tip is a cusp too: the last pair must be a spacing apart from each other and,
+        // when n is odd, from the drone on the tip.
+        let from_mirror = solve(0.0, h - s_wide, d, &|u: f64| mirror_sep(h - u));
         e = if odd {
-            // The last right-hand point keeps one spacing from the tip drone.
-            h - solve(0.0, h - s_wide, d, &|u: f64| (at(h - u) - tip).norm())
+            h - from_mirror.max(solve(0.0, h - s_wide, d, &|u: f64| {
+                (at(h - u) - tip).norm()
+            }))
         } else {
-            h - solve(0.0, h - s_wide, d, &|u: f64| mirror_sep(h - u))
+            h - from_mirror
         };
         let next = (e - g) / (m - 1) as f64;
         if (next - d).abs() < 1e-9 * h {
@@ -208,7 +227,10 @@ fn heart_points(size: f64, n: usize) -> Vec<Vec3> {
 fn polygon_sides(sides: Option<u32>) -> Result<u32, PatternError> {
     let s = sides.unwrap_or(6);
     if s < 3 {
-        return Err(PatternError::param("sides", format!("must be at least 3, got {s}")));
+        return Err(PatternError::param(
+            "sides",
+            format!("must be at least 3, got {s}"),
+        ));
     }
     Ok(s)
 }
@@ -216,11 +238,17 @@ fn polygon_sides(sides: Option<u32>) -> Result<u32, PatternError> {
 fn star_params(points: Option<u32>, ratio: Option<f64>) -> Result<(u32, f64), PatternError> {
     let p = points.unwrap_or(5);
     if p < 2 {
-        return Err(PatternError::param("points", format!("must be at least 2, got {p}")));
+        return Err(PatternError::param(
+            "points",
+            format!("must be at least 2, got {p}"),
+        ));
     }
     let r = positive("inner_ratio", ratio.unwrap_or(0.4))?;
     if r >= 1.0 {
-        return Err(PatternError::param("inner_ratio", format!("must be below 1, got {r}")));
+        return Err(PatternError::param(
+            "inner_ratio",
+            format!("must be below 1, got {r}"),
+        ));
     }
     Ok((p, r))
 }
@@ -299,6 +327,32 @@ fn pick(candidates: &[Vec3], n: usize, what: &str) -> Result<Vec<Vec3>, PatternE
         .collect())
 }
 
+/// `n` points along curve candidates given in walk order (see [`crate::poisson`]).
+fn pick_along(candidates: &[Vec3], n: usize, what: &str) -> Result<Vec<Vec3>, PatternError> {
+    if candidates.len() < n {
+        return Err(PatternError::node(format!(
+            "`{what}` offers only {} distinct places for {n} drones",
+            candidates.len()
+        )));
+    }
+    Ok(crate::poisson::walk_sample(candidates, n)
+        .into_iter()
+        .map(|i| candidates[i])
+        .collect())
+}
+
+/// `n` points over area candidates: the better (wider minimum spacing) of farthest-point
+/// sampling and the row-by-row Poisson walk.
+fn pick_area(candidates: &[Vec3], n: usize, what: &str) -> Result<Vec<Vec3>, PatternError> {
+    let a = pick(candidates, n, what)?;
+    let b = pick_along(candidates, n, what)?;
+    Ok(if min_spacing(&b) > min_spacing(&a) {
+        b
+    } else {
+        a
+    })
+}
+
 fn text_strokes(shape: &Shape) -> Result<Vec<Vec<Vec3>>, PatternError> {
     let Shape::Text {
         text,
@@ -316,7 +370,10 @@ fn text_strokes(shape: &Shape) -> Result<Vec<Vec<Vec3>>, PatternError> {
         height_m: or(*height, 5.0, "height")?,
         letter_gap: match spacing {
             Some(s) if !s.is_finite() || *s < 0.0 => {
-                return Err(PatternError::param("spacing", format!("must be ≥ 0, got {s}")));
+                return Err(PatternError::param(
+                    "spacing",
+                    format!("must be ≥ 0, got {s}"),
+                ));
             }
             Some(s) => *s,
             None => 0.3,
@@ -338,7 +395,11 @@ fn parse_hex(color: &str) -> Option<[u8; 3]> {
 
 /// Pixel centres (in metres, centred, y up) of the pixels a logo keeps, with `sub × sub`
 /// sub-samples per pixel.
-fn logo_candidates(shape: &Shape, assets: &dyn Assets, sub: usize) -> Result<(Vec<Vec3>, usize, f64), PatternError> {
+fn logo_candidates(
+    shape: &Shape,
+    assets: &dyn Assets,
+    sub: usize,
+) -> Result<(Vec<Vec3>, usize, f64), PatternError> {
     let Shape::Logo {
         image,
         width,
@@ -349,21 +410,32 @@ fn logo_candidates(shape: &Shape, assets: &dyn Assets, sub: usize) -> Result<(Ve
     else {
         unreachable!("logo_candidates called on another shape")
     };
-    let bmp = assets.bitmap(image).map_err(|e| PatternError::param("image", e))?;
+    let bmp = assets
+        .bitmap(image)
+        .map_err(|e| PatternError::param("image", e))?;
     let width_m = or(*width, 20.0, "width")?;
     let thr = threshold.unwrap_or(0.5);
     if !(0.0..=1.0).contains(&thr) {
-        return Err(PatternError::param("threshold", format!("must be within 0–1, got {thr}")));
+        return Err(PatternError::param(
+            "threshold",
+            format!("must be within 0–1, got {thr}"),
+        ));
     }
     let target = match color {
         Some(c) => Some(parse_hex(c).ok_or_else(|| {
-            PatternError::param("color", format!("`{c}` is not a colour of the form #rrggbb"))
+            PatternError::param(
+                "color",
+                format!("`{c}` is not a colour of the form #rrggbb"),
+            )
         })?),
         None => None,
     };
     let tol = tolerance.unwrap_or(60.0);
     if !tol.is_finite() || tol < 0.0 {
-        return Err(PatternError::param("tolerance", format!("must be ≥ 0, got {tol}")));
+        return Err(PatternError::param(
+            "tolerance",
+            format!("must be ≥ 0, got {tol}"),
+        ));
     }
     if bmp.width == 0 || bmp.height == 0 {
         return Err(PatternError::param("image", "the image has no pixels"));
@@ -421,11 +493,16 @@ fn logo_candidates(shape: &Shape, assets: &dyn Assets, sub: usize) -> Result<(Ve
 }
 
 /// An SVG drawing's paths scaled to `width` metres, y up, centred on the origin.
-fn svg_paths(shape: &Shape, assets: &dyn Assets) -> Result<(Vec<(Vec<Vec3>, bool)>, bool), PatternError> {
+fn svg_paths(
+    shape: &Shape,
+    assets: &dyn Assets,
+) -> Result<(Vec<(Vec<Vec3>, bool)>, bool), PatternError> {
     let Shape::Svg { file, width, fill } = shape else {
         unreachable!("svg_paths called on another shape")
     };
-    let d = assets.drawing(file).map_err(|e| PatternError::param("file", e))?;
+    let d = assets
+        .drawing(file)
+        .map_err(|e| PatternError::param("file", e))?;
     let width_m = or(*width, 20.0, "width")?;
     let all: Vec<Vec3> = d
         .paths
@@ -436,7 +513,10 @@ fn svg_paths(shape: &Shape, assets: &dyn Assets) -> Result<(Vec<(Vec<Vec3>, bool
         .ok_or_else(|| PatternError::param("file", format!("`{file}` has no path to draw")))?;
     let span = b.size().x.max(b.size().y);
     if span <= 0.0 {
-        return Err(PatternError::param("file", format!("`{file}`'s paths have no extent")));
+        return Err(PatternError::param(
+            "file",
+            format!("`{file}`'s paths have no extent"),
+        ));
     }
     let k = width_m / b.size().x.max(span * 1e-9);
     let c = b.centre();
@@ -445,7 +525,9 @@ fn svg_paths(shape: &Shape, assets: &dyn Assets) -> Result<(Vec<(Vec<Vec3>, bool
         .iter()
         .map(|(p, closed)| {
             (
-                p.iter().map(|q| (Vec3::new(q[0], -q[1], 0.0) - c) * k).collect(),
+                p.iter()
+                    .map(|q| (Vec3::new(q[0], -q[1], 0.0) - c) * k)
+                    .collect(),
                 *closed,
             )
         })
@@ -538,7 +620,10 @@ fn shape_measure(shape: &Shape, assets: &dyn Assets) -> Result<Measure, PatternE
             inner_ratio,
         } => {
             let (p, r) = star_params(*points, *inner_ratio)?;
-            curve(polyline_length(&star_vertices(p, or(*radius, 10.0, "radius")?, r), true))
+            curve(polyline_length(
+                &star_vertices(p, or(*radius, 10.0, "radius")?, r),
+                true,
+            ))
         }
         Shape::Grid { spacing, width, .. } => match (spacing, width) {
             (None, Some(w)) => {
@@ -559,7 +644,10 @@ fn shape_measure(shape: &Shape, assets: &dyn Assets) -> Result<Measure, PatternE
                 curve(2.0 * (w + h))
             }
         }
-        Shape::Heart { size } => curve(polyline_length(&heart_polyline(or(*size, 10.0, "size")?, 4096), true)),
+        Shape::Heart { size } => curve(polyline_length(
+            &heart_polyline(or(*size, 10.0, "size")?, 4096),
+            true,
+        )),
         Shape::Sphere { radius } => {
             let r = or(*radius, 10.0, "radius")?;
             area(4.0 * PI * r * r)
@@ -608,7 +696,9 @@ fn shape_measure(shape: &Shape, assets: &dyn Assets) -> Result<Measure, PatternE
             }
         }
         Shape::Points { file } => {
-            let pts = assets.points(file).map_err(|e| PatternError::param("file", e))?;
+            let pts = assets
+                .points(file)
+                .map_err(|e| PatternError::param("file", e))?;
             Measure {
                 fixed: Some(pts.len()),
                 ..Default::default()
@@ -619,7 +709,12 @@ fn shape_measure(shape: &Shape, assets: &dyn Assets) -> Result<Measure, PatternE
     })
 }
 
-fn group_measure(parts: &[PatternNode], split: Option<Split>, key: &str, assets: &dyn Assets) -> Result<Measure, PatternError> {
+fn group_measure(
+    parts: &[PatternNode],
+    split: Option<Split>,
+    key: &str,
+    assets: &dyn Assets,
+) -> Result<Measure, PatternError> {
     let mut m = Measure::default();
     let mut fixed = 0usize;
     let mut all_fixed = true;
@@ -676,7 +771,9 @@ pub fn split_budget(
         ));
     }
     let free = n - fixed;
-    let shared: Vec<usize> = (0..parts.len()).filter(|&i| measures[i].fixed.is_none()).collect();
+    let shared: Vec<usize> = (0..parts.len())
+        .filter(|&i| measures[i].fixed.is_none())
+        .collect();
     if shared.is_empty() && free > 0 {
         return Err(PatternError::param(
             key,
@@ -709,7 +806,10 @@ pub fn split_budget(
 fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3>, PatternError> {
     if n == 0 {
         // Still check the parameters, so a bad spec fails however many drones it gets.
-        if !matches!(shape, Shape::Wedge { .. } | Shape::Triangle { .. } | Shape::Grid { .. } | Shape::Line { .. }) {
+        if !matches!(
+            shape,
+            Shape::Wedge { .. } | Shape::Triangle { .. } | Shape::Grid { .. } | Shape::Line { .. }
+        ) {
             shape_measure(shape, assets)?;
         }
         return Ok(Vec::new());
@@ -723,7 +823,14 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             if n == 1 {
                 vec![Vec3::zeros()]
             } else {
-                even_along(&[Vec3::new(-len / 2.0, 0.0, 0.0), Vec3::new(len / 2.0, 0.0, 0.0)], false, n)
+                even_along(
+                    &[
+                        Vec3::new(-len / 2.0, 0.0, 0.0),
+                        Vec3::new(len / 2.0, 0.0, 0.0),
+                    ],
+                    false,
+                    n,
+                )
             }
         }
         Shape::Wedge {
@@ -734,14 +841,20 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             let s = or(*spacing, 2.0, "spacing")?;
             let h = match (half_angle, half_angle_deg) {
                 (Some(_), Some(_)) => {
-                    return Err(PatternError::param("half_angle_deg", "give `half_angle` or `half_angle_deg`, not both"));
+                    return Err(PatternError::param(
+                        "half_angle_deg",
+                        "give `half_angle` or `half_angle_deg`, not both",
+                    ));
                 }
                 (Some(r), None) => *r,
                 (None, Some(d)) => d.to_radians(),
                 (None, None) => PI / 4.0,
             };
             if !(h > 0.0 && h < PI / 2.0) {
-                return Err(PatternError::param("half_angle", format!("must be between 0 and π/2, got {h}")));
+                return Err(PatternError::param(
+                    "half_angle",
+                    format!("must be between 0 and π/2, got {h}"),
+                ));
             }
             (0..n)
                 .map(|i| {
@@ -763,7 +876,11 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
                     if out.len() == n {
                         break;
                     }
-                    out.push(Vec3::new(-(row as f64) * s, (c as f64 - row as f64 / 2.0) * s, 0.0));
+                    out.push(Vec3::new(
+                        -(row as f64) * s,
+                        (c as f64 - row as f64 / 2.0) * s,
+                        0.0,
+                    ));
                 }
                 row += 1;
             }
@@ -778,9 +895,10 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
                 })
                 .collect()
         }
-        Shape::Polygon { sides, radius } => {
-            anchored_polygon(&polygon_vertices(polygon_sides(*sides)?, or(*radius, 10.0, "radius")?), n)
-        }
+        Shape::Polygon { sides, radius } => anchored_polygon(
+            &polygon_vertices(polygon_sides(*sides)?, or(*radius, 10.0, "radius")?),
+            n,
+        ),
         Shape::Star {
             points,
             radius,
@@ -802,7 +920,10 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             .min(n);
             let s = match (spacing, width) {
                 (Some(_), Some(_)) => {
-                    return Err(PatternError::param("width", "give `spacing` or `width`, not both"));
+                    return Err(PatternError::param(
+                        "width",
+                        "give `spacing` or `width`, not both",
+                    ));
                 }
                 (Some(s), None) => positive("spacing", *s)?,
                 (None, Some(w)) => {
@@ -837,7 +958,7 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
                 let mut c = fill_candidates(&[&ring], step);
                 // The boundary belongs to the area too.
                 dense_along(&ring, true, step, &mut c);
-                pick(&c, n, "rectangle")?
+                pick_area(&c, n, "rectangle")?
             } else {
                 anchored_polygon(&rectangle_vertices(w, h), n)
             }
@@ -871,7 +992,11 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             // A helix has constant speed in its parameter, so equal steps are equal arc length.
             (0..n)
                 .map(|k| {
-                    let u = if n == 1 { 0.5 } else { k as f64 / (n - 1) as f64 };
+                    let u = if n == 1 {
+                        0.5
+                    } else {
+                        k as f64 / (n - 1) as f64
+                    };
                     let a = TAU * t * u;
                     Vec3::new(r * a.cos(), r * a.sin(), -h / 2.0 + h * u)
                 })
@@ -881,7 +1006,9 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             let a = or(*size, 10.0, "size")?;
             box_points([a, a, a], variant.unwrap_or_default(), n)?
         }
-        Shape::Box { size, variant } => box_points(box_size(*size)?, variant.unwrap_or_default(), n)?,
+        Shape::Box { size, variant } => {
+            box_points(box_size(*size)?, variant.unwrap_or_default(), n)?
+        }
         Shape::Text { .. } => {
             let st = text_strokes(shape)?;
             let len: f64 = st.iter().map(|s| polyline_length(s, false)).sum();
@@ -890,18 +1017,18 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             for s in &st {
                 dense_along(s, false, step, &mut c);
             }
-            pick(&c, n, "text")?
+            pick_along(&c, n, "text")?
         }
         Shape::Logo { .. } => {
             let (_, kept, _) = logo_candidates(shape, assets, 1)?;
             // At least 16 candidates per drone, up to 8×8 sub-samples per pixel.
             let sub = ((16.0 * n as f64 / kept as f64).sqrt().ceil() as usize).clamp(1, 8);
             let (c, _, _) = logo_candidates(shape, assets, sub)?;
-            pick(&c, n, "logo")?
+            pick_area(&c, n, "logo")?
         }
         Shape::Svg { .. } => {
             let (paths, fill) = svg_paths(shape, assets)?;
-            let mut c = Vec::new();
+            let mut c;
             if fill {
                 let rings: Vec<&Vec<Vec3>> = paths.iter().map(|(p, _)| p).collect();
                 let a: f64 = rings.iter().map(|r| ring_area(r)).sum();
@@ -910,21 +1037,28 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
                 for (p, _) in &paths {
                     dense_along(p, true, step, &mut c);
                 }
+                pick_area(&c, n, "svg")?
             } else {
                 let len: f64 = paths.iter().map(|(p, cl)| polyline_length(p, *cl)).sum();
                 let step = curve_step(len, n);
+                c = Vec::new();
                 for (p, cl) in &paths {
                     dense_along(p, *cl, step, &mut c);
                 }
+                pick_along(&c, n, "svg")?
             }
-            pick(&c, n, "svg")?
         }
         Shape::Points { file } => {
-            let pts = assets.points(file).map_err(|e| PatternError::param("file", e))?;
+            let pts = assets
+                .points(file)
+                .map_err(|e| PatternError::param("file", e))?;
             if pts.len() < n {
                 return Err(PatternError::param(
                     "file",
-                    format!("`{file}` holds {} points, fewer than the {n} drones", pts.len()),
+                    format!(
+                        "`{file}` holds {} points, fewer than the {n} drones",
+                        pts.len()
+                    ),
                 ));
             }
             if pts.len() == n {
@@ -964,7 +1098,7 @@ fn box_points(s: [f64; 3], variant: CubeVariant, n: usize) -> Result<Vec<Vec3>, 
     match variant {
         CubeVariant::Surface => {
             let area = 2.0 * (s[0] * s[1] + s[1] * s[2] + s[0] * s[2]);
-            pick(&box_surface_candidates(s, area_step(area, n)), n, "box")
+            pick_area(&box_surface_candidates(s, area_step(area, n)), n, "box")
         }
         CubeVariant::Edges => {
             let step = curve_step(4.0 * (s[0] + s[1] + s[2]), n);
@@ -972,7 +1106,7 @@ fn box_points(s: [f64; 3], variant: CubeVariant, n: usize) -> Result<Vec<Vec3>, 
             for [a, b] in box_edges(s) {
                 dense_along(&[a, b], false, step, &mut c);
             }
-            pick(&c, n, "box")
+            pick_along(&c, n, "box")
         }
     }
 }

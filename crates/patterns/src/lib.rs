@@ -23,6 +23,7 @@ pub mod catalog;
 pub mod error;
 pub mod fps;
 pub mod generate;
+pub mod poisson;
 pub mod sample;
 pub mod spec;
 pub mod text;

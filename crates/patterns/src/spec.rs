@@ -404,18 +404,17 @@ impl PatternNode {
                     as usize,
             ),
         };
-        let transform: Transform =
-            serde_json::from_value(serde_json::Value::Object(node_map)).map_err(|e| e.to_string())?;
-        let shape: Shape =
-            serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| {
-                let msg = e.to_string();
-                // serde lists the shape's own keys; remind that node keys exist too.
-                if msg.starts_with("unknown field") {
-                    format!("{msg} (or a node key: {})", NODE_KEYS.join(", "))
-                } else {
-                    msg
-                }
-            })?;
+        let transform: Transform = serde_json::from_value(serde_json::Value::Object(node_map))
+            .map_err(|e| e.to_string())?;
+        let shape: Shape = serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| {
+            let msg = e.to_string();
+            // serde lists the shape's own keys; remind that node keys exist too.
+            if msg.starts_with("unknown field") {
+                format!("{msg} (or a node key: {})", NODE_KEYS.join(", "))
+            } else {
+                msg
+            }
+        })?;
         Ok(PatternNode {
             shape,
             transform,

@@ -57,15 +57,14 @@ pub fn strokes(text: &str, style: &TextStyle<'_>) -> Result<Vec<Vec<Vec3>>, Patt
     if font(style.font).is_none() {
         return Err(PatternError::param(
             "font",
-            format!(
-                "unknown font `{}`; fonts: {}",
-                style.font,
-                FONTS.join(", ")
-            ),
+            format!("unknown font `{}`; fonts: {}", style.font, FONTS.join(", ")),
         ));
     }
     if text.trim().is_empty() {
-        return Err(PatternError::param("text", "must have at least one visible character"));
+        return Err(PatternError::param(
+            "text",
+            "must have at least one visible character",
+        ));
     }
     let unit = style.height_m / CAP_UNITS;
     let gap = style.letter_gap * style.height_m;
@@ -95,7 +94,9 @@ pub fn strokes(text: &str, style: &TextStyle<'_>) -> Result<Vec<Vec<Vec3>>, Patt
                 line_strokes.push(
                     s.iter()
                         // Hershey y points down; the baseline sits at +9 units.
-                        .map(|p| Vec3::new(cursor + (p[0] - min_x) * unit, (9.0 - p[1]) * unit, 0.0))
+                        .map(|p| {
+                            Vec3::new(cursor + (p[0] - min_x) * unit, (9.0 - p[1]) * unit, 0.0)
+                        })
                         .collect(),
                 );
             }
@@ -113,7 +114,11 @@ pub fn strokes(text: &str, style: &TextStyle<'_>) -> Result<Vec<Vec<Vec3>>, Patt
         };
         let dy = -(i as f64) * style.line_spacing * style.height_m;
         for s in line_strokes {
-            out.push(s.into_iter().map(|p| p + Vec3::new(dx, dy, 0.0)).collect::<Vec<_>>());
+            out.push(
+                s.into_iter()
+                    .map(|p| p + Vec3::new(dx, dy, 0.0))
+                    .collect::<Vec<_>>(),
+            );
         }
     }
     // Centre the block on the origin.
@@ -177,7 +182,12 @@ mod tests {
 
     #[test]
     fn unknown_characters_and_fonts_are_errors() {
-        assert!(strokes("é", &style(5.0)).unwrap_err().message.contains("not in font"));
+        assert!(
+            strokes("é", &style(5.0))
+                .unwrap_err()
+                .message
+                .contains("not in font")
+        );
         let mut st = style(5.0);
         st.font = "comic";
         assert_eq!(strokes("A", &st).unwrap_err().field, "font");

@@ -91,7 +91,11 @@ mod tests {
         let mut p = [Vec3::new(1.0, 0.0, 0.0)];
         t.resolve().unwrap().apply(&mut p);
         // (1,0,0) → scale (2,0,0) → mirror (−2,0,0) → yaw 90° (0,−2,0) → +x (1,−2,0)
-        assert!((p[0] - Vec3::new(1.0, -2.0, 0.0)).norm() < 1e-12, "{:?}", p[0]);
+        assert!(
+            (p[0] - Vec3::new(1.0, -2.0, 0.0)).norm() < 1e-12,
+            "{:?}",
+            p[0]
+        );
     }
 
     #[test]

@@ -24,29 +24,78 @@ fn text(s: &str, h: f64) -> Shape {
 /// Every shape that needs no file, with parameters sized so spacing stays sensible.
 fn shapes() -> Vec<Shape> {
     vec![
-        Shape::Line { length: Some(100.0), spacing: None },
-        Shape::Line { length: None, spacing: Some(1.5) },
-        Shape::Wedge { spacing: Some(2.0), half_angle: None, half_angle_deg: Some(30.0) },
+        Shape::Line {
+            length: Some(100.0),
+            spacing: None,
+        },
+        Shape::Line {
+            length: None,
+            spacing: Some(1.5),
+        },
+        Shape::Wedge {
+            spacing: Some(2.0),
+            half_angle: None,
+            half_angle_deg: Some(30.0),
+        },
         Shape::Triangle { spacing: Some(2.0) },
         Shape::Circle { radius: Some(30.0) },
-        Shape::Polygon { sides: Some(5), radius: Some(30.0) },
-        Shape::Star { points: Some(5), radius: Some(40.0), inner_ratio: None },
-        Shape::Grid { spacing: Some(1.5), width: None, columns: None },
-        Shape::Grid { spacing: None, width: Some(50.0), columns: Some(7) },
-        Shape::Rectangle { width: Some(40.0), height: Some(20.0), fill: None },
-        Shape::Rectangle { width: Some(40.0), height: Some(20.0), fill: Some(true) },
+        Shape::Polygon {
+            sides: Some(5),
+            radius: Some(30.0),
+        },
+        Shape::Star {
+            points: Some(5),
+            radius: Some(40.0),
+            inner_ratio: None,
+        },
+        Shape::Grid {
+            spacing: Some(1.5),
+            width: None,
+            columns: None,
+        },
+        Shape::Grid {
+            spacing: None,
+            width: Some(50.0),
+            columns: Some(7),
+        },
+        Shape::Rectangle {
+            width: Some(40.0),
+            height: Some(20.0),
+            fill: None,
+        },
+        Shape::Rectangle {
+            width: Some(40.0),
+            height: Some(20.0),
+            fill: Some(true),
+        },
         Shape::Heart { size: Some(30.0) },
         Shape::Sphere { radius: Some(30.0) },
-        Shape::Helix { radius: Some(10.0), height: Some(40.0), turns: Some(4.0) },
-        Shape::Cube { size: Some(30.0), variant: None },
-        Shape::Cube { size: Some(30.0), variant: Some(CubeVariant::Edges) },
-        Shape::Box { size: Some([40.0, 20.0, 10.0]), variant: Some(CubeVariant::Surface) },
+        Shape::Helix {
+            radius: Some(10.0),
+            height: Some(40.0),
+            turns: Some(4.0),
+        },
+        Shape::Cube {
+            size: Some(30.0),
+            variant: None,
+        },
+        Shape::Cube {
+            size: Some(30.0),
+            variant: Some(CubeVariant::Edges),
+        },
+        Shape::Box {
+            size: Some([40.0, 20.0, 10.0]),
+            variant: Some(CubeVariant::Surface),
+        },
         text("AERO\nSWARM", 20.0),
         Shape::Union {
             parts: vec![
                 PatternNode {
                     shape: text("HI", 8.0),
-                    transform: Transform { translate: Some([0.0, 20.0, 0.0]), ..Default::default() },
+                    transform: Transform {
+                        translate: Some([0.0, 20.0, 0.0]),
+                        ..Default::default()
+                    },
                     count: None,
                 },
                 PatternNode::new(Shape::Heart { size: Some(10.0) }),
@@ -62,15 +111,24 @@ fn every_pattern_gives_exactly_n_finite_points_with_honest_spacing() {
     for shape in shapes() {
         let node = PatternNode::new(shape.clone());
         for &n in COUNTS {
-            let f = formation(&node, n, &NoAssets).unwrap_or_else(|e| panic!("{} n={n}: {e}", shape.kind()));
+            let f = formation(&node, n, &NoAssets)
+                .unwrap_or_else(|e| panic!("{} n={n}: {e}", shape.kind()));
             assert_eq!(f.points.len(), n, "{} n={n}", shape.kind());
-            assert!(f.points.iter().all(aeroswarm_types::is_finite), "{} n={n}", shape.kind());
+            assert!(
+                f.points.iter().all(aeroswarm_types::is_finite),
+                "{} n={n}",
+                shape.kind()
+            );
             if n <= 1000 {
                 let brute = closest_pair_brute(&f.points).map_or(f64::INFINITY, |c| c.distance_m);
                 assert_eq!(f.min_spacing_m, brute, "{} n={n}", shape.kind());
             }
             if n >= 2 {
-                assert!(f.min_spacing_m > 0.0, "{} n={n}: coincident points", shape.kind());
+                assert!(
+                    f.min_spacing_m > 0.0,
+                    "{} n={n}: coincident points",
+                    shape.kind()
+                );
             }
         }
     }
@@ -83,7 +141,13 @@ fn curves_are_evenly_spaced() {
     let cases: Vec<(Shape, f64)> = vec![
         (Shape::Circle { radius: Some(30.0) }, 2.0 * PI * 30.0),
         (Shape::Heart { size: Some(30.0) }, 0.0),
-        (Shape::Polygon { sides: Some(6), radius: Some(30.0) }, 180.0),
+        (
+            Shape::Polygon {
+                sides: Some(6),
+                radius: Some(30.0),
+            },
+            180.0,
+        ),
     ];
     for (shape, mut len) in cases {
         if len == 0.0 {
@@ -95,7 +159,12 @@ fn curves_are_evenly_spaced() {
             let f = formation(&PatternNode::new(shape.clone()), n, &NoAssets).unwrap();
             let ideal = len / n as f64;
             // Chords are shorter than arcs; corners and the heart's notch cost a little more.
-            assert!(f.min_spacing_m > 0.55 * ideal, "{} n={n}: {} vs ideal {ideal}", shape.kind(), f.min_spacing_m);
+            assert!(
+                f.min_spacing_m > 0.55 * ideal,
+                "{} n={n}: {} vs ideal {ideal}",
+                shape.kind(),
+                f.min_spacing_m
+            );
         }
     }
     // The seed's heart with equal parameter steps: bunched at the notch, far below the ideal.
@@ -105,38 +174,83 @@ fn curves_are_evenly_spaced() {
             let t = 2.0 * PI * i as f64 / (n - 1) as f64;
             Vec3::new(
                 30.0 * t.sin().powi(3),
-                30.0 * (13.0 * t.cos() - 5.0 * (2.0 * t).cos() - 2.0 * (3.0 * t).cos() - (4.0 * t).cos()) / 16.0,
+                30.0 * (13.0 * t.cos()
+                    - 5.0 * (2.0 * t).cos()
+                    - 2.0 * (3.0 * t).cos()
+                    - (4.0 * t).cos())
+                    / 16.0,
                 0.0,
             )
         })
         .collect();
-    let ours = formation(&PatternNode::new(Shape::Heart { size: Some(30.0) }), n, &NoAssets).unwrap();
+    let ours = formation(
+        &PatternNode::new(Shape::Heart { size: Some(30.0) }),
+        n,
+        &NoAssets,
+    )
+    .unwrap();
     let seed_spacing = aeroswarm_types::spatial::min_spacing(&seed);
-    assert!(ours.min_spacing_m > 3.0 * seed_spacing, "ours {} seed {seed_spacing}", ours.min_spacing_m);
+    assert!(
+        ours.min_spacing_m > 3.0 * seed_spacing,
+        "ours {} seed {seed_spacing}",
+        ours.min_spacing_m
+    );
 }
 
 #[test]
 fn circle_points_lie_on_the_radius_and_sphere_points_on_the_surface() {
     for &n in COUNTS {
-        let c = formation(&PatternNode::new(Shape::Circle { radius: Some(12.0) }), n, &NoAssets).unwrap();
-        assert!(c.points.iter().all(|p| (p.norm() - 12.0).abs() < 1e-9 && p.z == 0.0));
-        let s = formation(&PatternNode::new(Shape::Sphere { radius: Some(7.0) }), n, &NoAssets).unwrap();
+        let c = formation(
+            &PatternNode::new(Shape::Circle { radius: Some(12.0) }),
+            n,
+            &NoAssets,
+        )
+        .unwrap();
+        assert!(
+            c.points
+                .iter()
+                .all(|p| (p.norm() - 12.0).abs() < 1e-9 && p.z == 0.0)
+        );
+        let s = formation(
+            &PatternNode::new(Shape::Sphere { radius: Some(7.0) }),
+            n,
+            &NoAssets,
+        )
+        .unwrap();
         assert!(s.points.iter().all(|p| (p.norm() - 7.0).abs() < 1e-9));
     }
     // The Fibonacci lattice's spacing is close to the hexagonal ideal sqrt(2·A/(√3·n)).
     let n = 1000;
-    let s = formation(&PatternNode::new(Shape::Sphere { radius: Some(30.0) }), n, &NoAssets).unwrap();
+    let s = formation(
+        &PatternNode::new(Shape::Sphere { radius: Some(30.0) }),
+        n,
+        &NoAssets,
+    )
+    .unwrap();
     let ideal = (2.0 * 4.0 * PI * 900.0 / (3f64.sqrt() * n as f64)).sqrt();
-    assert!(s.min_spacing_m > 0.6 * ideal, "{} vs {ideal}", s.min_spacing_m);
+    assert!(
+        s.min_spacing_m > 0.6 * ideal,
+        "{} vs {ideal}",
+        s.min_spacing_m
+    );
 }
 
 #[test]
 fn heart_is_mirror_symmetric_for_every_count() {
     for &n in COUNTS {
-        let h = formation(&PatternNode::new(Shape::Heart { size: Some(10.0) }), n, &NoAssets).unwrap();
+        let h = formation(
+            &PatternNode::new(Shape::Heart { size: Some(10.0) }),
+            n,
+            &NoAssets,
+        )
+        .unwrap();
         for p in &h.points {
             let m = Vec3::new(-p.x, p.y, p.z);
-            let best = h.points.iter().map(|q| (q - m).norm()).fold(f64::INFINITY, f64::min);
+            let best = h
+                .points
+                .iter()
+                .map(|q| (q - m).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(best < 1e-6, "n={n}: mirror of {p:?} missing ({best})");
         }
     }
@@ -146,13 +260,21 @@ fn heart_is_mirror_symmetric_for_every_count() {
 fn grid_never_drops_drones_and_keeps_its_spacing() {
     for n in [2usize, 3, 5, 10, 17, 20, 99, 101] {
         let g = formation(
-            &PatternNode::new(Shape::Grid { spacing: Some(3.0), width: None, columns: None }),
+            &PatternNode::new(Shape::Grid {
+                spacing: Some(3.0),
+                width: None,
+                columns: None,
+            }),
             n,
             &NoAssets,
         )
         .unwrap();
         assert_eq!(g.points.len(), n);
-        assert!((g.min_spacing_m - 3.0).abs() < 1e-9, "n={n} {}", g.min_spacing_m);
+        assert!(
+            (g.min_spacing_m - 3.0).abs() < 1e-9,
+            "n={n} {}",
+            g.min_spacing_m
+        );
         // Centred on the origin in x.
         let b = Aabb::from_points(&g.points).unwrap();
         assert!((b.centre().x).abs() < 1e-9);
@@ -165,14 +287,25 @@ fn text_stays_inside_its_box_and_is_spread() {
     let f = formation(&PatternNode::new(st), 200, &NoAssets).unwrap();
     let b = Aabb::from_points(&f.points).unwrap();
     // Capitals: exactly the capital height tall, centred.
-    assert!(b.size().y <= 10.0 + 1e-9 && b.size().y > 9.0, "{:?}", b.size());
+    assert!(
+        b.size().y <= 10.0 + 1e-9 && b.size().y > 9.0,
+        "{:?}",
+        b.size()
+    );
     assert!(b.centre().norm() < 1.0);
     // Five letters at 0.3 gap are much wider than tall.
     assert!(b.size().x > 3.0 * 10.0);
     assert!(f.min_spacing_m > 0.3, "{}", f.min_spacing_m);
     // Alignment moves the short line.
     let lines = |align| {
-        let s = Shape::Text { text: "WWWW\nI".into(), height: Some(5.0), spacing: None, line_spacing: None, align: Some(align), font: None };
+        let s = Shape::Text {
+            text: "WWWW\nI".into(),
+            height: Some(5.0),
+            spacing: None,
+            line_spacing: None,
+            align: Some(align),
+            font: None,
+        };
         let f = formation(&PatternNode::new(s), 120, &NoAssets).unwrap();
         let low: Vec<Vec3> = f.points.into_iter().filter(|p| p.y < -2.0).collect();
         Aabb::from_points(&low).unwrap().centre().x
@@ -196,8 +329,14 @@ fn union_shares_drones_for_even_spacing_and_honours_counts() {
 
     let counted = Shape::Union {
         parts: vec![
-            PatternNode { count: Some(5), ..PatternNode::new(Shape::Circle { radius: Some(10.0) }) },
-            PatternNode { count: Some(7), ..PatternNode::new(Shape::Circle { radius: Some(30.0) }) },
+            PatternNode {
+                count: Some(5),
+                ..PatternNode::new(Shape::Circle { radius: Some(10.0) })
+            },
+            PatternNode {
+                count: Some(7),
+                ..PatternNode::new(Shape::Circle { radius: Some(30.0) })
+            },
         ],
         split: Some(Split::Count),
     };
@@ -217,7 +356,10 @@ fn union_shares_drones_for_even_spacing_and_honours_counts() {
     };
     let f = formation(&PatternNode::new(stack), 30, &NoAssets).unwrap();
     for z in [-4.0, 0.0, 4.0] {
-        assert_eq!(f.points.iter().filter(|p| (p.z - z).abs() < 1e-9).count(), 10);
+        assert_eq!(
+            f.points.iter().filter(|p| (p.z - z).abs() < 1e-9).count(),
+            10
+        );
     }
 }
 
@@ -225,14 +367,61 @@ fn union_shares_drones_for_even_spacing_and_honours_counts() {
 fn bad_parameters_name_their_field() {
     let cases: Vec<(Shape, &str)> = vec![
         (Shape::Circle { radius: Some(-1.0) }, "radius"),
-        (Shape::Circle { radius: Some(f64::NAN) }, "radius"),
+        (
+            Shape::Circle {
+                radius: Some(f64::NAN),
+            },
+            "radius",
+        ),
         (Shape::Sphere { radius: Some(0.0) }, "radius"),
-        (Shape::Polygon { sides: Some(2), radius: None }, "sides"),
-        (Shape::Star { points: None, radius: None, inner_ratio: Some(1.5) }, "inner_ratio"),
-        (Shape::Grid { spacing: Some(1.0), width: Some(3.0), columns: None }, "width"),
-        (Shape::Box { size: Some([1.0, f64::INFINITY, 1.0]), variant: None }, "size[1]"),
-        (Shape::Helix { radius: None, height: None, turns: Some(0.0) }, "turns"),
-        (Shape::Logo { image: "x.png".into(), width: None, threshold: None, color: None, tolerance: None }, "image"),
+        (
+            Shape::Polygon {
+                sides: Some(2),
+                radius: None,
+            },
+            "sides",
+        ),
+        (
+            Shape::Star {
+                points: None,
+                radius: None,
+                inner_ratio: Some(1.5),
+            },
+            "inner_ratio",
+        ),
+        (
+            Shape::Grid {
+                spacing: Some(1.0),
+                width: Some(3.0),
+                columns: None,
+            },
+            "width",
+        ),
+        (
+            Shape::Box {
+                size: Some([1.0, f64::INFINITY, 1.0]),
+                variant: None,
+            },
+            "size[1]",
+        ),
+        (
+            Shape::Helix {
+                radius: None,
+                height: None,
+                turns: Some(0.0),
+            },
+            "turns",
+        ),
+        (
+            Shape::Logo {
+                image: "x.png".into(),
+                width: None,
+                threshold: None,
+                color: None,
+                tolerance: None,
+            },
+            "image",
+        ),
     ];
     for (s, field) in cases {
         let e = formation(&PatternNode::new(s.clone()), 10, &NoAssets).unwrap_err();
@@ -257,12 +446,22 @@ fn nodes_parse_flat_tables_and_reject_unknown_keys() {
     assert_eq!(node.transform.translate, Some([0.0, 0.0, 10.0]));
     let back = PatternNode::from_json(node.to_json()).unwrap();
     assert_eq!(back, node);
-    let e = PatternNode::from_json(serde_json::json!({"kind": "circle", "radus": 4.0})).unwrap_err();
-    assert!(e.contains("unknown field `radus`") && e.contains("`radius`"), "{e}");
+    let e =
+        PatternNode::from_json(serde_json::json!({"kind": "circle", "radus": 4.0})).unwrap_err();
+    assert!(
+        e.contains("unknown field `radus`") && e.contains("`radius`"),
+        "{e}"
+    );
     let e = PatternNode::from_json(serde_json::json!({"kind": "hart"})).unwrap_err();
-    assert!(e.contains("unknown variant `hart`") && e.contains("`heart`"), "{e}");
+    assert!(
+        e.contains("unknown variant `hart`") && e.contains("`heart`"),
+        "{e}"
+    );
     let e = PatternNode::from_json(serde_json::json!({"radius": 4})).unwrap_err();
-    assert!(e.contains("missing field `kind`") && e.contains("circle"), "{e}");
+    assert!(
+        e.contains("missing field `kind`") && e.contains("circle"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -297,10 +496,25 @@ fn any_simple_shape() -> impl Strategy<Value = Shape> {
         (1.0..50.0f64).prop_map(|r| Shape::Circle { radius: Some(r) }),
         (1.0..50.0f64).prop_map(|r| Shape::Sphere { radius: Some(r) }),
         (1.0..50.0f64).prop_map(|s| Shape::Heart { size: Some(s) }),
-        (3u32..9, 1.0..50.0f64).prop_map(|(s, r)| Shape::Polygon { sides: Some(s), radius: Some(r) }),
-        (2u32..8, 1.0..50.0f64, 0.2..0.8f64).prop_map(|(p, r, q)| Shape::Star { points: Some(p), radius: Some(r), inner_ratio: Some(q) }),
-        (0.5..5.0f64).prop_map(|s| Shape::Grid { spacing: Some(s), width: None, columns: None }),
-        (1.0..30.0f64, 1.0..30.0f64, 0.5..6.0f64).prop_map(|(r, h, t)| Shape::Helix { radius: Some(r), height: Some(h), turns: Some(t) }),
+        (3u32..9, 1.0..50.0f64).prop_map(|(s, r)| Shape::Polygon {
+            sides: Some(s),
+            radius: Some(r)
+        }),
+        (2u32..8, 1.0..50.0f64, 0.2..0.8f64).prop_map(|(p, r, q)| Shape::Star {
+            points: Some(p),
+            radius: Some(r),
+            inner_ratio: Some(q)
+        }),
+        (0.5..5.0f64).prop_map(|s| Shape::Grid {
+            spacing: Some(s),
+            width: None,
+            columns: None
+        }),
+        (1.0..30.0f64, 1.0..30.0f64, 0.5..6.0f64).prop_map(|(r, h, t)| Shape::Helix {
+            radius: Some(r),
+            height: Some(h),
+            turns: Some(t)
+        }),
     ]
 }
 

@@ -32,7 +32,8 @@ impl Quintic {
         let (t2, t3) = (tau * tau, tau * tau * tau);
         let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
         let ds = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / self.duration_s;
-        let dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (self.duration_s * self.duration_s);
+        let dds =
+            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (self.duration_s * self.duration_s);
         let d = self.p1 - self.p0;
         (self.p0 + d * s, d * ds, d * dds)
     }
@@ -92,7 +93,12 @@ mod tests {
 
     #[test]
     fn rest_to_rest() {
-        let q = Quintic { t0: 1.0, duration_s: 2.0, p0: Vec3::zeros(), p1: Vec3::new(4.0, 0.0, 0.0) };
+        let q = Quintic {
+            t0: 1.0,
+            duration_s: 2.0,
+            p0: Vec3::zeros(),
+            p1: Vec3::new(4.0, 0.0, 0.0),
+        };
         let (p, v, a) = q.eval(1.0);
         assert_eq!((p, v, a), (Vec3::zeros(), Vec3::zeros(), Vec3::zeros()));
         let (p, v, _) = q.eval(3.0);

@@ -138,7 +138,14 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         let (slot_of_drone, method) = assign(&pos, &ph.targets);
         let goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let auto = (0..n)
-            .map(|d| min_duration(goal[d] - pos[d], l.max_speed_horizontal_mps, l.max_speed_vertical_mps, l.max_accel_mps2))
+            .map(|d| {
+                min_duration(
+                    goal[d] - pos[d],
+                    l.max_speed_horizontal_mps,
+                    l.max_speed_vertical_mps,
+                    l.max_accel_mps2,
+                )
+            })
             .fold(0.0, f64::max);
         // Round `auto` up to a tenth of a second so timelines stay readable.
         let dur = match ph.transition_s {
@@ -148,9 +155,15 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         if !(dur.is_finite() && dur > 0.0 && ph.hold_s.is_finite() && ph.hold_s >= 0.0) {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
-        let (mut ph_h, mut ph_v, mut ph_a, mut cost, mut longest) = (0.0f64, 0.0f64, 0.0f64, 0.0, 0.0f64);
+        let (mut ph_h, mut ph_v, mut ph_a, mut cost, mut longest) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0, 0.0f64);
         for d in 0..n {
-            let q = Quintic { t0: t, duration_s: dur, p0: pos[d], p1: goal[d] };
+            let q = Quintic {
+                t0: t,
+                duration_s: dur,
+                p0: pos[d],
+                p1: goal[d],
+            };
             let (h, v, a) = q.peaks();
             ph_h = ph_h.max(h);
             ph_v = ph_v.max(v);
@@ -160,7 +173,12 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
             longest = longest.max(dist);
             segments[d].push(q);
             if ph.hold_s > 0.0 {
-                segments[d].push(Quintic { t0: t + dur, duration_s: ph.hold_s, p0: goal[d], p1: goal[d] });
+                segments[d].push(Quintic {
+                    t0: t + dur,
+                    duration_s: ph.hold_s,
+                    p0: goal[d],
+                    p1: goal[d],
+                });
             }
         }
         phases.push(Phase {
@@ -179,7 +197,11 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         t += dur + ph.hold_s;
         pos = goal;
     }
-    Ok(Plan { segments, phases, duration_s: t })
+    Ok(Plan {
+        segments,
+        phases,
+        duration_s: t,
+    })
 }
 
 impl Plan {
@@ -187,15 +209,24 @@ impl Plan {
     /// final position at rest).
     pub fn sample(&self, d: usize, t: f64) -> Sample {
         let segs = &self.segments[d];
-        let i = segs.partition_point(|q| q.t1() < t).min(segs.len().saturating_sub(1));
+        let i = segs
+            .partition_point(|q| q.t1() < t)
+            .min(segs.len().saturating_sub(1));
         let (position, velocity, acceleration) = segs[i].eval(t);
-        Sample { position, velocity, acceleration }
+        Sample {
+            position,
+            velocity,
+            acceleration,
+        }
     }
 
     /// Sample times from 0 to the end at `rate_hz`, the end included.
     pub fn sample_times(&self, rate_hz: f64) -> Vec<f64> {
         let steps = (self.duration_s * rate_hz).round() as usize;
-        let mut ts: Vec<f64> = (0..=steps).map(|k| k as f64 / rate_hz).filter(|&t| t < self.duration_s - 1e-9).collect();
+        let mut ts: Vec<f64> = (0..=steps)
+            .map(|k| k as f64 / rate_hz)
+            .filter(|&t| t < self.duration_s - 1e-9)
+            .collect();
         ts.push(self.duration_s);
         ts
     }
@@ -206,7 +237,11 @@ mod tests {
     use super::*;
 
     fn limits() -> PlanLimits {
-        PlanLimits { max_speed_horizontal_mps: 10.0, max_speed_vertical_mps: 2.0, max_accel_mps2: 4.0 }
+        PlanLimits {
+            max_speed_horizontal_mps: 10.0,
+            max_speed_vertical_mps: 2.0,
+            max_accel_mps2: 4.0,
+        }
     }
 
     #[test]
@@ -215,7 +250,12 @@ mod tests {
         let targets = vec![Vec3::new(5.0, 0.0, 20.0), Vec3::new(0.0, 0.0, 20.0)];
         let p = plan(&PlanInput {
             start,
-            phases: vec![PhaseInput { name: "up".into(), targets, transition_s: None, hold_s: 2.0 }],
+            phases: vec![PhaseInput {
+                name: "up".into(),
+                targets,
+                transition_s: None,
+                hold_s: 2.0,
+            }],
             limits: limits(),
         })
         .unwrap();
@@ -228,14 +268,22 @@ mod tests {
         let s = p.sample(0, p.duration_s - 1.0);
         assert_eq!(s.position, Vec3::new(0.0, 0.0, 20.0));
         assert_eq!(s.velocity, Vec3::zeros());
-        assert_eq!(p.sample_times(10.0).len(), (p.duration_s * 10.0).round() as usize + 1);
+        assert_eq!(
+            p.sample_times(10.0).len(),
+            (p.duration_s * 10.0).round() as usize + 1
+        );
     }
 
     #[test]
     fn mismatched_counts_are_errors() {
         let e = plan(&PlanInput {
             start: vec![Vec3::zeros()],
-            phases: vec![PhaseInput { name: "x".into(), targets: vec![], transition_s: Some(1.0), hold_s: 0.0 }],
+            phases: vec![PhaseInput {
+                name: "x".into(),
+                targets: vec![],
+                transition_s: Some(1.0),
+                hold_s: 0.0,
+            }],
             limits: limits(),
         })
         .unwrap_err();

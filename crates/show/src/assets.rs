@@ -28,7 +28,11 @@ impl FileAssets {
 
     fn resolve(&self, path: &str) -> PathBuf {
         let p = Path::new(path);
-        if p.is_absolute() { p.to_path_buf() } else { self.base.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base.join(p)
+        }
     }
 }
 
@@ -54,7 +58,9 @@ impl Assets for FileAssets {
             height: img.height(),
             rgba: img.pixels().map(|p| p.0).collect(),
         });
-        self.bitmaps.borrow_mut().insert(path.to_string(), b.clone());
+        self.bitmaps
+            .borrow_mut()
+            .insert(path.to_string(), b.clone());
         Ok(b)
     }
 
@@ -65,7 +71,9 @@ impl Assets for FileAssets {
         let full = self.resolve(path);
         let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
         let d = Arc::new(parse_svg(&text).map_err(|e| format!("`{}`: {e}", full.display()))?);
-        self.drawings.borrow_mut().insert(path.to_string(), d.clone());
+        self.drawings
+            .borrow_mut()
+            .insert(path.to_string(), d.clone());
         Ok(d)
     }
 
@@ -76,7 +84,9 @@ impl Assets for FileAssets {
         let full = self.resolve(path);
         let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
         let pts = Arc::new(parse_points(&text, &full)?);
-        self.points.borrow_mut().insert(path.to_string(), pts.clone());
+        self.points
+            .borrow_mut()
+            .insert(path.to_string(), pts.clone());
         Ok(pts)
     }
 }
@@ -85,7 +95,10 @@ impl Assets for FileAssets {
 /// file name ends in `.json`, else CSV with an `x,y,z` header.
 pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Vec3>, String> {
     let name = path.display();
-    let pts: Vec<Vec3> = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    let pts: Vec<Vec3> = if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
         #[derive(serde::Deserialize)]
         #[serde(untagged)]
         enum P {
@@ -93,7 +106,11 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Vec3>, String> {
             Obj { x: f64, y: f64, z: f64 },
         }
         let v: Vec<P> = serde_json::from_str(text).map_err(|e| {
-            format!("{name}:{}:{}: expected a list of [x, y, z] points: {e}", e.line(), e.column())
+            format!(
+                "{name}:{}:{}: expected a list of [x, y, z] points: {e}",
+                e.line(),
+                e.column()
+            )
         })?;
         v.into_iter()
             .map(|p| match p {
@@ -101,13 +118,20 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Vec3>, String> {
             })
             .collect()
     } else {
-        let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
         let headers = rdr.headers().map_err(|e| format!("{name}: {e}"))?.clone();
         let col = |h: &str| {
             headers
                 .iter()
                 .position(|x| x.eq_ignore_ascii_case(h))
-                .ok_or_else(|| format!("{name}:1: the CSV header must name columns x, y and z, found `{}`", headers.iter().collect::<Vec<_>>().join(",")))
+                .ok_or_else(|| {
+                    format!(
+                        "{name}:1: the CSV header must name columns x, y and z, found `{}`",
+                        headers.iter().collect::<Vec<_>>().join(",")
+                    )
+                })
         };
         let (cx, cy, cz) = (col("x")?, col("y")?, col("z")?);
         let mut out = Vec::new();
@@ -135,19 +159,30 @@ pub fn parse_points(text: &str, path: &Path) -> Result<Vec<Vec3>, String> {
 /// Flattens every shape of an SVG document (`path`, `polygon`, `polyline`, `line`, `rect`,
 /// `circle`, `ellipse`, with their `transform`s) into polylines in user units.
 pub fn parse_svg(text: &str) -> Result<Drawing, String> {
-    let doc = roxmltree::Document::parse(text).map_err(|e| format!("not a valid SVG document: {e}"))?;
+    let doc =
+        roxmltree::Document::parse(text).map_err(|e| format!("not a valid SVG document: {e}"))?;
     let mut d = Drawing::default();
     for node in doc.descendants().filter(|n| n.is_element()) {
         let mut shapes: Vec<(Vec<[f64; 2]>, bool)> = Vec::new();
-        let num = |a: &str| node.attribute(a).and_then(|v| v.trim().trim_end_matches("px").parse::<f64>().ok()).unwrap_or(0.0);
+        let num = |a: &str| {
+            node.attribute(a)
+                .and_then(|v| v.trim().trim_end_matches("px").parse::<f64>().ok())
+                .unwrap_or(0.0)
+        };
         match node.tag_name().name() {
             "path" => {
-                let Some(data) = node.attribute("d") else { continue };
+                let Some(data) = node.attribute("d") else {
+                    continue;
+                };
                 shapes.extend(flatten_path(data)?);
             }
             "polygon" | "polyline" => {
-                let Some(pts) = node.attribute("points") else { continue };
-                let v: Vec<[f64; 2]> = svgtypes::PointsParser::from(pts).map(|(x, y)| [x, y]).collect();
+                let Some(pts) = node.attribute("points") else {
+                    continue;
+                };
+                let v: Vec<[f64; 2]> = svgtypes::PointsParser::from(pts)
+                    .map(|(x, y)| [x, y])
+                    .collect();
                 if v.len() >= 2 {
                     shapes.push((v, node.tag_name().name() == "polygon"));
                 }
@@ -161,7 +196,11 @@ pub fn parse_svg(text: &str) -> Result<Drawing, String> {
             }
             "circle" | "ellipse" => {
                 let (cx, cy) = (num("cx"), num("cy"));
-                let (rx, ry) = if node.tag_name().name() == "circle" { (num("r"), num("r")) } else { (num("rx"), num("ry")) };
+                let (rx, ry) = if node.tag_name().name() == "circle" {
+                    (num("r"), num("r"))
+                } else {
+                    (num("rx"), num("ry"))
+                };
                 if rx > 0.0 && ry > 0.0 {
                     let k = 96;
                     let ring = (0..k)
@@ -179,7 +218,8 @@ pub fn parse_svg(text: &str) -> Result<Drawing, String> {
         let mut ts = Vec::new();
         for a in node.ancestors().filter(|a| a.is_element()) {
             if let Some(t) = a.attribute("transform") {
-                let t: svgtypes::Transform = t.parse().map_err(|e| format!("bad transform `{t}`: {e}"))?;
+                let t: svgtypes::Transform =
+                    t.parse().map_err(|e| format!("bad transform `{t}`: {e}"))?;
                 ts.push(t);
             }
         }
@@ -193,7 +233,9 @@ pub fn parse_svg(text: &str) -> Result<Drawing, String> {
         }
     }
     if d.paths.is_empty() {
-        return Err("the SVG has no path, polygon, polyline, line, rect, circle or ellipse to draw".into());
+        return Err(
+            "the SVG has no path, polygon, polyline, line, rect, circle or ellipse to draw".into(),
+        );
     }
     Ok(d)
 }
@@ -226,7 +268,14 @@ fn flatten_path(data: &str) -> Result<Vec<(Vec<[f64; 2]>, bool)>, String> {
                 cur.push([x, y]);
                 last = [x, y];
             }
-            S::CurveTo { x1, y1, x2, y2, x, y } => {
+            S::CurveTo {
+                x1,
+                y1,
+                x2,
+                y2,
+                x,
+                y,
+            } => {
                 if cur.is_empty() {
                     cur.push(last);
                 }
@@ -234,7 +283,9 @@ fn flatten_path(data: &str) -> Result<Vec<(Vec<[f64; 2]>, bool)>, String> {
                 for i in 1..=STEPS {
                     let t = i as f64 / STEPS as f64;
                     let u = 1.0 - t;
-                    let b = |a: f64, b1: f64, b2: f64, c: f64| u * u * u * a + 3.0 * u * u * t * b1 + 3.0 * u * t * t * b2 + t * t * t * c;
+                    let b = |a: f64, b1: f64, b2: f64, c: f64| {
+                        u * u * u * a + 3.0 * u * u * t * b1 + 3.0 * u * t * t * b2 + t * t * t * c
+                    };
                     cur.push([b(p0[0], x1, x2, x), b(p0[1], y1, y2, y)]);
                 }
                 last = [x, y];
@@ -247,7 +298,10 @@ fn flatten_path(data: &str) -> Result<Vec<(Vec<[f64; 2]>, bool)>, String> {
                 for i in 1..=STEPS {
                     let t = i as f64 / STEPS as f64;
                     let u = 1.0 - t;
-                    cur.push([u * u * p0[0] + 2.0 * u * t * x1 + t * t * x, u * u * p0[1] + 2.0 * u * t * y1 + t * t * y]);
+                    cur.push([
+                        u * u * p0[0] + 2.0 * u * t * x1 + t * t * x,
+                        u * u * p0[1] + 2.0 * u * t * y1 + t * t * y,
+                    ]);
                 }
                 last = [x, y];
             }
@@ -276,7 +330,11 @@ mod tests {
         assert_eq!(d.paths.len(), 3);
         assert_eq!(d.paths[0].0[1], [20.0, 0.0]);
         assert!(d.paths[0].1);
-        assert!(parse_svg("<svg xmlns=\"http://www.w3.org/2000/svg\"><g/></svg>").unwrap_err().contains("no path"));
+        assert!(
+            parse_svg("<svg xmlns=\"http://www.w3.org/2000/svg\"><g/></svg>")
+                .unwrap_err()
+                .contains("no path")
+        );
         assert!(parse_svg("<svg").unwrap_err().contains("not a valid SVG"));
     }
 
@@ -286,7 +344,11 @@ mod tests {
         assert_eq!(p[1], Vec3::new(4.0, 5.0, 6.0));
         let e = parse_points("x,y,z\n1,2,3\n4,oops,6\n", Path::new("a.csv")).unwrap_err();
         assert!(e.contains("a.csv:3") && e.contains("`y`"), "{e}");
-        assert!(parse_points("a,b\n1,2\n", Path::new("a.csv")).unwrap_err().contains("header"));
+        assert!(
+            parse_points("a,b\n1,2\n", Path::new("a.csv"))
+                .unwrap_err()
+                .contains("header")
+        );
         let j = parse_points("[[1,2,3],{\"x\":1,\"y\":1,\"z\":1}]", Path::new("p.json")).unwrap();
         assert_eq!(j.len(), 2);
     }

@@ -58,9 +58,15 @@ impl Diagnostic {
         let line = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map_or(0, |i| i + 1);
         let col = text[line_start..offset].chars().count() + 1;
-        let line_end = text[line_start..].find('\n').map_or(text.len(), |i| line_start + i);
+        let line_end = text[line_start..]
+            .find('\n')
+            .map_or(text.len(), |i| line_start + i);
         self.position = Some((line, col));
-        self.source_line = Some(text[line_start..line_end].trim_end_matches('\r').to_string());
+        self.source_line = Some(
+            text[line_start..line_end]
+                .trim_end_matches('\r')
+                .to_string(),
+        );
         self
     }
 }
@@ -82,7 +88,15 @@ impl fmt::Display for Diagnostic {
         write!(f, "{}", self.message)?;
         if let (Some((l, c)), Some(src)) = (self.position, &self.source_line) {
             let w = l.to_string().len();
-            write!(f, "\n{:w$} |\n{l} | {src}\n{:w$} | {:>c$}", "", "", "^", w = w, c = c)?;
+            write!(
+                f,
+                "\n{:w$} |\n{l} | {src}\n{:w$} | {:>c$}",
+                "",
+                "",
+                "^",
+                w = w,
+                c = c
+            )?;
         }
         if let Some(h) = &self.help {
             write!(f, "\n  = help: {h}")?;

@@ -5,10 +5,10 @@
 //! numbers are known to be usable: every formation has exactly one point per drone, finite,
 //! inside the geofence and altitude band, and spaced at least the minimum separation.
 
+use crate::FileAssets;
 use crate::diag::{Diagnostic, Severity};
 use crate::model::{Duration, FORMAT_VERSION, FormationSpec, ShowFile, StartSpec};
 use crate::source::{TomlSpans, find_key};
-use crate::FileAssets;
 use aeroswarm_patterns::{Transform, formation};
 use aeroswarm_types::{Aabb, Vec3, spatial::closest_pair};
 use std::path::{Path, PathBuf};
@@ -103,7 +103,8 @@ pub fn load(path: &Path) -> Result<Loaded, ShowError> {
 
 /// Whether `path` names a JSON show.
 fn is_json(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
 /// Parses and checks a show from its text; `path` names it in messages and picks the format.
@@ -122,7 +123,9 @@ fn parse(text: &str, path: &Path) -> Result<ShowFile, ShowError> {
     if is_json(path) {
         return serde_json::from_str(text).map_err(|e| {
             let offset = line_col_to_offset(text, e.line(), e.column());
-            ShowError::Invalid(vec![Diagnostic::error(path, strip_position(&e.to_string())).at_offset(text, offset)])
+            ShowError::Invalid(vec![
+                Diagnostic::error(path, strip_position(&e.to_string())).at_offset(text, offset),
+            ])
         });
     }
     toml::from_str(text).map_err(|e| {
@@ -134,7 +137,9 @@ fn parse(text: &str, path: &Path) -> Result<ShowFile, ShowError> {
                 if msg.starts_with("unknown field") {
                     offset = find_key(text, span.clone(), name).unwrap_or(offset);
                 } else if msg.starts_with("unknown variant") {
-                    offset = text[span.clone()].find(&format!("\"{name}\"")).map_or(offset, |i| span.start + i);
+                    offset = text[span.clone()]
+                        .find(&format!("\"{name}\""))
+                        .map_or(offset, |i| span.start + i);
                 }
             }
         }
@@ -159,7 +164,10 @@ fn line_col_to_offset(text: &str, line: usize, col: usize) -> usize {
     let mut off = 0;
     for (i, l) in text.split_inclusive('\n').enumerate() {
         if i + 1 == line {
-            return off + l.char_indices().nth(col.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+            return off
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(b, _)| b);
         }
         off += l.len();
     }
@@ -174,7 +182,13 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn diag(&self, severity: Severity, key: &str, message: String, help: Option<String>) -> Diagnostic {
+    fn diag(
+        &self,
+        severity: Severity,
+        key: &str,
+        message: String,
+        help: Option<String>,
+    ) -> Diagnostic {
         let mut d = Diagnostic::error(self.path, message);
         d.severity = severity;
         d.key = Some(key.to_string());
@@ -210,7 +224,10 @@ impl Ctx<'_> {
     fn finite3(&mut self, key: &str, v: [f64; 3]) -> bool {
         match v.iter().position(|c| !c.is_finite()) {
             Some(i) => {
-                self.error(&format!("{key}[{i}]"), format!("must be a finite number, got {}", v[i]));
+                self.error(
+                    &format!("{key}[{i}]"),
+                    format!("must be a finite number, got {}", v[i]),
+                );
                 false
             }
             None => true,
@@ -242,7 +259,10 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
     }
     const MAX_DRONES: usize = 100_000;
     if n > MAX_DRONES {
-        cx.error("drones", format!("at most {MAX_DRONES} drones are supported, got {n}"));
+        cx.error(
+            "drones",
+            format!("at most {MAX_DRONES} drones are supported, got {n}"),
+        );
     }
 
     // Limits.
@@ -257,24 +277,39 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         cx.positive(k, v);
     }
     if !l.altitude_floor.is_finite() {
-        cx.error("limits.altitude_floor", format!("must be a finite number, got {}", l.altitude_floor));
+        cx.error(
+            "limits.altitude_floor",
+            format!("must be a finite number, got {}", l.altitude_floor),
+        );
     } else if l.altitude_floor >= l.altitude_ceiling {
         cx.error(
             "limits.altitude_floor",
-            format!("must be below altitude_ceiling ({} m), got {} m", l.altitude_ceiling, l.altitude_floor),
+            format!(
+                "must be below altitude_ceiling ({} m), got {} m",
+                l.altitude_ceiling, l.altitude_floor
+            ),
         );
     }
     let geofence = match &l.geofence {
         Some(g) => {
-            let ok = cx.finite3("limits.geofence.min", g.min) & cx.finite3("limits.geofence.max", g.max);
+            let ok =
+                cx.finite3("limits.geofence.min", g.min) & cx.finite3("limits.geofence.max", g.max);
             if ok && (0..3).any(|i| g.min[i] >= g.max[i]) {
                 let i = (0..3).find(|&i| g.min[i] >= g.max[i]).unwrap_or(0);
                 cx.error(
                     "limits.geofence.max",
-                    format!("must exceed min on every axis; axis {} has min {} ≥ max {}", ["x", "y", "z"][i], g.min[i], g.max[i]),
+                    format!(
+                        "must exceed min on every axis; axis {} has min {} ≥ max {}",
+                        ["x", "y", "z"][i],
+                        g.min[i],
+                        g.max[i]
+                    ),
                 );
             }
-            Some(Aabb { min: Vec3::from(g.min), max: Vec3::from(g.max) })
+            Some(Aabb {
+                min: Vec3::from(g.min),
+                max: Vec3::from(g.max),
+            })
         }
         None => None,
     };
@@ -296,7 +331,13 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         if let Some(g) = &limits.geofence
             && let Some(i) = start.iter().position(|p| !g.contains(p))
         {
-            cx.error("start", format!("drone {i} starts at {} outside the geofence", fmt3(&start[i])));
+            cx.error(
+                "start",
+                format!(
+                    "drone {i} starts at {} outside the geofence",
+                    fmt3(&start[i])
+                ),
+            );
         }
         if let Some(c) = closest_pair(start)
             && c.distance_m < limits.min_separation_m
@@ -327,24 +368,39 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
     }
     let show = Show {
         name: raw.name.clone().unwrap_or_else(|| {
-            cx.path.file_stem().map_or("show".into(), |s| s.to_string_lossy().into_owned())
+            cx.path
+                .file_stem()
+                .map_or("show".into(), |s| s.to_string_lossy().into_owned())
         }),
         drones: n,
         start: start.unwrap_or_default(),
         limits,
         formations,
     };
-    Ok(Loaded { show, warnings: cx.diags, raw })
+    Ok(Loaded {
+        show,
+        warnings: cx.diags,
+        raw,
+    })
 }
 
 fn fmt3(p: &Vec3) -> String {
     format!("({:.2}, {:.2}, {:.2})", p.x, p.y, p.z)
 }
 
-fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAssets) -> Option<Vec<Vec3>> {
+fn start_positions(
+    s: &StartSpec,
+    n: usize,
+    cx: &mut Ctx<'_>,
+    assets: &FileAssets,
+) -> Option<Vec<Vec3>> {
     use aeroswarm_patterns::Assets;
     match s {
-        StartSpec::Grid { spacing, origin, columns } => {
+        StartSpec::Grid {
+            spacing,
+            origin,
+            columns,
+        } => {
             if !cx.positive("start.spacing", *spacing) {
                 return None;
             }
@@ -356,7 +412,9 @@ fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAsset
                 cx.error("start.columns", "must be at least 1");
                 return None;
             }
-            let cols = columns.map_or_else(|| (n as f64).sqrt().ceil() as usize, |c| c as usize).max(1);
+            let cols = columns
+                .map_or_else(|| (n as f64).sqrt().ceil() as usize, |c| c as usize)
+                .max(1);
             let rows = n.div_ceil(cols);
             Some(
                 (0..n)
@@ -371,7 +429,12 @@ fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAsset
                     .collect(),
             )
         }
-        StartSpec::Random { seed, sigma, centre, min_altitude } => {
+        StartSpec::Random {
+            seed,
+            sigma,
+            centre,
+            min_altitude,
+        } => {
             use rand_chacha::rand_core::SeedableRng;
             use rand_distr::{Distribution, StandardNormal};
             let sigma = sigma.unwrap_or(5.0);
@@ -384,7 +447,10 @@ fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAsset
             }
             let lift = min_altitude.unwrap_or(5.0);
             if !lift.is_finite() {
-                cx.error("start.min_altitude", format!("must be a finite number, got {lift}"));
+                cx.error(
+                    "start.min_altitude",
+                    format!("must be a finite number, got {lift}"),
+                );
                 return None;
             }
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
@@ -395,7 +461,11 @@ fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAsset
                         for v in d.iter_mut() {
                             *v = StandardNormal.sample(&mut rng);
                         }
-                        Vec3::new(c[0] + d[0] * sigma, c[1] + d[1] * sigma, c[2] + (d[2] * sigma).abs() + lift)
+                        Vec3::new(
+                            c[0] + d[0] * sigma,
+                            c[1] + d[1] * sigma,
+                            c[2] + (d[2] * sigma).abs() + lift,
+                        )
                     })
                     .collect(),
             )
@@ -403,7 +473,13 @@ fn start_positions(s: &StartSpec, n: usize, cx: &mut Ctx<'_>, assets: &FileAsset
         StartSpec::File { file } => match assets.points(file) {
             Ok(p) if p.len() == n => Some(p.to_vec()),
             Ok(p) => {
-                cx.error("start.file", format!("`{file}` holds {} positions, but the show has {n} drones", p.len()));
+                cx.error(
+                    "start.file",
+                    format!(
+                        "`{file}` holds {} positions, but the show has {n} drones",
+                        p.len()
+                    ),
+                );
                 None
             }
             Err(e) => {
@@ -423,7 +499,10 @@ fn check_formation(
     assets: &FileAssets,
 ) -> Option<Formation> {
     let key = format!("formations[{i}]");
-    let name = f.name.clone().unwrap_or_else(|| format!("formation {}", i + 1));
+    let name = f
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("formation {}", i + 1));
     let before = cx.diags.len();
     match f.transition {
         Duration::Secs(s) => {
@@ -433,29 +512,44 @@ fn check_formation(
     }
     let hold = f.hold.unwrap_or(0.0);
     if !hold.is_finite() || hold < 0.0 {
-        cx.error(&format!("{key}.hold"), format!("must be a number of seconds ≥ 0, got {hold}"));
+        cx.error(
+            &format!("{key}.hold"),
+            format!("must be a number of seconds ≥ 0, got {hold}"),
+        );
     }
     let colors = match (&f.color, &f.colors) {
         (Some(_), Some(_)) => {
-            cx.error(&format!("{key}.colors"), "give `color` or `colors`, not both");
+            cx.error(
+                &format!("{key}.colors"),
+                "give `color` or `colors`, not both",
+            );
             None
         }
         (Some(c), None) => match parse_color(c) {
             Some(rgb) => Some(vec![rgb; n]),
             None => {
-                cx.error(&format!("{key}.color"), format!("`{c}` is not a colour of the form #rrggbb"));
+                cx.error(
+                    &format!("{key}.color"),
+                    format!("`{c}` is not a colour of the form #rrggbb"),
+                );
                 None
             }
         },
         (None, Some(list)) => {
             if list.len() != n {
-                cx.error(&format!("{key}.colors"), format!("has {} colours for {n} drones", list.len()));
+                cx.error(
+                    &format!("{key}.colors"),
+                    format!("has {} colours for {n} drones", list.len()),
+                );
             }
             let mut out = Vec::new();
             for (j, c) in list.iter().enumerate() {
                 match parse_color(c) {
                     Some(rgb) => out.push(rgb),
-                    None => cx.error(&format!("{key}.colors[{j}]"), format!("`{c}` is not a colour of the form #rrggbb")),
+                    None => cx.error(
+                        &format!("{key}.colors[{j}]"),
+                        format!("`{c}` is not a colour of the form #rrggbb"),
+                    ),
                 }
             }
             Some(out)
@@ -489,7 +583,11 @@ fn check_formation(
     let built = match formation(&f.pattern, n, assets) {
         Ok(b) => Some(b),
         Err(e) => {
-            let at = if e.field.is_empty() { format!("{key}.pattern") } else { format!("{key}.pattern.{}", e.field) };
+            let at = if e.field.is_empty() {
+                format!("{key}.pattern")
+            } else {
+                format!("{key}.pattern.{}", e.field)
+            };
             cx.error(&at, e.message);
             None
         }
@@ -504,7 +602,10 @@ fn check_formation(
     resolved.apply(&mut points);
     let pattern_key = format!("{key}.pattern");
     if let Some(j) = points.iter().position(|q| !aeroswarm_types::is_finite(q)) {
-        cx.error(&pattern_key, format!("formation `{name}`: point {j} is not finite"));
+        cx.error(
+            &pattern_key,
+            format!("formation `{name}`: point {j} is not finite"),
+        );
         return None;
     }
     let spacing = built.min_spacing_m * resolved.scale;
@@ -520,8 +621,7 @@ fn check_formation(
                 spacing
             ),
             format!(
-                "the smallest scale that fits is {:.3}: set `placement.scale = {:.3}` (or enlarge the pattern, use fewer drones, or lower limits.min_separation)",
-                need,
+                "the smallest scale that fits is {:.3}: set `placement.scale` to at least that (or enlarge the pattern, use fewer drones, or lower limits.min_separation)",
                 (need * 1000.0).ceil() / 1000.0
             ),
         );
@@ -543,19 +643,35 @@ fn check_formation(
             );
         }
     }
-    let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.z), b.max(q.z)));
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+            (a.min(q.z), b.max(q.z))
+        });
     if lo < limits.altitude_floor_m {
         cx.error_help(
             &place_key,
-            format!("formation `{name}` reaches down to z = {lo:.2} m, below altitude_floor ({} m)", limits.altitude_floor_m),
-            format!("raise `placement.centre` by at least {:.2} m", limits.altitude_floor_m - lo),
+            format!(
+                "formation `{name}` reaches down to z = {lo:.2} m, below altitude_floor ({} m)",
+                limits.altitude_floor_m
+            ),
+            format!(
+                "raise `placement.centre` by at least {:.2} m",
+                limits.altitude_floor_m - lo
+            ),
         );
     }
     if hi > limits.altitude_ceiling_m {
         cx.error_help(
             &place_key,
-            format!("formation `{name}` reaches up to z = {hi:.2} m, above altitude_ceiling ({} m)", limits.altitude_ceiling_m),
-            format!("lower `placement.centre` by at least {:.2} m", hi - limits.altitude_ceiling_m),
+            format!(
+                "formation `{name}` reaches up to z = {hi:.2} m, above altitude_ceiling ({} m)",
+                limits.altitude_ceiling_m
+            ),
+            format!(
+                "lower `placement.centre` by at least {:.2} m",
+                hi - limits.altitude_ceiling_m
+            ),
         );
     }
     Some(Formation {

@@ -59,7 +59,9 @@ impl TomlSpans {
                     best = key.span().map(|s| s.start).or(best);
                     t.get(k).map(Cursor::Item)
                 }),
-                (Cursor::Item(Item::Value(v)) | Cursor::Value(v), seg) => value_child(v, seg, &mut best),
+                (Cursor::Item(Item::Value(v)) | Cursor::Value(v), seg) => {
+                    value_child(v, seg, &mut best)
+                }
                 (Cursor::Item(Item::ArrayOfTables(a)), Seg::Index(i)) => a.get(*i).map(|t| {
                     best = t.span().map(|s| s.start).or(best);
                     Cursor::Table(t)
@@ -152,13 +154,16 @@ mod tests {
         assert_eq!(at("formations[1].pattern.radius"), "-3 }\n");
         // Missing keys fall back to the deepest existing ancestor.
         assert_eq!(at("formations[0].name.nope"), "\"a\"\n[[");
-        assert_eq!(parse_path("a.b[2][3].c"), vec![
-            Seg::Key("a".into()),
-            Seg::Key("b".into()),
-            Seg::Index(2),
-            Seg::Index(3),
-            Seg::Key("c".into())
-        ]);
+        assert_eq!(
+            parse_path("a.b[2][3].c"),
+            vec![
+                Seg::Key("a".into()),
+                Seg::Key("b".into()),
+                Seg::Index(2),
+                Seg::Index(3),
+                Seg::Key("c".into())
+            ]
+        );
     }
 
     #[test]

@@ -73,7 +73,9 @@ impl Grid {
     pub fn for_each_candidate(&self, p: &Vec3, radius: f64, mut f: impl FnMut(usize)) {
         let lo = key_of(&p.add_scalar(-radius), self.cell_m);
         let hi = key_of(&p.add_scalar(radius), self.cell_m);
-        let span = (0..3).map(|i| (hi[i] - lo[i] + 1) as u128).product::<u128>();
+        let span = (0..3)
+            .map(|i| (hi[i] - lo[i] + 1) as u128)
+            .product::<u128>();
         if span as usize > self.cells.len() {
             // The query box covers more cells than are occupied: walk the occupied ones.
             for (k, &(s, e)) in &self.cells {
@@ -229,7 +231,11 @@ mod tests {
 
     fn pts() -> impl Strategy<Value = Vec<Vec3>> {
         prop::collection::vec(
-            (-50.0..50.0f64, -50.0..50.0f64, prop_oneof![Just(0.0), -5.0..5.0f64])
+            (
+                -50.0..50.0f64,
+                -50.0..50.0f64,
+                prop_oneof![Just(0.0), -5.0..5.0f64],
+            )
                 .prop_map(|(x, y, z)| Vec3::new(x, y, z)),
             0..120,
         )
@@ -266,7 +272,9 @@ mod tests {
     fn duplicates_and_collinear() {
         let p = vec![Vec3::zeros(); 3];
         assert_eq!(closest_pair(&p).unwrap().distance_m, 0.0);
-        let line: Vec<Vec3> = (0..1000).map(|i| Vec3::new(i as f64 * 0.5, 0.0, 0.0)).collect();
+        let line: Vec<Vec3> = (0..1000)
+            .map(|i| Vec3::new(i as f64 * 0.5, 0.0, 0.0))
+            .collect();
         assert!((min_spacing(&line) - 0.5).abs() < 1e-12);
         assert_eq!(min_spacing(&line[..1]), f64::INFINITY);
     }

@@ -1,0 +1,345 @@
+//! The subcommands. Each returns `anyhow::Result`; [`Failure`] marks errors with their exit code.
+
+use aeroswarm_patterns::{PatternNode, catalog};
+use aeroswarm_plan::{PhaseInput, PlanInput, PlanLimits};
+use aeroswarm_show::{Duration, FileAssets, ShowError, io::write_atomic};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::Path;
+
+/// A failure with a known exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// Invalid input; the message is complete (diagnostics with positions).
+    Invalid(String),
+    /// An output could not be written.
+    Io(String),
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Invalid(m) | Failure::Io(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for Failure {}
+
+/// The exit code for an error (see the table in `main.rs`).
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    match e.downcast_ref::<Failure>() {
+        Some(Failure::Io(_)) => crate::EXIT_IO,
+        _ => crate::EXIT_INVALID,
+    }
+}
+
+fn invalid(msg: impl Into<String>) -> anyhow::Error {
+    Failure::Invalid(msg.into()).into()
+}
+
+fn io_fail(what: &Path, e: std::io::Error) -> anyhow::Error {
+    Failure::Io(format!("error: cannot write `{}`: {e}", what.display())).into()
+}
+
+/// Output format of `aeroswarm pattern`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Format {
+    /// `x,y,z` rows with a header.
+    Csv,
+    /// `{"kind": ..., "drones": n, "min_spacing_m": s, "points": [[x, y, z], ...]}`.
+    Json,
+}
+
+pub fn patterns(only: Option<&str>) -> Result<()> {
+    let mut out = String::new();
+    let kinds: Vec<&catalog::Kind> = match only {
+        Some(k) => vec![catalog::kind(k).ok_or_else(|| {
+            invalid(format!(
+                "error: unknown pattern kind `{k}`; kinds: {}",
+                catalog::kind_names().join(", ")
+            ))
+        })?],
+        None => catalog::KINDS.iter().collect(),
+    };
+    for k in kinds {
+        let _ = writeln!(out, "{:<10} {}", k.name, k.doc);
+        for p in k.params {
+            let _ = writeln!(
+                out,
+                "    {:<13} {:<18} default {:<14} {}",
+                p.name, p.ty, p.default, p.doc
+            );
+        }
+    }
+    let _ = writeln!(out, "\nEvery pattern also takes:");
+    for p in catalog::NODE_PARAMS {
+        let _ = writeln!(
+            out,
+            "    {:<13} {:<18} default {:<14} {}",
+            p.name, p.ty, p.default, p.doc
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\nLengths are metres, angles radians (or the _deg twins); planar patterns lie in the xy plane (ENU)."
+    );
+    print!("{out}");
+    Ok(())
+}
+
+/// Parses `key=value`, the value in TOML syntax or a bare string.
+fn parse_set(s: &str) -> Result<(String, serde_json::Value)> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| invalid(format!("error: `--set {s}`: expected KEY=VALUE")))?;
+    let k = k.trim().to_string();
+    let v = v.trim();
+    let parsed: serde_json::Value = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
+        Ok(t) => serde_json::to_value(&t["v"]).unwrap_or(serde_json::Value::String(v.into())),
+        Err(_) => serde_json::Value::String(v.to_string()),
+    };
+    Ok((k, parsed))
+}
+
+pub fn pattern(
+    kind: &str,
+    drones: usize,
+    sets: &[String],
+    format: Format,
+    out: Option<&Path>,
+) -> Result<()> {
+    let mut map = serde_json::Map::new();
+    map.insert("kind".into(), kind.into());
+    for s in sets {
+        let (k, v) = parse_set(s)?;
+        map.insert(k, v);
+    }
+    let node = PatternNode::from_json(serde_json::Value::Object(map))
+        .map_err(|e| invalid(format!("error: {e}")))?;
+    let assets = FileAssets::new(".");
+    let f = aeroswarm_patterns::formation(&node, drones, &assets)
+        .map_err(|e| invalid(format!("error: {e}")))?;
+    let mut text = String::new();
+    match format {
+        Format::Csv => {
+            text.push_str("x,y,z\n");
+            for p in &f.points {
+                let _ = writeln!(text, "{},{},{}", p.x, p.y, p.z);
+            }
+        }
+        Format::Json => {
+            let v = serde_json::json!({
+                "kind": kind,
+                "drones": drones,
+                "min_spacing_m": if f.min_spacing_m.is_finite() { Some(f.min_spacing_m) } else { None },
+                "points": f.points.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+            });
+            text = serde_json::to_string_pretty(&v)? + "\n";
+        }
+    }
+    match out {
+        Some(path) => {
+            write_atomic(path, |w| w.write_all(text.as_bytes())).map_err(|e| io_fail(path, e))?;
+            eprintln!(
+                "wrote {drones} points of `{kind}` to {} (min spacing {:.3} m)",
+                path.display(),
+                f.min_spacing_m
+            );
+        }
+        None => {
+            std::io::stdout()
+                .write_all(text.as_bytes())
+                .map_err(|e| io_fail(Path::new("<stdout>"), e))?;
+        }
+    }
+    Ok(())
+}
+
+fn load(show: &Path) -> Result<aeroswarm_show::Loaded> {
+    match aeroswarm_show::load(show) {
+        Ok(l) => {
+            for w in &l.warnings {
+                eprintln!("{w}");
+            }
+            Ok(l)
+        }
+        Err(ShowError::Invalid(diags)) => {
+            let n = diags
+                .iter()
+                .filter(|d| d.severity == aeroswarm_show::Severity::Error)
+                .count();
+            let mut msg: String = diags.iter().map(|d| format!("{d}\n")).collect();
+            let _ = write!(
+                msg,
+                "{} invalid: {n} error{}",
+                show.display(),
+                if n == 1 { "" } else { "s" }
+            );
+            Err(invalid(msg))
+        }
+        Err(e @ ShowError::Io { .. }) => Err(invalid(format!("error: {e}"))),
+    }
+}
+
+pub fn validate(show: &Path) -> Result<()> {
+    let l = load(show)?;
+    let s = &l.show;
+    println!(
+        "{}: valid — {} drones, {} formations, min separation {} m",
+        show.display(),
+        s.drones,
+        s.formations.len(),
+        s.limits.min_separation_m
+    );
+    for f in &s.formations {
+        println!("  {:<24} min spacing {:>8.3} m", f.name, f.min_spacing_m);
+    }
+    Ok(())
+}
+
+pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
+    if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
+        return Err(invalid(format!(
+            "error: --rate must be within (0, 1000] Hz, got {rate}"
+        )));
+    }
+    let l = load(show)?;
+    let s = &l.show;
+    let input = PlanInput {
+        start: s.start.clone(),
+        phases: s
+            .formations
+            .iter()
+            .map(|f| PhaseInput {
+                name: f.name.clone(),
+                targets: f.points.clone(),
+                transition_s: match f.transition {
+                    Duration::Secs(v) => Some(v),
+                    Duration::Auto => None,
+                },
+                hold_s: f.hold_s,
+            })
+            .collect(),
+        limits: PlanLimits {
+            max_speed_horizontal_mps: s.limits.max_speed_horizontal_mps,
+            max_speed_vertical_mps: s.limits.max_speed_vertical_mps,
+            max_accel_mps2: s.limits.max_accel_mps2,
+        },
+    };
+    let p = aeroswarm_plan::plan(&input).map_err(|e| invalid(format!("error: {e}")))?;
+    std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
+
+    let csv_path = out.join("trajectories.csv");
+    let times = p.sample_times(rate);
+    write_atomic(&csv_path, |w| {
+        w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
+        for d in 0..s.drones {
+            for &t in &times {
+                let q = p.sample(d, t);
+                writeln!(
+                    w,
+                    "{d},{t:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                    q.position.x,
+                    q.position.y,
+                    q.position.z,
+                    q.velocity.x,
+                    q.velocity.y,
+                    q.velocity.z
+                )?;
+            }
+        }
+        Ok(())
+    })
+    .map_err(|e| io_fail(&csv_path, e))?;
+
+    let lim = &s.limits;
+    let phases: Vec<serde_json::Value> = p
+        .phases
+        .iter()
+        .zip(&s.formations)
+        .map(|(ph, f)| {
+            let mut v = Vec::new();
+            if ph.peak_speed_horizontal_mps > lim.max_speed_horizontal_mps * (1.0 + 1e-9) {
+                v.push(format!(
+                    "horizontal speed {:.2} m/s > {}",
+                    ph.peak_speed_horizontal_mps, lim.max_speed_horizontal_mps
+                ));
+            }
+            if ph.peak_speed_vertical_mps > lim.max_speed_vertical_mps * (1.0 + 1e-9) {
+                v.push(format!(
+                    "vertical speed {:.2} m/s > {}",
+                    ph.peak_speed_vertical_mps, lim.max_speed_vertical_mps
+                ));
+            }
+            if ph.peak_accel_mps2 > lim.max_accel_mps2 * (1.0 + 1e-9) {
+                v.push(format!(
+                    "acceleration {:.2} m/s² > {}",
+                    ph.peak_accel_mps2, lim.max_accel_mps2
+                ));
+            }
+            serde_json::json!({
+                "name": ph.name,
+                "start_s": ph.start_s,
+                "transition_s": ph.transition_s,
+                "hold_s": ph.hold_s,
+                "min_spacing_m": f.min_spacing_m,
+                "assignment": ph.assignment,
+                "cost_sum_sq_m2": ph.cost_sum_sq_m2,
+                "longest_flight_m": ph.longest_flight_m,
+                "peak_speed_horizontal_mps": ph.peak_speed_horizontal_mps,
+                "peak_speed_vertical_mps": ph.peak_speed_vertical_mps,
+                "peak_accel_mps2": ph.peak_accel_mps2,
+                "limit_violations": v,
+            })
+        })
+        .collect();
+    let violations: usize = phases
+        .iter()
+        .map(|p| p["limit_violations"].as_array().map_or(0, Vec::len))
+        .sum();
+    let summary = serde_json::json!({
+        "format": "aeroswarm-plan",
+        "version": 1,
+        "show": s.name,
+        "source": show.display().to_string(),
+        "frame": "ENU (x east, y north, z up), metres, seconds",
+        "drones": s.drones,
+        "formations": s.formations.len(),
+        "duration_s": p.duration_s,
+        "rate_hz": rate,
+        "samples_per_drone": times.len(),
+        "planner": "straight-quintic (foundation placeholder; not separation-certified)",
+        "limits": lim,
+        "phases": phases,
+    });
+    let json_path = out.join("plan.json");
+    write_atomic(&json_path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&json_path, e))
+    .context("writing the plan summary")?;
+
+    println!(
+        "planned `{}`: {} drones, {} formations, {:.1} s",
+        s.name,
+        s.drones,
+        s.formations.len(),
+        p.duration_s
+    );
+    for ph in &p.phases {
+        println!(
+            "  {:<24} t={:>7.1} s  transition {:>6.1} s  hold {:>5.1} s  longest flight {:>7.2} m",
+            ph.name, ph.start_s, ph.transition_s, ph.hold_s, ph.longest_flight_m
+        );
+    }
+    if violations > 0 {
+        println!(
+            "  warning: {violations} limit violation(s) with the given durations; see plan.json (use transition = \"auto\")"
+        );
+    }
+    println!("wrote {} and {}", csv_path.display(), json_path.display());
+    Ok(())
+}

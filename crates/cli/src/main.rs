@@ -1,0 +1,96 @@
+//! `aeroswarm`: the command line. Glue only — parsing flags, calling the library crates, writing
+//! files atomically, and turning errors into exit codes:
+//!
+//! | code | meaning |
+//! |------|---------|
+//! | 0 | success |
+//! | 1 | invalid input: a show file, pattern spec or asset that does not check |
+//! | 2 | usage error (clap) |
+//! | 3 | an output could not be written |
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit code for invalid input.
+pub const EXIT_INVALID: u8 = 1;
+/// Exit code when an output could not be written.
+pub const EXIT_IO: u8 = 3;
+
+#[derive(Parser)]
+#[command(name = "aeroswarm", version, about = "Design, validate and plan drone-swarm shows.", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the pattern kinds and their parameters.
+    Patterns {
+        /// Show only this kind.
+        kind: Option<String>,
+    },
+    /// Write the points of one pattern (CSV header `x,y,z`, or JSON).
+    Pattern {
+        /// Pattern kind (see `aeroswarm patterns`).
+        kind: String,
+        /// Number of drones.
+        #[arg(long, short = 'n')]
+        drones: usize,
+        /// A parameter, `key=value` (TOML value syntax; bare words are strings). Repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = cmd::Format::Csv)]
+        format: cmd::Format,
+        /// Output file (default: standard output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Check a show file; exit 0 if valid, 1 with diagnostics if not.
+    Validate {
+        /// The show file (TOML, or JSON when it ends in .json).
+        show: PathBuf,
+    },
+    /// Validate a show and plan its transitions into DIR.
+    Plan {
+        /// The show file.
+        show: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Sample rate of trajectories.csv (Hz).
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Patterns { kind } => cmd::patterns(kind.as_deref()),
+        Command::Pattern {
+            kind,
+            drones,
+            set,
+            format,
+            out,
+        } => cmd::pattern(&kind, drones, &set, format, out.as_deref()),
+        Command::Validate { show } => cmd::validate(&show),
+        Command::Plan { show, out, rate } => cmd::plan(&show, &out, rate),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            match e.downcast_ref::<cmd::Failure>() {
+                // Diagnostics are already formatted with their positions.
+                Some(cmd::Failure::Invalid(msg)) => eprintln!("{msg}"),
+                _ => eprintln!("error: {e:#}"),
+            }
+            ExitCode::from(cmd::exit_code(&e))
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! Greedy Poisson-disk placement along an ordered walk of candidates, with the radius found by
+//! bisection so that exactly `n` points come out.
+//!
+//! For a fixed radius `r`, candidates are taken in walk order (along each stroke, or row by row
+//! over an area) and kept when no kept point is within `r`. Along a curve this places points
+//! exactly `r` apart, so the spacing is the ideal `L / n` up to the ends of strokes; farthest-
+//! point sampling, by contrast, halves intervals and leaves gaps of two sizes, one twice the other.
+//! The largest `r` that still keeps at least `n` points is found by bisection, and any surplus
+//! is dropped evenly along the walk (dropping points never brings two closer).
+
+use aeroswarm_types::{Aabb, Vec3};
+use std::collections::HashMap;
+
+fn place(candidates: &[Vec3], r: f64, stop_after: usize) -> Vec<usize> {
+    let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let key = |p: &Vec3| {
+        [
+            (p.x / r).floor() as i64,
+            (p.y / r).floor() as i64,
+            (p.z / r).floor() as i64,
+        ]
+    };
+    let r2 = r * r;
+    let mut kept = Vec::new();
+    'next: for (i, p) in candidates.iter().enumerate() {
+        let k = key(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(v) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &j in v {
+                            if (candidates[j as usize] - p).norm_squared() < r2 {
+                                continue 'next;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        cells.entry(k).or_default().push(i as u32);
+        kept.push(i);
+        if kept.len() > stop_after {
+            break;
+        }
+    }
+    kept
+}
+
+/// Indices of exactly `n` candidates (fewer only if there are fewer candidates), spaced as widely
+/// as the greedy walk allows. Deterministic.
+pub fn walk_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
+    let m = candidates.len();
+    if n >= m {
+        return (0..m).collect();
+    }
+    if n == 0 {
+        return Vec::new();
+    }
+    let Some(b) = Aabb::from_points(candidates) else {
+        return Vec::new();
+    };
+    let diag = b.diagonal();
+    if diag == 0.0 {
+        return (0..n).collect();
+    }
+    // count(r) ≥ n at lo, < n at hi. Counting stops early once it passes a generous surplus,
+    // since only "enough or not" matters during the search.
+    let surplus = n + n / 4 + 8;
+    let (mut lo, mut hi) = (0.0, diag * 1.000_001);
+    let mut best: Vec<usize> = (0..m).collect();
+    for _ in 0..60 {
+        if hi - lo <= diag * 1e-9 {
+            break;
+        }
+        let mid = 0.5 * (lo + hi);
+        let kept = place(candidates, mid, surplus);
+        if kept.len() >= n {
+            lo = mid;
+            best = kept;
+        } else {
+            hi = mid;
+        }
+    }
+    if best.len() > surplus {
+        // The set at `lo` was cut short; recompute it in full.
+        best = place(candidates, lo, usize::MAX);
+    }
+    let extra = best.len() - n;
+    if extra > 0 {
+        // Drop `extra` points spread evenly along the walk.
+        let drop: std::collections::BTreeSet<usize> = (0..extra)
+            .map(|k| ((2 * k + 1) * best.len()) / (2 * extra))
+            .collect();
+        let mut out: Vec<usize> = best
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !drop.contains(i))
+            .map(|(_, &c)| c)
+            .collect();
+        // Rounding can collide two drop positions; trim from the end if so.
+        out.truncate(n);
+        return out;
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aeroswarm_types::spatial::min_spacing;
+
+    #[test]
+    fn a_line_gets_the_ideal_spacing() {
+        let c: Vec<Vec3> = (0..=10_000)
+            .map(|i| Vec3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        for n in [2usize, 3, 7, 10, 33, 100] {
+            let k = walk_sample(&c, n);
+            assert_eq!(k.len(), n);
+            let pts: Vec<Vec3> = k.iter().map(|&i| c[i]).collect();
+            let ideal = 100.0 / (n - 1) as f64;
+            assert!(
+                min_spacing(&pts) > 0.97 * ideal,
+                "n={n}: {} vs {ideal}",
+                min_spacing(&pts)
+            );
+        }
+    }
+}
