@@ -13,13 +13,12 @@ pub fn write_atomic(
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    let prefix = format!(
+        ".{}.",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("out")
+    );
     let mut builder = tempfile::Builder::new();
-    builder
-        .prefix(&format!(
-            ".{}.",
-            path.file_name().and_then(|n| n.to_str()).unwrap_or("out")
-        ))
-        .suffix(".tmp");
+    builder.prefix(&prefix).suffix(".tmp");
     // Outputs are ordinary files (readable by others, as `umask` allows), not private temp files.
     #[cfg(unix)]
     {
