@@ -366,22 +366,33 @@ impl Shape {
 
 // A node is one flat table in files: the shape's keys, `kind`, and the node keys side by side.
 // serde's `flatten` would silently accept misspelt keys, so the node keys are taken out first
-// and the rest must match the shape exactly (`deny_unknown_fields`).
+// and the rest must match the shape exactly (`deny_unknown_fields`). The table is buffered as a
+// `toml::Value`, which (unlike JSON values) keeps NaN and infinities, so they reach the checks
+// and are rejected by name instead of silently becoming "missing".
 impl<'de> Deserialize<'de> for PatternNode {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
-        let value = serde_json::Value::deserialize(d)?;
-        PatternNode::from_json(value).map_err(D::Error::custom)
+        let value = toml::Value::deserialize(d)?;
+        PatternNode::from_value(value).map_err(D::Error::custom)
     }
 }
 
 impl PatternNode {
-    /// Reads a node from a JSON-like value (what TOML and JSON files both become).
+    /// Reads a node from a JSON value (the command line's `--set` pairs, JSON files).
     pub fn from_json(value: serde_json::Value) -> Result<Self, String> {
-        let serde_json::Value::Object(mut map) = value else {
+        if value.is_null() {
+            return Err("a pattern must be a table with a `kind`, got nothing".into());
+        }
+        let v = toml::Value::try_from(&value).map_err(|e| format!("{e} (null values are not allowed)"))?;
+        PatternNode::from_value(v)
+    }
+
+    /// Reads a node from a TOML value.
+    pub fn from_value(value: toml::Value) -> Result<Self, String> {
+        let toml::Value::Table(mut map) = value else {
             return Err(format!(
                 "a pattern must be a table with a `kind`, got {}",
-                json_type(&value)
+                value.type_str()
             ));
         };
         if !map.contains_key("kind") {
@@ -390,7 +401,7 @@ impl PatternNode {
                 crate::catalog::kind_names().join(", ")
             ));
         }
-        let mut node_map = serde_json::Map::new();
+        let mut node_map = toml::Table::new();
         for k in NODE_KEYS {
             if let Some(v) = map.remove(*k) {
                 node_map.insert((*k).to_string(), v);
@@ -398,23 +409,23 @@ impl PatternNode {
         }
         let count = match node_map.remove("count") {
             None => None,
-            Some(v) => Some(
-                v.as_u64()
-                    .ok_or_else(|| format!("`count` must be a whole number ≥ 0, got {v}"))?
-                    as usize,
-            ),
+            Some(toml::Value::Integer(c)) if c >= 0 => Some(c as usize),
+            Some(v) => return Err(format!("`count` must be a whole number ≥ 0, got {v}")),
         };
-        let transform: Transform = serde_json::from_value(serde_json::Value::Object(node_map))
-            .map_err(|e| e.to_string())?;
-        let shape: Shape = serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| {
-            let msg = e.to_string();
-            // serde lists the shape's own keys; remind that node keys exist too.
-            if msg.starts_with("unknown field") {
-                format!("{msg} (or a node key: {})", NODE_KEYS.join(", "))
-            } else {
-                msg
-            }
-        })?;
+        let transform: Transform = toml::Value::Table(node_map)
+            .try_into()
+            .map_err(|e: toml::de::Error| e.message().to_string())?;
+        let shape: Shape = toml::Value::Table(map)
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                let msg = e.message().to_string();
+                // serde lists the shape's own keys; remind that node keys exist too.
+                if msg.starts_with("unknown field") {
+                    format!("{msg} (or a node key: {})", NODE_KEYS.join(", "))
+                } else {
+                    msg
+                }
+            })?;
         Ok(PatternNode {
             shape,
             transform,
@@ -422,7 +433,7 @@ impl PatternNode {
         })
     }
 
-    /// The node as one flat JSON table, the form files use.
+    /// The node as one flat JSON table, the form files use (non-finite numbers become null).
     pub fn to_json(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(&self.shape).unwrap_or(serde_json::Value::Null);
         if let (serde_json::Value::Object(m), Ok(serde_json::Value::Object(t))) =
@@ -440,16 +451,5 @@ impl PatternNode {
 impl Serialize for PatternNode {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         self.to_json().serialize(s)
-    }
-}
-
-fn json_type(v: &serde_json::Value) -> &'static str {
-    match v {
-        serde_json::Value::Null => "nothing",
-        serde_json::Value::Bool(_) => "a boolean",
-        serde_json::Value::Number(_) => "a number",
-        serde_json::Value::String(_) => "a string",
-        serde_json::Value::Array(_) => "an array",
-        serde_json::Value::Object(_) => "a table",
     }
 }

@@ -148,12 +148,12 @@ mod tests {
         let s = TomlSpans::new(T);
         let at = |p: &str| {
             let o = s.offset(p).unwrap();
-            &T[o..o + 6]
+            &T[o..o + 3]
         };
-        assert_eq!(at("limits.min_separation"), "-1\n[[f");
-        assert_eq!(at("formations[1].pattern.radius"), "-3 }\n");
+        assert_eq!(at("limits.min_separation"), "-1\n");
+        assert_eq!(at("formations[1].pattern.radius"), "-3 ");
         // Missing keys fall back to the deepest existing ancestor.
-        assert_eq!(at("formations[0].name.nope"), "\"a\"\n[[");
+        assert_eq!(at("formations[0].name.nope"), "\"a\"");
         assert_eq!(
             parse_path("a.b[2][3].c"),
             vec![
