@@ -90,17 +90,18 @@ pub fn patterns(only: Option<&str>) -> Result<()> {
 }
 
 /// Parses `key=value`, the value in TOML syntax or a bare string.
-fn parse_set(s: &str) -> Result<(String, serde_json::Value)> {
+fn parse_set(s: &str) -> Result<(String, toml::Value)> {
     let (k, v) = s
         .split_once('=')
         .ok_or_else(|| invalid(format!("error: `--set {s}`: expected KEY=VALUE")))?;
-    let k = k.trim().to_string();
     let v = v.trim();
-    let parsed: serde_json::Value = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
-        Ok(t) => serde_json::to_value(&t["v"]).unwrap_or(serde_json::Value::String(v.into())),
-        Err(_) => serde_json::Value::String(v.to_string()),
+    let parsed = match toml::from_str::<toml::Table>(&format!("v = {v}")) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(v.into())),
+        Err(_) => toml::Value::String(v.to_string()),
     };
-    Ok((k, parsed))
+    Ok((k.trim().to_string(), parsed))
 }
 
 pub fn pattern(
@@ -110,13 +111,13 @@ pub fn pattern(
     format: Format,
     out: Option<&Path>,
 ) -> Result<()> {
-    let mut map = serde_json::Map::new();
+    let mut map = toml::Table::new();
     map.insert("kind".into(), kind.into());
     for s in sets {
         let (k, v) = parse_set(s)?;
         map.insert(k, v);
     }
-    let node = PatternNode::from_json(serde_json::Value::Object(map))
+    let node = PatternNode::from_value(toml::Value::Table(map))
         .map_err(|e| invalid(format!("error: {e}")))?;
     let assets = FileAssets::new(".");
     let f = aeroswarm_patterns::formation(&node, drones, &assets)

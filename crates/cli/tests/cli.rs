@@ -1,1 +1,294 @@
-fn main() {}
+//! End-to-end tests: run the `aeroswarm` binary as a user would.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_aeroswarm"))
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn run(args: &[&str]) -> Output {
+    bin()
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("run aeroswarm")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn patterns_lists_every_kind_with_parameters() {
+    let o = run(&["patterns"]);
+    assert!(o.status.success());
+    let out = text(&o.stdout);
+    for k in [
+        "line",
+        "wedge",
+        "triangle",
+        "circle",
+        "polygon",
+        "star",
+        "grid",
+        "rectangle",
+        "heart",
+        "sphere",
+        "helix",
+        "cube",
+        "box",
+        "text",
+        "logo",
+        "svg",
+        "points",
+        "union",
+        "stack",
+    ] {
+        assert!(out.lines().any(|l| l.starts_with(k)), "missing {k}");
+    }
+    assert!(out.contains("inner_ratio") && out.contains("translate"));
+    let o = run(&["patterns", "hart"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("heart"));
+}
+
+#[test]
+fn pattern_writes_exactly_n_points_as_csv_and_json() {
+    let o = run(&["pattern", "circle", "--drones", "7", "--set", "radius=3"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    let mut lines = out.lines();
+    assert_eq!(lines.next(), Some("x,y,z"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 7);
+    for r in rows {
+        assert!(((r[0] * r[0] + r[1] * r[1]).sqrt() - 3.0).abs() < 1e-9);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("t.json");
+    let o = run(&[
+        "pattern",
+        "text",
+        "-n",
+        "40",
+        "--set",
+        "text=HI",
+        "--set",
+        "height=4",
+        "--format",
+        "json",
+        "--out",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    assert_eq!(v["points"].as_array().unwrap().len(), 40);
+    assert!(v["min_spacing_m"].as_f64().unwrap() > 0.1);
+}
+
+#[test]
+fn bad_pattern_input_exits_1_and_usage_errors_exit_2() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["pattern", "circle", "-n", "5", "--set", "radus=3"],
+            "unknown field `radus`",
+        ),
+        (&["pattern", "hart", "-n", "5"], "unknown variant `hart`"),
+        (
+            &["pattern", "circle", "-n", "5", "--set", "radius=-1"],
+            "`radius`: must be greater than zero",
+        ),
+        (
+            &["pattern", "circle", "-n", "5", "--set", "radius=nan"],
+            "`radius`: must be a finite number",
+        ),
+        (
+            &["pattern", "circle", "-n", "5", "--set", "radius"],
+            "expected KEY=VALUE",
+        ),
+        (
+            &["pattern", "logo", "-n", "5", "--set", "image=missing.png"],
+            "not found",
+        ),
+        (
+            &["pattern", "text", "-n", "5", "--set", "text=é"],
+            "not in font",
+        ),
+    ];
+    for (args, says) in cases {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(
+            text(&o.stderr).contains(says),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+    let o = run(&["pattern", "circle"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "missing --drones is a usage error"
+    );
+    let o = run(&["plan", "--help"]);
+    assert!(o.status.success() && text(&o.stdout).contains("--rate"));
+}
+
+#[test]
+fn every_example_validates() {
+    for e in [
+        "examples/seed-demo.toml",
+        "examples/show-500.toml",
+        "examples/show-5000.toml",
+    ] {
+        let o = run(&["validate", e]);
+        assert!(o.status.success(), "{e}: {}", text(&o.stderr));
+        assert!(text(&o.stdout).contains("valid"));
+    }
+}
+
+#[test]
+fn invalid_show_reports_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    let src = std::fs::read_to_string(repo().join("examples/seed-demo.toml")).unwrap();
+    std::fs::write(&p, src.replacen("radius = 10.0 }", "radius = -10.0 }", 1)).unwrap();
+    let o = run(&["validate", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    let line = src
+        .lines()
+        .position(|l| l.contains("radius = 10.0 }"))
+        .unwrap()
+        + 1;
+    assert!(err.contains(&format!("bad.toml:{line}:")), "{err}");
+    assert!(
+        err.contains("formations[1].pattern.radius") && err.contains("1 error"),
+        "{err}"
+    );
+    let o = run(&["validate", "no/such/show.toml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("cannot read show file"));
+}
+
+#[test]
+fn plan_writes_trajectories_that_reach_every_formation() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("seed");
+    let o = run(&[
+        "plan",
+        "examples/seed-demo.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--rate",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["drones"], 20);
+    let phases = plan["phases"].as_array().unwrap();
+    assert_eq!(phases.len(), 5);
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("drone,t,x,y,z,vx,vy,vz"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let per = plan["samples_per_drone"].as_u64().unwrap() as usize;
+    assert_eq!(rows.len(), 20 * per);
+    // At the end of each transition, the drones stand exactly on the circle (formation 2).
+    let circle = &phases[1];
+    let t_end = circle["start_s"].as_f64().unwrap() + circle["transition_s"].as_f64().unwrap();
+    let at: Vec<&Vec<f64>> = rows
+        .iter()
+        .filter(|r| (r[1] - t_end).abs() < 1e-6)
+        .collect();
+    assert_eq!(at.len(), 20);
+    for r in at {
+        let rad = (r[2] * r[2] + r[3] * r[3]).sqrt();
+        assert!(
+            (rad - 10.0).abs() < 1e-3 && (r[4] - 15.0).abs() < 1e-3,
+            "{r:?}"
+        );
+        assert!(
+            r[5].abs() + r[6].abs() + r[7].abs() < 1e-3,
+            "at rest on arrival"
+        );
+    }
+    assert!(text(&o.stdout).contains("planned `Seed demo`"));
+}
+
+#[test]
+fn plan_runs_the_large_examples() {
+    let dir = tempfile::tempdir().unwrap();
+    for (e, rate) in [
+        ("examples/show-500.toml", "1"),
+        ("examples/show-5000.toml", "0.2"),
+    ] {
+        let out = dir.path().join(e.replace('/', "_"));
+        let o = run(&["plan", e, "--out", out.to_str().unwrap(), "--rate", rate]);
+        assert!(o.status.success(), "{e}: {}", text(&o.stderr));
+        let plan: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+        for ph in plan["phases"].as_array().unwrap() {
+            assert!(
+                ph["limit_violations"].as_array().unwrap().is_empty(),
+                "{e}: auto durations respect the limits: {ph}"
+            );
+        }
+    }
+}
+
+#[test]
+fn unwritable_output_exits_3_and_keeps_earlier_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, "x").unwrap();
+    let o = run(&[
+        "plan",
+        "examples/seed-demo.toml",
+        "--out",
+        blocker.join("sub").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
+    // A folder standing where plan.json should go makes the second write fail; the first
+    // output is complete and no temporary file is left behind.
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(out.join("plan.json")).unwrap();
+    let o = run(&[
+        "plan",
+        "examples/seed-demo.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(3));
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    assert!(csv.starts_with("drone,t,") && csv.ends_with('\n'));
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+}
+
+#[test]
+fn bad_rate_is_rejected() {
+    let o = run(&[
+        "plan",
+        "examples/seed-demo.toml",
+        "--out",
+        "/tmp/x",
+        "--rate",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("--rate"));
+}

@@ -492,11 +492,14 @@ fn logo_candidates(
     Ok((out, kept.len(), px * px * kept.len() as f64))
 }
 
+/// A polyline and whether it is closed.
+type Path = (Vec<Vec3>, bool);
+
 /// An SVG drawing's paths scaled to `width` metres, y up, centred on the origin.
 fn svg_paths(
     shape: &Shape,
     assets: &dyn Assets,
-) -> Result<(Vec<(Vec<Vec3>, bool)>, bool), PatternError> {
+) -> Result<(Vec<Path>, bool), PatternError> {
     let Shape::Svg { file, width, fill } = shape else {
         unreachable!("svg_paths called on another shape")
     };

@@ -383,7 +383,8 @@ impl PatternNode {
         if value.is_null() {
             return Err("a pattern must be a table with a `kind`, got nothing".into());
         }
-        let v = toml::Value::try_from(&value).map_err(|e| format!("{e} (null values are not allowed)"))?;
+        let v = toml::Value::try_from(&value)
+            .map_err(|e| format!("{e} (null values are not allowed)"))?;
         PatternNode::from_value(v)
     }
 

@@ -163,7 +163,7 @@ pub fn parse_svg(text: &str) -> Result<Drawing, String> {
         roxmltree::Document::parse(text).map_err(|e| format!("not a valid SVG document: {e}"))?;
     let mut d = Drawing::default();
     for node in doc.descendants().filter(|n| n.is_element()) {
-        let mut shapes: Vec<(Vec<[f64; 2]>, bool)> = Vec::new();
+        let mut shapes: Vec<Subpath> = Vec::new();
         let num = |a: &str| {
             node.attribute(a)
                 .and_then(|v| v.trim().trim_end_matches("px").parse::<f64>().ok())
@@ -240,13 +240,16 @@ pub fn parse_svg(text: &str) -> Result<Drawing, String> {
     Ok(d)
 }
 
-fn flatten_path(data: &str) -> Result<Vec<(Vec<[f64; 2]>, bool)>, String> {
+/// A flattened SVG subpath and whether it is closed.
+type Subpath = (Vec<[f64; 2]>, bool);
+
+fn flatten_path(data: &str) -> Result<Vec<Subpath>, String> {
     use svgtypes::SimplePathSegment as S;
     const STEPS: usize = 24;
-    let mut out: Vec<(Vec<[f64; 2]>, bool)> = Vec::new();
+    let mut out: Vec<Subpath> = Vec::new();
     let mut cur: Vec<[f64; 2]> = Vec::new();
     let mut last = [0.0, 0.0];
-    let flush = |cur: &mut Vec<[f64; 2]>, closed: bool, out: &mut Vec<(Vec<[f64; 2]>, bool)>| {
+    let flush = |cur: &mut Vec<[f64; 2]>, closed: bool, out: &mut Vec<Subpath>| {
         if cur.len() >= 2 {
             out.push((std::mem::take(cur), closed));
         } else {

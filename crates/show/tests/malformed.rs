@@ -35,34 +35,208 @@ struct Case {
 }
 
 const CASES: &[Case] = &[
-    Case { name: "syntax error", from: "drones = 4", to: "drones = ", at: Some("\n\n[start]"), says: &["string values must be quoted", "expected"] },
-    Case { name: "unknown top-level key", from: "drones = 4", to: "drones = 4\ndornes = 5", at: Some("dornes"), says: &["unknown field `dornes`", "`drones`"] },
-    Case { name: "unknown pattern kind", from: "kind = \"circle\"", to: "kind = \"hart\"", at: Some("\"hart\""), says: &["unknown variant `hart`", "`heart`"] },
-    Case { name: "unknown pattern key", from: "radius = 5.0", to: "radus = 5.0", at: Some("radus"), says: &["unknown field `radus`", "`radius`"] },
-    Case { name: "negative drone count", from: "drones = 4", to: "drones = -4", at: Some("-4"), says: &["invalid value", "-4"] },
-    Case { name: "zero drones", from: "drones = 4", to: "drones = 0", at: Some("0\n"), says: &["at least one drone"] },
-    Case { name: "NaN radius", from: "radius = 5.0", to: "radius = nan", at: Some("nan"), says: &["`formations[0].pattern.radius`", "finite"] },
-    Case { name: "negative radius", from: "radius = 5.0", to: "radius = -5.0", at: Some("-5.0"), says: &["greater than zero", "-5"] },
-    Case { name: "zero transition", from: "transition = 4.0", to: "transition = 0", at: Some("0\nhold"), says: &["`formations[0].transition`", "greater than zero"] },
-    Case { name: "transition word", from: "transition = 4.0", to: "transition = \"fast\"", at: Some("\"fast\""), says: &["\"auto\""] },
-    Case { name: "future version", from: "version = 1", to: "version = 2", at: Some("2\n"), says: &["unsupported show format version 2"] },
-    Case { name: "infinite separation", from: "min_separation = 1.0", to: "min_separation = inf", at: Some("inf"), says: &["`limits.min_separation`", "finite"] },
-    Case { name: "floor above ceiling", from: "min_separation = 1.0", to: "min_separation = 1.0\naltitude_floor = 200.0", at: Some("200.0"), says: &["below altitude_ceiling"] },
-    Case { name: "inverted geofence", from: "max = [50.0, 50.0, 60.0]", to: "max = [50.0, -60.0, 60.0]", at: Some("[50.0, -60.0"), says: &["axis y", "min -50 ≥ max -60"] },
-    Case { name: "formation outside geofence", from: "radius = 5.0", to: "radius = 80.0", at: Some("[0.0, 0.0, 10.0]"), says: &["outside the geofence"] },
-    Case { name: "formation below the floor", from: "centre = [0.0, 0.0, 10.0]", to: "centre = [0.0, 0.0, 1.0]", at: Some("[0.0, 0.0, 1.0]"), says: &["below altitude_floor", "raise `placement.centre` by at least 1.00 m"] },
-    Case { name: "too tight for min separation", from: "radius = 5.0", to: "radius = 0.5", at: Some("{ kind = \"circle\""), says: &["cannot fit 4 drones 1 m apart", "smallest scale that fits is 1.415"] },
-    Case { name: "missing logo", from: "{ kind = \"circle\", radius = 5.0 }", to: "{ kind = \"logo\", image = \"nope.png\" }", at: Some("\"nope.png\""), says: &["`formations[0].pattern.image`", "nope.png", "not found"] },
-    Case { name: "unreadable PNG", from: "{ kind = \"circle\", radius = 5.0 }", to: "{ kind = \"logo\", image = \"garbage.png\" }", at: Some("\"garbage.png\""), says: &["not a readable PNG"] },
-    Case { name: "SVG without paths", from: "{ kind = \"circle\", radius = 5.0 }", to: "{ kind = \"svg\", file = \"empty.svg\" }", at: Some("\"empty.svg\""), says: &["has no path"] },
-    Case { name: "colour list too short", from: "hold = 1.0", to: "hold = 1.0\ncolors = [\"#ff0000\"]", at: Some("[\"#ff0000\"]"), says: &["has 1 colours for 4 drones"] },
-    Case { name: "bad colour", from: "hold = 1.0", to: "hold = 1.0\ncolor = \"#ggg\"", at: Some("\"#ggg\""), says: &["not a colour of the form #rrggbb"] },
-    Case { name: "no formations key", from: "[[formations]]", to: "[[formation]]", at: Some("formation]]"), says: &["unknown field `formation`"] },
-    Case { name: "zero start spacing", from: "spacing = 3.0", to: "spacing = 0.0", at: Some("0.0\n"), says: &["`start.spacing`", "greater than zero"] },
-    Case { name: "union counts disagree", from: "{ kind = \"circle\", radius = 5.0 }", to: "{ kind = \"union\", split = \"count\", parts = [{ kind = \"circle\", radius = 5.0, count = 1 }, { kind = \"circle\", radius = 9.0, count = 1 }] }", at: Some("[{ kind"), says: &["add up to 2", "4 drones"] },
-    Case { name: "string for a number", from: "radius = 5.0", to: "radius = \"ten\"", at: Some("{ kind = \"circle\""), says: &["invalid type", "f64"] },
-    Case { name: "nested pattern error", from: "{ kind = \"circle\", radius = 5.0 }", to: "{ kind = \"union\", parts = [{ kind = \"circle\", radius = 5.0 }, { kind = \"heart\", size = -1.0 }] }", at: Some("-1.0"), says: &["`formations[0].pattern.parts[1].size`"] },
-    Case { name: "both angle forms", from: "centre = [0.0, 0.0, 10.0]", to: "centre = [0.0, 0.0, 10.0], yaw = 1.0, yaw_deg = 5.0", at: Some("5.0 }\ntransition"), says: &["not both"] },
+    Case {
+        name: "syntax error",
+        from: "drones = 4",
+        to: "drones = ",
+        at: Some("\n\n[start]"),
+        says: &["string values must be quoted", "expected"],
+    },
+    Case {
+        name: "unknown top-level key",
+        from: "drones = 4",
+        to: "drones = 4\ndornes = 5",
+        at: Some("dornes"),
+        says: &["unknown field `dornes`", "`drones`"],
+    },
+    Case {
+        name: "unknown pattern kind",
+        from: "kind = \"circle\"",
+        to: "kind = \"hart\"",
+        at: Some("\"hart\""),
+        says: &["unknown variant `hart`", "`heart`"],
+    },
+    Case {
+        name: "unknown pattern key",
+        from: "radius = 5.0",
+        to: "radus = 5.0",
+        at: Some("radus"),
+        says: &["unknown field `radus`", "`radius`"],
+    },
+    Case {
+        name: "negative drone count",
+        from: "drones = 4",
+        to: "drones = -4",
+        at: Some("-4"),
+        says: &["invalid value", "-4"],
+    },
+    Case {
+        name: "zero drones",
+        from: "drones = 4",
+        to: "drones = 0",
+        at: Some("0\n"),
+        says: &["at least one drone"],
+    },
+    Case {
+        name: "NaN radius",
+        from: "radius = 5.0",
+        to: "radius = nan",
+        at: Some("nan"),
+        says: &["`formations[0].pattern.radius`", "finite"],
+    },
+    Case {
+        name: "negative radius",
+        from: "radius = 5.0",
+        to: "radius = -5.0",
+        at: Some("-5.0"),
+        says: &["greater than zero", "-5"],
+    },
+    Case {
+        name: "zero transition",
+        from: "transition = 4.0",
+        to: "transition = 0",
+        at: Some("0\nhold"),
+        says: &["`formations[0].transition`", "greater than zero"],
+    },
+    Case {
+        name: "transition word",
+        from: "transition = 4.0",
+        to: "transition = \"fast\"",
+        at: Some("\"fast\""),
+        says: &["\"auto\""],
+    },
+    Case {
+        name: "future version",
+        from: "version = 1",
+        to: "version = 2",
+        at: Some("2\n"),
+        says: &["unsupported show format version 2"],
+    },
+    Case {
+        name: "infinite separation",
+        from: "min_separation = 1.0",
+        to: "min_separation = inf",
+        at: Some("inf"),
+        says: &["`limits.min_separation`", "finite"],
+    },
+    Case {
+        name: "floor above ceiling",
+        from: "min_separation = 1.0",
+        to: "min_separation = 1.0\naltitude_floor = 200.0",
+        at: Some("200.0"),
+        says: &["below altitude_ceiling"],
+    },
+    Case {
+        name: "inverted geofence",
+        from: "max = [50.0, 50.0, 60.0]",
+        to: "max = [50.0, -60.0, 60.0]",
+        at: Some("[50.0, -60.0"),
+        says: &["axis y", "min -50 ≥ max -60"],
+    },
+    Case {
+        name: "formation outside geofence",
+        from: "radius = 5.0",
+        to: "radius = 80.0",
+        at: Some("[0.0, 0.0, 10.0]"),
+        says: &["outside the geofence"],
+    },
+    Case {
+        name: "formation below the floor",
+        from: "centre = [0.0, 0.0, 10.0]",
+        to: "centre = [0.0, 0.0, 1.0]",
+        at: Some("[0.0, 0.0, 1.0]"),
+        says: &[
+            "below altitude_floor",
+            "raise `placement.centre` by at least 1.00 m",
+        ],
+    },
+    Case {
+        name: "too tight for min separation",
+        from: "radius = 5.0",
+        to: "radius = 0.5",
+        at: Some("{ kind = \"circle\""),
+        says: &[
+            "cannot fit 4 drones 1 m apart",
+            "smallest scale that fits is 1.415",
+        ],
+    },
+    Case {
+        name: "missing logo",
+        from: "{ kind = \"circle\", radius = 5.0 }",
+        to: "{ kind = \"logo\", image = \"nope.png\" }",
+        at: Some("\"nope.png\""),
+        says: &["`formations[0].pattern.image`", "nope.png", "not found"],
+    },
+    Case {
+        name: "unreadable PNG",
+        from: "{ kind = \"circle\", radius = 5.0 }",
+        to: "{ kind = \"logo\", image = \"garbage.png\" }",
+        at: Some("\"garbage.png\""),
+        says: &["not a readable PNG"],
+    },
+    Case {
+        name: "SVG without paths",
+        from: "{ kind = \"circle\", radius = 5.0 }",
+        to: "{ kind = \"svg\", file = \"empty.svg\" }",
+        at: Some("\"empty.svg\""),
+        says: &["has no path"],
+    },
+    Case {
+        name: "colour list too short",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolors = [\"#ff0000\"]",
+        at: Some("[\"#ff0000\"]"),
+        says: &["has 1 colours for 4 drones"],
+    },
+    Case {
+        name: "bad colour",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ggg\"",
+        at: Some("\"#ggg\""),
+        says: &["not a colour of the form #rrggbb"],
+    },
+    Case {
+        name: "no formations key",
+        from: "[[formations]]",
+        to: "[[formation]]",
+        at: Some("formation]]"),
+        says: &["unknown field `formation`"],
+    },
+    Case {
+        name: "zero start spacing",
+        from: "spacing = 3.0",
+        to: "spacing = 0.0",
+        at: Some("0.0\n"),
+        says: &["`start.spacing`", "greater than zero"],
+    },
+    Case {
+        name: "union counts disagree",
+        from: "{ kind = \"circle\", radius = 5.0 }",
+        to: "{ kind = \"union\", split = \"count\", parts = [{ kind = \"circle\", radius = 5.0, count = 1 }, { kind = \"circle\", radius = 9.0, count = 1 }] }",
+        at: Some("[{ kind"),
+        says: &["add up to 2", "4 drones"],
+    },
+    Case {
+        name: "string for a number",
+        from: "radius = 5.0",
+        to: "radius = \"ten\"",
+        at: Some("{ kind = \"circle\""),
+        says: &["invalid type", "f64"],
+    },
+    Case {
+        name: "nested pattern error",
+        from: "{ kind = \"circle\", radius = 5.0 }",
+        to: "{ kind = \"union\", parts = [{ kind = \"circle\", radius = 5.0 }, { kind = \"heart\", size = -1.0 }] }",
+        at: Some("-1.0"),
+        says: &["`formations[0].pattern.parts[1].size`"],
+    },
+    Case {
+        name: "both angle forms",
+        from: "centre = [0.0, 0.0, 10.0]",
+        to: "centre = [0.0, 0.0, 10.0], yaw = 1.0, yaw_deg = 5.0",
+        at: Some("5.0 }\ntransition"),
+        says: &["not both"],
+    },
 ];
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -86,7 +260,11 @@ fn every_malformed_show_fails_with_its_message_at_its_place() {
     assert!(CASES.len() >= 15);
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("garbage.png"), b"this is not a png").unwrap();
-    std::fs::write(dir.path().join("empty.svg"), "<svg xmlns=\"http://www.w3.org/2000/svg\"><g/></svg>").unwrap();
+    std::fs::write(
+        dir.path().join("empty.svg"),
+        "<svg xmlns=\"http://www.w3.org/2000/svg\"><g/></svg>",
+    )
+    .unwrap();
     let mut failures = Vec::new();
     for c in CASES {
         assert!(BASE.contains(c.from), "{}: base lacks {:?}", c.name, c.from);
@@ -96,7 +274,10 @@ fn every_malformed_show_fails_with_its_message_at_its_place() {
         let diags = match load(&path) {
             Err(ShowError::Invalid(d)) => d,
             other => {
-                failures.push(format!("{}: expected an invalid show, got {other:?}", c.name));
+                failures.push(format!(
+                    "{}: expected an invalid show, got {other:?}",
+                    c.name
+                ));
                 continue;
             }
         };
@@ -107,13 +288,32 @@ fn every_malformed_show_fails_with_its_message_at_its_place() {
                 failures.push(format!("{}: message lacks {s:?}:\n{shown}", c.name));
             }
         }
-        assert!(shown.contains("show.toml"), "{}: no file name in {shown}", c.name);
-        let want = c.at.map(|a| line_col(&text, text.find(a).unwrap_or_else(|| panic!("{}: marker {a:?}", c.name))));
+        assert!(
+            shown.contains("show.toml"),
+            "{}: no file name in {shown}",
+            c.name
+        );
+        let want = c.at.map(|a| {
+            line_col(
+                &text,
+                text.find(a)
+                    .unwrap_or_else(|| panic!("{}: marker {a:?}", c.name)),
+            )
+        });
         if d.position != want {
-            failures.push(format!("{}: position {:?}, want {want:?}:\n{shown}", c.name, d.position));
+            failures.push(format!(
+                "{}: position {:?}, want {want:?}:\n{shown}",
+                c.name, d.position
+            ));
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n\n{}", failures.len(), CASES.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n\n{}",
+        failures.len(),
+        CASES.len(),
+        failures.join("\n\n")
+    );
 }
 
 #[test]
@@ -126,17 +326,24 @@ fn json_shows_are_read_and_their_errors_located() {
     std::fs::write(&p, good).unwrap();
     assert_eq!(load(&p).unwrap().show.drones, 3);
     std::fs::write(&p, good.replace("\"spacing\": 2.0}", "\"spacing\": 2.0,}")).unwrap();
-    let Err(ShowError::Invalid(d)) = load(&p) else { panic!("expected invalid") };
+    let Err(ShowError::Invalid(d)) = load(&p) else {
+        panic!("expected invalid")
+    };
     assert_eq!(d[0].position.map(|p| p.0), Some(1));
     // Semantic errors in JSON name the key even without a position.
     std::fs::write(&p, good.replace("\"radius\": 4", "\"radius\": -4")).unwrap();
-    let Err(ShowError::Invalid(d)) = load(&p) else { panic!("expected invalid") };
+    let Err(ShowError::Invalid(d)) = load(&p) else {
+        panic!("expected invalid")
+    };
     assert_eq!(d[0].key.as_deref(), Some("formations[0].pattern.radius"));
 }
 
 #[test]
 fn missing_file_is_an_io_error() {
-    assert!(matches!(load(Path::new("/nonexistent/show.toml")), Err(ShowError::Io { .. })));
+    assert!(matches!(
+        load(Path::new("/nonexistent/show.toml")),
+        Err(ShowError::Io { .. })
+    ));
 }
 
 #[test]
@@ -145,5 +352,11 @@ fn warnings_do_not_stop_a_show() {
     let p = dir.path().join("tight.toml");
     std::fs::write(&p, BASE.replace("spacing = 3.0", "spacing = 0.5")).unwrap();
     let l = load(&p).unwrap();
-    assert!(l.warnings.iter().any(|w| w.message.contains("start 0.50 m apart")), "{:?}", l.warnings);
+    assert!(
+        l.warnings
+            .iter()
+            .any(|w| w.message.contains("start 0.50 m apart")),
+        "{:?}",
+        l.warnings
+    );
 }
