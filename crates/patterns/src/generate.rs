@@ -496,10 +496,7 @@ fn logo_candidates(
 type Path = (Vec<Vec3>, bool);
 
 /// An SVG drawing's paths scaled to `width` metres, y up, centred on the origin.
-fn svg_paths(
-    shape: &Shape,
-    assets: &dyn Assets,
-) -> Result<(Vec<Path>, bool), PatternError> {
+fn svg_paths(shape: &Shape, assets: &dyn Assets) -> Result<(Vec<Path>, bool), PatternError> {
     let Shape::Svg { file, width, fill } = shape else {
         unreachable!("svg_paths called on another shape")
     };
