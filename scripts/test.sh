@@ -4,13 +4,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+log=$(mktemp)
+out=$(mktemp -d)
+trap 'rm -rf "$out" "$log"' EXIT
+
 echo "== cargo test (workspace, unit + integration + doc tests)"
-cargo test --workspace --locked
+cargo test --workspace --locked 2>&1 | tee "$log"
 
 echo "== end-to-end: the README's main command"
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
 cargo run --release --locked -q -- plan examples/seed-demo.toml --out "$out/seed-demo" >/dev/null
 test -s "$out/seed-demo/trajectories.csv"
 test -s "$out/seed-demo/plan.json"
 echo "main command: ok"
+
+# One closing line over every test binary (cargo prints one per binary).
+passed=$(grep -Eo 'test result: [a-zA-Z]+\. [0-9]+ passed' "$log" | grep -Eo '[0-9]+ passed' | awk '{s+=$1} END {print s+0}')
+failed=$(grep -Eo '[0-9]+ failed;' "$log" | awk '{s+=$1} END {print s+0}')
+echo "tests: $passed passed, $failed failed"
