@@ -548,3 +548,130 @@ proptest! {
         prop_assert!(((c1 - Vec3::from(t)).norm() - (c0 * scale).norm()).abs() < 1e-6 * (1.0 + c1.norm()));
     }
 }
+
+/// In-memory assets, so file-backed patterns are tested without files.
+struct MemAssets;
+
+impl aeroswarm_patterns::Assets for MemAssets {
+    fn bitmap(&self, _: &str) -> Result<std::sync::Arc<aeroswarm_patterns::Bitmap>, String> {
+        // A dark ring on white, with a light pink (not dark) square in a corner.
+        let (w, h) = (64u32, 48u32);
+        let mut rgba = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let r = ((x as f64 - 32.0).powi(2) + (y as f64 - 24.0).powi(2)).sqrt();
+                rgba.push(if (12.0..20.0).contains(&r) {
+                    [10, 10, 10, 255]
+                } else if x < 8 && y < 8 {
+                    [255, 200, 200, 255]
+                } else {
+                    [255, 255, 255, 255]
+                });
+            }
+        }
+        Ok(std::sync::Arc::new(aeroswarm_patterns::Bitmap {
+            width: w,
+            height: h,
+            rgba,
+        }))
+    }
+    fn drawing(&self, _: &str) -> Result<std::sync::Arc<aeroswarm_patterns::Drawing>, String> {
+        Ok(std::sync::Arc::new(aeroswarm_patterns::Drawing {
+            paths: vec![
+                (
+                    vec![[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]],
+                    true,
+                ),
+                (vec![[20.0, 50.0], [80.0, 50.0]], false),
+            ],
+        }))
+    }
+    fn points(&self, _: &str) -> Result<std::sync::Arc<Vec<Vec3>>, String> {
+        Ok(std::sync::Arc::new(
+            (0..100)
+                .map(|i| Vec3::new((i % 10) as f64, (i / 10) as f64, 0.0))
+                .collect(),
+        ))
+    }
+}
+
+#[test]
+fn file_backed_patterns_for_many_counts() {
+    let logo = Shape::Logo {
+        image: "m.png".into(),
+        width: Some(64.0),
+        threshold: None,
+        color: None,
+        tolerance: None,
+    };
+    let red = Shape::Logo {
+        image: "m.png".into(),
+        width: Some(64.0),
+        threshold: None,
+        color: Some("#ffc8c8".into()),
+        tolerance: Some(30.0),
+    };
+    let svg = Shape::Svg {
+        file: "d.svg".into(),
+        width: Some(50.0),
+        fill: None,
+    };
+    let svg_fill = Shape::Svg {
+        file: "d.svg".into(),
+        width: Some(50.0),
+        fill: Some(true),
+    };
+    for &n in COUNTS {
+        for s in [&logo, &svg, &svg_fill] {
+            let f = formation(&PatternNode::new(s.clone()), n, &MemAssets)
+                .unwrap_or_else(|e| panic!("{} n={n}: {e}", s.kind()));
+            assert_eq!(f.points.len(), n);
+            if n >= 2 {
+                assert!(f.min_spacing_m > 0.0);
+            }
+        }
+        // The dark ring: every point between radius 12 and 20 pixels (1 px = 1 m here).
+        let f = formation(&PatternNode::new(logo.clone()), n, &MemAssets).unwrap();
+        assert!(
+            f.points
+                .iter()
+                .all(|p| (10.5..=21.5).contains(&p.xy().norm())),
+            "n={n}"
+        );
+        // The drawing is scaled to 50 m and centred; the outline stays on its lines.
+        let f = formation(&PatternNode::new(svg.clone()), n, &MemAssets).unwrap();
+        assert!(
+            f.points
+                .iter()
+                .all(|p| p.x.abs() <= 25.0 + 1e-9 && p.y.abs() <= 25.0 + 1e-9)
+        );
+        let on_lines = |p: &Vec3| {
+            (p.x.abs() - 25.0).abs() < 1e-6 || (p.y.abs() - 25.0).abs() < 1e-6 || p.y.abs() < 1e-6
+        };
+        assert!(f.points.iter().all(on_lines), "n={n}");
+    }
+    // Chosen colour: only the pink corner (top-left, so x < 0 and y > 0).
+    let f = formation(&PatternNode::new(red), 20, &MemAssets).unwrap();
+    assert!(
+        f.points.iter().all(|p| p.x < -20.0 && p.y > 14.0),
+        "{:?}",
+        f.points
+    );
+    // A point file with more points than drones is thinned; with fewer it is an error.
+    let pts = Shape::Points {
+        file: "p.csv".into(),
+    };
+    let f = formation(&PatternNode::new(pts.clone()), 25, &MemAssets).unwrap();
+    assert_eq!(f.points.len(), 25);
+    assert!(f.min_spacing_m >= 2.0 - 1e-9, "{}", f.min_spacing_m);
+    assert_eq!(
+        formation(&PatternNode::new(pts.clone()), 100, &MemAssets)
+            .unwrap()
+            .points
+            .len(),
+        100
+    );
+    let e = formation(&PatternNode::new(pts), 101, &MemAssets).unwrap_err();
+    assert_eq!(e.field, "file");
+    assert!(e.message.contains("fewer than the 101 drones"));
+}
