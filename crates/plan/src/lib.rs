@@ -5,11 +5,10 @@
 //! and the limits, all SI and ENU; this crate does no IO. Outputs are piecewise polynomials per
 //! drone ([`Plan`]), sampled at any rate.
 //!
-//! Status: this is the foundation's planner — optimal assignment on the sum of squared distances
-//! (exact, dense `O(n³)` up to [`assign::DENSE_LIMIT`] drones; a sort-based heuristic above) and
-//! straight rest-to-rest quintic transitions with limit-respecting `auto` durations. The
-//! transition-planner issue replaces it with sparse exact assignment, a continuous-time
-//! separation certificate and repair.
+//! - [`assign`]: exact assignment (sum of squares, sum of distances, bottleneck) on a sparse
+//!   candidate graph, proven optimal over all pairs by a dual certificate; no `n × n` matrix.
+//! - [`quintic`]: rest-to-rest minimum-jerk segments and the shortest limit-respecting duration.
+//! - [`timeline`]: the show as per-drone segment lists.
 
 pub mod assign;
 pub mod quintic;

@@ -1,6 +1,6 @@
 //! The show timeline: per drone, a sequence of quintic transitions and holds.
 
-use crate::assign::{Method, assign};
+use crate::assign::{Assigner, Exact, Objective};
 use crate::quintic::{Quintic, min_duration};
 use aeroswarm_types::Vec3;
 use serde::Serialize;
@@ -53,8 +53,10 @@ pub struct Phase {
     pub hold_s: f64,
     /// `slot_of_drone[d]`: which target slot drone `d` flies to.
     pub slot_of_drone: Vec<usize>,
-    /// How the assignment was made.
-    pub assignment: Method,
+    /// What the assignment minimised.
+    pub objective: Objective,
+    /// Whether the assignment is proven optimal (dual certificate over all pairs).
+    pub assignment_optimal: bool,
     /// Sum of squared flight distances (m²).
     pub cost_sum_sq_m2: f64,
     /// Longest flight (m).
@@ -94,6 +96,9 @@ pub enum PlanError {
     /// A limit is not a positive finite number.
     #[error("limit `{0}` must be a positive finite number")]
     BadLimit(&'static str),
+    /// The assignment failed.
+    #[error("formation `{0}`: {1}")]
+    Assign(String, crate::assign::AssignError),
     /// A duration is not a positive finite number.
     #[error("formation `{0}`: transition and hold must be finite, transition > 0, hold ≥ 0")]
     BadDuration(String),
@@ -135,7 +140,14 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
                 drones: n,
             });
         }
-        let (slot_of_drone, method) = assign(&pos, &ph.targets);
+        let a = Exact::default()
+            .assign(&pos, &ph.targets)
+            .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+        let slot_of_drone: Vec<usize> = a
+            .slot_of_drone
+            .iter()
+            .map(|s| s.expect("equal counts fill every slot"))
+            .collect();
         let goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let auto = (0..n)
             .map(|d| {
@@ -187,7 +199,8 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
             transition_s: dur,
             hold_s: ph.hold_s,
             slot_of_drone,
-            assignment: method,
+            objective: a.objective,
+            assignment_optimal: a.certificate.optimal,
             cost_sum_sq_m2: cost,
             longest_flight_m: longest,
             peak_speed_horizontal_mps: ph_h,

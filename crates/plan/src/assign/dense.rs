@@ -1,19 +1,5 @@
-//! Assignment of drones to formation slots.
-
-use aeroswarm_types::Vec3;
-
-/// Largest fleet for which the exact dense solver runs (its cost is `O(n³)` time, `O(n²)` memory).
-pub const DENSE_LIMIT: usize = 1500;
-
-/// Which method produced an assignment.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// Exact minimum of the sum of squared distances.
-    OptimalSumSquared,
-    /// Both sets sorted along their principal order and paired; not optimal.
-    SortedHeuristic,
-}
+//! The dense exact solver: `O(n³)` time and an `n × n` matrix, for small instances and as the
+//! independent oracle the sparse solver is tested against.
 
 /// Exact minimum-cost perfect matching of a dense `n × n` cost matrix (row-major), by shortest
 /// augmenting paths with potentials (the Jonker–Volgenant scheme). Returns `col_of_row`.
@@ -80,39 +66,6 @@ pub fn dense_min_cost(cost: &[f64], n: usize) -> Vec<usize> {
         col_of[row_of[j] - 1] = j - 1;
     }
     col_of
-}
-
-/// For each start, the index of its goal. Exact on the sum of squared distances up to
-/// [`DENSE_LIMIT`] drones.
-pub fn assign(starts: &[Vec3], goals: &[Vec3]) -> (Vec<usize>, Method) {
-    assert_eq!(starts.len(), goals.len(), "one goal per start");
-    let n = starts.len();
-    if n <= DENSE_LIMIT {
-        let mut cost = Vec::with_capacity(n * n);
-        for s in starts {
-            for g in goals {
-                cost.push((s - g).norm_squared());
-            }
-        }
-        (dense_min_cost(&cost, n), Method::OptimalSumSquared)
-    } else {
-        let order = |p: &[Vec3]| {
-            let mut idx: Vec<usize> = (0..p.len()).collect();
-            idx.sort_by(|&a, &b| {
-                (p[a].x, p[a].y, p[a].z)
-                    .partial_cmp(&(p[b].x, p[b].y, p[b].z))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-                    .then(a.cmp(&b))
-            });
-            idx
-        };
-        let (os, og) = (order(starts), order(goals));
-        let mut out = vec![0; n];
-        for (s, g) in os.into_iter().zip(og) {
-            out[s] = g;
-        }
-        (out, Method::SortedHeuristic)
-    }
 }
 
 #[cfg(test)]
