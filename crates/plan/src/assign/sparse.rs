@@ -467,15 +467,17 @@ fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
             .filter_map(|i| {
                 let g = &slots[i];
                 let q = [g.x, g.y, g.z, 0.0];
-                let near = tree.nearest_n::<kiddo::SquaredEuclidean>(&q, ADD.min(drones.len()));
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
+                // The nearest lifted drone decides; only a violated row pays for more.
+                let best = tree.nearest_one::<kiddo::SquaredEuclidean>(&q).item as usize;
+                if reduced(best) >= -tol {
+                    return None;
+                }
+                let near = tree.nearest_n::<kiddo::SquaredEuclidean>(&q, ADD.min(drones.len()));
                 let worst = near
                     .iter()
                     .map(|nb| reduced(nb.item as usize))
-                    .fold(f64::INFINITY, f64::min);
-                if worst >= -tol {
-                    return None;
-                }
+                    .fold(reduced(best), f64::min);
                 let add = near
                     .iter()
                     .map(|nb| nb.item as usize)
@@ -529,12 +531,20 @@ fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Vec<f64> {
     for (j, d) in cd.iter().enumerate() {
         tree.add(&[d.x, d.y, d.z], j as u64);
     }
+    // First-order extension: for squared distances the drone potential's gradient at a drone
+    // `s` flying to `g` is `2 (s − g)`, so `v(s) ≈ v_c + 2 (s_c − g_c) · (s − s_c)` around the
+    // nearest sampled drone `c`.
+    let mut goal_of = vec![Vec3::zeros(); c];
+    for (i, &j) in coarse.0.drone_of_slot.iter().enumerate() {
+        goal_of[j] = cs[i];
+    }
     let mut v: Vec<f64> = drones
         .par_iter()
         .map(|d| {
-            coarse.1[tree
+            let c = tree
                 .nearest_one::<kiddo::SquaredEuclidean>(&[d.x, d.y, d.z])
-                .item as usize]
+                .item as usize;
+            coarse.1[c] + 2.0 * (cd[c] - goal_of[c]).dot(&(d - cd[c]))
         })
         .collect();
     let top = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -667,7 +677,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
             s.solve_free_rows();
             continue;
         }
-        if auctioned {
+        if auctioned && violations.len() * 20 > m {
             // Grow the graph and auction again from the current prices: cheaper than repairing
             // thousands of rows one augmenting path at a time.
             for (i, vs, _) in &violations {
