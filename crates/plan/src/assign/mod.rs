@@ -8,7 +8,7 @@
 pub mod dense;
 pub mod sparse;
 
-use aeroswarm_types::Vec3;
+use aeroswarm_types::{Aabb, Vec3};
 pub use sparse::{DualCertificate, PairCost};
 
 /// What an assignment minimises.
@@ -131,10 +131,16 @@ impl Assigner for Exact {
             }
             Objective::Bottleneck => {
                 let limit = bottleneck(drones, slots, self.candidates);
+                let all =
+                    Aabb::from_points(drones.iter().chain(slots)).map_or(0.0, |b| b.diagonal());
+                let penalty_m2 = 4.0 * (slots.len() as f64 + 1.0) * (all * all).max(1.0);
                 sparse::solve(
                     slots,
                     drones,
-                    PairCost::CappedSquared { limit_m: limit },
+                    PairCost::CappedSquared {
+                        limit_m: limit,
+                        penalty_m2,
+                    },
                     self.candidates,
                 )
             }

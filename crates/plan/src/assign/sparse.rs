@@ -32,12 +32,11 @@ pub enum PairCost {
     CappedSquared {
         /// Longest allowed flight (m).
         limit_m: f64,
+        /// Added to pairs beyond the limit (m²): more than any assignment's whole cost, and no
+        /// more, so the potentials keep their precision.
+        penalty_m2: f64,
     },
 }
-
-/// Added to pairs beyond a [`PairCost::CappedSquared`] limit (m²); larger than the sum of
-/// squared distances of any show that fits in a 100 km box with 100,000 drones... by far.
-const CAP_PENALTY: f64 = 1e15;
 
 impl PairCost {
     fn eval(self, a: &Vec3, b: &Vec3) -> f64 {
@@ -45,11 +44,14 @@ impl PairCost {
         match self {
             PairCost::SquaredDistance => d2,
             PairCost::Distance => d2.sqrt(),
-            PairCost::CappedSquared { limit_m } => {
+            PairCost::CappedSquared {
+                limit_m,
+                penalty_m2,
+            } => {
                 if d2 <= limit_m * limit_m * (1.0 + 1e-9) {
                     d2
                 } else {
-                    d2 + CAP_PENALTY
+                    d2 + penalty_m2
                 }
             }
         }
@@ -631,7 +633,8 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
         .map(|p| p.norm_squared())
         .fold(1.0, f64::max);
     let tolerance = match cost {
-        PairCost::SquaredDistance | PairCost::CappedSquared { .. } => 1e-12 * scale,
+        PairCost::SquaredDistance => 1e-12 * scale,
+        PairCost::CappedSquared { penalty_m2, .. } => 1e-13 * penalty_m2.max(scale),
         PairCost::Distance => 1e-12 * scale.sqrt(),
     };
     // Near-optimal prices by auction where it applies; else a greedy start: a row takes its
