@@ -256,6 +256,28 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     .map_err(|e| io_fail(&csv_path, e))?;
 
     let lim = &s.limits;
+    let cert = aeroswarm_plan::certify(
+        &p,
+        &aeroswarm_plan::CertifyLimits {
+            separation: aeroswarm_plan::Separation {
+                horizontal_m: lim.min_separation_m,
+                vertical_m: lim.min_separation_vertical_m,
+            },
+            max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
+            max_speed_vertical_mps: lim.max_speed_vertical_mps,
+            max_accel_mps2: lim.max_accel_mps2,
+            geofence: lim.geofence,
+            altitude_ceiling_m: lim.altitude_ceiling_m,
+        },
+    );
+    let cert_path = out.join("certificate.json");
+    write_atomic(&cert_path, |w| {
+        let mut v = serde_json::to_value(&cert)?;
+        v["repairs"] = serde_json::json!([]);
+        serde_json::to_writer_pretty(&mut *w, &v)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&cert_path, e))?;
     let phases: Vec<serde_json::Value> = p
         .phases
         .iter()
@@ -312,7 +334,8 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         "duration_s": p.duration_s,
         "rate_hz": rate,
         "samples_per_drone": times.len(),
-        "planner": "straight-quintic (foundation placeholder; not separation-certified)",
+        "planner": "exact assignment + synchronised straight quintics (no repair yet)",
+        "certified": cert.certified,
         "limits": lim,
         "phases": phases,
     });
@@ -342,6 +365,31 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
             "  warning: {violations} limit violation(s) with the given durations; see plan.json (use transition = \"auto\")"
         );
     }
-    println!("wrote {} and {}", csv_path.display(), json_path.display());
+    if cert.certified {
+        println!(
+            "separation CERTIFIED over continuous time: closest {:.3} m (drones {} and {} at t = {:.2} s), limit {} m",
+            cert.min_separation_m,
+            cert.closest_pair[0],
+            cert.closest_pair[1],
+            cert.closest_time_s,
+            lim.min_separation_m
+        );
+    } else {
+        println!(
+            "NOT CERTIFIED: {} violation(s); closest {:.3} m (drones {} and {} at t = {:.2} s), limit {} m; see certificate.json",
+            cert.violation_count,
+            cert.min_separation_m,
+            cert.closest_pair[0],
+            cert.closest_pair[1],
+            cert.closest_time_s,
+            lim.min_separation_m
+        );
+    }
+    println!(
+        "wrote {}, {} and {}",
+        csv_path.display(),
+        json_path.display(),
+        cert_path.display()
+    );
     Ok(())
 }

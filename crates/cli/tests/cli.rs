@@ -224,6 +224,45 @@ fn plan_writes_trajectories_that_reach_every_formation() {
         );
     }
     assert!(text(&o.stdout).contains("planned `Seed demo`"));
+    // The seed demo (exact CAPT assignment, synchronised straight lines) is certified.
+    let cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
+            .unwrap();
+    for key in [
+        "certified",
+        "min_separation_m",
+        "closest_pair",
+        "closest_time_s",
+        "max_speed_horizontal_mps",
+        "max_speed_vertical_mps",
+        "max_accel_mps2",
+        "repairs",
+        "violations",
+    ] {
+        assert!(cert.get(key).is_some(), "certificate.json lacks {key}");
+    }
+    assert_eq!(cert["certified"], true, "{cert}");
+    assert!(cert["min_separation_m"].as_f64().unwrap() >= 1.5);
+    // Its minimum is never above what the exported samples show.
+    let mut sampled = f64::INFINITY;
+    for k in 0..per {
+        let at: Vec<&Vec<f64>> = rows.iter().skip(k).step_by(per).collect();
+        for a in 0..at.len() {
+            for b in a + 1..at.len() {
+                let d = ((at[a][2] - at[b][2]).powi(2)
+                    + (at[a][3] - at[b][3]).powi(2)
+                    + (at[a][4] - at[b][4]).powi(2))
+                .sqrt();
+                sampled = sampled.min(d);
+            }
+        }
+    }
+    assert!(
+        cert["min_separation_m"].as_f64().unwrap() <= sampled + 1e-3,
+        "{} vs sampled {sampled}",
+        cert["min_separation_m"]
+    );
+    assert!(text(&o.stdout).contains("CERTIFIED"));
 }
 
 #[test]

@@ -9,10 +9,13 @@
 //!   candidate graph, proven optimal over all pairs by a dual certificate; no `n × n` matrix.
 //! - [`quintic`]: rest-to-rest minimum-jerk segments and the shortest limit-respecting duration.
 //! - [`timeline`]: the show as per-drone segment lists.
+//! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
 
 pub mod assign;
+pub mod certify;
 pub mod quintic;
 pub mod timeline;
 
+pub use certify::{Certificate, CertifyLimits, Separation, Violation, certify};
 pub use quintic::Quintic;
 pub use timeline::{Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, plan};

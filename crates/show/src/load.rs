@@ -34,6 +34,9 @@ pub enum ShowError {
 pub struct Limits {
     /// Smallest centre-to-centre distance (m).
     pub min_separation_m: f64,
+    /// Smallest vertical distance directly above another drone (m); ≥ `min_separation_m`
+    /// makes the separation a downwash ellipsoid.
+    pub min_separation_vertical_m: f64,
     /// Largest horizontal speed (m/s).
     pub max_speed_horizontal_mps: f64,
     /// Largest vertical speed (m/s).
@@ -313,8 +316,13 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         }
         None => None,
     };
+    let vertical = l.min_separation_vertical.unwrap_or(l.min_separation);
+    if l.min_separation_vertical.is_some() {
+        cx.positive("limits.min_separation_vertical", vertical);
+    }
     let limits = Limits {
         min_separation_m: l.min_separation,
+        min_separation_vertical_m: vertical,
         max_speed_horizontal_mps: l.max_speed_horizontal,
         max_speed_vertical_mps: l.max_speed_vertical,
         max_accel_mps2: l.max_acceleration,

@@ -72,6 +72,9 @@ pub enum StartSpec {
 pub struct LimitsSpec {
     /// Smallest allowed centre-to-centre distance between drones (m); default 3.
     pub min_separation: f64,
+    /// Smallest vertical distance between drones directly above each other (m), for
+    /// downwash-aware separation (an ellipsoid taller than wide); default `min_separation`.
+    pub min_separation_vertical: Option<f64>,
     /// Largest horizontal speed (m/s); default 10.
     pub max_speed_horizontal: f64,
     /// Largest vertical speed (m/s); default 2.
@@ -90,6 +93,7 @@ impl Default for LimitsSpec {
     fn default() -> Self {
         LimitsSpec {
             min_separation: 3.0,
+            min_separation_vertical: None,
             max_speed_horizontal: 10.0,
             max_speed_vertical: 2.0,
             max_acceleration: 4.0,

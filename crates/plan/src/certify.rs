@@ -1,0 +1,670 @@
+//! The separation certificate: the minimum distance between every pair of drones over
+//! **continuous time**, not only at samples, plus limit and geofence checks.
+//!
+//! Separation is an ellipsoid around each drone — `horizontal_m` across, `vertical_m` up and
+//! down (downwash: a drone must not fly close above another) — or a sphere when both are equal.
+//! Coordinates are scaled so that the ellipsoid becomes the unit sphere; "clearance" below is the
+//! distance in that scaled space, and a pair is safe when its clearance stays ≥ 1.
+//!
+//! Broad phase: between consecutive segment boundaries every drone flies one straight segment,
+//! monotonically (a quintic never reverses). That interval is cut into slices in which no drone
+//! moves more than one separation, so within a slice each drone stays within one (scaled)
+//! separation of where it is at the slice's middle: only pairs whose middles are within 3 can
+//! meet (the grid looks within 4, so every approach closer than 2 separations is measured
+//! exactly). The cost is `O(slices · n)`, near `n log n` for real shows.
+//!
+//! Narrow phase: two drones on segments with the same timing move as `a + s·b` in the common
+//! blend `s ∈ [0, 1]`, so their squared distance is a quadratic in `s` whose minimum is exact. Other
+//! pairs are checked by bisection with a Lipschitz bound (each drone's peak speed on its
+//! segment): an interval is safe when the midpoint clearance minus the distance both drones can
+//! cover in half the interval is ≥ 1 — a proof, not a sample.
+
+use crate::quintic::Quintic;
+use crate::timeline::Plan;
+use aeroswarm_types::{Aabb, Vec3, spatial::Grid};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The separation each drone keeps around it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Separation {
+    /// Minimum horizontal centre distance (m).
+    pub horizontal_m: f64,
+    /// Minimum vertical centre distance when directly above each other (m).
+    pub vertical_m: f64,
+}
+
+impl Separation {
+    /// A sphere of diameter `m`.
+    pub fn sphere(m: f64) -> Self {
+        Separation {
+            horizontal_m: m,
+            vertical_m: m,
+        }
+    }
+
+    fn scale(&self, p: &Vec3) -> Vec3 {
+        Vec3::new(
+            p.x / self.horizontal_m,
+            p.y / self.horizontal_m,
+            p.z / self.vertical_m,
+        )
+    }
+}
+
+/// What the certificate checks against.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CertifyLimits {
+    /// Pairwise separation.
+    pub separation: Separation,
+    /// Largest horizontal speed (m/s).
+    pub max_speed_horizontal_mps: f64,
+    /// Largest vertical speed (m/s).
+    pub max_speed_vertical_mps: f64,
+    /// Largest acceleration (m/s²).
+    pub max_accel_mps2: f64,
+    /// Box nothing may leave.
+    pub geofence: Option<Aabb>,
+    /// Highest altitude (m).
+    pub altitude_ceiling_m: f64,
+}
+
+/// One thing the certificate found wrong.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Violation {
+    /// Two drones come closer than the separation.
+    Separation {
+        /// The pair.
+        drones: [usize; 2],
+        /// When they are closest (s).
+        time_s: f64,
+        /// Their clearance then (< 1).
+        clearance: f64,
+        /// Their centre distance then (m).
+        distance_m: f64,
+    },
+    /// A speed or acceleration limit is exceeded.
+    Limit {
+        /// `speed_horizontal`, `speed_vertical` or `acceleration`.
+        what: &'static str,
+        /// The drone.
+        drone: usize,
+        /// Start of the segment (s).
+        time_s: f64,
+        /// The peak reached.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// A drone leaves the geofence or flies above the ceiling.
+    Geofence {
+        /// The drone.
+        drone: usize,
+        /// Start of the segment (s).
+        time_s: f64,
+        /// The farthest point of the segment outside (m, ENU).
+        position: [f64; 3],
+    },
+}
+
+/// The result of [`certify`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Certificate {
+    /// True when nothing is violated.
+    pub certified: bool,
+    /// The smallest centre distance between two drones over the whole show (m): exact while it
+    /// is below two separations; above, the closest approach of each moment's nearest pair.
+    pub min_separation_m: f64,
+    /// The smallest clearance (≥ 1 is safe; equals `min_separation_m / separation` for spheres).
+    pub min_clearance: f64,
+    /// The pair with the smallest clearance.
+    pub closest_pair: [usize; 2],
+    /// When they are closest (s).
+    pub closest_time_s: f64,
+    /// Peak horizontal speed over all drones (m/s).
+    pub max_speed_horizontal_mps: f64,
+    /// Peak vertical speed (m/s).
+    pub max_speed_vertical_mps: f64,
+    /// Peak acceleration (m/s²).
+    pub max_accel_mps2: f64,
+    /// The separation checked.
+    pub separation: Separation,
+    /// Everything wrong, separation violations first (at most 1,000 listed).
+    pub violations: Vec<Violation>,
+    /// How many violations there are in all.
+    pub violation_count: usize,
+    /// Pairs that reached the narrow phase.
+    pub pairs_checked: usize,
+}
+
+/// Broad-phase reach in scaled units (separations).
+const REACH: f64 = 4.0;
+
+/// Closest approach found for one pair on one slice.
+#[derive(Debug, Clone, Copy)]
+struct Approach {
+    clearance: f64,
+    time_s: f64,
+    a: usize,
+    b: usize,
+}
+
+/// Time at which a quintic segment reaches blend `s` (bisection on the monotone blend).
+fn time_at_blend(q: &Quintic, s: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        let b = mid * mid * mid * (10.0 - 15.0 * mid + 6.0 * mid * mid);
+        if b < s { lo = mid } else { hi = mid }
+    }
+    q.t0 + 0.5 * (lo + hi) * q.duration_s
+}
+
+fn blend(q: &Quintic, t: f64) -> f64 {
+    let tau = ((t - q.t0) / q.duration_s).clamp(0.0, 1.0);
+    tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+}
+
+/// Closest approach of two drones on `[t0, t1]`, in scaled space: `(clearance, time, proven
+/// lower bound)`. The bound equals the clearance when the minimum is exact.
+fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f64, f64, f64) {
+    let (a0, a1) = (sep.scale(&qa.p0), sep.scale(&qa.p1));
+    let (b0, b1) = (sep.scale(&qb.p0), sep.scale(&qb.p1));
+    let (da, db) = (a1 - a0, b1 - b0);
+    let same_timing =
+        (qa.t0 - qb.t0).abs() < 1e-12 && (qa.duration_s - qb.duration_s).abs() < 1e-12;
+    if same_timing || (da.norm() == 0.0 && db.norm() == 0.0) {
+        // rel(s) = A + s·B, exact minimum over the slice's blend interval.
+        let q = qa;
+        let (s0, s1) = if da.norm() == 0.0 && db.norm() == 0.0 {
+            (0.0, 0.0)
+        } else {
+            (blend(q, t0), blend(q, t1))
+        };
+        let big_a = a0 - b0;
+        let big_b = da - db;
+        let bb = big_b.norm_squared();
+        let s = if bb > 0.0 {
+            (-big_a.dot(&big_b) / bb).clamp(s0, s1)
+        } else {
+            s0
+        };
+        let d = (big_a + big_b * s).norm();
+        let t = if bb > 0.0 && same_timing {
+            time_at_blend(q, s)
+        } else {
+            t0
+        };
+        return (d, t.clamp(t0, t1), d);
+    }
+    // Different timings: bisection with a Lipschitz bound.
+    let peak = |q: &Quintic, d: &Vec3| crate::quintic::PEAK_VEL * d.norm() / q.duration_s;
+    let vmax = peak(qa, &da) + peak(qb, &db);
+    let pos = |q: &Quintic, p0: &Vec3, d: &Vec3, t: f64| p0 + d * blend(q, t);
+    let clearance = |t: f64| (pos(qa, &a0, &da, t) - pos(qb, &b0, &db, t)).norm();
+    let mut best = (clearance(t0), t0);
+    let e = clearance(t1);
+    if e < best.0 {
+        best = (e, t1);
+    }
+    let mut lower = f64::INFINITY;
+    let mut stack = vec![(t0, t1)];
+    while let Some((lo, hi)) = stack.pop() {
+        let mid = 0.5 * (lo + hi);
+        let c = clearance(mid);
+        if c < best.0 {
+            best = (c, mid);
+        }
+        let bound = c - vmax * (hi - lo) / 2.0;
+        // Done with an interval when it cannot hold anything closer than the best found so far
+        // (so the pair's minimum is exact to 1e-6, and the pair is proven safe when that
+        // minimum is ≥ 1), or when it is shorter than 10 µs.
+        if bound >= best.0 - 1e-6 {
+            lower = lower.min(bound.max(best.0 - 1e-6));
+            continue;
+        }
+        if hi - lo < 1e-5 {
+            lower = lower.min(bound);
+            continue;
+        }
+        stack.push((lo, mid));
+        stack.push((mid, hi));
+    }
+    (best.0, best.1, lower.min(best.0))
+}
+
+/// The closest approach among the nearest pair (by middle position) of every slice: used only
+/// when all pairs stay beyond the broad phase's reach.
+fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
+    let n = plan.segments.len();
+    let mut best = Approach {
+        clearance: f64::INFINITY,
+        time_s: 0.0,
+        a: 0,
+        b: 1,
+    };
+    for w in cuts.windows(2) {
+        let (ta, tb) = (w[0], w[1]);
+        if tb - ta <= 1e-12 {
+            continue;
+        }
+        for k in 0..4 {
+            let t = ta + (tb - ta) * (k as f64 + 0.5) / 4.0;
+            let mids: Vec<Vec3> = (0..n)
+                .map(|d| sep.scale(&plan.sample(d, t).position))
+                .collect();
+            if let Some(c) = aeroswarm_types::spatial::closest_pair(&mids) {
+                let seg = |d: usize| {
+                    let segs = &plan.segments[d];
+                    &segs[segs.partition_point(|q| q.t1() <= t).min(segs.len() - 1)]
+                };
+                let (cl, tt, _) = narrow(seg(c.a), seg(c.b), sep, ta, tb);
+                if cl < best.clearance {
+                    best = Approach {
+                        clearance: cl,
+                        time_s: tt,
+                        a: c.a,
+                        b: c.b,
+                    };
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Checks a plan; see the module documentation for the method and its guarantee.
+pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
+    let n = plan.segments.len();
+    let sep = limits.separation;
+    let mut violations: Vec<Violation> = Vec::new();
+    let (mut vh_max, mut vz_max, mut a_max) = (0.0f64, 0.0f64, 0.0f64);
+    for (d, segs) in plan.segments.iter().enumerate() {
+        for q in segs {
+            let (h, v, a) = q.peaks();
+            vh_max = vh_max.max(h);
+            vz_max = vz_max.max(v);
+            a_max = a_max.max(a);
+            for (what, value, limit) in [
+                ("speed_horizontal", h, limits.max_speed_horizontal_mps),
+                ("speed_vertical", v, limits.max_speed_vertical_mps),
+                ("acceleration", a, limits.max_accel_mps2),
+            ] {
+                if value > limit * (1.0 + 1e-9) {
+                    violations.push(Violation::Limit {
+                        what,
+                        drone: d,
+                        time_s: q.t0,
+                        value,
+                        limit,
+                    });
+                }
+            }
+            for p in [q.p0, q.p1] {
+                let outside = limits.geofence.is_some_and(|g| !g.contains(&p))
+                    || p.z > limits.altitude_ceiling_m;
+                if outside {
+                    violations.push(Violation::Geofence {
+                        drone: d,
+                        time_s: q.t0,
+                        position: [p.x, p.y, p.z],
+                    });
+                    break;
+                }
+            }
+        }
+    }
+
+    // Boundaries where some drone changes segment.
+    let mut cuts: Vec<f64> = plan
+        .segments
+        .iter()
+        .flatten()
+        .flat_map(|q| [q.t0, q.t1()])
+        .collect();
+    cuts.push(0.0);
+    cuts.push(plan.duration_s);
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+
+    let seg_at = |d: usize, t: f64| -> &Quintic {
+        let segs = &plan.segments[d];
+        let i = segs.partition_point(|q| q.t1() <= t).min(segs.len() - 1);
+        &segs[i]
+    };
+    let mut best = Approach {
+        clearance: f64::INFINITY,
+        time_s: 0.0,
+        a: 0,
+        b: 1.min(n.saturating_sub(1)),
+    };
+    let mut bad: Vec<Approach> = Vec::new();
+    let mut pairs_checked = 0usize;
+    if n >= 2 {
+        for w in cuts.windows(2) {
+            let (ta, tb) = (w[0], w[1]);
+            if tb - ta <= 1e-12 {
+                continue;
+            }
+            let tm = 0.5 * (ta + tb);
+            let segs: Vec<&Quintic> = (0..n).map(|d| seg_at(d, tm)).collect();
+            // Slices in which no drone moves more than one (scaled) separation.
+            let travel = segs
+                .iter()
+                .map(|q| {
+                    (sep.scale(&q.p1) - sep.scale(&q.p0)).norm() * (blend(q, tb) - blend(q, ta))
+                })
+                .fold(0.0, f64::max);
+            let k = (travel.ceil() as usize).max(1);
+            for s in 0..k {
+                let t0 = ta + (tb - ta) * s as f64 / k as f64;
+                let t1 = ta + (tb - ta) * (s + 1) as f64 / k as f64;
+                let mids: Vec<Vec3> = segs
+                    .iter()
+                    .map(|q| sep.scale(&q.eval(0.5 * (t0 + t1)).0))
+                    .collect();
+                // Each drone stays within 1 (its slice travel) of its midpoint position, so
+                // pairs whose midpoints are more than R apart keep a clearance above R − 2:
+                // R = 4 proves safety (> 1) and finds every approach closer than 2 exactly.
+                let grid = Grid::build(&mids, REACH);
+                let found: Vec<(Approach, usize, bool)> = (0..n)
+                    .into_par_iter()
+                    .map(|i| {
+                        let mut local = Approach {
+                            clearance: f64::INFINITY,
+                            time_s: 0.0,
+                            a: i,
+                            b: i,
+                        };
+                        let mut worst_bad: Option<Approach> = None;
+                        let mut checked = 0;
+                        grid.for_each_candidate(&mids[i], REACH, |j| {
+                            if j <= i || (mids[i] - mids[j]).norm() > REACH {
+                                return;
+                            }
+                            checked += 1;
+                            let (c, t, proven) = narrow(segs[i], segs[j], &sep, t0, t1);
+                            if c < local.clearance {
+                                local = Approach {
+                                    clearance: c,
+                                    time_s: t,
+                                    a: i,
+                                    b: j,
+                                };
+                            }
+                            // Unproven counts as unsafe: the certificate only says yes with a proof.
+                            if proven < 1.0 - 1e-9 && worst_bad.is_none_or(|w| c < w.clearance) {
+                                worst_bad = Some(Approach {
+                                    clearance: c,
+                                    time_s: t,
+                                    a: i,
+                                    b: j,
+                                });
+                            }
+                        });
+                        match worst_bad {
+                            Some(w) => (w, checked, true),
+                            None => (local, checked, false),
+                        }
+                    })
+                    .collect();
+                for (ap, checked, bad_flag) in found {
+                    pairs_checked += checked;
+                    if ap.a == ap.b {
+                        continue;
+                    }
+                    if ap.clearance < best.clearance {
+                        best = ap;
+                    }
+                    if bad_flag {
+                        bad.push(ap);
+                    }
+                }
+            }
+        }
+        // When no pair ever comes within the broad phase's reach, report
+        // the closest approach among each slice's nearest pair instead: safe either way.
+        if !best.clearance.is_finite() {
+            best = far_closest(plan, &cuts, &sep);
+        }
+    }
+    // One violation per pair: its worst moment.
+    bad.sort_by(|x, y| {
+        (x.a, x.b)
+            .cmp(&(y.a, y.b))
+            .then(x.clearance.total_cmp(&y.clearance))
+    });
+    bad.dedup_by_key(|x| (x.a, x.b));
+    bad.sort_by(|x, y| x.clearance.total_cmp(&y.clearance));
+    let sep_violations: Vec<Violation> = bad
+        .iter()
+        .map(|ap| {
+            let d = (plan.sample(ap.a, ap.time_s).position - plan.sample(ap.b, ap.time_s).position)
+                .norm();
+            Violation::Separation {
+                drones: [ap.a, ap.b],
+                time_s: ap.time_s,
+                clearance: ap.clearance,
+                distance_m: d,
+            }
+        })
+        .collect();
+    let violation_count = sep_violations.len() + violations.len();
+    let mut all = sep_violations;
+    all.extend(violations);
+    all.truncate(1000);
+    let min_sep = if n >= 2 {
+        (plan.sample(best.a, best.time_s).position - plan.sample(best.b, best.time_s).position)
+            .norm()
+    } else {
+        f64::INFINITY
+    };
+    Certificate {
+        certified: violation_count == 0,
+        min_separation_m: min_sep,
+        min_clearance: best.clearance,
+        closest_pair: [best.a, best.b],
+        closest_time_s: best.time_s,
+        max_speed_horizontal_mps: vh_max,
+        max_speed_vertical_mps: vz_max,
+        max_accel_mps2: a_max,
+        separation: sep,
+        violations: all,
+        violation_count,
+        pairs_checked,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::timeline::Plan;
+
+    fn plan_of(segments: Vec<Vec<Quintic>>) -> Plan {
+        let duration_s = segments
+            .iter()
+            .flatten()
+            .map(|q| q.t1())
+            .fold(0.0, f64::max);
+        Plan {
+            segments,
+            phases: Vec::new(),
+            duration_s,
+        }
+    }
+
+    fn limits(sep: Separation) -> CertifyLimits {
+        CertifyLimits {
+            separation: sep,
+            max_speed_horizontal_mps: 100.0,
+            max_speed_vertical_mps: 100.0,
+            max_accel_mps2: 100.0,
+            geofence: None,
+            altitude_ceiling_m: 1000.0,
+        }
+    }
+
+    fn q(t0: f64, d: f64, p0: [f64; 3], p1: [f64; 3]) -> Quintic {
+        Quintic {
+            t0,
+            duration_s: d,
+            p0: Vec3::from(p0),
+            p1: Vec3::from(p1),
+        }
+    }
+
+    /// The smallest distance by sampling at 1 kHz: the reference the certificate must not beat.
+    fn sampled_min(p: &Plan) -> f64 {
+        let n = p.segments.len();
+        let mut best = f64::INFINITY;
+        let steps = (p.duration_s * 1000.0).ceil() as usize;
+        for k in 0..=steps {
+            let t = p.duration_s * k as f64 / steps as f64;
+            let pos: Vec<Vec3> = (0..n).map(|d| p.sample(d, t).position).collect();
+            best = best.min(aeroswarm_types::spatial::min_spacing(&pos));
+        }
+        best
+    }
+
+    #[test]
+    fn a_crossing_between_samples_is_caught() {
+        // Two drones cross 0.4 m apart at t = 5.15 s, between any 10 Hz samples.
+        let p = plan_of(vec![
+            vec![q(0.0, 10.3, [-10.0, 0.0, 10.0], [10.0, 0.0, 10.0])],
+            vec![q(0.0, 10.3, [0.0, -10.0, 10.4], [0.0, 10.0, 10.4])],
+        ]);
+        let c = certify(&p, &limits(Separation::sphere(1.5)));
+        assert!(!c.certified);
+        assert!(
+            (c.min_separation_m - 0.4).abs() < 1e-9,
+            "{}",
+            c.min_separation_m
+        );
+        assert!(
+            (c.closest_time_s - 5.15).abs() < 1e-6,
+            "{}",
+            c.closest_time_s
+        );
+        assert!(matches!(
+            c.violations[0],
+            Violation::Separation { drones: [0, 1], .. }
+        ));
+        // A check at 1 Hz samples (a typical exported rate) would see them 0.8 m apart or more.
+        let at_samples = (0..=10)
+            .map(|k| (p.sample(0, k as f64).position - p.sample(1, k as f64).position).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(at_samples > 0.8, "{at_samples}");
+    }
+
+    #[test]
+    fn staggered_starts_are_bounded_by_bisection() {
+        let p = plan_of(vec![
+            vec![q(0.0, 8.0, [-10.0, 0.0, 10.0], [10.0, 0.0, 10.0])],
+            vec![
+                q(0.0, 0.37, [0.0, -10.0, 10.3], [0.0, -10.0, 10.3]),
+                q(0.37, 8.0, [0.0, -10.0, 10.3], [0.0, 10.0, 10.3]),
+            ],
+        ]);
+        let c = certify(&p, &limits(Separation::sphere(1.5)));
+        let reference = sampled_min(&p);
+        assert!(!c.certified);
+        assert!(
+            c.min_separation_m <= reference + 1e-6,
+            "{} vs {reference}",
+            c.min_separation_m
+        );
+        assert!(
+            c.min_separation_m >= reference - 1e-2,
+            "{} vs {reference}",
+            c.min_separation_m
+        );
+    }
+
+    #[test]
+    fn downwash_ellipsoid_is_stricter_than_a_sphere() {
+        // One drone hovering 2 m straight above another.
+        let p = plan_of(vec![
+            vec![q(0.0, 5.0, [0.0, 0.0, 10.0], [0.0, 0.0, 10.0])],
+            vec![q(0.0, 5.0, [0.0, 0.0, 12.0], [0.0, 0.0, 12.0])],
+        ]);
+        assert!(certify(&p, &limits(Separation::sphere(1.5))).certified);
+        let c = certify(
+            &p,
+            &limits(Separation {
+                horizontal_m: 1.5,
+                vertical_m: 3.0,
+            }),
+        );
+        assert!(!c.certified);
+        assert!((c.min_clearance - 2.0 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn limits_and_geofence_are_checked() {
+        let p = plan_of(vec![
+            vec![q(0.0, 1.0, [0.0, 0.0, 10.0], [30.0, 0.0, 10.0])],
+            vec![q(0.0, 1.0, [0.0, 50.0, 10.0], [0.0, 50.0, 10.0])],
+        ]);
+        let mut l = limits(Separation::sphere(1.5));
+        l.max_speed_horizontal_mps = 10.0;
+        l.geofence = Some(Aabb {
+            min: Vec3::new(-20.0, -20.0, 0.0),
+            max: Vec3::new(20.0, 60.0, 50.0),
+        });
+        let c = certify(&p, &l);
+        assert!(!c.certified);
+        assert!(c.violations.iter().any(|v| matches!(
+            v,
+            Violation::Limit {
+                what: "speed_horizontal",
+                drone: 0,
+                ..
+            }
+        )));
+        assert!(
+            c.violations
+                .iter()
+                .any(|v| matches!(v, Violation::Geofence { drone: 0, .. }))
+        );
+        assert!((c.max_speed_horizontal_mps - 1.875 * 30.0).abs() < 1e-9);
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Whatever the certificate says, a 1 kHz resampling agrees with its minimum distance:
+        /// certified plans never dip below the separation, and the reported minimum is never
+        /// above what sampling finds.
+        #[test]
+        fn certificate_agrees_with_fine_sampling(
+            starts in prop::collection::vec(prop::array::uniform3(-12.0..12.0f64), 2..7),
+            goals in prop::collection::vec(prop::array::uniform3(-12.0..12.0f64), 7),
+            delays in prop::collection::vec(0.0..1.5f64, 7),
+        ) {
+            let segs: Vec<Vec<Quintic>> = starts.iter().enumerate().map(|(i, s)| {
+                let d = delays[i];
+                let mut v = Vec::new();
+                if d > 0.0 { v.push(q(0.0, d, *s, *s)); }
+                v.push(q(d, 4.0, *s, goals[i]));
+                v
+            }).collect();
+            let p = plan_of(segs);
+            let c = certify(&p, &limits(Separation::sphere(1.5)));
+            let reference = sampled_min(&p);
+            if reference < 2.0 * 1.5 {
+                // Exact below two separations: never above what sampling finds, and within
+                // what the drones can move between two 1 kHz samples.
+                prop_assert!(c.min_separation_m <= reference + 1e-6, "{} > {reference}", c.min_separation_m);
+                prop_assert!(c.min_separation_m >= reference - 0.02, "{} << {reference}", c.min_separation_m);
+            }
+            if c.certified {
+                prop_assert!(reference >= 1.5 - 1e-9, "certified but sampled {reference}");
+            } else {
+                prop_assert!(c.min_separation_m < 1.5);
+            }
+        }
+    }
+}
