@@ -15,12 +15,14 @@ pub enum Failure {
     Invalid(String),
     /// An output could not be written.
     Io(String),
+    /// The plan was written, but is not certified.
+    Uncertified(String),
 }
 
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Failure::Invalid(m) | Failure::Io(m) => f.write_str(m),
+            Failure::Invalid(m) | Failure::Io(m) | Failure::Uncertified(m) => f.write_str(m),
         }
     }
 }
@@ -31,6 +33,7 @@ impl std::error::Error for Failure {}
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     match e.downcast_ref::<Failure>() {
         Some(Failure::Io(_)) => crate::EXIT_IO,
+        Some(Failure::Uncertified(_)) => crate::EXIT_UNCERTIFIED,
         _ => crate::EXIT_INVALID,
     }
 }
@@ -228,6 +231,20 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
             max_speed_vertical_mps: s.limits.max_speed_vertical_mps,
             max_accel_mps2: s.limits.max_accel_mps2,
         },
+        separation: Some(aeroswarm_plan::Separation {
+            horizontal_m: s.limits.min_separation_m,
+            vertical_m: s.limits.min_separation_vertical_m,
+        }),
+        bounds: {
+            let g = s.limits.geofence.unwrap_or(aeroswarm_types::Aabb {
+                min: aeroswarm_types::Vec3::new(f64::MIN / 4.0, f64::MIN / 4.0, f64::MIN / 4.0),
+                max: aeroswarm_types::Vec3::new(f64::MAX / 4.0, f64::MAX / 4.0, f64::MAX / 4.0),
+            });
+            let mut b = g;
+            b.min.z = b.min.z.max(s.limits.altitude_floor_m);
+            b.max.z = b.max.z.min(s.limits.altitude_ceiling_m);
+            Some(b)
+        },
     };
     let p = aeroswarm_plan::plan(&input).map_err(|e| invalid(format!("error: {e}")))?;
     std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
@@ -273,7 +290,16 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     let cert_path = out.join("certificate.json");
     write_atomic(&cert_path, |w| {
         let mut v = serde_json::to_value(&cert)?;
-        v["repairs"] = serde_json::json!([]);
+        v["repairs"] = serde_json::Value::Array(
+            p.phases
+                .iter()
+                .filter_map(|ph| {
+                    ph.repair
+                        .as_ref()
+                        .map(|r| serde_json::json!({ "formation": ph.name, "repair": r }))
+                })
+                .collect(),
+        );
         serde_json::to_writer_pretty(&mut *w, &v)?;
         w.write_all(b"\n")
     })
@@ -316,6 +342,9 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
                 "peak_speed_vertical_mps": ph.peak_speed_vertical_mps,
                 "peak_accel_mps2": ph.peak_accel_mps2,
                 "limit_violations": v,
+                "legs": ph.legs,
+                "repair": ph.repair,
+                "transition_certified": ph.transition_certified,
             })
         })
         .collect();
@@ -391,5 +420,12 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         json_path.display(),
         cert_path.display()
     );
+    if !cert.certified {
+        return Err(Failure::Uncertified(format!(
+            "error: the plan is not certified ({} violation(s)); it was written for inspection, but must not be flown",
+            cert.violation_count
+        ))
+        .into());
+    }
     Ok(())
 }

@@ -7,6 +7,7 @@
 //! | 1 | invalid input: a show file, pattern spec or asset that does not check |
 //! | 2 | usage error (clap) |
 //! | 3 | an output could not be written |
+//! | 4 | the plan was written but is not certified (see `certificate.json`) |
 
 mod cmd;
 
@@ -18,6 +19,8 @@ use std::process::ExitCode;
 pub const EXIT_INVALID: u8 = 1;
 /// Exit code when an output could not be written.
 pub const EXIT_IO: u8 = 3;
+/// Exit code when a plan was written but could not be certified.
+pub const EXIT_UNCERTIFIED: u8 = 4;
 
 #[derive(Parser)]
 #[command(name = "aeroswarm", version, about = "Design, validate and plan drone-swarm shows.", long_about = None)]
@@ -87,7 +90,9 @@ fn main() -> ExitCode {
         Err(e) => {
             match e.downcast_ref::<cmd::Failure>() {
                 // Diagnostics are already formatted with their positions.
-                Some(cmd::Failure::Invalid(msg)) => eprintln!("{msg}"),
+                Some(cmd::Failure::Invalid(msg) | cmd::Failure::Uncertified(msg)) => {
+                    eprintln!("{msg}")
+                }
                 _ => eprintln!("error: {e:#}"),
             }
             ExitCode::from(cmd::exit_code(&e))

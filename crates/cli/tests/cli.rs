@@ -331,3 +331,71 @@ fn bad_rate_is_rejected() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o.stderr).contains("--rate"));
 }
+
+#[test]
+fn an_uncertifiable_plan_is_written_but_exits_4() {
+    // Two drones start hovering 0.5 m apart, closer than the 1.5 m separation: no transition
+    // can repair the start, so the plan is written for inspection, the certificate names the
+    // pair, and the exit code says "do not fly".
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("start.csv"),
+        "x,y,z\n0,0,20\n0.5,0,20\n9,0,20\n",
+    )
+    .unwrap();
+    let show = dir.path().join("tight.toml");
+    std::fs::write(
+        &show,
+        r#"version = 1
+drones = 3
+[start]
+kind = "file"
+file = "start.csv"
+[limits]
+min_separation = 1.5
+[[formations]]
+pattern = { kind = "circle", radius = 5.0 }
+placement = { centre = [0.0, 0.0, 20.0] }
+transition = "auto"
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run(&[
+        "plan",
+        show.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("NOT CERTIFIED"));
+    let cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
+            .unwrap();
+    assert_eq!(cert["certified"], false);
+    assert_eq!(cert["closest_pair"], serde_json::json!([0, 1]));
+    assert!((cert["min_separation_m"].as_f64().unwrap() - 0.5).abs() < 1e-9);
+    assert!(out.join("trajectories.csv").exists());
+}
+
+#[test]
+fn dense_formations_are_repaired_and_certified() {
+    // The 500-drone example's formations are closer than CAPT's √2·separation, so straight
+    // synchronised transitions are not safe; the planner repairs them and certifies the result.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("500");
+    let o = run(&[
+        "plan",
+        "examples/show-500.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--rate",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
+            .unwrap();
+    assert_eq!(cert["certified"], true);
+    assert!(!cert["repairs"].as_array().unwrap().is_empty(), "{cert}");
+}

@@ -1,8 +1,9 @@
 //! The show timeline: per drone, a sequence of quintic transitions and holds.
 
 use crate::assign::{Assigner, Exact, Objective};
+use crate::certify::{CertifyLimits, Separation, certify};
 use crate::quintic::{Quintic, min_duration};
-use aeroswarm_types::Vec3;
+use aeroswarm_types::{Aabb, Vec3};
 use serde::Serialize;
 
 /// Limits the trajectories must respect (SI).
@@ -38,6 +39,10 @@ pub struct PlanInput {
     pub phases: Vec<PhaseInput>,
     /// Limits.
     pub limits: PlanLimits,
+    /// Separation to certify and repair each transition against; `None` plans without checks.
+    pub separation: Option<Separation>,
+    /// Where repairs may take drones (the geofence between the altitude floor and ceiling).
+    pub bounds: Option<Aabb>,
 }
 
 /// What the planner did for one formation.
@@ -67,6 +72,12 @@ pub struct Phase {
     pub peak_speed_vertical_mps: f64,
     /// Peak acceleration (m/s²).
     pub peak_accel_mps2: f64,
+    /// Synchronised straight legs the transition flies (1 unless repaired).
+    pub legs: usize,
+    /// The repair applied, when the direct transition was not certified.
+    pub repair: Option<String>,
+    /// Whether the transition alone is certified (`None` when no separation was given).
+    pub transition_certified: Option<bool>,
 }
 
 /// A planned show: per drone, its segments in time order, covering `[0, duration_s]`.
@@ -115,7 +126,132 @@ pub struct Sample {
     pub acceleration: Vec3,
 }
 
+/// A synchronised straight leg: every drone flies from `from[d]` to `to[d]` over the same time.
+struct Leg {
+    from: Vec<Vec3>,
+    to: Vec<Vec3>,
+    duration_s: f64,
+}
+
+fn auto_duration(from: &[Vec3], to: &[Vec3], l: &PlanLimits) -> f64 {
+    let t = from
+        .iter()
+        .zip(to)
+        .map(|(a, b)| {
+            min_duration(
+                b - a,
+                l.max_speed_horizontal_mps,
+                l.max_speed_vertical_mps,
+                l.max_accel_mps2,
+            )
+        })
+        .fold(0.0, f64::max);
+    // Round up to a tenth of a second so timelines stay readable.
+    ((t * 10.0).ceil() / 10.0).max(0.1)
+}
+
+fn leg_segments(legs: &[Leg], t0: f64) -> Vec<Vec<Quintic>> {
+    let n = legs.first().map_or(0, |l| l.from.len());
+    let mut out = vec![Vec::with_capacity(legs.len()); n];
+    let mut t = t0;
+    for leg in legs {
+        for (d, segs) in out.iter_mut().enumerate() {
+            segs.push(Quintic {
+                t0: t,
+                duration_s: leg.duration_s,
+                p0: leg.from[d],
+                p1: leg.to[d],
+            });
+        }
+        t += leg.duration_s;
+    }
+    out
+}
+
+fn legs_certified(legs: &[Leg], t0: f64, limits: &CertifyLimits) -> bool {
+    let segments = leg_segments(legs, t0);
+    let end = t0 + legs.iter().map(|l| l.duration_s).sum::<f64>();
+    let mini = Plan {
+        segments,
+        phases: Vec::new(),
+        duration_s: end,
+    };
+    certify(&mini, limits).certified
+}
+
+/// Assignment in the separation's metric (z scaled for a downwash ellipsoid), so CAPT's
+/// guarantee holds in that metric.
+fn assign_scaled(
+    from: &[Vec3],
+    to: &[Vec3],
+    sep: Option<Separation>,
+) -> Result<crate::assign::Assignment, crate::assign::AssignError> {
+    match sep {
+        Some(s) if s.vertical_m != s.horizontal_m => {
+            let k = s.horizontal_m / s.vertical_m;
+            let sc = |p: &[Vec3]| {
+                p.iter()
+                    .map(|q| Vec3::new(q.x, q.y, q.z * k))
+                    .collect::<Vec<_>>()
+            };
+            Exact::default().assign(&sc(from), &sc(to))
+        }
+        _ => Exact::default().assign(from, to),
+    }
+}
+
+fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
+    let q: Vec<Vec3> = p
+        .iter()
+        .map(|v| {
+            Vec3::new(
+                v.x / sep.horizontal_m,
+                v.y / sep.horizontal_m,
+                v.z / sep.vertical_m,
+            )
+        })
+        .collect();
+    aeroswarm_types::spatial::min_spacing(&q)
+}
+
+/// `p` scaled by `k` about a centre chosen so that the result stays inside `bounds`: the
+/// centroid where it fits, else a centre shifted towards the room there is, and on an axis
+/// where even that cannot fit, a smaller factor on that axis alone (scaling each axis by a
+/// factor ≥ 1 still only moves drones apart). A flat axis keeps its value, so a formation on
+/// the ground stays on the ground.
+fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> Vec<Vec3> {
+    let mut c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / p.len().max(1) as f64;
+    let mut ks = Vec3::new(k, k, k);
+    if let (Some(b), Some(bb)) = (bounds, Aabb::from_points(p))
+        && k > 1.0
+    {
+        for ax in 0..3 {
+            let size = bb.max[ax] - bb.min[ax];
+            if size <= 0.0 || bb.min[ax] < b.min[ax] || bb.max[ax] > b.max[ax] {
+                continue;
+            }
+            let kx = k.min((b.max[ax] - b.min[ax]) / size).max(1.0);
+            ks[ax] = kx;
+            if kx > 1.0 {
+                // c(1 − k) + k·lo ≥ B.lo and c(1 − k) + k·hi ≤ B.hi.
+                let upper = (kx * bb.min[ax] - b.min[ax]) / (kx - 1.0);
+                let lower = (kx * bb.max[ax] - b.max[ax]) / (kx - 1.0);
+                c[ax] = c[ax].clamp(lower.min(upper), upper.max(lower));
+            }
+        }
+    }
+    p.iter().map(|q| c + (q - c).component_mul(&ks)).collect()
+}
+
 /// Plans every transition of the show.
+///
+/// With a separation given, each transition is certified on its own; one that fails is
+/// repaired by **expand–CAPT–contract**: both formations are scaled about their centroids until
+/// every two drones are more than `√2` separations apart, which by CAPT (Turpin, Michael &
+/// Kumar 2014) makes the optimal synchronised straight transition between the scaled
+/// formations collision-free; scaling a formation about its centroid only moves drones apart
+/// (on the way out) or brings them back to a spacing that was already safe (on the way in).
+/// The repaired transition is certified again.
 pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
     let l = input.limits;
     for (name, v) in [
@@ -128,6 +264,14 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         }
     }
     let n = input.start.len();
+    let check = input.separation.map(|sep| CertifyLimits {
+        separation: sep,
+        max_speed_horizontal_mps: l.max_speed_horizontal_mps,
+        max_speed_vertical_mps: l.max_speed_vertical_mps,
+        max_accel_mps2: l.max_accel_mps2,
+        geofence: None,
+        altitude_ceiling_m: f64::INFINITY,
+    });
     let mut pos = input.start.clone();
     let mut segments: Vec<Vec<Quintic>> = vec![Vec::new(); n];
     let mut phases = Vec::new();
@@ -140,63 +284,112 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
                 drones: n,
             });
         }
-        let a = Exact::default()
-            .assign(&pos, &ph.targets)
+        if !(ph.hold_s.is_finite() && ph.hold_s >= 0.0)
+            || ph.transition_s.is_some_and(|d| !(d.is_finite() && d > 0.0))
+        {
+            return Err(PlanError::BadDuration(ph.name.clone()));
+        }
+        let a = assign_scaled(&pos, &ph.targets, input.separation)
             .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
-        let slot_of_drone: Vec<usize> = a
+        let mut slot_of_drone: Vec<usize> = a
             .slot_of_drone
             .iter()
             .map(|s| s.expect("equal counts fill every slot"))
             .collect();
-        let goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
-        let auto = (0..n)
-            .map(|d| {
-                min_duration(
-                    goal[d] - pos[d],
-                    l.max_speed_horizontal_mps,
-                    l.max_speed_vertical_mps,
-                    l.max_accel_mps2,
-                )
-            })
-            .fold(0.0, f64::max);
-        // Round `auto` up to a tenth of a second so timelines stay readable.
-        let dur = match ph.transition_s {
-            Some(s) => s,
-            None => ((auto * 10.0).ceil() / 10.0).max(0.1),
-        };
-        if !(dur.is_finite() && dur > 0.0 && ph.hold_s.is_finite() && ph.hold_s >= 0.0) {
-            return Err(PlanError::BadDuration(ph.name.clone()));
+        let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
+        let dur = ph
+            .transition_s
+            .unwrap_or_else(|| auto_duration(&pos, &goal, &l));
+        let mut legs = vec![Leg {
+            from: pos.clone(),
+            to: goal.clone(),
+            duration_s: dur,
+        }];
+        let mut repair = None;
+        let mut certified = None;
+        if let (Some(lim), Some(sep)) = (&check, input.separation) {
+            let ok = legs_certified(&legs, t, lim);
+            certified = Some(ok);
+            if !ok {
+                let need = 1.05 * std::f64::consts::SQRT_2;
+                let ka = (need / scaled_spacing(&pos, &sep)).max(1.0);
+                let kb = (need / scaled_spacing(&ph.targets, &sep)).max(1.0);
+                if ka.is_finite() && kb.is_finite() {
+                    let a2 = expanded(&pos, ka, input.bounds.as_ref());
+                    let b2_slots = expanded(&ph.targets, kb, input.bounds.as_ref());
+                    let asg = assign_scaled(&a2, &b2_slots, input.separation)
+                        .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                    let slots: Vec<usize> = asg
+                        .slot_of_drone
+                        .iter()
+                        .map(|s| s.expect("equal counts"))
+                        .collect();
+                    let b2: Vec<Vec3> = slots.iter().map(|&s| b2_slots[s]).collect();
+                    let g2: Vec<Vec3> = slots.iter().map(|&s| ph.targets[s]).collect();
+                    let mut rl = Vec::new();
+                    if ka > 1.0 {
+                        rl.push(Leg {
+                            duration_s: auto_duration(&pos, &a2, &l),
+                            from: pos.clone(),
+                            to: a2.clone(),
+                        });
+                    }
+                    rl.push(Leg {
+                        duration_s: auto_duration(&a2, &b2, &l),
+                        from: a2.clone(),
+                        to: b2.clone(),
+                    });
+                    if kb > 1.0 {
+                        rl.push(Leg {
+                            duration_s: auto_duration(&b2, &g2, &l),
+                            from: b2,
+                            to: g2.clone(),
+                        });
+                    }
+                    let ok2 = legs_certified(&rl, t, lim);
+                    repair = Some(format!(
+                        "expand-capt-contract: expand start ×{ka:.3}, target ×{kb:.3}; {}",
+                        if ok2 {
+                            "certified"
+                        } else {
+                            "still not certified"
+                        }
+                    ));
+                    certified = Some(ok2);
+                    legs = rl;
+                    slot_of_drone = slots;
+                    goal = g2;
+                }
+            }
         }
-        let (mut ph_h, mut ph_v, mut ph_a, mut cost, mut longest) =
-            (0.0f64, 0.0f64, 0.0f64, 0.0, 0.0f64);
-        for d in 0..n {
-            let q = Quintic {
-                t0: t,
-                duration_s: dur,
-                p0: pos[d],
-                p1: goal[d],
-            };
-            let (h, v, a) = q.peaks();
-            ph_h = ph_h.max(h);
-            ph_v = ph_v.max(v);
-            ph_a = ph_a.max(a);
-            let dist = (goal[d] - pos[d]).norm();
-            cost += dist * dist;
-            longest = longest.max(dist);
-            segments[d].push(q);
+        let (mut ph_h, mut ph_v, mut ph_a) = (0.0f64, 0.0f64, 0.0f64);
+        let leg_segs = leg_segments(&legs, t);
+        let total: f64 = legs.iter().map(|l| l.duration_s).sum();
+        for (d, segs) in leg_segs.into_iter().enumerate() {
+            for q in segs {
+                let (h, v, a) = q.peaks();
+                ph_h = ph_h.max(h);
+                ph_v = ph_v.max(v);
+                ph_a = ph_a.max(a);
+                segments[d].push(q);
+            }
             if ph.hold_s > 0.0 {
                 segments[d].push(Quintic {
-                    t0: t + dur,
+                    t0: t + total,
                     duration_s: ph.hold_s,
                     p0: goal[d],
                     p1: goal[d],
                 });
             }
         }
+        let (cost, longest) = (0..n).fold((0.0, 0.0f64), |(c, m), d| {
+            let dist = (goal[d] - pos[d]).norm();
+            (c + dist * dist, m.max(dist))
+        });
         phases.push(Phase {
             name: ph.name.clone(),
             start_s: t,
-            transition_s: dur,
+            transition_s: total,
             hold_s: ph.hold_s,
             slot_of_drone,
             objective: a.objective,
@@ -206,8 +399,11 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
             peak_speed_horizontal_mps: ph_h,
             peak_speed_vertical_mps: ph_v,
             peak_accel_mps2: ph_a,
+            legs: legs.len(),
+            repair,
+            transition_certified: certified,
         });
-        t += dur + ph.hold_s;
+        t += total + ph.hold_s;
         pos = goal;
     }
     Ok(Plan {
@@ -270,6 +466,8 @@ mod tests {
                 hold_s: 2.0,
             }],
             limits: limits(),
+            separation: None,
+            bounds: None,
         })
         .unwrap();
         let ph = &p.phases[0];
@@ -298,6 +496,8 @@ mod tests {
                 hold_s: 0.0,
             }],
             limits: limits(),
+            separation: None,
+            bounds: None,
         })
         .unwrap_err();
         assert!(matches!(e, PlanError::CountMismatch { .. }));
