@@ -273,20 +273,25 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     .map_err(|e| io_fail(&csv_path, e))?;
 
     let lim = &s.limits;
-    let cert = aeroswarm_plan::certify(
-        &p,
-        &aeroswarm_plan::CertifyLimits {
-            separation: aeroswarm_plan::Separation {
-                horizontal_m: lim.min_separation_m,
-                vertical_m: lim.min_separation_vertical_m,
-            },
-            max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
-            max_speed_vertical_mps: lim.max_speed_vertical_mps,
-            max_accel_mps2: lim.max_accel_mps2,
-            geofence: lim.geofence,
-            altitude_ceiling_m: lim.altitude_ceiling_m,
+    let cert_limits = aeroswarm_plan::CertifyLimits {
+        separation: aeroswarm_plan::Separation {
+            horizontal_m: lim.min_separation_m,
+            vertical_m: lim.min_separation_vertical_m,
         },
-    );
+        max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
+        max_speed_vertical_mps: lim.max_speed_vertical_mps,
+        max_accel_mps2: lim.max_accel_mps2,
+        geofence: lim.geofence,
+        altitude_ceiling_m: lim.altitude_ceiling_m,
+    };
+    let cert = aeroswarm_plan::certify(&p, &cert_limits);
+    let traj_path = out.join("trajectories.json");
+    let traj = aeroswarm_plan::file::TrajectoriesFile::from_plan(&p, &cert_limits);
+    write_atomic(&traj_path, |w| {
+        serde_json::to_writer(&mut *w, &traj)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&traj_path, e))?;
     let cert_path = out.join("certificate.json");
     write_atomic(&cert_path, |w| {
         let mut v = serde_json::to_value(&cert)?;
@@ -428,4 +433,68 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// Prints a certificate's verdict; the error when it is not certified.
+fn report(cert: &aeroswarm_plan::Certificate, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(cert)?);
+    } else if cert.certified {
+        println!(
+            "CERTIFIED: closest {:.3} m (drones {} and {} at t = {:.2} s); peaks {:.2} m/s horizontal, {:.2} m/s vertical, {:.2} m/s²",
+            cert.min_separation_m,
+            cert.closest_pair[0],
+            cert.closest_pair[1],
+            cert.closest_time_s,
+            cert.max_speed_horizontal_mps,
+            cert.max_speed_vertical_mps,
+            cert.max_accel_mps2
+        );
+    } else {
+        println!(
+            "NOT CERTIFIED: {} violation(s); closest {:.3} m (drones {} and {} at t = {:.2} s)",
+            cert.violation_count,
+            cert.min_separation_m,
+            cert.closest_pair[0],
+            cert.closest_pair[1],
+            cert.closest_time_s
+        );
+        for v in cert.violations.iter().take(10) {
+            println!("  {}", serde_json::to_string(v)?);
+        }
+    }
+    if cert.certified {
+        Ok(())
+    } else {
+        Err(Failure::Uncertified(format!(
+            "error: not certified ({} violation(s)); do not fly this plan",
+            cert.violation_count
+        ))
+        .into())
+    }
+}
+
+/// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone.
+pub fn certify(dir: &Path, json: bool) -> Result<()> {
+    let path = if dir.is_dir() {
+        dir.join("trajectories.json")
+    } else {
+        dir.to_path_buf()
+    };
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
+    let file: aeroswarm_plan::file::TrajectoriesFile =
+        serde_json::from_str(&text).map_err(|e| {
+            invalid(format!(
+                "error: {}:{}:{}: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
+    let (plan, limits) = file
+        .to_plan()
+        .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
+    let cert = aeroswarm_plan::certify(&plan, &limits);
+    report(&cert, json)
 }

@@ -69,6 +69,14 @@ enum Command {
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
     },
+    /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
+    Certify {
+        /// A plan folder (or its trajectories.json).
+        dir: PathBuf,
+        /// Print the whole certificate as JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -84,6 +92,7 @@ fn main() -> ExitCode {
         } => cmd::pattern(&kind, drones, &set, format, out.as_deref()),
         Command::Validate { show } => cmd::validate(&show),
         Command::Plan { show, out, rate } => cmd::plan(&show, &out, rate),
+        Command::Certify { dir, json } => cmd::certify(&dir, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

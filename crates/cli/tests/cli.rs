@@ -399,3 +399,52 @@ fn dense_formations_are_repaired_and_certified() {
     assert_eq!(cert["certified"], true);
     assert!(!cert["repairs"].as_array().unwrap().is_empty(), "{cert}");
 }
+
+#[test]
+fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("seed");
+    assert!(
+        run(&[
+            "plan",
+            "examples/seed-demo.toml",
+            "--out",
+            out.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let o = run(&["certify", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).starts_with("CERTIFIED"));
+    // Move drone 1's last segment onto drone 0's final position: a collision made by hand.
+    let path = out.join("trajectories.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let last0 = v["drones"][0]["segments"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()["p1"]
+        .clone();
+    let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
+    let n = segs1.len();
+    segs1[n - 1]["p1"] = last0.clone();
+    segs1[n - 1]["p0"] = last0.clone();
+    segs1[n - 2]["p1"] = last0;
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let o = run(&["certify", out.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    let cert: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(cert["certified"], false);
+    assert_eq!(cert["closest_pair"], serde_json::json!([0, 1]));
+    // A broken file is invalid input with its position.
+    std::fs::write(&path, "{\"format\": 3}").unwrap();
+    let o = run(&["certify", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("trajectories.json:1:"),
+        "{}",
+        text(&o.stderr)
+    );
+}

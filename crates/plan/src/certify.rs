@@ -23,10 +23,10 @@ use crate::quintic::Quintic;
 use crate::timeline::Plan;
 use aeroswarm_types::{Aabb, Vec3, spatial::Grid};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The separation each drone keeps around it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Separation {
     /// Minimum horizontal centre distance (m).
     pub horizontal_m: f64,
@@ -53,7 +53,7 @@ impl Separation {
 }
 
 /// What the certificate checks against.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CertifyLimits {
     /// Pairwise separation.
     pub separation: Separation,

@@ -10,9 +10,11 @@
 //! - [`quintic`]: rest-to-rest minimum-jerk segments and the shortest limit-respecting duration.
 //! - [`timeline`]: the show as per-drone segment lists.
 //! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
+//! - [`file`]: the `trajectories.json` exchange format.
 
 pub mod assign;
 pub mod certify;
+pub mod file;
 pub mod quintic;
 pub mod timeline;
 

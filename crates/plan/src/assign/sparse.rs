@@ -510,7 +510,7 @@ fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
 }
 
 /// Below this size the multiscale start costs more than it saves.
-const MULTISCALE_MIN: usize = 1500;
+const MULTISCALE_MIN: usize = 400;
 
 /// Every eighth slot and drone in Morton order of their normalised positions: a spatially
 /// even subsample.
