@@ -211,6 +211,11 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     }
     let l = load(show)?;
     let s = &l.show;
+    // A start layout on the ground (a grid at ground level) takes off and lands.
+    let ground_z = match &l.raw.start {
+        aeroswarm_show::model::StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
+        _ => None,
+    };
     let input = PlanInput {
         start: s.start.clone(),
         phases: s
@@ -245,6 +250,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
             b.max.z = b.max.z.min(s.limits.altitude_ceiling_m);
             Some(b)
         },
+        ground_z_m: ground_z,
     };
     let p = aeroswarm_plan::plan(&input).map_err(|e| invalid(format!("error: {e}")))?;
     std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
@@ -283,6 +289,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         max_accel_mps2: lim.max_accel_mps2,
         geofence: lim.geofence,
         altitude_ceiling_m: lim.altitude_ceiling_m,
+        ground_z_m: ground_z,
     };
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
     let traj_path = out.join("trajectories.json");
@@ -312,8 +319,8 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     let phases: Vec<serde_json::Value> = p
         .phases
         .iter()
-        .zip(&s.formations)
-        .map(|(ph, f)| {
+        .map(|ph| {
+            let min_spacing = ph.formation.map(|i| s.formations[i].min_spacing_m);
             let mut v = Vec::new();
             if ph.peak_speed_horizontal_mps > lim.max_speed_horizontal_mps * (1.0 + 1e-9) {
                 v.push(format!(
@@ -338,7 +345,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
                 "start_s": ph.start_s,
                 "transition_s": ph.transition_s,
                 "hold_s": ph.hold_s,
-                "min_spacing_m": f.min_spacing_m,
+                "min_spacing_m": min_spacing,
                 "assignment": ph.objective,
                 "assignment_optimal": ph.assignment_optimal,
                 "cost_sum_sq_m2": ph.cost_sum_sq_m2,

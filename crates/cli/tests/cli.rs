@@ -448,3 +448,62 @@ fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn a_dense_ground_grid_takes_off_in_groups_and_certifies() {
+    // Drones parked 1.0 m apart, flying separation 1.5 m: they may not all climb at once.
+    let dir = tempfile::tempdir().unwrap();
+    let show = dir.path().join("dense.toml");
+    std::fs::write(
+        &show,
+        r#"version = 1
+drones = 64
+[start]
+kind = "grid"
+spacing = 1.0
+[limits]
+min_separation = 1.5
+altitude_floor = 5.0
+[[formations]]
+pattern = { kind = "circle", radius = 25.0 }
+placement = { centre = [0.0, 0.0, 30.0] }
+transition = "auto"
+hold = 2.0
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = run(&[
+        "plan",
+        show.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--rate",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let phases = plan["phases"].as_array().unwrap();
+    assert_eq!(phases[0]["name"], "takeoff");
+    assert!(
+        phases[0]["legs"].as_u64().unwrap() >= 4,
+        "staggered: {}",
+        phases[0]
+    );
+    assert_eq!(phases.last().unwrap()["name"], "landing");
+    let cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
+            .unwrap();
+    assert_eq!(cert["certified"], true, "{cert}");
+    // Back on the ground grid at the end.
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(last[4].abs() < 1e-9, "lands at z = 0: {last:?}");
+}

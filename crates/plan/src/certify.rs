@@ -67,6 +67,11 @@ pub struct CertifyLimits {
     pub geofence: Option<Aabb>,
     /// Highest altitude (m).
     pub altitude_ceiling_m: f64,
+    /// Ground level (m): a drone resting on the ground before its first move or after its last
+    /// is parked, and pairs with a parked drone are not checked (ground grids are denser than
+    /// the flying separation). `None`: every drone is checked all the time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_z_m: Option<f64>,
 }
 
 /// One thing the certificate found wrong.
@@ -339,6 +344,35 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
         a: 0,
         b: 1.min(n.saturating_sub(1)),
     };
+    // Parked windows: [0, first move) and (last move, end] for drones resting on the ground.
+    let parked: Vec<(f64, f64)> = plan
+        .segments
+        .iter()
+        .map(|segs| {
+            let Some(g) = limits.ground_z_m else {
+                return (f64::NEG_INFINITY, f64::INFINITY);
+            };
+            let moving: Vec<&Quintic> = segs.iter().filter(|q| q.p0 != q.p1).collect();
+            let first = moving.first().map_or(f64::INFINITY, |q| q.t0);
+            let last = moving.last().map_or(f64::NEG_INFINITY, |q| q.t1());
+            let on = |p: &Vec3| p.z <= g + 1e-6;
+            let (s0, s1) = (segs.first().map(|q| q.p0), segs.last().map(|q| q.p1));
+            (
+                if s0.is_some_and(|p| on(&p)) {
+                    first
+                } else {
+                    f64::NEG_INFINITY
+                },
+                if s1.is_some_and(|p| on(&p)) {
+                    last
+                } else {
+                    f64::INFINITY
+                },
+            )
+        })
+        .collect();
+    let is_parked =
+        |d: usize, t0: f64, t1: f64| t1 <= parked[d].0 + 1e-9 || t0 >= parked[d].1 - 1e-9;
     let mut bad: Vec<Approach> = Vec::new();
     let mut pairs_checked = 0usize;
     if n >= 2 {
@@ -379,8 +413,12 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
                         };
                         let mut worst_bad: Option<Approach> = None;
                         let mut checked = 0;
+                        if is_parked(i, t0, t1) {
+                            return (local, 0, false);
+                        }
                         grid.for_each_candidate(&mids[i], REACH, |j| {
-                            if j <= i || (mids[i] - mids[j]).norm() > REACH {
+                            if j <= i || (mids[i] - mids[j]).norm() > REACH || is_parked(j, t0, t1)
+                            {
                                 return;
                             }
                             checked += 1;
@@ -502,6 +540,7 @@ mod tests {
             max_accel_mps2: 100.0,
             geofence: None,
             altitude_ceiling_m: 1000.0,
+            ground_z_m: None,
         }
     }
 

@@ -210,6 +210,7 @@ pub fn limits(
         max_accel_mps2: speeds[2],
         geofence,
         altitude_ceiling_m: ceiling_m,
+        ground_z_m: None,
     }
 }
 

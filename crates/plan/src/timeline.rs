@@ -43,6 +43,10 @@ pub struct PlanInput {
     pub separation: Option<Separation>,
     /// Where repairs may take drones (the geofence between the altitude floor and ceiling).
     pub bounds: Option<Aabb>,
+    /// Ground level (m). When every drone starts on the ground, the plan takes off in
+    /// staggered groups and lands back on the start layout at the end; parked drones are exempt
+    /// from separation.
+    pub ground_z_m: Option<f64>,
 }
 
 /// What the planner did for one formation.
@@ -78,6 +82,8 @@ pub struct Phase {
     pub repair: Option<String>,
     /// Whether the transition alone is certified (`None` when no separation was given).
     pub transition_certified: Option<bool>,
+    /// Index of the show formation this phase flies to; `None` for takeoff and landing.
+    pub formation: Option<usize>,
 }
 
 /// A planned show: per drone, its segments in time order, covering `[0, duration_s]`.
@@ -243,6 +249,109 @@ fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> Vec<Vec3> {
     p.iter().map(|q| c + (q - c).component_mul(&ks)).collect()
 }
 
+/// Groups of the start layout in which every two drones are at least `need` (scaled) apart:
+/// greedy colouring in index order over the spatial grid, so deterministic.
+fn takeoff_groups(start: &[Vec3], sep: &Separation, need: f64) -> (Vec<usize>, usize) {
+    let sc: Vec<Vec3> = start
+        .iter()
+        .map(|p| {
+            Vec3::new(
+                p.x / sep.horizontal_m,
+                p.y / sep.horizontal_m,
+                p.z / sep.vertical_m,
+            )
+        })
+        .collect();
+    let grid = aeroswarm_types::spatial::Grid::build(&sc, need.max(1e-9));
+    let mut group = vec![usize::MAX; sc.len()];
+    let mut count = 0;
+    for i in 0..sc.len() {
+        let mut used = Vec::new();
+        grid.for_each_candidate(&sc[i], need, |j| {
+            if group[j] != usize::MAX && (sc[i] - sc[j]).norm() < need {
+                used.push(group[j]);
+            }
+        });
+        let g = (0..).find(|g| !used.contains(g)).unwrap_or(0);
+        group[i] = g;
+        count = count.max(g + 1);
+    }
+    (group, count)
+}
+
+/// One leg per group, in `order`: that group's drones move vertically to `z_of_group[g]` (or to
+/// `ground` when landing) while the others hold.
+fn vertical_legs(
+    from: &[Vec3],
+    group: &[usize],
+    order: &[usize],
+    z: &dyn Fn(usize) -> f64,
+    l: &PlanLimits,
+) -> Vec<Leg> {
+    let mut cur = from.to_vec();
+    let mut legs = Vec::new();
+    for &g in order {
+        let next: Vec<Vec3> = cur
+            .iter()
+            .enumerate()
+            .map(|(d, p)| {
+                if group[d] == g {
+                    Vec3::new(p.x, p.y, z(d))
+                } else {
+                    *p
+                }
+            })
+            .collect();
+        legs.push(Leg {
+            duration_s: auto_duration(&cur, &next, l),
+            from: cur,
+            to: next.clone(),
+        });
+        cur = next;
+    }
+    legs
+}
+
+fn vertical_phase(
+    name: &str,
+    legs: &[Leg],
+    t: f64,
+    n: usize,
+    segments: &mut [Vec<Quintic>],
+) -> Phase {
+    let (mut ph_v, mut ph_a, mut longest) = (0.0f64, 0.0f64, 0.0f64);
+    for (d, segs) in leg_segments(legs, t).into_iter().enumerate() {
+        for q in segs {
+            let (_, v, a) = q.peaks();
+            ph_v = ph_v.max(v);
+            ph_a = ph_a.max(a);
+            longest = longest.max((q.p1 - q.p0).norm());
+            segments[d].push(q);
+        }
+    }
+    Phase {
+        name: name.into(),
+        start_s: t,
+        transition_s: legs.iter().map(|l| l.duration_s).sum(),
+        hold_s: 0.0,
+        slot_of_drone: (0..n).collect(),
+        objective: Objective::SumSquared,
+        assignment_optimal: true,
+        cost_sum_sq_m2: 0.0,
+        longest_flight_m: longest,
+        peak_speed_horizontal_mps: 0.0,
+        peak_speed_vertical_mps: ph_v,
+        peak_accel_mps2: ph_a,
+        legs: legs.len(),
+        repair: Some(format!(
+            "staggered vertical {name} in {} groups",
+            legs.len()
+        )),
+        transition_certified: None,
+        formation: None,
+    }
+}
+
 /// Plans every transition of the show.
 ///
 /// With a separation given, each transition is certified on its own; one that fails is
@@ -271,12 +380,52 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         max_accel_mps2: l.max_accel_mps2,
         geofence: None,
         altitude_ceiling_m: f64::INFINITY,
+        ground_z_m: input.ground_z_m,
     });
     let mut pos = input.start.clone();
     let mut segments: Vec<Vec<Quintic>> = vec![Vec::new(); n];
     let mut phases = Vec::new();
     let mut t = 0.0;
-    for ph in &input.phases {
+    let need = 1.05 * std::f64::consts::SQRT_2;
+    // Staggered takeoff when everyone starts on the ground: groups whose members are CAPT-far
+    // apart climb one after the other to their own layer, the first group highest, so no climb
+    // passes through an occupied layer; the layers are spaced so that neighbours in different
+    // groups are CAPT-far apart too, and the layered fleet can fly to any formation.
+    let mut all_phases: Vec<PhaseInput> = input.phases.clone();
+    let mut landing: Option<(Vec<usize>, usize, f64)> = None;
+    if let (Some(g), Some(sep)) = (input.ground_z_m, input.separation)
+        && n > 0
+        && input.start.iter().all(|p| p.z <= g + 1e-6)
+    {
+        let (group, m) = takeoff_groups(&input.start, &sep, need);
+        let g_min = scaled_spacing(&input.start, &sep).min(need);
+        let gap = (need * need - g_min * g_min).max(0.0).sqrt() * sep.vertical_m * 1.02 + 1e-3;
+        let base = input.bounds.map_or(g + 2.0 * sep.vertical_m, |b| {
+            b.min.z.max(g + sep.vertical_m)
+        });
+        let layer = move |k: usize| base + (m - 1 - k) as f64 * gap.max(0.0);
+        let order: Vec<usize> = (0..m).collect();
+        let legs = vertical_legs(&pos, &group, &order, &|d| layer(group[d]), &l);
+        phases.push(vertical_phase("takeoff", &legs, t, n, &mut segments));
+        t += legs.iter().map(|l| l.duration_s).sum::<f64>();
+        pos = legs.last().map_or(pos, |l| l.to.clone());
+        // Land back on the start layout: fly to the layered slots above it, then descend,
+        // lowest layer first.
+        let above: Vec<Vec3> = input
+            .start
+            .iter()
+            .enumerate()
+            .map(|(d, p)| Vec3::new(p.x, p.y, layer(group[d])))
+            .collect();
+        all_phases.push(PhaseInput {
+            name: "landing approach".into(),
+            targets: above,
+            transition_s: None,
+            hold_s: 0.0,
+        });
+        landing = Some((group, m, g));
+    }
+    for (index, ph) in all_phases.iter().enumerate() {
         if ph.targets.len() != n {
             return Err(PlanError::CountMismatch {
                 name: ph.name.clone(),
@@ -402,9 +551,22 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
             legs: legs.len(),
             repair,
             transition_certified: certified,
+            formation: (index < input.phases.len()).then_some(index),
         });
         t += total + ph.hold_s;
         pos = goal;
+    }
+    if let Some((group, m, g)) = landing {
+        // Drone d now sits above start slot s = slot_of_drone[d]; it descends with s's group.
+        let slot_of = phases
+            .last()
+            .map(|p: &Phase| p.slot_of_drone.clone())
+            .unwrap_or_default();
+        let slot_group: Vec<usize> = slot_of.iter().map(|&s| group[s]).collect();
+        let order: Vec<usize> = (0..m).rev().collect();
+        let legs = vertical_legs(&pos, &slot_group, &order, &|_| g, &l);
+        phases.push(vertical_phase("landing", &legs, t, n, &mut segments));
+        t += legs.iter().map(|l| l.duration_s).sum::<f64>();
     }
     Ok(Plan {
         segments,
@@ -468,6 +630,7 @@ mod tests {
             limits: limits(),
             separation: None,
             bounds: None,
+            ground_z_m: None,
         })
         .unwrap();
         let ph = &p.phases[0];
@@ -498,6 +661,7 @@ mod tests {
             limits: limits(),
             separation: None,
             bounds: None,
+            ground_z_m: None,
         })
         .unwrap_err();
         assert!(matches!(e, PlanError::CountMismatch { .. }));
