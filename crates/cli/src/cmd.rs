@@ -357,6 +357,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
                 "legs": ph.legs,
                 "repair": ph.repair,
                 "transition_certified": ph.transition_certified,
+                "formation": ph.formation,
             })
         })
         .collect();
@@ -378,6 +379,8 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         "planner": "exact assignment + synchronised straight quintics (no repair yet)",
         "certified": cert.certified,
         "limits": lim,
+        "repair_bounds": input.bounds,
+        "ground_z_m": ground_z,
         "phases": phases,
     });
     let json_path = out.join("plan.json");
@@ -504,4 +507,182 @@ pub fn certify(dir: &Path, json: bool) -> Result<()> {
         .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
     let cert = aeroswarm_plan::certify(&plan, &limits);
     report(&cert, json)
+}
+
+/// Writes a plan's three files into `out` (sampled at `rate` Hz) and returns its certificate.
+fn write_plan_files(
+    out: &Path,
+    plan: &aeroswarm_plan::Plan,
+    limits: &aeroswarm_plan::CertifyLimits,
+    rate: f64,
+    summary: serde_json::Value,
+) -> Result<aeroswarm_plan::Certificate> {
+    std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
+    let cert = aeroswarm_plan::certify(plan, limits);
+    let times = plan.sample_times(rate);
+    let csv_path = out.join("trajectories.csv");
+    write_atomic(&csv_path, |w| {
+        w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
+        for d in 0..plan.segments.len() {
+            for &t in &times {
+                let q = plan.sample(d, t);
+                writeln!(
+                    w,
+                    "{d},{t:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
+                    q.position.x,
+                    q.position.y,
+                    q.position.z,
+                    q.velocity.x,
+                    q.velocity.y,
+                    q.velocity.z
+                )?;
+            }
+        }
+        Ok(())
+    })
+    .map_err(|e| io_fail(&csv_path, e))?;
+    let traj_path = out.join("trajectories.json");
+    let traj = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, limits);
+    write_atomic(&traj_path, |w| {
+        serde_json::to_writer(&mut *w, &traj)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&traj_path, e))?;
+    let json_path = out.join("plan.json");
+    write_atomic(&json_path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&json_path, e))?;
+    let cert_path = out.join("certificate.json");
+    write_atomic(&cert_path, |w| {
+        let mut v = serde_json::to_value(&cert)?;
+        v["repairs"] = serde_json::Value::Array(
+            plan.phases
+                .iter()
+                .filter_map(|ph| {
+                    ph.repair
+                        .as_ref()
+                        .map(|r| serde_json::json!({ "formation": ph.name, "repair": r }))
+                })
+                .collect(),
+        );
+        serde_json::to_writer_pretty(&mut *w, &v)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&cert_path, e))?;
+    Ok(cert)
+}
+
+/// `aeroswarm replan DIR --lost D --at T --out DIR2`.
+pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result<()> {
+    if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
+        return Err(invalid(format!(
+            "error: --rate must be within (0, 1000] Hz, got {rate}"
+        )));
+    }
+    let read = |name: &str| -> Result<(std::path::PathBuf, String)> {
+        let p = dir.join(name);
+        let t = std::fs::read_to_string(&p)
+            .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", p.display())))?;
+        Ok((p, t))
+    };
+    let (tp, tt) = read("trajectories.json")?;
+    let (pp, pt) = read("plan.json")?;
+    let file: aeroswarm_plan::file::TrajectoriesFile = serde_json::from_str(&tt).map_err(|e| {
+        invalid(format!(
+            "error: {}:{}:{}: {e}",
+            tp.display(),
+            e.line(),
+            e.column()
+        ))
+    })?;
+    let summary: serde_json::Value = serde_json::from_str(&pt).map_err(|e| {
+        invalid(format!(
+            "error: {}:{}:{}: {e}",
+            pp.display(),
+            e.line(),
+            e.column()
+        ))
+    })?;
+    let (mut plan, mut limits) = file
+        .to_plan()
+        .map_err(|e| invalid(format!("error: {}: {e}", tp.display())))?;
+    let bad = |what: &str| {
+        invalid(format!(
+            "error: {}: `{what}` is missing or malformed",
+            pp.display()
+        ))
+    };
+    let phases = summary["phases"].as_array().ok_or_else(|| bad("phases"))?;
+    for ph in phases {
+        let num = |k: &str| ph[k].as_f64().ok_or_else(|| bad(&format!("phases[].{k}")));
+        plan.phases.push(aeroswarm_plan::Phase {
+            name: ph["name"]
+                .as_str()
+                .ok_or_else(|| bad("phases[].name"))?
+                .to_string(),
+            start_s: num("start_s")?,
+            transition_s: num("transition_s")?,
+            hold_s: num("hold_s")?,
+            slot_of_drone: Vec::new(),
+            objective: aeroswarm_plan::assign::Objective::SumSquared,
+            assignment_optimal: true,
+            cost_sum_sq_m2: 0.0,
+            longest_flight_m: 0.0,
+            peak_speed_horizontal_mps: 0.0,
+            peak_speed_vertical_mps: 0.0,
+            peak_accel_mps2: 0.0,
+            legs: 1,
+            repair: None,
+            transition_certified: None,
+            formation: ph["formation"].as_u64().map(|f| f as usize),
+        });
+    }
+    let bounds: Option<aeroswarm_types::Aabb> =
+        serde_json::from_value(summary["repair_bounds"].clone()).unwrap_or(None);
+    let ground: Option<f64> = summary["ground_z_m"].as_f64();
+    limits.ground_z_m = ground;
+    let input = aeroswarm_plan::gapfill::ReplanInput {
+        lost,
+        at_s: at,
+        limits: PlanLimits {
+            max_speed_horizontal_mps: limits.max_speed_horizontal_mps,
+            max_speed_vertical_mps: limits.max_speed_vertical_mps,
+            max_accel_mps2: limits.max_accel_mps2,
+        },
+        separation: limits.separation,
+        bounds,
+        ground_z_m: ground,
+    };
+    let r = aeroswarm_plan::gapfill::replan(&plan, &input)
+        .map_err(|e| invalid(format!("error: {e}")))?;
+    let mut new_summary = summary.clone();
+    new_summary["drones"] = serde_json::json!(r.original_ids.len());
+    new_summary["original_ids"] = serde_json::json!(r.original_ids);
+    new_summary["lost"] =
+        serde_json::json!({ "drone": lost, "at_s": at, "replanned_from_s": r.from_s });
+    new_summary["duration_s"] = serde_json::json!(r.plan.duration_s);
+    new_summary["phases"] = serde_json::Value::Array(
+        r.plan
+            .phases
+            .iter()
+            .map(|ph| {
+                serde_json::json!({
+                    "name": ph.name, "start_s": ph.start_s, "transition_s": ph.transition_s, "hold_s": ph.hold_s,
+                    "legs": ph.legs, "repair": ph.repair, "transition_certified": ph.transition_certified,
+                    "formation": ph.formation,
+                })
+            })
+            .collect(),
+    );
+    let cert = write_plan_files(out, &r.plan, &limits, rate, new_summary)?;
+    println!(
+        "replanned after losing drone {lost} at t = {at:.2} s: {} drones fly on from t = {:.2} s; show ends at {:.1} s",
+        r.original_ids.len(),
+        r.from_s,
+        r.plan.duration_s
+    );
+    println!("wrote {}", out.display());
+    report(&cert, false)
 }

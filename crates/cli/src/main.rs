@@ -69,6 +69,23 @@ enum Command {
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
     },
+    /// Replan the rest of a show after losing a drone, and certify it.
+    Replan {
+        /// The plan folder (from `aeroswarm plan`).
+        dir: PathBuf,
+        /// The drone lost (0-based, as in the plan).
+        #[arg(long)]
+        lost: usize,
+        /// When it is lost (s).
+        #[arg(long)]
+        at: f64,
+        /// Output folder for the new plan.
+        #[arg(long)]
+        out: PathBuf,
+        /// Sample rate of trajectories.csv (Hz).
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+    },
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -93,6 +110,13 @@ fn main() -> ExitCode {
         Command::Validate { show } => cmd::validate(&show),
         Command::Plan { show, out, rate } => cmd::plan(&show, &out, rate),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
+        Command::Replan {
+            dir,
+            lost,
+            at,
+            out,
+            rate,
+        } => cmd::replan(&dir, lost, at, &out, rate),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -507,3 +507,83 @@ hold = 2.0
         .collect();
     assert!(last[4].abs() < 1e-9, "lands at z = 0: {last:?}");
 }
+
+#[test]
+fn losing_a_drone_mid_show_replans_the_rest_and_certifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("500");
+    assert!(
+        run(&[
+            "plan",
+            "examples/show-500.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--rate",
+            "1"
+        ])
+        .status
+        .success()
+    );
+    for (lost, at) in [("0", "150"), ("250", "30"), ("499", "300")] {
+        let new = dir.path().join(format!("lost-{lost}"));
+        let o = run(&[
+            "replan",
+            out.to_str().unwrap(),
+            "--lost",
+            lost,
+            "--at",
+            at,
+            "--out",
+            new.to_str().unwrap(),
+            "--rate",
+            "1",
+        ]);
+        assert!(
+            o.status.success(),
+            "lost {lost} at {at}: {}{}",
+            text(&o.stdout),
+            text(&o.stderr)
+        );
+        let plan: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(new.join("plan.json")).unwrap()).unwrap();
+        assert_eq!(plan["drones"], 499);
+        let ids = plan["original_ids"].as_array().unwrap();
+        assert!(!ids.contains(&serde_json::json!(lost.parse::<u64>().unwrap())));
+        let cert: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(new.join("certificate.json")).unwrap())
+                .unwrap();
+        assert_eq!(cert["certified"], true, "lost {lost}: {cert}");
+        // The replanned file certifies on its own too.
+        let o = run(&["certify", new.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o.stdout));
+    }
+    // Bad requests are clear errors.
+    let o = run(&[
+        "replan",
+        out.to_str().unwrap(),
+        "--lost",
+        "9999",
+        "--at",
+        "10",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("drone 9999 is not in the plan"));
+    let o = run(&[
+        "replan",
+        out.to_str().unwrap(),
+        "--lost",
+        "3",
+        "--at",
+        "1",
+        "--out",
+        dir.path().join("y").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("during the takeoff"),
+        "{}",
+        text(&o.stderr)
+    );
+}

@@ -11,10 +11,12 @@
 //! - [`timeline`]: the show as per-drone segment lists.
 //! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
 //! - [`file`]: the `trajectories.json` exchange format.
+//! - [`gapfill`]: replanning the rest of a show after losing a drone.
 
 pub mod assign;
 pub mod certify;
 pub mod file;
+pub mod gapfill;
 pub mod quintic;
 pub mod timeline;
 

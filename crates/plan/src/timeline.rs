@@ -206,6 +206,32 @@ fn assign_scaled(
     }
 }
 
+/// For each drone, its slot. With more slots than drones (after a loss) the optimal assignment
+/// decides which slots stay empty: slots and drones swap roles in the solver.
+fn slots_for(
+    from: &[Vec3],
+    targets: &[Vec3],
+    sep: Option<Separation>,
+) -> Result<(Vec<usize>, crate::assign::Assignment), crate::assign::AssignError> {
+    if targets.len() == from.len() {
+        let a = assign_scaled(from, targets, sep)?;
+        let slots = a
+            .slot_of_drone
+            .iter()
+            .map(|s| s.expect("equal counts fill every slot"))
+            .collect();
+        return Ok((slots, a));
+    }
+    let a = assign_scaled(targets, from, sep)?;
+    let mut slots = vec![usize::MAX; from.len()];
+    for (target, d) in a.slot_of_drone.iter().enumerate() {
+        if let Some(d) = d {
+            slots[*d] = target;
+        }
+    }
+    Ok((slots, a))
+}
+
 fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
     let q: Vec<Vec3> = p
         .iter()
@@ -426,7 +452,7 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         landing = Some((group, m, g));
     }
     for (index, ph) in all_phases.iter().enumerate() {
-        if ph.targets.len() != n {
+        if ph.targets.len() < n {
             return Err(PlanError::CountMismatch {
                 name: ph.name.clone(),
                 targets: ph.targets.len(),
@@ -438,13 +464,8 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
-        let a = assign_scaled(&pos, &ph.targets, input.separation)
+        let (mut slot_of_drone, a) = slots_for(&pos, &ph.targets, input.separation)
             .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
-        let mut slot_of_drone: Vec<usize> = a
-            .slot_of_drone
-            .iter()
-            .map(|s| s.expect("equal counts fill every slot"))
-            .collect();
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let dur = ph
             .transition_s
@@ -466,13 +487,8 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
                 if ka.is_finite() && kb.is_finite() {
                     let a2 = expanded(&pos, ka, input.bounds.as_ref());
                     let b2_slots = expanded(&ph.targets, kb, input.bounds.as_ref());
-                    let asg = assign_scaled(&a2, &b2_slots, input.separation)
+                    let (slots, _) = slots_for(&a2, &b2_slots, input.separation)
                         .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
-                    let slots: Vec<usize> = asg
-                        .slot_of_drone
-                        .iter()
-                        .map(|s| s.expect("equal counts"))
-                        .collect();
                     let b2: Vec<Vec3> = slots.iter().map(|&s| b2_slots[s]).collect();
                     let g2: Vec<Vec3> = slots.iter().map(|&s| ph.targets[s]).collect();
                     let mut rl = Vec::new();

@@ -1,0 +1,211 @@
+//! Gap-fill replanning: a drone is lost mid-show (or must land); the rest of the show is planned
+//! again for the remaining fleet, from where it is, and certified.
+//!
+//! The fleet first finishes the leg it is flying (every leg ends at rest, so the replanned
+//! trajectories join without a jump in velocity); from there each remaining formation is flown
+//! by the remaining drones, the optimal assignment deciding which slot stays empty, with the
+//! same certify-and-repair as any transition. Formation targets are read back from the original
+//! plan (where its drones stood at the end of each transition), so replanning needs only the plan.
+
+use crate::certify::Separation;
+use crate::quintic::Quintic;
+use crate::timeline::{PhaseInput, Plan, PlanError, PlanInput, PlanLimits, plan};
+use aeroswarm_types::{Aabb, Vec3};
+
+/// What a replan needs besides the original plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplanInput {
+    /// The drone lost (index in the original plan).
+    pub lost: usize,
+    /// When it is lost (s).
+    pub at_s: f64,
+    /// Limits of the original show.
+    pub limits: PlanLimits,
+    /// Separation to certify against.
+    pub separation: Separation,
+    /// Where repairs may go.
+    pub bounds: Option<Aabb>,
+    /// Ground level, when the show lands at the end.
+    pub ground_z_m: Option<f64>,
+}
+
+/// The replanned show: the remaining drones' trajectories (index `k` is original drone
+/// `original_ids[k]`) and the time the new plan takes over.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Replanned {
+    /// The new plan, over the whole show (unchanged before `from_s`).
+    pub plan: Plan,
+    /// Original drone id of each drone in `plan`.
+    pub original_ids: Vec<usize>,
+    /// When the replanned part starts (s): the end of the leg flying at the loss.
+    pub from_s: f64,
+}
+
+/// Why a replan failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplanError {
+    /// The lost drone is not in the plan.
+    #[error("drone {0} is not in the plan ({1} drones)")]
+    NoSuchDrone(usize, usize),
+    /// The time is outside the show.
+    #[error("time {0} s is outside the show (0 to {1} s)")]
+    BadTime(f64, f64),
+    /// The loss falls in the takeoff or the landing, which the fleet completes as planned.
+    #[error("t = {0} s is during the {1}; replanning starts after takeoff and ends before landing")]
+    GroundPhase(f64, String),
+    /// Planning the rest failed.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+}
+
+/// Replans `original` after losing `input.lost` at `input.at_s`. Phases of the original plan
+/// name what remains: every phase with a `formation` index is flown again; a final `landing`
+/// returns the fleet to the ground.
+pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanError> {
+    let n = original.segments.len();
+    if input.lost >= n {
+        return Err(ReplanError::NoSuchDrone(input.lost, n));
+    }
+    if !(input.at_s >= 0.0 && input.at_s <= original.duration_s) {
+        return Err(ReplanError::BadTime(input.at_s, original.duration_s));
+    }
+    if let Some(ph) = original.phases.iter().find(|p| {
+        (p.name == "takeoff" || p.name == "landing")
+            && input.at_s >= p.start_s
+            && input.at_s < p.start_s + p.transition_s
+    }) {
+        return Err(ReplanError::GroundPhase(input.at_s, ph.name.clone()));
+    }
+    let keep: Vec<usize> = (0..n).filter(|&d| d != input.lost).collect();
+    // Every leg is shared by the whole fleet: the one flying at `at_s` ends at the same time for all.
+    let probe = keep.first().copied().unwrap_or(0);
+    let segs = &original.segments[probe];
+    let k = segs
+        .partition_point(|q| q.t1() <= input.at_s)
+        .min(segs.len() - 1);
+    let from_s = segs[k].t1();
+    let mut segments: Vec<Vec<Quintic>> = keep
+        .iter()
+        .map(|&d| {
+            original.segments[d]
+                .iter()
+                .filter(|q| q.t0 < from_s - 1e-9)
+                .copied()
+                .collect()
+        })
+        .collect();
+    let start: Vec<Vec3> = keep
+        .iter()
+        .map(|&d| original.sample(d, from_s).position)
+        .collect();
+
+    // What is left to fly: formations whose transition ends after `from_s`, then the landing.
+    let mut phases = Vec::new();
+    let mut lands = false;
+    for ph in &original.phases {
+        let end = ph.start_s + ph.transition_s;
+        if ph.name == "takeoff" {
+            continue;
+        }
+        if ph.name == "landing" {
+            lands = ph.start_s + 1e-9 >= from_s || end > from_s;
+            continue;
+        }
+        if end <= from_s + 1e-9 && end + ph.hold_s <= from_s + 1e-9 {
+            continue;
+        }
+        let targets: Vec<Vec3> = (0..n).map(|d| original.sample(d, end).position).collect();
+        let hold = if end <= from_s + 1e-9 {
+            (end + ph.hold_s - from_s).max(0.0)
+        } else {
+            ph.hold_s
+        };
+        phases.push(PhaseInput {
+            name: ph.name.clone(),
+            targets,
+            transition_s: None,
+            hold_s: hold,
+        });
+    }
+    let mut rest = plan(&PlanInput {
+        start: start.clone(),
+        phases,
+        limits: input.limits,
+        separation: Some(input.separation),
+        bounds: input.bounds,
+        ground_z_m: None,
+    })?;
+    if lands && let Some(g) = input.ground_z_m {
+        // Descend from the layered slots above the ground grid, lowest layer first, each drone
+        // straight down (the layering keeps the descents apart, as at takeoff).
+        let end = rest.duration_s;
+        let pos: Vec<Vec3> = (0..keep.len())
+            .map(|d| rest.sample(d, end).position)
+            .collect();
+        let mut layers: Vec<f64> = pos.iter().map(|p| p.z).collect();
+        layers.sort_by(f64::total_cmp);
+        layers.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+        let mut t = end;
+        let mut cur = pos;
+        for z in layers {
+            let next: Vec<Vec3> = cur
+                .iter()
+                .map(|p| {
+                    if (p.z - z).abs() < 1e-6 {
+                        Vec3::new(p.x, p.y, g)
+                    } else {
+                        *p
+                    }
+                })
+                .collect();
+            let dur = cur
+                .iter()
+                .zip(&next)
+                .map(|(a, b)| {
+                    crate::quintic::min_duration(
+                        b - a,
+                        input.limits.max_speed_horizontal_mps,
+                        input.limits.max_speed_vertical_mps,
+                        input.limits.max_accel_mps2,
+                    )
+                })
+                .fold(0.1, f64::max);
+            let dur = (dur * 10.0).ceil() / 10.0;
+            for (d, segs) in rest.segments.iter_mut().enumerate() {
+                segs.push(Quintic {
+                    t0: t,
+                    duration_s: dur,
+                    p0: cur[d],
+                    p1: next[d],
+                });
+            }
+            t += dur;
+            cur = next;
+        }
+        rest.duration_s = t;
+    }
+    for (d, segs) in rest.segments.into_iter().enumerate() {
+        segments[d].extend(segs.into_iter().map(|mut q| {
+            q.t0 += from_s;
+            q
+        }));
+    }
+    let duration_s = segments
+        .iter()
+        .flatten()
+        .map(|q| q.t1())
+        .fold(0.0, f64::max);
+    let mut phases = rest.phases;
+    for p in &mut phases {
+        p.start_s += from_s;
+    }
+    Ok(Replanned {
+        plan: Plan {
+            segments,
+            phases,
+            duration_s,
+        },
+        original_ids: keep,
+        from_s,
+    })
+}
