@@ -173,7 +173,7 @@ fn blend(q: &Quintic, t: f64) -> f64 {
 
 /// Closest approach of two drones on `[t0, t1]`, in scaled space: `(clearance, time, proven
 /// lower bound)`. The bound equals the clearance when the minimum is exact.
-fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f64, f64, f64) {
+fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f64, When, f64) {
     let (a0, a1) = (sep.scale(&qa.p0), sep.scale(&qa.p1));
     let (b0, b1) = (sep.scale(&qb.p0), sep.scale(&qb.p1));
     let (da, db) = (a1 - a0, b1 - b0);
@@ -196,12 +196,12 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
             s0
         };
         let d = (big_a + big_b * s).norm();
-        let t = if bb > 0.0 && same_timing {
-            time_at_blend(q, s)
+        let when = if bb > 0.0 && same_timing {
+            When::Blend { q: *q, s, t0, t1 }
         } else {
-            t0
+            When::At(t0)
         };
-        return (d, t.clamp(t0, t1), d);
+        return (d, when, d);
     }
     // Different timings: bisection with a Lipschitz bound.
     let peak = |q: &Quintic, d: &Vec3| crate::quintic::PEAK_VEL * d.norm() / q.duration_s;
@@ -236,7 +236,29 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
         stack.push((lo, mid));
         stack.push((mid, hi));
     }
-    (best.0, best.1, lower.min(best.0))
+    (best.0, When::At(best.1), lower.min(best.0))
+}
+
+/// When a closest approach happens: a time, or a blend value whose time is only worked out
+/// (by bisection) for the approaches that are kept.
+#[derive(Debug, Clone, Copy)]
+enum When {
+    At(f64),
+    Blend {
+        q: Quintic,
+        s: f64,
+        t0: f64,
+        t1: f64,
+    },
+}
+
+impl When {
+    fn time(self) -> f64 {
+        match self {
+            When::At(t) => t,
+            When::Blend { q, s, t0, t1 } => time_at_blend(&q, s).clamp(t0, t1),
+        }
+    }
 }
 
 /// The closest approach among the nearest pair (by middle position) of every slice: used only
@@ -264,11 +286,11 @@ fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
                     let segs = &plan.segments[d];
                     &segs[segs.partition_point(|q| q.t1() <= t).min(segs.len() - 1)]
                 };
-                let (cl, tt, _) = narrow(seg(c.a), seg(c.b), sep, ta, tb);
+                let (cl, when, _) = narrow(seg(c.a), seg(c.b), sep, ta, tb);
                 if cl < best.clearance {
                     best = Approach {
                         clearance: cl,
-                        time_s: tt,
+                        time_s: when.time(),
                         a: c.a,
                         b: c.b,
                     };
@@ -412,6 +434,7 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
                             b: i,
                         };
                         let mut worst_bad: Option<Approach> = None;
+                        let (mut local_when, mut bad_when) = (When::At(t0), When::At(t0));
                         let mut checked = 0;
                         if is_parked(i, t0, t1) {
                             return (local, 0, false);
@@ -422,25 +445,32 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
                                 return;
                             }
                             checked += 1;
-                            let (c, t, proven) = narrow(segs[i], segs[j], &sep, t0, t1);
+                            let (c, when, proven) = narrow(segs[i], segs[j], &sep, t0, t1);
                             if c < local.clearance {
                                 local = Approach {
                                     clearance: c,
-                                    time_s: t,
+                                    time_s: 0.0,
                                     a: i,
                                     b: j,
                                 };
+                                local_when = when;
                             }
                             // Unproven counts as unsafe: the certificate only says yes with a proof.
                             if proven < 1.0 - 1e-9 && worst_bad.is_none_or(|w| c < w.clearance) {
                                 worst_bad = Some(Approach {
                                     clearance: c,
-                                    time_s: t,
+                                    time_s: 0.0,
                                     a: i,
                                     b: j,
                                 });
+                                bad_when = when;
                             }
                         });
+                        // Times are worked out only for the approaches kept.
+                        local.time_s = local_when.time();
+                        if let Some(w) = worst_bad.as_mut() {
+                            w.time_s = bad_when.time();
+                        }
                         match worst_bad {
                             Some(w) => (w, checked, true),
                             None => (local, checked, false),

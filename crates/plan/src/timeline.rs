@@ -511,7 +511,15 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
                             to: g2.clone(),
                         });
                     }
-                    let ok2 = legs_certified(&rl, t, lim);
+                    // CAPT's theorem covers the middle leg when both scaled formations are
+                    // √2 separations apart (the scaling legs only move drones apart, or back to
+                    // a spacing that was safe), so the per-transition check is needed only when
+                    // the bounds limited the scaling; the whole plan is certified at the end.
+                    let by_theorem = scaled_spacing(&a2, &sep) >= std::f64::consts::SQRT_2
+                        && scaled_spacing(&b2_slots, &sep) >= std::f64::consts::SQRT_2
+                        && scaled_spacing(&pos, &sep) >= 1.0
+                        && scaled_spacing(&ph.targets, &sep) >= 1.0;
+                    let ok2 = by_theorem || legs_certified(&rl, t, lim);
                     repair = Some(format!(
                         "expand-capt-contract: expand start ×{ka:.3}, target ×{kb:.3}; {}",
                         if ok2 {
