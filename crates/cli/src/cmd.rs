@@ -3,7 +3,7 @@
 use aeroswarm_patterns::{PatternNode, catalog};
 use aeroswarm_plan::{PhaseInput, PlanInput, PlanLimits};
 use aeroswarm_show::{Duration, FileAssets, ShowError, io::write_atomic};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
@@ -253,31 +253,6 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         ground_z_m: ground_z,
     };
     let p = aeroswarm_plan::plan(&input).map_err(|e| invalid(format!("error: {e}")))?;
-    std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
-
-    let csv_path = out.join("trajectories.csv");
-    let times = p.sample_times(rate);
-    write_atomic(&csv_path, |w| {
-        w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
-        for d in 0..s.drones {
-            for &t in &times {
-                let q = p.sample(d, t);
-                writeln!(
-                    w,
-                    "{d},{t:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
-                    q.position.x,
-                    q.position.y,
-                    q.position.z,
-                    q.velocity.x,
-                    q.velocity.y,
-                    q.velocity.z
-                )?;
-            }
-        }
-        Ok(())
-    })
-    .map_err(|e| io_fail(&csv_path, e))?;
-
     let lim = &s.limits;
     let cert_limits = aeroswarm_plan::CertifyLimits {
         separation: aeroswarm_plan::Separation {
@@ -292,30 +267,6 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         ground_z_m: ground_z,
     };
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
-    let traj_path = out.join("trajectories.json");
-    let traj = aeroswarm_plan::file::TrajectoriesFile::from_plan(&p, &cert_limits);
-    write_atomic(&traj_path, |w| {
-        serde_json::to_writer(&mut *w, &traj)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e| io_fail(&traj_path, e))?;
-    let cert_path = out.join("certificate.json");
-    write_atomic(&cert_path, |w| {
-        let mut v = serde_json::to_value(&cert)?;
-        v["repairs"] = serde_json::Value::Array(
-            p.phases
-                .iter()
-                .filter_map(|ph| {
-                    ph.repair
-                        .as_ref()
-                        .map(|r| serde_json::json!({ "formation": ph.name, "repair": r }))
-                })
-                .collect(),
-        );
-        serde_json::to_writer_pretty(&mut *w, &v)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e| io_fail(&cert_path, e))?;
     let phases: Vec<serde_json::Value> = p
         .phases
         .iter()
@@ -375,7 +326,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         "formations": s.formations.len(),
         "duration_s": p.duration_s,
         "rate_hz": rate,
-        "samples_per_drone": times.len(),
+        "samples_per_drone": p.sample_times(rate).len(),
         "planner": "exact assignment + synchronised straight quintics (no repair yet)",
         "certified": cert.certified,
         "limits": lim,
@@ -383,13 +334,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         "ground_z_m": ground_z,
         "phases": phases,
     });
-    let json_path = out.join("plan.json");
-    write_atomic(&json_path, |w| {
-        serde_json::to_writer_pretty(&mut *w, &summary)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e| io_fail(&json_path, e))
-    .context("writing the plan summary")?;
+    write_plan_files(out, &p, &cert_limits, &cert, rate, summary)?;
 
     println!(
         "planned `{}`: {} drones, {} formations, {:.1} s",
@@ -430,10 +375,8 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         );
     }
     println!(
-        "wrote {}, {} and {}",
-        csv_path.display(),
-        json_path.display(),
-        cert_path.display()
+        "wrote trajectories.csv, trajectories.json, plan.json and certificate.json to {}",
+        out.display()
     );
     if !cert.certified {
         return Err(Failure::Uncertified(format!(
@@ -509,16 +452,17 @@ pub fn certify(dir: &Path, json: bool) -> Result<()> {
     report(&cert, json)
 }
 
-/// Writes a plan's three files into `out` (sampled at `rate` Hz) and returns its certificate.
+/// Writes a plan's four files into `out`: `trajectories.csv` (sampled at `rate` Hz),
+/// `trajectories.json`, `plan.json` (`summary`) and `certificate.json`, each atomically.
 fn write_plan_files(
     out: &Path,
     plan: &aeroswarm_plan::Plan,
     limits: &aeroswarm_plan::CertifyLimits,
+    cert: &aeroswarm_plan::Certificate,
     rate: f64,
     summary: serde_json::Value,
-) -> Result<aeroswarm_plan::Certificate> {
+) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
-    let cert = aeroswarm_plan::certify(plan, limits);
     let times = plan.sample_times(rate);
     let csv_path = out.join("trajectories.csv");
     write_atomic(&csv_path, |w| {
@@ -556,7 +500,7 @@ fn write_plan_files(
     .map_err(|e| io_fail(&json_path, e))?;
     let cert_path = out.join("certificate.json");
     write_atomic(&cert_path, |w| {
-        let mut v = serde_json::to_value(&cert)?;
+        let mut v = serde_json::to_value(cert)?;
         v["repairs"] = serde_json::Value::Array(
             plan.phases
                 .iter()
@@ -571,7 +515,7 @@ fn write_plan_files(
         w.write_all(b"\n")
     })
     .map_err(|e| io_fail(&cert_path, e))?;
-    Ok(cert)
+    Ok(())
 }
 
 /// `aeroswarm replan DIR --lost D --at T --out DIR2`.
@@ -676,7 +620,8 @@ pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result
             })
             .collect(),
     );
-    let cert = write_plan_files(out, &r.plan, &limits, rate, new_summary)?;
+    let cert = aeroswarm_plan::certify(&r.plan, &limits);
+    write_plan_files(out, &r.plan, &limits, &cert, rate, new_summary)?;
     println!(
         "replanned after losing drone {lost} at t = {at:.2} s: {} drones fly on from t = {:.2} s; show ends at {:.1} s",
         r.original_ids.len(),
