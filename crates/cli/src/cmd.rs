@@ -252,7 +252,21 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         },
         ground_z_m: ground_z,
     };
-    let p = aeroswarm_plan::plan(&input).map_err(|e| invalid(format!("error: {e}")))?;
+    // A progress bar on stderr; indicatif draws nothing when stderr is not a terminal.
+    let bar = indicatif::ProgressBar::new(input.phases.len() as u64 + 1);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} {elapsed:>4} [{bar:30}] {pos}/{len} {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    let p = aeroswarm_plan::plan_with_progress(&input, &mut |name, done, total| {
+        bar.set_length(total as u64 + 1);
+        bar.set_position(done as u64);
+        bar.set_message(format!("planning {name}"));
+    })
+    .map_err(|e| invalid(format!("error: {e}")))?;
+    bar.set_message("certifying the whole show");
+    bar.set_position(bar.length().unwrap_or(1).saturating_sub(1));
     let lim = &s.limits;
     let cert_limits = aeroswarm_plan::CertifyLimits {
         separation: aeroswarm_plan::Separation {
@@ -267,6 +281,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         ground_z_m: ground_z,
     };
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
+    bar.finish_and_clear();
     let phases: Vec<serde_json::Value> = p
         .phases
         .iter()

@@ -22,4 +22,6 @@ pub mod timeline;
 
 pub use certify::{Certificate, CertifyLimits, Separation, Violation, certify};
 pub use quintic::Quintic;
-pub use timeline::{Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, plan};
+pub use timeline::{
+    Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, plan, plan_with_progress,
+};

@@ -388,6 +388,15 @@ fn vertical_phase(
 /// (on the way out) or brings them back to a spacing that was already safe (on the way in).
 /// The repaired transition is certified again.
 pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
+    plan_with_progress(input, &mut |_, _, _| {})
+}
+
+/// [`plan`], calling `progress(name, done, total)` as each transition starts (for progress bars;
+/// the planner itself prints nothing).
+pub fn plan_with_progress(
+    input: &PlanInput,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Plan, PlanError> {
     let l = input.limits;
     for (name, v) in [
         ("max_speed_horizontal", l.max_speed_horizontal_mps),
@@ -452,6 +461,7 @@ pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
         landing = Some((group, m, g));
     }
     for (index, ph) in all_phases.iter().enumerate() {
+        progress(&ph.name, index, all_phases.len());
         if ph.targets.len() < n {
             return Err(PlanError::CountMismatch {
                 name: ph.name.clone(),
