@@ -23,6 +23,24 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
+/// Reads a JSON output file.
+fn json(path: &Path) -> serde_json::Value {
+    let t = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// Plans `show` into `out` at `rate` Hz and asserts that it succeeded.
+fn plan_ok(show: &str, out: &Path, rate: &str) -> Output {
+    let o = run(&["plan", show, "--out", out.to_str().unwrap(), "--rate", rate]);
+    assert!(
+        o.status.success(),
+        "{show}: {}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    o
+}
+
 #[test]
 fn patterns_lists_every_kind_with_parameters() {
     let o = run(&["patterns"]);
@@ -267,22 +285,28 @@ fn plan_writes_trajectories_that_reach_every_formation() {
 
 #[test]
 fn plan_runs_the_large_examples() {
+    // Both are certified. The 500-drone example's formations are closer than CAPT's
+    // √2·separation, so straight synchronised transitions are not safe there: the planner
+    // repairs them, and auto durations keep every leg within the limits.
     let dir = tempfile::tempdir().unwrap();
     for (e, rate) in [
         ("examples/show-500.toml", "1"),
         ("examples/show-5000.toml", "0.2"),
     ] {
         let out = dir.path().join(e.replace('/', "_"));
-        let o = run(&["plan", e, "--out", out.to_str().unwrap(), "--rate", rate]);
-        assert!(o.status.success(), "{e}: {}", text(&o.stderr));
-        let plan: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
-        for ph in plan["phases"].as_array().unwrap() {
+        plan_ok(e, &out, rate);
+        for ph in json(&out.join("plan.json"))["phases"].as_array().unwrap() {
             assert!(
                 ph["limit_violations"].as_array().unwrap().is_empty(),
-                "{e}: auto durations respect the limits: {ph}"
+                "{e}: {ph}"
             );
         }
+        let cert = json(&out.join("certificate.json"));
+        assert_eq!(cert["certified"], true, "{e}: {cert}");
+        assert!(
+            !cert["repairs"].as_array().unwrap().is_empty(),
+            "{e}: repaired"
+        );
     }
 }
 
@@ -376,28 +400,6 @@ transition = "auto"
     assert_eq!(cert["closest_pair"], serde_json::json!([0, 1]));
     assert!((cert["min_separation_m"].as_f64().unwrap() - 0.5).abs() < 1e-9);
     assert!(out.join("trajectories.csv").exists());
-}
-
-#[test]
-fn dense_formations_are_repaired_and_certified() {
-    // The 500-drone example's formations are closer than CAPT's √2·separation, so straight
-    // synchronised transitions are not safe; the planner repairs them and certifies the result.
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("500");
-    let o = run(&[
-        "plan",
-        "examples/show-500.toml",
-        "--out",
-        out.to_str().unwrap(),
-        "--rate",
-        "1",
-    ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let cert: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
-            .unwrap();
-    assert_eq!(cert["certified"], true);
-    assert!(!cert["repairs"].as_array().unwrap().is_empty(), "{cert}");
 }
 
 #[test]
@@ -512,18 +514,7 @@ hold = 2.0
 fn losing_a_drone_mid_show_replans_the_rest_and_certifies() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("500");
-    assert!(
-        run(&[
-            "plan",
-            "examples/show-500.toml",
-            "--out",
-            out.to_str().unwrap(),
-            "--rate",
-            "1"
-        ])
-        .status
-        .success()
-    );
+    plan_ok("examples/show-500.toml", &out, "1");
     for (lost, at) in [("0", "150"), ("250", "30"), ("499", "300")] {
         let new = dir.path().join(format!("lost-{lost}"));
         let o = run(&[
