@@ -203,13 +203,15 @@ pub fn validate(show: &Path) -> Result<()> {
     Ok(())
 }
 
-pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
+pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
+    let clock = std::time::Instant::now();
     if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
         return Err(invalid(format!(
             "error: --rate must be within (0, 1000] Hz, got {rate}"
         )));
     }
     let l = load(show)?;
+    let load_s = clock.elapsed().as_secs_f64();
     let s = &l.show;
     // A start layout on the ground (a grid at ground level) takes off and lands.
     let ground_z = match &l.raw.start {
@@ -259,7 +261,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
-    let p = aeroswarm_plan::plan_with_progress(&input, &mut |name, done, total| {
+    let (p, stats) = aeroswarm_plan::plan_with_progress(&input, &mut |name, done, total| {
         bar.set_length(total as u64 + 1);
         bar.set_position(done as u64);
         bar.set_message(format!("planning {name}"));
@@ -280,7 +282,9 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         altitude_ceiling_m: lim.altitude_ceiling_m,
         ground_z_m: ground_z,
     };
+    let cert_clock = std::time::Instant::now();
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
+    let cert_s = cert_clock.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let phases: Vec<serde_json::Value> = p
         .phases
@@ -342,14 +346,26 @@ pub fn plan(show: &Path, out: &Path, rate: f64) -> Result<()> {
         "duration_s": p.duration_s,
         "rate_hz": rate,
         "samples_per_drone": p.sample_times(rate).len(),
-        "planner": "exact assignment + synchronised straight quintics (no repair yet)",
+        "planner": "exact assignment + synchronised straight quintics, certified per transition, repaired by expand-capt-contract",
         "certified": cert.certified,
         "limits": lim,
         "repair_bounds": input.bounds,
         "ground_z_m": ground_z,
         "phases": phases,
     });
+    let write_clock = std::time::Instant::now();
     write_plan_files(out, &p, &cert_limits, &cert, rate, summary)?;
+    if timings {
+        eprintln!(
+            "timings: load+patterns {load_s:.2} s, assignment {:.2} s, transition checks {:.2} s, \
+             trajectories {:.2} s, certificate {cert_s:.2} s, write {:.2} s, total {:.2} s",
+            stats.assign_s,
+            stats.check_s,
+            stats.other_s,
+            write_clock.elapsed().as_secs_f64(),
+            clock.elapsed().as_secs_f64()
+        );
+    }
 
     println!(
         "planned `{}`: {} drones, {} formations, {:.1} s",

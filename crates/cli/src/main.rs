@@ -68,6 +68,9 @@ enum Command {
         /// Sample rate of trajectories.csv (Hz).
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
+        /// Print where the time went (load, assignment, checks, certificate, writing) on stderr.
+        #[arg(long)]
+        timings: bool,
     },
     /// Replan the rest of a show after losing a drone, and certify it.
     Replan {
@@ -108,7 +111,12 @@ fn main() -> ExitCode {
             out,
         } => cmd::pattern(&kind, drones, &set, format, out.as_deref()),
         Command::Validate { show } => cmd::validate(&show),
-        Command::Plan { show, out, rate } => cmd::plan(&show, &out, rate),
+        Command::Plan {
+            show,
+            out,
+            rate,
+            timings,
+        } => cmd::plan(&show, &out, rate, timings),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
         Command::Replan {
             dir,

@@ -344,8 +344,11 @@ fn pick_along(candidates: &[Vec3], n: usize, what: &str) -> Result<Vec<Vec3>, Pa
 /// `n` points over area candidates: the better (wider minimum spacing) of farthest-point
 /// sampling and the row-by-row Poisson walk.
 fn pick_area(candidates: &[Vec3], n: usize, what: &str) -> Result<Vec<Vec3>, PatternError> {
-    let a = pick(candidates, n, what)?;
-    let b = pick_along(candidates, n, what)?;
+    let (a, b) = rayon::join(
+        || pick(candidates, n, what),
+        || pick_along(candidates, n, what),
+    );
+    let (a, b) = (a?, b?);
     Ok(if min_spacing(&b) > min_spacing(&a) {
         b
     } else {

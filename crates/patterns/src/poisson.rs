@@ -9,10 +9,10 @@
 //! is dropped evenly along the walk (dropping points never brings two closer).
 
 use aeroswarm_types::{Aabb, Vec3};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 fn place(candidates: &[Vec3], r: f64, stop_after: usize) -> Vec<usize> {
-    let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let mut cells: FxHashMap<[i64; 3], Vec<u32>> = FxHashMap::default();
     let key = |p: &Vec3| {
         [
             (p.x / r).floor() as i64,
@@ -64,21 +64,36 @@ pub fn walk_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
         return (0..n).collect();
     }
     // count(r) ≥ n at lo, < n at hi. Counting stops early once it passes a generous surplus,
-    // since only "enough or not" matters during the search.
+    // since only "enough or not" matters during the search. The count falls roughly as a power
+    // of r (r⁻¹ on curves, r⁻² on areas), so the next radius is interpolated in log–log space
+    // between the bracket's ends (a dozen trials instead of thirty bisections); every other
+    // step bisects, which keeps the bracket shrinking when interpolation stalls.
     let surplus = n + n / 4 + 8;
     let (mut lo, mut hi) = (0.0, diag * 1.000_001);
+    let (mut c_lo, mut c_hi) = (m as f64, 0.0);
     let mut best: Vec<usize> = (0..m).collect();
-    for _ in 0..60 {
-        if hi - lo <= diag * 1e-9 {
+    for step in 0..80 {
+        if hi - lo <= hi * 1e-5 {
             break;
         }
-        let mid = 0.5 * (lo + hi);
+        let mid = if step % 2 == 0 && lo > 0.0 && c_hi >= 1.0 && c_lo > c_hi {
+            let t = (c_lo.ln() - (n as f64).ln()) / (c_lo.ln() - c_hi.ln());
+            let r = (lo.ln() + t * (hi.ln() - lo.ln())).exp();
+            r.clamp(lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo))
+        } else if lo == 0.0 {
+            // No radius known to give enough yet: shrink geometrically.
+            hi / 2.0
+        } else {
+            0.5 * (lo + hi)
+        };
         let kept = place(candidates, mid, surplus);
         if kept.len() >= n {
             lo = mid;
+            c_lo = kept.len() as f64;
             best = kept;
         } else {
             hi = mid;
+            c_hi = kept.len() as f64;
         }
     }
     if best.len() > surplus {

@@ -301,6 +301,74 @@ fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
     best
 }
 
+/// The closest approach (exact below 2 separations) and the unproven approaches among the
+/// drones of one slice `[t0, t1]`, whose segments are those flying at `tm`; and how many pairs
+/// reached the narrow phase.
+fn check_slice(
+    plan: &Plan,
+    sep: &Separation,
+    t0: f64,
+    t1: f64,
+    tm: f64,
+    is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
+) -> (Option<Approach>, Vec<Approach>, usize) {
+    let n = plan.segments.len();
+    let segs: Vec<&Quintic> = (0..n)
+        .map(|d| {
+            let segs = &plan.segments[d];
+            &segs[segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1)]
+        })
+        .collect();
+    let mids: Vec<Vec3> = segs
+        .iter()
+        .map(|q| sep.scale(&q.eval(0.5 * (t0 + t1)).0))
+        .collect();
+    // Each drone stays within 1 (its slice travel) of its midpoint position, so pairs whose
+    // midpoints are more than R apart keep a clearance above R − 2: R = 4 proves safety (> 1)
+    // and finds every approach closer than 2 exactly.
+    let grid = Grid::build(&mids, REACH);
+    let mut best: Option<(Approach, When)> = None;
+    let mut bad: Vec<(Approach, When)> = Vec::new();
+    let mut checked = 0;
+    for i in 0..n {
+        if is_parked(i, t0, t1) {
+            continue;
+        }
+        let mut worst_bad: Option<(Approach, When)> = None;
+        grid.for_each_candidate(&mids[i], REACH, |j| {
+            if j <= i || (mids[i] - mids[j]).norm() > REACH || is_parked(j, t0, t1) {
+                return;
+            }
+            checked += 1;
+            let (c, when, proven) = narrow(segs[i], segs[j], sep, t0, t1);
+            let ap = Approach {
+                clearance: c,
+                time_s: 0.0,
+                a: i,
+                b: j,
+            };
+            if best.is_none_or(|(b, _)| c < b.clearance) {
+                best = Some((ap, when));
+            }
+            // Unproven counts as unsafe: the certificate only says yes with a proof.
+            if proven < 1.0 - 1e-9 && worst_bad.is_none_or(|(w, _)| c < w.clearance) {
+                worst_bad = Some((ap, when));
+            }
+        });
+        bad.extend(worst_bad);
+    }
+    // Times are worked out only for the approaches kept.
+    let timed = |(mut ap, when): (Approach, When)| {
+        ap.time_s = when.time();
+        ap
+    };
+    (
+        best.map(timed),
+        bad.into_iter().map(timed).collect(),
+        checked,
+    )
+}
+
 /// Checks a plan; see the module documentation for the method and its guarantee.
 pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
     let n = plan.segments.len();
@@ -398,17 +466,19 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
     let mut bad: Vec<Approach> = Vec::new();
     let mut pairs_checked = 0usize;
     if n >= 2 {
+        // Slices in which no drone moves more than one (scaled) separation, listed first so
+        // that they can be checked in parallel (each on one thread: a slice's grid is built
+        // sequentially, so parallelism across slices scales better than within one).
+        let mut slices: Vec<(f64, f64, f64)> = Vec::new();
         for w in cuts.windows(2) {
             let (ta, tb) = (w[0], w[1]);
             if tb - ta <= 1e-12 {
                 continue;
             }
             let tm = 0.5 * (ta + tb);
-            let segs: Vec<&Quintic> = (0..n).map(|d| seg_at(d, tm)).collect();
-            // Slices in which no drone moves more than one (scaled) separation.
-            let travel = segs
-                .iter()
-                .map(|q| {
+            let travel = (0..n)
+                .map(|d| {
+                    let q = seg_at(d, tm);
                     (sep.scale(&q.p1) - sep.scale(&q.p0)).norm() * (blend(q, tb) - blend(q, ta))
                 })
                 .fold(0.0, f64::max);
@@ -416,80 +486,21 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
             for s in 0..k {
                 let t0 = ta + (tb - ta) * s as f64 / k as f64;
                 let t1 = ta + (tb - ta) * (s + 1) as f64 / k as f64;
-                let mids: Vec<Vec3> = segs
-                    .iter()
-                    .map(|q| sep.scale(&q.eval(0.5 * (t0 + t1)).0))
-                    .collect();
-                // Each drone stays within 1 (its slice travel) of its midpoint position, so
-                // pairs whose midpoints are more than R apart keep a clearance above R − 2:
-                // R = 4 proves safety (> 1) and finds every approach closer than 2 exactly.
-                let grid = Grid::build(&mids, REACH);
-                let found: Vec<(Approach, usize, bool)> = (0..n)
-                    .into_par_iter()
-                    .map(|i| {
-                        let mut local = Approach {
-                            clearance: f64::INFINITY,
-                            time_s: 0.0,
-                            a: i,
-                            b: i,
-                        };
-                        let mut worst_bad: Option<Approach> = None;
-                        let (mut local_when, mut bad_when) = (When::At(t0), When::At(t0));
-                        let mut checked = 0;
-                        if is_parked(i, t0, t1) {
-                            return (local, 0, false);
-                        }
-                        grid.for_each_candidate(&mids[i], REACH, |j| {
-                            if j <= i || (mids[i] - mids[j]).norm() > REACH || is_parked(j, t0, t1)
-                            {
-                                return;
-                            }
-                            checked += 1;
-                            let (c, when, proven) = narrow(segs[i], segs[j], &sep, t0, t1);
-                            if c < local.clearance {
-                                local = Approach {
-                                    clearance: c,
-                                    time_s: 0.0,
-                                    a: i,
-                                    b: j,
-                                };
-                                local_when = when;
-                            }
-                            // Unproven counts as unsafe: the certificate only says yes with a proof.
-                            if proven < 1.0 - 1e-9 && worst_bad.is_none_or(|w| c < w.clearance) {
-                                worst_bad = Some(Approach {
-                                    clearance: c,
-                                    time_s: 0.0,
-                                    a: i,
-                                    b: j,
-                                });
-                                bad_when = when;
-                            }
-                        });
-                        // Times are worked out only for the approaches kept.
-                        local.time_s = local_when.time();
-                        if let Some(w) = worst_bad.as_mut() {
-                            w.time_s = bad_when.time();
-                        }
-                        match worst_bad {
-                            Some(w) => (w, checked, true),
-                            None => (local, checked, false),
-                        }
-                    })
-                    .collect();
-                for (ap, checked, bad_flag) in found {
-                    pairs_checked += checked;
-                    if ap.a == ap.b {
-                        continue;
-                    }
-                    if ap.clearance < best.clearance {
-                        best = ap;
-                    }
-                    if bad_flag {
-                        bad.push(ap);
-                    }
-                }
+                slices.push((t0, t1, tm));
             }
+        }
+        let per_slice: Vec<(Option<Approach>, Vec<Approach>, usize)> = slices
+            .par_iter()
+            .map(|&(t0, t1, tm)| check_slice(plan, &sep, t0, t1, tm, &is_parked))
+            .collect();
+        for (found, slice_bad, checked) in per_slice {
+            pairs_checked += checked;
+            if let Some(ap) = found
+                && ap.clearance < best.clearance
+            {
+                best = ap;
+            }
+            bad.extend(slice_bad);
         }
         // When no pair ever comes within the broad phase's reach, report
         // the closest approach among each slice's nearest pair instead: safe either way.

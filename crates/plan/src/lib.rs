@@ -23,5 +23,6 @@ pub mod timeline;
 pub use certify::{Certificate, CertifyLimits, Separation, Violation, certify};
 pub use quintic::Quintic;
 pub use timeline::{
-    Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, plan, plan_with_progress,
+    Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, Stats, plan,
+    plan_with_progress,
 };

@@ -5,6 +5,7 @@ use crate::certify::{CertifyLimits, Separation, certify};
 use crate::quintic::{Quintic, min_duration};
 use aeroswarm_types::{Aabb, Vec3};
 use serde::Serialize;
+use std::time::Instant;
 
 /// Limits the trajectories must respect (SI).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -119,6 +120,18 @@ pub enum PlanError {
     /// A duration is not a positive finite number.
     #[error("formation `{0}`: transition and hold must be finite, transition > 0, hold ≥ 0")]
     BadDuration(String),
+}
+
+/// Where the planner spent its time (wall seconds; for `--timings` and the scale benchmark,
+/// never written to plan files, which stay deterministic).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Stats {
+    /// Assignments, the repairs' included.
+    pub assign_s: f64,
+    /// Certificates of single transitions (direct attempts and repairs).
+    pub check_s: f64,
+    /// Everything else: durations, trajectories, expansion, takeoff groups.
+    pub other_s: f64,
 }
 
 /// One sampled state.
@@ -251,7 +264,7 @@ fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
 /// where even that cannot fit, a smaller factor on that axis alone (scaling each axis by a
 /// factor ≥ 1 still only moves drones apart). A flat axis keeps its value, so a formation on
 /// the ground stays on the ground.
-fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> Vec<Vec3> {
+fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> (Vec<Vec3>, Vec3) {
     let mut c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / p.len().max(1) as f64;
     let mut ks = Vec3::new(k, k, k);
     if let (Some(b), Some(bb)) = (bounds, Aabb::from_points(p))
@@ -272,7 +285,36 @@ fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> Vec<Vec3> {
             }
         }
     }
-    p.iter().map(|q| c + (q - c).component_mul(&ks)).collect()
+    (
+        p.iter().map(|q| c + (q - c).component_mul(&ks)).collect(),
+        ks,
+    )
+}
+
+/// Whether the optimal sum-of-squares assignment between `a` and `b` stays optimal after
+/// scaling them per axis by `ka` and `kb` (about any centres): for a square problem the cost
+/// is a constant minus `2 Σ_axis ka·kb·Σ_i (a_i − ā)(b_σ(i) − b̄)`, so when `ka·kb` is the same
+/// on every axis where both sets have extent, the minimisers are the same permutations.
+fn same_optimum(a: &[Vec3], b: &[Vec3], ka: &Vec3, kb: &Vec3) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let (Some(ba), Some(bb)) = (Aabb::from_points(a), Aabb::from_points(b)) else {
+        return true;
+    };
+    let mut lambda: Option<f64> = None;
+    for ax in 0..3 {
+        if ba.max[ax] - ba.min[ax] <= 0.0 || bb.max[ax] - bb.min[ax] <= 0.0 {
+            continue;
+        }
+        let l = ka[ax] * kb[ax];
+        match lambda {
+            None => lambda = Some(l),
+            Some(m) if (m - l).abs() <= 1e-12 * m => {}
+            Some(_) => return false,
+        }
+    }
+    true
 }
 
 /// Groups of the start layout in which every two drones are at least `need` (scaled) apart:
@@ -388,15 +430,17 @@ fn vertical_phase(
 /// (on the way out) or brings them back to a spacing that was already safe (on the way in).
 /// The repaired transition is certified again.
 pub fn plan(input: &PlanInput) -> Result<Plan, PlanError> {
-    plan_with_progress(input, &mut |_, _, _| {})
+    plan_with_progress(input, &mut |_, _, _| {}).map(|(p, _)| p)
 }
 
 /// [`plan`], calling `progress(name, done, total)` as each transition starts (for progress bars;
-/// the planner itself prints nothing).
+/// the planner itself prints nothing), and reporting where the time went.
 pub fn plan_with_progress(
     input: &PlanInput,
     progress: &mut dyn FnMut(&str, usize, usize),
-) -> Result<Plan, PlanError> {
+) -> Result<(Plan, Stats), PlanError> {
+    let started = Instant::now();
+    let mut stats = Stats::default();
     let l = input.limits;
     for (name, v) in [
         ("max_speed_horizontal", l.max_speed_horizontal_mps),
@@ -474,8 +518,10 @@ pub fn plan_with_progress(
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
+        let clock = Instant::now();
         let (mut slot_of_drone, a) = slots_for(&pos, &ph.targets, input.separation)
             .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+        stats.assign_s += clock.elapsed().as_secs_f64();
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let dur = ph
             .transition_s
@@ -488,17 +534,28 @@ pub fn plan_with_progress(
         let mut repair = None;
         let mut certified = None;
         if let (Some(lim), Some(sep)) = (&check, input.separation) {
+            let clock = Instant::now();
             let ok = legs_certified(&legs, t, lim);
+            stats.check_s += clock.elapsed().as_secs_f64();
             certified = Some(ok);
             if !ok {
                 let need = 1.05 * std::f64::consts::SQRT_2;
                 let ka = (need / scaled_spacing(&pos, &sep)).max(1.0);
                 let kb = (need / scaled_spacing(&ph.targets, &sep)).max(1.0);
                 if ka.is_finite() && kb.is_finite() {
-                    let a2 = expanded(&pos, ka, input.bounds.as_ref());
-                    let b2_slots = expanded(&ph.targets, kb, input.bounds.as_ref());
-                    let (slots, _) = slots_for(&a2, &b2_slots, input.separation)
-                        .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                    let (a2, ka3) = expanded(&pos, ka, input.bounds.as_ref());
+                    let (b2_slots, kb3) = expanded(&ph.targets, kb, input.bounds.as_ref());
+                    // Scaling both formations alike keeps the direct assignment optimal (the
+                    // metric's z factor applies to both, so the test is unchanged by it).
+                    let slots = if same_optimum(&pos, &ph.targets, &ka3, &kb3) {
+                        slot_of_drone.clone()
+                    } else {
+                        let clock = Instant::now();
+                        let (slots, _) = slots_for(&a2, &b2_slots, input.separation)
+                            .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                        stats.assign_s += clock.elapsed().as_secs_f64();
+                        slots
+                    };
                     let b2: Vec<Vec3> = slots.iter().map(|&s| b2_slots[s]).collect();
                     let g2: Vec<Vec3> = slots.iter().map(|&s| ph.targets[s]).collect();
                     let mut rl = Vec::new();
@@ -529,7 +586,9 @@ pub fn plan_with_progress(
                         && scaled_spacing(&b2_slots, &sep) >= std::f64::consts::SQRT_2
                         && scaled_spacing(&pos, &sep) >= 1.0
                         && scaled_spacing(&ph.targets, &sep) >= 1.0;
+                    let clock = Instant::now();
                     let ok2 = by_theorem || legs_certified(&rl, t, lim);
+                    stats.check_s += clock.elapsed().as_secs_f64();
                     repair = Some(format!(
                         "expand-capt-contract: expand start ×{ka:.3}, target ×{kb:.3}; {}",
                         if ok2 {
@@ -602,11 +661,15 @@ pub fn plan_with_progress(
         phases.push(vertical_phase("landing", &legs, t, n, &mut segments));
         t += legs.iter().map(|l| l.duration_s).sum::<f64>();
     }
-    Ok(Plan {
-        segments,
-        phases,
-        duration_s: t,
-    })
+    stats.other_s = (started.elapsed().as_secs_f64() - stats.assign_s - stats.check_s).max(0.0);
+    Ok((
+        Plan {
+            segments,
+            phases,
+            duration_s: t,
+        },
+        stats,
+    ))
 }
 
 impl Plan {
@@ -680,6 +743,52 @@ mod tests {
             p.sample_times(10.0).len(),
             (p.duration_s * 10.0).round() as usize + 1
         );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(40))]
+        /// The shortcut that skips the repair's second assignment is sound: when
+        /// `same_optimum` says so, the direct assignment costs exactly the optimum of the
+        /// scaled problem.
+        #[test]
+        fn uniform_expansion_keeps_the_assignment_optimal(
+            a in proptest::collection::vec((-20.0f64..20.0, -20.0f64..20.0, 0.0f64..20.0), 2..30),
+            shift in (-50.0f64..50.0, -50.0f64..50.0, 0.0f64..30.0),
+            ka in 1.0f64..3.0,
+            kb in 1.0f64..3.0,
+        ) {
+            let a: Vec<Vec3> = a.iter().map(|&(x, y, z)| Vec3::new(x, y, z)).collect();
+            // b: a rotated and shifted copy in a different order, so the optimum is not trivial.
+            let b: Vec<Vec3> = a
+                .iter()
+                .rev()
+                .map(|p| Vec3::new(p.y + shift.0, -p.x + shift.1, p.z * 0.5 + shift.2))
+                .collect();
+            let (a2, ka3) = expanded(&a, ka, None);
+            let (b2, kb3) = expanded(&b, kb, None);
+            let (direct, _) = slots_for(&a, &b, None).unwrap();
+            let (scaled, _) = slots_for(&a2, &b2, None).unwrap();
+            let cost = |s: &[usize]| -> f64 {
+                s.iter().enumerate().map(|(d, &t)| (a2[d] - b2[t]).norm_squared()).sum()
+            };
+            // Without bounds both expansions are uniform, so their per-axis products agree.
+            proptest::prop_assert!(same_optimum(&a, &b, &ka3, &kb3));
+            let (c1, c2) = (cost(&direct), cost(&scaled));
+            proptest::prop_assert!((c1 - c2).abs() <= 1e-9 * c2.max(1.0), "{c1} vs {c2}");
+        }
+    }
+
+    #[test]
+    fn anisotropic_expansion_is_not_taken_for_granted() {
+        let a = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0)];
+        let b = vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 2.0)];
+        let uniform = Vec3::new(2.0, 2.0, 2.0);
+        let clipped = Vec3::new(2.0, 2.0, 1.0);
+        assert!(same_optimum(&a, &b, &uniform, &uniform));
+        assert!(!same_optimum(&a, &b, &uniform, &clipped));
+        // An axis flat in one set does not count.
+        let flat = vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0)];
+        assert!(same_optimum(&a, &flat, &uniform, &clipped));
     }
 
     #[test]

@@ -3,18 +3,18 @@
 
 use aeroswarm_patterns::{Assets, Bitmap, Drawing};
 use aeroswarm_types::Vec3;
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::Mutex;
 
 /// Reads assets from files relative to a base folder (the show file's folder).
 #[derive(Debug, Default)]
 pub struct FileAssets {
     base: PathBuf,
-    bitmaps: RefCell<HashMap<String, Arc<Bitmap>>>,
-    drawings: RefCell<HashMap<String, Arc<Drawing>>>,
-    points: RefCell<HashMap<String, Arc<Vec<Vec3>>>>,
+    bitmaps: Mutex<HashMap<String, Arc<Bitmap>>>,
+    drawings: Mutex<HashMap<String, Arc<Drawing>>>,
+    points: Mutex<HashMap<String, Arc<Vec<Vec3>>>>,
 }
 
 impl FileAssets {
@@ -45,7 +45,12 @@ fn read_err(path: &Path, e: std::io::Error) -> String {
 
 impl Assets for FileAssets {
     fn bitmap(&self, path: &str) -> Result<Arc<Bitmap>, String> {
-        if let Some(b) = self.bitmaps.borrow().get(path) {
+        if let Some(b) = self
+            .bitmaps
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get(path)
+        {
             return Ok(b.clone());
         }
         let full = self.resolve(path);
@@ -59,33 +64,46 @@ impl Assets for FileAssets {
             rgba: img.pixels().map(|p| p.0).collect(),
         });
         self.bitmaps
-            .borrow_mut()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
             .insert(path.to_string(), b.clone());
         Ok(b)
     }
 
     fn drawing(&self, path: &str) -> Result<Arc<Drawing>, String> {
-        if let Some(d) = self.drawings.borrow().get(path) {
+        if let Some(d) = self
+            .drawings
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get(path)
+        {
             return Ok(d.clone());
         }
         let full = self.resolve(path);
         let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
         let d = Arc::new(parse_svg(&text).map_err(|e| format!("`{}`: {e}", full.display()))?);
         self.drawings
-            .borrow_mut()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
             .insert(path.to_string(), d.clone());
         Ok(d)
     }
 
     fn points(&self, path: &str) -> Result<Arc<Vec<Vec3>>, String> {
-        if let Some(p) = self.points.borrow().get(path) {
+        if let Some(p) = self
+            .points
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get(path)
+        {
             return Ok(p.clone());
         }
         let full = self.resolve(path);
         let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
         let pts = Arc::new(parse_points(&text, &full)?);
         self.points
-            .borrow_mut()
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
             .insert(path.to_string(), pts.clone());
         Ok(pts)
     }

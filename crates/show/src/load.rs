@@ -363,9 +363,18 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
     if raw.formations.is_empty() {
         cx.error("formations", "a show needs at least one formation");
     }
+    // Patterns are generated in parallel (the expensive part of loading a large show); the
+    // checks that follow run in order, so diagnostics keep the file's order.
+    let built: Vec<_> = {
+        use rayon::prelude::*;
+        raw.formations
+            .par_iter()
+            .map(|f| formation(&f.pattern, n, assets))
+            .collect()
+    };
     let mut formations = Vec::new();
-    for (i, f) in raw.formations.iter().enumerate() {
-        if let Some(fm) = check_formation(i, f, n, &limits, &mut cx, assets) {
+    for ((i, f), b) in raw.formations.iter().enumerate().zip(built) {
+        if let Some(fm) = check_formation(i, f, n, &limits, &mut cx, b) {
             formations.push(fm);
         }
     }
@@ -504,7 +513,7 @@ fn check_formation(
     n: usize,
     limits: &Limits,
     cx: &mut Ctx<'_>,
-    assets: &FileAssets,
+    built: Result<aeroswarm_patterns::Formation, aeroswarm_patterns::PatternError>,
 ) -> Option<Formation> {
     let key = format!("formations[{i}]");
     let name = f
@@ -588,7 +597,7 @@ fn check_formation(
             None
         }
     };
-    let built = match formation(&f.pattern, n, assets) {
+    let built = match built {
         Ok(b) => Some(b),
         Err(e) => {
             let at = if e.field.is_empty() {

@@ -7,7 +7,9 @@
 //! candidates in a deterministic order.
 
 use crate::Vec3;
-use std::collections::HashMap;
+// The grid's lookups are the inner loop of the certificate's broad phase: a fast non-keyed
+// hash (FxHash) instead of SipHash, since cell keys are not attacker-controlled.
+use rustc_hash::FxHashMap as HashMap;
 
 /// Integer coordinates of a grid cell.
 pub type CellKey = [i64; 3];
@@ -32,7 +34,8 @@ impl Grid {
         let keys: Vec<CellKey> = points.iter().map(|p| key_of(p, cell_m)).collect();
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         order.sort_by_key(|&i| (keys[i as usize], i));
-        let mut cells = HashMap::new();
+        let mut cells = HashMap::default();
+        cells.reserve(order.len() / 2);
         let mut start = 0usize;
         while start < order.len() {
             let k = keys[order[start] as usize];

@@ -521,8 +521,18 @@ fn subsample(p: &[Vec3]) -> Vec<usize> {
     idx.into_iter().step_by(8).collect()
 }
 
-/// Drone potentials `v ≤ 0` from the exact solution of a subsample, spread to every drone.
-fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Vec<f64> {
+/// What the exact solution of a subsample says about the full problem.
+struct Coarse {
+    /// Drone potentials `v ≤ 0`, spread to every drone.
+    v: Vec<f64>,
+    /// The subsample's slots.
+    slots: Vec<Vec3>,
+    /// For each subsample slot, the position of its subsample drone.
+    image: Vec<Vec3>,
+}
+
+/// Solves a spread subsample exactly and carries its answer to the full problem.
+fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Coarse {
     let si = subsample(slots);
     let di = subsample(drones);
     let c = si.len().min(di.len());
@@ -551,7 +561,44 @@ fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Vec<f64> {
         .collect();
     let top = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     v.iter_mut().for_each(|x| *x -= top);
-    v
+    let image = coarse.0.drone_of_slot.iter().map(|&j| cd[j]).collect();
+    Coarse {
+        v,
+        slots: cs,
+        image,
+    }
+}
+
+/// Adds, for every slot, the drones near where the subsample sends the subsample slots around
+/// it. Potentials carried from a coarse level can be off by more than the spread of a slot's
+/// nearest candidates when flights are long and the transport folds (two faces of a cube onto
+/// one panel): the coarse *map* still points at the right region, so its image is searched
+/// directly.
+fn mapped_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], coarse: &Coarse) {
+    const AROUND: usize = 4;
+    const NEAR_IMAGE: usize = 16;
+    let mut coarse_tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(coarse.slots.len());
+    for (c, p) in coarse.slots.iter().enumerate() {
+        coarse_tree.add(&[p.x, p.y, p.z], c as u64);
+    }
+    let mut drone_tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(drones.len());
+    for (j, d) in drones.iter().enumerate() {
+        drone_tree.add(&[d.x, d.y, d.z], j as u64);
+    }
+    let around = AROUND.min(coarse.slots.len());
+    let near = NEAR_IMAGE.min(drones.len());
+    g.adj.par_iter_mut().enumerate().for_each(|(i, row)| {
+        let q = &slots[i];
+        for c in coarse_tree.nearest_n::<kiddo::SquaredEuclidean>(&[q.x, q.y, q.z], around) {
+            let p = coarse.image[c.item as usize];
+            for nb in drone_tree.nearest_n::<kiddo::SquaredEuclidean>(&[p.x, p.y, p.z], near) {
+                let j = nb.item as u32;
+                if let Err(pos) = row.binary_search_by_key(&j, |e| e.0) {
+                    row.insert(pos, (j, (q - drones[j as usize]).norm_squared()));
+                }
+            }
+        }
+    });
 }
 
 /// Adds, for every slot, the `k` drones with the smallest `c_ij − v_j` (4-D lifted k-d tree).
@@ -594,9 +641,10 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
     };
     let mut g = candidates(slots, drones, k.max(1), cost);
     let v0 = match &coarse_v {
-        Some(v) => {
-            lifted_candidates(&mut g, slots, drones, v, k);
-            v.clone()
+        Some(c) => {
+            lifted_candidates(&mut g, slots, drones, &c.v, k);
+            mapped_candidates(&mut g, slots, drones, c);
+            c.v.clone()
         }
         None => vec![0.0; n],
     };
