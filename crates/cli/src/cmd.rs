@@ -198,7 +198,15 @@ pub fn validate(show: &Path) -> Result<()> {
         s.limits.min_separation_m
     );
     for f in &s.formations {
-        println!("  {:<24} min spacing {:>8.3} m", f.name, f.min_spacing_m);
+        let spares = f.points.len() - f.flying;
+        if spares > 0 {
+            println!(
+                "  {:<24} min spacing {:>8.3} m  ({} flying, {spares} parked)",
+                f.name, f.min_spacing_m, f.flying
+            );
+        } else {
+            println!("  {:<24} min spacing {:>8.3} m", f.name, f.min_spacing_m);
+        }
     }
     Ok(())
 }
@@ -291,6 +299,12 @@ pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
         .iter()
         .map(|ph| {
             let min_spacing = ph.formation.map(|i| s.formations[i].min_spacing_m);
+            let parked: Option<Vec<usize>> = ph.formation.map(|i| {
+                let flying = s.formations[i].flying;
+                (0..ph.slot_of_drone.len())
+                    .filter(|&d| ph.slot_of_drone[d] >= flying)
+                    .collect()
+            });
             let mut v = Vec::new();
             if ph.peak_speed_horizontal_mps > lim.max_speed_horizontal_mps * (1.0 + 1e-9) {
                 v.push(format!(
@@ -316,6 +330,7 @@ pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
                 "transition_s": ph.transition_s,
                 "hold_s": ph.hold_s,
                 "min_spacing_m": min_spacing,
+                "parked_drones": parked,
                 "assignment": ph.objective,
                 "assignment_optimal": ph.assignment_optimal,
                 "cost_sum_sq_m2": ph.cost_sum_sq_m2,

@@ -451,6 +451,90 @@ fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
     );
 }
 
+/// Rows of trajectories.csv at time `t` (to 1 µs): `(drone, [x, y, z])`.
+fn positions_at(csv: &str, t: f64) -> Vec<(usize, [f64; 3])> {
+    csv.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            ((v[1] - t).abs() < 1e-6).then(|| (v[0] as usize, [v[2], v[3], v[4]]))
+        })
+        .collect()
+}
+
+#[test]
+fn formations_with_fewer_drones_park_the_rest_and_certify() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = plan_ok("examples/spares.toml", &out, "2");
+    assert!(text(&o.stdout).contains("CERTIFIED"), "{}", text(&o.stdout));
+    let plan = json(&out.join("plan.json"));
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let phases = plan["phases"].as_array().unwrap();
+    let phase = |name: &str| {
+        phases
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap_or_else(|| panic!("no phase {name}"))
+    };
+    for (name, parked, layer) in [("star of 40", 20, None), ("HI", 36, Some((30.0, 20.0)))] {
+        let ph = phase(name);
+        let who: Vec<usize> = ph["parked_drones"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        assert_eq!(who.len(), parked, "{name}");
+        // Mid-hold, sampled on the 2 Hz grid.
+        let t = ((ph["start_s"].as_f64().unwrap()
+            + ph["transition_s"].as_f64().unwrap()
+            + ph["hold_s"].as_f64().unwrap() / 2.0)
+            * 2.0)
+            .round()
+            / 2.0;
+        let at = positions_at(&csv, t);
+        assert_eq!(at.len(), 60, "{name} at {t}");
+        let flyer_low = at
+            .iter()
+            .filter(|(d, _)| !who.contains(d))
+            .map(|(_, p)| p[2])
+            .fold(f64::INFINITY, f64::min);
+        let park_z: Vec<f64> = at
+            .iter()
+            .filter(|(d, _)| who.contains(d))
+            .map(|(_, p)| p[2])
+            .collect();
+        assert!(
+            park_z.iter().all(|z| (z - park_z[0]).abs() < 1e-6),
+            "{name}: one layer"
+        );
+        match layer {
+            // By default the layer sits one grid step (1.5 × 2 m) under the formation.
+            None => assert!(
+                (flyer_low - park_z[0] - 3.0).abs() < 1e-6,
+                "{name}: {flyer_low} vs {}",
+                park_z[0]
+            ),
+            Some((y, z)) => {
+                assert!((park_z[0] - z).abs() < 1e-6, "{name}: at z = {z}");
+                for (_, p) in at.iter().filter(|(d, _)| who.contains(d)) {
+                    assert!(
+                        (p[1] - y).abs() <= 9.0,
+                        "{name}: parked near y = {y}: {p:?}"
+                    );
+                }
+            }
+        }
+    }
+    // Every drone flies the full-fleet sphere again, the parked ones included.
+    assert_eq!(
+        phase("sphere")["parked_drones"].as_array().unwrap().len(),
+        0
+    );
+    assert_eq!(json(&out.join("certificate.json"))["certified"], true);
+}
+
 #[test]
 fn a_dense_ground_grid_takes_off_in_groups_and_certifies() {
     // Drones parked 1.0 m apart, flying separation 1.5 m: they may not all climb at once.

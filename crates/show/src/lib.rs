@@ -15,6 +15,7 @@ pub mod diag;
 pub mod io;
 pub mod load;
 pub mod model;
+pub mod parking;
 pub mod source;
 
 pub use assets::FileAssets;

@@ -64,8 +64,11 @@ pub struct Formation {
     pub transition: Duration,
     /// Time to hold (s).
     pub hold_s: f64,
-    /// RGB colour per point, when the show gives colours.
+    /// RGB colour per point, when the show gives colours (parking slots are off, black).
     pub colors: Option<Vec<[u8; 3]>>,
+    /// How many drones fly the pattern: `points[..flying]` are the pattern, the rest parking
+    /// slots for the spare drones.
+    pub flying: usize,
 }
 
 /// A checked show, ready for the planner.
@@ -369,7 +372,7 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         use rayon::prelude::*;
         raw.formations
             .par_iter()
-            .map(|f| formation(&f.pattern, n, assets))
+            .map(|f| formation(&f.pattern, f.drones.unwrap_or(n).clamp(1, n.max(1)), assets))
             .collect()
     };
     let mut formations = Vec::new();
@@ -521,6 +524,24 @@ fn check_formation(
         .clone()
         .unwrap_or_else(|| format!("formation {}", i + 1));
     let before = cx.diags.len();
+    let fleet = n;
+    let n = match f.drones {
+        None => fleet,
+        Some(k) if (1..=fleet).contains(&k) => k,
+        Some(k) => {
+            cx.error(
+                &format!("{key}.drones"),
+                format!("must be between 1 and the fleet's {fleet} drones, got {k}"),
+            );
+            fleet
+        }
+    };
+    if f.spares.is_some() && n == fleet {
+        cx.warn(
+            &format!("{key}.spares"),
+            "every drone flies this formation, so `spares` has no effect",
+        );
+    }
     match f.transition {
         Duration::Secs(s) => {
             cx.positive(&format!("{key}.transition"), s);
@@ -691,6 +712,47 @@ fn check_formation(
             ),
         );
     }
+    let mut points = points;
+    let mut colors = colors;
+    if n < fleet {
+        let spec = f.spares.clone().unwrap_or_default();
+        let spares_key = format!("{key}.spares");
+        let step = match spec.spacing {
+            Some(v) if !(v.is_finite() && v >= limits.min_separation_m) => {
+                cx.error(
+                    &format!("{spares_key}.spacing"),
+                    format!(
+                        "must be at least min_separation ({} m), got {v}",
+                        limits.min_separation_m
+                    ),
+                );
+                return None;
+            }
+            Some(v) => v,
+            None => {
+                1.5 * limits
+                    .min_separation_m
+                    .max(limits.min_separation_vertical_m)
+            }
+        };
+        match crate::parking::layout(&points, fleet - n, step, spec.centre, limits) {
+            Ok(park) => points.extend(park),
+            Err(msg) => {
+                let at = if spec.centre.is_some() {
+                    format!("{spares_key}.centre")
+                } else if f.spares.is_some() {
+                    spares_key
+                } else {
+                    format!("{key}.drones")
+                };
+                cx.error(&at, format!("formation `{name}`: {msg}"));
+                return None;
+            }
+        }
+        if let Some(c) = colors.as_mut() {
+            c.resize(fleet, [0, 0, 0]);
+        }
+    }
     Some(Formation {
         name,
         points,
@@ -698,5 +760,6 @@ fn check_formation(
         transition: f.transition,
         hold_s: hold,
         colors,
+        flying: n,
     })
 }

@@ -214,4 +214,25 @@ pub struct FormationSpec {
     /// One colour per drone, `#rrggbb`, in the order of the pattern's points.
     #[serde(default)]
     pub colors: Option<Vec<String>>,
+    /// How many of the fleet fly this formation (1 ≤ drones ≤ the fleet); default all. The
+    /// others hover in parking slots (`spares`), and the assignment chooses who parks.
+    #[serde(default)]
+    pub drones: Option<usize>,
+    /// Where the drones that do not fly this formation wait.
+    #[serde(default)]
+    pub spares: Option<SparesSpec>,
+}
+
+/// The parking layer for drones a formation does not use: a horizontal grid with its lights
+/// off, below the formation (or above it when the floor is in the way) unless placed.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SparesSpec {
+    /// Centre of the parking grid (m, ENU); default under the formation's centre.
+    #[serde(default)]
+    pub centre: Option<[f64; 3]>,
+    /// Spacing of the parking grid (m); default 1.5 × `min_separation`, which lets straight
+    /// synchronised transitions in and out satisfy CAPT's separation condition.
+    #[serde(default)]
+    pub spacing: Option<f64>,
 }

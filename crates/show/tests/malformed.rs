@@ -237,6 +237,47 @@ const CASES: &[Case] = &[
         at: Some("5.0 }\ntransition"),
         says: &["not both"],
     },
+    Case {
+        name: "no drones fly a formation",
+        from: "name = \"ring\"",
+        to: "name = \"ring\"\ndrones = 0",
+        at: Some("0\npattern"),
+        says: &[
+            "`formations[0].drones`",
+            "between 1 and the fleet's 4 drones, got 0",
+        ],
+    },
+    Case {
+        name: "more drones than the fleet",
+        from: "name = \"ring\"",
+        to: "name = \"ring\"\ndrones = 9",
+        at: Some("9\npattern"),
+        says: &["between 1 and the fleet's 4 drones, got 9"],
+    },
+    Case {
+        name: "parking grid tighter than the separation",
+        from: "name = \"ring\"",
+        to: "name = \"ring\"\ndrones = 2\nspares = { spacing = 0.5 }",
+        at: Some("0.5 }"),
+        says: &[
+            "`formations[0].spares.spacing`",
+            "at least min_separation (1 m)",
+        ],
+    },
+    Case {
+        name: "parking layer on top of the formation",
+        from: "name = \"ring\"",
+        to: "name = \"ring\"\ndrones = 2\nspares = { centre = [0.0, 5.0, 10.0] }",
+        at: Some("[0.0, 5.0, 10.0] }"),
+        says: &["`formations[0].spares.centre`", "inside the separation"],
+    },
+    Case {
+        name: "no room to park",
+        from: "min_separation = 1.0\ngeofence = { min = [-50.0, -50.0, 0.0], max = [50.0, 50.0, 60.0] }\n\n[[formations]]\nname = \"ring\"",
+        to: "min_separation = 1.0\naltitude_floor = 9.5\naltitude_ceiling = 10.5\n\n[[formations]]\nname = \"ring\"\ndrones = 2",
+        at: Some("2\npattern"),
+        says: &["`formations[0].drones`", "no room to park 2 spare drones"],
+    },
 ];
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
