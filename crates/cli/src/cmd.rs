@@ -2,6 +2,7 @@
 
 use aeroswarm_patterns::{PatternNode, catalog};
 use aeroswarm_plan::{PhaseInput, PlanInput, PlanLimits};
+use aeroswarm_show::model::ObjectiveSpec;
 use aeroswarm_show::{Duration, FileAssets, ShowError, io::write_atomic};
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -261,6 +262,11 @@ pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
             Some(b)
         },
         ground_z_m: ground_z,
+        objective: match l.raw.planner.objective {
+            ObjectiveSpec::SumSquared => aeroswarm_plan::Objective::SumSquared,
+            ObjectiveSpec::SumDistance => aeroswarm_plan::Objective::SumDistance,
+            ObjectiveSpec::Bottleneck => aeroswarm_plan::Objective::Bottleneck,
+        },
     };
     // A progress bar on stderr; indicatif draws nothing when stderr is not a terminal.
     let bar = indicatif::ProgressBar::new(input.phases.len() as u64 + 1);

@@ -66,6 +66,7 @@ fn bench_certificate(c: &mut Criterion) {
             separation: None,
             bounds: None,
             ground_z_m: None,
+            objective: aeroswarm_plan::Objective::SumSquared,
         })
         .expect("plan");
         let cl = CertifyLimits {

@@ -134,6 +134,7 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         separation: Some(input.separation),
         bounds: input.bounds,
         ground_z_m: None,
+        objective: crate::assign::Objective::SumSquared,
     })?;
     if lands && let Some(g) = input.ground_z_m {
         // Descend from the layered slots above the ground grid, lowest layer first, each drone

@@ -20,6 +20,7 @@ pub mod gapfill;
 pub mod quintic;
 pub mod timeline;
 
+pub use assign::Objective;
 pub use certify::{Certificate, CertifyLimits, Separation, Violation, certify};
 pub use quintic::Quintic;
 pub use timeline::{

@@ -48,6 +48,9 @@ pub struct PlanInput {
     /// staggered groups and lands back on the start layout at the end; parked drones are exempt
     /// from separation.
     pub ground_z_m: Option<f64>,
+    /// What each transition's assignment minimises. Repairs always use the sum of squares,
+    /// whose optimum CAPT's separation guarantee is about.
+    pub objective: Objective,
 }
 
 /// What the planner did for one formation.
@@ -204,7 +207,9 @@ fn assign_scaled(
     from: &[Vec3],
     to: &[Vec3],
     sep: Option<Separation>,
+    objective: Objective,
 ) -> Result<crate::assign::Assignment, crate::assign::AssignError> {
+    let solver = Exact::new(objective);
     match sep {
         Some(s) if s.vertical_m != s.horizontal_m => {
             let k = s.horizontal_m / s.vertical_m;
@@ -213,9 +218,9 @@ fn assign_scaled(
                     .map(|q| Vec3::new(q.x, q.y, q.z * k))
                     .collect::<Vec<_>>()
             };
-            Exact::default().assign(&sc(from), &sc(to))
+            solver.assign(&sc(from), &sc(to))
         }
-        _ => Exact::default().assign(from, to),
+        _ => solver.assign(from, to),
     }
 }
 
@@ -225,9 +230,10 @@ fn slots_for(
     from: &[Vec3],
     targets: &[Vec3],
     sep: Option<Separation>,
+    objective: Objective,
 ) -> Result<(Vec<usize>, crate::assign::Assignment), crate::assign::AssignError> {
     if targets.len() == from.len() {
-        let a = assign_scaled(from, targets, sep)?;
+        let a = assign_scaled(from, targets, sep, objective)?;
         let slots = a
             .slot_of_drone
             .iter()
@@ -235,7 +241,7 @@ fn slots_for(
             .collect();
         return Ok((slots, a));
     }
-    let a = assign_scaled(targets, from, sep)?;
+    let a = assign_scaled(targets, from, sep, objective)?;
     let mut slots = vec![usize::MAX; from.len()];
     for (target, d) in a.slot_of_drone.iter().enumerate() {
         if let Some(d) = d {
@@ -519,8 +525,9 @@ pub fn plan_with_progress(
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
         let clock = Instant::now();
-        let (mut slot_of_drone, a) = slots_for(&pos, &ph.targets, input.separation)
-            .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+        let (mut slot_of_drone, a) =
+            slots_for(&pos, &ph.targets, input.separation, input.objective)
+                .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
         stats.assign_s += clock.elapsed().as_secs_f64();
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let dur = ph
@@ -547,12 +554,15 @@ pub fn plan_with_progress(
                     let (b2_slots, kb3) = expanded(&ph.targets, kb, input.bounds.as_ref());
                     // Scaling both formations alike keeps the direct assignment optimal (the
                     // metric's z factor applies to both, so the test is unchanged by it).
-                    let slots = if same_optimum(&pos, &ph.targets, &ka3, &kb3) {
+                    let slots = if input.objective == Objective::SumSquared
+                        && same_optimum(&pos, &ph.targets, &ka3, &kb3)
+                    {
                         slot_of_drone.clone()
                     } else {
                         let clock = Instant::now();
-                        let (slots, _) = slots_for(&a2, &b2_slots, input.separation)
-                            .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                        let (slots, _) =
+                            slots_for(&a2, &b2_slots, input.separation, Objective::SumSquared)
+                                .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                         stats.assign_s += clock.elapsed().as_secs_f64();
                         slots
                     };
@@ -728,6 +738,7 @@ mod tests {
             separation: None,
             bounds: None,
             ground_z_m: None,
+            objective: Objective::SumSquared,
         })
         .unwrap();
         let ph = &p.phases[0];
@@ -766,8 +777,8 @@ mod tests {
                 .collect();
             let (a2, ka3) = expanded(&a, ka, None);
             let (b2, kb3) = expanded(&b, kb, None);
-            let (direct, _) = slots_for(&a, &b, None).unwrap();
-            let (scaled, _) = slots_for(&a2, &b2, None).unwrap();
+            let (direct, _) = slots_for(&a, &b, None, Objective::SumSquared).unwrap();
+            let (scaled, _) = slots_for(&a2, &b2, None, Objective::SumSquared).unwrap();
             let cost = |s: &[usize]| -> f64 {
                 s.iter().enumerate().map(|(d, &t)| (a2[d] - b2[t]).norm_squared()).sum()
             };
@@ -805,6 +816,7 @@ mod tests {
             separation: None,
             bounds: None,
             ground_z_m: None,
+            objective: Objective::SumSquared,
         })
         .unwrap_err();
         assert!(matches!(e, PlanError::CountMismatch { .. }));

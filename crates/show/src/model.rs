@@ -25,8 +25,33 @@ pub struct ShowFile {
     /// Safety and performance limits.
     #[serde(default)]
     pub limits: LimitsSpec,
+    /// How transitions are planned.
+    #[serde(default)]
+    pub planner: PlannerSpec,
     /// The formations, flown in order.
     pub formations: Vec<FormationSpec>,
+}
+
+/// Planner settings.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSpec {
+    /// What each transition's assignment minimises; default `sum_squared`.
+    #[serde(default)]
+    pub objective: ObjectiveSpec,
+}
+
+/// Assignment objective (see the planner's `Objective`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveSpec {
+    /// Sum of squared distances (CAPT): straight synchronised paths that do not cross.
+    #[default]
+    SumSquared,
+    /// Sum of distances: total distance flown (the seed's choice).
+    SumDistance,
+    /// The longest single flight first.
+    Bottleneck,
 }
 
 /// The start layout.

@@ -7,9 +7,15 @@
 /// Hand-written because it is small and it is the independent exact oracle that the planner's
 /// sparse solver is tested against.
 pub fn dense_min_cost(cost: &[f64], n: usize) -> Vec<usize> {
+    dense_with_duals(cost, n).0
+}
+
+/// [`dense_min_cost`] with the dual potentials `(col_of_row, u, v)`: `c_ij − u_i − v_j ≥ 0` for
+/// every pair, with equality on the matching, which proves it optimal.
+pub fn dense_with_duals(cost: &[f64], n: usize) -> (Vec<usize>, Vec<f64>, Vec<f64>) {
     assert_eq!(cost.len(), n * n, "cost matrix must be n × n");
     if n == 0 {
-        return Vec::new();
+        return (Vec::new(), Vec::new(), Vec::new());
     }
     const NONE: usize = usize::MAX;
     let mut u = vec![0.0; n + 1]; // row potentials (1-based, 0 is a sentinel)
@@ -65,7 +71,7 @@ pub fn dense_min_cost(cost: &[f64], n: usize) -> Vec<usize> {
     for j in 1..=n {
         col_of[row_of[j] - 1] = j - 1;
     }
-    col_of
+    (col_of, u[1..].to_vec(), v[1..].to_vec())
 }
 
 #[cfg(test)]

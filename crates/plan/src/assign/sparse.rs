@@ -622,7 +622,57 @@ fn lifted_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], v: &[f64], 
 /// Minimum-cost assignment of every slot to a distinct drone (`drones.len() ≥ slots.len()`),
 /// exact over all pairs and certified by duality. `k` is the initial candidates per slot.
 pub fn solve(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Solved {
+    if slots.len() == drones.len() && slots.len() <= DENSE_MAX {
+        return solve_dense(slots, drones, cost);
+    }
+    solve_sparse(slots, drones, cost, k)
+}
+
+/// [`solve`] on the sparse graph whatever the size (the tests hold it against the dense solver).
+pub fn solve_sparse(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Solved {
     solve_inner(slots, drones, cost, k).0
+}
+
+/// Up to this size a dense matrix (≤ 200 KB) and the `O(n³)` solver beat building the sparse
+/// graph and its k-d trees.
+const DENSE_MAX: usize = 160;
+
+/// Small square instances: the dense solver, certified by the same dual check over all pairs.
+fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
+    let n = slots.len();
+    let c: Vec<f64> = slots
+        .iter()
+        .flat_map(|s| drones.iter().map(move |d| cost.eval(s, d)))
+        .collect();
+    let (col, u, v) = super::dense::dense_with_duals(&c, n);
+    let scale = slots
+        .iter()
+        .chain(drones)
+        .map(|p| p.norm_squared())
+        .fold(1.0, f64::max);
+    let tolerance = match cost {
+        PairCost::SquaredDistance => 1e-12 * scale,
+        PairCost::CappedSquared { penalty_m2, .. } => 1e-13 * penalty_m2.max(scale),
+        PairCost::Distance => 1e-12 * scale.sqrt(),
+    };
+    let worst = (0..n * n)
+        .map(|k| c[k] - u[k / n] - v[k % n])
+        .fold(0.0, f64::min);
+    let slack: f64 = (0..n)
+        .map(|i| (c[i * n + col[i]] - u[i] - v[col[i]]).max(0.0))
+        .sum();
+    Solved {
+        cost: (0..n).map(|i| c[i * n + col[i]]).sum(),
+        drone_of_slot: col,
+        certificate: DualCertificate {
+            optimal: worst >= -tolerance && slack <= n as f64 * tolerance,
+            worst_reduced_cost: worst,
+            gap_bound: slack + n as f64 * (-worst).max(tolerance),
+            tolerance,
+            rounds: 1,
+            edges: n * n,
+        },
+    }
 }
 
 fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (Solved, Vec<f64>) {

@@ -121,6 +121,11 @@ proptest! {
             let best: f64 = col.iter().enumerate().map(|(i, &j)| cost[i * n + j]).sum();
             let got = if f == 2 { a.sum_sq_m2 } else { a.sum_m };
             prop_assert!((got - best).abs() <= 1e-9 * best.max(1e-9), "{obj:?}: {got} vs {best}");
+            // The sparse graph solver itself, which `Exact` uses above 160 drones.
+            let pc = if f == 2 { sparse::PairCost::SquaredDistance } else { sparse::PairCost::Distance };
+            let sp = sparse::solve_sparse(&slots, &drones, pc, 8);
+            prop_assert!(sp.certificate.optimal);
+            prop_assert!((sp.cost - best).abs() <= 1e-9 * best.max(1e-9), "sparse {obj:?}: {} vs {best}", sp.cost);
         }
     }
 }
