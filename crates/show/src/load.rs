@@ -555,7 +555,7 @@ fn check_formation(
             format!("must be a number of seconds ≥ 0, got {hold}"),
         );
     }
-    let colors = match (&f.color, &f.colors) {
+    let mut colors = match (&f.color, &f.colors) {
         (Some(_), Some(_)) => {
             cx.error(
                 &format!("{key}.colors"),
@@ -712,8 +712,6 @@ fn check_formation(
             ),
         );
     }
-    let mut points = points;
-    let mut colors = colors;
     if n < fleet {
         let spec = f.spares.clone().unwrap_or_default();
         let spares_key = format!("{key}.spares");
