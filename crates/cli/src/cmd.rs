@@ -39,11 +39,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     }
 }
 
-fn invalid(msg: impl Into<String>) -> anyhow::Error {
+pub fn invalid(msg: impl Into<String>) -> anyhow::Error {
     Failure::Invalid(msg.into()).into()
 }
 
-fn io_fail(what: &Path, e: std::io::Error) -> anyhow::Error {
+pub fn io_fail(what: &Path, e: std::io::Error) -> anyhow::Error {
     Failure::Io(format!("error: cannot write `{}`: {e}", what.display())).into()
 }
 
@@ -162,7 +162,7 @@ pub fn pattern(
     Ok(())
 }
 
-fn load(show: &Path) -> Result<aeroswarm_show::Loaded> {
+pub fn load(show: &Path) -> Result<aeroswarm_show::Loaded> {
     match aeroswarm_show::load(show) {
         Ok(l) => {
             for w in &l.warnings {
@@ -212,14 +212,51 @@ pub fn validate(show: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A plan made from a show, with what the simulator needs to fly and replan it.
+pub struct Planned {
+    /// The plan.
+    pub plan: aeroswarm_plan::Plan,
+    /// What it was planned from.
+    pub input: PlanInput,
+    /// Whether it is certified.
+    pub certified: bool,
+    /// Violations when it is not.
+    pub violations: usize,
+}
+
 pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
     let clock = std::time::Instant::now();
+    check_rate(rate)?;
+    let l = load(show)?;
+    let p = plan_loaded(&l, show, out, rate, timings, clock)?;
+    if !p.certified {
+        return Err(Failure::Uncertified(format!(
+            "error: the plan is not certified ({} violation(s)); it was written for inspection, but must not be flown",
+            p.violations
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+pub fn check_rate(rate: f64) -> Result<()> {
     if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
         return Err(invalid(format!(
             "error: --rate must be within (0, 1000] Hz, got {rate}"
         )));
     }
-    let l = load(show)?;
+    Ok(())
+}
+
+/// Plans a loaded show into `out` (the four plan files) and prints the summary.
+pub fn plan_loaded(
+    l: &aeroswarm_show::Loaded,
+    show: &Path,
+    out: &Path,
+    rate: f64,
+    timings: bool,
+    clock: std::time::Instant,
+) -> Result<Planned> {
     let load_s = clock.elapsed().as_secs_f64();
     let s = &l.show;
     // A start layout on the ground (a grid at ground level) takes off and lands.
@@ -430,14 +467,12 @@ pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
         "wrote trajectories.csv, trajectories.json, plan.json and certificate.json to {}",
         out.display()
     );
-    if !cert.certified {
-        return Err(Failure::Uncertified(format!(
-            "error: the plan is not certified ({} violation(s)); it was written for inspection, but must not be flown",
-            cert.violation_count
-        ))
-        .into());
-    }
-    Ok(())
+    Ok(Planned {
+        plan: p,
+        input,
+        certified: cert.certified,
+        violations: cert.violation_count,
+    })
 }
 
 /// Prints a certificate's verdict; the error when it is not certified.

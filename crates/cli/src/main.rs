@@ -10,6 +10,7 @@
 //! | 4 | the plan was written but is not certified (see `certificate.json`) |
 
 mod cmd;
+mod sim_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -89,6 +90,45 @@ enum Command {
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
     },
+    /// Plan a show and fly it in the simulator: states.csv, metrics.csv, report.json in DIR.
+    Sim {
+        /// The show file.
+        show: PathBuf,
+        /// Output folder (the plan's files are written there too).
+        #[arg(long)]
+        out: PathBuf,
+        /// Vehicle model.
+        #[arg(long, value_enum, default_value_t = sim_cmd::Dynamics::Quadrotor)]
+        dynamics: sim_cmd::Dynamics,
+        /// Controller.
+        #[arg(long, value_enum, default_value_t = sim_cmd::Control::Track)]
+        controller: sim_cmd::Control,
+        /// Faults and environment (TOML: failures, GPS noise, wind, links, network).
+        #[arg(long)]
+        faults: Option<PathBuf>,
+        /// Seed of every random draw.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Simulation step (s).
+        #[arg(long, default_value_t = 0.01)]
+        dt: f64,
+        /// Rate of states.csv (Hz).
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+        /// Fly without the safety filter (to see what it prevents).
+        #[arg(long)]
+        no_safety: bool,
+    },
+    /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
+    /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
+    Demo {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of the simulation's random draws.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -118,6 +158,30 @@ fn main() -> ExitCode {
             timings,
         } => cmd::plan(&show, &out, rate, timings),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
+        Command::Sim {
+            show,
+            out,
+            dynamics,
+            controller,
+            faults,
+            seed,
+            dt,
+            rate,
+            no_safety,
+        } => sim_cmd::sim(
+            &show,
+            &out,
+            &sim_cmd::SimOpts {
+                dynamics,
+                controller,
+                faults: faults.as_deref(),
+                seed,
+                dt,
+                rate,
+                no_safety,
+            },
+        ),
+        Command::Demo { out, seed } => sim_cmd::demo(&out, seed),
         Command::Replan {
             dir,
             lost,

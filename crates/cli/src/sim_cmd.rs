@@ -1,0 +1,243 @@
+//! `aeroswarm sim` and `aeroswarm demo`: plan a show, fly it in the simulator, write the
+//! states, metrics and report.
+
+use crate::cmd::{Planned, check_rate, invalid, io_fail, load, plan_loaded};
+use aeroswarm_control::mpc::MpcParams;
+use aeroswarm_control::pid::PidGains;
+use aeroswarm_control::track::TrackGains;
+use aeroswarm_plan::gapfill::ReplanInput;
+use aeroswarm_show::FileAssets;
+use aeroswarm_show::io::write_atomic;
+use aeroswarm_sim::engine::GapFill;
+use aeroswarm_sim::{ControllerKind, DynamicsKind, Faults, MetricRow, Sim, SimConfig};
+use anyhow::Result;
+use std::io::Write;
+use std::path::Path;
+
+/// Vehicle model on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Dynamics {
+    /// Follows the plan exactly.
+    Ideal,
+    /// The seed's double integrator (10 m/s, 5 m/s²).
+    PointMass,
+    /// The 1.5 kg quadrotor with attitude and motor lags, drag and wind.
+    Quadrotor,
+}
+
+/// Controller on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Control {
+    /// Feed-forward tracking of the plan.
+    Track,
+    /// PID with anti-windup (the seed's gains).
+    Pid,
+    /// The seed's MPC on a QP solver.
+    Mpc,
+}
+
+/// Settings of a simulation run.
+pub struct SimOpts<'a> {
+    /// Vehicle model.
+    pub dynamics: Dynamics,
+    /// Controller.
+    pub controller: Control,
+    /// Faults file (TOML).
+    pub faults: Option<&'a Path>,
+    /// Seed.
+    pub seed: u64,
+    /// Step (s).
+    pub dt: f64,
+    /// Rate of states.csv (Hz).
+    pub rate: f64,
+    /// Turn the safety filter off (to see what it prevents).
+    pub no_safety: bool,
+}
+
+fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        invalid(format!(
+            "error: cannot read faults file {}: {e}",
+            path.display()
+        ))
+    })?;
+    let f: Faults =
+        toml::from_str(&text).map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
+    f.check(drones)
+        .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
+    Ok(f)
+}
+
+/// `aeroswarm sim SHOW --out DIR ...`.
+pub fn sim(show: &Path, out: &Path, o: &SimOpts<'_>) -> Result<()> {
+    let clock = std::time::Instant::now();
+    check_rate(o.rate)?;
+    let l = load(show)?;
+    let planned = plan_loaded(&l, show, out, o.rate, false, clock)?;
+    fly(&l, planned, out, o)
+}
+
+/// `aeroswarm demo --out DIR`: the seed's §7 demo, end to end.
+pub fn demo(out: &Path, seed: u64) -> Result<()> {
+    let text = include_str!("../../../examples/seed-demo.toml");
+    let path = Path::new("seed-demo.toml");
+    let l = match aeroswarm_show::load_str(text, path, &FileAssets::new(".")) {
+        Ok(l) => l,
+        Err(e) => {
+            return Err(invalid(format!(
+                "error: the embedded demo does not load: {e:?}"
+            )));
+        }
+    };
+    let planned = plan_loaded(&l, path, out, 10.0, false, std::time::Instant::now())?;
+    let o = SimOpts {
+        dynamics: Dynamics::Quadrotor,
+        controller: Control::Track,
+        faults: None,
+        seed,
+        dt: 0.01,
+        rate: 10.0,
+        no_safety: false,
+    };
+    fly(&l, planned, out, &o)
+}
+
+fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>) -> Result<()> {
+    if !planned.certified {
+        return Err(crate::cmd::Failure::Uncertified(format!(
+            "error: the plan is not certified ({} violation(s)); it is written to {} for inspection but will not be flown",
+            planned.violations,
+            out.display()
+        ))
+        .into());
+    }
+    if !(o.dt.is_finite() && o.dt > 0.0 && o.dt <= 0.1) {
+        return Err(invalid(format!(
+            "error: --dt must be within (0, 0.1] s, got {}",
+            o.dt
+        )));
+    }
+    let n = planned.plan.segments.len();
+    let lim = &l.show.limits;
+    let mut cfg = SimConfig::new(lim.min_separation_m);
+    cfg.dt_s = o.dt;
+    cfg.seed = o.seed;
+    cfg.dynamics = match o.dynamics {
+        Dynamics::Ideal => DynamicsKind::Ideal,
+        Dynamics::PointMass => DynamicsKind::point_mass(),
+        Dynamics::Quadrotor => DynamicsKind::quadrotor(),
+    };
+    cfg.controller = match o.controller {
+        Control::Track => ControllerKind::Track(TrackGains::default()),
+        Control::Pid => ControllerKind::Pid(PidGains::default()),
+        Control::Mpc => ControllerKind::Mpc(MpcParams::default()),
+    };
+    if o.no_safety {
+        cfg.safety = None;
+    }
+    if let Some(f) = o.faults {
+        cfg.faults = read_faults(f, n)?;
+    }
+    let per = |hz: f64| ((1.0 / (hz * o.dt)).round() as u64).max(1);
+    cfg.states_every = per(o.rate);
+    cfg.metrics_every = per(10.0);
+    let sep = planned
+        .input
+        .separation
+        .unwrap_or(aeroswarm_plan::Separation::sphere(lim.min_separation_m));
+    cfg.gapfill = Some(GapFill {
+        template: ReplanInput {
+            lost: 0,
+            at_s: 0.0,
+            limits: planned.input.limits,
+            separation: sep,
+            bounds: planned.input.bounds,
+            ground_z_m: planned.input.ground_z_m,
+        },
+    });
+    let mut sim = Sim::new(planned.plan, cfg).map_err(|e| invalid(format!("error: {e}")))?;
+    let mut rows: Vec<MetricRow> = Vec::new();
+    let states = out.join("states.csv");
+    let mut report = None;
+    write_atomic(&states, |w| {
+        let mut w = std::io::BufWriter::new(w);
+        writeln!(w, "drone,t,x,y,z,vx,vy,vz,roll,pitch,yaw")?;
+        let mut err: Option<std::io::Error> = None;
+        let r = sim.run(
+            &mut |s| {
+                for (d, b) in s.bodies.iter().enumerate() {
+                    let (p, v, a) = (b.position, b.velocity, b.attitude);
+                    if let Err(e) = writeln!(
+                        w,
+                        "{d},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5}",
+                        s.t_s, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
+                    ) {
+                        err.get_or_insert(e);
+                    }
+                }
+            },
+            &mut |row| rows.push(*row),
+        );
+        report = Some(r);
+        match err {
+            Some(e) => Err(e),
+            None => w.flush(),
+        }
+    })
+    .map_err(|e| io_fail(&states, e))?;
+    let report = report.expect("the run finished");
+    let metrics = out.join("metrics.csv");
+    write_atomic(&metrics, |w| {
+        writeln!(w, "{}", aeroswarm_sim::metrics::COLUMNS.join(","))?;
+        for r in &rows {
+            writeln!(w, "{}", r.csv())?;
+        }
+        Ok(())
+    })
+    .map_err(|e| io_fail(&metrics, e))?;
+    let rp = out.join("report.json");
+    write_atomic(&rp, |w| {
+        serde_json::to_writer_pretty(&mut *w, &report)?;
+        writeln!(w)
+    })
+    .map_err(|e| io_fail(&rp, e))?;
+    println!(
+        "simulated {} drones for {:.1} s ({} steps of {} s) in {:.2} s: {:.0} drone-steps/s",
+        report.drones,
+        report.duration_s,
+        report.steps,
+        report.dt_s,
+        report.wall_s,
+        report.drone_steps_per_s
+    );
+    let err = report.metrics.get("formation_error_mean_m");
+    println!(
+        "  formation error: mean {:.3} m, worst {:.3} m; closest approach {:.3} m (drones {} and {} at t = {:.2} s), separation {} m {}",
+        err.map_or(0.0, |s| s.mean),
+        report
+            .metrics
+            .get("formation_error_max_m")
+            .map_or(0.0, |s| s.max),
+        report.closest.distance_m,
+        report.closest.drones[0],
+        report.closest.drones[1],
+        report.closest.t_s,
+        report.separation_m,
+        if report.separation_kept {
+            "kept"
+        } else {
+            "VIOLATED"
+        }
+    );
+    for f in &report.failures {
+        println!(
+            "  drone {} failed ({}) at {:.2} s: {}",
+            f.drone, f.mode, f.at_s, f.gapfill
+        );
+    }
+    println!(
+        "wrote states.csv, metrics.csv and report.json to {}",
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,301 @@
+//! Vehicle models and their integrator.
+//!
+//! All models advance with **semi-implicit (symplectic) Euler** at the run's fixed step:
+//! velocity first from the forces at the current state, then position from the new velocity.
+//! For the conservative part (gravity) this method preserves a modified energy, so a ballistic
+//! or hovering drone shows no secular energy drift (explicit Euler would gain energy every
+//! step); drag and the first-order attitude and motor lags are integrated exactly
+//! (`x += (x* − x)(1 − e^(−dt/τ))`), so they are stable at any step.
+
+use crate::airframe::Airframe;
+use aeroswarm_control::Reference;
+use aeroswarm_control::cascade::{GRAVITY, attitude_for, body_z};
+use aeroswarm_types::Vec3;
+
+/// Which model a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum DynamicsKind {
+    /// Tracks the reference exactly (for checking plans).
+    Ideal,
+    /// The seed's simulator: a double integrator with speed and acceleration limits.
+    PointMass {
+        /// Speed limit (m/s); the seed's 10.
+        v_max: f64,
+        /// Acceleration limit (m/s²); the seed's 5.
+        a_max: f64,
+    },
+    /// Position, velocity, attitude and thrust with lags, limits, drag and wind.
+    Quadrotor(Airframe),
+}
+
+impl DynamicsKind {
+    /// The seed's point mass.
+    pub fn point_mass() -> Self {
+        DynamicsKind::PointMass {
+            v_max: 10.0,
+            a_max: 5.0,
+        }
+    }
+
+    /// The default quadrotor.
+    pub fn quadrotor() -> Self {
+        DynamicsKind::Quadrotor(Airframe::default())
+    }
+
+    /// The largest acceleration the model can produce horizontally (m/s²), for the safety
+    /// filter's braking budget.
+    pub fn accel_capability(&self) -> f64 {
+        match self {
+            DynamicsKind::Ideal => 5.0,
+            DynamicsKind::PointMass { a_max, .. } => *a_max,
+            DynamicsKind::Quadrotor(a) => GRAVITY * a.max_tilt_rad.tan() * 0.8,
+        }
+    }
+}
+
+/// One drone's physical state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Body {
+    /// Position (m, ENU).
+    pub position: Vec3,
+    /// Velocity (m/s).
+    pub velocity: Vec3,
+    /// Roll, pitch, yaw (rad).
+    pub attitude: Vec3,
+    /// Collective thrust (N); 0 for models without one.
+    pub thrust_n: f64,
+}
+
+/// What acts on a drone during one step.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// Commanded acceleration (m/s², ENU).
+    pub accel: Vec3,
+    /// Commanded heading (rad).
+    pub yaw: f64,
+    /// Air velocity at the drone (m/s).
+    pub wind: Vec3,
+    /// The reference (used by `ideal` only).
+    pub reference: &'a Reference,
+    /// Whether the motors are off (a failed drone falls).
+    pub motors_off: bool,
+}
+
+/// Ground level below which nothing goes (m).
+pub const GROUND_Z: f64 = 0.0;
+
+/// Advances `b` by `dt` and returns the energy spent (J): induced rotor power for the
+/// quadrotor, `m ∫|a|² dt`-style effort (m²/s³ · kg) for the others.
+pub fn step(kind: &DynamicsKind, b: &mut Body, u: &Inputs<'_>, dt: f64) -> f64 {
+    let energy = match kind {
+        DynamicsKind::Ideal => {
+            b.position = u.reference.position;
+            b.velocity = u.reference.velocity;
+            b.attitude.z = u.yaw;
+            u.reference.acceleration.norm_squared() * dt
+        }
+        DynamicsKind::PointMass { v_max, a_max } => {
+            let a = if u.motors_off {
+                Vec3::new(0.0, 0.0, -GRAVITY)
+            } else {
+                aeroswarm_control::clamp_each(u.accel, *a_max)
+            };
+            b.velocity += a * dt;
+            let s = b.velocity.norm();
+            if s > *v_max && !u.motors_off {
+                b.velocity *= v_max / s;
+            }
+            b.position += b.velocity * dt;
+            b.attitude.z = u.yaw;
+            if u.motors_off {
+                0.0
+            } else {
+                a.norm_squared() * dt
+            }
+        }
+        DynamicsKind::Quadrotor(af) => {
+            let target = attitude_for(u.accel, u.yaw, &af.limits());
+            let (ka, kt) = (
+                1.0 - (-dt / af.attitude_tau_s).exp(),
+                1.0 - (-dt / af.thrust_tau_s).exp(),
+            );
+            let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
+            b.thrust_n += (thrust_target - b.thrust_n) * kt;
+            if !u.motors_off {
+                b.attitude.x += (target.roll - b.attitude.x) * ka;
+                b.attitude.y += (target.pitch - b.attitude.y) * ka;
+                b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
+            }
+            let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
+                + (u.wind - b.velocity) * af.drag_kg_per_s
+                - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
+            b.velocity += f / af.mass_kg * dt;
+            b.position += b.velocity * dt;
+            af.induced_power_w(b.thrust_n) * dt
+        }
+    };
+    if b.position.z < GROUND_Z {
+        b.position.z = GROUND_Z;
+        b.velocity = Vec3::zeros();
+    }
+    energy
+}
+
+/// `a` wrapped to `(−π, π]`.
+fn wrap(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn still() -> Reference {
+        Reference {
+            position: Vec3::new(0.0, 0.0, 10.0),
+            velocity: Vec3::zeros(),
+            acceleration: Vec3::zeros(),
+        }
+    }
+
+    #[test]
+    fn quadrotor_hovers_level_with_weight_thrust() {
+        let af = Airframe::default();
+        let kind = DynamicsKind::Quadrotor(af);
+        let mut b = Body {
+            position: Vec3::new(0.0, 0.0, 10.0),
+            thrust_n: af.mass_kg * GRAVITY,
+            ..Body::default()
+        };
+        let r = still();
+        for _ in 0..10_000 {
+            step(
+                &kind,
+                &mut b,
+                &Inputs {
+                    accel: Vec3::zeros(),
+                    yaw: 0.0,
+                    wind: Vec3::zeros(),
+                    reference: &r,
+                    motors_off: false,
+                },
+                0.01,
+            );
+        }
+        assert!(
+            (b.position - Vec3::new(0.0, 0.0, 10.0)).norm() < 1e-9,
+            "{:?}",
+            b.position
+        );
+        assert!(b.attitude.norm() < 1e-12);
+        assert!((b.thrust_n - af.mass_kg * GRAVITY).abs() < 1e-9);
+    }
+
+    #[test]
+    fn ballistic_flight_keeps_its_energy() {
+        // Motors off, no drag: a thrown point mass. Symplectic Euler keeps the energy within a
+        // bounded O(dt) band instead of drifting.
+        let kind = DynamicsKind::PointMass {
+            v_max: 1e9,
+            a_max: 1e9,
+        };
+        let mut b = Body {
+            position: Vec3::new(0.0, 0.0, 1000.0),
+            velocity: Vec3::new(3.0, 0.0, 40.0),
+            ..Body::default()
+        };
+        let r = still();
+        let dt = 0.01;
+        // Symplectic Euler conserves H = ½|v|² + g (z − ½ v_z dt) exactly under gravity.
+        let h = |b: &Body| {
+            0.5 * b.velocity.norm_squared() + GRAVITY * (b.position.z - 0.5 * b.velocity.z * dt)
+        };
+        let e0 = h(&b);
+        let mut worst = 0.0f64;
+        for _ in 0..1000 {
+            step(
+                &kind,
+                &mut b,
+                &Inputs {
+                    accel: Vec3::zeros(),
+                    yaw: 0.0,
+                    wind: Vec3::zeros(),
+                    reference: &r,
+                    motors_off: true,
+                },
+                dt,
+            );
+            worst = worst.max((h(&b) - e0).abs());
+        }
+        // No drift, only rounding (explicit Euler gains ½ g² dt² per step: 0.48 J/kg here).
+        assert!(worst < 1e-9 * e0, "energy error {worst}");
+    }
+
+    #[test]
+    fn quadrotor_follows_a_commanded_acceleration_after_its_lag() {
+        let kind = DynamicsKind::quadrotor();
+        let af = Airframe::default();
+        let mut b = Body {
+            position: Vec3::new(0.0, 0.0, 50.0),
+            thrust_n: af.mass_kg * GRAVITY,
+            ..Body::default()
+        };
+        let r = still();
+        let a = Vec3::new(2.0, -1.0, 0.5);
+        let mut v_prev = b.velocity;
+        let dt = 0.001;
+        for _ in 0..2000 {
+            v_prev = b.velocity;
+            // Feed the drag forward, as a tracking controller does.
+            let accel = a + v_prev * (af.drag_kg_per_s / af.mass_kg);
+            step(
+                &kind,
+                &mut b,
+                &Inputs {
+                    accel,
+                    yaw: 0.0,
+                    wind: Vec3::zeros(),
+                    reference: &r,
+                    motors_off: false,
+                },
+                dt,
+            );
+        }
+        let got = (b.velocity - v_prev) / dt;
+        assert!((got - a).norm() < 0.05, "{got:?}");
+        assert!(
+            b.attitude.y > 0.0 && b.attitude.x > 0.0,
+            "pitches forward (east) and rolls right: {:?}",
+            b.attitude
+        );
+    }
+
+    #[test]
+    fn a_failed_drone_falls_to_the_ground_and_stops() {
+        let kind = DynamicsKind::quadrotor();
+        let mut b = Body {
+            position: Vec3::new(0.0, 0.0, 20.0),
+            thrust_n: 14.7,
+            ..Body::default()
+        };
+        let r = still();
+        for _ in 0..1000 {
+            step(
+                &kind,
+                &mut b,
+                &Inputs {
+                    accel: Vec3::zeros(),
+                    yaw: 0.0,
+                    wind: Vec3::zeros(),
+                    reference: &r,
+                    motors_off: true,
+                },
+                0.01,
+            );
+        }
+        assert_eq!(b.position.z, 0.0);
+        assert_eq!(b.velocity, Vec3::zeros());
+    }
+}

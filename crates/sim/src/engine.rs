@@ -1,0 +1,646 @@
+//! The fixed-step simulation loop.
+//!
+//! State is kept as structure-of-arrays (one `Vec` per quantity, indexed by drone). Each step:
+//! failures due now are applied (and the planner's gap-fill replans the rest of the show);
+//! the shared gust advances; every drone measures itself (GPS noise), reads its reference from
+//! the plan and computes its command; the safety filter edits commands against the neighbours
+//! found on the spatial grid; the dynamics advance. Drones are processed in parallel with
+//! rayon; every random draw is addressed by `(seed, drone, step)` and every reduction runs in
+//! drone order, so results are identical whatever the thread count.
+
+use crate::comm::CommGraph;
+use crate::dynamics::{Body, DynamicsKind, Inputs, step};
+use crate::faults::{FailureMode, Faults};
+use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
+use crate::noise;
+use aeroswarm_control::mpc::{Mpc, MpcController, MpcParams, Preview};
+use aeroswarm_control::pid::{Pid, PidGains};
+use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius};
+use aeroswarm_control::track::{Track, TrackGains};
+use aeroswarm_control::{Controller, Measured, Reference};
+use aeroswarm_plan::Plan;
+use aeroswarm_plan::gapfill::{ReplanInput, replan};
+use aeroswarm_types::Vec3;
+use aeroswarm_types::spatial::Grid;
+use rayon::prelude::*;
+use std::sync::{Arc, RwLock};
+use std::time::Instant;
+
+/// Which controller every drone runs.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// PID on position (the seed's gains, fixed).
+    Pid(PidGains),
+    /// Feed-forward tracking of the plan.
+    Track(TrackGains),
+    /// The seed's MPC, re-solved at its own period.
+    Mpc(MpcParams),
+}
+
+/// How to replan when a drone fails (the planner's gap-fill).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GapFill {
+    /// The replan's settings; `lost` and `at_s` are filled in at the failure.
+    pub template: ReplanInput,
+}
+
+/// A run's settings.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Step (s).
+    pub dt_s: f64,
+    /// Vehicle model.
+    pub dynamics: DynamicsKind,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// The safety filter, when on.
+    pub safety: Option<SafetyParams>,
+    /// Faults and environment.
+    pub faults: Faults,
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Gap-fill on failures, when wanted.
+    pub gapfill: Option<GapFill>,
+    /// Steps between metric rows.
+    pub metrics_every: u64,
+    /// Steps between state snapshots.
+    pub states_every: u64,
+    /// Simulated time (s); the plan's end plus 2 s when `None`.
+    pub duration_s: Option<f64>,
+    /// The separation the show asks for (m), for the report.
+    pub separation_m: f64,
+}
+
+impl SimConfig {
+    /// Defaults: 100 Hz, quadrotor, tracking, safety filter at `separation_m`, metrics at
+    /// 10 Hz, states at 10 Hz.
+    pub fn new(separation_m: f64) -> Self {
+        SimConfig {
+            dt_s: 0.01,
+            dynamics: DynamicsKind::quadrotor(),
+            controller: ControllerKind::Track(TrackGains::default()),
+            safety: Some(SafetyParams {
+                distance_m: separation_m,
+                ..SafetyParams::default()
+            }),
+            faults: Faults::default(),
+            seed: 0,
+            gapfill: None,
+            metrics_every: 10,
+            states_every: 10,
+            duration_s: None,
+            separation_m,
+        }
+    }
+}
+
+/// Why a run could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A setting is out of range.
+    #[error("{0}")]
+    Config(String),
+    /// The MPC could not be built.
+    #[error(transparent)]
+    Mpc(#[from] aeroswarm_control::mpc::MpcError),
+}
+
+/// What a drone is doing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Status {
+    Flying,
+    Failed {
+        mode: FailureMode,
+        at_s: f64,
+        from: Vec3,
+    },
+}
+
+/// The plan being flown and which plan drone each fleet drone is.
+struct Flight {
+    plan: Arc<Plan>,
+    index: Vec<Option<usize>>,
+}
+
+/// The states at one instant, for writers.
+pub struct Snapshot<'a> {
+    /// Time (s).
+    pub t_s: f64,
+    /// Every drone's body.
+    pub bodies: &'a [Body],
+    /// Whether each drone is still flying the show.
+    pub flying: &'a [bool],
+}
+
+/// A simulation in progress.
+pub struct Sim {
+    cfg: SimConfig,
+    flight: Arc<RwLock<Flight>>,
+    bodies: Vec<Body>,
+    status: Vec<Status>,
+    controllers: Vec<Box<dyn Controller>>,
+    gust: Vec3,
+    energy: Vec<f64>,
+    k: u64,
+    rows: Vec<MetricRow>,
+    closest: Closest,
+    failures: Vec<FailureEvent>,
+    comm: CommGraph,
+    delivered: u64,
+    lost: u64,
+    safety_active: usize,
+    compute_s: f64,
+}
+
+fn reference(flight: &Flight, d: usize, t: f64) -> Option<Reference> {
+    let i = flight.index[d]?;
+    let s = flight.plan.sample(i, t);
+    Some(Reference {
+        position: s.position,
+        velocity: s.velocity,
+        acceleration: s.acceleration,
+    })
+}
+
+impl Sim {
+    /// A run of `plan` (every drone at its planned start, at rest).
+    pub fn new(plan: Plan, cfg: SimConfig) -> Result<Self, SimError> {
+        let n = plan.segments.len();
+        if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0 && cfg.dt_s <= 0.1) {
+            return Err(SimError::Config(format!(
+                "the step must be within (0, 0.1] s, got {}",
+                cfg.dt_s
+            )));
+        }
+        if cfg.metrics_every == 0 || cfg.states_every == 0 {
+            return Err(SimError::Config("output periods must be ≥ 1 step".into()));
+        }
+        cfg.faults.check(n).map_err(SimError::Config)?;
+        let hover = match cfg.dynamics {
+            DynamicsKind::Quadrotor(a) => a.mass_kg * aeroswarm_control::cascade::GRAVITY,
+            _ => 0.0,
+        };
+        let bodies: Vec<Body> = (0..n)
+            .map(|d| Body {
+                position: plan.sample(d, 0.0).position,
+                thrust_n: hover,
+                ..Body::default()
+            })
+            .collect();
+        let flight = Arc::new(RwLock::new(Flight {
+            plan: Arc::new(plan),
+            index: (0..n).map(Some).collect(),
+        }));
+        let mut controllers: Vec<Box<dyn Controller>> = Vec::with_capacity(n);
+        for d in 0..n {
+            controllers.push(match cfg.controller {
+                ControllerKind::Pid(g) => Box::new(Pid::new(1, g)),
+                ControllerKind::Track(g) => Box::new(Track { gains: g }),
+                ControllerKind::Mpc(p) => {
+                    let f = Arc::clone(&flight);
+                    let preview: Preview = Arc::new(move |_, t| {
+                        let fl = f.read().unwrap_or_else(std::sync::PoisonError::into_inner);
+                        reference(&fl, d, t).unwrap_or(Reference {
+                            position: Vec3::zeros(),
+                            velocity: Vec3::zeros(),
+                            acceleration: Vec3::zeros(),
+                        })
+                    });
+                    Box::new(MpcController::new(Mpc::new(1, p, preview)?, 0.0))
+                }
+            });
+        }
+        Ok(Sim {
+            bodies,
+            status: vec![Status::Flying; n],
+            controllers,
+            gust: Vec3::zeros(),
+            energy: vec![0.0; n],
+            k: 0,
+            rows: Vec::new(),
+            closest: Closest {
+                distance_m: f64::INFINITY,
+                t_s: 0.0,
+                drones: [0, 0],
+            },
+            failures: Vec::new(),
+            comm: CommGraph::default(),
+            delivered: 0,
+            lost: 0,
+            safety_active: 0,
+            compute_s: 0.0,
+            flight,
+            cfg,
+        })
+    }
+
+    /// Time now (s).
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.cfg.dt_s
+    }
+
+    /// The bodies now.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// Whether each drone still flies the show.
+    pub fn flying(&self) -> Vec<bool> {
+        self.status.iter().map(|s| *s == Status::Flying).collect()
+    }
+
+    /// Runs to the end, calling `states` at every snapshot and `rows` with every metric row.
+    pub fn run(
+        &mut self,
+        states: &mut dyn FnMut(&Snapshot<'_>),
+        rows: &mut dyn FnMut(&MetricRow),
+    ) -> Report {
+        let wall = Instant::now();
+        let end = self
+            .cfg
+            .duration_s
+            .unwrap_or_else(|| self.flight.read().map_or(0.0, |f| f.plan.duration_s) + 2.0);
+        let steps = (end / self.cfg.dt_s).round() as u64;
+        while self.k <= steps {
+            if self.k % self.cfg.states_every == 0 {
+                let flying = self.flying();
+                states(&Snapshot {
+                    t_s: self.t(),
+                    bodies: &self.bodies,
+                    flying: &flying,
+                });
+            }
+            if self.k % self.cfg.metrics_every == 0 {
+                let row = self.metrics();
+                rows(&row);
+                self.rows.push(row);
+            }
+            if self.k == steps {
+                break;
+            }
+            self.step();
+        }
+        self.report(wall.elapsed().as_secs_f64())
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) {
+        let t = self.t();
+        let dt = self.cfg.dt_s;
+        self.apply_failures(t);
+        // Shared gust: Ornstein–Uhlenbeck, exact discretisation.
+        let w = self.cfg.faults.wind;
+        if w.gust_sigma > 0.0 {
+            let mut r = noise::at(self.cfg.seed, noise::channel::GUST, self.k);
+            let a = (-dt / w.gust_tau_s).exp();
+            let s = w.gust_sigma * (1.0 - a * a).sqrt();
+            self.gust = self.gust * a
+                + Vec3::new(
+                    noise::normal(&mut r),
+                    noise::normal(&mut r),
+                    noise::normal(&mut r),
+                ) * s;
+        }
+        let mean_wind = self.cfg.faults.mean_wind() + self.gust;
+        let (seed, k, gps, turb) = (
+            self.cfg.seed,
+            self.k,
+            self.cfg.faults.gps_sigma_m,
+            w.turbulence_sigma,
+        );
+        let clock = Instant::now();
+        let flight = self
+            .flight
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        // Nominal commands from each drone's own (noisy) measurement.
+        let bodies = &self.bodies;
+        let status = &self.status;
+        let cmds: Vec<(Vec3, Reference, Vec3)> = self
+            .controllers
+            .par_iter_mut()
+            .enumerate()
+            .map(|(d, ctl)| {
+                let mut r = noise::at(seed, d as u64, k);
+                let b = &bodies[d];
+                let noise3 = |r: &mut rand_chacha::ChaCha8Rng, s: f64| {
+                    if s > 0.0 {
+                        Vec3::new(noise::normal(r), noise::normal(r), noise::normal(r)) * s
+                    } else {
+                        Vec3::zeros()
+                    }
+                };
+                let measured = Measured {
+                    position: b.position + noise3(&mut r, gps),
+                    velocity: b.velocity,
+                };
+                let wind = mean_wind + noise3(&mut r, turb);
+                let reference = match status[d] {
+                    Status::Flying => reference(&flight, d, t).unwrap_or(Reference {
+                        position: b.position,
+                        velocity: Vec3::zeros(),
+                        acceleration: Vec3::zeros(),
+                    }),
+                    Status::Failed { at_s, from, .. } => {
+                        // Straight down at 1 m/s from where it left the show.
+                        let z = (from.z - (t - at_s)).max(crate::dynamics::GROUND_Z);
+                        Reference {
+                            position: Vec3::new(from.x, from.y, z),
+                            velocity: Vec3::new(0.0, 0.0, if z > 0.0 { -1.0 } else { 0.0 }),
+                            acceleration: Vec3::zeros(),
+                        }
+                    }
+                };
+                let a = ctl.command(0, &measured, &reference, dt);
+                (a, reference, wind)
+            })
+            .collect();
+        drop(flight);
+        // Safety filter against the neighbours sensed within braking range.
+        let cmds = match self.cfg.safety {
+            Some(sp) => {
+                let sp = SafetyParams {
+                    accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
+                    ..sp
+                };
+                let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
+                let v_close = 2.0
+                    * self
+                        .bodies
+                        .iter()
+                        .map(|b| b.velocity.norm())
+                        .fold(0.0, f64::max);
+                let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
+                let grid = Grid::build(&positions, radius.max(1e-3));
+                let status = &self.status;
+                let out: Vec<((Vec3, Reference, Vec3), bool)> = cmds
+                    .into_par_iter()
+                    .enumerate()
+                    .map_init(
+                        || (Vec::new(), Vec::new()),
+                        |(nbs, rows), (d, (a, r, w))| {
+                            if status[d] != Status::Flying {
+                                return ((a, r, w), false);
+                            }
+                            nbs.clear();
+                            let b = &bodies[d];
+                            grid.for_each_candidate(&b.position, radius, |j| {
+                                if j != d
+                                    && status[j] == Status::Flying
+                                    && (positions[j] - b.position).norm() <= radius
+                                {
+                                    nbs.push(Neighbour {
+                                        position: positions[j],
+                                        velocity: bodies[j].velocity,
+                                        accel_max: sp.accel_max,
+                                    });
+                                }
+                            });
+                            let (a2, active) = filter(&sp, b.position, b.velocity, a, nbs, rows);
+                            ((a2, r, w), active)
+                        },
+                    )
+                    .collect();
+                self.safety_active = out.iter().filter(|o| o.1).count();
+                out.into_iter().map(|o| o.0).collect()
+            }
+            None => cmds,
+        };
+        self.compute_s = clock.elapsed().as_secs_f64();
+        let kind = self.cfg.dynamics;
+        let status = &self.status;
+        self.bodies
+            .par_iter_mut()
+            .zip(self.energy.par_iter_mut())
+            .zip(cmds.par_iter())
+            .enumerate()
+            .for_each(|(d, ((b, e), (a, r, w)))| {
+                let motors_off = matches!(
+                    status[d],
+                    Status::Failed {
+                        mode: FailureMode::Fall,
+                        ..
+                    }
+                );
+                *e += step(
+                    &kind,
+                    b,
+                    &Inputs {
+                        accel: *a,
+                        yaw: 0.0,
+                        wind: *w,
+                        reference: r,
+                        motors_off,
+                    },
+                    dt,
+                );
+            });
+        self.k += 1;
+    }
+
+    fn apply_failures(&mut self, t: f64) {
+        let dt = self.cfg.dt_s;
+        let due: Vec<_> = self
+            .cfg
+            .faults
+            .failures
+            .iter()
+            .filter(|f| f.at_s >= t - 1e-9 && f.at_s < t + dt - 1e-9)
+            .copied()
+            .collect();
+        for f in due {
+            if self.status[f.drone] != Status::Flying {
+                continue;
+            }
+            self.status[f.drone] = Status::Failed {
+                mode: f.mode,
+                at_s: t,
+                from: self.bodies[f.drone].position,
+            };
+            let outcome = self.gap_fill(f.drone, t);
+            self.failures.push(FailureEvent {
+                drone: f.drone,
+                at_s: t,
+                mode: match f.mode {
+                    FailureMode::Fall => "fall".into(),
+                    FailureMode::Land => "land".into(),
+                },
+                gapfill: outcome,
+            });
+        }
+    }
+
+    /// Replans the rest of the show without `drone`; returns what happened.
+    fn gap_fill(&mut self, drone: usize, t: f64) -> String {
+        let Some(g) = &self.cfg.gapfill else {
+            let mut f = self
+                .flight
+                .write()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            f.index[drone] = None;
+            return "off".into();
+        };
+        let mut f = self
+            .flight
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let Some(lost) = f.index[drone] else {
+            return "not in the plan".into();
+        };
+        let input = ReplanInput {
+            lost,
+            at_s: t,
+            ..g.template.clone()
+        };
+        match replan(&f.plan, &input) {
+            Ok(r) => {
+                let cert = aeroswarm_plan::certify(
+                    &r.plan,
+                    &aeroswarm_plan::CertifyLimits {
+                        separation: input.separation,
+                        max_speed_horizontal_mps: input.limits.max_speed_horizontal_mps,
+                        max_speed_vertical_mps: input.limits.max_speed_vertical_mps,
+                        max_accel_mps2: input.limits.max_accel_mps2,
+                        geofence: None,
+                        altitude_ceiling_m: f64::INFINITY,
+                        ground_z_m: input.ground_z_m,
+                    },
+                );
+                // New plan index of each old plan drone.
+                let mut new_of_old = vec![None; f.plan.segments.len()];
+                for (new, &old) in r.original_ids.iter().enumerate() {
+                    new_of_old[old] = Some(new);
+                }
+                f.index = f
+                    .index
+                    .iter()
+                    .map(|i| i.and_then(|i| new_of_old[i]))
+                    .collect();
+                f.plan = Arc::new(r.plan);
+                if cert.certified {
+                    format!("replanned from {:.2} s, certified", r.from_s)
+                } else {
+                    format!(
+                        "replanned from {:.2} s, NOT certified ({} violations)",
+                        r.from_s, cert.violation_count
+                    )
+                }
+            }
+            Err(e) => {
+                f.index[drone] = None;
+                format!("no replan: {e}")
+            }
+        }
+    }
+
+    fn metrics(&mut self) -> MetricRow {
+        let t = self.t();
+        let flying = self.flying();
+        let flight = self
+            .flight
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let errors: Vec<f64> = (0..self.bodies.len())
+            .into_par_iter()
+            .map(|d| {
+                if !flying[d] {
+                    return f64::NAN;
+                }
+                reference(&flight, d, t)
+                    .map_or(f64::NAN, |r| (r.position - self.bodies[d].position).norm())
+            })
+            .collect();
+        drop(flight);
+        let live: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
+        let ids: Vec<usize> = (0..self.bodies.len()).filter(|&d| flying[d]).collect();
+        let pts: Vec<Vec3> = ids.iter().map(|&d| self.bodies[d].position).collect();
+        let closest = aeroswarm_types::spatial::closest_pair(&pts);
+        let min_d = closest.map_or(f64::INFINITY, |c| c.distance_m);
+        if let Some(c) = closest
+            && c.distance_m < self.closest.distance_m
+        {
+            self.closest = Closest {
+                distance_m: c.distance_m,
+                t_s: t,
+                drones: [ids[c.a], ids[c.b]],
+            };
+        }
+        // Communication: every flying drone broadcasts its state to those in range.
+        let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
+        let up: Vec<bool> = (0..positions.len())
+            .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
+            .collect();
+        self.comm = CommGraph::build(&positions, &up, self.cfg.faults.comm.range_m);
+        let loss = self.cfg.faults.comm.loss;
+        let (seed, k) = (self.cfg.seed, self.k);
+        let (delivered, lost): (u64, u64) = self
+            .comm
+            .neighbours
+            .par_iter()
+            .enumerate()
+            .map(|(i, nb)| {
+                if loss <= 0.0 {
+                    return (nb.len() as u64, 0);
+                }
+                let mut r = noise::at(seed, noise::channel::LINKS + i as u64, k);
+                let lost = nb.iter().filter(|_| noise::uniform(&mut r) < loss).count() as u64;
+                (nb.len() as u64 - lost, lost)
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        self.delivered += delivered;
+        self.lost += lost;
+        let speeds: f64 = ids.iter().map(|&d| self.bodies[d].velocity.norm()).sum();
+        MetricRow {
+            t_s: t,
+            formation_error_mean_m: if live.is_empty() {
+                0.0
+            } else {
+                live.iter().sum::<f64>() / live.len() as f64
+            },
+            formation_error_max_m: live.iter().copied().fold(0.0, f64::max),
+            min_distance_m: min_d,
+            mean_speed_mps: if ids.is_empty() {
+                0.0
+            } else {
+                speeds / ids.len() as f64
+            },
+            energy_j: self.energy.iter().sum(),
+            comm_links: self.comm.edges(),
+            comm_delivered: delivered,
+            comm_lost: lost,
+            comm_components: self.comm.components(&flying),
+            safety_active: self.safety_active,
+            compute_ms: self.compute_s * 1e3,
+            flying: ids.len(),
+        }
+    }
+
+    fn report(&self, wall_s: f64) -> Report {
+        let n = self.bodies.len();
+        let last = self.rows.last().copied().unwrap_or_default();
+        Report {
+            drones: n,
+            steps: self.k,
+            dt_s: self.cfg.dt_s,
+            duration_s: self.t(),
+            wall_s,
+            drone_steps_per_s: (n as f64 * self.k as f64) / wall_s.max(1e-9),
+            setup: serde_json::json!({
+                "dynamics": self.cfg.dynamics,
+                "controller": self.cfg.controller,
+                "safety_filter": self.cfg.safety,
+                "faults": self.cfg.faults,
+                "seed": self.cfg.seed,
+                "gapfill": self.cfg.gapfill.is_some(),
+                "frame": "ENU (x east, y north, z up), metres, seconds, radians",
+            }),
+            separation_m: self.cfg.separation_m,
+            closest: self.closest,
+            separation_kept: self.closest.distance_m >= self.cfg.separation_m,
+            metrics: column_stats(&self.rows),
+            final_error_max_m: last.formation_error_max_m,
+            failures: self.failures.clone(),
+        }
+    }
+}

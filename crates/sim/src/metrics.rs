@@ -1,0 +1,184 @@
+//! Per-step metrics (the seed's §7 panels and §9.2 performance monitor) and the run's report.
+
+use serde::Serialize;
+
+/// One row of `metrics.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct MetricRow {
+    /// Time (s).
+    pub t_s: f64,
+    /// Mean distance of the flying drones from their references (m).
+    pub formation_error_mean_m: f64,
+    /// Largest such distance (m).
+    pub formation_error_max_m: f64,
+    /// Smallest distance between two flying drones (m).
+    pub min_distance_m: f64,
+    /// Mean speed of the flying drones (m/s).
+    pub mean_speed_mps: f64,
+    /// Energy spent by the fleet so far (J for the quadrotor; kg·m²/s³·s effort otherwise).
+    pub energy_j: f64,
+    /// Radio links in the communication graph.
+    pub comm_links: usize,
+    /// Messages delivered since the previous row.
+    pub comm_delivered: u64,
+    /// Messages lost since the previous row.
+    pub comm_lost: u64,
+    /// Connected components of the flying fleet's graph.
+    pub comm_components: usize,
+    /// Drones whose safety filter changed their command at this step.
+    pub safety_active: usize,
+    /// Wall time of the control step (controllers and filter) for the whole fleet (ms).
+    pub compute_ms: f64,
+    /// Drones still flying the show.
+    pub flying: usize,
+}
+
+/// The names of `metrics.csv`'s columns, in order.
+pub const COLUMNS: [&str; 13] = [
+    "t",
+    "formation_error_mean_m",
+    "formation_error_max_m",
+    "min_distance_m",
+    "mean_speed_mps",
+    "energy_j",
+    "comm_links",
+    "comm_delivered",
+    "comm_lost",
+    "comm_components",
+    "safety_active",
+    "compute_ms",
+    "flying",
+];
+
+impl MetricRow {
+    /// The row as CSV fields in [`COLUMNS`] order.
+    pub fn csv(&self) -> String {
+        format!(
+            "{:.3},{:.6},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{},{:.4},{}",
+            self.t_s,
+            self.formation_error_mean_m,
+            self.formation_error_max_m,
+            self.min_distance_m,
+            self.mean_speed_mps,
+            self.energy_j,
+            self.comm_links,
+            self.comm_delivered,
+            self.comm_lost,
+            self.comm_components,
+            self.safety_active,
+            self.compute_ms,
+            self.flying
+        )
+    }
+}
+
+/// Mean, standard deviation, minimum and maximum of a series.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stats {
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+    /// Minimum.
+    pub min: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Stats {
+    /// Of the finite values of `v`; `None` when there are none.
+    pub fn of(v: impl Iterator<Item = f64>) -> Option<Stats> {
+        let xs: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+        if xs.is_empty() {
+            return None;
+        }
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+        Some(Stats {
+            mean,
+            std: var.sqrt(),
+            min: xs.iter().copied().fold(f64::INFINITY, f64::min),
+            max: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        })
+    }
+}
+
+/// What happened when a drone failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailureEvent {
+    /// The drone.
+    pub drone: usize,
+    /// When (s).
+    pub at_s: f64,
+    /// `fall` or `land`.
+    pub mode: String,
+    /// The gap-fill replan's outcome: `certified`, `not certified`, or why it was not made.
+    pub gapfill: String,
+}
+
+/// The closest approach of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Closest {
+    /// Distance (m).
+    pub distance_m: f64,
+    /// When (s).
+    pub t_s: f64,
+    /// The pair.
+    pub drones: [usize; 2],
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Fleet size.
+    pub drones: usize,
+    /// Steps simulated.
+    pub steps: u64,
+    /// Step (s).
+    pub dt_s: f64,
+    /// Simulated time (s).
+    pub duration_s: f64,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+    /// Drone-steps per wall second.
+    pub drone_steps_per_s: f64,
+    /// Model, controller, filter, seed.
+    pub setup: serde_json::Value,
+    /// The separation the show asks for (m).
+    pub separation_m: f64,
+    /// Closest approach between flying drones.
+    pub closest: Closest,
+    /// Whether the flying drones always kept the separation.
+    pub separation_kept: bool,
+    /// Statistics of every metric column (the seed's performance monitor).
+    pub metrics: std::collections::BTreeMap<String, Stats>,
+    /// Largest formation error at the end of the run (m).
+    pub final_error_max_m: f64,
+    /// Failures and what the gap-fill did.
+    pub failures: Vec<FailureEvent>,
+}
+
+/// A named numeric column of [`MetricRow`].
+type Column = (&'static str, fn(&MetricRow) -> f64);
+
+/// The report's per-column statistics of `rows`.
+pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, Stats> {
+    let cols: [Column; 12] = [
+        ("formation_error_mean_m", |r| r.formation_error_mean_m),
+        ("formation_error_max_m", |r| r.formation_error_max_m),
+        ("min_distance_m", |r| r.min_distance_m),
+        ("mean_speed_mps", |r| r.mean_speed_mps),
+        ("energy_j", |r| r.energy_j),
+        ("comm_links", |r| r.comm_links as f64),
+        ("comm_delivered", |r| r.comm_delivered as f64),
+        ("comm_lost", |r| r.comm_lost as f64),
+        ("comm_components", |r| r.comm_components as f64),
+        ("safety_active", |r| r.safety_active as f64),
+        ("compute_ms", |r| r.compute_ms),
+        ("flying", |r| r.flying as f64),
+    ];
+    cols.iter()
+        .filter_map(|(name, f)| Stats::of(rows.iter().map(f)).map(|s| (name.to_string(), s)))
+        .collect()
+}
