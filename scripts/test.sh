@@ -12,9 +12,10 @@ echo "== cargo test (workspace, unit + integration + doc tests)"
 cargo test --workspace --locked 2>&1 | tee "$log"
 
 echo "== end-to-end: the README's main command"
-cargo run --release --locked -q -- plan examples/seed-demo.toml --out "$out/seed-demo" >/dev/null
-test -s "$out/seed-demo/trajectories.csv"
-test -s "$out/seed-demo/plan.json"
+cargo run --release --locked -q -- demo --out "$out/demo" >/dev/null
+for f in trajectories.csv plan.json certificate.json states.csv metrics.csv report.json; do
+  test -s "$out/demo/$f"
+done
 echo "main command: ok"
 
 # One closing line over every test binary (cargo prints one per binary).

@@ -662,3 +662,108 @@ fn losing_a_drone_mid_show_replans_the_rest_and_certifies() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn demo_plans_flies_and_reports_the_seed_show() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = run(&["demo", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("CERTIFIED") && stdout.contains("simulated 20 drones"),
+        "{stdout}"
+    );
+    let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
+    let mut lines = states.lines();
+    assert_eq!(lines.next(), Some("drone,t,x,y,z,vx,vy,vz,roll,pitch,yaw"));
+    let report = json(&out.join("report.json"));
+    let duration = report["duration_s"].as_f64().unwrap();
+    assert_eq!(
+        lines.count(),
+        20 * ((duration * 10.0).round() as usize + 1),
+        "20 drones at 10 Hz"
+    );
+    assert_eq!(report["separation_kept"], true, "{report}");
+    assert!(
+        report["metrics"]["formation_error_max_m"]["max"]
+            .as_f64()
+            .unwrap()
+            < 0.5
+    );
+    for key in ["mean", "std", "min", "max"] {
+        assert!(
+            report["metrics"]["min_distance_m"][key].is_number(),
+            "{key}"
+        );
+    }
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert!(metrics.starts_with("t,formation_error_mean_m,formation_error_max_m,min_distance_m"));
+    // The demo's seed makes it reproducible.
+    let again = dir.path().join("again");
+    assert!(
+        run(&["demo", "--out", again.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert_eq!(
+        states,
+        std::fs::read_to_string(again.join("states.csv")).unwrap()
+    );
+}
+
+#[test]
+fn sim_flies_through_failures_and_rejects_bad_fault_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = dir.path().join("faults.toml");
+    std::fs::write(
+        &faults,
+        "gps_sigma_m = 0.1\n[wind]\nmean = [2.0, 0.0, 0.0]\ngust_sigma = 0.5\n[[failures]]\ndrone = 4\nat_s = 23.0\nmode = \"land\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("sim");
+    let o = run(&[
+        "sim",
+        "examples/seed-demo.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--dynamics",
+        "point-mass",
+        "--faults",
+        faults.to_str().unwrap(),
+        "--seed",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let report = json(&out.join("report.json"));
+    let f = &report["failures"][0];
+    assert_eq!(f["drone"], 4);
+    assert!(f["gapfill"].as_str().unwrap().contains("certified"), "{f}");
+    assert_eq!(report["separation_kept"], true, "{report}");
+    // Bad fault files: exit 1, the file and the field named.
+    for (body, says) in [
+        ("[comm]\nloss = 2.0\n", "comm.loss"),
+        (
+            "[[failures]]\ndrone = 99\nat_s = 1.0\nmode = \"fall\"\n",
+            "fleet has 20 drones",
+        ),
+        ("[wind]\nspeed = 3\n", "unknown field `speed`"),
+        ("gps_sigma_m = \"x\"\n", "line 1"),
+    ] {
+        std::fs::write(&faults, body).unwrap();
+        let o = run(&[
+            "sim",
+            "examples/seed-demo.toml",
+            "--out",
+            dir.path().join("bad").to_str().unwrap(),
+            "--faults",
+            faults.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{body}: {}", text(&o.stderr));
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("faults.toml") && err.contains(says),
+            "{body}: {err}"
+        );
+    }
+}

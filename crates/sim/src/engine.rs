@@ -310,6 +310,12 @@ impl Sim {
             w.turbulence_sigma,
         );
         let clock = Instant::now();
+        // The ideal model lands exactly on the reference at the end of the step.
+        let t_ref = if self.cfg.dynamics == DynamicsKind::Ideal {
+            t + dt
+        } else {
+            t
+        };
         let flight = self
             .flight
             .read()
@@ -337,7 +343,7 @@ impl Sim {
                 };
                 let wind = mean_wind + noise3(&mut r, turb);
                 let reference = match status[d] {
-                    Status::Flying => reference(&flight, d, t).unwrap_or(Reference {
+                    Status::Flying => reference(&flight, d, t_ref).unwrap_or(Reference {
                         position: b.position,
                         velocity: Vec3::zeros(),
                         acceleration: Vec3::zeros(),

@@ -1,0 +1,315 @@
+//! Closed-loop behaviour of the simulator: determinism across thread counts, tracking error of
+//! each model, the safety filter in a crowd crossing, and failures absorbed by gap-fill.
+
+use aeroswarm_control::safety::SafetyParams;
+use aeroswarm_plan::gapfill::ReplanInput;
+use aeroswarm_plan::{
+    Objective, PhaseInput, Plan, PlanInput, PlanLimits, Quintic, Separation, plan,
+};
+use aeroswarm_sim::engine::GapFill;
+use aeroswarm_sim::faults::{Failure, FailureMode, Faults, Wind};
+use aeroswarm_sim::{ControllerKind, DynamicsKind, Report, Sim, SimConfig};
+use aeroswarm_types::Vec3;
+
+const LIMITS: PlanLimits = PlanLimits {
+    max_speed_horizontal_mps: 6.0,
+    max_speed_vertical_mps: 2.5,
+    max_accel_mps2: 3.0,
+};
+
+/// `n` drones hovering on a 3 m grid at 10 m fly to a ring and then to a sphere, certified.
+fn show(n: usize) -> Plan {
+    let side = (n as f64).sqrt().ceil() as usize;
+    let start: Vec<Vec3> = (0..n)
+        .map(|i| Vec3::new((i % side) as f64 * 3.0, (i / side) as f64 * 3.0, 10.0))
+        .collect();
+    let r = 3.0 * n as f64 / std::f64::consts::TAU + 2.0;
+    let ring: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            Vec3::new(r * a.cos(), r * a.sin(), 25.0)
+        })
+        .collect();
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let rs = (n as f64 * 9.0 / (4.0 * std::f64::consts::PI)).sqrt() + 1.0;
+    let sphere: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let rr = (1.0 - y * y).sqrt();
+            let th = golden * i as f64;
+            Vec3::new(rr * th.cos() * rs, y * rs, 30.0 + rr * th.sin() * rs)
+        })
+        .collect();
+    let p = plan(&PlanInput {
+        start,
+        phases: vec![
+            PhaseInput {
+                name: "ring".into(),
+                targets: ring,
+                transition_s: None,
+                hold_s: 3.0,
+            },
+            PhaseInput {
+                name: "sphere".into(),
+                targets: sphere,
+                transition_s: None,
+                hold_s: 3.0,
+            },
+        ],
+        limits: LIMITS,
+        separation: Some(Separation::sphere(1.5)),
+        bounds: None,
+        ground_z_m: None,
+        objective: Objective::SumSquared,
+    })
+    .expect("plan");
+    let cert = aeroswarm_plan::certify(
+        &p,
+        &aeroswarm_plan::CertifyLimits {
+            separation: Separation::sphere(1.5),
+            max_speed_horizontal_mps: LIMITS.max_speed_horizontal_mps,
+            max_speed_vertical_mps: LIMITS.max_speed_vertical_mps,
+            max_accel_mps2: LIMITS.max_accel_mps2,
+            geofence: None,
+            altitude_ceiling_m: f64::INFINITY,
+            ground_z_m: None,
+        },
+    );
+    assert!(
+        cert.certified,
+        "test show must be certified: {:?}",
+        cert.violations.first()
+    );
+    p
+}
+
+fn run(p: Plan, cfg: SimConfig) -> (Report, Vec<[f64; 6]>) {
+    let mut sim = Sim::new(p, cfg).expect("sim");
+    let report = sim.run(&mut |_| {}, &mut |_| {});
+    let end = sim
+        .bodies()
+        .iter()
+        .map(|b| {
+            [
+                b.position.x,
+                b.position.y,
+                b.position.z,
+                b.velocity.x,
+                b.velocity.y,
+                b.velocity.z,
+            ]
+        })
+        .collect();
+    (report, end)
+}
+
+fn windy() -> Faults {
+    Faults {
+        gps_sigma_m: 0.2,
+        wind: Wind {
+            mean: [2.0, -1.0, 0.0],
+            gust_sigma: 1.0,
+            gust_tau_s: 2.0,
+            turbulence_sigma: 0.3,
+        },
+        ..Faults::default()
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let p = show(40);
+    let cfg = || {
+        let mut c = SimConfig::new(1.5);
+        c.faults = windy();
+        c.seed = 11;
+        c
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let four = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap();
+    let (r1, s1) = one.install(|| run(p.clone(), cfg()));
+    let (r4, s4) = four.install(|| run(p.clone(), cfg()));
+    assert_eq!(s1, s4, "bit-identical states");
+    assert_eq!(r1.closest, r4.closest);
+    assert_eq!(r1.metrics["energy_j"], r4.metrics["energy_j"]);
+    // And a different seed gives a different run.
+    let mut c = cfg();
+    c.seed = 12;
+    let (_, s5) = one.install(|| run(p.clone(), c));
+    assert_ne!(s1, s5);
+}
+
+#[test]
+fn each_model_tracks_the_plan_within_its_bound() {
+    let p = show(30);
+    // Stated bounds on the worst formation error over the run, calm air.
+    for (kind, bound) in [
+        (DynamicsKind::Ideal, 1e-9),
+        (DynamicsKind::point_mass(), 0.15),
+        (DynamicsKind::quadrotor(), 0.35),
+    ] {
+        let mut cfg = SimConfig::new(1.5);
+        cfg.dynamics = kind;
+        let (r, _) = run(p.clone(), cfg);
+        let worst = r.metrics["formation_error_max_m"].max;
+        assert!(
+            worst <= bound,
+            "{kind:?}: worst error {worst} m > {bound} m"
+        );
+        assert!(r.separation_kept, "{kind:?}: closest {:?}", r.closest);
+        assert!(
+            r.final_error_max_m < 0.05,
+            "{kind:?}: settles, {}",
+            r.final_error_max_m
+        );
+    }
+    // In wind and GPS noise the quadrotor still keeps the separation.
+    let mut cfg = SimConfig::new(1.5);
+    cfg.faults = windy();
+    let (r, _) = run(p.clone(), cfg);
+    assert!(r.separation_kept, "windy: {:?}", r.closest);
+    assert!(r.metrics["formation_error_max_m"].max < 1.5);
+}
+
+#[test]
+fn mpc_and_pid_fly_the_plan_too() {
+    let p = show(12);
+    for (ctl, bound) in [
+        (ControllerKind::Mpc(Default::default()), 0.6),
+        (ControllerKind::Pid(Default::default()), 3.0),
+    ] {
+        let mut cfg = SimConfig::new(1.5);
+        cfg.dynamics = DynamicsKind::point_mass();
+        cfg.controller = ctl;
+        let (r, _) = run(p.clone(), cfg);
+        let worst = r.metrics["formation_error_max_m"].max;
+        assert!(worst <= bound, "{ctl:?}: worst error {worst}");
+        assert!(
+            r.final_error_max_m < 0.2,
+            "{ctl:?}: final {}",
+            r.final_error_max_m
+        );
+    }
+}
+
+/// Two groups of drones swap sides straight through each other, 2 m apart within each group:
+/// a plan no planner would certify.
+fn crossing() -> Plan {
+    let mut segments = Vec::new();
+    for k in 0..10 {
+        let y = k as f64 * 2.0;
+        for (x0, x1, dy) in [(-15.0, 15.0, 0.3), (15.0, -15.0, -0.3)] {
+            let a = Vec3::new(x0, y, 20.0);
+            let b = Vec3::new(x1, y + dy, 20.0);
+            segments.push(vec![
+                Quintic {
+                    t0: 0.0,
+                    duration_s: 12.0,
+                    p0: a,
+                    p1: b,
+                },
+                Quintic {
+                    t0: 12.0,
+                    duration_s: 4.0,
+                    p0: b,
+                    p1: b,
+                },
+            ]);
+        }
+    }
+    Plan {
+        segments,
+        phases: Vec::new(),
+        duration_s: 16.0,
+    }
+}
+
+#[test]
+fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
+    for kind in [DynamicsKind::point_mass(), DynamicsKind::quadrotor()] {
+        let mut plain = SimConfig::new(1.5);
+        plain.dynamics = kind;
+        plain.safety = None;
+        let (r, _) = run(crossing(), plain);
+        assert!(
+            r.closest.distance_m < 0.5,
+            "{kind:?}: plain controller collides: {:?}",
+            r.closest
+        );
+        let mut safe = SimConfig::new(1.5);
+        safe.dynamics = kind;
+        safe.safety = Some(SafetyParams {
+            distance_m: 1.5,
+            ..SafetyParams::default()
+        });
+        safe.faults.wind = Wind {
+            mean: [1.0, 0.0, 0.0],
+            gust_sigma: 0.5,
+            gust_tau_s: 2.0,
+            turbulence_sigma: 0.2,
+        };
+        let (r, _) = run(crossing(), safe);
+        // Stated: within 5 % of the separation despite the step, gusts and turbulence.
+        assert!(
+            r.closest.distance_m >= 1.5 * 0.95,
+            "{kind:?}: filtered closest {:?}",
+            r.closest
+        );
+        assert!(r.metrics["safety_active"].max > 0.0);
+    }
+}
+
+#[test]
+fn failures_mid_show_are_absorbed_by_gap_fill_with_separation_kept() {
+    let p = show(60);
+    let hold_start = p.phases[0].start_s + p.phases[0].transition_s + 1.0;
+    let mut cfg = SimConfig::new(1.5);
+    cfg.faults.failures = vec![
+        Failure {
+            drone: 3,
+            at_s: hold_start,
+            mode: FailureMode::Land,
+        },
+        Failure {
+            drone: 17,
+            at_s: hold_start + 0.5,
+            mode: FailureMode::Fall,
+        },
+        Failure {
+            drone: 42,
+            at_s: hold_start + 1.0,
+            mode: FailureMode::Land,
+        },
+    ];
+    cfg.gapfill = Some(GapFill {
+        template: ReplanInput {
+            lost: 0,
+            at_s: 0.0,
+            limits: LIMITS,
+            separation: Separation::sphere(1.5),
+            bounds: None,
+            ground_z_m: None,
+        },
+    });
+    let (r, _) = run(p, cfg);
+    assert_eq!(r.failures.len(), 3);
+    for f in &r.failures {
+        assert!(
+            f.gapfill.contains("certified") && !f.gapfill.contains("NOT"),
+            "{f:?}"
+        );
+    }
+    assert!(r.separation_kept, "{:?}", r.closest);
+    assert!(
+        r.final_error_max_m < 0.1,
+        "the remaining 57 fill the sphere: {}",
+        r.final_error_max_m
+    );
+    assert_eq!(r.metrics["flying"].min, 57.0);
+}
