@@ -163,6 +163,92 @@ fn reference(flight: &Flight, d: usize, t: f64) -> Option<Reference> {
     })
 }
 
+/// What every drone's command needs at one step.
+struct StepContext<'a> {
+    flight: &'a Flight,
+    seed: u64,
+    k: u64,
+    t: f64,
+    t_ref: f64,
+    dt: f64,
+    gps: f64,
+    turb: f64,
+    mean_wind: Vec3,
+}
+
+impl StepContext<'_> {
+    /// Drone `d`'s nominal command, its reference and the air velocity at it.
+    fn command(
+        &self,
+        d: usize,
+        ctl: &mut dyn Controller,
+        b: &Body,
+        status: Status,
+    ) -> (Vec3, Reference, Vec3) {
+        // Random draws only when there is noise to draw (they cost more than the rest).
+        let (gps_noise, turbulence) = if self.gps > 0.0 || self.turb > 0.0 {
+            let mut r = noise::at(self.seed, d as u64, self.k);
+            let mut n3 = |s: f64| {
+                if s > 0.0 {
+                    Vec3::new(
+                        noise::normal(&mut r),
+                        noise::normal(&mut r),
+                        noise::normal(&mut r),
+                    ) * s
+                } else {
+                    Vec3::zeros()
+                }
+            };
+            let g = n3(self.gps);
+            (g, n3(self.turb))
+        } else {
+            (Vec3::zeros(), Vec3::zeros())
+        };
+        let measured = Measured {
+            position: b.position + gps_noise,
+            velocity: b.velocity,
+        };
+        let reference = match status {
+            Status::Flying => reference(self.flight, d, self.t_ref).unwrap_or(Reference {
+                position: b.position,
+                velocity: Vec3::zeros(),
+                acceleration: Vec3::zeros(),
+            }),
+            Status::Failed { at_s, from, .. } => {
+                // Straight down at 1 m/s from where it left the show.
+                let z = (from.z - (self.t - at_s)).max(crate::dynamics::GROUND_Z);
+                Reference {
+                    position: Vec3::new(from.x, from.y, z),
+                    velocity: Vec3::new(0.0, 0.0, if z > 0.0 { -1.0 } else { 0.0 }),
+                    acceleration: Vec3::zeros(),
+                }
+            }
+        };
+        let a = ctl.command(0, &measured, &reference, self.dt);
+        (a, reference, self.mean_wind + turbulence)
+    }
+
+    fn inputs<'r>(&self, a: Vec3, r: &'r Reference, wind: Vec3, status: Status) -> Inputs<'r> {
+        cx_inputs(a, r, wind, status)
+    }
+}
+
+fn cx_inputs(a: Vec3, r: &Reference, wind: Vec3, status: Status) -> Inputs<'_> {
+    Inputs {
+        accel: a,
+        yaw: 0.0,
+        wind,
+        reference: r,
+        motors_off: matches!(
+            status,
+            Status::Failed {
+                mode: FailureMode::Fall,
+                ..
+            }
+        ),
+    }
+}
+
 impl Sim {
     /// A run of `plan` (every drone at its planned start, at rest).
     pub fn new(plan: Plan, cfg: SimConfig) -> Result<Self, SimError> {
@@ -320,6 +406,37 @@ impl Sim {
             .flight
             .read()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let cx = StepContext {
+            flight: &flight,
+            seed,
+            k,
+            t,
+            t_ref,
+            dt,
+            gps,
+            turb,
+            mean_wind,
+        };
+        let kind = self.cfg.dynamics;
+        if self.cfg.safety.is_none() {
+            // Without the filter a drone's command depends on itself alone: one fused pass.
+            let status = &self.status;
+            self.controllers
+                .par_iter_mut()
+                .zip(self.bodies.par_iter_mut())
+                .zip(self.energy.par_iter_mut())
+                .enumerate()
+                .with_min_len(64)
+                .for_each(|(d, ((ctl, b), e))| {
+                    let (a, r, w) = cx.command(d, ctl.as_mut(), b, status[d]);
+                    *e += step(&kind, b, &cx.inputs(a, &r, w, status[d]), dt);
+                });
+            drop(flight);
+            self.compute_s = clock.elapsed().as_secs_f64();
+            self.safety_active = 0;
+            self.k += 1;
+            return;
+        }
         // Nominal commands from each drone's own (noisy) measurement.
         let bodies = &self.bodies;
         let status = &self.status;
@@ -327,40 +444,8 @@ impl Sim {
             .controllers
             .par_iter_mut()
             .enumerate()
-            .map(|(d, ctl)| {
-                let mut r = noise::at(seed, d as u64, k);
-                let b = &bodies[d];
-                let noise3 = |r: &mut rand_chacha::ChaCha8Rng, s: f64| {
-                    if s > 0.0 {
-                        Vec3::new(noise::normal(r), noise::normal(r), noise::normal(r)) * s
-                    } else {
-                        Vec3::zeros()
-                    }
-                };
-                let measured = Measured {
-                    position: b.position + noise3(&mut r, gps),
-                    velocity: b.velocity,
-                };
-                let wind = mean_wind + noise3(&mut r, turb);
-                let reference = match status[d] {
-                    Status::Flying => reference(&flight, d, t_ref).unwrap_or(Reference {
-                        position: b.position,
-                        velocity: Vec3::zeros(),
-                        acceleration: Vec3::zeros(),
-                    }),
-                    Status::Failed { at_s, from, .. } => {
-                        // Straight down at 1 m/s from where it left the show.
-                        let z = (from.z - (t - at_s)).max(crate::dynamics::GROUND_Z);
-                        Reference {
-                            position: Vec3::new(from.x, from.y, z),
-                            velocity: Vec3::new(0.0, 0.0, if z > 0.0 { -1.0 } else { 0.0 }),
-                            acceleration: Vec3::zeros(),
-                        }
-                    }
-                };
-                let a = ctl.command(0, &measured, &reference, dt);
-                (a, reference, wind)
-            })
+            .with_min_len(64)
+            .map(|(d, ctl)| cx.command(d, ctl.as_mut(), &bodies[d], status[d]))
             .collect();
         drop(flight);
         // Safety filter against the neighbours sensed within braking range.
@@ -414,33 +499,15 @@ impl Sim {
             None => cmds,
         };
         self.compute_s = clock.elapsed().as_secs_f64();
-        let kind = self.cfg.dynamics;
         let status = &self.status;
         self.bodies
             .par_iter_mut()
             .zip(self.energy.par_iter_mut())
             .zip(cmds.par_iter())
             .enumerate()
+            .with_min_len(64)
             .for_each(|(d, ((b, e), (a, r, w)))| {
-                let motors_off = matches!(
-                    status[d],
-                    Status::Failed {
-                        mode: FailureMode::Fall,
-                        ..
-                    }
-                );
-                *e += step(
-                    &kind,
-                    b,
-                    &Inputs {
-                        accel: *a,
-                        yaw: 0.0,
-                        wind: *w,
-                        reference: r,
-                        motors_off,
-                    },
-                    dt,
-                );
+                *e += step(&kind, b, &cx_inputs(*a, r, *w, status[d]), dt);
             });
         self.k += 1;
     }
