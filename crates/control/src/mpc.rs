@@ -175,9 +175,16 @@ pub struct Mpc {
 }
 
 fn settings() -> DefaultSettings<f64> {
+    // One thread and the small sparse LDLᵀ: the problems are tiny and solved by the thousand
+    // in parallel over drones, so the solver must not start threads of its own. Iterative
+    // refinement is off: it nearly halves the solve time and the first input still agrees
+    // with cvxpy to ~1e-6 (tests/mpc_cvxpy.rs).
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
+        .max_threads(1)
+        .direct_solve_method("qdldl".to_string())
+        .iterative_refinement_enable(false)
         .build()
         .expect("static settings are valid")
 }
