@@ -7,6 +7,9 @@ use aeroswarm_types::Vec3;
 use std::sync::{Arc, RwLock};
 use std::time::Instant;
 
+/// One recorded case: start state, reference rows, cvxpy's first input.
+type Case = (Vec<f64>, Vec<Vec<f64>>, Vec<f64>);
+
 fn main() {
     let path = std::env::args()
         .nth(1)
@@ -20,7 +23,7 @@ fn main() {
             .map(|c| c.as_f64().unwrap())
             .collect()
     };
-    let cases: Vec<(Vec<f64>, Vec<Vec<f64>>, Vec<f64>)> = data["cases"]
+    let cases: Vec<Case> = data["cases"]
         .as_array()
         .unwrap()
         .iter()
