@@ -12,8 +12,11 @@
 //!   once per drone and updated per step.
 //! - [`cascade`]: acceleration → thrust and attitude set-points for a quadrotor.
 //! - [`safety`]: reciprocal safety barrier filter (decentralised, pairwise).
+//! - [`formation`]: leader–follower, virtual structure (with unicycle ground robots) and
+//!   behaviour-based formations.
 
 pub mod cascade;
+pub mod formation;
 pub mod mpc;
 pub mod pid;
 pub mod safety;
