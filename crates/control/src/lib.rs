@@ -12,12 +12,14 @@
 //!   once per drone and updated per step.
 //! - [`cascade`]: acceleration → thrust and attitude set-points for a quadrotor.
 //! - [`safety`]: reciprocal safety barrier filter (decentralised, pairwise).
+//! - [`obstacles`]: spheres and boxes, the seed's potential field, surface distances.
 //! - [`formation`]: leader–follower, virtual structure (with unicycle ground robots) and
 //!   behaviour-based formations.
 
 pub mod cascade;
 pub mod formation;
 pub mod mpc;
+pub mod obstacles;
 pub mod pid;
 pub mod safety;
 pub mod track;

@@ -53,6 +53,9 @@ pub struct Neighbour {
     pub velocity: Vec3,
     /// Its braking capability (m/s²); 0 for an obstacle, which takes no share.
     pub accel_max: f64,
+    /// Distance to keep from it (m): the separation for a drone, a margin for an obstacle
+    /// (whose position is then the nearest point of its surface).
+    pub keep_m: f64,
 }
 
 /// One half-space `gᵀ a ≤ b`.
@@ -90,7 +93,7 @@ pub fn filter(
         let alpha = ai + nb.accel_max;
         let share = ai / alpha;
         let n = dp / dist;
-        let gap = dist - params.distance_m;
+        let gap = dist - nb.keep_m;
         if gap <= 1e-6 {
             // Already inside: accelerate apart with at least half the capability.
             rows.push((-n, -0.5 * ai));
@@ -182,6 +185,7 @@ mod tests {
                             position: p[j],
                             velocity: v[j],
                             accel_max: 5.0,
+                            keep_m: 1.5,
                         }],
                         &mut rows,
                     )
@@ -214,6 +218,7 @@ mod tests {
             position: Vec3::new(100.0, 0.0, 0.0),
             velocity: Vec3::zeros(),
             accel_max: 5.0,
+            keep_m: 1.5,
         };
         let (a, active) = filter(
             &params,

@@ -174,6 +174,7 @@ struct StepContext<'a> {
     gps: f64,
     turb: f64,
     mean_wind: Vec3,
+    obstacles: &'a [aeroswarm_control::obstacles::Obstacle],
 }
 
 impl StepContext<'_> {
@@ -224,7 +225,15 @@ impl StepContext<'_> {
                 }
             }
         };
-        let a = ctl.command(0, &measured, &reference, self.dt);
+        let mut a = ctl.command(0, &measured, &reference, self.dt);
+        if !self.obstacles.is_empty() {
+            a += aeroswarm_control::obstacles::repulsion(
+                self.obstacles,
+                measured.position,
+                3.0,
+                5.0,
+            );
+        }
         (a, reference, self.mean_wind + turbulence)
     }
 
@@ -416,6 +425,7 @@ impl Sim {
             gps,
             turb,
             mean_wind,
+            obstacles: &self.cfg.faults.obstacles,
         };
         let kind = self.cfg.dynamics;
         if self.cfg.safety.is_none() {
@@ -465,6 +475,8 @@ impl Sim {
                 let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
                 let grid = Grid::build(&positions, radius.max(1e-3));
                 let status = &self.status;
+                let obstacles = &self.cfg.faults.obstacles;
+                let margin = self.cfg.faults.obstacle_margin_m;
                 let out: Vec<((Vec3, Reference, Vec3), bool)> = cmds
                     .into_par_iter()
                     .enumerate()
@@ -485,9 +497,21 @@ impl Sim {
                                         position: positions[j],
                                         velocity: bodies[j].velocity,
                                         accel_max: sp.accel_max,
+                                        keep_m: sp.distance_m,
                                     });
                                 }
                             });
+                            for o in obstacles {
+                                let (q, clearance) = o.nearest(b.position);
+                                if clearance < radius {
+                                    nbs.push(Neighbour {
+                                        position: q,
+                                        velocity: Vec3::zeros(),
+                                        accel_max: 0.0,
+                                        keep_m: margin,
+                                    });
+                                }
+                            }
                             let (a2, active) = filter(&sp, b.position, b.velocity, a, nbs, rows);
                             ((a2, r, w), active)
                         },
@@ -664,6 +688,17 @@ impl Sim {
         self.delivered += delivered;
         self.lost += lost;
         let speeds: f64 = ids.iter().map(|&d| self.bodies[d].velocity.norm()).sum();
+        let obstacle_clearance_m = ids
+            .iter()
+            .flat_map(|&d| {
+                let p = self.bodies[d].position;
+                self.cfg
+                    .faults
+                    .obstacles
+                    .iter()
+                    .map(move |o| o.nearest(p).1)
+            })
+            .fold(f64::INFINITY, f64::min);
         MetricRow {
             t_s: t,
             formation_error_mean_m: if live.is_empty() {
@@ -686,6 +721,7 @@ impl Sim {
             safety_active: self.safety_active,
             compute_ms: self.compute_s * 1e3,
             flying: ids.len(),
+            obstacle_clearance_m,
         }
     }
 

@@ -20,7 +20,19 @@
 //! drone = 5
 //! from_s = 10.0
 //! to_s = 20.0
+//! obstacle_margin_m = 1.0                  # kept from obstacle surfaces by the safety filter
+//! [[obstacles]]
+//! kind = "sphere"
+//! centre = [0.0, 0.0, 20.0]
+//! radius = 3.0
+//! [[obstacles]]
+//! kind = "box"
+//! min = [10.0, -5.0, 0.0]
+//! max = [14.0, 5.0, 30.0]
 //! ```
+//!
+//! Obstacles act twice: the seed's potential field (5 m/s² at the surface, fading to zero 3 m
+//! out) is added to every command, and the safety filter keeps `obstacle_margin_m` from them.
 
 use aeroswarm_types::Vec3;
 
@@ -121,7 +133,7 @@ impl Default for Comm {
 }
 
 /// Everything that can go wrong, and the environment.
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Faults {
     /// GPS noise per axis (m, 1σ).
@@ -139,6 +151,27 @@ pub struct Faults {
     /// Dropped links.
     #[serde(default)]
     pub link_drops: Vec<LinkDrop>,
+    /// Static obstacles (`kind = "sphere"` with `centre`, `radius`; `kind = "box"` with
+    /// `min`, `max`).
+    #[serde(default)]
+    pub obstacles: Vec<aeroswarm_control::obstacles::Obstacle>,
+    /// Clearance the safety filter keeps from obstacle surfaces (m).
+    #[serde(default = "one")]
+    pub obstacle_margin_m: f64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Faults {
+            gps_sigma_m: 0.0,
+            wind: Wind::default(),
+            comm: Comm::default(),
+            failures: Vec::new(),
+            link_drops: Vec::new(),
+            obstacles: Vec::new(),
+            obstacle_margin_m: 1.0,
+        }
+    }
 }
 
 impl Faults {
@@ -184,6 +217,15 @@ impl Faults {
                 ));
             }
             finite_nonneg(&format!("failures[{i}].at_s"), f.at_s)?;
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            o.check().map_err(|e| format!("`obstacles[{i}]`: {e}"))?;
+        }
+        if !(self.obstacle_margin_m.is_finite() && self.obstacle_margin_m > 0.0) {
+            return Err(format!(
+                "`obstacle_margin_m` must be > 0, got {}",
+                self.obstacle_margin_m
+            ));
         }
         for (i, l) in self.link_drops.iter().enumerate() {
             if l.drone >= drones {

@@ -31,10 +31,13 @@ pub struct MetricRow {
     pub compute_ms: f64,
     /// Drones still flying the show.
     pub flying: usize,
+    /// Smallest clearance of a flying drone from an obstacle surface (m; infinite without
+    /// obstacles).
+    pub obstacle_clearance_m: f64,
 }
 
 /// The names of `metrics.csv`'s columns, in order.
-pub const COLUMNS: [&str; 13] = [
+pub const COLUMNS: [&str; 14] = [
     "t",
     "formation_error_mean_m",
     "formation_error_max_m",
@@ -48,13 +51,14 @@ pub const COLUMNS: [&str; 13] = [
     "safety_active",
     "compute_ms",
     "flying",
+    "obstacle_clearance_m",
 ];
 
 impl MetricRow {
     /// The row as CSV fields in [`COLUMNS`] order.
     pub fn csv(&self) -> String {
         format!(
-            "{:.3},{:.6},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{},{:.4},{}",
+            "{:.3},{:.6},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{},{:.4},{},{:.6}",
             self.t_s,
             self.formation_error_mean_m,
             self.formation_error_max_m,
@@ -67,7 +71,8 @@ impl MetricRow {
             self.comm_components,
             self.safety_active,
             self.compute_ms,
-            self.flying
+            self.flying,
+            self.obstacle_clearance_m
         )
     }
 }
@@ -164,7 +169,7 @@ type Column = (&'static str, fn(&MetricRow) -> f64);
 
 /// The report's per-column statistics of `rows`.
 pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, Stats> {
-    let cols: [Column; 12] = [
+    let cols: [Column; 13] = [
         ("formation_error_mean_m", |r| r.formation_error_mean_m),
         ("formation_error_max_m", |r| r.formation_error_max_m),
         ("min_distance_m", |r| r.min_distance_m),
@@ -177,6 +182,7 @@ pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, St
         ("safety_active", |r| r.safety_active as f64),
         ("compute_ms", |r| r.compute_ms),
         ("flying", |r| r.flying as f64),
+        ("obstacle_clearance_m", |r| r.obstacle_clearance_m),
     ];
     cols.iter()
         .filter_map(|(name, f)| Stats::of(rows.iter().map(f)).map(|s| (name.to_string(), s)))

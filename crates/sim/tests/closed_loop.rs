@@ -313,3 +313,60 @@ fn failures_mid_show_are_absorbed_by_gap_fill_with_separation_kept() {
     );
     assert_eq!(r.metrics["flying"].min, 57.0);
 }
+
+#[test]
+fn obstacles_are_avoided_in_closed_loop() {
+    use aeroswarm_control::obstacles::Obstacle;
+    // Four drones 3 m apart fly straight at a 3 m ball; the middle two would go through it.
+    let ball = Obstacle::Sphere {
+        centre: [0.0, 0.0, 20.0],
+        radius: 3.0,
+    };
+    let count = 4;
+    let segments: Vec<Vec<Quintic>> = (0..count)
+        .map(|k| {
+            let y = -4.5 + 3.0 * k as f64;
+            let a = Vec3::new(-20.0, y, 20.0);
+            let b = Vec3::new(20.0, y, 20.0);
+            vec![
+                Quintic {
+                    t0: 0.0,
+                    duration_s: 14.0,
+                    p0: a,
+                    p1: b,
+                },
+                Quintic {
+                    t0: 14.0,
+                    duration_s: 3.0,
+                    p0: b,
+                    p1: b,
+                },
+            ]
+        })
+        .collect();
+    let p = Plan {
+        segments,
+        phases: Vec::new(),
+        duration_s: 17.0,
+    };
+    let through = (0..=170)
+        .flat_map(|k| (0..count).map(move |d| (d, k as f64 * 0.1)))
+        .map(|(d, t)| ball.nearest(p.sample(d, t).position).1)
+        .fold(f64::INFINITY, f64::min);
+    assert!(through < -1.0, "the plan goes through the ball: {through}");
+    for kind in [DynamicsKind::point_mass(), DynamicsKind::quadrotor()] {
+        let mut cfg = SimConfig::new(1.5);
+        cfg.dynamics = kind;
+        cfg.faults.obstacles = vec![ball];
+        cfg.faults.obstacle_margin_m = 1.0;
+        let (r, _) = run(p.clone(), cfg);
+        let clearance = r.metrics["obstacle_clearance_m"].min;
+        // Stated: the 1 m margin is kept to within 15 % (the middle drones are squeezed
+        // between the ball and their neighbours; the constraints are met up to the step).
+        assert!(
+            clearance >= 0.85,
+            "{kind:?}: came within {clearance} m of the ball"
+        );
+        assert!(r.separation_kept, "{kind:?}: {:?}", r.closest);
+    }
+}
