@@ -118,6 +118,9 @@ enum Command {
         /// Fly without the safety filter (to see what it prevents).
         #[arg(long)]
         no_safety: bool,
+        /// Formation strategy: the plan, or leader-follower behind drone 0's route.
+        #[arg(long, value_enum, default_value_t = sim_cmd::StrategyArg::Plan)]
+        strategy: sim_cmd::StrategyArg,
     },
     /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
     /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
@@ -168,6 +171,7 @@ fn main() -> ExitCode {
             dt,
             rate,
             no_safety,
+            strategy,
         } => sim_cmd::sim(
             &show,
             &out,
@@ -179,6 +183,7 @@ fn main() -> ExitCode {
                 dt,
                 rate,
                 no_safety,
+                strategy,
             },
         ),
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),

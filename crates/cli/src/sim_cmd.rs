@@ -36,6 +36,17 @@ pub enum Control {
     Mpc,
 }
 
+/// Formation strategy on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyArg {
+    /// Every drone flies its certified plan.
+    Plan,
+    /// Drone 0 flies its plan; the others keep a triangle behind it (seed §3.2).
+    LeaderTriangle,
+    /// Drone 0 flies its plan; the others keep a line behind it.
+    LeaderLine,
+}
+
 /// Settings of a simulation run.
 pub struct SimOpts<'a> {
     /// Vehicle model.
@@ -52,6 +63,8 @@ pub struct SimOpts<'a> {
     pub rate: f64,
     /// Turn the safety filter off (to see what it prevents).
     pub no_safety: bool,
+    /// Formation strategy.
+    pub strategy: StrategyArg,
 }
 
 fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
@@ -98,6 +111,7 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
         dt: 0.01,
         rate: 10.0,
         no_safety: false,
+        strategy: StrategyArg::Plan,
     };
     fly(&l, planned, out, &o)
 }
@@ -135,6 +149,20 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
     if o.no_safety {
         cfg.safety = None;
     }
+    cfg.strategy = match o.strategy {
+        StrategyArg::Plan => aeroswarm_sim::Strategy::Plan,
+        StrategyArg::LeaderTriangle | StrategyArg::LeaderLine => {
+            aeroswarm_sim::Strategy::LeaderFollower {
+                pattern: if o.strategy == StrategyArg::LeaderLine {
+                    "line"
+                } else {
+                    "triangle"
+                }
+                .into(),
+                spacing_m: 2.0 * lim.min_separation_m,
+            }
+        }
+    };
     if let Some(f) = o.faults {
         cfg.faults = read_faults(f, n)?;
     }

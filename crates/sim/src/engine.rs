@@ -13,6 +13,7 @@ use crate::dynamics::{Body, DynamicsKind, Inputs, step};
 use crate::faults::{FailureMode, Faults};
 use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
 use crate::noise;
+use aeroswarm_control::formation::leader_follower::{LeaderFollower, LeaderState, offsets};
 use aeroswarm_control::mpc::{Mpc, MpcController, MpcParams, Preview};
 use aeroswarm_control::pid::{Pid, PidGains};
 use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius};
@@ -36,6 +37,23 @@ pub enum ControllerKind {
     Track(TrackGains),
     /// The seed's MPC, re-solved at its own period.
     Mpc(MpcParams),
+}
+
+/// How the fleet decides where each drone should be.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Strategy {
+    /// Every drone flies its planned trajectory.
+    Plan,
+    /// Drone 0 flies its planned route; the others keep the seed's `line` or `triangle`
+    /// offsets behind it, from the leader's state as the network delivers it (range, loss,
+    /// latency; dead-reckoned between messages). A lost leader is replaced by promotion.
+    LeaderFollower {
+        /// `line` or `triangle`.
+        pattern: String,
+        /// Distance between neighbouring slots (m).
+        spacing_m: f64,
+    },
 }
 
 /// How to replan when a drone fails (the planner's gap-fill).
@@ -70,6 +88,8 @@ pub struct SimConfig {
     pub duration_s: Option<f64>,
     /// The separation the show asks for (m), for the report.
     pub separation_m: f64,
+    /// Formation strategy.
+    pub strategy: Strategy,
 }
 
 impl SimConfig {
@@ -91,6 +111,7 @@ impl SimConfig {
             states_every: 10,
             duration_s: None,
             separation_m,
+            strategy: Strategy::Plan,
         }
     }
 }
@@ -151,6 +172,53 @@ pub struct Sim {
     lost: u64,
     safety_active: usize,
     compute_s: f64,
+    lf: Option<LeaderFollowing>,
+    promotions: Vec<(f64, usize)>,
+}
+
+/// Leader–follower bookkeeping.
+struct LeaderFollowing {
+    formation: LeaderFollower,
+    /// The fleet drone whose planned trajectory is the route.
+    route: usize,
+    /// The leader's state at the last comm steps (oldest first), for latency.
+    history: std::collections::VecDeque<(f64, LeaderState)>,
+    /// What each follower last received: the leader's state and its time stamp.
+    received: Vec<Option<(f64, LeaderState)>>,
+    /// The leader's heading (kept when it hovers) and turn rate.
+    yaw: f64,
+    yaw_rate: f64,
+    /// Each follower's reference from the true leader state (for the formation error).
+    ideal: Vec<Option<Reference>>,
+    /// Each follower's reference from what it received (what it flies).
+    flown: Vec<Option<Reference>>,
+}
+
+/// How fast the formation's heading may turn (rad/s): the leader yaws towards its direction
+/// of travel at this rate, so a corner in its route swings the formation round smoothly
+/// instead of teleporting every slot.
+const LEADER_YAW_RATE: f64 = 0.5;
+
+impl LeaderFollowing {
+    /// The leader's state with its heading advanced by `dt` towards its direction of travel.
+    fn leader_state(&self, b: &Body, yaw_prev: f64, dt: f64) -> LeaderState {
+        let v = b.velocity;
+        let speed = (v.x * v.x + v.y * v.y).sqrt();
+        let want = if speed > 0.3 {
+            v.y.atan2(v.x)
+        } else {
+            yaw_prev
+        };
+        let diff = (want - yaw_prev + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        let step = diff.clamp(-LEADER_YAW_RATE * dt, LEADER_YAW_RATE * dt);
+        LeaderState {
+            position: b.position,
+            velocity: v,
+            yaw: yaw_prev + step,
+            yaw_rate: if dt > 0.0 { step / dt } else { 0.0 },
+        }
+    }
 }
 
 fn reference(flight: &Flight, d: usize, t: f64) -> Option<Reference> {
@@ -175,6 +243,8 @@ struct StepContext<'a> {
     turb: f64,
     mean_wind: Vec3,
     obstacles: &'a [aeroswarm_control::obstacles::Obstacle],
+    /// References that replace the plan's (leader–follower followers, the route's leader).
+    overrides: Option<&'a [Option<Reference>]>,
 }
 
 impl StepContext<'_> {
@@ -209,7 +279,9 @@ impl StepContext<'_> {
             position: b.position + gps_noise,
             velocity: b.velocity,
         };
+        let own = self.overrides.and_then(|o| o[d]);
         let reference = match status {
+            Status::Flying if own.is_some() => own.unwrap_or_else(|| unreachable!()),
             Status::Flying => reference(self.flight, d, self.t_ref).unwrap_or(Reference {
                 position: b.position,
                 velocity: Vec3::zeros(),
@@ -306,7 +378,35 @@ impl Sim {
                 }
             });
         }
+        let lf = match &cfg.strategy {
+            Strategy::Plan => None,
+            Strategy::LeaderFollower { pattern, spacing_m } => {
+                if !(spacing_m.is_finite() && *spacing_m > 0.0) {
+                    return Err(SimError::Config(format!(
+                        "leader-follower spacing must be > 0, got {spacing_m}"
+                    )));
+                }
+                let offs = offsets(pattern, n.saturating_sub(1), *spacing_m).ok_or_else(|| {
+                    SimError::Config(format!(
+                        "unknown leader-follower pattern `{pattern}` (line, triangle)"
+                    ))
+                })?;
+                let followers: Vec<usize> = (1..n).collect();
+                Some(LeaderFollowing {
+                    formation: LeaderFollower::new(0, &followers, &offs),
+                    route: 0,
+                    history: std::collections::VecDeque::new(),
+                    received: vec![None; n],
+                    yaw: 0.0,
+                    yaw_rate: 0.0,
+                    ideal: vec![None; n],
+                    flown: vec![None; n],
+                })
+            }
+        };
         Ok(Sim {
+            lf,
+            promotions: Vec::new(),
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -384,6 +484,7 @@ impl Sim {
         let t = self.t();
         let dt = self.cfg.dt_s;
         self.apply_failures(t);
+        self.update_leader_following(t);
         // Shared gust: Ornstein–Uhlenbeck, exact discretisation.
         let w = self.cfg.faults.wind;
         if w.gust_sigma > 0.0 {
@@ -426,6 +527,7 @@ impl Sim {
             turb,
             mean_wind,
             obstacles: &self.cfg.faults.obstacles,
+            overrides: self.lf.as_ref().map(|l| l.flown.as_slice()),
         };
         let kind = self.cfg.dynamics;
         if self.cfg.safety.is_none() {
@@ -536,6 +638,118 @@ impl Sim {
         self.k += 1;
     }
 
+    /// Leader–follower: the leader's route reference, and every follower's reference from the
+    /// true leader state (for the error metric) and from what it received (what it flies).
+    fn update_leader_following(&mut self, t: f64) {
+        let Some(lf) = self.lf.as_mut() else {
+            return;
+        };
+        let leader = lf.formation.leader;
+        if self.status[leader] != Status::Flying {
+            // Promotion: the follower nearest the leader's slot takes over its route.
+            let Some(new) = lf.formation.promote() else {
+                return;
+            };
+            self.promotions.push((t, new));
+            lf.received.iter_mut().for_each(|r| *r = None);
+            lf.history.clear();
+        }
+        let leader = lf.formation.leader;
+        let flight = self
+            .flight
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let route = flight.index[lf.route]
+            .map(|i| flight.plan.sample(i, t))
+            .map(|s| Reference {
+                position: s.position,
+                velocity: s.velocity,
+                acceleration: s.acceleration,
+            });
+        drop(flight);
+        let truth = lf.leader_state(&self.bodies[leader], lf.yaw, self.cfg.dt_s);
+        lf.yaw = truth.yaw;
+        lf.yaw_rate = truth.yaw_rate;
+        for d in 0..self.bodies.len() {
+            lf.ideal[d] = None;
+            lf.flown[d] = None;
+        }
+        lf.ideal[leader] = route;
+        lf.flown[leader] = route;
+        // Commands use what arrived; dead reckoning covers the time since it was sent.
+        for (id, _) in lf.formation.followers.clone() {
+            lf.ideal[id] = lf.formation.reference(id, &truth);
+            lf.flown[id] = match lf.received[id] {
+                Some((stamp, s)) => {
+                    // Dead reckoning for at most 1 s; older news is held, not extrapolated.
+                    let age = (t - stamp).clamp(0.0, 1.0);
+                    let guess = LeaderState {
+                        position: s.position + s.velocity * age,
+                        yaw: s.yaw + s.yaw_rate * age,
+                        ..s
+                    };
+                    lf.formation.reference(id, &guess)
+                }
+                // Nothing yet: hold position.
+                None => Some(Reference {
+                    position: self.bodies[id].position,
+                    velocity: Vec3::zeros(),
+                    acceleration: Vec3::zeros(),
+                }),
+            };
+        }
+    }
+
+    /// At a comm step: the leader broadcasts; each follower in range receives the state sent
+    /// `latency` ago unless the message is lost.
+    fn deliver_leader_state(&mut self, t: f64, up: &[bool]) {
+        let Some(lf) = self.lf.as_mut() else {
+            return;
+        };
+        let leader = lf.formation.leader;
+        // The heading and turn rate broadcast are the ones the leader holds now.
+        let state = LeaderState {
+            yaw_rate: lf.yaw_rate,
+            ..lf.leader_state(&self.bodies[leader], lf.yaw, 0.0)
+        };
+        lf.history.push_back((t, state));
+        let latency = self.cfg.faults.comm.latency_s;
+        while lf.history.len() > 1 && lf.history[1].0 <= t - latency + 1e-9 {
+            lf.history.pop_front();
+        }
+        let Some(&(stamp, sent)) = lf.history.front() else {
+            return;
+        };
+        if stamp > t - latency + 1e-9 || !up[leader] {
+            return;
+        }
+        // Multi-hop: the leader's state floods the communication graph one hop per comm
+        // step (a mesh relays it), every link subject to loss; each drone keeps the freshest.
+        let mut next = lf.received.clone();
+        next[leader] = Some((stamp, sent));
+        for (id, nb) in self.comm.neighbours.iter().enumerate() {
+            if !up[id] || id == leader {
+                continue;
+            }
+            let mut r = noise::at(self.cfg.seed, noise::channel::LEADER + id as u64, self.k);
+            for &j in nb {
+                let heard = if j as usize == leader {
+                    Some((stamp, sent))
+                } else {
+                    lf.received[j as usize]
+                };
+                let lost = noise::uniform(&mut r) < self.cfg.faults.comm.loss;
+                if let Some(h) = heard
+                    && !lost
+                    && next[id].is_none_or(|mine| mine.0 < h.0)
+                {
+                    next[id] = Some(h);
+                }
+            }
+        }
+        lf.received = next;
+    }
+
     fn apply_failures(&mut self, t: f64) {
         let dt = self.cfg.dt_s;
         let due: Vec<_> = self
@@ -638,13 +852,16 @@ impl Sim {
             .flight
             .read()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let ideal = self.lf.as_ref().map(|l| l.ideal.as_slice());
         let errors: Vec<f64> = (0..self.bodies.len())
             .into_par_iter()
             .map(|d| {
                 if !flying[d] {
                     return f64::NAN;
                 }
-                reference(&flight, d, t)
+                ideal
+                    .and_then(|v| v[d])
+                    .or_else(|| reference(&flight, d, t))
                     .map_or(f64::NAN, |r| (r.position - self.bodies[d].position).norm())
             })
             .collect();
@@ -669,6 +886,7 @@ impl Sim {
             .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
             .collect();
         self.comm = CommGraph::build(&positions, &up, self.cfg.faults.comm.range_m);
+        self.deliver_leader_state(t, &up);
         let loss = self.cfg.faults.comm.loss;
         let (seed, k) = (self.cfg.seed, self.k);
         let (delivered, lost): (u64, u64) = self
@@ -742,6 +960,7 @@ impl Sim {
                 "faults": self.cfg.faults,
                 "seed": self.cfg.seed,
                 "gapfill": self.cfg.gapfill.is_some(),
+                "strategy": self.cfg.strategy,
                 "frame": "ENU (x east, y north, z up), metres, seconds, radians",
             }),
             separation_m: self.cfg.separation_m,
@@ -750,6 +969,7 @@ impl Sim {
             metrics: column_stats(&self.rows),
             final_error_max_m: last.formation_error_max_m,
             failures: self.failures.clone(),
+            promotions: self.promotions.clone(),
         }
     }
 }

@@ -22,6 +22,6 @@ pub mod noise;
 
 pub use airframe::Airframe;
 pub use dynamics::DynamicsKind;
-pub use engine::{ControllerKind, Sim, SimConfig, SimError, Snapshot};
+pub use engine::{ControllerKind, Sim, SimConfig, SimError, Snapshot, Strategy};
 pub use faults::Faults;
 pub use metrics::{MetricRow, Report};

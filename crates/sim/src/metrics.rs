@@ -162,6 +162,8 @@ pub struct Report {
     pub final_error_max_m: f64,
     /// Failures and what the gap-fill did.
     pub failures: Vec<FailureEvent>,
+    /// Leader–follower: `(time s, new leader)` each time a lost leader was replaced.
+    pub promotions: Vec<(f64, usize)>,
 }
 
 /// A named numeric column of [`MetricRow`].

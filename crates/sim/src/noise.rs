@@ -35,6 +35,8 @@ pub mod channel {
     pub const GUST: u64 = u64::MAX;
     /// Packet loss draws live at `LINKS + sender`.
     pub const LINKS: u64 = 1 << 40;
+    /// Leader-to-follower message loss at `LEADER + follower`.
+    pub const LEADER: u64 = 1 << 41;
 }
 
 #[cfg(test)]

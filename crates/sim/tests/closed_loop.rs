@@ -370,3 +370,94 @@ fn obstacles_are_avoided_in_closed_loop() {
         assert!(r.separation_kept, "{kind:?}: {:?}", r.closest);
     }
 }
+
+/// Drone 0's route: east 40 m, then north 30 m, then a hold; the others start near the
+/// triangle behind it.
+fn route_show(n: usize) -> Plan {
+    let a = Vec3::new(0.0, 0.0, 20.0);
+    let b = Vec3::new(40.0, 0.0, 20.0);
+    let c = Vec3::new(40.0, 30.0, 20.0);
+    let mut segments = vec![vec![
+        Quintic {
+            t0: 0.0,
+            duration_s: 20.0,
+            p0: a,
+            p1: b,
+        },
+        Quintic {
+            t0: 20.0,
+            duration_s: 16.0,
+            p0: b,
+            p1: c,
+        },
+        Quintic {
+            t0: 36.0,
+            duration_s: 14.0,
+            p0: c,
+            p1: c,
+        },
+    ]];
+    let offs =
+        aeroswarm_control::formation::leader_follower::offsets("triangle", n - 1, 3.0).unwrap();
+    for o in offs {
+        let s = a + o + Vec3::new(0.4, -0.3, 0.5);
+        segments.push(vec![Quintic {
+            t0: 0.0,
+            duration_s: 50.0,
+            p0: s,
+            p1: s,
+        }]);
+    }
+    Plan {
+        segments,
+        phases: Vec::new(),
+        duration_s: 50.0,
+    }
+}
+
+#[test]
+fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
+    use aeroswarm_sim::Strategy;
+    let lf = Strategy::LeaderFollower {
+        pattern: "triangle".into(),
+        spacing_m: 3.0,
+    };
+    let mut cfg = SimConfig::new(1.5);
+    cfg.strategy = lf.clone();
+    cfg.faults.comm.range_m = 60.0;
+    cfg.faults.comm.loss = 0.2;
+    cfg.faults.comm.latency_s = 0.1;
+    let (r, _) = run(route_show(7), cfg);
+    assert!(r.separation_kept, "{:?}", r.closest);
+    assert!(
+        r.final_error_max_m < 0.2,
+        "holds the triangle: {}",
+        r.final_error_max_m
+    );
+    // While turning at 2+ m/s on 10 Hz messages with 20 % loss and 0.1 s latency.
+    assert!(
+        r.metrics["formation_error_max_m"].max < 3.0,
+        "{:?}",
+        r.metrics["formation_error_max_m"]
+    );
+    assert!(r.promotions.is_empty());
+
+    // The leader lands at 25 s: follower 1 takes over its route and the rest re-form on it.
+    let mut cfg = SimConfig::new(1.5);
+    cfg.strategy = lf;
+    cfg.faults.comm.range_m = 60.0;
+    cfg.faults.failures = vec![Failure {
+        drone: 0,
+        at_s: 25.0,
+        mode: FailureMode::Land,
+    }];
+    let (r, _) = run(route_show(7), cfg);
+    assert_eq!(r.promotions.len(), 1);
+    assert_eq!(r.promotions[0].1, 1);
+    assert!(
+        r.final_error_max_m < 0.3,
+        "re-formed: {}",
+        r.final_error_max_m
+    );
+    assert!(r.separation_kept, "{:?}", r.closest);
+}
