@@ -10,7 +10,7 @@ use rayon::prelude::*;
 /// Neighbour lists of the drones that are up.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CommGraph {
-    /// `neighbours[i]`: drones within range of `i`, ascending.
+    /// `neighbours[i]`: drones within range of `i`, in the grid's (deterministic) order.
     pub neighbours: Vec<Vec<u32>>,
 }
 
@@ -31,7 +31,8 @@ impl CommGraph {
                         v.push(j as u32);
                     }
                 });
-                v.sort_unstable();
+                // The grid visits cells and their points in a fixed order, so the lists are
+                // deterministic without sorting.
                 v
             })
             .collect();

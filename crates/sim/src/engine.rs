@@ -174,6 +174,74 @@ pub struct Sim {
     compute_s: f64,
     lf: Option<LeaderFollowing>,
     promotions: Vec<(f64, usize)>,
+    verlet: Option<Verlet>,
+}
+
+/// Steps a neighbour list may be reused for.
+const VERLET_EVERY: u64 = 10;
+
+/// Verlet neighbour lists for the safety filter: every drone's neighbours within
+/// `radius + skin`, rebuilt on the grid at most every [`VERLET_EVERY`] steps. Valid while no
+/// drone has moved more than `skin / 2` since the build (checked every step) and the radius
+/// asked for stays within the one built for, so every pair within `radius` is in the lists.
+struct Verlet {
+    lists: Vec<Vec<u32>>,
+    at: Vec<Vec3>,
+    radius: f64,
+    skin: f64,
+    built_k: u64,
+    failures: usize,
+}
+
+/// The current lists, rebuilt when stale. `skin_hint` is how far drones may move before the
+/// next planned rebuild.
+fn verlet_lists<'a>(
+    cache: &'a mut Option<Verlet>,
+    positions: &[Vec3],
+    radius: f64,
+    skin_hint: f64,
+    k: u64,
+    failures: usize,
+) -> &'a [Vec<u32>] {
+    let fresh = cache.as_ref().is_some_and(|v| {
+        k - v.built_k < VERLET_EVERY
+            && radius <= v.radius
+            && v.failures == failures
+            && v.lists.len() == positions.len()
+            && positions
+                .iter()
+                .zip(&v.at)
+                .all(|(p, q)| (p - q).norm_squared() <= 0.25 * v.skin * v.skin)
+    });
+    if !fresh {
+        // Headroom on the radius, so that a slowly growing radius does not rebuild each step.
+        let radius = 1.2 * radius;
+        let skin = skin_hint.max(0.1 * radius).max(0.05);
+        let reach = radius + skin;
+        let grid = Grid::build(positions, reach.max(1e-3));
+        let lists = (0..positions.len())
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| {
+                let mut v = Vec::new();
+                grid.for_each_candidate(&positions[i], reach, |j| {
+                    if j != i && (positions[j] - positions[i]).norm() <= reach {
+                        v.push(j as u32);
+                    }
+                });
+                v
+            })
+            .collect();
+        *cache = Some(Verlet {
+            lists,
+            at: positions.to_vec(),
+            radius,
+            skin,
+            built_k: k,
+            failures,
+        });
+    }
+    &cache.as_ref().expect("just built").lists
 }
 
 /// Leader–follower bookkeeping.
@@ -407,6 +475,7 @@ impl Sim {
         Ok(Sim {
             lf,
             promotions: Vec::new(),
+            verlet: None,
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -575,7 +644,14 @@ impl Sim {
                         .map(|b| b.velocity.norm())
                         .fold(0.0, f64::max);
                 let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
-                let grid = Grid::build(&positions, radius.max(1e-3));
+                let lists = verlet_lists(
+                    &mut self.verlet,
+                    &positions,
+                    radius,
+                    v_close * VERLET_EVERY as f64 * dt,
+                    self.k,
+                    self.failures.len(),
+                );
                 let status = &self.status;
                 let obstacles = &self.cfg.faults.obstacles;
                 let margin = self.cfg.faults.obstacle_margin_m;
@@ -590,9 +666,9 @@ impl Sim {
                             }
                             nbs.clear();
                             let b = &bodies[d];
-                            grid.for_each_candidate(&b.position, radius, |j| {
-                                if j != d
-                                    && status[j] == Status::Flying
+                            for &j in &lists[d] {
+                                let j = j as usize;
+                                if status[j] == Status::Flying
                                     && (positions[j] - b.position).norm() <= radius
                                 {
                                     nbs.push(Neighbour {
@@ -602,7 +678,7 @@ impl Sim {
                                         keep_m: sp.distance_m,
                                     });
                                 }
-                            });
+                            }
                             for o in obstacles {
                                 let (q, clearance) = o.nearest(b.position);
                                 if clearance < radius {
