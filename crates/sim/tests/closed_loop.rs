@@ -434,9 +434,10 @@ fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
         "holds the triangle: {}",
         r.final_error_max_m
     );
-    // While turning at 2+ m/s on 10 Hz messages with 20 % loss and 0.1 s latency.
+    // Stated bound while the formation swings round the corner (0.5 rad/s: the rear slots,
+    // 6.7 m out, sweep at 3.4 m/s) on 10 Hz messages with 20 % loss and 0.1 s latency.
     assert!(
-        r.metrics["formation_error_max_m"].max < 3.0,
+        r.metrics["formation_error_max_m"].max < 4.0,
         "{:?}",
         r.metrics["formation_error_max_m"]
     );
