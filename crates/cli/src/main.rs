@@ -121,6 +121,9 @@ enum Command {
         /// Formation strategy: the plan, or leader-follower behind drone 0's route.
         #[arg(long, value_enum, default_value_t = sim_cmd::StrategyArg::Plan)]
         strategy: sim_cmd::StrategyArg,
+        /// Stop at this time (s) instead of 2 s after the show ends.
+        #[arg(long)]
+        until: Option<f64>,
     },
     /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
     /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
@@ -172,6 +175,7 @@ fn main() -> ExitCode {
             rate,
             no_safety,
             strategy,
+            until,
         } => sim_cmd::sim(
             &show,
             &out,
@@ -184,6 +188,7 @@ fn main() -> ExitCode {
                 rate,
                 no_safety,
                 strategy,
+                until,
             },
         ),
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),

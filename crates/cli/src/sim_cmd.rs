@@ -65,6 +65,8 @@ pub struct SimOpts<'a> {
     pub no_safety: bool,
     /// Formation strategy.
     pub strategy: StrategyArg,
+    /// Stop at this time (s) instead of the end of the show.
+    pub until: Option<f64>,
 }
 
 fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
@@ -112,6 +114,7 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
         rate: 10.0,
         no_safety: false,
         strategy: StrategyArg::Plan,
+        until: None,
     };
     fly(&l, planned, out, &o)
 }
@@ -148,6 +151,14 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
     };
     if o.no_safety {
         cfg.safety = None;
+    }
+    if let Some(u) = o.until {
+        if !(u.is_finite() && u > 0.0) {
+            return Err(invalid(format!(
+                "error: --until must be a positive time, got {u}"
+            )));
+        }
+        cfg.duration_s = Some(u);
     }
     cfg.strategy = match o.strategy {
         StrategyArg::Plan => aeroswarm_sim::Strategy::Plan,

@@ -767,3 +767,44 @@ fn sim_flies_through_failures_and_rejects_bad_fault_files() {
         );
     }
 }
+
+#[test]
+fn failures_in_the_500_drone_example_are_absorbed_with_separation_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = dir.path().join("faults.toml");
+    // Three drones fail during the logo's hold and the next transition (one falls).
+    std::fs::write(
+        &faults,
+        "[[failures]]\ndrone = 10\nat_s = 60.0\nmode = \"land\"\n\
+         [[failures]]\ndrone = 250\nat_s = 61.0\nmode = \"fall\"\n\
+         [[failures]]\ndrone = 480\nat_s = 62.0\nmode = \"land\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("sim");
+    let o = run(&[
+        "sim",
+        "examples/show-500.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--dynamics",
+        "point-mass",
+        "--dt",
+        "0.02",
+        "--rate",
+        "1",
+        "--until",
+        "125",
+        "--faults",
+        faults.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let report = json(&out.join("report.json"));
+    let failures = report["failures"].as_array().unwrap();
+    assert_eq!(failures.len(), 3);
+    for f in failures {
+        let g = f["gapfill"].as_str().unwrap();
+        assert!(g.contains("certified") && !g.contains("NOT"), "{f}");
+    }
+    assert_eq!(report["separation_kept"], true, "{}", report["closest"]);
+    assert_eq!(report["metrics"]["flying"]["min"], 497.0);
+}

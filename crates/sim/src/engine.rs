@@ -90,6 +90,13 @@ pub struct SimConfig {
     pub separation_m: f64,
     /// Formation strategy.
     pub strategy: Strategy,
+    /// With [`Strategy::Plan`], the filter keeps this fraction of its distance. A certified
+    /// plan keeps the separation itself, and the filter is the last line against wind, noise
+    /// and failures: at the full distance its braking barrier acts on pairs the plan brings
+    /// close on purpose, pushes them off their certified paths and starts conflicts in dense
+    /// formations (measured on the 500-drone example: closest 1.33 m with 1.0, 1.51 m with
+    /// 0.9, for a 1.5 m separation). Set 1.0 for plans that are not certified.
+    pub filter_fraction_on_plan: f64,
 }
 
 impl SimConfig {
@@ -104,6 +111,7 @@ impl SimConfig {
                 distance_m: separation_m,
                 ..SafetyParams::default()
             }),
+            filter_fraction_on_plan: 0.9,
             faults: Faults::default(),
             seed: 0,
             gapfill: None,
@@ -634,6 +642,10 @@ impl Sim {
             Some(sp) => {
                 let sp = SafetyParams {
                     accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
+                    distance_m: match self.cfg.strategy {
+                        Strategy::Plan => sp.distance_m * self.cfg.filter_fraction_on_plan,
+                        Strategy::LeaderFollower { .. } => sp.distance_m,
+                    },
                     ..sp
                 };
                 let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();

@@ -243,6 +243,8 @@ fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
             r.closest
         );
         let mut safe = SimConfig::new(1.5);
+        // Not a certified plan: the filter alone keeps the separation.
+        safe.filter_fraction_on_plan = 1.0;
         safe.dynamics = kind;
         safe.safety = Some(SafetyParams {
             distance_m: 1.5,
@@ -357,6 +359,7 @@ fn obstacles_are_avoided_in_closed_loop() {
     for kind in [DynamicsKind::point_mass(), DynamicsKind::quadrotor()] {
         let mut cfg = SimConfig::new(1.5);
         cfg.dynamics = kind;
+        cfg.filter_fraction_on_plan = 1.0;
         cfg.faults.obstacles = vec![ball];
         cfg.faults.obstacle_margin_m = 1.0;
         let (r, _) = run(p.clone(), cfg);
