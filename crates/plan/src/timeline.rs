@@ -224,6 +224,9 @@ fn assign_scaled(
     }
 }
 
+/// A transition's slots per drone and the assignment behind them, or why there are none.
+type SlotsResult = Result<(Vec<usize>, crate::assign::Assignment), crate::assign::AssignError>;
+
 /// For each drone, its slot. With more slots than drones (after a loss) the optimal assignment
 /// decides which slots stay empty: slots and drones swap roles in the solver.
 fn slots_for(
@@ -510,8 +513,43 @@ pub fn plan_with_progress(
         });
         landing = Some((group, m, g));
     }
+    // Every transition's direct assignment depends only on two point *sets*: where the fleet
+    // is (the previous formation's slots, whatever the permutation) and where it goes. So the
+    // assignments are solved up front, in parallel across transitions (the solver's auction
+    // is sequential; two transitions keep two cores busy), and composed with the previous
+    // slots in the loop below. A phase after one with spare slots (more slots than drones)
+    // starts from a subset chosen by that assignment, so it is solved in the loop instead.
+    let clock = Instant::now();
+    let pre: Vec<Option<SlotsResult>> = {
+        use rayon::prelude::*;
+        (0..all_phases.len())
+            .into_par_iter()
+            .map(|k| {
+                let from: &[Vec3] = if k == 0 {
+                    &pos
+                } else if all_phases[k - 1].targets.len() == n {
+                    &all_phases[k - 1].targets
+                } else {
+                    return None;
+                };
+                if all_phases[k].targets.len() < n {
+                    return None;
+                }
+                Some(slots_for(
+                    from,
+                    &all_phases[k].targets,
+                    input.separation,
+                    input.objective,
+                ))
+            })
+            .collect()
+    };
+    stats.assign_s += clock.elapsed().as_secs_f64();
+    let mut prev_slot: Vec<usize> = (0..n).collect();
+    let mut pre = pre.into_iter();
     for (index, ph) in all_phases.iter().enumerate() {
         progress(&ph.name, index, all_phases.len());
+        let solved = pre.next().flatten();
         if ph.targets.len() < n {
             return Err(PlanError::CountMismatch {
                 name: ph.name.clone(),
@@ -524,11 +562,20 @@ pub fn plan_with_progress(
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
-        let clock = Instant::now();
-        let (mut slot_of_drone, a) =
-            slots_for(&pos, &ph.targets, input.separation, input.objective)
-                .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
-        stats.assign_s += clock.elapsed().as_secs_f64();
+        let (mut slot_of_drone, a) = match solved {
+            // Drone d sits on the previous formation's slot prev_slot[d].
+            Some(r) => {
+                let (slots, a) = r.map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                (prev_slot.iter().map(|&s| slots[s]).collect::<Vec<_>>(), a)
+            }
+            None => {
+                let clock = Instant::now();
+                let r = slots_for(&pos, &ph.targets, input.separation, input.objective)
+                    .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                stats.assign_s += clock.elapsed().as_secs_f64();
+                r
+            }
+        };
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let dur = ph
             .transition_s
@@ -638,6 +685,7 @@ pub fn plan_with_progress(
             let dist = (goal[d] - pos[d]).norm();
             (c + dist * dist, m.max(dist))
         });
+        prev_slot.clone_from(&slot_of_drone);
         phases.push(Phase {
             name: ph.name.clone(),
             start_s: t,
