@@ -45,6 +45,8 @@ pub enum StrategyArg {
     LeaderTriangle,
     /// Drone 0 flies its plan; the others keep a line behind it.
     LeaderLine,
+    /// Cohesion, separation, alignment and formation keeping over the mesh (seed §3.2).
+    Behaviour,
 }
 
 /// Settings of a simulation run.
@@ -162,6 +164,12 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
     }
     cfg.strategy = match o.strategy {
         StrategyArg::Plan => aeroswarm_sim::Strategy::Plan,
+        StrategyArg::Behaviour => {
+            aeroswarm_sim::Strategy::Behaviour(aeroswarm_control::formation::behaviour::Weights {
+                min_distance: 1.3 * lim.min_separation_m,
+                ..Default::default()
+            })
+        }
         StrategyArg::LeaderTriangle | StrategyArg::LeaderLine => {
             aeroswarm_sim::Strategy::LeaderFollower {
                 pattern: if o.strategy == StrategyArg::LeaderLine {

@@ -54,6 +54,10 @@ pub enum Strategy {
         /// Distance between neighbouring slots (m).
         spacing_m: f64,
     },
+    /// The seed's behaviour-based formation: each drone steers by cohesion, separation and
+    /// alignment over the neighbours the mesh reports (their states as of the last 0.1 s
+    /// exchange) plus formation keeping towards its planned slot; no trajectory tracking.
+    Behaviour(aeroswarm_control::formation::behaviour::Weights),
 }
 
 /// How to replan when a drone fails (the planner's gap-fill).
@@ -183,6 +187,8 @@ pub struct Sim {
     lf: Option<LeaderFollowing>,
     promotions: Vec<(f64, usize)>,
     verlet: Option<Verlet>,
+    /// States exchanged at the last comm step (behaviour strategy).
+    seen: Vec<(Vec3, Vec3)>,
 }
 
 /// Steps a neighbour list may be reused for.
@@ -307,6 +313,13 @@ fn reference(flight: &Flight, d: usize, t: f64) -> Option<Reference> {
     })
 }
 
+/// Behaviour weights, the mesh, and the states it last exchanged.
+type BehaviourView<'a> = (
+    &'a aeroswarm_control::formation::behaviour::Weights,
+    &'a CommGraph,
+    &'a [(Vec3, Vec3)],
+);
+
 /// What every drone's command needs at one step.
 struct StepContext<'a> {
     flight: &'a Flight,
@@ -321,6 +334,8 @@ struct StepContext<'a> {
     obstacles: &'a [aeroswarm_control::obstacles::Obstacle],
     /// References that replace the plan's (leader–follower followers, the route's leader).
     overrides: Option<&'a [Option<Reference>]>,
+    /// Behaviour weights, the mesh and the states it last exchanged.
+    behaviour: Option<BehaviourView<'a>>,
 }
 
 impl StepContext<'_> {
@@ -373,7 +388,30 @@ impl StepContext<'_> {
                 }
             }
         };
-        let mut a = ctl.command(0, &measured, &reference, self.dt);
+        let mut a = match (self.behaviour, status) {
+            (Some((w, mesh, seen)), Status::Flying) => {
+                let nb: Vec<aeroswarm_control::formation::behaviour::Seen> = mesh
+                    .neighbours
+                    .get(d)
+                    .map(|v| {
+                        v.iter()
+                            .map(|&j| aeroswarm_control::formation::behaviour::Seen {
+                                position: seen[j as usize].0,
+                                velocity: seen[j as usize].1,
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                aeroswarm_control::formation::behaviour::acceleration(
+                    w,
+                    measured.position,
+                    measured.velocity,
+                    Some(reference.position),
+                    &nb,
+                )
+            }
+            _ => ctl.command(0, &measured, &reference, self.dt),
+        };
         if !self.obstacles.is_empty() {
             a += aeroswarm_control::obstacles::repulsion(
                 self.obstacles,
@@ -455,7 +493,7 @@ impl Sim {
             });
         }
         let lf = match &cfg.strategy {
-            Strategy::Plan => None,
+            Strategy::Plan | Strategy::Behaviour(_) => None,
             Strategy::LeaderFollower { pattern, spacing_m } => {
                 if !(spacing_m.is_finite() && *spacing_m > 0.0) {
                     return Err(SimError::Config(format!(
@@ -484,6 +522,7 @@ impl Sim {
             lf,
             promotions: Vec::new(),
             verlet: None,
+            seen: Vec::new(),
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -605,6 +644,10 @@ impl Sim {
             mean_wind,
             obstacles: &self.cfg.faults.obstacles,
             overrides: self.lf.as_ref().map(|l| l.flown.as_slice()),
+            behaviour: match &self.cfg.strategy {
+                Strategy::Behaviour(w) => Some((w, &self.comm, self.seen.as_slice())),
+                _ => None,
+            },
         };
         let kind = self.cfg.dynamics;
         if self.cfg.safety.is_none() {
@@ -644,7 +687,7 @@ impl Sim {
                     accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
                     distance_m: match self.cfg.strategy {
                         Strategy::Plan => sp.distance_m * self.cfg.filter_fraction_on_plan,
-                        Strategy::LeaderFollower { .. } => sp.distance_m,
+                        Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
                     },
                     ..sp
                 };
@@ -975,6 +1018,13 @@ impl Sim {
             .collect();
         self.comm = CommGraph::build(&positions, &up, self.cfg.faults.comm.range_m);
         self.deliver_leader_state(t, &up);
+        if matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
+            self.seen = self
+                .bodies
+                .iter()
+                .map(|b| (b.position, b.velocity))
+                .collect();
+        }
         let loss = self.cfg.faults.comm.loss;
         let (seed, k) = (self.cfg.seed, self.k);
         let (delivered, lost): (u64, u64) = self

@@ -465,3 +465,22 @@ fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
     );
     assert!(r.separation_kept, "{:?}", r.closest);
 }
+
+#[test]
+fn behaviour_based_formation_settles_on_its_slots_over_the_mesh() {
+    use aeroswarm_control::formation::behaviour::Weights;
+    use aeroswarm_sim::Strategy;
+    let mut cfg = SimConfig::new(1.5);
+    cfg.dynamics = DynamicsKind::point_mass();
+    cfg.strategy = Strategy::Behaviour(Weights {
+        min_distance: 2.0,
+        ..Weights::default()
+    });
+    cfg.faults.comm.range_m = 8.0;
+    cfg.duration_s = Some(120.0);
+    let (r, _) = run(show(30), cfg);
+    assert!(r.separation_kept, "{:?}", r.closest);
+    // No trajectory feed-forward: it lags in transitions, and settles once the slots stop.
+    assert!(r.final_error_max_m < 0.3, "final {}", r.final_error_max_m);
+    assert!(r.metrics["comm_links"].max > 0.0);
+}
