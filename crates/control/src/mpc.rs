@@ -185,6 +185,7 @@ fn settings() -> DefaultSettings<f64> {
         .max_threads(1)
         .direct_solve_method("qdldl".to_string())
         .iterative_refinement_enable(false)
+        .equilibrate_enable(false)
         .build()
         .expect("static settings are valid")
 }
