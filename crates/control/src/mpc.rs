@@ -177,8 +177,9 @@ pub struct Mpc {
 fn settings() -> DefaultSettings<f64> {
     // One thread and the small sparse LDLᵀ: the problems are tiny and solved by the thousand
     // in parallel over drones, so the solver must not start threads of its own. Iterative
-    // refinement is off: it nearly halves the solve time and the first input still agrees
-    // with cvxpy to ~1e-6 (tests/mpc_cvxpy.rs).
+    // refinement is off (it nearly halves the solve time), and so is equilibration (the
+    // condensed problem is well scaled); the first input still agrees with cvxpy to ~2e-6
+    // (tests/mpc_cvxpy.rs).
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)
