@@ -637,6 +637,21 @@ pub fn solve_sparse(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -
 /// graph and its k-d trees.
 const DENSE_MAX: usize = 160;
 
+/// How far below zero a reduced cost may be and still count as dual feasible: relative to the
+/// largest squared coordinate, so that the check is about geometry, not units.
+fn dual_tolerance(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> f64 {
+    let scale = slots
+        .iter()
+        .chain(drones)
+        .map(|p| p.norm_squared())
+        .fold(1.0, f64::max);
+    match cost {
+        PairCost::SquaredDistance => 1e-12 * scale,
+        PairCost::CappedSquared { penalty_m2, .. } => 1e-13 * penalty_m2.max(scale),
+        PairCost::Distance => 1e-12 * scale.sqrt(),
+    }
+}
+
 /// Small square instances: the dense solver, certified by the same dual check over all pairs.
 fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
     let n = slots.len();
@@ -645,16 +660,7 @@ fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
         .flat_map(|s| drones.iter().map(move |d| cost.eval(s, d)))
         .collect();
     let (col, u, v) = super::dense::dense_with_duals(&c, n);
-    let scale = slots
-        .iter()
-        .chain(drones)
-        .map(|p| p.norm_squared())
-        .fold(1.0, f64::max);
-    let tolerance = match cost {
-        PairCost::SquaredDistance => 1e-12 * scale,
-        PairCost::CappedSquared { penalty_m2, .. } => 1e-13 * penalty_m2.max(scale),
-        PairCost::Distance => 1e-12 * scale.sqrt(),
-    };
+    let tolerance = dual_tolerance(slots, drones, cost);
     let worst = (0..n * n)
         .map(|k| c[k] - u[k / n] - v[k % n])
         .fold(0.0, f64::min);
@@ -725,16 +731,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
             let _ = i;
         }
     }
-    let scale = slots
-        .iter()
-        .chain(drones)
-        .map(|p| p.norm_squared())
-        .fold(1.0, f64::max);
-    let tolerance = match cost {
-        PairCost::SquaredDistance => 1e-12 * scale,
-        PairCost::CappedSquared { penalty_m2, .. } => 1e-13 * penalty_m2.max(scale),
-        PairCost::Distance => 1e-12 * scale.sqrt(),
-    };
+    let tolerance = dual_tolerance(slots, drones, cost);
     // Near-optimal prices by auction where it applies; else a greedy start: a row takes its
     // tight column when that column is free.
     let auctioned = s.auction(if coarse_v.is_some() { 1e-3 } else { 1.0 / 8.0 }, tolerance);
