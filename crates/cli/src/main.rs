@@ -124,6 +124,9 @@ enum Command {
         /// Stop at this time (s) instead of 2 s after the show ends.
         #[arg(long)]
         until: Option<f64>,
+        /// With `--strategy virtual-structure`: the formation frame's spin (rad/s).
+        #[arg(long, default_value_t = 0.05)]
+        spin: f64,
     },
     /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
     /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
@@ -176,6 +179,7 @@ fn main() -> ExitCode {
             no_safety,
             strategy,
             until,
+            spin,
         } => sim_cmd::sim(
             &show,
             &out,
@@ -189,6 +193,7 @@ fn main() -> ExitCode {
                 no_safety,
                 strategy,
                 until,
+                spin,
             },
         ),
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),

@@ -47,6 +47,8 @@ pub enum StrategyArg {
     LeaderLine,
     /// Cohesion, separation, alignment and formation keeping over the mesh (seed §3.2).
     Behaviour,
+    /// The plan as a rigid frame spinning about its centroid (`--spin` rad/s), distances kept.
+    VirtualStructure,
 }
 
 /// Settings of a simulation run.
@@ -69,6 +71,8 @@ pub struct SimOpts<'a> {
     pub strategy: StrategyArg,
     /// Stop at this time (s) instead of the end of the show.
     pub until: Option<f64>,
+    /// Spin of the virtual structure (rad/s).
+    pub spin: f64,
 }
 
 fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
@@ -117,6 +121,7 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
         no_safety: false,
         strategy: StrategyArg::Plan,
         until: None,
+        spin: 0.0,
     };
     fly(&l, planned, out, &o)
 }
@@ -164,6 +169,17 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
     }
     cfg.strategy = match o.strategy {
         StrategyArg::Plan => aeroswarm_sim::Strategy::Plan,
+        StrategyArg::VirtualStructure => {
+            if !o.spin.is_finite() {
+                return Err(invalid(format!(
+                    "error: --spin must be finite, got {}",
+                    o.spin
+                )));
+            }
+            aeroswarm_sim::Strategy::VirtualStructure {
+                yaw_rate_rad_s: o.spin,
+            }
+        }
         StrategyArg::Behaviour => {
             aeroswarm_sim::Strategy::Behaviour(aeroswarm_control::formation::behaviour::Weights {
                 min_distance: 1.3 * lim.min_separation_m,

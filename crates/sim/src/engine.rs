@@ -54,6 +54,14 @@ pub enum Strategy {
         /// Distance between neighbouring slots (m).
         spacing_m: f64,
     },
+    /// A virtual structure: the plan's formations become a rigid frame about their centroid
+    /// that spins at `yaw_rate_rad_s` about the vertical. A rotation moves every drone by the
+    /// same isometry, so every pairwise distance — and with it the plan's separation
+    /// certificate — is unchanged; the geofence is not re-checked.
+    VirtualStructure {
+        /// Spin of the formation frame (rad/s, counter-clockwise seen from above).
+        yaw_rate_rad_s: f64,
+    },
     /// The seed's behaviour-based formation: each drone steers by cohesion, separation and
     /// alignment over the neighbours the mesh reports (their states as of the last 0.1 s
     /// exchange) plus formation keeping towards its planned slot; no trajectory tracking.
@@ -189,6 +197,8 @@ pub struct Sim {
     verlet: Option<Verlet>,
     /// States exchanged at the last comm step (behaviour strategy).
     seen: Vec<(Vec3, Vec3)>,
+    /// Virtual structure: each drone's reference in the spinning frame.
+    structure: Vec<Option<Reference>>,
 }
 
 /// Steps a neighbour list may be reused for.
@@ -493,7 +503,7 @@ impl Sim {
             });
         }
         let lf = match &cfg.strategy {
-            Strategy::Plan | Strategy::Behaviour(_) => None,
+            Strategy::Plan | Strategy::Behaviour(_) | Strategy::VirtualStructure { .. } => None,
             Strategy::LeaderFollower { pattern, spacing_m } => {
                 if !(spacing_m.is_finite() && *spacing_m > 0.0) {
                     return Err(SimError::Config(format!(
@@ -523,6 +533,7 @@ impl Sim {
             promotions: Vec::new(),
             verlet: None,
             seen: Vec::new(),
+            structure: Vec::new(),
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -601,6 +612,7 @@ impl Sim {
         let dt = self.cfg.dt_s;
         self.apply_failures(t);
         self.update_leader_following(t);
+        self.update_structure(t);
         // Shared gust: Ornstein–Uhlenbeck, exact discretisation.
         let w = self.cfg.faults.wind;
         if w.gust_sigma > 0.0 {
@@ -643,7 +655,10 @@ impl Sim {
             turb,
             mean_wind,
             obstacles: &self.cfg.faults.obstacles,
-            overrides: self.lf.as_ref().map(|l| l.flown.as_slice()),
+            overrides: match &self.cfg.strategy {
+                Strategy::VirtualStructure { .. } => Some(self.structure.as_slice()),
+                _ => self.lf.as_ref().map(|l| l.flown.as_slice()),
+            },
             behaviour: match &self.cfg.strategy {
                 Strategy::Behaviour(w) => Some((w, &self.comm, self.seen.as_slice())),
                 _ => None,
@@ -686,7 +701,9 @@ impl Sim {
                 let sp = SafetyParams {
                     accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
                     distance_m: match self.cfg.strategy {
-                        Strategy::Plan => sp.distance_m * self.cfg.filter_fraction_on_plan,
+                        Strategy::Plan | Strategy::VirtualStructure { .. } => {
+                            sp.distance_m * self.cfg.filter_fraction_on_plan
+                        }
                         Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
                     },
                     ..sp
@@ -829,6 +846,59 @@ impl Sim {
                 }),
             };
         }
+    }
+
+    /// Virtual structure: every flying drone's planned state, rotated about the fleet's
+    /// planned centroid by `ω t`, with the velocity and acceleration of the rotating frame.
+    fn update_structure(&mut self, t: f64) {
+        let Strategy::VirtualStructure { yaw_rate_rad_s: w } = self.cfg.strategy else {
+            return;
+        };
+        let flight = self
+            .flight
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let refs: Vec<Option<Reference>> = (0..self.bodies.len())
+            .map(|d| {
+                (self.status[d] == Status::Flying)
+                    .then(|| reference(&flight, d, t))
+                    .flatten()
+            })
+            .collect();
+        drop(flight);
+        let live: Vec<&Reference> = refs.iter().flatten().collect();
+        if live.is_empty() {
+            self.structure = refs;
+            return;
+        }
+        let k = live.len() as f64;
+        let sum =
+            |f: &dyn Fn(&Reference) -> Vec3| live.iter().fold(Vec3::zeros(), |a, r| a + f(r)) / k;
+        let (c, cv, ca) = (
+            sum(&|r| r.position),
+            sum(&|r| r.velocity),
+            sum(&|r| r.acceleration),
+        );
+        let yaw = w * t;
+        let rot = |v: Vec3| aeroswarm_control::formation::rotate_z(v, yaw);
+        let om = Vec3::new(0.0, 0.0, w);
+        self.structure = refs
+            .into_iter()
+            .map(|r| {
+                r.map(|r| {
+                    let rp = rot(r.position - c);
+                    let rv = rot(r.velocity - cv);
+                    Reference {
+                        position: c + rp,
+                        velocity: cv + rv + om.cross(&rp),
+                        acceleration: ca
+                            + rot(r.acceleration - ca)
+                            + om.cross(&rv) * 2.0
+                            + om.cross(&om.cross(&rp)),
+                    }
+                })
+            })
+            .collect();
     }
 
     /// At a comm step: the leader broadcasts; each follower in range receives the state sent
@@ -983,7 +1053,12 @@ impl Sim {
             .flight
             .read()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        let ideal = self.lf.as_ref().map(|l| l.ideal.as_slice());
+        let ideal = match self.cfg.strategy {
+            Strategy::VirtualStructure { .. } if !self.structure.is_empty() => {
+                Some(self.structure.as_slice())
+            }
+            _ => self.lf.as_ref().map(|l| l.ideal.as_slice()),
+        };
         let errors: Vec<f64> = (0..self.bodies.len())
             .into_par_iter()
             .map(|d| {

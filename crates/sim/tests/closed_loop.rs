@@ -484,3 +484,34 @@ fn behaviour_based_formation_settles_on_its_slots_over_the_mesh() {
     assert!(r.final_error_max_m < 0.3, "final {}", r.final_error_max_m);
     assert!(r.metrics["comm_links"].max > 0.0);
 }
+
+#[test]
+fn a_spinning_virtual_structure_keeps_the_plans_distances() {
+    use aeroswarm_sim::Strategy;
+    let p = show(30);
+    let mut cfg = SimConfig::new(1.5);
+    cfg.dynamics = DynamicsKind::point_mass();
+    cfg.strategy = Strategy::VirtualStructure {
+        yaw_rate_rad_s: 0.05,
+    };
+    let (r, end) = run(p.clone(), cfg);
+    assert!(r.separation_kept, "{:?}", r.closest);
+    assert!(
+        r.final_error_max_m < 0.1,
+        "on the spinning slots: {}",
+        r.final_error_max_m
+    );
+    // Rigid motion: distances as planned, positions turned about the centroid.
+    let t = r.duration_s;
+    let planned: Vec<Vec3> = (0..30).map(|d| p.sample(d, t).position).collect();
+    let flown: Vec<Vec3> = end.iter().map(|s| Vec3::new(s[0], s[1], s[2])).collect();
+    for (a, b) in [(0, 1), (3, 17), (29, 12)] {
+        let dp = (planned[a] - planned[b]).norm();
+        let df = (flown[a] - flown[b]).norm();
+        assert!(
+            (dp - df).abs() < 0.1,
+            "pair {a}-{b}: planned {dp}, flown {df}"
+        );
+    }
+    assert!((flown[0] - planned[0]).norm() > 1.0, "the frame turned");
+}
