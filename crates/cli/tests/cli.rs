@@ -400,6 +400,43 @@ transition = "auto"
     assert_eq!(cert["closest_pair"], serde_json::json!([0, 1]));
     assert!((cert["min_separation_m"].as_f64().unwrap() - 0.5).abs() < 1e-9);
     assert!(out.join("trajectories.csv").exists());
+    // The simulator refuses to fly it: exit 4, the plan written, no flight.
+    let flown = dir.path().join("flown");
+    let o = run(&[
+        "sim",
+        show.to_str().unwrap(),
+        "--out",
+        flown.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("will not be flown"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(flown.join("certificate.json").exists());
+    assert!(!flown.join("states.csv").exists());
+    // Bad simulation settings are usage errors with their reason.
+    for (flag, value, says) in [
+        ("--dt", "0.5", "--dt"),
+        ("--until", "0", "--until"),
+        ("--rate", "0", "--rate"),
+    ] {
+        let o = run(&[
+            "sim",
+            "examples/seed-demo.toml",
+            "--out",
+            dir.path().join("bad").to_str().unwrap(),
+            flag,
+            value,
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{flag} {value}");
+        assert!(
+            text(&o.stderr).contains(says),
+            "{flag}: {}",
+            text(&o.stderr)
+        );
+    }
 }
 
 #[test]
