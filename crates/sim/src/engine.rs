@@ -1148,6 +1148,7 @@ impl Sim {
             comm_links: self.comm.edges(),
             comm_delivered: delivered,
             comm_lost: lost,
+            comm_bytes: delivered * crate::metrics::STATE_MESSAGE_BYTES,
             comm_components: self.comm.components(&flying),
             safety_active: self.safety_active,
             compute_ms: self.compute_s * 1e3,

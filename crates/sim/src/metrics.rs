@@ -23,6 +23,9 @@ pub struct MetricRow {
     pub comm_delivered: u64,
     /// Messages lost since the previous row.
     pub comm_lost: u64,
+    /// Bytes delivered since the previous row (each state message is
+    /// [`STATE_MESSAGE_BYTES`]: id, stamp, position and velocity).
+    pub comm_bytes: u64,
     /// Connected components of the flying fleet's graph.
     pub comm_components: usize,
     /// Drones whose safety filter changed their command at this step.
@@ -36,8 +39,12 @@ pub struct MetricRow {
     pub obstacle_clearance_m: f64,
 }
 
+/// Size of one state message on the mesh: a u32 id, an f64 stamp, position and velocity as
+/// six f64 (the payload of a ROS 2 `PoseStamped` + `Twist` pair is larger; this is the floor).
+pub const STATE_MESSAGE_BYTES: u64 = 4 + 8 + 6 * 8;
+
 /// The names of `metrics.csv`'s columns, in order.
-pub const COLUMNS: [&str; 14] = [
+pub const COLUMNS: [&str; 15] = [
     "t",
     "formation_error_mean_m",
     "formation_error_max_m",
@@ -47,6 +54,7 @@ pub const COLUMNS: [&str; 14] = [
     "comm_links",
     "comm_delivered",
     "comm_lost",
+    "comm_bytes",
     "comm_components",
     "safety_active",
     "compute_ms",
@@ -58,7 +66,7 @@ impl MetricRow {
     /// The row as CSV fields in [`COLUMNS`] order.
     pub fn csv(&self) -> String {
         format!(
-            "{:.3},{:.6},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{},{:.4},{},{:.6}",
+            "{:.3},{:.6},{:.6},{:.6},{:.6},{:.3},{},{},{},{},{},{},{:.4},{},{:.6}",
             self.t_s,
             self.formation_error_mean_m,
             self.formation_error_max_m,
@@ -68,6 +76,7 @@ impl MetricRow {
             self.comm_links,
             self.comm_delivered,
             self.comm_lost,
+            self.comm_bytes,
             self.comm_components,
             self.safety_active,
             self.compute_ms,
@@ -171,7 +180,7 @@ type Column = (&'static str, fn(&MetricRow) -> f64);
 
 /// The report's per-column statistics of `rows`.
 pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, Stats> {
-    let cols: [Column; 13] = [
+    let cols: [Column; 14] = [
         ("formation_error_mean_m", |r| r.formation_error_mean_m),
         ("formation_error_max_m", |r| r.formation_error_max_m),
         ("min_distance_m", |r| r.min_distance_m),
@@ -180,6 +189,7 @@ pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, St
         ("comm_links", |r| r.comm_links as f64),
         ("comm_delivered", |r| r.comm_delivered as f64),
         ("comm_lost", |r| r.comm_lost as f64),
+        ("comm_bytes", |r| r.comm_bytes as f64),
         ("comm_components", |r| r.comm_components as f64),
         ("safety_active", |r| r.safety_active as f64),
         ("compute_ms", |r| r.compute_ms),

@@ -483,6 +483,10 @@ fn behaviour_based_formation_settles_on_its_slots_over_the_mesh() {
     // No trajectory feed-forward: it lags in transitions, and settles once the slots stop.
     assert!(r.final_error_max_m < 0.3, "final {}", r.final_error_max_m);
     assert!(r.metrics["comm_links"].max > 0.0);
+    assert_eq!(
+        r.metrics["comm_bytes"].max,
+        r.metrics["comm_delivered"].max * aeroswarm_sim::metrics::STATE_MESSAGE_BYTES as f64
+    );
 }
 
 #[test]
