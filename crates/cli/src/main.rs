@@ -97,36 +97,8 @@ enum Command {
         /// Output folder (the plan's files are written there too).
         #[arg(long)]
         out: PathBuf,
-        /// Vehicle model.
-        #[arg(long, value_enum, default_value_t = sim_cmd::Dynamics::Quadrotor)]
-        dynamics: sim_cmd::Dynamics,
-        /// Controller.
-        #[arg(long, value_enum, default_value_t = sim_cmd::Control::Track)]
-        controller: sim_cmd::Control,
-        /// Faults and environment (TOML: failures, GPS noise, wind, links, network).
-        #[arg(long)]
-        faults: Option<PathBuf>,
-        /// Seed of every random draw.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Simulation step (s).
-        #[arg(long, default_value_t = 0.01)]
-        dt: f64,
-        /// Rate of states.csv (Hz).
-        #[arg(long, default_value_t = 10.0)]
-        rate: f64,
-        /// Fly without the safety filter (to see what it prevents).
-        #[arg(long)]
-        no_safety: bool,
-        /// Formation strategy: the plan, or leader-follower behind drone 0's route.
-        #[arg(long, value_enum, default_value_t = sim_cmd::StrategyArg::Plan)]
-        strategy: sim_cmd::StrategyArg,
-        /// Stop at this time (s) instead of 2 s after the show ends.
-        #[arg(long)]
-        until: Option<f64>,
-        /// With `--strategy virtual-structure`: the formation frame's spin (rad/s).
-        #[arg(long, default_value_t = 0.05)]
-        spin: f64,
+        #[command(flatten)]
+        opts: sim_cmd::SimOpts,
     },
     /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
     /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
@@ -167,35 +139,7 @@ fn main() -> ExitCode {
             timings,
         } => cmd::plan(&show, &out, rate, timings),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
-        Command::Sim {
-            show,
-            out,
-            dynamics,
-            controller,
-            faults,
-            seed,
-            dt,
-            rate,
-            no_safety,
-            strategy,
-            until,
-            spin,
-        } => sim_cmd::sim(
-            &show,
-            &out,
-            &sim_cmd::SimOpts {
-                dynamics,
-                controller,
-                faults: faults.as_deref(),
-                seed,
-                dt,
-                rate,
-                no_safety,
-                strategy,
-                until,
-                spin,
-            },
-        ),
+        Command::Sim { show, out, opts } => sim_cmd::sim(&show, &out, &opts),
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),
         Command::Replan {
             dir,

@@ -12,7 +12,7 @@ use aeroswarm_sim::engine::GapFill;
 use aeroswarm_sim::{ControllerKind, DynamicsKind, Faults, MetricRow, Sim, SimConfig};
 use anyhow::Result;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Vehicle model on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -51,27 +51,39 @@ pub enum StrategyArg {
     VirtualStructure,
 }
 
-/// Settings of a simulation run.
-pub struct SimOpts<'a> {
+/// Settings of a simulation run (the `sim` command's flags).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimOpts {
     /// Vehicle model.
+    #[arg(long, value_enum, default_value_t = Dynamics::Quadrotor)]
     pub dynamics: Dynamics,
     /// Controller.
+    #[arg(long, value_enum, default_value_t = Control::Track)]
     pub controller: Control,
-    /// Faults file (TOML).
-    pub faults: Option<&'a Path>,
-    /// Seed.
+    /// Faults and environment (TOML: failures, GPS noise, wind, links, network, obstacles).
+    #[arg(long)]
+    pub faults: Option<PathBuf>,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Step (s).
+    /// Simulation step (s).
+    #[arg(long, default_value_t = 0.01)]
     pub dt: f64,
     /// Rate of states.csv (Hz).
+    #[arg(long, default_value_t = 10.0)]
     pub rate: f64,
-    /// Turn the safety filter off (to see what it prevents).
+    /// Fly without the safety filter (to see what it prevents).
+    #[arg(long)]
     pub no_safety: bool,
-    /// Formation strategy.
+    /// Formation strategy: the plan, leader-follower behind drone 0's route, behaviours, or the
+    /// plan as a spinning virtual structure.
+    #[arg(long, value_enum, default_value_t = StrategyArg::Plan)]
     pub strategy: StrategyArg,
-    /// Stop at this time (s) instead of the end of the show.
+    /// Stop at this time (s) instead of 2 s after the show ends.
+    #[arg(long)]
     pub until: Option<f64>,
-    /// Spin of the virtual structure (rad/s).
+    /// With `--strategy virtual-structure`: the formation frame's spin (rad/s).
+    #[arg(long, default_value_t = 0.05)]
     pub spin: f64,
 }
 
@@ -90,7 +102,7 @@ fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
 }
 
 /// `aeroswarm sim SHOW --out DIR ...`.
-pub fn sim(show: &Path, out: &Path, o: &SimOpts<'_>) -> Result<()> {
+pub fn sim(show: &Path, out: &Path, o: &SimOpts) -> Result<()> {
     let clock = std::time::Instant::now();
     check_rate(o.rate)?;
     let l = load(show)?;
@@ -121,12 +133,12 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
         no_safety: false,
         strategy: StrategyArg::Plan,
         until: None,
-        spin: 0.0,
+        spin: 0.05,
     };
     fly(&l, planned, out, &o)
 }
 
-fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>) -> Result<()> {
+fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) -> Result<()> {
     if !planned.certified {
         return Err(crate::cmd::Failure::Uncertified(format!(
             "error: the plan is not certified ({} violation(s)); it is written to {} for inspection but will not be flown",
@@ -198,7 +210,7 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
             }
         }
     };
-    if let Some(f) = o.faults {
+    if let Some(f) = &o.faults {
         cfg.faults = read_faults(f, n)?;
     }
     let per = |hz: f64| ((1.0 / (hz * o.dt)).round() as u64).max(1);
@@ -221,7 +233,7 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
     let mut sim = Sim::new(planned.plan, cfg).map_err(|e| invalid(format!("error: {e}")))?;
     let mut rows: Vec<MetricRow> = Vec::new();
     let states = out.join("states.csv");
-    let mut report = None;
+    let mut report: Option<aeroswarm_sim::Report> = None;
     write_atomic(&states, |w| {
         let mut w = std::io::BufWriter::new(w);
         writeln!(w, "drone,t,x,y,z,vx,vy,vz,roll,pitch,yaw")?;
@@ -248,7 +260,10 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts<'_>
         }
     })
     .map_err(|e| io_fail(&states, e))?;
-    let report = report.expect("the run finished");
+    // `write_atomic` runs the closure (which sets the report) before it can succeed.
+    let Some(report) = report else {
+        return Err(invalid("error: the simulation did not run"));
+    };
     let metrics = out.join("metrics.csv");
     write_atomic(&metrics, |w| {
         writeln!(w, "{}", aeroswarm_sim::metrics::COLUMNS.join(","))?;

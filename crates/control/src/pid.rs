@@ -131,8 +131,29 @@ mod tests {
                 .all(|s| (s.1 - 10.0).abs() < 0.2),
             "settles"
         );
-        // No derivative kick: the first command is the saturated P term, not kd·Δe/dt.
-        assert!(run[0].2.abs() <= g.a_max + 1e-12);
+    }
+
+    #[test]
+    fn a_set_point_step_gives_no_derivative_kick() {
+        // A small step (0.1 m) keeps the output unsaturated: derivative on the error, as the
+        // seed does, would add kd · 0.1 / dt = 10 m/s² on the first step; derivative on the
+        // measurement adds nothing, so the first command is the P and I terms alone.
+        let g = PidGains::default();
+        let mut pid = Pid::new(1, g);
+        let dt = 0.01;
+        let x = Measured {
+            position: Vec3::zeros(),
+            velocity: Vec3::zeros(),
+        };
+        let r = Reference {
+            position: Vec3::new(0.1, 0.0, 0.0),
+            velocity: Vec3::zeros(),
+            acceleration: Vec3::zeros(),
+        };
+        let a = pid.command(0, &x, &r, dt);
+        let expected = g.kp * 0.1 + g.ki * 0.1 * dt;
+        assert!((a.x - expected).abs() < 1e-12, "{} vs {expected}", a.x);
+        assert!(a.x < 0.5, "no kick");
     }
 
     #[test]

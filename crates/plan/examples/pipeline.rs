@@ -6,38 +6,37 @@
 use aeroswarm_plan::{
     CertifyLimits, Objective, PhaseInput, PlanInput, PlanLimits, Separation, certify, plan,
 };
-use aeroswarm_types::Vec3;
 use std::time::Instant;
 
-fn read(path: &str) -> Vec<Vec3> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    text.lines()
-        .skip(1)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .map(|x| x.trim().parse().expect("number"))
-                .collect();
-            Vec3::new(v[0], v[1], v[2])
-        })
-        .collect()
+#[path = "common/points.rs"]
+mod points;
+
+/// `s` as a number, or an error naming `what`.
+fn number(s: &str, what: &str) -> Result<f64, String> {
+    s.parse()
+        .map_err(|e| format!("{what}: `{s}` is not a number ({e})"))
 }
 
-fn main() {
+fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    assert!(
-        args.len() == 4 || args.len() == 5,
-        "usage: pipeline START.csv TARGET.csv DURATION_S SAFETY_M [sum_squared|sum_distance]"
-    );
+    if !(args.len() == 4 || args.len() == 5) {
+        return Err(
+            "usage: pipeline START.csv TARGET.csv DURATION_S SAFETY_M [sum_squared|sum_distance]"
+                .into(),
+        );
+    }
     let objective = match args.get(4).map(String::as_str) {
         None | Some("sum_squared") => Objective::SumSquared,
         Some("sum_distance") => Objective::SumDistance,
-        Some(o) => panic!("unknown objective {o}"),
+        Some(o) => {
+            return Err(format!(
+                "unknown objective `{o}` (sum_squared, sum_distance)"
+            ));
+        }
     };
-    let (start, target) = (read(&args[0]), read(&args[1]));
-    let duration: f64 = args[2].parse().expect("duration");
-    let safety: f64 = args[3].parse().expect("safety distance");
+    let (start, target) = (points::read(&args[0])?, points::read(&args[1])?);
+    let duration = number(&args[2], "DURATION_S")?;
+    let safety = number(&args[3], "SAFETY_M")?;
     let limits = PlanLimits {
         max_speed_horizontal_mps: 1e6,
         max_speed_vertical_mps: 1e6,
@@ -59,7 +58,7 @@ fn main() {
         ground_z_m: None,
         objective,
     })
-    .expect("plan");
+    .map_err(|e| format!("plan: {e}"))?;
     let planned = t.elapsed().as_secs_f64();
     let c = certify(
         &p,
@@ -76,4 +75,5 @@ fn main() {
     let secs = t.elapsed().as_secs_f64();
     eprintln!("plan {planned:.6} s, certify {:.6} s", secs - planned);
     println!("{secs:.6} {} {:.6}", c.certified, c.min_separation_m);
+    Ok(())
 }

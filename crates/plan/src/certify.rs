@@ -302,22 +302,19 @@ fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
 }
 
 /// The closest approach (exact below 2 separations) and the unproven approaches among the
-/// drones of one slice `[t0, t1]`, whose segments are those flying at `tm`; and how many pairs
+/// drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how many pairs
 /// reached the narrow phase.
 fn check_slice(
     plan: &Plan,
     sep: &Separation,
     t0: f64,
     t1: f64,
-    tm: f64,
+    index: &[u32],
     is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
 ) -> (Option<Approach>, Vec<Approach>, usize) {
     let n = plan.segments.len();
     let segs: Vec<&Quintic> = (0..n)
-        .map(|d| {
-            let segs = &plan.segments[d];
-            &segs[segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1)]
-        })
+        .map(|d| &plan.segments[d][index[d] as usize])
         .collect();
     let mids: Vec<Vec3> = segs
         .iter()
@@ -423,11 +420,6 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
     cuts.sort_by(f64::total_cmp);
     cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
 
-    let seg_at = |d: usize, t: f64| -> &Quintic {
-        let segs = &plan.segments[d];
-        let i = segs.partition_point(|q| q.t1() <= t).min(segs.len() - 1);
-        &segs[i]
-    };
     let mut best = Approach {
         clearance: f64::INFINITY,
         time_s: 0.0,
@@ -469,16 +461,24 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
         // Slices in which no drone moves more than one (scaled) separation, listed first so
         // that they can be checked in parallel (each on one thread: a slice's grid is built
         // sequentially, so parallelism across slices scales better than within one).
-        let mut slices: Vec<(f64, f64, f64)> = Vec::new();
+        // Each window's segment per drone is looked up once and shared by its slices (as
+        // indices, to keep long plans with many windows small).
+        let mut windows: Vec<Vec<u32>> = Vec::new();
+        let mut slices: Vec<(f64, f64, usize)> = Vec::new();
         for w in cuts.windows(2) {
             let (ta, tb) = (w[0], w[1]);
             if tb - ta <= 1e-12 {
                 continue;
             }
             let tm = 0.5 * (ta + tb);
+            let index: Vec<u32> = plan
+                .segments
+                .iter()
+                .map(|segs| segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1) as u32)
+                .collect();
             let travel = (0..n)
                 .map(|d| {
-                    let q = seg_at(d, tm);
+                    let q = &plan.segments[d][index[d] as usize];
                     (sep.scale(&q.p1) - sep.scale(&q.p0)).norm() * (blend(q, tb) - blend(q, ta))
                 })
                 .fold(0.0, f64::max);
@@ -486,12 +486,13 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
             for s in 0..k {
                 let t0 = ta + (tb - ta) * s as f64 / k as f64;
                 let t1 = ta + (tb - ta) * (s + 1) as f64 / k as f64;
-                slices.push((t0, t1, tm));
+                slices.push((t0, t1, windows.len()));
             }
+            windows.push(index);
         }
         let per_slice: Vec<(Option<Approach>, Vec<Approach>, usize)> = slices
             .par_iter()
-            .map(|&(t0, t1, tm)| check_slice(plan, &sep, t0, t1, tm, &is_parked))
+            .map(|&(t0, t1, w)| check_slice(plan, &sep, t0, t1, &windows[w], &is_parked))
             .collect();
         for (found, slice_bad, checked) in per_slice {
             pairs_checked += checked;

@@ -11,11 +11,18 @@ use aeroswarm_sim::faults::{Faults, Wind};
 use aeroswarm_sim::{ControllerKind, DynamicsKind, Sim, SimConfig};
 use aeroswarm_types::Vec3;
 
-fn main() {
+fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    assert_eq!(args.len(), 3, "usage: sim_bench N STEPS seed|full");
-    let n: usize = args[0].parse().expect("N");
-    let steps: u64 = args[1].parse().expect("STEPS");
+    let usage = "usage: sim_bench N STEPS seed|full";
+    if args.len() != 3 || !matches!(args[2].as_str(), "seed" | "full") {
+        return Err(usage.into());
+    }
+    let n: usize = args[0]
+        .parse()
+        .map_err(|e| format!("N `{}`: {e}; {usage}", args[0]))?;
+    let steps: u64 = args[1]
+        .parse()
+        .map_err(|e| format!("STEPS `{}`: {e}; {usage}", args[1]))?;
     let full = args[2] == "full";
     let dt = 0.01;
     // Slots on a grid 3 m apart; every drone starts 1 m off its slot and holds it.
@@ -70,7 +77,8 @@ fn main() {
         cfg.safety = None;
         cfg.metrics_every = steps.max(1);
     }
-    let mut sim = Sim::new(plan, cfg).expect("sim");
+    let mut sim = Sim::new(plan, cfg).map_err(|e| e.to_string())?;
     let r = sim.run(&mut |_| {}, &mut |_| {});
     println!("{:.1} {:.3}", r.drone_steps_per_s, r.duration_s / r.wall_s);
+    Ok(())
 }

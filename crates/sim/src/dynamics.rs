@@ -152,6 +152,17 @@ fn wrap(a: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// Inputs in still air at heading 0.
+    fn calm(accel: Vec3, reference: &Reference, motors_off: bool) -> Inputs<'_> {
+        Inputs {
+            accel,
+            yaw: 0.0,
+            wind: Vec3::zeros(),
+            reference,
+            motors_off,
+        }
+    }
+
     fn still() -> Reference {
         Reference {
             position: Vec3::new(0.0, 0.0, 10.0),
@@ -171,18 +182,7 @@ mod tests {
         };
         let r = still();
         for _ in 0..10_000 {
-            step(
-                &kind,
-                &mut b,
-                &Inputs {
-                    accel: Vec3::zeros(),
-                    yaw: 0.0,
-                    wind: Vec3::zeros(),
-                    reference: &r,
-                    motors_off: false,
-                },
-                0.01,
-            );
+            step(&kind, &mut b, &calm(Vec3::zeros(), &r, false), 0.01);
         }
         assert!(
             (b.position - Vec3::new(0.0, 0.0, 10.0)).norm() < 1e-9,
@@ -215,18 +215,7 @@ mod tests {
         let e0 = h(&b);
         let mut worst = 0.0f64;
         for _ in 0..1000 {
-            step(
-                &kind,
-                &mut b,
-                &Inputs {
-                    accel: Vec3::zeros(),
-                    yaw: 0.0,
-                    wind: Vec3::zeros(),
-                    reference: &r,
-                    motors_off: true,
-                },
-                dt,
-            );
+            step(&kind, &mut b, &calm(Vec3::zeros(), &r, true), dt);
             worst = worst.max((h(&b) - e0).abs());
         }
         // No drift, only rounding (explicit Euler gains ½ g² dt² per step: 0.48 J/kg here).
@@ -250,18 +239,7 @@ mod tests {
             v_prev = b.velocity;
             // Feed the drag forward, as a tracking controller does.
             let accel = a + v_prev * (af.drag_kg_per_s / af.mass_kg);
-            step(
-                &kind,
-                &mut b,
-                &Inputs {
-                    accel,
-                    yaw: 0.0,
-                    wind: Vec3::zeros(),
-                    reference: &r,
-                    motors_off: false,
-                },
-                dt,
-            );
+            step(&kind, &mut b, &calm(accel, &r, false), dt);
         }
         let got = (b.velocity - v_prev) / dt;
         assert!((got - a).norm() < 0.05, "{got:?}");
@@ -282,18 +260,7 @@ mod tests {
         };
         let r = still();
         for _ in 0..1000 {
-            step(
-                &kind,
-                &mut b,
-                &Inputs {
-                    accel: Vec3::zeros(),
-                    yaw: 0.0,
-                    wind: Vec3::zeros(),
-                    reference: &r,
-                    motors_off: true,
-                },
-                0.01,
-            );
+            step(&kind, &mut b, &calm(Vec3::zeros(), &r, true), 0.01);
         }
         assert_eq!(b.position.z, 0.0);
         assert_eq!(b.velocity, Vec3::zeros());

@@ -265,7 +265,10 @@ fn verlet_lists<'a>(
             failures,
         });
     }
-    &cache.as_ref().expect("just built").lists
+    match cache {
+        Some(v) => &v.lists,
+        None => &[],
+    }
 }
 
 /// Leader–follower bookkeeping.
@@ -381,14 +384,14 @@ impl StepContext<'_> {
             velocity: b.velocity,
         };
         let own = self.overrides.and_then(|o| o[d]);
-        let reference = match status {
-            Status::Flying if own.is_some() => own.unwrap_or_else(|| unreachable!()),
-            Status::Flying => reference(self.flight, d, self.t_ref).unwrap_or(Reference {
+        let reference = match (status, own) {
+            (Status::Flying, Some(r)) => r,
+            (Status::Flying, None) => reference(self.flight, d, self.t_ref).unwrap_or(Reference {
                 position: b.position,
                 velocity: Vec3::zeros(),
                 acceleration: Vec3::zeros(),
             }),
-            Status::Failed { at_s, from, .. } => {
+            (Status::Failed { at_s, from, .. }, _) => {
                 // Straight down at 1 m/s from where it left the show.
                 let z = (from.z - (self.t - at_s)).max(crate::dynamics::GROUND_Z);
                 Reference {
