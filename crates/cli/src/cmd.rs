@@ -348,6 +348,19 @@ pub fn plan_loaded(
                     .filter(|&d| ph.slot_of_drone[d] >= flying)
                     .collect()
             });
+            // Each drone's colour in this formation (`#rrggbb`), through the assignment; parked
+            // drones are off (black). Absent when the show gives no colours.
+            let colors: Option<Vec<String>> = ph.formation.and_then(|i| {
+                s.formations[i].colors.as_ref().map(|c| {
+                    ph.slot_of_drone
+                        .iter()
+                        .map(|&slot| {
+                            let [r, g, b] = c.get(slot).copied().unwrap_or([0, 0, 0]);
+                            format!("#{r:02x}{g:02x}{b:02x}")
+                        })
+                        .collect()
+                })
+            });
             let mut v = Vec::new();
             if ph.peak_speed_horizontal_mps > lim.max_speed_horizontal_mps * (1.0 + 1e-9) {
                 v.push(format!(
@@ -374,6 +387,7 @@ pub fn plan_loaded(
                 "hold_s": ph.hold_s,
                 "min_spacing_m": min_spacing,
                 "parked_drones": parked,
+                "colors": colors,
                 "assignment": ph.objective,
                 "assignment_optimal": ph.assignment_optimal,
                 "cost_sum_sq_m2": ph.cost_sum_sq_m2,

@@ -11,6 +11,7 @@
 
 mod cmd;
 mod sim_cmd;
+mod viz_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -110,6 +111,27 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Draw a plan or simulation folder: DIR/swarm.gif (3D animation) and DIR/metrics.png.
+    Render {
+        /// The folder (from `aeroswarm plan`, `sim` or `demo`).
+        dir: PathBuf,
+        #[command(flatten)]
+        opts: viz_cmd::RenderOpts,
+    },
+    /// Write DIR/viewer.html: the show in 3D in any browser, offline, with the separation curve.
+    View {
+        /// The folder (from `aeroswarm plan`, `sim` or `demo`).
+        dir: PathBuf,
+        /// Which positions to show.
+        #[arg(long, value_enum, default_value_t = viz_cmd::SourceArg::Auto)]
+        source: viz_cmd::SourceArg,
+        /// Open the page in the default browser.
+        #[arg(long)]
+        open: bool,
+        /// Where to write the page (default DIR/viewer.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -139,6 +161,13 @@ fn main() -> ExitCode {
             timings,
         } => cmd::plan(&show, &out, rate, timings),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
+        Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
+        Command::View {
+            dir,
+            source,
+            open,
+            out,
+        } => viz_cmd::view(&dir, source, open, out.as_deref()),
         Command::Sim { show, out, opts } => sim_cmd::sim(&show, &out, &opts),
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),
         Command::Replan {

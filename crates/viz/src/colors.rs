@@ -1,0 +1,44 @@
+//! Drone colours: each drone shows the colour its current formation gives it (through the
+//! assignment, as `plan.json` lists them), or the formation's colour from a fixed palette when
+//! the show gives none. Parked drones are off (black in the show) and drawn dim grey so they
+//! stay visible on a dark background.
+
+use crate::folder::ShowFolder;
+
+/// Colours for formations without their own, in formation order (colour-blind-safe, Okabe–Ito).
+pub const PALETTE: [[u8; 3]; 8] = [
+    [86, 180, 233],
+    [230, 159, 0],
+    [0, 158, 115],
+    [240, 228, 66],
+    [0, 114, 178],
+    [213, 94, 0],
+    [204, 121, 167],
+    [220, 220, 220],
+];
+
+/// How an "off" (black) drone is drawn.
+pub const OFF: [u8; 3] = [70, 70, 78];
+
+/// Before the first formation starts.
+pub const BEFORE: [u8; 3] = [200, 200, 200];
+
+/// The colour of formation `k` when it gives none.
+pub fn formation_color(k: usize) -> [u8; 3] {
+    PALETTE[k % PALETTE.len()]
+}
+
+/// Every drone's colour in formation `k` (`None`: before the first formation).
+pub fn colors_for_phase(folder: &ShowFolder, k: Option<usize>) -> Vec<[u8; 3]> {
+    let n = folder.drones();
+    let Some(k) = k else {
+        return vec![BEFORE; n];
+    };
+    match &folder.phases[k].colors {
+        Some(c) => c
+            .iter()
+            .map(|&c| if c == [0, 0, 0] { OFF } else { c })
+            .collect(),
+        None => vec![formation_color(k); n],
+    }
+}

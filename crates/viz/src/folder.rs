@@ -1,0 +1,240 @@
+//! Reading a plan or simulation folder: the polynomial plan (`trajectories.json`), the
+//! formations and their colours (`plan.json`), the certificate's closest approach
+//! (`certificate.json`) and, when the folder holds a flight, where `states.csv` and
+//! `metrics.csv` are.
+
+use std::path::{Path, PathBuf};
+
+use aeroswarm_plan::{CertifyLimits, Plan};
+use aeroswarm_types::Vec3;
+use serde::Deserialize;
+
+use crate::VizError;
+
+/// One formation of the show, as `plan.json` lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhaseInfo {
+    /// Display name.
+    pub name: String,
+    /// Transition start (s).
+    pub start_s: f64,
+    /// Transition duration (s).
+    pub transition_s: f64,
+    /// Hold after arriving (s).
+    pub hold_s: f64,
+    /// Each drone's colour in this formation; `None` when the show gives none.
+    pub colors: Option<Vec<[u8; 3]>>,
+}
+
+/// The closest approach the certificate found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Closest {
+    /// Distance (m).
+    pub distance_m: f64,
+    /// When (s).
+    pub time_s: f64,
+    /// Which drones.
+    pub pair: (usize, usize),
+}
+
+/// A plan or simulation output folder, read.
+#[derive(Debug, Clone)]
+pub struct ShowFolder {
+    /// The folder.
+    pub dir: PathBuf,
+    /// The show's name.
+    pub name: String,
+    /// The plan, evaluable at any time.
+    pub plan: Plan,
+    /// The limits it was certified against.
+    pub limits: CertifyLimits,
+    /// Formations in order.
+    pub phases: Vec<PhaseInfo>,
+    /// The certificate's closest approach, when the folder has a certificate.
+    pub closest: Option<Closest>,
+    /// `states.csv`, when the folder holds a flight.
+    pub states: Option<PathBuf>,
+    /// `metrics.csv`, when the folder holds a flight.
+    pub metrics: Option<PathBuf>,
+}
+
+#[derive(Deserialize)]
+struct PlanJson {
+    #[serde(default)]
+    show: String,
+    phases: Vec<PhaseJson>,
+}
+
+#[derive(Deserialize)]
+struct PhaseJson {
+    name: String,
+    start_s: f64,
+    transition_s: f64,
+    hold_s: f64,
+    #[serde(default)]
+    colors: Option<Vec<String>>,
+}
+
+#[derive(Deserialize)]
+struct CertJson {
+    min_separation_m: Option<f64>,
+    closest_time_s: Option<f64>,
+    closest_pair: Option<(usize, usize)>,
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, VizError> {
+    let text = std::fs::read_to_string(path).map_err(|e| VizError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| VizError::Parse {
+        path: path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })
+}
+
+/// Parses `#rrggbb`.
+pub fn parse_hex(c: &str) -> Option<[u8; 3]> {
+    let h = c.strip_prefix('#')?;
+    if h.len() != 6 || !h.is_ascii() {
+        return None;
+    }
+    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
+    Some([byte(0)?, byte(2)?, byte(4)?])
+}
+
+impl ShowFolder {
+    /// Reads `dir`. It needs `trajectories.json` and `plan.json`; `certificate.json`,
+    /// `states.csv` and `metrics.csv` are used when present.
+    pub fn open(dir: &Path) -> Result<ShowFolder, VizError> {
+        if !dir.is_dir() {
+            return Err(VizError::NotAFolder(dir.to_path_buf()));
+        }
+        let traj_path = dir.join("trajectories.json");
+        if !traj_path.is_file() {
+            return Err(VizError::Missing {
+                dir: dir.to_path_buf(),
+                file: "trajectories.json",
+                hint: "write one with `aeroswarm plan SHOW --out DIR` or `aeroswarm sim`",
+            });
+        }
+        let traj: aeroswarm_plan::file::TrajectoriesFile = read_json(&traj_path)?;
+        let (plan, limits) = traj.to_plan().map_err(|e| VizError::Invalid {
+            path: traj_path.clone(),
+            message: e.to_string(),
+        })?;
+        let plan_path = dir.join("plan.json");
+        if !plan_path.is_file() {
+            return Err(VizError::Missing {
+                dir: dir.to_path_buf(),
+                file: "plan.json",
+                hint: "the formations and colours come from it",
+            });
+        }
+        let pj: PlanJson = read_json(&plan_path)?;
+        let drones = plan.segments.len();
+        let mut phases = Vec::with_capacity(pj.phases.len());
+        for (k, p) in pj.phases.into_iter().enumerate() {
+            let colors = match p.colors {
+                None => None,
+                Some(list) => {
+                    if list.len() != drones {
+                        return Err(VizError::Invalid {
+                            path: plan_path.clone(),
+                            message: format!(
+                                "phases[{k}].colors has {} colours for {drones} drones",
+                                list.len()
+                            ),
+                        });
+                    }
+                    let mut out = Vec::with_capacity(drones);
+                    for (j, c) in list.iter().enumerate() {
+                        out.push(parse_hex(c).ok_or_else(|| VizError::Invalid {
+                            path: plan_path.clone(),
+                            message: format!("phases[{k}].colors[{j}]: `{c}` is not #rrggbb"),
+                        })?);
+                    }
+                    Some(out)
+                }
+            };
+            phases.push(PhaseInfo {
+                name: p.name,
+                start_s: p.start_s,
+                transition_s: p.transition_s,
+                hold_s: p.hold_s,
+                colors,
+            });
+        }
+        let cert_path = dir.join("certificate.json");
+        let closest = if cert_path.is_file() {
+            let c: CertJson = read_json(&cert_path)?;
+            match (c.min_separation_m, c.closest_time_s, c.closest_pair) {
+                (Some(d), Some(t), Some(pair)) => Some(Closest {
+                    distance_m: d,
+                    time_s: t,
+                    pair,
+                }),
+                _ => None,
+            }
+        } else {
+            None
+        };
+        let existing = |f: &str| Some(dir.join(f)).filter(|p| p.is_file());
+        Ok(ShowFolder {
+            dir: dir.to_path_buf(),
+            name: pj.show,
+            plan,
+            limits,
+            phases,
+            closest,
+            states: existing("states.csv"),
+            metrics: existing("metrics.csv"),
+        })
+    }
+
+    /// Number of drones.
+    pub fn drones(&self) -> usize {
+        self.plan.segments.len()
+    }
+
+    /// Index of the formation being flown to or held at time `t` (the last one started).
+    pub fn phase_at(&self, t: f64) -> Option<usize> {
+        let k = self.phases.partition_point(|p| p.start_s <= t + 1e-9);
+        k.checked_sub(1)
+    }
+
+    /// The planned position of every drone at `t`.
+    pub fn planned(&self, t: f64) -> Vec<Vec3> {
+        (0..self.drones())
+            .map(|d| self.plan.sample(d, t).position)
+            .collect()
+    }
+
+    /// Where every drone is headed at `t`: its plan at the end of the transition under way.
+    pub fn targets(&self, t: f64) -> Vec<Vec3> {
+        let end = match self.phase_at(t) {
+            Some(k) => self.phases[k].start_s + self.phases[k].transition_s,
+            None => 0.0,
+        };
+        self.planned(end.max(t))
+    }
+
+    /// A box holding the whole plan, padded by 1 m: the box of every segment's ends, since a
+    /// rest-to-rest blend stays on the line between them.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for segs in &self.plan.segments {
+            for q in segs {
+                for p in [q.p0, q.p1] {
+                    lo = lo.inf(&p);
+                    hi = hi.sup(&p);
+                }
+            }
+        }
+        if !lo.x.is_finite() {
+            return (Vec3::zeros(), Vec3::repeat(1.0));
+        }
+        let pad = Vec3::repeat(1.0);
+        (lo - pad, hi + pad)
+    }
+}

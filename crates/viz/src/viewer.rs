@@ -1,0 +1,218 @@
+//! `viewer.html`: one self-contained page (no network fetch at run time) that shows the show in
+//! 3D with WebGL2 — orbit, pan, zoom, play, pause, speed, a timeline with the formations'
+//! names, trails on demand, and the minimum-separation curve, where a click on its lowest
+//! point jumps there and highlights the closest pair.
+//!
+//! The page carries the show as compact binary arrays (base64 in a JSON block): the plan as
+//! its polynomial segments, which the page evaluates per frame exactly as the planner does, or
+//! a flight as key frames quantised to 16 bits over the show's box (resolution stated in the
+//! page) and interpolated linearly. The page's script is `assets/viewer.js`, written for this
+//! project and kept small; there are no third-party libraries.
+
+use std::path::Path;
+
+use base64::Engine;
+use serde_json::json;
+
+use crate::VizError;
+use crate::colors::colors_for_phase;
+use crate::folder::ShowFolder;
+use crate::frames::{FrameStream, Source, even_times};
+use crate::separation::{SeparationPoint, curve, lowest};
+
+const TEMPLATE: &str = include_str!("../assets/viewer.html");
+const SCRIPT: &str = include_str!("../assets/viewer.js");
+
+/// What the page holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewerOptions {
+    /// Plan or flight.
+    pub source: Source,
+    /// Points on the separation curve.
+    pub curve_samples: usize,
+    /// For a flight: at most this many drone-frames are embedded (the key-frame rate drops to
+    /// fit; 4 million is about 32 MB of page).
+    pub max_drone_frames: usize,
+}
+
+impl Default for ViewerOptions {
+    fn default() -> Self {
+        ViewerOptions {
+            source: Source::Plan,
+            curve_samples: 1200,
+            max_drone_frames: 4_000_000,
+        }
+    }
+}
+
+/// What was written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewerReport {
+    /// Size of the page (bytes).
+    pub bytes: usize,
+    /// The lowest point of the separation curve.
+    pub lowest: Option<SeparationPoint>,
+    /// Key frames embedded (flight only).
+    pub key_frames: usize,
+}
+
+fn b64(bytes: &[u8]) -> String {
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+fn f32s(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    v.into_iter()
+        .flat_map(|x| (x as f32).to_le_bytes())
+        .collect()
+}
+
+/// The page's data block.
+pub fn viewer_data(
+    folder: &ShowFolder,
+    opts: &ViewerOptions,
+) -> Result<(serde_json::Value, ViewerReport), VizError> {
+    let n = folder.drones();
+    let (lo, hi) = folder.bounds();
+    let mut colors = Vec::with_capacity(folder.phases.len() * n * 3);
+    for k in 0..folder.phases.len() {
+        colors.extend(colors_for_phase(folder, Some(k)).into_iter().flatten());
+    }
+    let curve = curve(folder, opts.source, opts.curve_samples)?;
+    let low = lowest(&curve);
+    let mut key_frames = 0;
+    let motion = match opts.source {
+        Source::Plan => {
+            let mut offsets = Vec::with_capacity(n + 1);
+            let mut segs = Vec::new();
+            offsets.push(0u32);
+            for d in &folder.plan.segments {
+                for q in d {
+                    segs.extend([
+                        q.t0,
+                        q.duration_s,
+                        q.p0.x,
+                        q.p0.y,
+                        q.p0.z,
+                        q.p1.x,
+                        q.p1.y,
+                        q.p1.z,
+                    ]);
+                }
+                offsets.push((segs.len() / 8) as u32);
+            }
+            json!({
+                "kind": "plan",
+                "offsets": b64(&offsets.iter().flat_map(|o| o.to_le_bytes()).collect::<Vec<u8>>()),
+                "segments": b64(&f32s(segs)),
+            })
+        }
+        Source::Flown => {
+            let duration = folder.plan.duration_s;
+            let budget = (opts.max_drone_frames / n.max(1)).max(2);
+            let count = budget.min((duration * 10.0).ceil() as usize + 1);
+            let times = even_times(0.0, duration, count);
+            let mut stream = FrameStream::new(folder, Source::Flown, times)?;
+            // Quantise over the show's box, widened by 10 m for flights that stray.
+            let (qlo, qhi) = (lo.add_scalar(-10.0), hi.add_scalar(10.0));
+            let scale = (qhi - qlo) / 65535.0;
+            let mut ts = Vec::new();
+            let mut pos: Vec<u8> = Vec::new();
+            while let Some(f) = stream.next_frame()? {
+                if ts.last() == Some(&f.t) {
+                    continue;
+                }
+                ts.push(f.t);
+                for p in &f.positions {
+                    for a in 0..3 {
+                        let q = ((p[a] - qlo[a]) / scale[a]).round().clamp(0.0, 65535.0) as u16;
+                        pos.extend(q.to_le_bytes());
+                    }
+                }
+            }
+            key_frames = ts.len();
+            json!({
+                "kind": "flown",
+                "times": ts,
+                "origin": [qlo.x, qlo.y, qlo.z],
+                "scale": [scale.x, scale.y, scale.z],
+                "positions": b64(&pos),
+            })
+        }
+    };
+    let phases: Vec<_> = folder
+        .phases
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name, "start": p.start_s, "transition": p.transition_s, "hold": p.hold_s,
+            })
+        })
+        .collect();
+    let data = json!({
+        "name": folder.name,
+        "drones": n,
+        "duration": folder.plan.duration_s,
+        "bounds": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
+        "separation_m": folder.limits.separation.horizontal_m,
+        "ground_z_m": folder.limits.ground_z_m,
+        "phases": phases,
+        "colors": b64(&colors),
+        "motion": motion,
+        "curve": {
+            "t": curve.iter().map(|c| c.t).collect::<Vec<_>>(),
+            "d": curve.iter().map(|c| c.distance_m).collect::<Vec<_>>(),
+            "a": curve.iter().map(|c| c.pair.0).collect::<Vec<_>>(),
+            "b": curve.iter().map(|c| c.pair.1).collect::<Vec<_>>(),
+        },
+    });
+    Ok((
+        data,
+        ViewerReport {
+            bytes: 0,
+            lowest: low,
+            key_frames,
+        },
+    ))
+}
+
+/// The page for `folder`.
+pub fn viewer_html(
+    folder: &ShowFolder,
+    opts: &ViewerOptions,
+) -> Result<(String, ViewerReport), VizError> {
+    let (data, mut report) = viewer_data(folder, opts)?;
+    // `</` cannot appear inside the JSON block: base64 has no `<`, and names are escaped.
+    let data = serde_json::to_string(&data)
+        .map_err(|e| VizError::Option(e.to_string()))?
+        .replace("</", "<\\/");
+    let title = if folder.name.is_empty() {
+        "aeroswarm viewer".to_string()
+    } else {
+        format!("{} · aeroswarm viewer", html_escape(&folder.name))
+    };
+    let page = TEMPLATE
+        .replace("{{TITLE}}", &title)
+        .replace("{{SCRIPT}}", SCRIPT)
+        .replace("{{DATA}}", &data);
+    report.bytes = page.len();
+    Ok((page, report))
+}
+
+/// Writes `viewer.html` to `path` (atomically).
+pub fn write_viewer(
+    folder: &ShowFolder,
+    opts: &ViewerOptions,
+    path: &Path,
+) -> Result<ViewerReport, VizError> {
+    let (page, report) = viewer_html(folder, opts)?;
+    aeroswarm_show::io::write_atomic(path, |w| w.write_all(page.as_bytes()))
+        .map_err(|e| VizError::io(path, e))?;
+    Ok(report)
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
