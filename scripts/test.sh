@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 log=$(mktemp)
 out=$(mktemp -d)
-trap 'rm -rf "$out" "$log"' EXIT
+trap 'rm -rf "$out" "$log" "$log.browser"' EXIT
 
 echo "== cargo test (workspace, unit + integration + doc tests)"
 cargo test --workspace --locked 2>&1 | tee "$log"
@@ -18,7 +18,19 @@ for f in trajectories.csv plan.json certificate.json states.csv metrics.csv repo
 done
 echo "main command: ok"
 
+echo "== pictures of the demo (render, view)"
+cargo run --release --locked -q -- render "$out/demo" --svg >/dev/null
+cargo run --release --locked -q -- view "$out/demo" >/dev/null
+for f in swarm.gif metrics.png metrics.svg viewer.html; do
+  test -s "$out/demo/$f"
+done
+echo "pictures: ok"
+
+echo "== the viewer in headless Chromium (Playwright)"
+scripts/browser-test.sh "$out" 2>&1 | tee -a "$log.browser"
+
 # One closing line over every test binary (cargo prints one per binary).
 passed=$(grep -Eo 'test result: [a-zA-Z]+\. [0-9]+ passed' "$log" | grep -Eo '[0-9]+ passed' | awk '{s+=$1} END {print s+0}')
 failed=$(grep -Eo '[0-9]+ failed;' "$log" | awk '{s+=$1} END {print s+0}')
-echo "tests: $passed passed, $failed failed"
+browser=$(grep -Eo '[0-9]+ checks passed' "$log.browser" | awk '{s+=$1} END {print s+0}')
+echo "tests: $passed passed, $failed failed; viewer browser checks: $browser passed"

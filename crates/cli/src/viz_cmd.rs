@@ -100,6 +100,19 @@ pub fn render(dir: &Path, o: &RenderOpts) -> Result<()> {
     let clock = std::time::Instant::now();
     let folder = open(dir)?;
     let src = source(&folder, o.source);
+    let opts = GifOptions {
+        fps: o.fps,
+        size: o.size,
+        trail: o.trail,
+        from: o.from,
+        to: o.to,
+        orbit_rad_s: o.orbit.to_radians(),
+        source: src,
+    };
+    // Check the animation's options before writing anything.
+    let total = aeroswarm_viz::animation::frame_times(&folder, &opts)
+        .map_err(fail)?
+        .len();
     let m = aeroswarm_viz::plots::folder_metrics(&folder).map_err(fail)?;
     let png = dir.join("metrics.png");
     aeroswarm_viz::plots::render_png(&folder, &m, &png).map_err(fail)?;
@@ -109,18 +122,6 @@ pub fn render(dir: &Path, o: &RenderOpts) -> Result<()> {
         wrote.push("metrics.svg".into());
     }
     if !o.no_gif {
-        let opts = GifOptions {
-            fps: o.fps,
-            size: o.size,
-            trail: o.trail,
-            from: o.from,
-            to: o.to,
-            orbit_rad_s: o.orbit.to_radians(),
-            source: src,
-        };
-        let total = aeroswarm_viz::animation::frame_times(&folder, &opts)
-            .map_err(fail)?
-            .len();
         let pb = bar(total, "frames");
         let report =
             aeroswarm_viz::render_gif(&folder, &opts, &dir.join("swarm.gif"), &|done, _| {

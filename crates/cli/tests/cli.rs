@@ -845,3 +845,67 @@ fn failures_in_the_500_drone_example_are_absorbed_with_separation_kept() {
     assert_eq!(report["separation_kept"], true, "{}", report["closest"]);
     assert_eq!(report["metrics"]["flying"]["min"], 497.0);
 }
+
+#[test]
+fn render_and_view_draw_a_plan_folder_and_name_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = run(&["demo", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let d = out.to_str().unwrap();
+    let o = run(&[
+        "render", d, "--fps", "2", "--size", "200x150", "--svg", "--orbit", "5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    // The flight lasts 52 s: 2 fps from 0 to 52 s is 105 frames.
+    assert!(
+        stdout.contains("swarm.gif (105 frames, 200x150, flown positions)"),
+        "{stdout}"
+    );
+    let gif = std::fs::read(out.join("swarm.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    assert_eq!(u16::from_le_bytes([gif[6], gif[7]]), 200);
+    assert_eq!(u16::from_le_bytes([gif[8], gif[9]]), 150);
+    assert_eq!(
+        &std::fs::read(out.join("metrics.png")).unwrap()[1..4],
+        b"PNG"
+    );
+    let svg = std::fs::read_to_string(out.join("metrics.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("Minimum inter-drone distance"));
+
+    let o = run(&["view", d, "--source", "plan"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("20 drones"), "{}", text(&o.stdout));
+    let page = std::fs::read_to_string(out.join("viewer.html")).unwrap();
+    assert!(page.contains("\"kind\":\"plan\"") && page.contains("Seed demo"));
+
+    // Bad input: exit 1 with what is wrong; usage errors exit 2; nothing half written.
+    let before = std::fs::read(out.join("swarm.gif")).unwrap();
+    std::fs::remove_file(out.join("metrics.png")).unwrap();
+    let cases: [(&[&str], i32, &str); 5] = [
+        (&["render", "no/such/dir"], 1, "not a folder"),
+        (&["render", d, "--fps", "0"], 1, "--fps must be within"),
+        (&["render", d, "--from", "60"], 1, "--from/--to"),
+        (&["render", d, "--size", "big"], 2, "WIDTHxHEIGHT"),
+        (
+            &["view", dir.path().to_str().unwrap()],
+            1,
+            "no trajectories.json",
+        ),
+    ];
+    for (args, code, want) in cases {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(want),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+    assert_eq!(before, std::fs::read(out.join("swarm.gif")).unwrap());
+    assert!(
+        !out.join("metrics.png").exists(),
+        "bad options write nothing"
+    );
+}

@@ -264,7 +264,7 @@ fn draw(scene: &Scene, c: &Content<'_>, trail_stride: usize) -> Result<Vec<u8>, 
 
 /// The frame times of a render: `fps` per second of show time over `[from, to]`.
 pub fn frame_times(folder: &ShowFolder, opts: &GifOptions) -> Result<Vec<f64>, VizError> {
-    let end = folder.plan.duration_s;
+    let end = folder.end_s(opts.source);
     let from = opts.from.unwrap_or(0.0);
     let to = opts.to.unwrap_or(end).min(end);
     if !(opts.fps.is_finite() && opts.fps > 0.0 && opts.fps <= 60.0) {
@@ -424,4 +424,42 @@ pub fn render_gif(
         frames: written.len(),
         times: written,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Applies a frame over a canvas as a decoder does (transparent pixels keep the canvas).
+    fn compose(canvas: &mut [u8], w: usize, f: &gif::Frame<'_>) {
+        for y in 0..f.height as usize {
+            for x in 0..f.width as usize {
+                let v = f.buffer[y * f.width as usize + x];
+                if Some(v) != f.transparent {
+                    canvas[(f.top as usize + y) * w + f.left as usize + x] = v;
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn delta_frames_rebuild_every_frame(
+            frames in proptest::collection::vec(
+                proptest::collection::vec(0u8..8, 6 * 5), 1..6),
+        ) {
+            let (w, h) = (6, 5);
+            let mut canvas = vec![0u8; w * h];
+            let mut prev: Option<Vec<u8>> = None;
+            for f in &frames {
+                let d = delta_frame(prev.as_deref(), f, w, h);
+                prop_assert!(d.left as usize + d.width as usize <= w);
+                prop_assert!(d.top as usize + d.height as usize <= h);
+                compose(&mut canvas, w, &d);
+                prop_assert_eq!(&canvas, f);
+                prev = Some(f.clone());
+            }
+        }
+    }
 }

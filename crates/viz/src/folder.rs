@@ -56,6 +56,8 @@ pub struct ShowFolder {
     pub states: Option<PathBuf>,
     /// `metrics.csv`, when the folder holds a flight.
     pub metrics: Option<PathBuf>,
+    /// How long the flight lasted (`report.json`), when the folder holds one.
+    pub flight_s: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -73,6 +75,11 @@ struct PhaseJson {
     hold_s: f64,
     #[serde(default)]
     colors: Option<Vec<String>>,
+}
+
+#[derive(Deserialize)]
+struct ReportJson {
+    duration_s: f64,
 }
 
 #[derive(Deserialize)]
@@ -179,6 +186,10 @@ impl ShowFolder {
             None
         };
         let existing = |f: &str| Some(dir.join(f)).filter(|p| p.is_file());
+        let flight_s = match existing("report.json") {
+            Some(p) => Some(read_json::<ReportJson>(&p)?.duration_s),
+            None => None,
+        };
         Ok(ShowFolder {
             dir: dir.to_path_buf(),
             name: pj.show,
@@ -188,12 +199,21 @@ impl ShowFolder {
             closest,
             states: existing("states.csv"),
             metrics: existing("metrics.csv"),
+            flight_s,
         })
     }
 
     /// Number of drones.
     pub fn drones(&self) -> usize {
         self.plan.segments.len()
+    }
+
+    /// The end of what `source` shows (s): the flight may run past the plan's end.
+    pub fn end_s(&self, source: crate::Source) -> f64 {
+        match (source, self.flight_s) {
+            (crate::Source::Flown, Some(f)) => f.max(self.plan.duration_s),
+            _ => self.plan.duration_s,
+        }
     }
 
     /// Index of the formation being flown to or held at time `t` (the last one started).

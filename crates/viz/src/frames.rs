@@ -115,6 +115,7 @@ impl StatesReader {
     pub fn next_frame(&mut self) -> Result<Option<Frame>, VizError> {
         let mut positions = Vec::with_capacity(self.drones);
         let mut t = f64::NAN;
+        let mut first_line = 0;
         loop {
             if !self.pending && !self.read_record()? {
                 break;
@@ -126,6 +127,7 @@ impl StatesReader {
             let rt = field(&self.path, rec, 1, "t")?;
             if positions.is_empty() {
                 t = rt;
+                first_line = line;
             } else if (rt - t).abs() > 1e-9 {
                 // The first row of the next frame: keep it for the next call.
                 self.pending = true;
@@ -153,9 +155,9 @@ impl StatesReader {
         if positions.len() != self.drones {
             return Err(VizError::Csv {
                 path: self.path.clone(),
-                line: self.record.position().map_or(0, |p| p.line()),
+                line: first_line,
                 message: format!(
-                    "the frame at t = {t} has {} drones, the plan {}",
+                    "the frame at t = {t} (from this line) has {} drones, the plan {}",
                     positions.len(),
                     self.drones
                 ),

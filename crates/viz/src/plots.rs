@@ -123,6 +123,8 @@ pub struct Layout {
     pub safety_line_y: i32,
     /// Pixel columns the safety line spans.
     pub safety_line_x: (i32, i32),
+    /// Pixel row of distance 0 in the same panel.
+    pub zero_y: i32,
 }
 
 /// A named line in a colour.
@@ -266,6 +268,7 @@ fn draw_figure<DB: DrawingBackend>(
     let mut layout = Layout {
         safety_line_y: -1,
         safety_line_x: (0, 0),
+        zero_y: -1,
     };
     for (i, (cell, p)) in cells.iter().zip(panels(m)).enumerate() {
         let is_dist = i == 1;
@@ -323,6 +326,7 @@ fn draw_figure<DB: DrawingBackend>(
             layout = Layout {
                 safety_line_y: y,
                 safety_line_x: (x0, x1),
+                zero_y: chart.backend_coord(&(0.0, 0.0)).1,
             };
         }
         if p.missing.is_none() {

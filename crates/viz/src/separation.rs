@@ -50,7 +50,7 @@ pub fn curve(
     source: Source,
     samples: usize,
 ) -> Result<Vec<SeparationPoint>, VizError> {
-    let duration = folder.plan.duration_s;
+    let duration = folder.end_s(source);
     let times = crate::frames::even_times(0.0, duration, samples.max(2));
     let ground = folder.limits.ground_z_m;
     let mut out: Vec<SeparationPoint> = match source {

@@ -107,7 +107,7 @@ pub fn viewer_data(
             })
         }
         Source::Flown => {
-            let duration = folder.plan.duration_s;
+            let duration = folder.end_s(Source::Flown);
             let budget = (opts.max_drone_frames / n.max(1)).max(2);
             let count = budget.min((duration * 10.0).ceil() as usize + 1);
             let times = even_times(0.0, duration, count);
@@ -151,7 +151,7 @@ pub fn viewer_data(
     let data = json!({
         "name": folder.name,
         "drones": n,
-        "duration": folder.plan.duration_s,
+        "duration": folder.end_s(opts.source),
         "bounds": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
         "separation_m": folder.limits.separation.horizontal_m,
         "ground_z_m": folder.limits.ground_z_m,

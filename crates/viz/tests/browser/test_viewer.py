@@ -1,0 +1,195 @@
+"""The viewer in a real browser: headless Debian Chromium driven by Playwright.
+
+Usage: test_viewer.py PAGE DIR SOURCE ARTEFACTS
+  PAGE       a viewer.html written by `aeroswarm view DIR --source SOURCE --out PAGE`
+  DIR        the folder it was made from (trajectories.json, states.csv, certificate.json)
+  SOURCE     plan | flown
+  ARTEFACTS  where screenshots go
+
+Expected values are computed here, independently of the page, from the folder's files: the
+quintic blends of trajectories.json for the plan, linear interpolation of states.csv for a
+flight, and a brute-force closest pair. Prints one line per check; exits 1 on the first failure.
+"""
+
+import csv
+import json
+import math
+import os
+import sys
+import tempfile
+
+from playwright.sync_api import sync_playwright
+
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+]
+
+checks = 0
+
+
+def check(cond, what):
+    global checks
+    if not cond:
+        print(f"FAIL: {what}")
+        sys.exit(1)
+    checks += 1
+    print(f"ok: {what}")
+
+
+def plan_positions(traj, t):
+    out = []
+    for d in traj["drones"]:
+        segs = d["segments"]
+        i = 0
+        while i < len(segs) - 1 and segs[i]["t0"] + segs[i]["duration_s"] < t:
+            i += 1
+        s = segs[i]
+        u = min(max((t - s["t0"]) / s["duration_s"], 0.0), 1.0)
+        b = u**3 * (10 - 15 * u + 6 * u * u)
+        out.append([s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)])
+    return out
+
+
+def read_states(path, n):
+    frames = {}
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            t = float(row["t"])
+            frames.setdefault(t, [None] * n)[int(row["drone"])] = [
+                float(row["x"]),
+                float(row["y"]),
+                float(row["z"]),
+            ]
+    times = sorted(frames)
+    return times, [frames[t] for t in times]
+
+
+def flown_positions(times, frames, t):
+    k = max(i for i, tt in enumerate(times) if tt <= t + 1e-12)
+    k1 = min(k + 1, len(times) - 1)
+    w = 0.0 if k1 == k else (t - times[k]) / (times[k1] - times[k])
+    return [
+        [a + (b - a) * w for a, b in zip(frames[k][d], frames[k1][d])]
+        for d in range(len(frames[k]))
+    ]
+
+
+def closest(points, ground):
+    best = (math.inf, None)
+    for i in range(len(points)):
+        for j in range(i + 1, len(points)):
+            if ground is not None and (points[i][2] <= ground + 0.05 or points[j][2] <= ground + 0.05):
+                continue
+            d = math.dist(points[i], points[j])
+            if d < best[0]:
+                best = (d, (i, j))
+    return best
+
+
+def main():
+    page_path, folder, source, artefacts = sys.argv[1:5]
+    os.makedirs(artefacts, exist_ok=True)
+    with open(os.path.join(folder, "trajectories.json")) as f:
+        traj = json.load(f)
+    with open(os.path.join(folder, "plan.json")) as f:
+        plan = json.load(f)
+    n = len(traj["drones"])
+    ground = plan.get("ground_z_m")
+    if source == "flown":
+        times, frames = read_states(os.path.join(folder, "states.csv"), n)
+        expect = lambda t: flown_positions(times, frames, t)  # noqa: E731
+        tol = 0.01  # 16-bit key frames over the show's box
+    else:
+        expect = lambda t: plan_positions(traj, t)  # noqa: E731
+        tol = 2e-3  # float32 in the page
+
+    errors = []
+    with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
+        ctx = p.chromium.launch_persistent_context(
+            profile, executable_path="/usr/bin/chromium", args=FLAGS, headless=True,
+            viewport={"width": 1200, "height": 800},
+        )
+        page = ctx.new_page()
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        # Nothing may leave the machine: the page must not fetch anything.
+        fetched = []
+        page.on("request", lambda r: fetched.append(r.url) if not r.url.startswith(("file:", "data:")) else None)
+        page.goto("file://" + os.path.abspath(page_path))
+        page.wait_for_function("window.__aeroswarm && window.__aeroswarm.ready", timeout=30000)
+        check(page.evaluate("window.__aeroswarm.drones") == n, f"the page holds {n} drones")
+
+        names = page.locator("#names span").all_inner_texts()
+        check(names == [ph["name"] for ph in plan["phases"]], f"timeline names {names}")
+
+        lit = page.evaluate("window.__aeroswarm.litPixels()")
+        check(lit > 50, f"the 3D view is not blank ({lit} lit pixels)")
+        page.screenshot(path=os.path.join(artefacts, f"viewer-{source}-start.png"))
+
+        # Scrub with the real timeline control, then read back what the page drew.
+        duration = traj["duration_s"]
+        for frac in (0.37, 0.71):
+            t = round(duration * frac, 2)
+            page.locator("#timeline").fill(str(t))
+            got_t = page.evaluate("window.__aeroswarm.time()")
+            check(abs(got_t - t) < 1e-6, f"scrubbed to t = {t} (page says {got_t})")
+            got = page.evaluate("window.__aeroswarm.positions()")
+            want = expect(t)
+            err = max(abs(got[3 * d + a] - want[d][a]) for d in range(n) for a in range(3))
+            check(err < tol, f"positions at t = {t} match the {source} within {err:.2e} m (< {tol})")
+            page.screenshot(path=os.path.join(artefacts, f"viewer-{source}-t{t}.png"))
+
+        # Click the lowest point of the separation curve: it must select the closest pair.
+        if source == "flown":
+            best = (math.inf, None, None)
+            for tt, fr in zip(times, frames):
+                d, pair = closest(fr, ground)
+                if d < best[0] - 1e-12:
+                    best = (d, pair, tt)
+            want_d, want_pair, want_t = best
+        else:
+            with open(os.path.join(folder, "certificate.json")) as f:
+                cert = json.load(f)
+            want_pair = tuple(sorted(cert["closest_pair"]))
+            want_t = cert["closest_time_s"]
+            want_d = cert["min_separation_m"]
+        i = page.evaluate("window.__aeroswarm.lowest()")
+        x, y = page.evaluate(f"window.__aeroswarm.curveXY({i})")
+        page.mouse.click(x, y)
+        sel = page.evaluate("window.__aeroswarm.selected()")
+        check(sel is not None and tuple(sel) == want_pair, f"clicking the lowest point selects pair {want_pair} (got {sel})")
+        got_t = page.evaluate("window.__aeroswarm.time()")
+        check(abs(got_t - want_t) < 0.051, f"and jumps to t = {want_t:.2f} s (got {got_t:.2f})")
+        pick = page.locator("#pick").inner_text()
+        check(f"{want_d:.3f}" in pick, f"the panel names the distance: {pick!r}")
+        page.screenshot(path=os.path.join(artefacts, f"viewer-{source}-closest.png"))
+
+        # Play advances time; pause stops it.
+        page.locator("#timeline").fill("0")
+        page.locator("#play").click()
+        page.wait_for_timeout(600)
+        page.locator("#play").click()
+        t1 = page.evaluate("window.__aeroswarm.time()")
+        page.wait_for_timeout(300)
+        t2 = page.evaluate("window.__aeroswarm.time()")
+        check(0.2 < t1 < 5 and t1 == t2, f"play advanced to {t1:.2f} s and pause held it")
+
+        page.locator("#trails").check()
+        lit_trails = page.evaluate("window.__aeroswarm.litPixels()")
+        check(lit_trails > 50, f"trails on: still drawing ({lit_trails} lit pixels)")
+
+        ctx.close()
+    check(not errors, f"no console errors ({errors[:3]})")
+    check(not fetched, f"no network requests ({fetched[:3]})")
+    print(f"viewer ({source}): {checks} checks passed")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The viewer in a real browser: headless Debian Chromium driven by Playwright (Python), both
+# installed here when missing. Usage: scripts/browser-test.sh WORKDIR
+# Screenshots go to target/test-artifacts/viewer/. The page is opened from a file:// URL and
+# the test asserts it makes no network request; Chromium runs with its background networking off.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:?usage: browser-test.sh WORKDIR}
+
+if [ ! -x /usr/bin/chromium ]; then
+  echo "installing Debian's chromium"
+  sudo=""; [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium >/dev/null
+fi
+venv=target/test-venv
+if ! "$venv/bin/python" -c "import playwright" 2>/dev/null; then
+  echo "installing playwright (Python) into $venv"
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install -q "playwright==1.66.0"
+fi
+
+bin=target/release/aeroswarm
+art=target/test-artifacts/viewer
+mkdir -p "$art"
+# A show whose closest approach falls mid-show (t ≈ 27 s), flown so both sources are tested.
+"$bin" sim examples/spares.toml --out "$work/spares" >/dev/null
+for src in plan flown; do
+  "$bin" view "$work/spares" --source "$src" --out "$work/spares/viewer-$src.html" >/dev/null
+  "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
+    "$work/spares/viewer-$src.html" "$work/spares" "$src" "$art"
+done
