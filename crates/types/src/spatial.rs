@@ -155,33 +155,43 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
     let s = bounds.size();
     let mut dims = [s.x, s.y, s.z];
     dims.sort_by(|a, b| b.total_cmp(a));
+    // ... or through its volume, for solid sets: the larger estimate is the nearer one (a
+    // cell much smaller than the spacing finds no pair and costs a rebuild).
     let face = (dims[0] * dims[1]).max(dims[0] * dims[0] * 1e-6);
-    let mut cell = (face / n as f64).sqrt().max(diag * 1e-9);
+    let volume = dims[0] * dims[1] * dims[2];
+    let mut cell = (face / n as f64)
+        .sqrt()
+        .max((volume / n as f64).cbrt())
+        .max(diag * 1e-9);
     loop {
         let grid = Grid::build(points, cell);
         let mut best: Option<ClosestPair> = None;
+        let mut consider = |i: u32, j: u32| {
+            let (i, j) = (i.min(j), i.max(j));
+            let d = (points[i as usize] - points[j as usize]).norm();
+            let cand = ClosestPair {
+                distance_m: d,
+                a: i as usize,
+                b: j as usize,
+            };
+            best = Some(match best {
+                None => cand,
+                Some(b) => better(b, cand),
+            });
+        };
         for (k, members) in grid.occupied() {
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let other = grid.cell([k[0] + dx, k[1] + dy, k[2] + dz]);
-                        for &i in members {
-                            for &j in other {
-                                if j <= i {
-                                    continue;
-                                }
-                                let d = (points[i as usize] - points[j as usize]).norm();
-                                let cand = ClosestPair {
-                                    distance_m: d,
-                                    a: i as usize,
-                                    b: j as usize,
-                                };
-                                best = Some(match best {
-                                    None => cand,
-                                    Some(b) => better(b, cand),
-                                });
-                            }
-                        }
+            // Pairs inside the cell, then with the 13 neighbours that come "after" it (each
+            // neighbouring pair of cells is visited once).
+            for (x, &i) in members.iter().enumerate() {
+                for &j in &members[x + 1..] {
+                    consider(i, j);
+                }
+            }
+            for off in FORWARD {
+                let other = grid.cell([k[0] + off[0], k[1] + off[1], k[2] + off[2]]);
+                for &i in members {
+                    for &j in other {
+                        consider(i, j);
                     }
                 }
             }
@@ -194,6 +204,30 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
         cell *= 2.0;
     }
 }
+
+/// The 13 neighbour offsets lexicographically after `(0, 0, 0)`: with the cell itself, every
+/// pair of neighbouring cells once.
+const FORWARD: [[i64; 3]; 13] = {
+    let mut out = [[0i64; 3]; 13];
+    let mut k = 0;
+    let mut dx = -1;
+    while dx <= 1 {
+        let mut dy = -1;
+        while dy <= 1 {
+            let mut dz = -1;
+            while dz <= 1 {
+                if dx > 0 || (dx == 0 && (dy > 0 || (dy == 0 && dz > 0))) {
+                    out[k] = [dx, dy, dz];
+                    k += 1;
+                }
+                dz += 1;
+            }
+            dy += 1;
+        }
+        dx += 1;
+    }
+    out
+};
 
 fn better(x: ClosestPair, y: ClosestPair) -> ClosestPair {
     if (y.distance_m, y.a, y.b) < (x.distance_m, x.a, x.b) {

@@ -18,6 +18,9 @@ use crate::{VizError, draw_err};
 /// Panel size in the PNG (px); the figure is 2 × 3 panels.
 pub const PANEL: (u32, u32) = (520, 300);
 
+/// Most rows [`plan_metrics`] samples.
+pub const PLAN_SAMPLES: usize = 1500;
+
 /// Colour of the safety line.
 pub const SAFETY: RGBColor = RGBColor(220, 30, 40);
 
@@ -85,8 +88,10 @@ pub fn read_metrics(path: &Path) -> Result<Metrics, VizError> {
     Ok(m)
 }
 
-/// What the plan alone gives: closest distance and mean speed at `rate` Hz.
+/// What the plan alone gives: closest distance and mean speed at `rate` Hz (fewer for long
+/// shows: at most [`PLAN_SAMPLES`] rows, more than a panel's width in pixels).
 pub fn plan_metrics(folder: &ShowFolder, rate: f64) -> Metrics {
+    let rate = rate.min(PLAN_SAMPLES as f64 / folder.plan.duration_s.max(1e-9));
     let times = folder.plan.sample_times(rate);
     let ground = folder.limits.ground_z_m;
     let rows: Vec<(f64, f64)> = times

@@ -190,10 +190,14 @@ pub fn viewer_html(
     } else {
         format!("{} · aeroswarm viewer", html_escape(&folder.name))
     };
-    let page = TEMPLATE
-        .replace("{{TITLE}}", &title)
-        .replace("{{SCRIPT}}", SCRIPT)
-        .replace("{{DATA}}", &data);
+    let page = fill(
+        TEMPLATE,
+        &[
+            ("{{TITLE}}", &title),
+            ("{{DATA}}", &data),
+            ("{{SCRIPT}}", SCRIPT),
+        ],
+    );
     report.bytes = page.len();
     Ok((page, report))
 }
@@ -210,9 +214,42 @@ pub fn write_viewer(
     Ok(report)
 }
 
+/// Replaces each placeholder in one pass over the template, so text put in (a show's name, the
+/// data) is never itself searched for placeholders.
+fn fill(template: &str, values: &[(&str, &str)]) -> String {
+    let mut out =
+        String::with_capacity(template.len() + values.iter().map(|v| v.1.len()).sum::<usize>());
+    let mut rest = template;
+    while let Some((at, key, value)) = values
+        .iter()
+        .filter_map(|(k, v)| rest.find(k).map(|i| (i, *k, *v)))
+        .min_by_key(|x| x.0)
+    {
+        out.push_str(&rest[..at]);
+        out.push_str(value);
+        rest = &rest[at + key.len()..];
+    }
+    out.push_str(rest);
+    out
+}
+
 fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placeholders_are_filled_once_and_never_inside_values() {
+        let t = "<t>{{A}}</t><d>{{B}}</d>{{A}}";
+        assert_eq!(
+            fill(t, &[("{{A}}", "x{{B}}"), ("{{B}}", "y")]),
+            "<t>x{{B}}</t><d>y</d>x{{B}}"
+        );
+    }
 }
