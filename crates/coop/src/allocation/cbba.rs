@@ -1,0 +1,442 @@
+//! CBBA, the consensus-based bundle algorithm (Choi, Brunet and How, "Consensus-based
+//! decentralized auctions for robust task allocation", IEEE T-RO 2009), run decentralised:
+//! every robot builds its own bundle greedily by marginal gain, then agrees on winners with its
+//! neighbours only, using the paper's decision table (update / reset / leave) with information
+//! timestamps. Messages travel over a communication graph and may be lost (seeded, addressed by
+//! round, sender and receiver, so a run is reproducible).
+//!
+//! With a score of diminishing marginal gain ([`Score::TimeDiscounted`]) and a static,
+//! connected, lossless network, CBBA reaches a conflict-free allocation within `N · D` rounds
+//! (`N` robots, `D` the graph's diameter) worth at least half the optimum; both are tested.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{Rng, SeedableRng};
+
+use super::{Allocation, P2, Score, Task, Travel};
+
+const NONE: usize = usize::MAX;
+
+/// Settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CbbaConfig {
+    /// Most tasks one robot takes (`L_t`).
+    pub max_bundle: usize,
+    /// Probability that one message is lost.
+    pub loss: f64,
+    /// Seed of the losses.
+    pub seed: u64,
+    /// Give up after this many rounds.
+    pub max_rounds: usize,
+}
+
+impl Default for CbbaConfig {
+    fn default() -> Self {
+        CbbaConfig {
+            max_bundle: 3,
+            loss: 0.0,
+            seed: 0,
+            max_rounds: 10_000,
+        }
+    }
+}
+
+/// One robot's view.
+#[derive(Debug, Clone, PartialEq)]
+struct Agent {
+    start: P2,
+    /// Tasks in the order added.
+    bundle: Vec<usize>,
+    /// Tasks in visiting order.
+    path: Vec<usize>,
+    /// Winning bid per task, as this robot believes.
+    y: Vec<f64>,
+    /// Winner per task (`NONE`: nobody).
+    z: Vec<usize>,
+    /// Round of the latest information from each robot.
+    s: Vec<usize>,
+    alive: bool,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CbbaReport {
+    /// The agreed allocation (each robot's path).
+    pub allocation: Allocation,
+    /// Total score.
+    pub total: f64,
+    /// Rounds until no robot changed and all agreed (or `max_rounds`).
+    pub rounds: usize,
+    /// Whether it converged.
+    pub converged: bool,
+    /// Messages sent (one per robot and live neighbour per round).
+    pub messages: usize,
+    /// Messages lost.
+    pub lost: usize,
+}
+
+/// A CBBA run that can be continued after tasks arrive or robots fail.
+pub struct Cbba<'a> {
+    agents: Vec<Agent>,
+    tasks: Vec<Task>,
+    neighbours: Vec<Vec<usize>>,
+    score: Score,
+    travel: &'a dyn Travel,
+    config: CbbaConfig,
+    round: usize,
+    messages: usize,
+    lost: usize,
+}
+
+/// Ties go to the lower robot index.
+fn outbids(y_a: f64, z_a: usize, y_b: f64, z_b: usize) -> bool {
+    let eps = 1e-12 * (1.0 + y_a.abs().max(y_b.abs()));
+    y_a > y_b + eps || ((y_a - y_b).abs() <= eps && z_a < z_b)
+}
+
+impl<'a> Cbba<'a> {
+    /// Robots at `starts`, talking along `neighbours` (symmetric adjacency lists).
+    pub fn new(
+        starts: &[P2],
+        tasks: &[Task],
+        neighbours: Vec<Vec<usize>>,
+        score: Score,
+        travel: &'a dyn Travel,
+        config: CbbaConfig,
+    ) -> Cbba<'a> {
+        let n = starts.len();
+        let agents = starts
+            .iter()
+            .map(|&start| Agent {
+                start,
+                bundle: Vec::new(),
+                path: Vec::new(),
+                y: vec![0.0; tasks.len()],
+                z: vec![NONE; tasks.len()],
+                s: vec![0; n],
+                alive: true,
+            })
+            .collect();
+        Cbba {
+            agents,
+            tasks: tasks.to_vec(),
+            neighbours,
+            score,
+            travel,
+            config,
+            round: 0,
+            messages: 0,
+            lost: 0,
+        }
+    }
+
+    /// The tasks, including any that arrived.
+    pub fn tasks(&self) -> &[Task] {
+        &self.tasks
+    }
+
+    /// A new task appears; every robot learns of it (as a broadcast announcement would).
+    pub fn add_task(&mut self, t: Task) {
+        self.tasks.push(t);
+        for a in &mut self.agents {
+            a.y.push(0.0);
+            a.z.push(NONE);
+        }
+    }
+
+    /// Robot `r` fails: it stops talking, its links go, and everyone forgets its bids (its
+    /// neighbours notice the silence; the rest learn it through the reset that follows).
+    pub fn fail(&mut self, r: usize) {
+        self.agents[r].alive = false;
+        self.agents[r].bundle.clear();
+        self.agents[r].path.clear();
+        for nb in &mut self.neighbours {
+            nb.retain(|&k| k != r);
+        }
+        self.neighbours[r].clear();
+        for a in &mut self.agents {
+            for j in 0..a.z.len() {
+                if a.z[j] == r {
+                    a.z[j] = NONE;
+                    a.y[j] = 0.0;
+                }
+            }
+        }
+    }
+
+    /// The best insertion of task `j` into `path`: (marginal gain, position).
+    fn best_insert(&self, a: &Agent, j: usize) -> (f64, usize) {
+        let base = self.score.route(a.start, &a.path, &self.tasks, self.travel);
+        let mut best = (f64::NEG_INFINITY, 0);
+        let mut trial = Vec::with_capacity(a.path.len() + 1);
+        for pos in 0..=a.path.len() {
+            trial.clear();
+            trial.extend_from_slice(&a.path[..pos]);
+            trial.push(j);
+            trial.extend_from_slice(&a.path[pos..]);
+            let gain = self.score.route(a.start, &trial, &self.tasks, self.travel) - base;
+            if gain > best.0 {
+                best = (gain, pos);
+            }
+        }
+        best
+    }
+
+    /// Phase 1 for robot `i`: add tasks by marginal gain while it can outbid the known winner.
+    fn build_bundle(&mut self, i: usize) {
+        loop {
+            let a = &self.agents[i];
+            if !a.alive || a.bundle.len() >= self.config.max_bundle {
+                return;
+            }
+            let mut pick: Option<(f64, usize, usize)> = None;
+            for j in 0..self.tasks.len() {
+                if a.bundle.contains(&j) {
+                    continue;
+                }
+                let (gain, pos) = self.best_insert(a, j);
+                if gain <= 0.0 || !outbids(gain, i, a.y[j], a.z[j]) {
+                    continue;
+                }
+                if pick.is_none_or(|(g, _, _)| gain > g) {
+                    pick = Some((gain, j, pos));
+                }
+            }
+            let Some((gain, j, pos)) = pick else { return };
+            let a = &mut self.agents[i];
+            a.bundle.push(j);
+            a.path.insert(pos, j);
+            a.y[j] = gain;
+            a.z[j] = i;
+        }
+    }
+
+    /// Applies the decision table for every task to receiver `i` from sender `k`'s snapshot.
+    fn receive(&mut self, i: usize, k: usize, ky: &[f64], kz: &[usize], ks: &[usize]) {
+        let a = &mut self.agents[i];
+        let newer = |m: usize, a: &Agent| m != NONE && ks[m] > a.s[m];
+        for j in 0..ky.len() {
+            let (zk, yk) = (kz[j], ky[j]);
+            let (zi, yi) = (a.z[j], a.y[j]);
+            enum Act {
+                Update,
+                Reset,
+                Leave,
+            }
+            let act = if zk == k {
+                if zi == i {
+                    if outbids(yk, zk, yi, zi) { Act::Update } else { Act::Leave }
+                } else if zi == k || zi == NONE {
+                    Act::Update
+                } else if newer(zi, a) || outbids(yk, zk, yi, zi) {
+                    Act::Update
+                } else {
+                    Act::Leave
+                }
+            } else if zk == i {
+                if zi == i || zi == NONE {
+                    Act::Leave
+                } else if zi == k {
+                    Act::Reset
+                } else if newer(zi, a) {
+                    Act::Reset
+                } else {
+                    Act::Leave
+                }
+            } else if zk != NONE {
+                let m = zk;
+                if zi == i {
+                    if newer(m, a) && outbids(yk, zk, yi, zi) { Act::Update } else { Act::Leave }
+                } else if zi == k {
+                    if newer(m, a) { Act::Update } else { Act::Reset }
+                } else if zi == m {
+                    if newer(m, a) { Act::Update } else { Act::Leave }
+                } else if zi == NONE {
+                    if newer(m, a) { Act::Update } else { Act::Leave }
+                } else {
+                    let n = zi;
+                    if newer(m, a) && newer(n, a) {
+                        Act::Update
+                    } else if newer(m, a) && outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else if newer(n, a) && !newer(m, a) {
+                        Act::Reset
+                    } else {
+                        Act::Leave
+                    }
+                }
+            } else if zi == k {
+                Act::Update
+            } else if zi != i && zi != NONE && newer(zi, a) {
+                Act::Update
+            } else {
+                Act::Leave
+            };
+            match act {
+                Act::Update => {
+                    a.y[j] = yk;
+                    a.z[j] = zk;
+                }
+                Act::Reset => {
+                    a.y[j] = 0.0;
+                    a.z[j] = NONE;
+                }
+                Act::Leave => {}
+            }
+        }
+        // Timestamps: direct contact now, others as fresh as the sender's.
+        for m in 0..ks.len() {
+            if m != i {
+                a.s[m] = a.s[m].max(ks[m]);
+            }
+        }
+        a.s[k] = self.round;
+    }
+
+    /// Drops every task from the first one robot `i` no longer wins; tasks added after it are
+    /// released (their bids depended on it).
+    fn release(&mut self, i: usize) {
+        let a = &mut self.agents[i];
+        if let Some(cut) = a.bundle.iter().position(|&j| a.z[j] != i) {
+            let dropped: Vec<usize> = a.bundle.drain(cut..).collect();
+            for (n, &j) in dropped.iter().enumerate() {
+                if n > 0 && a.z[j] == i {
+                    a.z[j] = NONE;
+                    a.y[j] = 0.0;
+                }
+            }
+            a.path.retain(|j| !dropped.contains(j));
+        }
+    }
+
+    fn delivered(&self, from: usize, to: usize) -> bool {
+        if self.config.loss <= 0.0 {
+            return true;
+        }
+        // One stream per (round, sender, receiver): reproducible whatever the order of work.
+        let mut rng = ChaCha8Rng::seed_from_u64(self.config.seed);
+        rng.set_stream(((self.round as u64) << 32) ^ ((from as u64) << 16) ^ to as u64);
+        let u = rng.next_u64() as f64 / u64::MAX as f64;
+        u >= self.config.loss
+    }
+
+    /// One round: every live robot builds its bundle, then hears its neighbours.
+    /// Returns whether anything changed.
+    pub fn step(&mut self) -> bool {
+        self.round += 1;
+        let before: Vec<(Vec<usize>, Vec<usize>)> = self
+            .agents
+            .iter()
+            .map(|a| (a.bundle.clone(), a.z.clone()))
+            .collect();
+        for i in 0..self.agents.len() {
+            self.build_bundle(i);
+        }
+        let snapshot: Vec<(Vec<f64>, Vec<usize>, Vec<usize>)> = self
+            .agents
+            .iter()
+            .enumerate()
+            .map(|(k, a)| {
+                let mut s = a.s.clone();
+                s[k] = self.round;
+                (a.y.clone(), a.z.clone(), s)
+            })
+            .collect();
+        for i in 0..self.agents.len() {
+            if !self.agents[i].alive {
+                continue;
+            }
+            for idx in 0..self.neighbours[i].len() {
+                let k = self.neighbours[i][idx];
+                if !self.agents[k].alive {
+                    continue;
+                }
+                self.messages += 1;
+                if !self.delivered(k, i) {
+                    self.lost += 1;
+                    continue;
+                }
+                let (ky, kz, ks) = &snapshot[k];
+                self.receive(i, k, ky, kz, ks);
+            }
+            self.release(i);
+        }
+        self.agents
+            .iter()
+            .zip(before)
+            .any(|(a, (b, z))| a.bundle != b || a.z != z)
+    }
+
+    /// Whether every live robot agrees on every task's winner.
+    pub fn agreed(&self) -> bool {
+        let live: Vec<&Agent> = self.agents.iter().filter(|a| a.alive).collect();
+        live.windows(2).all(|w| w[0].z == w[1].z)
+    }
+
+    /// Runs rounds until a round changes nothing and everyone agrees.
+    pub fn run(&mut self) -> CbbaReport {
+        let start = self.round;
+        let mut converged = false;
+        while self.round - start < self.config.max_rounds {
+            let changed = self.step();
+            if !changed && self.agreed() {
+                converged = true;
+                break;
+            }
+        }
+        let rounds = self.round - start;
+        self.report(rounds, converged)
+    }
+
+    fn report(&self, rounds: usize, converged: bool) -> CbbaReport {
+        let allocation = Allocation {
+            routes: self.agents.iter().map(|a| a.path.clone()).collect(),
+        };
+        let starts: Vec<P2> = self.agents.iter().map(|a| a.start).collect();
+        let total = allocation.total(&self.score, &starts, &self.tasks, self.travel);
+        CbbaReport {
+            allocation,
+            total,
+            rounds,
+            converged,
+            messages: self.messages,
+            lost: self.lost,
+        }
+    }
+}
+
+/// Neighbours within `range_m` of each other.
+pub fn disc_graph(positions: &[P2], range_m: f64) -> Vec<Vec<usize>> {
+    (0..positions.len())
+        .map(|i| {
+            (0..positions.len())
+                .filter(|&j| j != i && (positions[i] - positions[j]).norm() <= range_m)
+                .collect()
+        })
+        .collect()
+}
+
+/// The graph's diameter in hops (`None` when it is not connected), by breadth-first search
+/// from every node.
+pub fn diameter(neighbours: &[Vec<usize>]) -> Option<usize> {
+    let n = neighbours.len();
+    let mut worst = 0;
+    for s in 0..n {
+        let mut dist = vec![usize::MAX; n];
+        dist[s] = 0;
+        let mut queue = std::collections::VecDeque::from([s]);
+        while let Some(u) = queue.pop_front() {
+            for &v in &neighbours[u] {
+                if dist[v] == usize::MAX {
+                    dist[v] = dist[u] + 1;
+                    queue.push_back(v);
+                }
+            }
+        }
+        let far = *dist.iter().max()?;
+        if far == usize::MAX {
+            return None;
+        }
+        worst = worst.max(far);
+    }
+    Some(worst)
+}
