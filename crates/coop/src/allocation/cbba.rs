@@ -7,7 +7,8 @@
 //!
 //! With a score of diminishing marginal gain ([`Score::TimeDiscounted`]) and a static,
 //! connected, lossless network, CBBA reaches a conflict-free allocation within `N · D` rounds
-//! (`N` robots, `D` the graph's diameter) worth at least half the optimum; both are tested.
+//! (`N = min(tasks, robots × bundle size)`, the assignments to make; `D` the graph's diameter)
+//! worth at least half the optimum; both are tested.
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -64,8 +65,11 @@ pub struct CbbaReport {
     pub allocation: Allocation,
     /// Total score.
     pub total: f64,
-    /// Rounds until no robot changed and all agreed (or `max_rounds`).
+    /// Rounds run, up to and including the round that confirmed nothing changes any more.
     pub rounds: usize,
+    /// The round after which every robot agreed on a conflict-free allocation and nothing
+    /// changed again (what CBBA's `N · D` bound is about).
+    pub agreed_round: Option<usize>,
     /// Whether it converged.
     pub converged: bool,
     /// Messages sent (one per robot and live neighbour per round).
@@ -224,7 +228,11 @@ impl<'a> Cbba<'a> {
             }
             let act = if zk == k {
                 if zi == i {
-                    if outbids(yk, zk, yi, zi) { Act::Update } else { Act::Leave }
+                    if outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else {
+                        Act::Leave
+                    }
                 } else if zi == k || zi == NONE {
                     Act::Update
                 } else if newer(zi, a) || outbids(yk, zk, yi, zi) {
@@ -245,7 +253,11 @@ impl<'a> Cbba<'a> {
             } else if zk != NONE {
                 let m = zk;
                 if zi == i {
-                    if newer(m, a) && outbids(yk, zk, yi, zi) { Act::Update } else { Act::Leave }
+                    if newer(m, a) && outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else {
+                        Act::Leave
+                    }
                 } else if zi == k {
                     if newer(m, a) { Act::Update } else { Act::Reset }
                 } else if zi == m {
@@ -376,18 +388,29 @@ impl<'a> Cbba<'a> {
     pub fn run(&mut self) -> CbbaReport {
         let start = self.round;
         let mut converged = false;
+        // The state is final from the last round that changed it.
+        let mut last_change = 0;
         while self.round - start < self.config.max_rounds {
             let changed = self.step();
-            if !changed && self.agreed() {
+            if changed {
+                last_change = self.round - start;
+            } else if self.agreed() {
                 converged = true;
                 break;
             }
         }
         let rounds = self.round - start;
-        self.report(rounds, converged)
+        let agreed = converged && self.current().conflict_free(self.tasks.len());
+        self.report(rounds, converged, agreed.then_some(last_change))
     }
 
-    fn report(&self, rounds: usize, converged: bool) -> CbbaReport {
+    fn current(&self) -> Allocation {
+        Allocation {
+            routes: self.agents.iter().map(|a| a.path.clone()).collect(),
+        }
+    }
+
+    fn report(&self, rounds: usize, converged: bool, agreed_round: Option<usize>) -> CbbaReport {
         let allocation = Allocation {
             routes: self.agents.iter().map(|a| a.path.clone()).collect(),
         };
@@ -397,6 +420,7 @@ impl<'a> Cbba<'a> {
             allocation,
             total,
             rounds,
+            agreed_round,
             converged,
             messages: self.messages,
             lost: self.lost,

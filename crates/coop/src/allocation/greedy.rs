@@ -118,20 +118,29 @@ mod tests {
     fn same_answer_as_the_seed_loop() {
         let mut s = 12345u64;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         for (robots, ntasks, cap) in [(3, 10, 100), (10, 60, 100), (5, 200, 30)] {
-            let starts: Vec<P2> = (0..robots).map(|_| P2::new(rnd() * 100.0, rnd() * 100.0)).collect();
+            let starts: Vec<P2> = (0..robots)
+                .map(|_| P2::new(rnd() * 100.0, rnd() * 100.0))
+                .collect();
             let tasks: Vec<Task> = (0..ntasks)
-                .map(|_| Task { position: [rnd() * 100.0, rnd() * 100.0], reward: 20.0 + rnd() * 60.0 })
+                .map(|_| Task {
+                    position: [rnd() * 100.0, rnd() * 100.0],
+                    reward: 20.0 + rnd() * 60.0,
+                })
                 .collect();
             let a = auction(&starts, &tasks, &Euclidean, Some(cap));
             let (routes, net) = seed_loop(&starts, &tasks, cap);
             assert_eq!(a.allocation.routes, routes);
             assert!((a.net_reward - net).abs() < 1e-9);
             assert!(a.allocation.conflict_free(ntasks));
-            let total = a.allocation.total(&Score::NetReward, &starts, &tasks, &Euclidean);
+            let total = a
+                .allocation
+                .total(&Score::NetReward, &starts, &tasks, &Euclidean);
             assert!((total - net).abs() < 1e-9, "routes are scored as bid");
         }
     }

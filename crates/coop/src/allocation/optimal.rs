@@ -6,7 +6,12 @@
 use super::{Allocation, P2, Score, Task, Travel};
 
 /// The best one-task-per-robot allocation under `score`, and its total.
-pub fn one_each(starts: &[P2], tasks: &[Task], score: &Score, travel: &dyn Travel) -> (Allocation, f64) {
+pub fn one_each(
+    starts: &[P2],
+    tasks: &[Task],
+    score: &Score,
+    travel: &dyn Travel,
+) -> (Allocation, f64) {
     let (r, t) = (starts.len(), tasks.len());
     let cols = t + r;
     let mut cost = vec![0.0; r * cols];

@@ -21,7 +21,11 @@ pub fn dense_with_duals(cost: &[f64], n: usize) -> (Vec<usize>, Vec<f64>, Vec<f6
 /// 0` everywhere, equality on the matching, and `v_j ≤ 0` on unmatched columns (optimal over
 /// every choice of columns). `O(rows² · cols)`: a hundred robots over a thousand tasks is ten
 /// million steps, not a padded thousand-square problem.
-pub fn dense_rectangular(cost: &[f64], rows: usize, cols: usize) -> (Vec<usize>, Vec<f64>, Vec<f64>) {
+pub fn dense_rectangular(
+    cost: &[f64],
+    rows: usize,
+    cols: usize,
+) -> (Vec<usize>, Vec<f64>, Vec<f64>) {
     assert_eq!(cost.len(), rows * cols, "cost matrix must be rows × cols");
     assert!(rows <= cols, "more rows than columns");
     let (n, m) = (rows, cols);
@@ -113,7 +117,15 @@ mod tests {
 
     /// Brute force over every injective choice of columns.
     fn brute_rect(cost: &[f64], rows: usize, cols: usize) -> f64 {
-        fn rec(row: usize, rows: usize, cols: usize, used: &mut Vec<bool>, cost: &[f64], acc: f64, best: &mut f64) {
+        fn rec(
+            row: usize,
+            rows: usize,
+            cols: usize,
+            used: &mut Vec<bool>,
+            cost: &[f64],
+            acc: f64,
+            best: &mut f64,
+        ) {
             if row == rows {
                 *best = best.min(acc);
                 return;
@@ -121,7 +133,15 @@ mod tests {
             for j in 0..cols {
                 if !used[j] {
                     used[j] = true;
-                    rec(row + 1, rows, cols, used, cost, acc + cost[row * cols + j], best);
+                    rec(
+                        row + 1,
+                        rows,
+                        cols,
+                        used,
+                        cost,
+                        acc + cost[row * cols + j],
+                        best,
+                    );
                     used[j] = false;
                 }
             }
