@@ -215,6 +215,9 @@ impl<'a> Cbba<'a> {
     }
 
     /// Applies the decision table for every task to receiver `i` from sender `k`'s snapshot.
+    // One branch per row of the paper's Table 1, in its order, so that the code can be checked
+    // against it line by line; merging equal rows would hide that.
+    #[allow(clippy::if_same_then_else)]
     fn receive(&mut self, i: usize, k: usize, ky: &[f64], kz: &[usize], ks: &[usize]) {
         let a = &mut self.agents[i];
         let newer = |m: usize, a: &Agent| m != NONE && ks[m] > a.s[m];
