@@ -299,9 +299,9 @@ impl<'a> Cbba<'a> {
             }
         }
         // Timestamps: direct contact now, others as fresh as the sender's.
-        for m in 0..ks.len() {
+        for (m, (mine, &theirs)) in a.s.iter_mut().zip(ks).enumerate() {
             if m != i {
-                a.s[m] = a.s[m].max(ks[m]);
+                *mine = (*mine).max(theirs);
             }
         }
         a.s[k] = self.round;
