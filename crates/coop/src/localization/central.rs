@@ -58,6 +58,14 @@ impl CentralEkf {
     /// Predicts every robot from its odometry `(v, w)` over `dt`.
     pub fn predict(&mut self, odom: &[(f64, f64)], dt: f64) {
         let m = 6 * self.n;
+        // Rounding leaves the in-place updates a hair off symmetric: restore it once per step.
+        for i in 0..m {
+            for j in i + 1..m {
+                let v = 0.5 * (self.p[(i, j)] + self.p[(j, i)]);
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
         for (i, &(v, w)) in odom.iter().enumerate() {
             let (next, f, g) = predict(&self.state(i), v, w, dt);
             self.x.rows_mut(6 * i, 6).copy_from(&next);
@@ -128,8 +136,10 @@ impl CentralEkf {
         for i in 0..self.n {
             self.x[6 * i + 2] = wrap(self.x[6 * i + 2]);
         }
-        self.p -= &k * s * k.transpose();
-        self.p = (&self.p + self.p.transpose()) * 0.5;
+        // P − K S Kᵀ = P − K (P Hᵀ)ᵀ, in place (no 6N × 6N temporaries); `predict`
+        // re-symmetrises once per step.
+        let pht = &k * s;
+        self.p.gemm(-1.0, &k, &pht.transpose(), 1.0);
         true
     }
 }
