@@ -10,6 +10,7 @@
 //! | 4 | the plan was written but is not certified (see `certificate.json`) |
 
 mod cmd;
+mod coop_cmd;
 mod sim_cmd;
 mod viz_cmd;
 
@@ -132,6 +133,18 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a coordination scenario (cooperative localization, map merging, task allocation)
+    /// and write DIR/report.json and a picture.
+    Coop {
+        /// Which scenario.
+        #[arg(value_enum)]
+        kind: coop_cmd::Kind,
+        /// The scenario file (TOML; see docs/coordination.md).
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -161,6 +174,11 @@ fn main() -> ExitCode {
             timings,
         } => cmd::plan(&show, &out, rate, timings),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
+        Command::Coop {
+            kind,
+            scenario,
+            out,
+        } => coop_cmd::coop(kind, &scenario, &out),
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
         Command::View {
             dir,

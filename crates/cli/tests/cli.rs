@@ -909,3 +909,78 @@ fn render_and_view_draw_a_plan_folder_and_name_bad_input() {
         "bad options write nothing"
     );
 }
+
+#[test]
+fn coop_scenarios_run_and_bad_ones_name_the_place() {
+    let dir = tempfile::tempdir().unwrap();
+    for (kind, file, picture) in [
+        (
+            "localize",
+            "examples/coop/localize.toml",
+            "localization.png",
+        ),
+        ("map", "examples/coop/map.toml", "map.png"),
+        ("allocate", "examples/coop/allocate.toml", "allocation.png"),
+    ] {
+        let out = dir.path().join(kind);
+        let o = run(&["coop", kind, file, "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{kind}: {}", text(&o.stderr));
+        let png = std::fs::read(out.join(picture)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{kind}");
+        let r = json(&out.join("report.json"));
+        match kind {
+            "localize" => {
+                let (dr, ekf, ci) = (
+                    r["rmse_dead_reckoning_m"].as_f64().unwrap(),
+                    r["rmse_central_m"].as_f64().unwrap(),
+                    r["rmse_distributed_m"].as_f64().unwrap(),
+                );
+                assert!(ekf < ci && ci < dr, "{r}");
+                assert!(
+                    std::fs::read_to_string(out.join("tracks.csv"))
+                        .unwrap()
+                        .lines()
+                        .count()
+                        > 1000
+                );
+            }
+            "map" => {
+                assert!(r["accuracy"].as_f64().unwrap() > 0.95, "{r}");
+                assert!(r["estimates"][0]["error_m"].as_f64().unwrap() < 0.3, "{r}");
+            }
+            _ => {
+                assert_eq!(r["cbba"]["conflict_free"], true, "{r}");
+                assert_eq!(r["rebalanced"]["conflict_free"], true, "{r}");
+                assert!(
+                    r["cbba_routes"][3].as_array().unwrap().is_empty(),
+                    "robot 3 failed: {r}"
+                );
+                assert!(r["one_each"]["ratio"].as_f64().unwrap() >= 0.5, "{r}");
+            }
+        }
+    }
+    // Bad scenarios: exit 1, with the file, line and column, or the field.
+    let bad = dir.path().join("bad.toml");
+    let cases: [(&str, &str, &str); 4] = [
+        ("localize", "robots = 10\nspeed = 3\n", "bad.toml:2:1"),
+        ("localize", "robots = \"ten\"\n", "bad.toml:1:10"),
+        ("localize", "robots = 0\n", "`robots` must be at least 1"),
+        ("allocate", "bundle = 0\n", "bundle must be at least 1"),
+    ];
+    for (kind, body, want) in cases {
+        std::fs::write(&bad, body).unwrap();
+        let o = run(&[
+            "coop",
+            kind,
+            bad.to_str().unwrap(),
+            "--out",
+            dir.path().join("x").to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{body}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(want),
+            "{body}: {}",
+            text(&o.stderr)
+        );
+    }
+}

@@ -7,10 +7,14 @@
 //!   `[x, y, θ, vx, vy, ω]`, and a distributed filter each robot runs on what the network
 //!   delivers (covariance intersection);
 //! - [`mapping`]: occupancy grids with `nav_msgs/OccupancyGrid` semantics, simulated lidar, a
-//!   log-odds mapper, merging with known transforms and estimating unknown ones.
+//!   log-odds mapper, merging with known transforms and estimating unknown ones;
+//! - [`formation`]: ground robots (unicycles) holding a triangle, line or circle about a moving
+//!   centre.
 //!
 //! Units SI, angles in radians, the plane is ENU x/y (REP 103).
 
 pub mod allocation;
+pub mod formation;
 pub mod localization;
 pub mod mapping;
+pub mod scenarios;

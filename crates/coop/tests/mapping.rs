@@ -118,13 +118,17 @@ fn unknown_transforms_are_recovered_from_the_maps() {
     let shared = [(-4.0, -5.0), (-1.0, 2.0), (4.0, -4.0)];
     let a = local_map(&w, ta, &poses(&shared));
     let b = local_map(&w, tb, &poses(&[(2.0, 1.0), (4.0, -4.0), (-1.0, 2.0)]));
-    let (est, conf) = register(&a, &b, 10.0);
+    let reg = register(&a, &b, 10.0);
+    let (est, conf) = (reg.transform, reg.confidence);
     let truth = ta.inverse().compose(&tb);
-    let dth = (est.theta - truth.theta).sin().abs().asin().to_degrees();
+    let dth = aeroswarm_coop::localization::model::wrap(est.theta - truth.theta)
+        .abs()
+        .to_degrees();
     let dxy = ((est.x - truth.x).powi(2) + (est.y - truth.y).powi(2)).sqrt();
     assert!(
         dth < 1.5 && dxy < 0.25,
         "estimated {est:?}, truth {truth:?} ({dth}°, {dxy} m)"
     );
     assert!(conf > 0.6, "confidence {conf}");
+    assert!(reg.runner_up < 0.9, "a clear winner: {reg:?}");
 }

@@ -4,6 +4,8 @@
 //! - [`plots`]: `metrics.png` / `.svg`, the seed's metric panels plus communication and safety;
 //! - [`viewer`]: `viewer.html`, one self-contained WebGL2 page to orbit, scrub and inspect the
 //!   show, with the minimum-separation curve and its closest pair;
+//! - [`coop`]: the coordination scenarios' pictures (tracks with ellipses, merged maps,
+//!   allocation routes);
 //! - [`folder`], [`frames`], [`separation`], [`colors`], [`palette`]: what they share — reading
 //!   a folder, positions frame by frame, the closest pair over time, drone colours, the GIF's
 //!   palette.
@@ -12,6 +14,7 @@
 
 pub mod animation;
 pub mod colors;
+pub mod coop;
 pub mod folder;
 pub mod frames;
 pub mod palette;

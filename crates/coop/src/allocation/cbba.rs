@@ -381,10 +381,30 @@ impl<'a> Cbba<'a> {
             .any(|(a, (b, z))| a.bundle != b || a.z != z)
     }
 
-    /// Whether every live robot agrees on every task's winner.
+    /// Whether every live robot agrees on every task's winner with every robot it can reach
+    /// (robots in different components of the graph cannot agree, and their allocations may
+    /// conflict: [`Allocation::conflict_free`] tells).
     pub fn agreed(&self) -> bool {
-        let live: Vec<&Agent> = self.agents.iter().filter(|a| a.alive).collect();
-        live.windows(2).all(|w| w[0].z == w[1].z)
+        let n = self.agents.len();
+        let mut comp = vec![usize::MAX; n];
+        for s in 0..n {
+            if comp[s] != usize::MAX || !self.agents[s].alive {
+                continue;
+            }
+            comp[s] = s;
+            let mut stack = vec![s];
+            while let Some(u) = stack.pop() {
+                for &v in &self.neighbours[u] {
+                    if comp[v] == usize::MAX && self.agents[v].alive {
+                        comp[v] = s;
+                        stack.push(v);
+                    }
+                }
+            }
+        }
+        (0..n)
+            .filter(|&i| self.agents[i].alive)
+            .all(|i| self.agents[i].z == self.agents[comp[i]].z)
     }
 
     /// Runs rounds until a round changes nothing and everyone agrees.

@@ -10,11 +10,12 @@
 //!   robot failure.
 //!
 //! Positions are in the plane (m, ENU x/y); travel is straight-line unless a [`Travel`] says
-//! otherwise (a grid's shortest paths, say).
+//! otherwise ([`paths::GridPaths`]: shortest paths round the walls of an occupancy grid).
 
 pub mod cbba;
 pub mod greedy;
 pub mod optimal;
+pub mod paths;
 
 use nalgebra::Vector2;
 

@@ -48,82 +48,189 @@ fn occupied(g: &Grid, stride: usize) -> Vec<(f64, f64)> {
 }
 
 /// Estimates the transform that takes map `b`'s frame into map `a`'s, from the maps alone:
-/// a correlation search over rotation (1° steps) and translation (one cell steps) that scores
-/// how many of `b`'s occupied cells land on or next to an occupied cell of `a`, coarse to fine
-/// (a 4× coarser pass over every rotation, then a full-resolution pass around the best).
-/// Returns the transform and a confidence in `[0, 1]`: the share of `b`'s occupied cells that
-/// agree at the answer, less those that fall in `a`'s free space.
-pub fn register(a: &Grid, b: &Grid, max_shift_m: f64) -> (Pose2, f64) {
-    // `a`'s occupied cells, dilated by one cell, as a lookup.
-    let mut near = vec![false; a.width * a.height];
-    for j in 0..a.height {
-        for i in 0..a.width {
-            if a.data[j * a.width + i] >= 65 {
-                for dj in -1i64..=1 {
-                    for di in -1i64..=1 {
-                        let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                        if ii >= 0 && jj >= 0 && (ii as usize) < a.width && (jj as usize) < a.height
-                        {
-                            near[jj as usize * a.width + ii as usize] = true;
+/// a correlation search over rotation and translation that scores `b`'s walls landing on `a`'s
+/// walls against walls in free space, coarse to fine (every 2° at 4-cell steps, then 0.2° and
+/// half-cell steps around the six best distinct candidates).
+/// Returns the transform, a confidence and how close the best clearly different answer came.
+pub fn register(a: &Grid, b: &Grid, max_shift_m: f64) -> Registration {
+    // `a`'s occupied cells dilated by `r` cells, as a lookup: the coarse pass steps 4 cells at
+    // a time and needs a 2-cell tolerance to see a match at all; the fine pass uses 1.
+    let dilate = |r: i64| {
+        let mut near = vec![false; a.width * a.height];
+        for j in 0..a.height {
+            for i in 0..a.width {
+                if a.data[j * a.width + i] >= 65 {
+                    for dj in -r..=r {
+                        for di in -r..=r {
+                            let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                            if ii >= 0
+                                && jj >= 0
+                                && (ii as usize) < a.width
+                                && (jj as usize) < a.height
+                            {
+                                near[jj as usize * a.width + ii as usize] = true;
+                            }
                         }
                     }
                 }
             }
         }
-    }
+        near
+    };
+    let coarse_near = dilate(2);
+    let fine_near = dilate(1);
     // Score: b's walls on (or next to) a's walls count for, b's walls in a's known free space
-    // against — without the penalty a symmetric room matches itself turned half way round.
-    let hits = |pts: &[(f64, f64)], t: Pose2| -> i64 {
+    // against, and b's free space on a's walls against — without the penalties a symmetric
+    // room matches itself turned half way round, and a corridor matches itself slid along.
+    let hits = |near: &[bool], pts: &[(f64, f64, bool)], t: Pose2| -> i64 {
         pts.iter()
-            .map(|&(x, y)| {
+            .map(|&(x, y, wall)| {
                 let (wx, wy) = t.apply(x, y);
-                match a.cell_of(wx, wy) {
-                    Some((i, j)) if near[j * a.width + i] => 1,
-                    Some((i, j)) if (0..35).contains(&a.data[j * a.width + i]) => -1,
+                let Some((i, j)) = a.cell_of(wx, wy) else {
+                    return 0;
+                };
+                let k = j * a.width + i;
+                match (wall, near[k], a.data[k]) {
+                    (true, true, _) => 1,
+                    (true, false, v) if (0..35).contains(&v) => -1,
+                    (false, _, v) if v >= 65 => -1,
                     _ => 0,
                 }
             })
             .sum()
     };
     let res = a.resolution;
-    let search =
-        |pts: &[(f64, f64)], thetas: Vec<f64>, centre: (f64, f64), half: f64, step: f64| {
-            let n = (half / step).ceil() as i64;
-            thetas
-                .par_iter()
-                .map(|&th| {
-                    let mut best = (i64::MIN, Pose2::default());
-                    for iy in -n..=n {
-                        for ix in -n..=n {
-                            let t = Pose2 {
-                                x: centre.0 + ix as f64 * step,
-                                y: centre.1 + iy as f64 * step,
-                                theta: th,
-                            };
-                            let h = hits(pts, t);
-                            if h > best.0 {
-                                best = (h, t);
-                            }
+    // The best translation for each rotation in a window, scanned in parallel over rotations.
+    let search = |near: &[bool],
+                  pts: &[(f64, f64, bool)],
+                  thetas: &[f64],
+                  centre: (f64, f64),
+                  half: f64,
+                  step: f64|
+     -> Vec<(i64, Pose2)> {
+        let n = (half / step).ceil() as i64;
+        thetas
+            .par_iter()
+            .map(|&th| {
+                let mut best = (i64::MIN, Pose2::default());
+                for iy in -n..=n {
+                    for ix in -n..=n {
+                        let t = Pose2 {
+                            x: centre.0 + ix as f64 * step,
+                            y: centre.1 + iy as f64 * step,
+                            theta: th,
+                        };
+                        let h = hits(near, pts, t);
+                        if h > best.0 {
+                            best = (h, t);
                         }
                     }
-                    best
-                })
-                .reduce(
-                    || (i64::MIN, Pose2::default()),
-                    |p, q| if q.0 > p.0 { q } else { p },
-                )
-        };
-    let coarse_pts = occupied(b, 4);
+                }
+                best
+            })
+            .collect()
+    };
+    let sample = |stride: usize, free_stride: usize| -> Vec<(f64, f64, bool)> {
+        let mut v: Vec<(f64, f64, bool)> = occupied(b, stride)
+            .into_iter()
+            .map(|(x, y)| (x, y, true))
+            .collect();
+        for j in (0..b.height).step_by(free_stride) {
+            for i in (0..b.width).step_by(free_stride) {
+                if (0..35).contains(&b.data[j * b.width + i]) {
+                    let (x, y) = b.centre(i, j);
+                    v.push((x, y, false));
+                }
+            }
+        }
+        v
+    };
+    // Coarse: every 2°, 4-cell steps. Its grid can straddle the true peak while a symmetric
+    // impostor lands squarely, so the best few distinct candidates all go to the fine pass.
+    let coarse_pts = sample(4, 16);
     let deg = std::f64::consts::PI / 180.0;
-    let thetas: Vec<f64> = (0..360).map(|k| k as f64 * deg).collect();
-    let (_, c) = search(&coarse_pts, thetas, (0.0, 0.0), max_shift_m, 4.0 * res);
-    let fine_pts = occupied(b, 1);
-    let thetas: Vec<f64> = (-20..=20).map(|k| c.theta + k as f64 * 0.1 * deg).collect();
-    let (h, f) = search(&fine_pts, thetas, (c.x, c.y), 6.0 * res, res / 2.0);
-    let conf = if fine_pts.is_empty() {
+    let thetas: Vec<f64> = (0..180).map(|k| 2.0 * k as f64 * deg).collect();
+    let mut coarse = search(
+        &coarse_near,
+        &coarse_pts,
+        &thetas,
+        (0.0, 0.0),
+        max_shift_m,
+        4.0 * res,
+    );
+    coarse.sort_by_key(|p| std::cmp::Reverse(p.0));
+    let mut picks: Vec<Pose2> = Vec::new();
+    for (_, c) in coarse {
+        let distinct = picks.iter().all(|p| {
+            let dth = (p.theta - c.theta).sin().abs().asin();
+            dth > 5.0 * deg || ((p.x - c.x).powi(2) + (p.y - c.y).powi(2)).sqrt() > 1.0
+        });
+        if distinct {
+            picks.push(c);
+        }
+        if picks.len() == 6 {
+            break;
+        }
+    }
+    let fine_pts = sample(1, 4);
+    let walls = fine_pts.iter().filter(|p| p.2).count();
+    let mut refined: Vec<(i64, Pose2)> = picks
+        .iter()
+        .map(|c| {
+            let thetas: Vec<f64> = (-12..=12).map(|k| c.theta + k as f64 * 0.2 * deg).collect();
+            search(
+                &fine_near,
+                &fine_pts,
+                &thetas,
+                (c.x, c.y),
+                6.0 * res,
+                res / 2.0,
+            )
+            .into_iter()
+            .max_by_key(|x| x.0)
+            .unwrap_or((i64::MIN, *c))
+        })
+        .collect();
+    refined.sort_by_key(|p| std::cmp::Reverse(p.0));
+    let Some(&(h, f)) = refined.first() else {
+        return Registration {
+            transform: Pose2::default(),
+            confidence: 0.0,
+            runner_up: 0.0,
+        };
+    };
+    // The best answer far from this one (a mirror image in a symmetric room, say).
+    let other = refined
+        .iter()
+        .find(|(_, p)| {
+            crate::localization::model::wrap(p.theta - f.theta).abs() > 5.0 * deg
+                || ((p.x - f.x).powi(2) + (p.y - f.y).powi(2)).sqrt() > 1.0
+        })
+        .map_or(0, |x| x.0);
+    let confidence = if walls == 0 {
         0.0
     } else {
-        (h.max(0) as f64 / fine_pts.len() as f64).min(1.0)
+        (h.max(0) as f64 / walls as f64).min(1.0)
     };
-    (f, conf)
+    Registration {
+        transform: f,
+        confidence,
+        runner_up: if h > 0 {
+            other.max(0) as f64 / h as f64
+        } else {
+            1.0
+        },
+    }
+}
+
+/// The answer of [`register`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Registration {
+    /// The transform taking `b`'s frame into `a`'s.
+    pub transform: Pose2,
+    /// Share of `b`'s walls that agree at the answer, less the disagreements (0–1).
+    pub confidence: f64,
+    /// The score of the best clearly different answer over this one's (0–1): near 1 means
+    /// the maps fit two ways (a symmetric world) and the answer should not be trusted.
+    pub runner_up: f64,
 }

@@ -11,4 +11,4 @@ pub mod grid;
 pub mod merge;
 
 pub use grid::{Grid, LogOdds, Pose2, Scan, cast_scan};
-pub use merge::{merge_known, register};
+pub use merge::{Registration, merge_known, register};

@@ -1,0 +1,147 @@
+//! Ground-robot formations (the second seed's `FormationController`): unicycle robots hold a
+//! triangle, line or circle about a centre that drives and turns, as a virtual structure. The
+//! body points come from the same shapes the drones use (the leader–follower offsets for line
+//! and triangle, an even circle); each robot tracks its point with Kanayama's law from
+//! `aeroswarm-control`, whose commands are the seed's `cmd_vel` (linear x, angular z).
+
+use aeroswarm_control::formation::leader_follower::offsets;
+use aeroswarm_control::formation::virtual_structure::unicycle::{Gains, Pose, advance, command};
+use aeroswarm_control::formation::virtual_structure::{Frame, reference};
+use aeroswarm_types::Vec3;
+
+/// A ground formation's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// A file behind the first robot.
+    Line,
+    /// Rows widening behind the first robot.
+    Triangle,
+    /// An even ring.
+    Circle,
+}
+
+/// Body points (m, formation frame, x forward) of `n` robots `spacing` apart, centred on the
+/// formation's centroid so the centre is the formation's middle.
+pub fn body(shape: Shape, n: usize, spacing: f64) -> Vec<Vec3> {
+    let pts: Vec<Vec3> = match shape {
+        Shape::Circle => {
+            let r = if n > 1 {
+                spacing / (2.0 * (std::f64::consts::PI / n as f64).sin())
+            } else {
+                0.0
+            };
+            (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    Vec3::new(r * a.cos(), r * a.sin(), 0.0)
+                })
+                .collect()
+        }
+        Shape::Line | Shape::Triangle => {
+            let kind = if shape == Shape::Line {
+                "line"
+            } else {
+                "triangle"
+            };
+            let mut v = vec![Vec3::zeros()];
+            v.extend(offsets(kind, n.saturating_sub(1), spacing).unwrap_or_default());
+            v
+        }
+    };
+    let c = pts.iter().sum::<Vec3>() / pts.len().max(1) as f64;
+    pts.into_iter().map(|p| p - c).collect()
+}
+
+/// The outcome of driving a formation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Driven {
+    /// Worst distance of any robot from its point, per second (m).
+    pub worst_error_m: Vec<f64>,
+    /// Final poses.
+    pub poses: Vec<Pose>,
+}
+
+/// Drives `starts` into `shape` about a centre moving along a circle of `radius_m` at
+/// `speed_mps` (turning with it), for `seconds`, at 100 Hz.
+pub fn drive(
+    shape: Shape,
+    starts: &[Pose],
+    spacing: f64,
+    radius_m: f64,
+    speed_mps: f64,
+    seconds: f64,
+) -> Driven {
+    let b = body(shape, starts.len(), spacing);
+    let mut poses = starts.to_vec();
+    let g = Gains::default();
+    let dt = 0.01;
+    let w = speed_mps / radius_m;
+    let steps = (seconds / dt).round() as usize;
+    let mut worst = Vec::new();
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let frame = Frame {
+            centre: Vec3::new(
+                radius_m * (w * t).sin(),
+                radius_m * (1.0 - (w * t).cos()),
+                0.0,
+            ),
+            velocity: Vec3::new(speed_mps * (w * t).cos(), speed_mps * (w * t).sin(), 0.0),
+            yaw: w * t,
+            yaw_rate: w,
+            scale: 1.0,
+            scale_rate: 0.0,
+        };
+        let mut err = 0.0f64;
+        for (p, bp) in poses.iter_mut().zip(&b) {
+            let r = reference(&frame, *bp);
+            err = err.max(((r.position.x - p.x).powi(2) + (r.position.y - p.y).powi(2)).sqrt());
+            let (v, om) = command(p, &r, &g);
+            advance(p, v, om, dt);
+        }
+        if k % 100 == 0 {
+            worst.push(err);
+        }
+    }
+    Driven {
+        worst_error_m: worst,
+        poses,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robots_reach_and_hold_each_shape_about_a_moving_centre() {
+        for shape in [Shape::Triangle, Shape::Line, Shape::Circle] {
+            let starts: Vec<Pose> = (0..6)
+                .map(|i| Pose {
+                    x: -4.0 + 1.3 * i as f64,
+                    y: -3.0 + 0.7 * (i % 3) as f64,
+                    theta: 0.4 * i as f64,
+                })
+                .collect();
+            let d = drive(shape, &starts, 2.0, 15.0, 0.3, 90.0);
+            let late = &d.worst_error_m[60..];
+            let hold = late.iter().copied().fold(0.0, f64::max);
+            assert!(d.worst_error_m[0] > 1.0, "{shape:?} starts off its shape");
+            assert!(
+                hold < 0.1,
+                "{shape:?}: worst error {hold} m over the last 30 s"
+            );
+            // The shape is the shape: spacing between neighbours in the body.
+            let b = body(shape, 6, 2.0);
+            let min = (0..6)
+                .flat_map(|i| (i + 1..6).map(move |j| (i, j)))
+                .map(|(i, j)| (b[i] - b[j]).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                (min - 2.0).abs() < 1e-9 || shape == Shape::Triangle && min > 1.9,
+                "{shape:?}: {min}"
+            );
+        }
+    }
+}
