@@ -9,18 +9,40 @@ use super::grid::{Grid, Pose2, logit};
 /// frame into the common one (a robot's map is drawn in its own start frame). Per output cell:
 /// the sum of the log-odds of every map that knows the cell; unknown where none does.
 pub fn merge_known(maps: &[(&Grid, Pose2)], frame: &Grid) -> Grid {
-    let inv: Vec<Pose2> = maps.iter().map(|(_, t)| t.inverse()).collect();
+    // One rigid transform per map from the output grid's local metres to the map's local
+    // metres (`map.origin⁻¹ ∘ t⁻¹ ∘ frame.origin`), so a cell costs four multiplies, not three
+    // rounds of sines and cosines.
+    let local: Vec<(&Grid, [f64; 6])> = maps
+        .iter()
+        .map(|(g, t)| {
+            let p = g.origin.inverse().compose(&t.inverse().compose(&frame.origin));
+            let (s, c) = p.theta.sin_cos();
+            (*g, [c, -s, s, c, p.x, p.y])
+        })
+        .collect();
+    // Log-odds of every occupancy percentage, looked up rather than taken per cell.
+    let table: Vec<f32> = (0..=100i8).map(|v| logit(v).unwrap_or(0.0)).collect();
+    let r = frame.resolution;
     let mut out = frame.clone();
     out.data = (0..frame.width * frame.height)
         .into_par_iter()
         .map(|k| {
-            let (x, y) = frame.centre(k % frame.width, k / frame.width);
+            let (fx, fy) = (
+                ((k % frame.width) as f64 + 0.5) * r,
+                ((k / frame.width) as f64 + 0.5) * r,
+            );
             let mut sum = 0.0f32;
             let mut known = false;
-            for ((g, _), t) in maps.iter().zip(&inv) {
-                let (lx, ly) = t.apply(x, y);
-                if let Some(l) = logit(g.at(lx, ly)) {
-                    sum += l;
+            for (g, m) in &local {
+                let lx = m[0] * fx + m[1] * fy + m[4];
+                let ly = m[2] * fx + m[3] * fy + m[5];
+                let (i, j) = ((lx / g.resolution).floor(), (ly / g.resolution).floor());
+                if i < 0.0 || j < 0.0 || i >= g.width as f64 || j >= g.height as f64 {
+                    continue;
+                }
+                let v = g.data[j as usize * g.width + i as usize];
+                if v >= 0 {
+                    sum += table[v.min(100) as usize];
                     known = true;
                 }
             }
