@@ -11,6 +11,7 @@
 
 mod cmd;
 mod coop_cmd;
+mod export_cmd;
 mod sim_cmd;
 mod viz_cmd;
 
@@ -145,6 +146,13 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Export a plan for other tools: Crazyswarm2 trajectories, per-drone CSV, KML, GeoJSON.
+    Export {
+        /// The plan folder.
+        dir: PathBuf,
+        #[command(flatten)]
+        opts: export_cmd::ExportOpts,
+    },
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -179,6 +187,7 @@ fn main() -> ExitCode {
             scenario,
             out,
         } => coop_cmd::coop(kind, &scenario, &out),
+        Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
         Command::View {
             dir,

@@ -984,3 +984,83 @@ fn coop_scenarios_run_and_bad_ones_name_the_place() {
         );
     }
 }
+
+#[test]
+fn export_writes_crazyflie_csv_kml_and_geojson_and_names_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan_dir = dir.path().join("plan");
+    plan_ok("examples/seed-demo.toml", &plan_dir, "10");
+    let p = |x: &str| dir.path().join(x).to_str().unwrap().to_string();
+    let o = run(&[
+        "export",
+        plan_dir.to_str().unwrap(),
+        "--crazyflie",
+        &p("cf"),
+        "--csv",
+        &p("csv"),
+        "--kml",
+        &p("show.kml"),
+        "--geojson",
+        &p("show.geojson"),
+        "--origin",
+        "47.3977,8.5456,488,30",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("20 Crazyswarm2 trajectories"),
+        "{}",
+        text(&o.stdout)
+    );
+    for d in 0..20 {
+        let cf = std::fs::read_to_string(dir.path().join(format!("cf/drone_{d}.csv"))).unwrap();
+        assert!(cf.starts_with("Duration,x^0"));
+        assert!(cf.lines().count() >= 2 && cf.lines().count() <= 32);
+        let csv = std::fs::read_to_string(dir.path().join(format!("csv/drone_{d}.csv"))).unwrap();
+        assert!(csv.starts_with("t,x,y,z,r,g,b\n"));
+    }
+    // The seed demo's first formation is blue (#3388ff) at its first hold.
+    let csv0 = std::fs::read_to_string(dir.path().join("csv/drone_0.csv")).unwrap();
+    assert!(
+        csv0.lines()
+            .any(|l| l.starts_with("7.000,") && l.ends_with(",51,136,255")),
+        "{csv0:.300}"
+    );
+    let g = json(&dir.path().join("show.geojson"));
+    let features = g["features"].as_array().unwrap();
+    assert_eq!(features.len(), 20);
+    for f in features {
+        for c in f["geometry"]["coordinates"].as_array().unwrap() {
+            let (lon, lat) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());
+            assert!(
+                (lat - 47.3977).abs() < 0.001 && (lon - 8.5456).abs() < 0.001,
+                "{c}"
+            );
+        }
+    }
+    let kml = std::fs::read_to_string(dir.path().join("show.kml")).unwrap();
+    assert_eq!(kml.matches("<Placemark>").count(), 20);
+    let d = plan_dir.to_str().unwrap();
+    let cases: [(&[&str], i32, &str); 4] = [
+        (&["export", d], 1, "nothing to export"),
+        (&["export", d, "--kml", "x.kml"], 1, "need --origin"),
+        (
+            &["export", d, "--geojson", "x.json", "--origin", "95,0,0"],
+            2,
+            "latitude within",
+        ),
+        (
+            &["export", d, "--crazyflie", "cf", "--tolerance", "0"],
+            1,
+            "--tolerance must be positive",
+        ),
+    ];
+    for (args, code, want) in cases {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(want),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+}

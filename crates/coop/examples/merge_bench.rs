@@ -12,7 +12,16 @@ fn main() {
     // Four local maps: a third unknown, the rest free with walls every 5 m.
     let maps: Vec<(Grid, Pose2)> = (0..4)
         .map(|k| {
-            let mut g = Grid::unknown(n, n, res, Pose2 { x: -50.0, y: -50.0, theta: 0.0 });
+            let mut g = Grid::unknown(
+                n,
+                n,
+                res,
+                Pose2 {
+                    x: -50.0,
+                    y: -50.0,
+                    theta: 0.0,
+                },
+            );
             for j in 0..n {
                 for i in 0..n {
                     g.data[j * n + i] = if (i + j + 300 * k) % 3000 < 1000 {
@@ -24,11 +33,24 @@ fn main() {
                     };
                 }
             }
-            let t = Pose2 { x: 3.0 * k as f64, y: -2.0 * k as f64, theta: 0.3 * k as f64 };
+            let t = Pose2 {
+                x: 3.0 * k as f64,
+                y: -2.0 * k as f64,
+                theta: 0.3 * k as f64,
+            };
             (g, t)
         })
         .collect();
-    let frame = Grid::unknown(n, n, res, Pose2 { x: -50.0, y: -50.0, theta: 0.0 });
+    let frame = Grid::unknown(
+        n,
+        n,
+        res,
+        Pose2 {
+            x: -50.0,
+            y: -50.0,
+            theta: 0.0,
+        },
+    );
     let with: Vec<(&Grid, Pose2)> = maps.iter().map(|(g, t)| (g, *t)).collect();
     let _ = merge_known(&with, &frame);
     let reps = 5;

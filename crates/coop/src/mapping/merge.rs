@@ -15,7 +15,10 @@ pub fn merge_known(maps: &[(&Grid, Pose2)], frame: &Grid) -> Grid {
     let local: Vec<(&Grid, [f64; 6])> = maps
         .iter()
         .map(|(g, t)| {
-            let p = g.origin.inverse().compose(&t.inverse().compose(&frame.origin));
+            let p = g
+                .origin
+                .inverse()
+                .compose(&t.inverse().compose(&frame.origin));
             let (s, c) = p.theta.sin_cos();
             (*g, [c, -s, s, c, p.x, p.y])
         })

@@ -1,0 +1,154 @@
+//! `aeroswarm export DIR`: a plan for other tools — Crazyswarm2 trajectories, per-drone CSV,
+//! and the show on the map as KML and GeoJSON.
+
+use std::path::{Path, PathBuf};
+
+use aeroswarm_show::io::write_atomic;
+use aeroswarm_vehicles::crazyflie;
+use aeroswarm_vehicles::export;
+use aeroswarm_vehicles::geodetic::{Geodetic, Origin};
+use anyhow::Result;
+
+use crate::cmd::{invalid, io_fail};
+
+/// Flags of `aeroswarm export`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExportOpts {
+    /// Write Crazyswarm2 trajectory CSVs (`drone_N.csv`, 7th-order pieces) into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub crazyflie: Option<PathBuf>,
+    /// Largest distance (m) a refitted Crazyflie piece may stray from the plan.
+    #[arg(long, default_value_t = 0.05)]
+    pub tolerance: f64,
+    /// Write per-drone CSV (`drone_N.csv`: t,x,y,z,r,g,b) into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub csv: Option<PathBuf>,
+    /// Write the show on the map as KML.
+    #[arg(long, value_name = "FILE")]
+    pub kml: Option<PathBuf>,
+    /// Write the show on the map as GeoJSON.
+    #[arg(long, value_name = "FILE")]
+    pub geojson: Option<PathBuf>,
+    /// Geographic origin of the show's (0, 0, 0): LAT,LON,ALT[,HEADING] (degrees, degrees,
+    /// metres above the ellipsoid, compass degrees of the show's +y axis).
+    #[arg(long, value_parser = parse_origin)]
+    pub origin: Option<Origin>,
+    /// Sample rate of the CSV, KML and GeoJSON (Hz).
+    #[arg(long, default_value_t = 10.0)]
+    pub rate: f64,
+}
+
+fn parse_origin(s: &str) -> Result<Origin, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("`{x}` in `{s}` is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    if !(v.len() == 3 || v.len() == 4) {
+        return Err(format!("`{s}`: give LAT,LON,ALT or LAT,LON,ALT,HEADING"));
+    }
+    if !(-90.0..=90.0).contains(&v[0]) || !(-180.0..=180.0).contains(&v[1]) {
+        return Err(format!(
+            "`{s}`: latitude within ±90°, longitude within ±180°"
+        ));
+    }
+    Ok(Origin {
+        at: Geodetic {
+            lat_deg: v[0],
+            lon_deg: v[1],
+            alt_m: v[2],
+        },
+        heading_deg: v.get(3).copied().unwrap_or(0.0),
+    })
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, |w| w.write_all(text.as_bytes())).map_err(|e| io_fail(path, e))
+}
+
+/// `aeroswarm export DIR ...`.
+pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
+    crate::cmd::check_rate(o.rate)?;
+    if o.crazyflie.is_none() && o.csv.is_none() && o.kml.is_none() && o.geojson.is_none() {
+        return Err(invalid(
+            "error: nothing to export: give --crazyflie, --csv, --kml or --geojson",
+        ));
+    }
+    if (o.kml.is_some() || o.geojson.is_some()) && o.origin.is_none() {
+        return Err(invalid(
+            "error: --kml and --geojson need --origin LAT,LON,ALT[,HEADING]",
+        ));
+    }
+    if !(o.tolerance.is_finite() && o.tolerance > 0.0) {
+        return Err(invalid(format!(
+            "error: --tolerance must be positive, got {}",
+            o.tolerance
+        )));
+    }
+    let folder =
+        aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
+    let plan = &folder.plan;
+    let n = folder.drones();
+    let mut wrote = Vec::new();
+    if let Some(cf) = &o.crazyflie {
+        // Check every drone first, so a refusal writes nothing.
+        let mut all = Vec::with_capacity(n);
+        let mut worst = 0.0f64;
+        for d in 0..n {
+            let (p, err) = crazyflie::pieces(plan, d, o.tolerance)
+                .map_err(|e| invalid(format!("error: {e}")))?;
+            worst = worst.max(err);
+            all.push(p);
+        }
+        std::fs::create_dir_all(cf).map_err(|e| io_fail(cf, e))?;
+        for (d, p) in all.iter().enumerate() {
+            write(&cf.join(format!("drone_{d}.csv")), &crazyflie::csv(p))?;
+        }
+        let most = all.iter().map(Vec::len).max().unwrap_or(0);
+        wrote.push(format!(
+            "{n} Crazyswarm2 trajectories (at most {most} of {} pieces; worst refit {:.3} m) to {}",
+            crazyflie::MAX_PIECES,
+            worst,
+            cf.display()
+        ));
+    }
+    if let Some(dir_csv) = &o.csv {
+        std::fs::create_dir_all(dir_csv).map_err(|e| io_fail(dir_csv, e))?;
+        let color = |d: usize, t: f64| -> [u8; 3] {
+            folder
+                .phase_at(t)
+                .and_then(|k| folder.phases[k].colors.as_ref().map(|c| c[d]))
+                .unwrap_or([255, 255, 255])
+        };
+        for d in 0..n {
+            write(
+                &dir_csv.join(format!("drone_{d}.csv")),
+                &export::drone_csv(plan, d, o.rate, &color),
+            )?;
+        }
+        wrote.push(format!("{n} per-drone CSVs to {}", dir_csv.display()));
+    }
+    if let Some(origin) = &o.origin
+        && (o.kml.is_some() || o.geojson.is_some())
+    {
+        let paths = export::geodetic_paths(plan, origin, o.rate);
+        let name = if folder.name.is_empty() {
+            "aeroswarm show"
+        } else {
+            &folder.name
+        };
+        if let Some(k) = &o.kml {
+            write(k, &export::kml(name, &paths))?;
+            wrote.push(format!("KML to {}", k.display()));
+        }
+        if let Some(g) = &o.geojson {
+            write(g, &format!("{}\n", export::geojson(name, &paths)))?;
+            wrote.push(format!("GeoJSON to {}", g.display()));
+        }
+    }
+    println!("wrote {}", wrote.join("; "));
+    Ok(())
+}

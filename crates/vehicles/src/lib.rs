@@ -1,0 +1,13 @@
+//! Adapters from certified plans to the outside world (the planner stays free of them):
+//!
+//! - [`frames`]: ENU (aeroswarm, ROS REP 103) ↔ NED (MAVLink, PX4, ArduPilot);
+//! - [`geodetic`]: a show's local frame placed at a geographic origin (WGS-84, exact through
+//!   ECEF) and back;
+//! - [`crazyflie`]: Crazyswarm2's polynomial trajectory CSV (7th-order pieces per axis and yaw),
+//!   within the Crazyflie's piece limit;
+//! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map.
+
+pub mod crazyflie;
+pub mod export;
+pub mod frames;
+pub mod geodetic;
