@@ -38,7 +38,7 @@ pub struct ExportOpts {
     pub rate: f64,
 }
 
-fn parse_origin(s: &str) -> Result<Origin, String> {
+pub fn parse_origin(s: &str) -> Result<Origin, String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|x| {

@@ -12,6 +12,7 @@
 mod cmd;
 mod coop_cmd;
 mod export_cmd;
+mod fly_cmd;
 mod sim_cmd;
 mod viz_cmd;
 
@@ -146,6 +147,13 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Fly a certified plan with real vehicles over MAVLink (PX4 offboard / ArduPilot guided).
+    Fly {
+        /// The plan folder.
+        dir: PathBuf,
+        #[command(flatten)]
+        opts: fly_cmd::FlyOpts,
+    },
     /// Export a plan for other tools: Crazyswarm2 trajectories, per-drone CSV, KML, GeoJSON.
     Export {
         /// The plan folder.
@@ -188,6 +196,7 @@ fn main() -> ExitCode {
             out,
         } => coop_cmd::coop(kind, &scenario, &out),
         Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
+        Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
         Command::View {
             dir,

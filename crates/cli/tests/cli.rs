@@ -1064,3 +1064,66 @@ fn export_writes_crazyflie_csv_kml_and_geojson_and_names_bad_input() {
         );
     }
 }
+
+#[test]
+fn fly_refuses_uncertified_plans_and_bad_fleets_before_sending() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan_dir = dir.path().join("plan");
+    plan_ok("examples/seed-demo.toml", &plan_dir, "10");
+    let d = plan_dir.to_str().unwrap();
+    let fleet = dir.path().join("fleet.json");
+    std::fs::write(
+        &fleet,
+        r#"{"links": ["udpout:127.0.0.1:9"], "vehicles": [{"link": 0, "system_id": 1}]}"#,
+    )
+    .unwrap();
+    let bad_json = dir.path().join("bad.json");
+    std::fs::write(&bad_json, "{\n  \"links\": [1,\n").unwrap();
+    let cases: [(&[&str], i32, &str); 5] = [
+        (&["fly", d], 1, "give --mavlink"),
+        (
+            &["fly", d, "--mavlink", "udpout:127.0.0.1:9"],
+            1,
+            "1 vehicles for 20 drones",
+        ),
+        (
+            &["fly", d, "--fleet", fleet.to_str().unwrap()],
+            1,
+            "1 vehicles for 20 drones",
+        ),
+        (
+            &["fly", d, "--fleet", bad_json.to_str().unwrap()],
+            1,
+            "bad.json:2:",
+        ),
+        (
+            &[
+                "fly",
+                d,
+                "--mission",
+                "--mavlink",
+                &vec!["udpout:127.0.0.1:9"; 20].join(","),
+            ],
+            1,
+            "--mission needs --origin",
+        ),
+    ];
+    for (args, code, want) in cases {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(want),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+    // An uncertified plan never flies (exit 4).
+    let cert = plan_dir.join("certificate.json");
+    let t = std::fs::read_to_string(&cert)
+        .unwrap()
+        .replace("\"certified\": true", "\"certified\": false");
+    std::fs::write(&cert, t).unwrap();
+    let o = run(&["fly", d, "--mavlink", "udpout:127.0.0.1:9"]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("not certified"));
+}

@@ -5,9 +5,12 @@
 //!   ECEF) and back;
 //! - [`crazyflie`]: Crazyswarm2's polynomial trajectory CSV (7th-order pieces per axis and yaw),
 //!   within the Crazyflie's piece limit;
-//! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map.
+//! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map;
+//! - [`offboard`]: MAVLink offboard streaming to PX4 or ArduPilot with telemetry checks and a
+//!   hold/land policy, and mission upload.
 
 pub mod crazyflie;
 pub mod export;
 pub mod frames;
 pub mod geodetic;
+pub mod offboard;

@@ -1,0 +1,179 @@
+//! `aeroswarm fly DIR --mavlink LINK[,LINK...]`: a certified plan flown by real vehicles over
+//! MAVLink (offboard streaming, or `--mission` upload).
+
+use std::path::{Path, PathBuf};
+
+use aeroswarm_show::io::write_atomic;
+use aeroswarm_vehicles::offboard::{self, Autopilot, Fleet, FlyConfig, Policy};
+use anyhow::Result;
+
+use crate::cmd::{Failure, invalid, io_fail};
+
+/// Firmware.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum AutopilotArg {
+    /// PX4 (offboard mode).
+    Px4,
+    /// ArduPilot Copter (guided mode).
+    Ardupilot,
+}
+
+/// What to do with a drone that strays or goes silent.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum PolicyArg {
+    /// Hold where last seen.
+    Hold,
+    /// Land where it is.
+    Land,
+}
+
+/// Flags of `aeroswarm fly`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FlyOpts {
+    /// One MAVLink link per drone, in drone order (`udpout:HOST:PORT`, ...), system id 1 each.
+    #[arg(long, value_delimiter = ',', conflicts_with = "fleet")]
+    pub mavlink: Vec<String>,
+    /// A fleet file (JSON: `{"links": [...], "vehicles": [{"link": 0, "system_id": 1}, ...]}`)
+    /// for several vehicles per link and more than 255 in all.
+    #[arg(long)]
+    pub fleet: Option<PathBuf>,
+    /// Set-point rate (Hz, 2–100).
+    #[arg(long, default_value_t = 10.0)]
+    pub rate: f64,
+    /// Firmware of the vehicles.
+    #[arg(long, value_enum, default_value_t = AutopilotArg::Px4)]
+    pub autopilot: AutopilotArg,
+    /// What to do with a drone that strays or goes silent.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Hold)]
+    pub policy: PolicyArg,
+    /// Largest distance from the plan before the policy applies (m).
+    #[arg(long, default_value_t = 2.0)]
+    pub max_deviation: f64,
+    /// Telemetry silence before the policy applies (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub silence: f64,
+    /// Show seconds per wall second (for rehearsals against simulators).
+    #[arg(long, default_value_t = 1.0)]
+    pub speedup: f64,
+    /// Upload the plan as missions instead of streaming (needs --origin).
+    #[arg(long)]
+    pub mission: bool,
+    /// Geographic origin for missions: LAT,LON,ALT[,HEADING].
+    #[arg(long, value_parser = crate::export_cmd::parse_origin)]
+    pub origin: Option<aeroswarm_vehicles::geodetic::Origin>,
+}
+
+/// `aeroswarm fly DIR ...`.
+pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
+    let folder =
+        aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
+    let cert: serde_json::Value = std::fs::read_to_string(dir.join("certificate.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    if cert["certified"] != serde_json::Value::Bool(true) {
+        return Err(Failure::Uncertified(format!(
+            "error: {}: the plan is not certified (certificate.json); it must not be flown",
+            dir.display()
+        ))
+        .into());
+    }
+    let n = folder.drones();
+    let fleet = match (&o.fleet, o.mavlink.is_empty()) {
+        (Some(f), _) => {
+            let text = std::fs::read_to_string(f)
+                .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", f.display())))?;
+            serde_json::from_str::<Fleet>(&text).map_err(|e| {
+                invalid(format!(
+                    "error: {}:{}:{}: {e}",
+                    f.display(),
+                    e.line(),
+                    e.column()
+                ))
+            })?
+        }
+        (None, false) => Fleet::one_per_link(&o.mavlink),
+        (None, true) => {
+            return Err(invalid(
+                "error: give --mavlink LINK[,LINK...] (one per drone) or --fleet FILE",
+            ));
+        }
+    };
+    fleet.check(n).map_err(|e| invalid(format!("error: {e}")))?;
+    if o.mission {
+        let origin = o
+            .origin
+            .ok_or_else(|| invalid("error: --mission needs --origin LAT,LON,ALT[,HEADING]"))?;
+        let sent = offboard::upload_mission(
+            &folder.plan,
+            &fleet,
+            &origin,
+            std::time::Duration::from_millis(500),
+        )
+        .map_err(|e| invalid(format!("error: {e}")))?;
+        println!(
+            "uploaded missions to {n} vehicles ({} items in all)",
+            sent.iter().sum::<usize>()
+        );
+        return Ok(());
+    }
+    let cfg = FlyConfig {
+        rate_hz: o.rate,
+        autopilot: match o.autopilot {
+            AutopilotArg::Px4 => Autopilot::Px4,
+            AutopilotArg::Ardupilot => Autopilot::ArduPilot,
+        },
+        policy: match o.policy {
+            PolicyArg::Hold => Policy::Hold,
+            PolicyArg::Land => Policy::Land,
+        },
+        max_deviation_m: o.max_deviation,
+        silence_s: o.silence,
+        speedup: o.speedup,
+        lead_in_s: 1.0,
+    };
+    let reports = offboard::fly(&folder.plan, &fleet, &cfg, &mut |t, r| {
+        let handled = r
+            .iter()
+            .filter(|d| d.state != offboard::DroneState::Flying)
+            .count();
+        let worst = r.iter().map(|d| d.max_deviation_m).fold(0.0, f64::max);
+        eprintln!(
+            "t = {t:6.1} s: {} flying, {handled} handled by policy, worst deviation {worst:.2} m",
+            r.len() - handled
+        );
+    })
+    .map_err(|e| invalid(format!("error: {e}")))?;
+    let path = dir.join("fly.json");
+    write_atomic(&path, |w| {
+        serde_json::to_writer_pretty(
+            &mut *w,
+            &serde_json::json!({ "frame": "NED (MAVLink LOCAL_NED)", "drones": reports }),
+        )?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| io_fail(&path, e))?;
+    for r in &reports {
+        if let offboard::DroneState::Handled {
+            reason,
+            at_s,
+            policy,
+        } = &r.state
+        {
+            println!(
+                "drone {}: {policy:?} at t = {at_s:.1} s ({reason})",
+                r.drone
+            );
+        }
+    }
+    let worst = reports
+        .iter()
+        .map(|r| r.max_deviation_m)
+        .fold(0.0, f64::max);
+    println!(
+        "flew {n} drones over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
+        reports.iter().map(|r| r.setpoints).sum::<usize>(),
+        path.display()
+    );
+    Ok(())
+}

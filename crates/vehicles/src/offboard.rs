@@ -1,0 +1,622 @@
+//! MAVLink offboard flight: each drone's certified trajectory streamed as
+//! `SET_POSITION_TARGET_LOCAL_NED` (position, velocity and acceleration feed-forward, NED) at a
+//! fixed rate over its link, after `HEARTBEAT`s, a mode switch (PX4 offboard or ArduPilot
+//! guided) and arming; telemetry (`LOCAL_POSITION_NED`, `HEARTBEAT`) read back and compared
+//! with the plan; a drone that strays too far or goes silent is commanded to hold or land.
+//! The alternative for autopilots that fly on their own: the plan as a mission, uploaded with
+//! the MAVLink mission protocol ([`upload_mission`]).
+//!
+//! Links are `mavlink` connection strings (`udpout:HOST:PORT`, `udpin:…`, `tcpout:…`); each link
+//! carries up to 255 vehicles by system id, so a fleet of thousands is several links, each with
+//! its own id space ([`Fleet`]). MAVLink 2 is sent; MAVLink 1 is accepted (pymavlink sends it by
+//! default).
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use aeroswarm_plan::Plan;
+use aeroswarm_types::Vec3;
+use mavlink::common::{self, MavMessage};
+use mavlink::{MavConnection, MavHeader, MavlinkVersion};
+
+use crate::frames::enu_to_ned;
+use crate::geodetic::Origin;
+
+/// Which autopilot firmware the vehicles run (their mode numbers differ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Autopilot {
+    /// PX4: custom main mode 6 (offboard).
+    Px4,
+    /// ArduPilot Copter: custom mode 4 (guided).
+    ArduPilot,
+}
+
+impl Autopilot {
+    /// The `MAV_CMD_DO_SET_MODE` custom mode (param 2) for streamed set-points.
+    pub fn offboard_mode(self) -> f32 {
+        match self {
+            Autopilot::Px4 => 6.0,
+            Autopilot::ArduPilot => 4.0,
+        }
+    }
+}
+
+/// What to do with a drone that strays or goes silent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Policy {
+    /// Hold where it was last seen (position set-point there).
+    Hold,
+    /// Land where it is (`MAV_CMD_NAV_LAND`).
+    Land,
+}
+
+/// One vehicle: which link it is on and its system id there.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Vehicle {
+    /// Index into [`Fleet::links`].
+    pub link: usize,
+    /// MAVLink system id on that link (1–255).
+    pub system_id: u8,
+}
+
+/// Links and which vehicle flies which drone.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Fleet {
+    /// Connection strings.
+    pub links: Vec<String>,
+    /// `vehicles[d]`: drone `d`'s vehicle.
+    pub vehicles: Vec<Vehicle>,
+}
+
+impl Fleet {
+    /// One link per drone, system id 1 on each.
+    pub fn one_per_link(links: &[String]) -> Fleet {
+        Fleet {
+            links: links.to_vec(),
+            vehicles: (0..links.len())
+                .map(|link| Vehicle { link, system_id: 1 })
+                .collect(),
+        }
+    }
+
+    /// Checks ids: 1–255, unique per link, links in range.
+    pub fn check(&self, drones: usize) -> Result<(), OffboardError> {
+        if self.vehicles.len() != drones {
+            return Err(OffboardError::Fleet(format!(
+                "{} vehicles for {drones} drones",
+                self.vehicles.len()
+            )));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (d, v) in self.vehicles.iter().enumerate() {
+            if v.link >= self.links.len() {
+                return Err(OffboardError::Fleet(format!(
+                    "drone {d}: link {} of {}",
+                    v.link,
+                    self.links.len()
+                )));
+            }
+            if v.system_id == 0 || !seen.insert((v.link, v.system_id)) {
+                return Err(OffboardError::Fleet(format!(
+                    "drone {d}: system id {} is 0 or used twice on link {}",
+                    v.system_id, v.link
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Settings of a flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlyConfig {
+    /// Set-point rate (Hz); PX4 leaves offboard below 2 Hz.
+    pub rate_hz: f64,
+    /// Firmware.
+    pub autopilot: Autopilot,
+    /// What to do with a drone that strays or goes silent.
+    pub policy: Policy,
+    /// Largest distance from the plan before the policy applies (m).
+    pub max_deviation_m: f64,
+    /// Silence (no telemetry) before the policy applies (s of wall time).
+    pub silence_s: f64,
+    /// Show seconds per wall second (1 for real flights; faster for tests).
+    pub speedup: f64,
+    /// Set-points streamed before the mode switch, and the delay to the synchronised start (s).
+    pub lead_in_s: f64,
+}
+
+impl Default for FlyConfig {
+    fn default() -> Self {
+        FlyConfig {
+            rate_hz: 10.0,
+            autopilot: Autopilot::Px4,
+            policy: Policy::Hold,
+            max_deviation_m: 2.0,
+            silence_s: 2.0,
+            speedup: 1.0,
+            lead_in_s: 1.0,
+        }
+    }
+}
+
+/// Why a flight or upload failed.
+#[derive(Debug, thiserror::Error)]
+pub enum OffboardError {
+    /// A link could not be opened.
+    #[error("link `{0}`: {1}")]
+    Link(String, std::io::Error),
+    /// The fleet description is inconsistent.
+    #[error("fleet: {0}")]
+    Fleet(String),
+    /// A bad setting.
+    #[error("{0}")]
+    Config(String),
+    /// The mission protocol failed.
+    #[error("drone {drone}: mission upload: {message}")]
+    Mission {
+        /// The drone.
+        drone: usize,
+        /// What happened.
+        message: String,
+    },
+}
+
+/// A drone's state during the flight.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub enum DroneState {
+    /// Following the plan.
+    Flying,
+    /// Commanded by the policy (`reason`) at show time `at_s`.
+    Handled {
+        /// What happened.
+        reason: String,
+        /// Show time (s).
+        at_s: f64,
+        /// The policy applied.
+        policy: Policy,
+    },
+}
+
+/// What a flight did, per drone.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DroneReport {
+    /// The drone.
+    pub drone: usize,
+    /// Set-points sent.
+    pub setpoints: usize,
+    /// Telemetry messages received.
+    pub telemetry: usize,
+    /// Largest distance of reported positions from the plan (m), while flying.
+    pub max_deviation_m: f64,
+    /// Final state.
+    pub state: DroneState,
+}
+
+#[derive(Default)]
+struct Telemetry {
+    last_seen: Option<Instant>,
+    position_ned: Option<Vec3>,
+    count: usize,
+}
+
+fn header(seq: u8) -> MavHeader {
+    // The ground station's identity: system 255, component 190 (MAV_COMP_ID_MISSIONPLANNER).
+    MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: seq,
+    }
+}
+
+type Link = Arc<mavlink::Connection<MavMessage>>;
+
+fn open(links: &[String]) -> Result<Vec<Link>, OffboardError> {
+    links
+        .iter()
+        .map(|a| {
+            let mut c =
+                mavlink::connect::<MavMessage>(a).map_err(|e| OffboardError::Link(a.clone(), e))?;
+            c.set_protocol_version(MavlinkVersion::V2);
+            c.set_allow_recv_any_version(true);
+            Ok(Arc::new(c))
+        })
+        .collect()
+}
+
+fn command(system: u8, cmd: common::MavCmd, p: [f32; 7]) -> MavMessage {
+    MavMessage::COMMAND_LONG(common::COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        param5: p[4],
+        param6: p[5],
+        param7: p[6],
+        command: cmd,
+        target_system: system,
+        target_component: 1,
+        confirmation: 0,
+    })
+}
+
+fn heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(common::HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: common::MavType::MAV_TYPE_GCS,
+        autopilot: common::MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: common::MavModeFlag::empty(),
+        system_status: common::MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+/// The set-point of drone `d` at show time `t`: position, velocity and acceleration in NED;
+/// yaw and yaw rate ignored.
+pub fn setpoint(plan: &Plan, d: usize, t: f64, system: u8, time_boot_ms: u32) -> MavMessage {
+    let s = plan.sample(d, t);
+    let (p, v, a) = (
+        enu_to_ned(s.position),
+        enu_to_ned(s.velocity),
+        enu_to_ned(s.acceleration),
+    );
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(common::SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms,
+        x: p.x as f32,
+        y: p.y as f32,
+        z: p.z as f32,
+        vx: v.x as f32,
+        vy: v.y as f32,
+        vz: v.z as f32,
+        afx: a.x as f32,
+        afy: a.y as f32,
+        afz: a.z as f32,
+        yaw: 0.0,
+        yaw_rate: 0.0,
+        // Use position, velocity and acceleration; ignore yaw and yaw rate.
+        type_mask: common::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE
+            | common::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+        target_system: system,
+        target_component: 1,
+        coordinate_frame: common::MavFrame::MAV_FRAME_LOCAL_NED,
+    })
+}
+
+fn hold_at(p: Vec3, system: u8, time_boot_ms: u32) -> MavMessage {
+    use common::PositionTargetTypemask as M;
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(common::SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms,
+        x: p.x as f32,
+        y: p.y as f32,
+        z: p.z as f32,
+        type_mask: M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_YAW_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+        target_system: system,
+        target_component: 1,
+        coordinate_frame: common::MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    })
+}
+
+/// Flies `plan` over `fleet`; `status(report)` is called about once a second. Blocks for the
+/// show's length over `speedup`.
+pub fn fly(
+    plan: &Plan,
+    fleet: &Fleet,
+    cfg: &FlyConfig,
+    status: &mut dyn FnMut(f64, &[DroneReport]),
+) -> Result<Vec<DroneReport>, OffboardError> {
+    let n = plan.segments.len();
+    fleet.check(n)?;
+    if !(cfg.rate_hz >= 2.0 && cfg.rate_hz <= 100.0) {
+        return Err(OffboardError::Config(format!(
+            "rate {} Hz: PX4 leaves offboard below 2 Hz; at most 100 Hz",
+            cfg.rate_hz
+        )));
+    }
+    if !(cfg.speedup > 0.0 && cfg.max_deviation_m > 0.0 && cfg.silence_s > 0.0) {
+        return Err(OffboardError::Config(
+            "speedup, max deviation and silence must be positive".into(),
+        ));
+    }
+    let links = open(&fleet.links)?;
+    // One receiver thread per link; telemetry by (link, system id).
+    let tele: Arc<Mutex<Vec<Telemetry>>> =
+        Arc::new(Mutex::new((0..n).map(|_| Telemetry::default()).collect()));
+    for (li, link) in links.iter().enumerate() {
+        let link = Arc::clone(link);
+        let tele = Arc::clone(&tele);
+        let index: Vec<(u8, usize)> = fleet
+            .vehicles
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.link == li)
+            .map(|(d, v)| (v.system_id, d))
+            .collect();
+        std::thread::spawn(move || {
+            while let Ok((h, msg)) = link.recv() {
+                let Some(&(_, d)) = index.iter().find(|(s, _)| *s == h.system_id) else {
+                    continue;
+                };
+                let Ok(mut t) = tele.lock() else { return };
+                let entry = &mut t[d];
+                entry.last_seen = Some(Instant::now());
+                entry.count += 1;
+                if let MavMessage::LOCAL_POSITION_NED(p) = msg {
+                    entry.position_ned = Some(Vec3::new(p.x as f64, p.y as f64, p.z as f64));
+                }
+            }
+        });
+    }
+    let send = |d: usize, msg: &MavMessage, seq: u8| {
+        let v = &fleet.vehicles[d];
+        // A send error (a link down) shows up as silence; the loop carries on for the others.
+        let _ = links[v.link].send(&header(seq), msg);
+    };
+    let clock = Instant::now();
+    let boot_ms = |c: &Instant| c.elapsed().as_millis() as u32;
+    let mut reports: Vec<DroneReport> = (0..n)
+        .map(|drone| DroneReport {
+            drone,
+            setpoints: 0,
+            telemetry: 0,
+            max_deviation_m: 0.0,
+            state: DroneState::Flying,
+        })
+        .collect();
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let mut seq: u8 = 0;
+    // Lead-in: heartbeats and the first set-point streamed, then mode and arm, then a common
+    // start time for everyone.
+    let lead = Instant::now();
+    let mut switched = false;
+    while lead.elapsed().as_secs_f64() < cfg.lead_in_s.max(0.5) {
+        for d in 0..n {
+            let sys = fleet.vehicles[d].system_id;
+            send(d, &heartbeat(), seq);
+            send(d, &setpoint(plan, d, 0.0, sys, boot_ms(&clock)), seq);
+            if !switched && lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
+                send(
+                    d,
+                    &command(
+                        sys,
+                        common::MavCmd::MAV_CMD_DO_SET_MODE,
+                        [1.0, cfg.autopilot.offboard_mode(), 0.0, 0.0, 0.0, 0.0, 0.0],
+                    ),
+                    seq,
+                );
+                send(
+                    d,
+                    &command(
+                        sys,
+                        common::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    ),
+                    seq,
+                );
+            }
+        }
+        if lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
+            switched = true;
+        }
+        seq = seq.wrapping_add(1);
+        std::thread::sleep(period);
+    }
+    let start = Instant::now();
+    let mut last_status = 0.0;
+    let mut last_heartbeat = 0.0;
+    loop {
+        let wall = start.elapsed().as_secs_f64();
+        let t = wall * cfg.speedup;
+        if t > plan.duration_s + 1e-9 {
+            break;
+        }
+        let snapshot: Vec<(Option<Instant>, Option<Vec3>, usize)> = match tele.lock() {
+            Ok(g) => g
+                .iter()
+                .map(|e| (e.last_seen, e.position_ned, e.count))
+                .collect(),
+            Err(_) => vec![(None, None, 0); n],
+        };
+        let beat = wall - last_heartbeat >= 1.0;
+        for d in 0..n {
+            let sys = fleet.vehicles[d].system_id;
+            let (seen, pos, count) = snapshot[d];
+            reports[d].telemetry = count;
+            if beat {
+                send(d, &heartbeat(), seq);
+            }
+            if let DroneState::Handled { policy, .. } = reports[d].state {
+                if policy == Policy::Hold
+                    && let Some(p) = pos
+                {
+                    send(d, &hold_at(p, sys, boot_ms(&clock)), seq);
+                }
+                continue;
+            }
+            // Deviation from the plan a moment ago (telemetry lags a set-point period).
+            let silent = seen.is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s)
+                && wall > cfg.silence_s;
+            // Only fresh telemetry measures deviation; a stale position is silence, not drift.
+            let fresh =
+                seen.is_some_and(|s| s.elapsed().as_secs_f64() < (3.0 / cfg.rate_hz).max(0.3));
+            let dev = pos.filter(|_| fresh).map(|p| {
+                let lag = (t - cfg.speedup / cfg.rate_hz).max(0.0);
+                (p - enu_to_ned(plan.sample(d, lag).position))
+                    .norm()
+                    .min((p - enu_to_ned(plan.sample(d, t).position)).norm())
+            });
+            if let Some(dv) = dev {
+                reports[d].max_deviation_m = reports[d].max_deviation_m.max(dv);
+            }
+            let reason = if silent {
+                Some(format!("no telemetry for {:.1} s", cfg.silence_s))
+            } else {
+                dev.filter(|&dv| dv > cfg.max_deviation_m)
+                    .map(|dv| format!("{dv:.2} m from its plan (limit {} m)", cfg.max_deviation_m))
+            };
+            if let Some(reason) = reason {
+                match cfg.policy {
+                    Policy::Land => send(
+                        d,
+                        &command(
+                            sys,
+                            common::MavCmd::MAV_CMD_NAV_LAND,
+                            [0.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, f32::NAN],
+                        ),
+                        seq,
+                    ),
+                    Policy::Hold => {
+                        if let Some(p) = pos {
+                            send(d, &hold_at(p, sys, boot_ms(&clock)), seq);
+                        }
+                    }
+                }
+                reports[d].state = DroneState::Handled {
+                    reason,
+                    at_s: t,
+                    policy: cfg.policy,
+                };
+                continue;
+            }
+            send(d, &setpoint(plan, d, t, sys, boot_ms(&clock)), seq);
+            reports[d].setpoints += 1;
+        }
+        if beat {
+            last_heartbeat = wall;
+        }
+        seq = seq.wrapping_add(1);
+        if wall - last_status >= 1.0 {
+            status(t, &reports);
+            last_status = wall;
+        }
+        let next = start + period.mul_f64(((wall / period.as_secs_f64()).floor() + 1.0).max(1.0));
+        std::thread::sleep(next.saturating_duration_since(Instant::now()));
+    }
+    status(plan.duration_s, &reports);
+    Ok(reports)
+}
+
+/// The plan as mission items: a waypoint at every segment end (global, relative altitude,
+/// placed with `origin`), holding for the segment's hold time.
+pub fn mission_items(
+    plan: &Plan,
+    d: usize,
+    origin: &Origin,
+    system: u8,
+) -> Vec<common::MISSION_ITEM_INT_DATA> {
+    let mut items = Vec::new();
+    let segs = &plan.segments[d];
+    let mut k = 0;
+    while k < segs.len() {
+        let q = &segs[k];
+        // A move followed by holds at its end: one waypoint with the hold time.
+        let mut hold = 0.0;
+        let mut j = k + 1;
+        while j < segs.len() && (segs[j].p1 - segs[j].p0).norm() < 1e-9 {
+            hold += segs[j].duration_s;
+            j += 1;
+        }
+        let g = origin.to_geodetic(q.p1);
+        items.push(common::MISSION_ITEM_INT_DATA {
+            param1: hold as f32,
+            param2: 0.5,
+            param3: 0.0,
+            param4: f32::NAN,
+            x: (g.lat_deg * 1e7).round() as i32,
+            y: (g.lon_deg * 1e7).round() as i32,
+            z: (g.alt_m - origin.at.alt_m) as f32,
+            seq: items.len() as u16,
+            command: common::MavCmd::MAV_CMD_NAV_WAYPOINT,
+            target_system: system,
+            target_component: 1,
+            frame: common::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            current: u8::from(items.is_empty()),
+            autocontinue: 1,
+        });
+        k = j;
+    }
+    items
+}
+
+/// Uploads every drone's mission with the MAVLink mission protocol (count → the vehicle
+/// requests each item → item → … → ack), waiting up to `timeout` for each reply and resending
+/// the count or item when it does not come. Returns the items sent per drone.
+pub fn upload_mission(
+    plan: &Plan,
+    fleet: &Fleet,
+    origin: &Origin,
+    timeout: Duration,
+) -> Result<Vec<usize>, OffboardError> {
+    let n = plan.segments.len();
+    fleet.check(n)?;
+    let links = open(&fleet.links)?;
+    let mut sent = Vec::with_capacity(n);
+    for d in 0..n {
+        let v = &fleet.vehicles[d];
+        let link = &links[v.link];
+        let items = mission_items(plan, d, origin, v.system_id);
+        let count = MavMessage::MISSION_COUNT(common::MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: v.system_id,
+            target_component: 1,
+        });
+        let fail = |m: String| OffboardError::Mission {
+            drone: d,
+            message: m,
+        };
+        let _ = link.send(&header(0), &count);
+        let mut last_sent = Instant::now();
+        let deadline = Instant::now() + timeout * (items.len() as u32 + 2);
+        loop {
+            if Instant::now() > deadline {
+                return Err(fail("the vehicle stopped answering".into()));
+            }
+            match link.try_recv() {
+                Ok((h, msg)) if h.system_id == v.system_id => match msg {
+                    MavMessage::MISSION_REQUEST_INT(r) => {
+                        let item = items.get(r.seq as usize).ok_or_else(|| {
+                            fail(format!("asked for item {} of {}", r.seq, items.len()))
+                        })?;
+                        let _ = link.send(&header(0), &MavMessage::MISSION_ITEM_INT(item.clone()));
+                        last_sent = Instant::now();
+                    }
+                    // pymavlink and older firmware still ask with the deprecated request.
+                    #[allow(deprecated)]
+                    MavMessage::MISSION_REQUEST(r) => {
+                        let item = items.get(r.seq as usize).ok_or_else(|| {
+                            fail(format!("asked for item {} of {}", r.seq, items.len()))
+                        })?;
+                        let _ = link.send(&header(0), &MavMessage::MISSION_ITEM_INT(item.clone()));
+                        last_sent = Instant::now();
+                    }
+                    MavMessage::MISSION_ACK(a) => {
+                        if a.mavtype == common::MavMissionResult::MAV_MISSION_ACCEPTED {
+                            break;
+                        }
+                        return Err(fail(format!("rejected: {:?}", a.mavtype)));
+                    }
+                    _ => {}
+                },
+                Ok(_) => {}
+                Err(_) => {
+                    if last_sent.elapsed() > timeout {
+                        let _ = link.send(&header(0), &count);
+                        last_sent = Instant::now();
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            }
+        }
+        sent.push(items.len());
+    }
+    Ok(sent)
+}

@@ -1,0 +1,145 @@
+"""A fake fleet of MAVLink vehicles on pymavlink, for aeroswarm's tests (loopback only).
+
+Each vehicle listens on its own UDP port on 127.0.0.1, answers HEARTBEAT, mode and arm
+commands with COMMAND_ACK, follows SET_POSITION_TARGET_LOCAL_NED (position, then velocity
+integrated between set-points), lands on MAV_CMD_NAV_LAND, reports LOCAL_POSITION_NED at 10 Hz
+and HEARTBEAT at 1 Hz, and takes missions with the mission protocol (count, request, item, ack).
+
+Usage: fake_vehicle.py --ports 14600-14619 --log LOG.json [--silent DRONE:SECONDS] [--duration S]
+Runs until --duration or SIGTERM, then writes the log: per vehicle, the set-points, commands and
+mission items it received, and the positions it reported.
+"""
+import argparse
+import json
+import signal
+import sys
+import time
+
+from pymavlink import mavutil
+
+POS_IGNORE = 0b111  # x, y, z ignore bits of POSITION_TARGET_TYPEMASK
+VEL_IGNORE = 0b111000
+
+
+class Vehicle:
+    def __init__(self, port):
+        self.port = port
+        self.conn = mavutil.mavlink_connection(
+            f"udpin:127.0.0.1:{port}", source_system=1, source_component=1
+        )
+        self.pos = [0.0, 0.0, 0.0]
+        self.vel = [0.0, 0.0, 0.0]
+        self.mode = 0
+        self.armed = False
+        self.landing = False
+        self.setpoints = []
+        self.commands = []
+        self.reported = []
+        self.mission_count = None
+        self.mission = []
+        self.mission_acked = False
+
+    def handle(self, msg, now):
+        t = msg.get_type()
+        m = self.conn.mav
+        if t == "SET_POSITION_TARGET_LOCAL_NED":
+            if msg.target_system != 1:
+                return
+            if not msg.type_mask & POS_IGNORE:
+                self.pos = [msg.x, msg.y, msg.z]
+            self.vel = [0.0, 0.0, 0.0] if msg.type_mask & VEL_IGNORE else [msg.vx, msg.vy, msg.vz]
+            self.setpoints.append({"wall": now, "ned": [msg.x, msg.y, msg.z],
+                                   "vel": [msg.vx, msg.vy, msg.vz], "acc": [msg.afx, msg.afy, msg.afz],
+                                   "type_mask": msg.type_mask, "frame": msg.coordinate_frame})
+        elif t == "COMMAND_LONG":
+            self.commands.append({"wall": now, "command": msg.command,
+                                  "params": [msg.param1, msg.param2, msg.param3]})
+            if msg.command == mavutil.mavlink.MAV_CMD_DO_SET_MODE:
+                self.mode = int(msg.param2)
+            elif msg.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+                self.armed = msg.param1 > 0.5
+            elif msg.command == mavutil.mavlink.MAV_CMD_NAV_LAND:
+                self.landing = True
+            m.command_ack_send(msg.command, mavutil.mavlink.MAV_RESULT_ACCEPTED)
+        elif t == "MISSION_COUNT":
+            self.mission_count = msg.count
+            self.mission = []
+            m.mission_request_int_send(255, 190, 0)
+        elif t == "MISSION_ITEM_INT":
+            if self.mission_count is None or msg.seq != len(self.mission):
+                return
+            self.mission.append({"seq": msg.seq, "lat": msg.x / 1e7, "lon": msg.y / 1e7, "alt": msg.z,
+                                 "hold": msg.param1, "command": msg.command, "frame": msg.frame})
+            if len(self.mission) < self.mission_count:
+                m.mission_request_int_send(255, 190, len(self.mission))
+            else:
+                m.mission_ack_send(255, 190, mavutil.mavlink.MAV_MISSION_ACCEPTED)
+                self.mission_acked = True
+
+    def log(self):
+        return {"port": self.port, "mode": self.mode, "armed": self.armed, "landing": self.landing,
+                "setpoints": self.setpoints, "commands": self.commands, "reported": self.reported,
+                "mission": self.mission, "mission_acked": self.mission_acked}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ports", required=True)
+    ap.add_argument("--log", required=True)
+    ap.add_argument("--silent", default=None, help="DRONE:SECONDS after the first set-point")
+    ap.add_argument("--duration", type=float, default=120.0)
+    a = ap.parse_args()
+    lo, hi = (int(x) for x in a.ports.split("-"))
+    fleet = [Vehicle(p) for p in range(lo, hi + 1)]
+    silent = None
+    if a.silent:
+        d, s = a.silent.split(":")
+        silent = (int(d), float(s))
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    start = time.time()
+    first_sp = None
+    last_tick = 0.0
+    last_beat = 0.0
+    print("ready", flush=True)
+    while not stop and time.time() - start < a.duration:
+        now = time.time() - start
+        busy = False
+        for v in fleet:
+            msg = v.conn.recv_match(blocking=False)
+            while msg is not None:
+                busy = True
+                v.handle(msg, now)
+                if first_sp is None and v.setpoints:
+                    first_sp = now
+                msg = v.conn.recv_match(blocking=False)
+        if now - last_tick >= 0.1:
+            dt = now - last_tick
+            last_tick = now
+            beat = now - last_beat >= 1.0
+            if beat:
+                last_beat = now
+            for i, v in enumerate(fleet):
+                if v.landing:
+                    v.vel = [0.0, 0.0, 1.0]
+                v.pos = [p + q * dt for p, q in zip(v.pos, v.vel)]
+                quiet = silent is not None and i == silent[0] and first_sp is not None and now - first_sp > silent[1]
+                if quiet or v.conn.mav is None:
+                    continue
+                # Reply only once the ground station has been heard (udpin needs its address).
+                if not (v.setpoints or v.commands or v.mission_count is not None):
+                    continue
+                v.conn.mav.local_position_ned_send(int(now * 1000), *v.pos, *v.vel)
+                v.reported.append({"wall": now, "ned": list(v.pos)})
+                if beat:
+                    v.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                                              mavutil.mavlink.MAV_AUTOPILOT_PX4,
+                                              mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, v.mode, 4)
+        if not busy:
+            time.sleep(0.002)
+    with open(a.log, "w") as f:
+        json.dump([v.log() for v in fleet], f)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""aeroswarm fly against a fake pymavlink fleet on loopback.
+
+Usage: test_fly.py AEROSWARM PLAN_DIR WORK_DIR
+Flies the plan (20 drones, 10x faster than real time) with one vehicle going silent, checks
+that every set-point lies on its drone's certified trajectory in NED and carries velocity and
+acceleration feed-forward, that mode and arm were commanded, that the silent vehicle was landed
+by policy, then uploads missions and checks the items against the plan. Prints one line per
+check; exits 1 on the first failure.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+checks = 0
+
+
+def check(cond, what):
+    global checks
+    if not cond:
+        print(f"FAIL: {what}")
+        sys.exit(1)
+    checks += 1
+    print(f"ok: {what}")
+
+
+def blend(seg, t):
+    u = min(max((t - seg["t0"]) / seg["duration_s"], 0.0), 1.0)
+    return u ** 3 * (10 - 15 * u + 6 * u * u)
+
+
+def plan_ned(drone, t):
+    segs = drone["segments"]
+    i = 0
+    while i < len(segs) - 1 and segs[i]["t0"] + segs[i]["duration_s"] < t:
+        i += 1
+    s = segs[i]
+    b = blend(s, t)
+    e = [s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)]
+    return [e[1], e[0], -e[2]]  # ENU -> NED
+
+
+def fleet(bin_, plan_dir, work, n, base, extra, silent=None):
+    log = os.path.join(work, f"fake-{base}.json")
+    cmd = [sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", f"{base}-{base + n - 1}", "--log", log]
+    if silent:
+        cmd += ["--silent", silent]
+    fake = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    fake.stdout.readline()  # "ready"
+    links = ",".join(f"udpout:127.0.0.1:{p}" for p in range(base, base + n))
+    run = subprocess.run([bin_, "fly", plan_dir, "--mavlink", links] + extra, capture_output=True, text=True, timeout=120)
+    time.sleep(0.3)
+    fake.terminate()
+    fake.wait(timeout=10)
+    with open(log) as f:
+        return run, json.load(f)
+
+
+def main():
+    bin_, plan_dir, work = sys.argv[1:4]
+    os.makedirs(work, exist_ok=True)
+    with open(os.path.join(plan_dir, "trajectories.json")) as f:
+        traj = json.load(f)
+    drones = traj["drones"]
+    n = len(drones)
+    duration = traj["duration_s"]
+    samples = [[plan_ned(d, k * duration / 4000) for k in range(4001)] for d in drones]
+
+    run, log = fleet(bin_, plan_dir, work, n, 14600,
+                     ["--speedup", "10", "--policy", "land", "--silence", "1.0", "--max-deviation", "3"],
+                     silent="7:2.0")
+    check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:]})")
+    report = json.load(open(os.path.join(plan_dir, "fly.json")))["drones"]
+    for i, v in enumerate(log):
+        sps = v["setpoints"]
+        if i == 7:
+            continue
+        check(len(sps) > 40, f"drone {i}: {len(sps)} set-points received")
+        worst = 0.0
+        for sp in sps:
+            if sp["type_mask"] & 0b111:
+                continue
+            worst = max(worst, min(math.dist(sp["ned"], q) for q in samples[i]))
+        check(worst < 0.02, f"drone {i}: every set-point on its certified trajectory in NED (worst {worst:.4f} m)")
+        moving = [sp for sp in sps if any(abs(x) > 1e-3 for x in sp["vel"])]
+        check(moving and all(sp["frame"] == 1 for sp in sps), f"drone {i}: velocity feed-forward, LOCAL_NED frame")
+        end = sps[-1]["ned"]
+        check(math.dist(end, samples[i][-1]) < 0.1, f"drone {i}: ends at its last formation slot")
+        modes = [c for c in v["commands"] if c["command"] == 176]
+        arms = [c for c in v["commands"] if c["command"] == 400]
+        check(modes and modes[0]["params"][1] == 6.0 and arms and arms[0]["params"][0] == 1.0,
+              f"drone {i}: offboard mode (PX4 main mode 6) and arm commanded")
+        check(report[i]["state"] == "Flying", f"drone {i}: flew the whole show")
+    lands = [c for c in log[7]["commands"] if c["command"] == 21]
+    check(lands, "drone 7 (silent) was commanded to land")
+    st = report[7]["state"]
+    check(isinstance(st, dict) and st["Handled"]["policy"] == "land" and "no telemetry" in st["Handled"]["reason"],
+          f"fly.json: drone 7 handled by policy for its silence ({st})")
+    worst = max(d["max_deviation_m"] for k, d in enumerate(report) if k != 7)
+    check(worst < 1.0, f"the others tracked within {worst:.2f} m (telemetry one set-point behind at 10x speed)")
+
+    # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
+    lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
+    run, log = fleet(bin_, plan_dir, work, n, 14650, ["--mission", "--origin", f"{lat0},{lon0},{alt0}"])
+    check(run.returncode == 0, f"mission upload exits 0 ({run.stderr[-300:]})")
+    R = 6378137.0
+    for i, v in enumerate(log):
+        check(v["mission_acked"], f"drone {i}: mission accepted ({len(v['mission'])} items)")
+        ends = []
+        segs = drones[i]["segments"]
+        k = 0
+        while k < len(segs):
+            j = k + 1
+            while j < len(segs) and segs[j]["p0"] == segs[j]["p1"]:
+                j += 1
+            ends.append(segs[k]["p1"])
+            k = j
+        check(len(ends) == len(v["mission"]), f"drone {i}: one waypoint per move ({len(ends)})")
+        for e, it in zip(ends, v["mission"]):
+            # Flat-earth check, good to millimetres over a few tens of metres.
+            lat = lat0 + math.degrees(e[1] / R)
+            lon = lon0 + math.degrees(e[0] / (R * math.cos(math.radians(lat0))))
+            ok = abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01
+            if not ok:
+                check(False, f"drone {i} item {it['seq']}: {it} vs {lat},{lon},{e[2]}")
+    check(True, "every mission item matches the plan")
+    print(f"mavlink: {checks} checks passed")
+
+
+if __name__ == "__main__":
+    main()
