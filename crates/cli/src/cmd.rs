@@ -619,13 +619,22 @@ fn write_plan_files(
     Ok(())
 }
 
-/// `aeroswarm replan DIR --lost D --at T --out DIR2`.
-pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result<()> {
-    if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
-        return Err(invalid(format!(
-            "error: --rate must be within (0, 1000] Hz, got {rate}"
-        )));
-    }
+/// A plan folder read back for gap-fill replanning: the plan with its phases, the limits it
+/// was certified against, what a replan needs (limits, separation, bounds, ground) with the
+/// loss left to fill in, and `plan.json` itself.
+pub struct Replannable {
+    /// The plan, phases included.
+    pub plan: aeroswarm_plan::Plan,
+    /// Its certificate limits.
+    pub limits: aeroswarm_plan::CertifyLimits,
+    /// A replan request for drone 0 at t = 0: set `lost` and `at_s`.
+    pub input: aeroswarm_plan::gapfill::ReplanInput,
+    /// `plan.json`.
+    pub summary: serde_json::Value,
+}
+
+/// Reads `dir` for [`replan`] and for gap-fill during `aeroswarm fly`.
+pub fn load_replannable(dir: &Path) -> Result<Replannable> {
     let read = |name: &str| -> Result<(std::path::PathBuf, String)> {
         let p = dir.join(name);
         let t = std::fs::read_to_string(&p)
@@ -689,8 +698,8 @@ pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result
     let ground: Option<f64> = summary["ground_z_m"].as_f64();
     limits.ground_z_m = ground;
     let input = aeroswarm_plan::gapfill::ReplanInput {
-        lost,
-        at_s: at,
+        lost: 0,
+        at_s: 0.0,
         limits: PlanLimits {
             max_speed_horizontal_mps: limits.max_speed_horizontal_mps,
             max_speed_vertical_mps: limits.max_speed_vertical_mps,
@@ -700,6 +709,29 @@ pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result
         bounds,
         ground_z_m: ground,
     };
+    Ok(Replannable {
+        plan,
+        limits,
+        input,
+        summary,
+    })
+}
+
+/// `aeroswarm replan DIR --lost D --at T --out DIR2`.
+pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result<()> {
+    if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
+        return Err(invalid(format!(
+            "error: --rate must be within (0, 1000] Hz, got {rate}"
+        )));
+    }
+    let Replannable {
+        plan,
+        limits,
+        mut input,
+        summary,
+    } = load_replannable(dir)?;
+    input.lost = lost;
+    input.at_s = at;
     let r = aeroswarm_plan::gapfill::replan(&plan, &input)
         .map_err(|e| invalid(format!("error: {e}")))?;
     let mut new_summary = summary.clone();

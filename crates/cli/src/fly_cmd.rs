@@ -132,7 +132,29 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         speedup: o.speedup,
         lead_in_s: 1.0,
     };
-    let reports = offboard::fly(&folder.plan, &fleet, &cfg, &mut |t, r| {
+    // Gap-fill from the plan folder: the planner replans the others around a lost drone and
+    // the result is flown only when certified.
+    let base = crate::cmd::load_replannable(dir).ok();
+    // The last certified gap-fill and, per trajectory of it, the original drone.
+    let mut replanned: Option<(aeroswarm_plan::Plan, Vec<usize>)> = None;
+    let mut orig_of: Vec<usize> = (0..n).collect();
+    let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
+        let base = base.as_ref()?;
+        let mut input = base.input.clone();
+        input.lost = lost;
+        input.at_s = at;
+        let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
+        let cert = aeroswarm_plan::certify(&r.plan, &base.limits);
+        if !cert.certified {
+            return None;
+        }
+        orig_of = r.original_ids.iter().map(|&i| orig_of[i]).collect();
+        replanned = Some((r.plan.clone(), orig_of.clone()));
+        Some((r.plan, r.original_ids))
+    };
+    // The plan read back with its phases (gap-fill needs them); the same trajectories.
+    let flown = base.as_ref().map_or(&folder.plan, |b| &b.plan);
+    let (reports, events) = offboard::fly(flown, &fleet, &cfg, &mut |t, r| {
         let handled = r
             .iter()
             .filter(|d| d.state != offboard::DroneState::Flying)
@@ -142,14 +164,30 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
             "t = {t:6.1} s: {} flying, {handled} handled by policy, worst deviation {worst:.2} m",
             r.len() - handled
         );
-    })
+    }, &mut replan)
     .map_err(|e| invalid(format!("error: {e}")))?;
+    for e in &events {
+        println!("{e}");
+    }
+    let mut out = serde_json::json!({
+        "frame": "NED (MAVLink LOCAL_NED)",
+        "drones": reports,
+        "events": events,
+    });
+    if let (Some((plan, ids)), Some(base)) = (&replanned, &base) {
+        // The plan the fleet finished on, for inspection and for the tests.
+        let path = dir.join("fly-replanned.json");
+        let file = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, &base.limits);
+        write_atomic(&path, |w| {
+            serde_json::to_writer(&mut *w, &file)?;
+            w.write_all(b"\n")
+        })
+        .map_err(|e| io_fail(&path, e))?;
+        out["replanned"] = serde_json::json!({ "file": "fly-replanned.json", "original_ids": ids });
+    }
     let path = dir.join("fly.json");
     write_atomic(&path, |w| {
-        serde_json::to_writer_pretty(
-            &mut *w,
-            &serde_json::json!({ "frame": "NED (MAVLink LOCAL_NED)", "drones": reports }),
-        )?;
+        serde_json::to_writer_pretty(&mut *w, &out)?;
         w.write_all(b"\n")
     })
     .map_err(|e| io_fail(&path, e))?;

@@ -306,14 +306,21 @@ fn hold_at(p: Vec3, system: u8, time_boot_ms: u32) -> MavMessage {
     })
 }
 
-/// Flies `plan` over `fleet`; `status(report)` is called about once a second. Blocks for the
-/// show's length over `speedup`.
+/// A gap-fill replanner: given the plan being flown, the index (in it) of a drone the policy
+/// took out and the show time, a certified plan for the others (`ids[k]`: which drone of the
+/// given plan flies trajectory `k`), or `None` to carry on as planned.
+pub type Replan<'a> = dyn FnMut(&Plan, usize, f64) -> Option<(Plan, Vec<usize>)> + 'a;
+
+/// Flies `plan` over `fleet`; `status(report)` is called about once a second; `replan` is
+/// asked for a new plan whenever the policy takes a drone out. Blocks for the show's length
+/// over `speedup`.
 pub fn fly(
     plan: &Plan,
     fleet: &Fleet,
     cfg: &FlyConfig,
     status: &mut dyn FnMut(f64, &[DroneReport]),
-) -> Result<Vec<DroneReport>, OffboardError> {
+    replan: &mut Replan<'_>,
+) -> Result<(Vec<DroneReport>, Vec<String>), OffboardError> {
     let n = plan.segments.len();
     fleet.check(n)?;
     if !(cfg.rate_hz >= 2.0 && cfg.rate_hz <= 100.0) {
@@ -374,6 +381,10 @@ pub fn fly(
         .collect();
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut seq: u8 = 0;
+    // The plan being flown (replaced by gap-fill) and each drone's trajectory in it.
+    let mut current = plan.clone();
+    let mut slot: Vec<Option<usize>> = (0..n).map(Some).collect();
+    let mut events: Vec<String> = Vec::new();
     // Lead-in: heartbeats and the first set-point streamed, then mode and arm, then a common
     // start time for everyone.
     let lead = Instant::now();
@@ -416,7 +427,7 @@ pub fn fly(
     loop {
         let wall = start.elapsed().as_secs_f64();
         let t = wall * cfg.speedup;
-        if t > plan.duration_s + 1e-9 {
+        if t > current.duration_s.max(plan.duration_s) + 1e-9 {
             break;
         }
         let snapshot: Vec<(Option<Instant>, Option<Vec3>, usize)> = match tele.lock() {
@@ -427,6 +438,7 @@ pub fn fly(
             Err(_) => vec![(None, None, 0); n],
         };
         let beat = wall - last_heartbeat >= 1.0;
+        let mut lost_now: Vec<usize> = Vec::new();
         for d in 0..n {
             let sys = fleet.vehicles[d].system_id;
             let (seen, pos, count) = snapshot[d];
@@ -448,11 +460,12 @@ pub fn fly(
             // Only fresh telemetry measures deviation; a stale position is silence, not drift.
             let fresh =
                 seen.is_some_and(|s| s.elapsed().as_secs_f64() < (3.0 / cfg.rate_hz).max(0.3));
+            let Some(k) = slot[d] else { continue };
             let dev = pos.filter(|_| fresh).map(|p| {
                 let lag = (t - cfg.speedup / cfg.rate_hz).max(0.0);
-                (p - enu_to_ned(plan.sample(d, lag).position))
+                (p - enu_to_ned(current.sample(k, lag).position))
                     .norm()
-                    .min((p - enu_to_ned(plan.sample(d, t).position)).norm())
+                    .min((p - enu_to_ned(current.sample(k, t).position)).norm())
             });
             if let Some(dv) = dev {
                 reports[d].max_deviation_m = reports[d].max_deviation_m.max(dv);
@@ -485,10 +498,31 @@ pub fn fly(
                     at_s: t,
                     policy: cfg.policy,
                 };
+                lost_now.push(d);
                 continue;
             }
-            send(d, &setpoint(plan, d, t, sys, boot_ms(&clock)), seq);
+            send(d, &setpoint(&current, k, t, sys, boot_ms(&clock)), seq);
             reports[d].setpoints += 1;
+        }
+        // Gap-fill: the others close the hole the lost drone left, on a certified plan.
+        for d in lost_now {
+            let Some(k) = slot[d] else { continue };
+            match replan(&current, k, t) {
+                Some((next, ids)) => {
+                    for s in slot.iter_mut() {
+                        *s = s.and_then(|old| ids.iter().position(|&i| i == old));
+                    }
+                    current = next;
+                    events.push(format!(
+                        "t = {t:.1} s: drone {d} out; gap-fill replan certified, {} fly on",
+                        ids.len()
+                    ));
+                }
+                None => {
+                    slot[d] = None;
+                    events.push(format!("t = {t:.1} s: drone {d} out; no certified gap-fill, the others fly the plan"));
+                }
+            }
         }
         if beat {
             last_heartbeat = wall;
@@ -502,7 +536,7 @@ pub fn fly(
         std::thread::sleep(next.saturating_duration_since(Instant::now()));
     }
     status(plan.duration_s, &reports);
-    Ok(reports)
+    Ok((reports, events))
 }
 
 /// The plan as mission items: a waypoint at every segment end (global, relative altitude,

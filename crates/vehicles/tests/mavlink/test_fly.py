@@ -43,6 +43,26 @@ def plan_ned(drone, t):
     return [e[1], e[0], -e[2]]  # ENU -> NED
 
 
+def seg_dist(p, a, b):
+    ab = [y - x for x, y in zip(a, b)]
+    ap = [y - x for x, y in zip(a, p)]
+    L = sum(v * v for v in ab)
+    u = 0.0 if L == 0 else max(0.0, min(1.0, sum(x * y for x, y in zip(ab, ap)) / L))
+    return math.dist(p, [x + u * y for x, y in zip(a, ab)])
+
+
+def path_dist(p, curves):
+    """Distance from p to the nearest of the sampled curves, as polylines."""
+    best = math.inf
+    for c in curves:
+        i = min(range(len(c)), key=lambda k: (c[k][0] - p[0]) ** 2 + (c[k][1] - p[1]) ** 2 + (c[k][2] - p[2]) ** 2)
+        for j in (i - 1, i):
+            if 0 <= j < len(c) - 1:
+                best = min(best, seg_dist(p, c[j], c[j + 1]))
+        best = min(best, math.dist(p, c[i]))
+    return best
+
+
 def fleet(bin_, plan_dir, work, n, base, extra, silent=None):
     log = os.path.join(work, f"fake-{base}.json")
     cmd = [sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", f"{base}-{base + n - 1}", "--log", log]
@@ -67,13 +87,24 @@ def main():
     drones = traj["drones"]
     n = len(drones)
     duration = traj["duration_s"]
-    samples = [[plan_ned(d, k * duration / 4000) for k in range(4001)] for d in drones]
+    samples = [[[plan_ned(d, k * duration / 2000) for k in range(2001)]] for d in drones]
 
     run, log = fleet(bin_, plan_dir, work, n, 14600,
-                     ["--speedup", "10", "--policy", "land", "--silence", "1.0", "--max-deviation", "3"],
-                     silent="7:2.0")
+                     ["--speedup", "5", "--policy", "land", "--silence", "1.0", "--max-deviation", "5"],
+                     silent="7:3.0")
     check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:]})")
-    report = json.load(open(os.path.join(plan_dir, "fly.json")))["drones"]
+    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
+    report = fly["drones"]
+    # After the silent drone is taken out, the others fly the certified gap-fill: a set-point
+    # lies on the original trajectory or on the replanned one.
+    check("replanned" in fly and any("gap-fill replan certified" in e for e in fly["events"]),
+          f"a certified gap-fill replan took over ({fly.get('events')})")
+    with open(os.path.join(plan_dir, fly["replanned"]["file"])) as f:
+        new = json.load(f)
+    ids = fly["replanned"]["original_ids"]
+    check(7 not in ids and len(ids) == n - 1, "the gap-fill flies everyone but drone 7")
+    for k, o in enumerate(ids):
+        samples[o].append([plan_ned(new["drones"][k], j * new["duration_s"] / 2000) for j in range(2001)])
     for i, v in enumerate(log):
         sps = v["setpoints"]
         if i == 7:
@@ -83,12 +114,14 @@ def main():
         for sp in sps:
             if sp["type_mask"] & 0b111:
                 continue
-            worst = max(worst, min(math.dist(sp["ned"], q) for q in samples[i]))
-        check(worst < 0.02, f"drone {i}: every set-point on its certified trajectory in NED (worst {worst:.4f} m)")
+            worst = max(worst, path_dist(sp["ned"], samples[i]))
+        check(worst < 0.01, f"drone {i}: every set-point on its certified trajectory (or the gap-fill's) in NED (worst {worst:.4f} m)")
         moving = [sp for sp in sps if any(abs(x) > 1e-3 for x in sp["vel"])]
         check(moving and all(sp["frame"] == 1 for sp in sps), f"drone {i}: velocity feed-forward, LOCAL_NED frame")
         end = sps[-1]["ned"]
-        check(math.dist(end, samples[i][-1]) < 0.1, f"drone {i}: ends at its last formation slot")
+        k = ids.index(i)
+        last = plan_ned(new["drones"][k], new["duration_s"])
+        check(math.dist(end, last) < 0.1, f"drone {i}: ends at its slot of the replanned show")
         modes = [c for c in v["commands"] if c["command"] == 176]
         arms = [c for c in v["commands"] if c["command"] == 400]
         check(modes and modes[0]["params"][1] == 6.0 and arms and arms[0]["params"][0] == 1.0,
@@ -100,7 +133,7 @@ def main():
     check(isinstance(st, dict) and st["Handled"]["policy"] == "land" and "no telemetry" in st["Handled"]["reason"],
           f"fly.json: drone 7 handled by policy for its silence ({st})")
     worst = max(d["max_deviation_m"] for k, d in enumerate(report) if k != 7)
-    check(worst < 1.0, f"the others tracked within {worst:.2f} m (telemetry one set-point behind at 10x speed)")
+    check(worst < 1.5, f"the others tracked within {worst:.2f} m (telemetry a set-point behind at 5x speed)")
 
     # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
     lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
