@@ -13,6 +13,7 @@ mod cmd;
 mod coop_cmd;
 mod export_cmd;
 mod fly_cmd;
+mod ros2_cmd;
 mod sim_cmd;
 mod viz_cmd;
 
@@ -154,6 +155,11 @@ enum Command {
         #[command(flatten)]
         opts: fly_cmd::FlyOpts,
     },
+    /// Run a ROS 2 node over DDS (`ROS_DOMAIN_ID` selects the domain).
+    Ros2 {
+        #[command(subcommand)]
+        node: ros2_cmd::Ros2Cmd,
+    },
     /// Export a plan for other tools: Crazyswarm2 trajectories, per-drone CSV, KML, GeoJSON.
     Export {
         /// The plan folder.
@@ -197,6 +203,7 @@ fn main() -> ExitCode {
         } => coop_cmd::coop(kind, &scenario, &out),
         Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
         Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
+        Command::Ros2 { node } => ros2_cmd::ros2(&node),
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
         Command::View {
             dir,
