@@ -226,7 +226,11 @@ fn main() -> ExitCode {
         Err(e) => {
             match e.downcast_ref::<cmd::Failure>() {
                 // Diagnostics are already formatted with their positions.
-                Some(cmd::Failure::Invalid(msg) | cmd::Failure::Uncertified(msg)) => {
+                Some(
+                    cmd::Failure::Invalid(msg)
+                    | cmd::Failure::Uncertified(msg)
+                    | cmd::Failure::Io(msg),
+                ) => {
                     eprintln!("{msg}")
                 }
                 _ => eprintln!("error: {e:#}"),

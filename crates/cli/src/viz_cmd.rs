@@ -70,7 +70,7 @@ fn open(dir: &Path) -> Result<ShowFolder> {
 /// input (1).
 fn fail(e: VizError) -> anyhow::Error {
     match e {
-        VizError::Io { .. } | VizError::Draw(_) => Failure::Io(e.to_string()).into(),
+        VizError::Io { .. } | VizError::Draw(_) => Failure::Io(format!("error: {e}")).into(),
         e => invalid(format!("error: {e}")),
     }
 }

@@ -1127,3 +1127,16 @@ fn fly_refuses_uncertified_plans_and_bad_fleets_before_sending() {
     assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
     assert!(text(&o.stderr).contains("not certified"));
 }
+
+#[test]
+fn an_unwritable_output_says_error_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, "x").unwrap();
+    // A file where the output folder should be: the folder cannot be made.
+    let out = blocker.join("out");
+    let o = run(&["plan", "examples/seed-demo.toml", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(err.contains("error: cannot write") && !err.contains("error: error"), "{err}");
+}
