@@ -1135,8 +1135,16 @@ fn an_unwritable_output_says_error_once() {
     std::fs::write(&blocker, "x").unwrap();
     // A file where the output folder should be: the folder cannot be made.
     let out = blocker.join("out");
-    let o = run(&["plan", "examples/seed-demo.toml", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "plan",
+        "examples/seed-demo.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
     let err = text(&o.stderr);
-    assert!(err.contains("error: cannot write") && !err.contains("error: error"), "{err}");
+    assert!(
+        err.contains("error: cannot write") && !err.contains("error: error"),
+        "{err}"
+    );
 }
