@@ -152,14 +152,14 @@ def main():
             ends.append(segs[k]["p1"])
             k = j
         check(len(ends) == len(v["mission"]), f"drone {i}: one waypoint per move ({len(ends)})")
+        bad = []
         for e, it in zip(ends, v["mission"]):
             # Flat-earth check, good to millimetres over a few tens of metres.
             lat = lat0 + math.degrees(e[1] / R)
             lon = lon0 + math.degrees(e[0] / (R * math.cos(math.radians(lat0))))
-            ok = abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01
-            if not ok:
-                check(False, f"drone {i} item {it['seq']}: {it} vs {lat},{lon},{e[2]}")
-    check(True, "every mission item matches the plan")
+            if not (abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01):
+                bad.append((it, (lat, lon, e[2])))
+        check(not bad, f"drone {i}: every mission item matches the plan ({bad[:1]})")
     print(f"mavlink: {checks} checks passed")
 
 
