@@ -1,21 +1,33 @@
 #!/usr/bin/env bash
-# aeroswarm's ROS 2 node against an independent DDS (Cyclone DDS, Python), both inside a network
-# namespace with no link to the outside, so discovery multicast never leaves the machine. Creates
-# and removes the namespace itself (needs root, as in CI). Inside it: loopback, and a veth pair
-# with both ends in the namespace (RustDDS will not use loopback for discovery); nothing in the
-# namespace is connected to any other. Usage: scripts/ros2-test.sh
+# aeroswarm on ROS 2 over real DDS, every process inside a network namespace with no link to the
+# outside, so discovery multicast never leaves the machine. Creates and removes the namespace
+# itself (needs root, as in CI). Inside it: loopback, and a veth pair with both ends in the
+# namespace (RustDDS will not use loopback for discovery); nothing in it connects to any other.
+#
+#  1. the controller against an independent DDS (Cyclone DDS, Python): commands, bad commands,
+#     paths, cmd_vel, convergence; its MCAP recording read back with mcap_ros2;
+#  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
+#     DDS, compared with its certificate and with the in-process simulation;
+#  3. `aeroswarm launch`: 20 agent processes and the controller; one agent killed mid-show, the
+#     rest gap-filled and separation kept (judged from the recording);
+#  4. the domain bridge between domains, checked by Cyclone participants in three domains;
+#  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer.
+# Usage: scripts/ros2-test.sh   (prints "ros2: N checks passed" at the end)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/test-venv
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-if ! "$venv/bin/python" -c "import cyclonedds" 2>/dev/null; then
-  echo "installing cyclonedds (Python, with its C library) into $venv"
-  "$venv/bin/pip" install -q "cyclonedds==11.0.1"
+if ! "$venv/bin/python" -c "import cyclonedds, mcap_ros2" 2>/dev/null; then
+  echo "installing cyclonedds (Python, with its C library) and mcap-ros2-support into $venv"
+  "$venv/bin/pip" install -q "cyclonedds==11.0.1" "mcap-ros2-support==0.5.5"
 fi
+B=target/release/aeroswarm
+work=target/ros2-test
+rm -rf "$work"; mkdir -p "$work"
 ns="aeroswarm-ros2-$$"
-node_pid=""
+pids=()
 cleanup() {
-  [ -n "$node_pid" ] && kill "$node_pid" 2>/dev/null || true
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   ip netns del "$ns" 2>/dev/null || true
 }
 trap cleanup EXIT
@@ -28,8 +40,70 @@ ip netns exec "$ns" ip link set dds0 multicast on up
 ip netns exec "$ns" ip link set dds1 multicast on up
 ip netns exec "$ns" ip route add 224.0.0.0/4 dev dds0
 export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="dds0" multicast="true"/></Interfaces></General></Domain></CycloneDDS>'
-domain=17
-ip netns exec "$ns" env ROS_DOMAIN_ID=$domain target/release/aeroswarm ros2 control --drones 4 --run-for 60 \
-  > target/ros2-node.log 2>&1 &
-node_pid=$!
-ip netns exec "$ns" "$venv/bin/python" crates/ros2/tests/cyclone_peer.py $domain
+# (Background jobs start `ip netns exec` directly, not through a function, so that `$!` is the
+# node itself, which then gets the SIGINT.)
+inns() { ip netns exec "$ns" "$@"; }
+total=0
+count() { # adds the "N checks passed" of a log to the total
+  local n; n=$(grep -Eo '[0-9]+ checks passed' "$1" | awk '{s += $1} END {print s + 0}')
+  total=$((total + n))
+}
+
+echo "== 1. controller vs Cyclone DDS"
+ip netns exec "$ns" env ROS_DOMAIN_ID=17 $B ros2 control --drones 4 --run-for 200 --record "$work/control-peer.mcap" \
+  > "$work/control-peer.mcap.log" 2>&1 &
+node=$!; pids+=("$node")
+inns "$venv/bin/python" crates/ros2/tests/cyclone_peer.py 17 | tee "$work/peer.log"
+kill -INT "$node"; wait "$node"
+inns "$venv/bin/python" crates/ros2/tests/check_recording.py "$work/control-peer.mcap" | tee -a "$work/peer.log"
+count "$work/peer.log"
+
+echo "== 2. the demo show over DDS: controller and simulator as two processes"
+$B plan examples/seed-demo.toml --out "$work/plan" > /dev/null
+$B sim examples/seed-demo.toml --out "$work/inproc" --dynamics point-mass --no-safety > /dev/null
+ip netns exec "$ns" env ROS_DOMAIN_ID=18 $B ros2 sim --plan "$work/plan" --speed 2 --stamped --out "$work/dds" \
+  --record "$work/sim.mcap" > "$work/sim.mcap.log" 2>&1 &
+sim=$!; pids+=("$sim")
+inns env ROS_DOMAIN_ID=18 timeout 300 $B ros2 control --plan "$work/plan" --use-sim-time --stamped \
+  --record "$work/control.mcap" > "$work/control.mcap.log" 2>&1
+kill -INT "$sim"; wait "$sim"
+"$venv/bin/python" crates/ros2/tests/check_show.py "$work/plan" "$work/dds" "$work/control.mcap.log" \
+  "$work/inproc" "$work/sim.mcap" "$work/control.mcap" | tee "$work/show.log"
+count "$work/show.log"
+
+echo "== 3. aeroswarm launch: 20 agents and the controller; one agent killed mid-show"
+sed -e "s|out/seed-demo-plan/control.mcap|$work/gapfill.mcap|; s|out/seed-demo-plan|$work/plan|g; s|domain = 42|domain = 19|" \
+  examples/ros2/show.launch.toml > "$work/show.launch.toml"
+ip netns exec "$ns" $B launch "$work/show.launch.toml" > "$work/launch.log" 2>&1 &
+launch=$!; pids+=("$launch")
+for _ in $(seq 1 600); do grep -q '"show_started"' "$work/launch.log" && break; sleep 0.5; done
+sleep 12
+victim=$(grep -Eo 'started agent_7 \(pid [0-9]+' "$work/launch.log" | grep -Eo '[0-9]+$')
+echo "killing agent_7 (pid $victim) mid-show"
+kill -9 "$victim"
+wait "$launch"
+"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 7 20 1.5 \
+  | tee "$work/gapfill.log"
+count "$work/gapfill.log"
+
+echo "== 4. the domain bridge"
+ip netns exec "$ns" $B ros2 bridge --from 21 --to 22 --topics /chatter:std_msgs/msg/String --run-for 90 \
+  > "$work/bridge.log" 2>&1 &
+bridge=$!; pids+=("$bridge")
+inns "$venv/bin/python" crates/ros2/tests/bridge_peer.py 21 22 23 | tee "$work/bridge-peer.log"
+kill -INT "$bridge"; wait "$bridge"
+grep -q "bridge: forwarded \[50\]" "$work/bridge.log" || { echo "FAIL: the bridge did not report 50 forwarded"; cat "$work/bridge.log"; exit 1; }
+echo "ok: the bridge reports 50 forwarded"
+total=$((total + 1))
+count "$work/bridge-peer.log"
+echo "== 5. ground robots about a moving centre (simulator, controller, Cyclone peer)"
+ip netns exec "$ns" env ROS_DOMAIN_ID=24 $B ros2 sim --ground --drones 5 --spacing 2 --height 0 \
+  > "$work/ground-sim.log" 2>&1 &
+gsim=$!; pids+=("$gsim")
+ip netns exec "$ns" env ROS_DOMAIN_ID=24 $B ros2 control --ground --drones 5 --spacing 2 \
+  > "$work/ground-control.log" 2>&1 &
+gctl=$!; pids+=("$gctl")
+inns "$venv/bin/python" crates/ros2/tests/ground_peer.py 24 5 2.0 | tee "$work/ground.log"
+kill -INT "$gsim" "$gctl"; wait "$gsim" "$gctl"
+count "$work/ground.log"
+echo "ros2: $total checks passed"

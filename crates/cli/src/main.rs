@@ -160,6 +160,15 @@ enum Command {
         #[command(subcommand)]
         node: ros2_cmd::Ros2Cmd,
     },
+    /// Start a swarm of ROS 2 nodes from a launch file (TOML), supervise them, stop them all on
+    /// Ctrl-C.
+    Launch {
+        /// The launch file.
+        file: PathBuf,
+        /// Seconds the nodes get to stop before they are killed.
+        #[arg(long, default_value_t = 5.0)]
+        grace: f64,
+    },
     /// Export a plan for other tools: Crazyswarm2 trajectories, per-drone CSV, KML, GeoJSON.
     Export {
         /// The plan folder.
@@ -204,6 +213,7 @@ fn main() -> ExitCode {
         Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
         Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
         Command::Ros2 { node } => ros2_cmd::ros2(&node),
+        Command::Launch { file, grace } => ros2_cmd::launch(&file, grace),
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
         Command::View {
             dir,

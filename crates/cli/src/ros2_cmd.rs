@@ -1,66 +1,521 @@
-//! `aeroswarm ros2 control`: the swarm controller node on ROS 2 (DDS; `ROS_DOMAIN_ID` selects
-//! the domain).
+//! `aeroswarm ros2 control|sim|agent|bridge` and `aeroswarm launch`: the ROS 2 nodes over DDS
+//! (`ROS_DOMAIN_ID` selects the domain), each stopped cleanly by Ctrl-C (recordings are
+//! finished, not left half written).
 
-use aeroswarm_ros2::control::{ControlConfig, run};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use aeroswarm_ros2::bridge::{self, BridgeConfig, BridgedTopic};
+use aeroswarm_ros2::control::{self, ControlConfig};
+use aeroswarm_ros2::sim::{self, SimConfig, percentile};
+use aeroswarm_ros2::vehicle::Vehicle;
+use aeroswarm_show::io::write_atomic;
+use aeroswarm_types::Vec3;
 use anyhow::Result;
 
-use crate::cmd::invalid;
+use crate::cmd::{invalid, io_fail};
 
 /// The ROS 2 nodes.
 #[derive(Debug, Clone, clap::Subcommand)]
 pub enum Ros2Cmd {
-    /// The swarm controller: formation commands in, certified transitions and cmd_vel out.
+    /// The swarm controller: formation commands (or a planned show) in, certified
+    /// transitions and cmd_vel out.
     Control {
-        /// Drones (/drone_0 ... /drone_{N-1}).
+        /// Fly this plan folder (from `aeroswarm plan`), gap-filling dropped drones.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Drones (/drone_0 ... /drone_{N-1}); with --plan, the plan's.
         #[arg(long, default_value_t = 4)]
         drones: usize,
         /// cmd_vel rate (Hz).
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
-        /// Separation to certify transitions against (m).
+        /// Separation to certify transitions against (m); with --plan, the plan's.
         #[arg(long, default_value_t = 1.5)]
         separation: f64,
-        /// Stop after this many seconds (default: run until killed).
+        /// A drone silent this long is dropped (s).
+        #[arg(long, default_value_t = 1.5)]
+        pose_timeout: f64,
+        /// Geofence half-width around the origin (m, horizontal) for commands.
+        #[arg(long, default_value_t = 100.0)]
+        fence: f64,
+        /// Geofence ceiling for commands (m).
+        #[arg(long, default_value_t = 60.0)]
+        ceiling: f64,
+        /// No formation slot below this height (m).
+        #[arg(long, default_value_t = 1.0)]
+        floor: f64,
+        /// Ground robots (/robot_i/odom in, unicycle cmd_vel out) about /formation_center.
+        #[arg(long)]
+        ground: bool,
+        /// Ground formation: triangle, line or circle.
+        #[arg(long, default_value = "triangle")]
+        shape: String,
+        /// Ground formation spacing (m).
+        #[arg(long, default_value_t = 2.0)]
+        spacing: f64,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// The simulator as a node: vehicles publish /drone_i/pose (or /robot_i/odom) and follow
+    /// /…/cmd_vel; publishes /clock.
+    Sim {
+        /// Start the drones where this plan folder starts.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Without --plan: this many vehicles on a grid.
+        #[arg(long, default_value_t = 4)]
+        drones: usize,
+        /// Grid spacing (m).
+        #[arg(long, default_value_t = 3.0)]
+        spacing: f64,
+        /// Grid height (m).
+        #[arg(long, default_value_t = 5.0)]
+        height: f64,
+        /// Simulated seconds per wall second.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// State messages per simulated second.
+        #[arg(long, default_value_t = 50.0)]
+        pose_rate: f64,
+        /// Write states.csv and report.json here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Ground robots (unicycles on /robot_i/...) instead of drones.
+        #[arg(long)]
+        ground: bool,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// One drone's onboard side as its own participant: publishes its pose, executes cmd_vel.
+    Agent {
+        /// Drone id (/drone_ID).
+        #[arg(long)]
+        id: usize,
+        /// Start where drone ID starts in this plan folder.
+        #[arg(long, conflicts_with = "start")]
+        plan: Option<PathBuf>,
+        /// Start here (x,y,z m ENU).
+        #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+        start: Vec<f64>,
+        /// Pose messages per second.
+        #[arg(long, default_value_t = 50.0)]
+        pose_rate: f64,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Forward topics from one DDS domain to another (one participant in each).
+    Bridge {
+        /// Source domain.
+        #[arg(long)]
+        from: u16,
+        /// Destination domain.
+        #[arg(long)]
+        to: u16,
+        /// Topics as NAME:TYPE (`/chatter:std_msgs/msg/String`), comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        topics: Vec<String>,
+        /// Stop after this many seconds.
         #[arg(long)]
         run_for: Option<f64>,
+        /// Record what is forwarded (MCAP).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
 }
 
-/// Runs a node.
-pub fn ros2(c: &Ros2Cmd) -> Result<()> {
-    let domain_id = match std::env::var("ROS_DOMAIN_ID") {
+/// Flags every node has.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Common {
+    /// Stop after this many seconds (sim time with --use-sim-time or for `sim`).
+    #[arg(long)]
+    run_for: Option<f64>,
+    /// Record every message the node sends or takes to this MCAP file.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Take time from /clock (ROS use_sim_time).
+    #[arg(long)]
+    use_sim_time: bool,
+    /// cmd_vel as geometry_msgs/TwistStamped, stamped with the pose it answers.
+    #[arg(long)]
+    stamped: bool,
+}
+
+fn domain() -> Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
         Ok(v) if !v.is_empty() => v
             .parse::<u16>()
             .ok()
             .filter(|d| *d <= 232)
-            .ok_or_else(|| invalid(format!("error: ROS_DOMAIN_ID must be 0–232, got `{v}`")))?,
-        _ => 0,
-    };
+            .ok_or_else(|| invalid(format!("error: ROS_DOMAIN_ID must be 0–232, got `{v}`"))),
+        _ => Ok(0),
+    }
+}
+
+/// A stop flag set by Ctrl-C (SIGINT) or SIGTERM.
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))
+        .map_err(|e| invalid(format!("error: cannot catch Ctrl-C: {e}")))?;
+    Ok(stop)
+}
+
+fn positive(what: &str, x: f64) -> Result<()> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(format!("error: {what} must be a positive number, got {x}")))
+    }
+}
+
+fn plan_starts(dir: &Path) -> Result<Vec<Vec3>> {
+    let r = crate::cmd::load_replannable(dir)?;
+    Ok((0..r.plan.segments.len())
+        .map(|d| r.plan.sample(d, 0.0).position)
+        .collect())
+}
+
+fn print_line(line: &str) {
+    println!("{line}");
+    let _ = std::io::stdout().flush();
+}
+
+/// Runs a node.
+pub fn ros2(c: &Ros2Cmd) -> Result<()> {
+    let domain_id = domain()?;
+    let stop = stop_flag()?;
     match c {
         Ros2Cmd::Control {
+            plan,
             drones,
             rate,
             separation,
-            run_for,
+            pose_timeout,
+            fence,
+            ceiling,
+            floor,
+            ground,
+            shape,
+            spacing,
+            common,
         } => {
-            if *drones == 0
-                || !(rate.is_finite() && *rate > 0.0 && *rate <= 100.0)
-                || separation.is_nan()
-                || *separation <= 0.0
-            {
+            if *ground {
+                positive("--spacing", *spacing)?;
+                let shape: aeroswarm_coop::formation::Shape =
+                    serde_json::from_value(serde_json::Value::String(shape.clone())).map_err(|_| {
+                        invalid(format!("error: --shape must be triangle, line or circle, got `{shape}`"))
+                    })?;
+                let cfg = aeroswarm_ros2::ground::GroundConfig {
+                    robots: *drones,
+                    shape,
+                    spacing_m: *spacing,
+                    rate_hz: *rate,
+                    domain_id,
+                    run_for_s: common.run_for,
+                    use_sim_time: common.use_sim_time,
+                    record: common.record.clone(),
+                    stop: Some(stop),
+                };
+                let r = aeroswarm_ros2::ground::run(&cfg, &mut |l| print_line(l))
+                    .map_err(|e| invalid(format!("error: {e}")))?;
+                print_line(&format!(
+                    "ground control: {} commands, worst error over the last second {:.3} m",
+                    r.commands, r.last_worst_error_m
+                ));
+                if common.record.is_some() {
+                    print_line(&format!("recorded: {}", serde_json::json!(r.recorded)));
+                }
+                return Ok(());
+            }
+            if *drones == 0 || !(rate.is_finite() && *rate > 0.0 && *rate <= 100.0) {
                 return Err(invalid(
-                    "error: --drones must be positive, --rate within (0, 100] Hz, --separation positive",
+                    "error: --drones must be positive, --rate within (0, 100] Hz",
                 ));
             }
-            let cfg = ControlConfig {
+            positive("--separation", *separation)?;
+            positive("--pose-timeout", *pose_timeout)?;
+            positive("--fence", *fence)?;
+            positive("--ceiling", *ceiling)?;
+            let mut cfg = ControlConfig {
                 drones: *drones,
                 rate_hz: *rate,
                 domain_id,
                 separation_m: *separation,
-                run_for_s: *run_for,
+                run_for_s: common.run_for,
+                geofence: Some(aeroswarm_types::Aabb {
+                    min: Vec3::new(-fence, -fence, 0.0),
+                    max: Vec3::new(*fence, *fence, *ceiling),
+                }),
+                altitude_floor_m: *floor,
+                pose_timeout_s: *pose_timeout,
+                use_sim_time: common.use_sim_time,
+                stamped: common.stamped,
+                record: common.record.clone(),
+                stop: Some(stop),
                 ..ControlConfig::default()
             };
-            run(&cfg, &mut |line| println!("{line}")).map_err(|e| invalid(format!("error: {e}")))
+            let report = match plan {
+                None => control::run(&cfg, None, &mut |l| print_line(l)),
+                Some(dir) => {
+                    let base = crate::cmd::load_replannable(dir)?;
+                    cfg.drones = base.plan.segments.len();
+                    cfg.separation_m = base.limits.separation.horizontal_m;
+                    cfg.limits = base.input.limits;
+                    cfg.geofence = base.limits.geofence;
+                    // A show takes off and lands: its floor is its ground.
+                    cfg.altitude_floor_m = base.limits.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
+                    let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
+                        let mut input = base.input.clone();
+                        input.lost = lost;
+                        input.at_s = at;
+                        let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
+                        aeroswarm_plan::certify(&r.plan, &base.limits)
+                            .certified
+                            .then_some((r.plan, r.original_ids))
+                    };
+                    control::run(&cfg, Some((base.plan.clone(), &mut replan)), &mut |l| {
+                        print_line(l)
+                    })
+                }
+            }
+            .map_err(|e| invalid(format!("error: {e}")))?;
+            print_line(&format!(
+                "control: {} planned, {} rejected, dropped {:?}, closest observed {:.3} m{}",
+                report.planned,
+                report.rejected,
+                report.dropped,
+                report.observed_closest_m,
+                if report.show_finished {
+                    format!(", show finished (end error {:.3} m)", report.show_end_error_m)
+                } else {
+                    String::new()
+                }
+            ));
+            if common.record.is_some() {
+                print_line(&format!("recorded: {}", serde_json::json!(report.recorded)));
+            }
+            Ok(())
+        }
+        Ros2Cmd::Sim {
+            plan,
+            drones,
+            spacing,
+            height,
+            speed,
+            pose_rate,
+            out,
+            ground,
+            common,
+        } => {
+            positive("--speed", *speed)?;
+            positive("--pose-rate", *pose_rate)?;
+            positive("--spacing", *spacing)?;
+            let starts = match plan {
+                Some(dir) => plan_starts(dir)?,
+                None => {
+                    if *drones == 0 {
+                        return Err(invalid("error: --drones must be positive"));
+                    }
+                    let side = (*drones as f64).sqrt().ceil() as usize;
+                    (0..*drones)
+                        .map(|i| Vec3::new((i % side) as f64 * spacing, (i / side) as f64 * spacing, *height))
+                        .collect()
+                }
+            };
+            let vehicles = starts
+                .iter()
+                .map(|p| {
+                    if *ground {
+                        Vehicle::Ground {
+                            pose: aeroswarm_control::formation::virtual_structure::unicycle::Pose {
+                                x: p.x,
+                                y: p.y,
+                                theta: 0.0,
+                            },
+                            v: 0.0,
+                            w: 0.0,
+                        }
+                    } else {
+                        Vehicle::Drone {
+                            position: *p,
+                            velocity: Vec3::zeros(),
+                        }
+                    }
+                })
+                .collect();
+            let cfg = SimConfig {
+                domain_id,
+                speed: *speed,
+                pose_hz: *pose_rate,
+                physics_hz: pose_rate.max(100.0),
+                stamped: common.stamped,
+                run_for_s: common.run_for,
+                stop: Some(stop),
+                record: common.record.clone(),
+                ..SimConfig::new(vehicles)
+            };
+            run_sim(&cfg, out.as_deref())
+        }
+        Ros2Cmd::Agent {
+            id,
+            plan,
+            start,
+            pose_rate,
+            common,
+        } => {
+            positive("--pose-rate", *pose_rate)?;
+            let at = match (plan, start.as_slice()) {
+                (Some(dir), _) => *plan_starts(dir)?.get(*id).ok_or_else(|| {
+                    invalid(format!("error: {}: the plan has no drone {id}", dir.display()))
+                })?,
+                (None, [x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => Vec3::new(*x, *y, *z),
+                _ => return Err(invalid("error: give --plan DIR or --start x,y,z")),
+            };
+            let cfg = SimConfig {
+                ids: vec![*id],
+                domain_id,
+                pose_hz: *pose_rate,
+                physics_hz: pose_rate.max(100.0),
+                publish_clock: false,
+                stamped: common.stamped,
+                run_for_s: common.run_for,
+                stop: Some(stop),
+                record: common.record.clone(),
+                node_name: format!("drone_{id}_agent"),
+                ..SimConfig::new(vec![Vehicle::Drone {
+                    position: at,
+                    velocity: Vec3::zeros(),
+                }])
+            };
+            run_sim(&cfg, None)
+        }
+        Ros2Cmd::Bridge {
+            from,
+            to,
+            topics,
+            run_for,
+            record,
+        } => {
+            let topics = topics
+                .iter()
+                .map(|t| BridgedTopic::parse(t))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| invalid(format!("error: --topics: {e}")))?;
+            if *from > 232 || *to > 232 {
+                return Err(invalid("error: domains are 0–232"));
+            }
+            let cfg = BridgeConfig {
+                from: *from,
+                to: *to,
+                topics,
+                run_for_s: *run_for,
+                stop: Some(stop),
+                record: record.clone(),
+            };
+            let r = bridge::run(&cfg, &mut |l| print_line(l))
+                .map_err(|e| invalid(format!("error: {e}")))?;
+            print_line(&format!(
+                "bridge: forwarded {:?} ({} big-endian samples skipped)",
+                r.forwarded, r.skipped
+            ));
+            Ok(())
         }
     }
+}
+
+fn run_sim(cfg: &SimConfig, out: Option<&Path>) -> Result<()> {
+    let mut rows: Vec<String> = Vec::new();
+    let keep = out.is_some();
+    let report = sim::run(
+        cfg,
+        &mut |t, ids, vs| {
+            if !keep {
+                return;
+            }
+            for (id, v) in ids.iter().zip(vs) {
+                let (p, u) = (v.position(), v.velocity());
+                rows.push(format!(
+                    "{id},{t:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},0,0,{:.5}",
+                    p.x,
+                    p.y,
+                    p.z,
+                    u.x,
+                    u.y,
+                    u.z,
+                    v.yaw()
+                ));
+            }
+        },
+        &mut |l| print_line(l),
+    )
+    .map_err(|e| invalid(format!("error: {e}")))?;
+    let lat = &report.latency_ms;
+    let summary = serde_json::json!({
+        "sim_s": report.sim_s,
+        "wall_s": report.wall_s,
+        "states_published": report.states_published,
+        "commands_received": report.commands.iter().sum::<u64>(),
+        "commands_per_vehicle": report.commands,
+        "closest_m": report.closest_m,
+        "loop_latency_ms": if lat.is_empty() { serde_json::Value::Null } else {
+            serde_json::json!({"p50": percentile(lat, 0.5), "p99": percentile(lat, 0.99), "n": lat.len()})
+        },
+        "recorded": report.recorded,
+    });
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).map_err(|e| io_fail(dir, e))?;
+        let states = dir.join("states.csv");
+        write_atomic(&states, |w| {
+            writeln!(w, "drone,t,x,y,z,vx,vy,vz,roll,pitch,yaw")?;
+            for r in &rows {
+                writeln!(w, "{r}")?;
+            }
+            Ok(())
+        })
+        .map_err(|e| io_fail(&states, e))?;
+        let rp = dir.join("report.json");
+        write_atomic(&rp, |w| {
+            serde_json::to_writer_pretty(&mut *w, &summary)?;
+            writeln!(w)
+        })
+        .map_err(|e| io_fail(&rp, e))?;
+    }
+    print_line(&format!("sim: {summary}"));
+    if cfg.record.is_some() {
+        print_line(&format!("recorded: {}", serde_json::json!(report.recorded)));
+    }
+    Ok(())
+}
+
+/// `aeroswarm launch FILE`: starts the nodes of a launch file, supervises them, stops them all
+/// on Ctrl-C.
+pub fn launch(file: &Path, grace_s: f64) -> Result<()> {
+    let plan = aeroswarm_ros2::launch::load(file).map_err(|d| invalid(d.to_string()))?;
+    positive("--grace", grace_s)?;
+    let stop = stop_flag()?;
+    let exe = std::env::current_exe().map_err(|e| invalid(format!("error: {e}")))?;
+    let outcome = aeroswarm_ros2::launch::supervise(
+        &exe,
+        &plan,
+        &Some(stop),
+        std::time::Duration::from_secs_f64(grace_s),
+        &mut |l| print_line(l),
+    )
+    .map_err(|e| invalid(format!("error: launch: {e}")))?;
+    let failed: Vec<&(String, Option<i32>)> = outcome
+        .exits
+        .iter()
+        .filter(|(_, c)| *c != Some(0) && *c != Some(130))
+        .collect();
+    print_line(&format!(
+        "launch: stopped ({}); {} nodes, {} restarts, {} ended with an error",
+        outcome.reason,
+        outcome.exits.len(),
+        outcome.restarts,
+        failed.len()
+    ));
+    Ok(())
 }

@@ -3,24 +3,42 @@
 //! command it samples the pattern, assigns, plans and certifies the transition from where the
 //! drones are, publishes `/drone_i/planned_path` (`nav_msgs/Path`), then tracks it with
 //! `/drone_i/cmd_vel` (`geometry_msgs/Twist`: planned velocity plus a proportional correction)
-//! at the configured rate. `/swarm/status` (`std_msgs/String`, JSON) says what it did, including
-//! rejected commands; a bad command never stops the node.
+//! at the configured rate. It also flies a whole planned show (`plan`), started when every
+//! drone reports a pose at its start. `/swarm/status` (`std_msgs/String`, JSON) says what it
+//! did, including rejected commands; a bad command never stops the node, and the drones hold
+//! the formation they are in.
 //!
 //! A command is the seed's `{"pattern_type": "circle", "scale": 10.0}` or any pattern of the
 //! show format under `"pattern"`, with optional `"center": [x, y, z]` (default: the fleet's
 //! centroid) and `"transition_s"` (default: the shortest the limits allow).
+//!
+//! Safety: a command is planned only if its formation is spaced at least the separation, its
+//! centre and every slot lie inside the geofence and above the altitude floor, and the
+//! transition certifies; commands closer together than the minimum interval are refused; every
+//! `cmd_vel` is clipped so that it never pushes a drone out of the fence or below the floor.
+//! A drone whose pose stops for `pose_timeout_s` is dropped: during a show the planner's
+//! gap-fill replans the others (certified), after a command they re-form without it.
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use aeroswarm_plan::{PhaseInput, PlanInput, PlanLimits, Separation};
-use aeroswarm_types::Vec3;
-use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+use aeroswarm_plan::{PhaseInput, Plan, PlanInput, PlanLimits, Separation};
+use aeroswarm_types::{Aabb, Vec3};
 
-use crate::msgs::{Header, Path, Point, Pose, PoseStamped, StringMsg, Time, Twist};
+use crate::bus::{Bus, NodeClock, Pub, Stop, Sub, stopped};
+pub use crate::bus::Ros2Error;
+use crate::msgs::{
+    Header, Path, Point, Pose, PoseStamped, StringMsg, Time, Twist, TwistStamped,
+};
 use crate::qos;
 
+/// A gap-fill replanner: given the plan being flown, the index (in it) of a drone that was
+/// dropped and the show time, a certified plan for the others (`ids[k]`: which trajectory of
+/// the given plan trajectory `k` continues), or `None` to carry on as planned.
+pub type Replan<'a> = dyn FnMut(&Plan, usize, f64) -> Option<(Plan, Vec<usize>)> + 'a;
+
 /// Settings of the node.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ControlConfig {
     /// Drones (`/drone_0` … `/drone_{n-1}`).
     pub drones: usize,
@@ -34,8 +52,34 @@ pub struct ControlConfig {
     pub limits: PlanLimits,
     /// Position gain of the tracking (1/s).
     pub gain: f64,
-    /// Stop after this long (s); `None` runs until killed.
+    /// Velocity look-ahead (s): the planned velocity this far ahead is sent, to make up for
+    /// the vehicle's velocity response and the command period.
+    pub lead_s: f64,
+    /// Stop after this long (s); `None` runs until killed (or, with a show, until it ends).
     pub run_for_s: Option<f64>,
+    /// No command may place or move a drone outside this box (m, ENU).
+    pub geofence: Option<Aabb>,
+    /// No formation slot below this height (m); `cmd_vel` never descends below it.
+    pub altitude_floor_m: f64,
+    /// Commands closer together than this are refused (s).
+    pub min_command_interval_s: f64,
+    /// A drone silent this long is dropped (s).
+    pub pose_timeout_s: f64,
+    /// A show starts this long after every drone is at its start and every `cmd_vel` is
+    /// matched (s): DDS matches the two ends of a topic separately, and the vehicle's side
+    /// may come later.
+    pub start_settle_s: f64,
+    /// Before a show, wait until the vehicles report on `/swarm/vehicles` that every drone
+    /// receives its `cmd_vel` (aeroswarm's simulator and agents do).
+    pub handshake: bool,
+    /// Take time from `/clock` (`use_sim_time`).
+    pub use_sim_time: bool,
+    /// Publish `TwistStamped` (stamp: the pose the command answers).
+    pub stamped: bool,
+    /// Record to this MCAP file.
+    pub record: Option<PathBuf>,
+    /// Set to stop.
+    pub stop: Option<Stop>,
 }
 
 impl Default for ControlConfig {
@@ -50,22 +94,24 @@ impl Default for ControlConfig {
                 max_speed_vertical_mps: 2.0,
                 max_accel_mps2: 2.0,
             },
-            gain: 1.0,
+            gain: 1.5,
+            lead_s: 0.25,
             run_for_s: None,
+            geofence: Some(Aabb {
+                min: Vec3::new(-100.0, -100.0, 0.0),
+                max: Vec3::new(100.0, 100.0, 60.0),
+            }),
+            altitude_floor_m: 1.0,
+            min_command_interval_s: 1.0,
+            pose_timeout_s: 1.5,
+            start_settle_s: 1.0,
+            handshake: true,
+            use_sim_time: false,
+            stamped: false,
+            record: None,
+            stop: None,
         }
     }
-}
-
-/// Why the node could not start.
-#[derive(Debug, thiserror::Error)]
-pub enum Ros2Error {
-    /// DDS refused something.
-    #[error("DDS: {0}")]
-    Dds(String),
-}
-
-fn dds<E: std::fmt::Debug>(e: E) -> Ros2Error {
-    Ros2Error::Dds(format!("{e:?}"))
 }
 
 /// A parsed formation command.
@@ -81,6 +127,9 @@ pub struct Command {
 
 /// Parses a `/formation_command` JSON text; errors say what is wrong.
 pub fn parse_command(text: &str) -> Result<Command, String> {
+    if text.len() > 64 * 1024 {
+        return Err(format!("a command is at most 64 KiB (got {} bytes)", text.len()));
+    }
     let v: serde_json::Value = serde_json::from_str(text)
         .map_err(|e| format!("not JSON at {}:{}: {e}", e.line(), e.column()))?;
     let obj = v.as_object().ok_or("a command is a JSON object")?;
@@ -96,6 +145,9 @@ pub fn parse_command(text: &str) -> Result<Command, String> {
         // The seed's `scale` is the pattern's size: a radius for round shapes, else a scale.
         if let Some(s) = obj.get("scale") {
             let s = s.as_f64().ok_or("`scale` must be a number")?;
+            if !(s.is_finite() && s > 0.0) {
+                return Err(format!("`scale` must be positive, got {s}"));
+            }
             match kind {
                 "circle" | "sphere" | "star" | "polygon" | "helix" => {
                     m.insert("radius".into(), s.into());
@@ -121,8 +173,8 @@ pub fn parse_command(text: &str) -> Result<Command, String> {
     let transition_s = match obj.get("transition_s") {
         None => None,
         Some(t) => match t.as_f64() {
-            Some(t) if t.is_finite() && t > 0.0 => Some(t),
-            _ => return Err("`transition_s` must be a positive number".into()),
+            Some(t) if t.is_finite() && t > 0.0 && t <= 3600.0 => Some(t),
+            _ => return Err("`transition_s` must be a positive number of seconds (≤ 3600)".into()),
         },
     };
     Ok(Command {
@@ -132,19 +184,66 @@ pub fn parse_command(text: &str) -> Result<Command, String> {
     })
 }
 
-/// Plans the transition of the fleet at `start` to `cmd`; the plan and whether it certified.
+fn fence_text(b: &Aabb) -> String {
+    format!(
+        "[{:.1}, {:.1}, {:.1}]–[{:.1}, {:.1}, {:.1}]",
+        b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+    )
+}
+
+/// Plans the transition of the fleet at `start` to `cmd`; the plan and its certificate, or
+/// why the command cannot be flown.
 pub fn plan_command(
     cmd: &Command,
     start: &[Vec3],
     cfg: &ControlConfig,
-) -> Result<(aeroswarm_plan::Plan, aeroswarm_plan::Certificate), String> {
+) -> Result<(Plan, aeroswarm_plan::Certificate), String> {
+    if start.is_empty() {
+        return Err("no drone to command".into());
+    }
     let assets = aeroswarm_show::assets::FileAssets::new(".");
     let f = aeroswarm_patterns::formation(&cmd.pattern, start.len(), &assets)
         .map_err(|e| e.to_string())?;
-    let centroid = start.iter().sum::<Vec3>() / start.len().max(1) as f64;
+    if start.len() > 1 && f.min_spacing_m < cfg.separation_m {
+        return Err(format!(
+            "the formation's spacing is {:.2} m, below the separation {} m: scale it up by at least {:.2}×",
+            f.min_spacing_m,
+            cfg.separation_m,
+            cfg.separation_m / f.min_spacing_m.max(1e-9)
+        ));
+    }
+    let centroid = start.iter().sum::<Vec3>() / start.len() as f64;
     let pc = f.points.iter().sum::<Vec3>() / f.points.len().max(1) as f64;
     let at = cmd.center.unwrap_or(centroid);
+    if let Some(b) = &cfg.geofence
+        && !b.contains(&at)
+    {
+        return Err(format!(
+            "the centre [{:.1}, {:.1}, {:.1}] is outside the geofence {}",
+            at.x,
+            at.y,
+            at.z,
+            fence_text(b)
+        ));
+    }
     let targets: Vec<Vec3> = f.points.iter().map(|p| p - pc + at).collect();
+    if let Some(b) = &cfg.geofence
+        && let Some(p) = targets.iter().find(|p| !b.contains(p))
+    {
+        return Err(format!(
+            "the formation does not fit the geofence {}: a slot falls at [{:.1}, {:.1}, {:.1}]",
+            fence_text(b),
+            p.x,
+            p.y,
+            p.z
+        ));
+    }
+    if let Some(p) = targets.iter().find(|p| p.z < cfg.altitude_floor_m) {
+        return Err(format!(
+            "a slot at height {:.2} m is below the altitude floor {} m",
+            p.z, cfg.altitude_floor_m
+        ));
+    }
     let sep = Separation::sphere(cfg.separation_m);
     let input = PlanInput {
         start: start.to_vec(),
@@ -156,7 +255,7 @@ pub fn plan_command(
         }],
         limits: cfg.limits,
         separation: Some(sep),
-        bounds: None,
+        bounds: cfg.geofence,
         ground_z_m: None,
         objective: aeroswarm_plan::Objective::SumSquared,
     };
@@ -166,12 +265,32 @@ pub fn plan_command(
         max_speed_horizontal_mps: cfg.limits.max_speed_horizontal_mps,
         max_speed_vertical_mps: cfg.limits.max_speed_vertical_mps,
         max_accel_mps2: cfg.limits.max_accel_mps2,
-        geofence: None,
+        geofence: cfg.geofence,
         altitude_ceiling_m: f64::INFINITY,
         ground_z_m: None,
     };
     let cert = aeroswarm_plan::certify(&plan, &limits);
     Ok((plan, cert))
+}
+
+/// Clips a velocity so that it does not carry a drone at `p` out of `fence` or below `floor`
+/// within the next `horizon_s` seconds (components pointing out are cut to what remains).
+pub fn fence_velocity(p: Vec3, v: Vec3, fence: Option<&Aabb>, floor: f64, horizon_s: f64) -> Vec3 {
+    let mut v = v;
+    let (lo, hi) = match fence {
+        Some(b) => (b.min, b.max),
+        None => (Vec3::repeat(f64::NEG_INFINITY), Vec3::repeat(f64::INFINITY)),
+    };
+    let lo = Vec3::new(lo.x, lo.y, lo.z.max(floor));
+    for k in 0..3 {
+        if !v[k].is_finite() {
+            v[k] = 0.0;
+        }
+        let room_up = ((hi[k] - p[k]) / horizon_s).max(0.0);
+        let room_down = ((p[k] - lo[k]) / horizon_s).max(0.0);
+        v[k] = v[k].clamp(-room_down, room_up);
+    }
+    v
 }
 
 fn stamp(t: f64) -> Header {
@@ -181,175 +300,512 @@ fn stamp(t: f64) -> Header {
     }
 }
 
-/// Runs the node; `log` gets one line per event.
-pub fn run(cfg: &ControlConfig, log: &mut dyn FnMut(&str)) -> Result<(), Ros2Error> {
-    let ctx = Context::with_options(ContextOptions::new().domain_id(cfg.domain_id)).map_err(dds)?;
-    let mut node = ctx
-        .new_node(
-            NodeName::new("/", "swarm_control").map_err(dds)?,
-            NodeOptions::new(),
-        )
-        .map_err(dds)?;
-    let reliable = qos::ros_default();
-    let topic = |node: &ros2_client::Node, ns: &str, name: &str, pkg: &str, ty: &str| {
-        node.create_topic(
-            &Name::new(ns, name).map_err(dds)?,
-            MessageTypeName::new(pkg, ty),
-            &reliable,
-        )
-        .map_err(dds)
+fn point(v: Vec3) -> Point {
+    Point {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
+}
+
+enum CmdVel {
+    Plain(Pub<Twist>),
+    Stamped(Pub<TwistStamped>),
+}
+
+/// What the controller is flying.
+struct Active {
+    plan: Plan,
+    /// Node time at plan time 0.
+    t0: f64,
+    /// `slot[d]`: drone `d`'s trajectory in `plan`, `None` once dropped.
+    slot: Vec<Option<usize>>,
+    /// A show (gap-fill on loss) or a command (re-form after it).
+    show: bool,
+    /// The command, to re-form without dropped drones.
+    command: Option<Command>,
+    /// Drones the plan was made for.
+    formed_for: usize,
+    last_path: f64,
+}
+
+/// What the node did, for the CLI.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct ControlReport {
+    /// Commands planned.
+    pub planned: usize,
+    /// Commands rejected.
+    pub rejected: usize,
+    /// Drones dropped.
+    pub dropped: Vec<usize>,
+    /// Closest distance between live drones seen in their poses (m).
+    pub observed_closest_m: f64,
+    /// Whether the show ran to its end (show mode).
+    pub show_finished: bool,
+    /// Largest distance of a live drone from its planned end at the end of the show (m).
+    pub show_end_error_m: f64,
+    /// Messages recorded per topic.
+    pub recorded: std::collections::BTreeMap<String, u64>,
+}
+
+/// Runs the node; with `show`, flies that plan (gap-filled by `replan` when a drone drops) and
+/// returns when it is done. `log` gets one line per event.
+pub fn run(
+    cfg: &ControlConfig,
+    show: Option<(Plan, &mut Replan<'_>)>,
+    log: &mut dyn FnMut(&str),
+) -> Result<ControlReport, Ros2Error> {
+    if !(cfg.rate_hz > 0.0 && cfg.rate_hz <= 100.0) || cfg.drones == 0 {
+        return Err(Ros2Error::Config("rate within (0, 100] Hz and at least one drone".into()));
+    }
+    let (show_plan, mut replan) = match show {
+        Some((p, r)) => (Some(p), Some(r)),
+        None => (None, None),
     };
-    let cmd_topic = topic(&node, "/", "formation_command", "std_msgs", "String")?;
-    let commands = node
-        .create_subscription::<StringMsg>(&cmd_topic, Some(reliable.clone()))
-        .map_err(dds)?;
-    let status_topic = topic(&node, "/swarm", "status", "std_msgs", "String")?;
-    let status = node
-        .create_publisher::<StringMsg>(&status_topic, Some(reliable.clone()))
-        .map_err(dds)?;
-    let mut poses = Vec::new();
+    if let Some(p) = &show_plan
+        && p.segments.len() != cfg.drones
+    {
+        return Err(Ros2Error::Config(format!(
+            "the show has {} drones, the node was given {}",
+            p.segments.len(),
+            cfg.drones
+        )));
+    }
+    let mut bus = Bus::new("swarm_control", cfg.domain_id, cfg.record.as_deref())?;
+    let reliable = qos::ros_default();
+    let commands: Sub<StringMsg> = bus.subscription("/formation_command", reliable.clone())?;
+    let status: Pub<StringMsg> = bus.publisher("/swarm/status", reliable.clone())?;
+    let vehicles: Sub<StringMsg> = bus.subscription("/swarm/vehicles", reliable.clone())?;
+    // Wall time each drone was last reported receiving commands.
+    let mut confirmed: Vec<Option<Instant>> = vec![None; cfg.drones];
+    let mut poses: Vec<Sub<PoseStamped>> = Vec::new();
     let mut cmd_vel = Vec::new();
-    let mut paths = Vec::new();
+    let mut paths: Vec<Pub<Path>> = Vec::new();
     for i in 0..cfg.drones {
         let ns = format!("/drone_{i}");
-        let t = topic(&node, &ns, "pose", "geometry_msgs", "PoseStamped")?;
-        poses.push(
-            node.create_subscription::<PoseStamped>(&t, Some(reliable.clone()))
-                .map_err(dds)?,
-        );
-        let t = topic(&node, &ns, "cmd_vel", "geometry_msgs", "Twist")?;
-        cmd_vel.push(
-            node.create_publisher::<Twist>(&t, Some(reliable.clone()))
-                .map_err(dds)?,
-        );
-        let t = topic(&node, &ns, "planned_path", "nav_msgs", "Path")?;
-        paths.push(
-            node.create_publisher::<Path>(&t, Some(reliable.clone()))
-                .map_err(dds)?,
-        );
+        // Streams read best effort (the sensor-data profile): a late pose is worth nothing,
+        // and a reliable reader makes the writer hold and repair old samples.
+        poses.push(bus.subscription(&format!("{ns}/pose"), qos::sensor_data())?);
+        cmd_vel.push(if cfg.stamped {
+            CmdVel::Stamped(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
+        } else {
+            CmdVel::Plain(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
+        });
+        paths.push(bus.publisher(&format!("{ns}/planned_path"), reliable.clone())?);
     }
-    let say = |status: &ros2_client::Publisher<StringMsg>,
-               v: serde_json::Value,
-               log: &mut dyn FnMut(&str)| {
+    let mut clock = NodeClock::new(&mut bus, cfg.use_sim_time)?;
+    bus.spin()?;
+    let say = |v: serde_json::Value, log: &mut dyn FnMut(&str)| {
         let text = v.to_string();
         log(&text);
-        // A failed publish is reported and the node carries on.
-        if let Err(e) = status.publish(StringMsg { data: text }) {
-            log(&format!("status publish failed: {e:?}"));
+        if !status.publish(StringMsg { data: text }) {
+            log("status publish failed");
         }
     };
-    let clock = Instant::now();
-    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
-    let mut latest: Vec<Option<Vec3>> = vec![None; cfg.drones];
-    // The transition being tracked: the plan and when it started (node time).
-    let mut active: Option<(aeroswarm_plan::Plan, f64)> = None;
-    let mut last_path = f64::NEG_INFINITY;
+    let wall = Instant::now();
+    let period = 1.0 / cfg.rate_hz;
+    // Latest pose, its stamp and when it arrived (node time), per drone.
+    let mut latest: Vec<Option<(Vec3, Time, f64)>> = vec![None; cfg.drones];
+    let mut alive = vec![true; cfg.drones];
+    let mut hold: Vec<Option<Vec3>> = vec![None; cfg.drones];
+    let mut active: Option<Active> = None;
+    let mut pending_show = show_plan;
+    let mut last_command = f64::NEG_INFINITY;
+    let mut last_wait_note = f64::NEG_INFINITY;
+    let mut ready_since: Option<f64> = None;
+    let mut report = ControlReport {
+        observed_closest_m: f64::INFINITY,
+        ..ControlReport::default()
+    };
+    let started_wall = wall.elapsed().as_secs_f64();
     say(
-        &status,
-        serde_json::json!({"event": "ready", "drones": cfg.drones}),
+        serde_json::json!({"event": "ready", "drones": cfg.drones,
+            "mode": if pending_show.is_some() { "show" } else { "commands" }}),
         log,
     );
+    let mut next_tick: Option<f64> = None;
     loop {
-        let now = clock.elapsed().as_secs_f64();
+        if stopped(&cfg.stop) {
+            break;
+        }
+        let Some(now) = clock.now() else {
+            // Waiting for the first /clock.
+            std::thread::sleep(Duration::from_millis(5));
+            if cfg.run_for_s.is_some_and(|r| wall.elapsed().as_secs_f64() - started_wall > r) {
+                break;
+            }
+            continue;
+        };
         if cfg.run_for_s.is_some_and(|r| now > r) {
             break;
         }
+        let due = *next_tick.get_or_insert(now);
+        if now < due {
+            std::thread::sleep(Duration::from_millis(2));
+            continue;
+        }
+        next_tick = Some(due + period * ((now - due) / period).floor().max(0.0) + period);
         for (i, sub) in poses.iter().enumerate() {
-            while let Ok(Some((p, _))) = sub.take() {
-                latest[i] = Some(Vec3::new(
-                    p.pose.position.x,
-                    p.pose.position.y,
-                    p.pose.position.z,
-                ));
+            while let Some(p) = sub.take() {
+                let q = p.pose.position;
+                let v = Vec3::new(q.x, q.y, q.z);
+                if v.iter().all(|x| x.is_finite()) {
+                    latest[i] = Some((v, p.header.stamp, now));
+                }
             }
         }
-        while let Ok(Some((m, _))) = commands.take() {
-            let reply = match parse_command(&m.data) {
-                Err(e) => serde_json::json!({"event": "rejected", "reason": e, "command": m.data}),
-                Ok(cmd) => {
-                    if let Some(missing) = latest.iter().position(Option::is_none) {
-                        serde_json::json!({"event": "rejected", "reason": format!("no pose from /drone_{missing} yet")})
-                    } else {
-                        let start: Vec<Vec3> = latest.iter().flatten().copied().collect();
-                        match plan_command(&cmd, &start, cfg) {
-                            Err(e) => serde_json::json!({"event": "rejected", "reason": e}),
-                            Ok((_, cert)) if !cert.certified => serde_json::json!({
-                                "event": "rejected", "reason": "the transition is not certified",
-                                "min_separation_m": cert.min_separation_m,
-                            }),
-                            Ok((plan, cert)) => {
-                                let msg = serde_json::json!({
-                                    "event": "planned", "duration_s": plan.duration_s,
-                                    "min_separation_m": cert.min_separation_m, "certified": true,
-                                });
-                                active = Some((plan, now));
-                                last_path = f64::NEG_INFINITY;
-                                msg
-                            }
-                        }
+        while let Some(m) = vehicles.take() {
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&m.data)
+                && let Some(ids) = v["commanded"].as_array()
+            {
+                for id in ids.iter().filter_map(|i| i.as_u64()) {
+                    if let Some(c) = confirmed.get_mut(id as usize) {
+                        *c = Some(Instant::now());
                     }
                 }
-            };
-            say(&status, reply, log);
+            }
         }
-        if let Some((plan, t0)) = &active {
-            let t = now - t0;
+        // Drop drones gone silent (only once they had reported).
+        let mut dropped_now = Vec::new();
+        for d in 0..cfg.drones {
+            if alive[d]
+                && let Some((_, _, at)) = latest[d]
+                && now - at > cfg.pose_timeout_s
+            {
+                alive[d] = false;
+                dropped_now.push(d);
+                report.dropped.push(d);
+                say(
+                    serde_json::json!({"event": "dropped", "drone": d,
+                        "reason": format!("no pose for {:.1} s", now - at)}),
+                    log,
+                );
+            }
+        }
+        // Observed separation between live drones.
+        let live_pts: Vec<Vec3> = (0..cfg.drones)
+            .filter(|&d| alive[d])
+            .filter_map(|d| latest[d].map(|l| l.0))
+            .collect();
+        if live_pts.len() > 1
+            && let Some(cp) = aeroswarm_types::spatial::closest_pair(&live_pts)
+        {
+            report.observed_closest_m = report.observed_closest_m.min(cp.distance_m);
+        }
+        // Gap-fill for dropped drones.
+        for d in dropped_now {
+            let Some(a) = active.as_mut() else { continue };
+            let Some(k) = a.slot[d] else { continue };
+            a.slot[d] = None;
+            if a.show {
+                let t = now - a.t0;
+                match replan.as_mut().and_then(|r| r(&a.plan, k, t)) {
+                    Some((next, ids)) => {
+                        for s in a.slot.iter_mut() {
+                            *s = s.and_then(|old| ids.iter().position(|&i| i == old));
+                        }
+                        a.plan = next;
+                        a.last_path = f64::NEG_INFINITY;
+                        say(
+                            serde_json::json!({"event": "replanned", "certified": true,
+                                "lost": d, "fly_on": ids.len(), "at_s": t}),
+                            log,
+                        );
+                    }
+                    None => say(
+                        serde_json::json!({"event": "replan_failed", "lost": d, "at_s": t,
+                            "reason": "no certified gap-fill; the others fly the plan"}),
+                        log,
+                    ),
+                }
+            }
+        }
+        // Start the show once every drone reports at its start.
+        if let Some(plan) = &pending_show {
+            let mut far = None;
+            for d in 0..cfg.drones {
+                let want = plan.sample(d, 0.0).position;
+                match latest[d] {
+                    None => {
+                        far = Some(format!("no pose from /drone_{d} yet"));
+                        break;
+                    }
+                    Some((p, _, _)) if (p - want).norm() > 1.0 => {
+                        far = Some(format!("drone {d} is {:.1} m from its start", (p - want).norm()));
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            if far.is_none()
+                && let Some(d) = (0..cfg.drones).find(|&d| match &cmd_vel[d] {
+                    CmdVel::Plain(p) => bus.subscribers(p) == 0,
+                    CmdVel::Stamped(p) => bus.subscribers(p) == 0,
+                })
+            {
+                far = Some(format!("nobody subscribes /drone_{d}/cmd_vel yet"));
+            }
+            if far.is_none()
+                && cfg.handshake
+                && let Some(d) = (0..cfg.drones)
+                    .find(|&d| !confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3)))
+            {
+                far = Some(format!("drone {d} does not report receiving cmd_vel yet (/swarm/vehicles)"));
+            }
+            match &far {
+                None => {
+                    ready_since.get_or_insert(now);
+                }
+                Some(_) => ready_since = None,
+            }
+            if far.is_none() && ready_since.is_some_and(|t| now - t < cfg.start_settle_s) {
+                far = Some("settling: every drone is ready".into());
+            }
+            match far {
+                Some(why) => {
+                    if now - last_wait_note >= 2.0 {
+                        last_wait_note = now;
+                        say(serde_json::json!({"event": "waiting", "reason": why}), log);
+                    }
+                }
+                None => {
+                    let plan = pending_show.take().unwrap_or_else(|| unreachable!());
+                    say(
+                        serde_json::json!({"event": "show_started", "duration_s": plan.duration_s, "at_s": now}),
+                        log,
+                    );
+                    active = Some(Active {
+                        slot: (0..cfg.drones).map(Some).collect(),
+                        plan,
+                        t0: now,
+                        show: true,
+                        command: None,
+                        formed_for: cfg.drones,
+                        last_path: f64::NEG_INFINITY,
+                    });
+                }
+            }
+        }
+        while let Some(m) = commands.take() {
+            let reply = handle_command(
+                &m.data,
+                now,
+                &mut last_command,
+                &latest,
+                &alive,
+                active.as_ref().is_some_and(|a| a.show) || pending_show.is_some(),
+                cfg,
+            );
+            match reply {
+                Err(reason) => {
+                    report.rejected += 1;
+                    say(
+                        serde_json::json!({"event": "rejected", "reason": reason, "command": m.data}),
+                        log,
+                    );
+                }
+                Ok((cmd, plan, cert, ids)) => {
+                    report.planned += 1;
+                    say(
+                        serde_json::json!({"event": "planned", "duration_s": plan.duration_s,
+                            "min_separation_m": cert.min_separation_m, "certified": true,
+                            "drones": ids.len()}),
+                        log,
+                    );
+                    let mut slot = vec![None; cfg.drones];
+                    for (k, &d) in ids.iter().enumerate() {
+                        slot[d] = Some(k);
+                    }
+                    active = Some(Active {
+                        plan,
+                        t0: now,
+                        slot,
+                        show: false,
+                        command: Some(cmd),
+                        formed_for: ids.len(),
+                        last_path: f64::NEG_INFINITY,
+                    });
+                }
+            }
+        }
+        // Track.
+        let mut finished = false;
+        if let Some(a) = active.as_mut() {
+            let t = now - a.t0;
             // Paths once a second (late subscribers get them too).
-            if now - last_path >= 1.0 {
-                last_path = now;
+            if now - a.last_path >= 1.0 {
+                a.last_path = now;
                 for (d, publ) in paths.iter().enumerate() {
-                    let poses = plan
+                    let Some(k) = a.slot[d] else { continue };
+                    let poses = a
+                        .plan
                         .sample_times(4.0)
                         .into_iter()
-                        .map(|s| {
-                            let p = plan.sample(d, s).position;
-                            PoseStamped {
-                                header: stamp(t0 + s),
-                                pose: Pose {
-                                    position: Point {
-                                        x: p.x,
-                                        y: p.y,
-                                        z: p.z,
-                                    },
-                                    ..Pose::default()
-                                },
-                            }
+                        .map(|s| PoseStamped {
+                            header: stamp(a.t0 + s),
+                            pose: Pose {
+                                position: point(a.plan.sample(k, s).position),
+                                ..Pose::default()
+                            },
                         })
                         .collect();
-                    let _ = publ.publish(Path {
+                    publ.publish(Path {
                         header: stamp(now),
                         poses,
                     });
                 }
             }
-            for (d, publ) in cmd_vel.iter().enumerate() {
-                let s = plan.sample(d, t.min(plan.duration_s));
-                let here = latest[d].unwrap_or(s.position);
-                let v = s.velocity + (s.position - here) * cfg.gain;
-                let _ = publ.publish(Twist {
-                    linear: Point {
-                        x: v.x,
-                        y: v.y,
-                        z: v.z,
-                    },
-                    angular: Point::default(),
-                });
+            for d in 0..cfg.drones {
+                let Some(k) = a.slot[d] else { continue };
+                let s = a.plan.sample(k, t.min(a.plan.duration_s));
+                hold[d] = Some(s.position);
             }
-            if t > plan.duration_s + 5.0 {
-                say(&status, serde_json::json!({"event": "arrived"}), log);
-                active = None;
+            let settle = if a.show { 2.0 } else { 5.0 };
+            if t > a.plan.duration_s + settle {
+                finished = true;
             }
         }
-        std::thread::sleep(period.saturating_sub(Duration::from_secs_f64(
-            (clock.elapsed().as_secs_f64() - now).max(0.0),
-        )));
+        // Commands: along the plan, or holding the last formation.
+        for d in 0..cfg.drones {
+            if !alive[d] {
+                continue;
+            }
+            let Some((here, pose_stamp, _)) = latest[d] else { continue };
+            let target = hold[d].get_or_insert(here);
+            let (p, v_ff) = match &active {
+                Some(a) => match a.slot[d] {
+                    Some(k) => {
+                        let t = now - a.t0;
+                        let s = a.plan.sample(k, t.min(a.plan.duration_s));
+                        let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
+                        (s.position, ahead.velocity)
+                    }
+                    None => (*target, Vec3::zeros()),
+                },
+                None => (*target, Vec3::zeros()),
+            };
+            let v = v_ff + (p - here) * cfg.gain;
+            let v = fence_velocity(here, v, cfg.geofence.as_ref(), cfg.altitude_floor_m.min(here.z), 1.0);
+            let tw = Twist {
+                linear: point(v),
+                angular: Point::default(),
+            };
+            match &cmd_vel[d] {
+                CmdVel::Plain(p) => {
+                    p.publish(tw);
+                }
+                CmdVel::Stamped(p) => {
+                    p.publish(TwistStamped {
+                        header: Header {
+                            stamp: pose_stamp,
+                            frame_id: "map".into(),
+                        },
+                        twist: tw,
+                    });
+                }
+            }
+        }
+        if finished && let Some(a) = active.take() {
+            let mut worst: f64 = 0.0;
+            for d in 0..cfg.drones {
+                if let (Some(k), Some((p, _, _))) = (a.slot[d], latest[d]) {
+                    worst = worst.max((a.plan.sample(k, a.plan.duration_s).position - p).norm());
+                }
+            }
+            let live = a.slot.iter().flatten().count();
+            say(
+                serde_json::json!({"event": if a.show { "show_finished" } else { "arrived" },
+                    "drones": live, "max_error_m": worst,
+                    "observed_closest_m": report.observed_closest_m}),
+                log,
+            );
+            if a.show {
+                report.show_finished = true;
+                report.show_end_error_m = worst;
+                if cfg.run_for_s.is_none() {
+                    break;
+                }
+            } else if let Some(cmd) = a.command
+                && a.formed_for > alive.iter().filter(|x| **x).count()
+            {
+                // A drone was dropped during the transition: re-form without it.
+                let ids: Vec<usize> = (0..cfg.drones).filter(|&d| alive[d] && latest[d].is_some()).collect();
+                let start: Vec<Vec3> = ids.iter().filter_map(|&d| latest[d].map(|l| l.0)).collect();
+                match plan_command(&cmd, &start, cfg) {
+                    Ok((plan, cert)) if cert.certified => {
+                        say(
+                            serde_json::json!({"event": "replanned", "certified": true,
+                                "fly_on": ids.len(), "min_separation_m": cert.min_separation_m}),
+                            log,
+                        );
+                        let mut slot = vec![None; cfg.drones];
+                        for (k, &d) in ids.iter().enumerate() {
+                            slot[d] = Some(k);
+                        }
+                        active = Some(Active {
+                            plan,
+                            t0: now,
+                            slot,
+                            show: false,
+                            command: Some(cmd),
+                            formed_for: ids.len(),
+                            last_path: f64::NEG_INFINITY,
+                        });
+                    }
+                    Ok(_) => say(serde_json::json!({"event": "replan_failed", "reason": "not certified"}), log),
+                    Err(e) => say(serde_json::json!({"event": "replan_failed", "reason": e}), log),
+                }
+            }
+        }
     }
-    Ok(())
+    say(serde_json::json!({"event": "stopped"}), log);
+    drop(status);
+    report.recorded = bus.finish()?;
+    Ok(report)
+}
+
+type Accepted = (Command, Plan, aeroswarm_plan::Certificate, Vec<usize>);
+
+/// Checks and plans one command (the node's reply to it).
+fn handle_command(
+    text: &str,
+    now: f64,
+    last_command: &mut f64,
+    latest: &[Option<(Vec3, Time, f64)>],
+    alive: &[bool],
+    in_show: bool,
+    cfg: &ControlConfig,
+) -> Result<Accepted, String> {
+    if now - *last_command < cfg.min_command_interval_s {
+        return Err(format!(
+            "rate-limited: at most one command every {} s",
+            cfg.min_command_interval_s
+        ));
+    }
+    *last_command = now;
+    if in_show {
+        return Err("a show is being flown; commands are refused until it ends".into());
+    }
+    let cmd = parse_command(text)?;
+    let ids: Vec<usize> = (0..alive.len()).filter(|&d| alive[d]).collect();
+    if let Some(missing) = ids.iter().find(|&&d| latest[d].is_none()) {
+        return Err(format!("no pose from /drone_{missing} yet"));
+    }
+    let start: Vec<Vec3> = ids.iter().filter_map(|&d| latest[d].map(|l| l.0)).collect();
+    let (plan, cert) = plan_command(&cmd, &start, cfg)?;
+    if !cert.certified {
+        return Err(format!(
+            "the transition is not certified (closest {:.2} m for {} m)",
+            cert.min_separation_m, cfg.separation_m
+        ));
+    }
+    Ok((cmd, plan, cert, ids))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     #[test]
     fn bad_commands_say_what_is_wrong() {
@@ -361,6 +817,9 @@ mod tests {
                 r#"{"pattern_type": "circle", "scale": "big"}"#,
                 "`scale` must be a number",
             ),
+            (r#"{"pattern_type": "circle", "scale": NaN}"#, "not JSON"),
+            (r#"{"pattern_type": "circle", "scale": -3}"#, "`scale` must be positive"),
+            (r#"{"pattern_type": "circle", "scale": 1e999}"#, "not JSON"),
             (
                 r#"{"pattern_type": "circle", "center": [1, 2]}"#,
                 "`center` must be [x, y, z]",
@@ -377,14 +836,66 @@ mod tests {
         }
     }
 
+    fn line(n: usize) -> Vec<Vec3> {
+        (0..n).map(|i| Vec3::new(3.0 * i as f64, 0.0, 5.0)).collect()
+    }
+
+    #[test]
+    fn commands_that_break_the_fence_the_floor_or_the_spacing_are_refused() {
+        let cfg = ControlConfig::default();
+        let cases = [
+            (r#"{"pattern_type": "circle", "scale": 10, "center": [500, 0, 10]}"#, "outside the geofence"),
+            (r#"{"pattern_type": "circle", "scale": 150, "center": [0, 0, 10]}"#, "does not fit the geofence"),
+            (r#"{"pattern_type": "circle", "scale": 10, "center": [0, 0, 0.5]}"#, "below the altitude floor"),
+            (r#"{"pattern_type": "circle", "scale": 0.5, "center": [0, 0, 10]}"#, "below the separation"),
+        ];
+        for (text, want) in cases {
+            let cmd = parse_command(text).unwrap();
+            let e = plan_command(&cmd, &line(8), &cfg).unwrap_err();
+            assert!(e.contains(want), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn commands_are_rate_limited_and_refused_during_a_show() {
+        let cfg = ControlConfig::default();
+        let latest: Vec<_> = line(4).into_iter().map(|p| Some((p, Time::default(), 0.0))).collect();
+        let alive = vec![true; 4];
+        let text = r#"{"pattern_type": "circle", "scale": 5, "center": [4, 0, 6]}"#;
+        let mut last = f64::NEG_INFINITY;
+        assert!(handle_command(text, 10.0, &mut last, &latest, &alive, false, &cfg).is_ok());
+        let e = handle_command(text, 10.5, &mut last, &latest, &alive, false, &cfg).unwrap_err();
+        assert!(e.contains("rate-limited"), "{e}");
+        let e = handle_command(text, 20.0, &mut last, &latest, &alive, true, &cfg).unwrap_err();
+        assert!(e.contains("show is being flown"), "{e}");
+        // A dropped drone is left out of the plan.
+        let alive = vec![true, false, true, true];
+        let (_, plan, _, ids) =
+            handle_command(text, 30.0, &mut last, &latest, &alive, false, &cfg).unwrap();
+        assert_eq!(ids, [0, 2, 3]);
+        assert_eq!(plan.segments.len(), 3);
+    }
+
+    #[test]
+    fn the_fence_clips_velocities_that_point_out() {
+        let fence = Aabb {
+            min: Vec3::new(-10.0, -10.0, 0.0),
+            max: Vec3::new(10.0, 10.0, 20.0),
+        };
+        let v = fence_velocity(Vec3::new(9.5, 0.0, 1.2), Vec3::new(3.0, -2.0, -5.0), Some(&fence), 1.0, 1.0);
+        assert!((v.x - 0.5).abs() < 1e-12 && v.y == -2.0 && (v.z + 0.2).abs() < 1e-12, "{v:?}");
+        let v = fence_velocity(Vec3::new(11.0, 0.0, 5.0), Vec3::new(3.0, 0.0, 0.0), Some(&fence), 1.0, 1.0);
+        assert_eq!(v.x, 0.0);
+        let v = fence_velocity(Vec3::new(0.0, 0.0, 5.0), Vec3::new(f64::NAN, 1.0, 0.0), None, 0.0, 1.0);
+        assert_eq!(v, Vec3::new(0.0, 1.0, 0.0));
+    }
+
     #[test]
     fn the_seeds_command_plans_a_certified_circle_from_where_the_drones_are() {
         let cmd =
             parse_command(r#"{"pattern_type": "circle", "scale": 10.0, "center": [0, 0, 10]}"#)
                 .unwrap();
-        let start: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new(3.0 * i as f64, 0.0, 5.0))
-            .collect();
+        let start = line(8);
         let (plan, cert) = plan_command(&cmd, &start, &ControlConfig::default()).unwrap();
         assert!(cert.certified, "{cert:?}");
         for (d, s) in start.iter().enumerate() {
@@ -394,6 +905,32 @@ mod tests {
                 ((end - Vec3::new(0.0, 0.0, 10.0)).norm() - 10.0).abs() < 1e-6,
                 "{end:?}"
             );
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+        /// Fuzz: any text, and JSON commands with arbitrary values in the known keys, gets a
+        /// command or an error, never a panic.
+        #[test]
+        fn the_command_parser_never_panics(text in ".{0,200}") {
+            let _ = parse_command(&text);
+        }
+
+        #[test]
+        fn structured_commands_never_panic(
+            kind in prop::sample::select(vec!["circle", "star", "grid", "heart", "line", "sphere", "x", ""]),
+            scale in prop_oneof![any::<f64>().prop_map(|x| x.to_string()), ".{0,8}".prop_map(|s| format!("{s:?}"))],
+            center in prop::collection::vec(-1e6f64..1e6, 0..5),
+            t in any::<f64>(),
+        ) {
+            let text = format!(
+                r#"{{"pattern_type": "{kind}", "scale": {scale}, "center": {center:?}, "transition_s": {t}}}"#
+            );
+            if let Ok(cmd) = parse_command(&text) {
+                // Whatever parses is planned or refused cleanly for a small fleet.
+                let _ = plan_command(&cmd, &line(4), &ControlConfig::default());
+            }
         }
     }
 }

@@ -1,14 +1,28 @@
 //! aeroswarm on ROS 2, over real DDS: `ros2-client` on RustDDS (pure Rust; nothing of ROS to
 //! install), interoperable with other DDS implementations (tested against Eclipse Cyclone DDS).
 //!
-//! - [`msgs`]: the ROS message types spoken, as serde structs in IDL field order (their DDS
-//!   type names are `pkg::msg::dds_::Name_`, topics `rt/…`);
-//! - [`qos`]: the ROS 2 default profile (reliable, volatile, keep last 10) and the sensor-data
-//!   profile (best effort), set explicitly — `ros2-client`'s own subscription default is best
-//!   effort depth 1, and a reliability mismatch delivers nothing, silently;
-//! - [`control`]: the seed's `SwarmControlNode` done properly: formation commands in, certified
-//!   transitions out (`/drone_i/planned_path`), tracked with `/drone_i/cmd_vel`.
+//! - [`msgs`]: the ROS message types spoken, as serde structs in IDL field order with their
+//!   `.msg` definitions (DDS type names `pkg::msg::dds_::Name_`, topics `rt/…`);
+//! - [`qos`]: the ROS 2 profiles, set explicitly — `ros2-client`'s own subscription default is
+//!   best effort depth 1, and a reliability mismatch delivers nothing, silently;
+//! - [`bus`]: a node's endpoints, clock (wall or `/clock`) and recording;
+//! - [`record`]: MCAP recordings in ROS 2 CDR with schemas (`ros2 bag`, Foxglove);
+//! - [`raw`]: topics as undecoded CDR (bridging and recording any type);
+//! - [`control`]: the seed's `SwarmControlNode` done properly: formation commands and shows
+//!   in, certified transitions out (`/drone_i/planned_path`), tracked with `/drone_i/cmd_vel`;
+//! - [`ground`]: the controller's ground-robot mode (unicycles about a moving centre);
+//! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
+//! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
+//! - [`launch`]: a swarm of nodes from a launch file, supervised.
 
+pub mod bridge;
+pub mod bus;
 pub mod control;
+pub mod ground;
+pub mod launch;
 pub mod msgs;
 pub mod qos;
+pub mod raw;
+pub mod record;
+pub mod sim;
+pub mod vehicle;

@@ -1,6 +1,72 @@
-//! ROS 2 messages as serde structs, fields in IDL order (CDR serialises them positionally).
+//! ROS 2 messages as serde structs, fields in IDL order (CDR serialises them positionally),
+//! each with its ROS type name and its `.msg` definition (what MCAP recordings carry as the
+//! schema, in the `ros2msg` encoding `ros2 bag` writes).
 
-use serde::{Deserialize, Serialize};
+use serde::de::{self, DeserializeOwned, SeqAccess, Visitor};
+use serde::ser::SerializeTuple;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// A ROS 2 message type.
+pub trait Message: Serialize + DeserializeOwned + 'static {
+    /// Package (`geometry_msgs`).
+    const PACKAGE: &'static str;
+    /// Type (`PoseStamped`).
+    const NAME: &'static str;
+    /// Its `.msg` text.
+    const DEFINITION: &'static str;
+    /// The types it contains, each as (`pkg/Name`, `.msg` text), depth first.
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        Vec::new()
+    }
+    /// `pkg/msg/Name`.
+    fn full_name() -> String {
+        format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+    }
+    /// The definition with its dependencies, as `ros2 bag` stores it in MCAP.
+    fn schema() -> String {
+        let mut s = Self::DEFINITION.to_string();
+        let mut seen = Vec::new();
+        for (name, text) in Self::dependencies() {
+            if seen.contains(&name) {
+                continue;
+            }
+            seen.push(name);
+            s.push_str(&format!("\n{}\nMSG: {name}\n{text}", "=".repeat(80)));
+        }
+        s
+    }
+}
+
+const TIME: (&str, &str) = ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n");
+const HEADER: (&str, &str) = (
+    "std_msgs/Header",
+    "builtin_interfaces/Time stamp\nstring frame_id\n",
+);
+const POINT: (&str, &str) = ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n");
+const VECTOR3: (&str, &str) = ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n");
+const QUATERNION: (&str, &str) = (
+    "geometry_msgs/Quaternion",
+    "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+);
+const POSE: (&str, &str) = (
+    "geometry_msgs/Pose",
+    "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+);
+const TWIST: (&str, &str) = (
+    "geometry_msgs/Twist",
+    "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
+);
+const POSE_STAMPED: (&str, &str) = (
+    "geometry_msgs/PoseStamped",
+    "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+);
+
+fn header_deps() -> Vec<(&'static str, &'static str)> {
+    vec![HEADER, TIME]
+}
+fn pose_deps() -> Vec<(&'static str, &'static str)> {
+    vec![POSE, POINT, QUATERNION]
+}
 
 /// `builtin_interfaces/msg/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -103,6 +169,15 @@ pub struct Twist {
     pub angular: Vector3,
 }
 
+/// `geometry_msgs/msg/TwistStamped`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Header.
+    pub header: Header,
+    /// Twist.
+    pub twist: Twist,
+}
+
 /// `nav_msgs/msg/Path`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Path {
@@ -110,4 +185,196 @@ pub struct Path {
     pub header: Header,
     /// Poses in time order.
     pub poses: Vec<PoseStamped>,
+}
+
+/// A 6×6 covariance, row-major (`float64[36]`: a fixed array, no length on the wire).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Covariance(pub [f64; 36]);
+
+impl Default for Covariance {
+    fn default() -> Self {
+        Covariance([0.0; 36])
+    }
+}
+
+impl Serialize for Covariance {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut t = s.serialize_tuple(36)?;
+        for x in &self.0 {
+            t.serialize_element(x)?;
+        }
+        t.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Covariance {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Covariance;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("36 numbers")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Covariance, A::Error> {
+                let mut c = [0.0; 36];
+                for (i, x) in c.iter_mut().enumerate() {
+                    *x = seq
+                        .next_element()?
+                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+                }
+                Ok(Covariance(c))
+            }
+        }
+        d.deserialize_tuple(36, V)
+    }
+}
+
+/// `geometry_msgs/msg/PoseWithCovariance`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PoseWithCovariance {
+    /// Pose.
+    pub pose: Pose,
+    /// Covariance of (x, y, z, roll, pitch, yaw).
+    pub covariance: Covariance,
+}
+
+/// `geometry_msgs/msg/TwistWithCovariance`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwistWithCovariance {
+    /// Twist.
+    pub twist: Twist,
+    /// Covariance.
+    pub covariance: Covariance,
+}
+
+/// `nav_msgs/msg/Odometry`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Odometry {
+    /// Header (`frame_id`: the world frame).
+    pub header: Header,
+    /// The body frame.
+    pub child_frame_id: String,
+    /// Pose in the world frame.
+    pub pose: PoseWithCovariance,
+    /// Velocity in the body frame.
+    pub twist: TwistWithCovariance,
+}
+
+/// `rosgraph_msgs/msg/Clock`: simulation time (`use_sim_time`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    /// Now.
+    pub clock: Time,
+}
+
+impl Message for StringMsg {
+    const PACKAGE: &'static str = "std_msgs";
+    const NAME: &'static str = "String";
+    const DEFINITION: &'static str = "string data\n";
+}
+
+impl Message for PoseStamped {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "PoseStamped";
+    const DEFINITION: &'static str = POSE_STAMPED.1;
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), pose_deps()].concat()
+    }
+}
+
+impl Message for Twist {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "Twist";
+    const DEFINITION: &'static str = TWIST.1;
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        vec![VECTOR3]
+    }
+}
+
+impl Message for TwistStamped {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "TwistStamped";
+    const DEFINITION: &'static str = "std_msgs/Header header\ngeometry_msgs/Twist twist\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![TWIST, VECTOR3]].concat()
+    }
+}
+
+impl Message for Path {
+    const PACKAGE: &'static str = "nav_msgs";
+    const NAME: &'static str = "Path";
+    const DEFINITION: &'static str = "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![POSE_STAMPED], pose_deps()].concat()
+    }
+}
+
+impl Message for Odometry {
+    const PACKAGE: &'static str = "nav_msgs";
+    const NAME: &'static str = "Odometry";
+    const DEFINITION: &'static str = "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\ngeometry_msgs/TwistWithCovariance twist\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [
+            header_deps(),
+            vec![(
+                "geometry_msgs/PoseWithCovariance",
+                "geometry_msgs/Pose pose\nfloat64[36] covariance\n",
+            )],
+            pose_deps(),
+            vec![
+                (
+                    "geometry_msgs/TwistWithCovariance",
+                    "geometry_msgs/Twist twist\nfloat64[36] covariance\n",
+                ),
+                TWIST,
+                VECTOR3,
+            ],
+        ]
+        .concat()
+    }
+}
+
+impl Message for Clock {
+    const PACKAGE: &'static str = "rosgraph_msgs";
+    const NAME: &'static str = "Clock";
+    const DEFINITION: &'static str = "builtin_interfaces/Time clock\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        vec![TIME]
+    }
+}
+
+impl Time {
+    /// In seconds.
+    pub fn secs(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_covariance_is_36_numbers_without_a_length_on_the_wire() {
+        let mut c = Covariance::default();
+        c.0[7] = 2.5;
+        let bytes = crate::raw::to_cdr(&c).unwrap();
+        assert_eq!(bytes.len(), 36 * 8);
+        let (back, _) =
+            ros2_client::rustdds::cdr_encoding::from_bytes::<Covariance, byteorder::LittleEndian>(
+                &bytes,
+            )
+            .unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn schemas_list_each_dependency_once() {
+        let s = Path::schema();
+        assert!(s.starts_with("std_msgs/Header header\n"));
+        assert_eq!(s.matches("MSG: std_msgs/Header\n").count(), 1);
+        assert_eq!(s.matches("MSG: geometry_msgs/Pose\n").count(), 1);
+        assert!(s.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"));
+        assert_eq!(Odometry::full_name(), "nav_msgs/msg/Odometry");
+    }
 }

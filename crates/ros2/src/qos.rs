@@ -22,3 +22,12 @@ pub fn sensor_data() -> QosPolicies {
         .history(History::KeepLast { depth: 5 })
         .build()
 }
+
+/// `/clock`: best effort, keep last 1 (as ROS 2 publishes it).
+pub fn clock() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .durability(Durability::Volatile)
+        .reliability(Reliability::BestEffort)
+        .history(History::KeepLast { depth: 1 })
+        .build()
+}

@@ -153,6 +153,7 @@ def main():
     command.write(String("{not json"))
     check(run(5.0, until=lambda: any(s.get("event") == "rejected" for s in got_status)),
           f"a bad command is rejected on /swarm/status and the node keeps serving ({got_status[-1:]})")
+    run(1.2)  # the node takes one command a second
     centre = [4.5, 0.0, 8.0]
     command.write(String(json.dumps({"pattern_type": "circle", "scale": 5.0, "center": centre, "transition_s": 6.0})))
     check(run(8.0, until=lambda: any(s.get("event") == "planned" for s in got_status)),
@@ -174,6 +175,35 @@ def main():
     worst = max(math.dist(pos[i], ends[i]) for i in range(N))
     check(twists > 100, f"{twists} geometry_msgs/Twist received")
     check(worst < 0.3, f"driven by cmd_vel alone, every drone reached its slot (worst {worst:.3f} m)")
+    # Bad commands while the drones hold the circle: each answered with its error, nobody moves.
+    bad = [
+        ("{not json", "not JSON"),
+        ('{"pattern_type": "no_such_shape"}', "no_such_shape"),
+        (json.dumps({"pattern_type": "circle", "scale": float("nan")}), "not JSON"),
+        ('{"pattern_type": "circle", "scale": 0.4, "center": [4.5, 0, 8]}', "below the separation"),
+        ('{"pattern_type": "circle", "scale": 5, "center": [500, 0, 8]}', "outside the geofence"),
+        ('{"pattern_type": "circle", "scale": 150, "center": [0, 0, 8]}', "does not fit the geofence"),
+        ('{"pattern_type": "circle", "scale": 5, "center": [4.5, 0, 0.2]}', "below the altitude floor"),
+        ('{"pattern_type": "circle", "transition_s": -2}', "`transition_s` must be a positive"),
+    ]
+    for text, want in bad:
+        seen = len(got_status)
+        run(1.2)
+        command.write(String(text))
+        answered = run(5.0, until=lambda: any(s.get("event") == "rejected" for s in got_status[seen:]))
+        reply = [s for s in got_status[seen:] if s.get("event") == "rejected"][:1]
+        check(answered and want in reply[0]["reason"], f"{text[:60]!r} rejected: {reply[0]['reason'] if reply else None}")
+    seen = len(got_status)
+    run(1.2)
+    command.write(String("{not json"))
+    command.write(String(json.dumps({"pattern_type": "grid", "center": [0, 0, 8]})))
+    run(3.0, until=lambda: sum(s.get("event") == "rejected" for s in got_status[seen:]) >= 2)
+    replies = [s["reason"] for s in got_status[seen:] if s.get("event") == "rejected"]
+    check(len(replies) == 2 and replies[1].startswith("rate-limited"),
+          f"a second command within a second is rate-limited ({replies})")
+    run(2.0)
+    worst = max(math.dist(pos[i], ends[i]) for i in range(N))
+    check(worst < 0.3, f"the drones held the circle through the bad commands (worst {worst:.3f} m)")
     print(f"ros2: {checks} checks passed", flush=True)
 
 

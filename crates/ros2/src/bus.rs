@@ -1,0 +1,302 @@
+//! One node's view of the bus: a ROS 2 node on its DDS domain, typed publishers and
+//! subscriptions that also feed the node's recording, its clock (wall or `/clock`), and the
+//! stop flag that Ctrl-C sets.
+
+use std::cell::RefCell;
+use std::path::Path;
+use std::rc::Rc;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use ros2_client::rustdds::QosPolicies;
+use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+
+use crate::msgs::{Clock, Message};
+use crate::record::{RecordError, Recorder, now_ns};
+
+/// Why a node could not start or stop cleanly.
+#[derive(Debug, thiserror::Error)]
+pub enum Ros2Error {
+    /// DDS refused something.
+    #[error("DDS: {0}")]
+    Dds(String),
+    /// A name is not a ROS name.
+    #[error("bad topic name `{0}`: {1}")]
+    Name(String, String),
+    /// The recording failed.
+    #[error("recording: {0}")]
+    Record(#[from] RecordError),
+    /// A configuration the node cannot run with.
+    #[error("{0}")]
+    Config(String),
+}
+
+pub(crate) fn dds<E: std::fmt::Debug>(e: E) -> Ros2Error {
+    Ros2Error::Dds(format!("{e:?}"))
+}
+
+/// Set to stop a node (the CLI sets it on Ctrl-C).
+pub type Stop = Arc<AtomicBool>;
+
+/// True once `stop` is set.
+pub fn stopped(stop: &Option<Stop>) -> bool {
+    stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed))
+}
+
+type SharedRecorder = Rc<RefCell<Option<Recorder>>>;
+
+/// A node and what it records.
+pub struct Bus {
+    ctx: Context,
+    node: ros2_client::Node,
+    recorder: SharedRecorder,
+    record_error: Rc<RefCell<Option<RecordError>>>,
+}
+
+/// Splits `/drone_0/pose` into namespace `/drone_0` and name `pose`.
+pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
+    let bad = |why: &str| Ros2Error::Name(topic.to_string(), why.to_string());
+    if !topic.starts_with('/') {
+        return Err(bad("topics here are absolute: start with `/`"));
+    }
+    let (ns, name) = topic.rsplit_once('/').ok_or_else(|| bad("no name"))?;
+    if name.is_empty() {
+        return Err(bad("ends with `/`"));
+    }
+    Ok((if ns.is_empty() { "/".into() } else { ns.into() }, name.into()))
+}
+
+impl Bus {
+    /// A node `name` on `domain`, recording to `record` when given.
+    pub fn new(name: &str, domain: u16, record: Option<&Path>) -> Result<Bus, Ros2Error> {
+        let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds)?;
+        let node = ctx
+            .new_node(NodeName::new("/", name).map_err(dds)?, NodeOptions::new())
+            .map_err(dds)?;
+        let recorder = match record {
+            Some(p) => Some(Recorder::create(p)?),
+            None => None,
+        };
+        Ok(Bus {
+            ctx,
+            node,
+            recorder: Rc::new(RefCell::new(recorder)),
+            record_error: Rc::new(RefCell::new(None)),
+        })
+    }
+
+    /// The DDS context (for raw readers and writers).
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    fn topic<M: Message>(&mut self, topic: &str, qos: &QosPolicies) -> Result<ros2_client::rustdds::Topic, Ros2Error> {
+        let (ns, name) = split_topic(topic)?;
+        self.node
+            .create_topic(
+                &Name::new(&ns, &name).map_err(|e| Ros2Error::Name(topic.into(), format!("{e:?}")))?,
+                MessageTypeName::new(M::PACKAGE, M::NAME),
+                qos,
+            )
+            .map_err(dds)
+    }
+
+    /// A publisher of `topic`.
+    pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosPolicies) -> Result<Pub<M>, Ros2Error> {
+        let t = self.topic::<M>(topic, &qos)?;
+        let inner = self.node.create_publisher::<M>(&t, Some(qos)).map_err(dds)?;
+        Ok(Pub {
+            inner,
+            tap: Tap::new::<M>(topic, self),
+        })
+    }
+
+    /// A subscription to `topic`.
+    pub fn subscription<M: Message>(&mut self, topic: &str, qos: QosPolicies) -> Result<Sub<M>, Ros2Error> {
+        let t = self.topic::<M>(topic, &qos)?;
+        let inner = self.node.create_subscription::<M>(&t, Some(qos)).map_err(dds)?;
+        Ok(Sub {
+            inner,
+            tap: Tap::new::<M>(topic, self),
+        })
+    }
+
+    /// Starts the node's background task, which keeps its record of matched remote
+    /// endpoints (for [`subscribers`](Self::subscribers)) and answers ROS graph queries, on its
+    /// own thread until the node is dropped. Call it once every endpoint is created: RustDDS
+    /// deadlocks when the task creates its own readers while the node creates endpoints.
+    pub fn spin(&mut self) -> Result<(), Ros2Error> {
+        let spinner = self.node.spinner().map_err(dds)?;
+        std::thread::Builder::new()
+            .name("aeroswarm-spin".into())
+            .spawn(move || {
+                let _ = futures::executor::block_on(spinner.spin());
+            })
+            .map_err(|e| Ros2Error::Dds(format!("cannot start the node's spinner: {e}")))?;
+        Ok(())
+    }
+
+    /// Remote subscriptions matched to `p` (DDS discovery; needs [`spin`](Self::spin)).
+    pub fn subscribers<M: Message>(&self, p: &Pub<M>) -> usize {
+        p.inner.get_subscription_count(&self.node)
+    }
+
+    /// Records a raw sample seen on `topic` (the bridge).
+    pub fn record_raw(&self, topic: &str, type_name: &str, schema: &str, cdr: &[u8]) {
+        record_into(&self.recorder, &self.record_error, topic, type_name, schema, cdr);
+    }
+
+    /// Stops recording (the file moves into place); messages recorded per topic.
+    pub fn finish(self) -> Result<std::collections::BTreeMap<String, u64>, Ros2Error> {
+        if let Some(e) = self.record_error.borrow_mut().take() {
+            return Err(e.into());
+        }
+        match self.recorder.borrow_mut().take() {
+            Some(r) => Ok(r.finish()?),
+            None => Ok(Default::default()),
+        }
+    }
+}
+
+fn record_into(
+    rec: &SharedRecorder,
+    err: &Rc<RefCell<Option<RecordError>>>,
+    topic: &str,
+    type_name: &str,
+    schema: &str,
+    cdr: &[u8],
+) {
+    let mut r = rec.borrow_mut();
+    let Some(r) = r.as_mut() else { return };
+    if err.borrow().is_some() {
+        return;
+    }
+    if let Err(e) = r.record(topic, type_name, schema, cdr, now_ns()) {
+        *err.borrow_mut() = Some(e);
+    }
+}
+
+/// What a typed endpoint needs to record what passes through it.
+struct Tap {
+    topic: String,
+    type_name: String,
+    schema: String,
+    recorder: SharedRecorder,
+    error: Rc<RefCell<Option<RecordError>>>,
+}
+
+impl Tap {
+    fn new<M: Message>(topic: &str, bus: &Bus) -> Tap {
+        Tap {
+            topic: topic.into(),
+            type_name: M::full_name(),
+            schema: M::schema(),
+            recorder: bus.recorder.clone(),
+            error: bus.record_error.clone(),
+        }
+    }
+    fn record<M: Message>(&self, m: &M) {
+        if self.recorder.borrow().is_none() {
+            return;
+        }
+        match crate::raw::to_cdr(m) {
+            Ok(cdr) => record_into(&self.recorder, &self.error, &self.topic, &self.type_name, &self.schema, &cdr),
+            Err(e) => {
+                *self.error.borrow_mut() = Some(RecordError::Io {
+                    path: self.topic.clone().into(),
+                    message: e,
+                })
+            }
+        }
+    }
+}
+
+/// A typed publisher that records what it sends.
+pub struct Pub<M: Message> {
+    inner: ros2_client::Publisher<M>,
+    tap: Tap,
+}
+
+impl<M: Message> Pub<M> {
+    /// Publishes (and records) `m`; false when DDS refused it.
+    pub fn publish(&self, m: M) -> bool {
+        self.tap.record(&m);
+        self.inner.publish(m).is_ok()
+    }
+    /// The topic.
+    pub fn topic(&self) -> &str {
+        &self.tap.topic
+    }
+}
+
+/// A typed subscription that records what it takes.
+pub struct Sub<M: Message> {
+    inner: ros2_client::Subscription<M>,
+    tap: Tap,
+}
+
+impl<M: Message> Sub<M> {
+    /// The next message, if one has arrived (undecodable samples are skipped).
+    pub fn take(&self) -> Option<M> {
+        loop {
+            match self.inner.take() {
+                Ok(Some((m, _))) => {
+                    self.tap.record(&m);
+                    return Some(m);
+                }
+                Ok(None) => return None,
+                Err(_) => continue,
+            }
+        }
+    }
+    /// The topic.
+    pub fn topic(&self) -> &str {
+        &self.tap.topic
+    }
+}
+
+/// A node's time: the wall clock since start, or the simulator's `/clock` (`use_sim_time`).
+pub enum NodeClock {
+    /// Seconds since the node started.
+    Wall(Instant),
+    /// The last `/clock` received (`None` before the first).
+    Sim(Sub<Clock>, Option<f64>),
+}
+
+impl NodeClock {
+    /// Wall time, or sim time from `/clock` on `bus` when `sim_time`.
+    pub fn new(bus: &mut Bus, sim_time: bool) -> Result<NodeClock, Ros2Error> {
+        Ok(if sim_time {
+            NodeClock::Sim(bus.subscription::<Clock>("/clock", crate::qos::clock())?, None)
+        } else {
+            NodeClock::Wall(Instant::now())
+        })
+    }
+    /// Now (s), or `None` before the first `/clock`.
+    pub fn now(&mut self) -> Option<f64> {
+        match self {
+            NodeClock::Wall(t0) => Some(t0.elapsed().as_secs_f64()),
+            NodeClock::Sim(sub, last) => {
+                while let Some(c) = sub.take() {
+                    *last = Some(c.clock.secs());
+                }
+                *last
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn topics_split_into_namespace_and_name() {
+        assert_eq!(split_topic("/drone_3/pose").unwrap(), ("/drone_3".into(), "pose".into()));
+        assert_eq!(split_topic("/clock").unwrap(), ("/".into(), "clock".into()));
+        for bad in ["pose", "/drone_0/", ""] {
+            assert!(split_topic(bad).is_err(), "{bad}");
+        }
+    }
+}

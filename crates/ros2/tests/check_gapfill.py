@@ -1,0 +1,69 @@
+"""Checks a show flown by separate agent processes (aeroswarm launch) in which one agent was
+killed mid-show: the controller dropped it, the planner's gap-fill replanned the others
+(certified), they finished the show without it, and separation was kept throughout — the last
+judged independently from the poses the controller received, read back from its MCAP recording.
+
+usage: check_gapfill.py LAUNCH_LOG CONTROL_MCAP KILLED_ID DRONES SEPARATION
+"""
+import collections
+import json
+import math
+import sys
+
+checks = 0
+
+
+def check(cond, what):
+    global checks
+    if not cond:
+        print(f"FAIL: {what}", flush=True)
+        sys.exit(1)
+    checks += 1
+    print(f"ok: {what}", flush=True)
+
+
+def main():
+    log, mcap, killed, n, sep = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+    events = []
+    for line in open(log):
+        if line.startswith("[control] {"):
+            events.append(json.loads(line[len("[control] "):]))
+    kinds = [e["event"] for e in events]
+    check("show_started" in kinds, "the show started once every agent was up")
+    dropped = [e for e in events if e["event"] == "dropped"]
+    check([e["drone"] for e in dropped] == [killed], f"the killed agent (drone {killed}) and only it was dropped ({dropped})")
+    replanned = [e for e in events if e["event"] == "replanned"]
+    check(len(replanned) == 1 and replanned[0]["certified"] and replanned[0]["fly_on"] == n - 1,
+          f"the gap-fill replan was certified for the {n - 1} others ({replanned})")
+    fin = [e for e in events if e["event"] == "show_finished"]
+    check(len(fin) == 1 and fin[0]["drones"] == n - 1, f"the show finished with {n - 1} drones ({fin})")
+    check(fin[0]["max_error_m"] < 0.2, f"the others ended on the gap-filled formation (worst {fin[0]['max_error_m']:.3f} m)")
+    check("launch: stopped (control ended)" in open(log).read(), "the launch stopped every node when the controller ended")
+
+    from mcap_ros2.reader import read_ros2_messages
+    # Poses as the controller received them, binned at 20 ms of its own (receive) clock.
+    bins = collections.defaultdict(dict)
+    last_seen = {}
+    for m in read_ros2_messages(mcap, topics=[f"/drone_{i}/pose" for i in range(n)]):
+        d = int(m.channel.topic.split("/")[1].split("_")[1])
+        p = m.ros_msg.pose.position
+        b = m.log_time_ns // 20_000_000
+        bins[b][d] = (p.x, p.y, p.z)
+        last_seen[d] = b
+    check(len(last_seen) == n, f"poses of all {n} drones were recorded")
+    end = max(last_seen.values())
+    check(end - last_seen[killed] > 250, f"the killed drone went silent {0.02 * (end - last_seen[killed]):.1f} s before the end")
+    closest = (math.inf, None)
+    for b, pts in bins.items():
+        live = [p for d, p in pts.items() if d != killed or b <= last_seen[killed]]
+        for i in range(len(live)):
+            for j in range(i + 1, len(live)):
+                c = math.dist(live[i], live[j])
+                if c < closest[0]:
+                    closest = (c, b)
+    check(closest[0] >= sep, f"separation kept among the live drones throughout: closest {closest[0]:.3f} m (limit {sep} m)")
+    print(f"ros2 gap-fill: {checks} checks passed", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,45 @@
+"""Reads an MCAP recording of the controller (aeroswarm ros2 control --record) with mcap_ros2,
+an independent reader: every message decodes with its schema, topics and types are the ROS
+ones, and the counts per topic equal what the node said it recorded (PATH.log, `recorded: `).
+
+usage: check_recording.py PATH
+"""
+import collections
+import json
+import sys
+
+from mcap_ros2.reader import read_ros2_messages
+
+checks = 0
+
+
+def check(cond, what):
+    global checks
+    if not cond:
+        print(f"FAIL: {what}", flush=True)
+        sys.exit(1)
+    checks += 1
+    print(f"ok: {what}", flush=True)
+
+
+path = sys.argv[1]
+said = None
+for line in open(path + ".log"):
+    if line.startswith("recorded: "):
+        said = json.loads(line[len("recorded: "):])
+check(said, f"{path}: the node reported what it recorded")
+counts, types, status = collections.Counter(), {}, []
+for m in read_ros2_messages(path):
+    counts[m.channel.topic] += 1
+    types[m.channel.topic] = m.schema.name
+    if m.channel.topic == "/swarm/status":
+        status.append(json.loads(m.ros_msg.data))
+check(dict(counts) == said, f"{sum(counts.values())} messages on {len(counts)} topics decoded, counts equal the node's")
+want = {"/formation_command": "std_msgs/msg/String", "/swarm/status": "std_msgs/msg/String",
+        "/drone_0/pose": "geometry_msgs/msg/PoseStamped", "/drone_3/cmd_vel": "geometry_msgs/msg/Twist",
+        "/drone_2/planned_path": "nav_msgs/msg/Path"}
+for topic, ty in want.items():
+    check(types.get(topic) == ty, f"{topic} recorded as {ty} ({types.get(topic)})")
+check(any(s.get("event") == "rejected" for s in status) and any(s.get("event") == "planned" for s in status),
+      "the recorded /swarm/status holds the rejected and the planned commands")
+print(f"ros2 recording: {checks} checks passed", flush=True)
