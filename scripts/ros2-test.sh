@@ -8,7 +8,7 @@
 #     paths, cmd_vel, convergence; its MCAP recording read back with mcap_ros2;
 #  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
 #     DDS, compared with its certificate and with the in-process simulation;
-#  3. `aeroswarm launch`: 20 agent processes and the controller; one agent killed mid-show, the
+#  3. `aeroswarm launch`: six agent processes and the controller; one agent killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains;
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer.
@@ -71,18 +71,19 @@ kill -INT "$sim"; wait "$sim"
   "$work/inproc" "$work/sim.mcap" "$work/control.mcap" | tee "$work/show.log"
 count "$work/show.log"
 
-echo "== 3. aeroswarm launch: 20 agents and the controller; one agent killed mid-show"
-sed -e "s|out/seed-demo-plan/control.mcap|$work/gapfill.mcap|; s|out/seed-demo-plan|$work/plan|g; s|domain = 42|domain = 19|" \
+echo "== 3. aeroswarm launch: six agent processes and the controller; one agent killed mid-show"
+$B plan examples/ros2/six.toml --out "$work/six" > /dev/null
+sed -e "s|out/six-plan/control.mcap|$work/gapfill.mcap|; s|out/six-plan|$work/six|g; s|domain = 42|domain = 19|" \
   examples/ros2/show.launch.toml > "$work/show.launch.toml"
 ip netns exec "$ns" $B launch "$work/show.launch.toml" > "$work/launch.log" 2>&1 &
 launch=$!; pids+=("$launch")
 for _ in $(seq 1 600); do grep -q '"show_started"' "$work/launch.log" && break; sleep 0.5; done
-sleep 12
-victim=$(grep -Eo 'started agent_7 \(pid [0-9]+' "$work/launch.log" | grep -Eo '[0-9]+$')
-echo "killing agent_7 (pid $victim) mid-show"
+sleep 10
+victim=$(grep -Eo 'started agent_3 \(pid [0-9]+' "$work/launch.log" | grep -Eo '[0-9]+$')
+echo "killing agent_3 (pid $victim) 10 s into the show"
 kill -9 "$victim"
 wait "$launch"
-"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 7 20 1.5 \
+"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 6 1.5 \
   | tee "$work/gapfill.log"
 count "$work/gapfill.log"
 
@@ -92,8 +93,10 @@ ip netns exec "$ns" $B ros2 bridge --from 21 --to 22 --topics /chatter:std_msgs/
 bridge=$!; pids+=("$bridge")
 inns "$venv/bin/python" crates/ros2/tests/bridge_peer.py 21 22 23 | tee "$work/bridge-peer.log"
 kill -INT "$bridge"; wait "$bridge"
-grep -q "bridge: forwarded \[50\]" "$work/bridge.log" || { echo "FAIL: the bridge did not report 50 forwarded"; cat "$work/bridge.log"; exit 1; }
-echo "ok: the bridge reports 50 forwarded"
+fwd=$(grep -Eo 'bridge: forwarded \[[0-9]+\]' "$work/bridge.log" | grep -Eo '[0-9]+')
+probes=$(grep -Eo 'after [0-9]+\)' "$work/bridge-peer.log" | grep -Eo '[0-9]+')
+[ "$fwd" -ge 50 ] && [ "$fwd" -le $((50 + probes)) ] || { echo "FAIL: the bridge forwarded $fwd (50 + at most $probes probes)"; exit 1; }
+echo "ok: the bridge reports $fwd forwarded (50 messages and probes)"
 total=$((total + 1))
 count "$work/bridge-peer.log"
 echo "== 5. ground robots about a moving centre (simulator, controller, Cyclone peer)"

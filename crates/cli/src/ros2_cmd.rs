@@ -98,7 +98,12 @@ pub enum Ros2Cmd {
         #[arg(long, conflicts_with = "start")]
         plan: Option<PathBuf>,
         /// Start here (x,y,z m ENU).
-        #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 3,
+            allow_negative_numbers = true
+        )]
         start: Vec<f64>,
         /// Pose messages per second.
         #[arg(long, default_value_t = 50.0)]
@@ -167,7 +172,9 @@ fn positive(what: &str, x: f64) -> Result<()> {
     if x.is_finite() && x > 0.0 {
         Ok(())
     } else {
-        Err(invalid(format!("error: {what} must be a positive number, got {x}")))
+        Err(invalid(format!(
+            "error: {what} must be a positive number, got {x}"
+        )))
     }
 }
 
@@ -204,10 +211,14 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
         } => {
             if *ground {
                 positive("--spacing", *spacing)?;
-                let shape: aeroswarm_coop::formation::Shape =
-                    serde_json::from_value(serde_json::Value::String(shape.clone())).map_err(|_| {
-                        invalid(format!("error: --shape must be triangle, line or circle, got `{shape}`"))
-                    })?;
+                let shape: aeroswarm_coop::formation::Shape = serde_json::from_value(
+                    serde_json::Value::String(shape.clone()),
+                )
+                .map_err(|_| {
+                    invalid(format!(
+                        "error: --shape must be triangle, line or circle, got `{shape}`"
+                    ))
+                })?;
                 let cfg = aeroswarm_ros2::ground::GroundConfig {
                     robots: *drones,
                     shape,
@@ -266,7 +277,8 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     cfg.limits = base.input.limits;
                     cfg.geofence = base.limits.geofence;
                     // A show takes off and lands: its floor is its ground.
-                    cfg.altitude_floor_m = base.limits.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
+                    cfg.altitude_floor_m =
+                        base.limits.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
                     let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
                         let mut input = base.input.clone();
                         input.lost = lost;
@@ -283,13 +295,21 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             }
             .map_err(|e| invalid(format!("error: {e}")))?;
             print_line(&format!(
+                "control report: {}",
+                serde_json::json!({"poses": report.poses, "pose_span_s": report.pose_span_s,
+                    "commands_sent": report.commands_sent})
+            ));
+            print_line(&format!(
                 "control: {} planned, {} rejected, dropped {:?}, closest observed {:.3} m{}",
                 report.planned,
                 report.rejected,
                 report.dropped,
                 report.observed_closest_m,
                 if report.show_finished {
-                    format!(", show finished (end error {:.3} m)", report.show_end_error_m)
+                    format!(
+                        ", show finished (end error {:.3} m)",
+                        report.show_end_error_m
+                    )
                 } else {
                     String::new()
                 }
@@ -321,7 +341,13 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     }
                     let side = (*drones as f64).sqrt().ceil() as usize;
                     (0..*drones)
-                        .map(|i| Vec3::new((i % side) as f64 * spacing, (i / side) as f64 * spacing, *height))
+                        .map(|i| {
+                            Vec3::new(
+                                (i % side) as f64 * spacing,
+                                (i / side) as f64 * spacing,
+                                *height,
+                            )
+                        })
                         .collect()
                 }
             };
@@ -369,9 +395,14 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             positive("--pose-rate", *pose_rate)?;
             let at = match (plan, start.as_slice()) {
                 (Some(dir), _) => *plan_starts(dir)?.get(*id).ok_or_else(|| {
-                    invalid(format!("error: {}: the plan has no drone {id}", dir.display()))
+                    invalid(format!(
+                        "error: {}: the plan has no drone {id}",
+                        dir.display()
+                    ))
                 })?,
-                (None, [x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => Vec3::new(*x, *y, *z),
+                (None, [x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => {
+                    Vec3::new(*x, *y, *z)
+                }
                 _ => return Err(invalid("error: give --plan DIR or --start x,y,z")),
             };
             let cfg = SimConfig {
@@ -459,6 +490,7 @@ fn run_sim(cfg: &SimConfig, out: Option<&Path>) -> Result<()> {
         "states_published": report.states_published,
         "commands_received": report.commands.iter().sum::<u64>(),
         "commands_per_vehicle": report.commands,
+        "command_span_s": report.command_span_s,
         "closest_m": report.closest_m,
         "loop_latency_ms": if lat.is_empty() { serde_json::Value::Null } else {
             serde_json::json!({"p50": percentile(lat, 0.5), "p99": percentile(lat, 0.99), "n": lat.len()})

@@ -86,8 +86,10 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
     let src = Bus::new("swarm_bridge_in", cfg.from, cfg.record.as_deref())?;
     let dst = Bus::new("swarm_bridge_out", cfg.to, None)?;
     let q = qos::ros_default();
-    let (pa, pb): (DomainParticipant, DomainParticipant) =
-        (src.context().domain_participant(), dst.context().domain_participant());
+    let (pa, pb): (DomainParticipant, DomainParticipant) = (
+        src.context().domain_participant(),
+        dst.context().domain_participant(),
+    );
     let sub = pa.create_subscriber(&q).map_err(dds)?;
     let publ = pb.create_publisher(&q).map_err(dds)?;
     let mut pairs = Vec::new();
@@ -136,7 +138,12 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
                     report.skipped += 1;
                     continue;
                 }
-                src.record_raw(&cfg.topics[k].name, &cfg.topics[k].type_name, "", &raw.payload);
+                src.record_raw(
+                    &cfg.topics[k].name,
+                    &cfg.topics[k].type_name,
+                    "",
+                    &raw.payload,
+                );
                 if w.write(raw, None).is_ok() {
                     report.forwarded[k] += 1;
                 }

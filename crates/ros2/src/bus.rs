@@ -64,7 +64,10 @@ pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
     if name.is_empty() {
         return Err(bad("ends with `/`"));
     }
-    Ok((if ns.is_empty() { "/".into() } else { ns.into() }, name.into()))
+    Ok((
+        if ns.is_empty() { "/".into() } else { ns.into() },
+        name.into(),
+    ))
 }
 
 impl Bus {
@@ -91,11 +94,16 @@ impl Bus {
         &self.ctx
     }
 
-    fn topic<M: Message>(&mut self, topic: &str, qos: &QosPolicies) -> Result<ros2_client::rustdds::Topic, Ros2Error> {
+    fn topic<M: Message>(
+        &mut self,
+        topic: &str,
+        qos: &QosPolicies,
+    ) -> Result<ros2_client::rustdds::Topic, Ros2Error> {
         let (ns, name) = split_topic(topic)?;
         self.node
             .create_topic(
-                &Name::new(&ns, &name).map_err(|e| Ros2Error::Name(topic.into(), format!("{e:?}")))?,
+                &Name::new(&ns, &name)
+                    .map_err(|e| Ros2Error::Name(topic.into(), format!("{e:?}")))?,
                 MessageTypeName::new(M::PACKAGE, M::NAME),
                 qos,
             )
@@ -103,9 +111,16 @@ impl Bus {
     }
 
     /// A publisher of `topic`.
-    pub fn publisher<M: Message>(&mut self, topic: &str, qos: QosPolicies) -> Result<Pub<M>, Ros2Error> {
+    pub fn publisher<M: Message>(
+        &mut self,
+        topic: &str,
+        qos: QosPolicies,
+    ) -> Result<Pub<M>, Ros2Error> {
         let t = self.topic::<M>(topic, &qos)?;
-        let inner = self.node.create_publisher::<M>(&t, Some(qos)).map_err(dds)?;
+        let inner = self
+            .node
+            .create_publisher::<M>(&t, Some(qos))
+            .map_err(dds)?;
         Ok(Pub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -113,9 +128,16 @@ impl Bus {
     }
 
     /// A subscription to `topic`.
-    pub fn subscription<M: Message>(&mut self, topic: &str, qos: QosPolicies) -> Result<Sub<M>, Ros2Error> {
+    pub fn subscription<M: Message>(
+        &mut self,
+        topic: &str,
+        qos: QosPolicies,
+    ) -> Result<Sub<M>, Ros2Error> {
         let t = self.topic::<M>(topic, &qos)?;
-        let inner = self.node.create_subscription::<M>(&t, Some(qos)).map_err(dds)?;
+        let inner = self
+            .node
+            .create_subscription::<M>(&t, Some(qos))
+            .map_err(dds)?;
         Ok(Sub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -144,7 +166,14 @@ impl Bus {
 
     /// Records a raw sample seen on `topic` (the bridge).
     pub fn record_raw(&self, topic: &str, type_name: &str, schema: &str, cdr: &[u8]) {
-        record_into(&self.recorder, &self.record_error, topic, type_name, schema, cdr);
+        record_into(
+            &self.recorder,
+            &self.record_error,
+            topic,
+            type_name,
+            schema,
+            cdr,
+        );
     }
 
     /// Stops recording (the file moves into place); messages recorded per topic.
@@ -201,7 +230,14 @@ impl Tap {
             return;
         }
         match crate::raw::to_cdr(m) {
-            Ok(cdr) => record_into(&self.recorder, &self.error, &self.topic, &self.type_name, &self.schema, &cdr),
+            Ok(cdr) => record_into(
+                &self.recorder,
+                &self.error,
+                &self.topic,
+                &self.type_name,
+                &self.schema,
+                &cdr,
+            ),
             Err(e) => {
                 *self.error.borrow_mut() = Some(RecordError::Io {
                     path: self.topic.clone().into(),
@@ -261,14 +297,17 @@ pub enum NodeClock {
     /// Seconds since the node started.
     Wall(Instant),
     /// The last `/clock` received (`None` before the first).
-    Sim(Sub<Clock>, Option<f64>),
+    Sim(Box<Sub<Clock>>, Option<f64>),
 }
 
 impl NodeClock {
     /// Wall time, or sim time from `/clock` on `bus` when `sim_time`.
     pub fn new(bus: &mut Bus, sim_time: bool) -> Result<NodeClock, Ros2Error> {
         Ok(if sim_time {
-            NodeClock::Sim(bus.subscription::<Clock>("/clock", crate::qos::clock())?, None)
+            NodeClock::Sim(
+                Box::new(bus.subscription::<Clock>("/clock", crate::qos::clock())?),
+                None,
+            )
         } else {
             NodeClock::Wall(Instant::now())
         })
@@ -293,7 +332,10 @@ mod tests {
 
     #[test]
     fn topics_split_into_namespace_and_name() {
-        assert_eq!(split_topic("/drone_3/pose").unwrap(), ("/drone_3".into(), "pose".into()));
+        assert_eq!(
+            split_topic("/drone_3/pose").unwrap(),
+            ("/drone_3".into(), "pose".into())
+        );
         assert_eq!(split_topic("/clock").unwrap(), ("/".into(), "clock".into()));
         for bad in ["pose", "/drone_0/", ""] {
             assert!(split_topic(bad).is_err(), "{bad}");

@@ -25,11 +25,9 @@ use std::time::{Duration, Instant};
 use aeroswarm_plan::{PhaseInput, Plan, PlanInput, PlanLimits, Separation};
 use aeroswarm_types::{Aabb, Vec3};
 
-use crate::bus::{Bus, NodeClock, Pub, Stop, Sub, stopped};
 pub use crate::bus::Ros2Error;
-use crate::msgs::{
-    Header, Path, Point, Pose, PoseStamped, StringMsg, Time, Twist, TwistStamped,
-};
+use crate::bus::{Bus, NodeClock, Pub, Stop, Sub, stopped};
+use crate::msgs::{Header, Path, Point, Pose, PoseStamped, StringMsg, Time, Twist, TwistStamped};
 use crate::qos;
 
 /// A gap-fill replanner: given the plan being flown, the index (in it) of a drone that was
@@ -128,7 +126,10 @@ pub struct Command {
 /// Parses a `/formation_command` JSON text; errors say what is wrong.
 pub fn parse_command(text: &str) -> Result<Command, String> {
     if text.len() > 64 * 1024 {
-        return Err(format!("a command is at most 64 KiB (got {} bytes)", text.len()));
+        return Err(format!(
+            "a command is at most 64 KiB (got {} bytes)",
+            text.len()
+        ));
     }
     let v: serde_json::Value = serde_json::from_str(text)
         .map_err(|e| format!("not JSON at {}:{}: {e}", e.line(), e.column()))?;
@@ -344,10 +345,18 @@ pub struct ControlReport {
     pub show_finished: bool,
     /// Largest distance of a live drone from its planned end at the end of the show (m).
     pub show_end_error_m: f64,
+    /// Poses taken, per drone.
+    pub poses: Vec<u64>,
+    /// Node time of the first and last pose taken, per drone (s).
+    pub pose_span_s: Vec<Option<(f64, f64)>>,
+    /// `cmd_vel` messages published.
+    pub commands_sent: u64,
     /// Messages recorded per topic.
     pub recorded: std::collections::BTreeMap<String, u64>,
 }
 
+// The drone index runs over several parallel per-drone arrays (poses, slots, holds, writers).
+#[allow(clippy::needless_range_loop)]
 /// Runs the node; with `show`, flies that plan (gap-filled by `replan` when a drone drops) and
 /// returns when it is done. `log` gets one line per event.
 pub fn run(
@@ -356,7 +365,9 @@ pub fn run(
     log: &mut dyn FnMut(&str),
 ) -> Result<ControlReport, Ros2Error> {
     if !(cfg.rate_hz > 0.0 && cfg.rate_hz <= 100.0) || cfg.drones == 0 {
-        return Err(Ros2Error::Config("rate within (0, 100] Hz and at least one drone".into()));
+        return Err(Ros2Error::Config(
+            "rate within (0, 100] Hz and at least one drone".into(),
+        ));
     }
     let (show_plan, mut replan) = match show {
         Some((p, r)) => (Some(p), Some(r)),
@@ -413,8 +424,11 @@ pub fn run(
     let mut last_command = f64::NEG_INFINITY;
     let mut last_wait_note = f64::NEG_INFINITY;
     let mut ready_since: Option<f64> = None;
+    let mut all_heard = false;
     let mut report = ControlReport {
         observed_closest_m: f64::INFINITY,
+        poses: vec![0; cfg.drones],
+        pose_span_s: vec![None; cfg.drones],
         ..ControlReport::default()
     };
     let started_wall = wall.elapsed().as_secs_f64();
@@ -431,7 +445,10 @@ pub fn run(
         let Some(now) = clock.now() else {
             // Waiting for the first /clock.
             std::thread::sleep(Duration::from_millis(5));
-            if cfg.run_for_s.is_some_and(|r| wall.elapsed().as_secs_f64() - started_wall > r) {
+            if cfg
+                .run_for_s
+                .is_some_and(|r| wall.elapsed().as_secs_f64() - started_wall > r)
+            {
                 break;
             }
             continue;
@@ -451,6 +468,8 @@ pub fn run(
                 let v = Vec3::new(q.x, q.y, q.z);
                 if v.iter().all(|x| x.is_finite()) {
                     latest[i] = Some((v, p.header.stamp, now));
+                    report.poses[i] += 1;
+                    report.pose_span_s[i].get_or_insert((now, now)).1 = now;
                 }
             }
         }
@@ -464,6 +483,13 @@ pub fn run(
                     }
                 }
             }
+        }
+        if !all_heard && latest.iter().all(Option::is_some) {
+            all_heard = true;
+            say(
+                serde_json::json!({"event": "all_heard", "drones": cfg.drones, "at_s": now}),
+                log,
+            );
         }
         // Drop drones gone silent (only once they had reported).
         let mut dropped_now = Vec::new();
@@ -531,7 +557,10 @@ pub fn run(
                         break;
                     }
                     Some((p, _, _)) if (p - want).norm() > 1.0 => {
-                        far = Some(format!("drone {d} is {:.1} m from its start", (p - want).norm()));
+                        far = Some(format!(
+                            "drone {d} is {:.1} m from its start",
+                            (p - want).norm()
+                        ));
                         break;
                     }
                     _ => {}
@@ -548,9 +577,11 @@ pub fn run(
             if far.is_none()
                 && cfg.handshake
                 && let Some(d) = (0..cfg.drones)
-                    .find(|&d| !confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3)))
+                    .find(|&d| confirmed[d].is_none_or(|c| c.elapsed() >= Duration::from_secs(3)))
             {
-                far = Some(format!("drone {d} does not report receiving cmd_vel yet (/swarm/vehicles)"));
+                far = Some(format!(
+                    "drone {d} does not report receiving cmd_vel yet (/swarm/vehicles)"
+                ));
             }
             match &far {
                 None => {
@@ -670,7 +701,9 @@ pub fn run(
             if !alive[d] {
                 continue;
             }
-            let Some((here, pose_stamp, _)) = latest[d] else { continue };
+            let Some((here, pose_stamp, _)) = latest[d] else {
+                continue;
+            };
             let target = hold[d].get_or_insert(here);
             let (p, v_ff) = match &active {
                 Some(a) => match a.slot[d] {
@@ -685,11 +718,18 @@ pub fn run(
                 None => (*target, Vec3::zeros()),
             };
             let v = v_ff + (p - here) * cfg.gain;
-            let v = fence_velocity(here, v, cfg.geofence.as_ref(), cfg.altitude_floor_m.min(here.z), 1.0);
+            let v = fence_velocity(
+                here,
+                v,
+                cfg.geofence.as_ref(),
+                cfg.altitude_floor_m.min(here.z),
+                1.0,
+            );
             let tw = Twist {
                 linear: point(v),
                 angular: Point::default(),
             };
+            report.commands_sent += 1;
             match &cmd_vel[d] {
                 CmdVel::Plain(p) => {
                     p.publish(tw);
@@ -729,7 +769,9 @@ pub fn run(
                 && a.formed_for > alive.iter().filter(|x| **x).count()
             {
                 // A drone was dropped during the transition: re-form without it.
-                let ids: Vec<usize> = (0..cfg.drones).filter(|&d| alive[d] && latest[d].is_some()).collect();
+                let ids: Vec<usize> = (0..cfg.drones)
+                    .filter(|&d| alive[d] && latest[d].is_some())
+                    .collect();
                 let start: Vec<Vec3> = ids.iter().filter_map(|&d| latest[d].map(|l| l.0)).collect();
                 match plan_command(&cmd, &start, cfg) {
                     Ok((plan, cert)) if cert.certified => {
@@ -752,8 +794,14 @@ pub fn run(
                             last_path: f64::NEG_INFINITY,
                         });
                     }
-                    Ok(_) => say(serde_json::json!({"event": "replan_failed", "reason": "not certified"}), log),
-                    Err(e) => say(serde_json::json!({"event": "replan_failed", "reason": e}), log),
+                    Ok(_) => say(
+                        serde_json::json!({"event": "replan_failed", "reason": "not certified"}),
+                        log,
+                    ),
+                    Err(e) => say(
+                        serde_json::json!({"event": "replan_failed", "reason": e}),
+                        log,
+                    ),
                 }
             }
         }
@@ -818,7 +866,10 @@ mod tests {
                 "`scale` must be a number",
             ),
             (r#"{"pattern_type": "circle", "scale": NaN}"#, "not JSON"),
-            (r#"{"pattern_type": "circle", "scale": -3}"#, "`scale` must be positive"),
+            (
+                r#"{"pattern_type": "circle", "scale": -3}"#,
+                "`scale` must be positive",
+            ),
             (r#"{"pattern_type": "circle", "scale": 1e999}"#, "not JSON"),
             (
                 r#"{"pattern_type": "circle", "center": [1, 2]}"#,
@@ -837,17 +888,31 @@ mod tests {
     }
 
     fn line(n: usize) -> Vec<Vec3> {
-        (0..n).map(|i| Vec3::new(3.0 * i as f64, 0.0, 5.0)).collect()
+        (0..n)
+            .map(|i| Vec3::new(3.0 * i as f64, 0.0, 5.0))
+            .collect()
     }
 
     #[test]
     fn commands_that_break_the_fence_the_floor_or_the_spacing_are_refused() {
         let cfg = ControlConfig::default();
         let cases = [
-            (r#"{"pattern_type": "circle", "scale": 10, "center": [500, 0, 10]}"#, "outside the geofence"),
-            (r#"{"pattern_type": "circle", "scale": 150, "center": [0, 0, 10]}"#, "does not fit the geofence"),
-            (r#"{"pattern_type": "circle", "scale": 10, "center": [0, 0, 0.5]}"#, "below the altitude floor"),
-            (r#"{"pattern_type": "circle", "scale": 0.5, "center": [0, 0, 10]}"#, "below the separation"),
+            (
+                r#"{"pattern_type": "circle", "scale": 10, "center": [500, 0, 10]}"#,
+                "outside the geofence",
+            ),
+            (
+                r#"{"pattern_type": "circle", "scale": 150, "center": [0, 0, 10]}"#,
+                "does not fit the geofence",
+            ),
+            (
+                r#"{"pattern_type": "circle", "scale": 10, "center": [0, 0, 0.5]}"#,
+                "below the altitude floor",
+            ),
+            (
+                r#"{"pattern_type": "circle", "scale": 0.5, "center": [0, 0, 10]}"#,
+                "below the separation",
+            ),
         ];
         for (text, want) in cases {
             let cmd = parse_command(text).unwrap();
@@ -859,7 +924,10 @@ mod tests {
     #[test]
     fn commands_are_rate_limited_and_refused_during_a_show() {
         let cfg = ControlConfig::default();
-        let latest: Vec<_> = line(4).into_iter().map(|p| Some((p, Time::default(), 0.0))).collect();
+        let latest: Vec<_> = line(4)
+            .into_iter()
+            .map(|p| Some((p, Time::default(), 0.0)))
+            .collect();
         let alive = vec![true; 4];
         let text = r#"{"pattern_type": "circle", "scale": 5, "center": [4, 0, 6]}"#;
         let mut last = f64::NEG_INFINITY;
@@ -882,11 +950,32 @@ mod tests {
             min: Vec3::new(-10.0, -10.0, 0.0),
             max: Vec3::new(10.0, 10.0, 20.0),
         };
-        let v = fence_velocity(Vec3::new(9.5, 0.0, 1.2), Vec3::new(3.0, -2.0, -5.0), Some(&fence), 1.0, 1.0);
-        assert!((v.x - 0.5).abs() < 1e-12 && v.y == -2.0 && (v.z + 0.2).abs() < 1e-12, "{v:?}");
-        let v = fence_velocity(Vec3::new(11.0, 0.0, 5.0), Vec3::new(3.0, 0.0, 0.0), Some(&fence), 1.0, 1.0);
+        let v = fence_velocity(
+            Vec3::new(9.5, 0.0, 1.2),
+            Vec3::new(3.0, -2.0, -5.0),
+            Some(&fence),
+            1.0,
+            1.0,
+        );
+        assert!(
+            (v.x - 0.5).abs() < 1e-12 && v.y == -2.0 && (v.z + 0.2).abs() < 1e-12,
+            "{v:?}"
+        );
+        let v = fence_velocity(
+            Vec3::new(11.0, 0.0, 5.0),
+            Vec3::new(3.0, 0.0, 0.0),
+            Some(&fence),
+            1.0,
+            1.0,
+        );
         assert_eq!(v.x, 0.0);
-        let v = fence_velocity(Vec3::new(0.0, 0.0, 5.0), Vec3::new(f64::NAN, 1.0, 0.0), None, 0.0, 1.0);
+        let v = fence_velocity(
+            Vec3::new(0.0, 0.0, 5.0),
+            Vec3::new(f64::NAN, 1.0, 0.0),
+            None,
+            0.0,
+            1.0,
+        );
         assert_eq!(v, Vec3::new(0.0, 1.0, 0.0));
     }
 

@@ -63,7 +63,11 @@ pub fn parse_ground_command(text: &str) -> Result<(Option<Shape>, Option<f64>), 
         None => None,
         Some(s) => match s.as_f64() {
             Some(x) if x.is_finite() && x > 0.0 && x <= 100.0 => Some(x),
-            _ => return Err(format!("`spacing` must be a positive number of metres (≤ 100), got {s}")),
+            _ => {
+                return Err(format!(
+                    "`spacing` must be a positive number of metres (≤ 100), got {s}"
+                ));
+            }
         },
     };
     if shape.is_none() && spacing.is_none() {
@@ -93,7 +97,9 @@ pub struct GroundReport {
 /// Runs the ground-robot controller.
 pub fn run(cfg: &GroundConfig, log: &mut dyn FnMut(&str)) -> Result<GroundReport, Ros2Error> {
     if cfg.robots == 0 || !(cfg.rate_hz > 0.0 && cfg.rate_hz <= 100.0) {
-        return Err(Ros2Error::Config("at least one robot and a rate within (0, 100] Hz".into()));
+        return Err(Ros2Error::Config(
+            "at least one robot and a rate within (0, 100] Hz".into(),
+        ));
     }
     let mut bus = Bus::new("ground_control", cfg.domain_id, cfg.record.as_deref())?;
     let reliable = qos::ros_default();
@@ -195,9 +201,15 @@ pub fn run(cfg: &GroundConfig, log: &mut dyn FnMut(&str)) -> Result<GroundReport
                     spacing = d.unwrap_or(spacing);
                     slots = body(shape, cfg.robots, spacing);
                     report.commands += 1;
-                    say(serde_json::json!({"event": "formation", "shape": shape, "spacing_m": spacing}), log);
+                    say(
+                        serde_json::json!({"event": "formation", "shape": shape, "spacing_m": spacing}),
+                        log,
+                    );
                 }
-                Err(e) => say(serde_json::json!({"event": "rejected", "reason": e, "command": m.data}), log),
+                Err(e) => say(
+                    serde_json::json!({"event": "rejected", "reason": e, "command": m.data}),
+                    log,
+                ),
             }
         }
         let Some(c) = centre else { continue };
@@ -221,7 +233,10 @@ pub fn run(cfg: &GroundConfig, log: &mut dyn FnMut(&str)) -> Result<GroundReport
         worst_window.1 = worst_window.1.max(worst);
         if now - worst_window.0 >= 1.0 {
             report.last_worst_error_m = worst_window.1;
-            say(serde_json::json!({"event": "tracking", "worst_error_m": worst_window.1}), log);
+            say(
+                serde_json::json!({"event": "tracking", "worst_error_m": worst_window.1}),
+                log,
+            );
             worst_window = (now, 0.0);
         }
     }

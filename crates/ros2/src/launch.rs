@@ -95,37 +95,41 @@ pub struct Planned {
 }
 
 /// Reads and expands a launch file; errors say `file:line:column`.
-pub fn load(path: &Path) -> Result<Vec<Planned>, Diagnostic> {
+pub fn load(path: &Path) -> Result<Vec<Planned>, Box<Diagnostic>> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| Diagnostic::error(path, format!("cannot read: {e}")))?;
+        .map_err(|e| Box::new(Diagnostic::error(path, format!("cannot read: {e}"))))?;
     parse(path, &text)
 }
 
 /// Parses launch-file `text` (named `path` in errors).
-pub fn parse(path: &Path, text: &str) -> Result<Vec<Planned>, Diagnostic> {
+pub fn parse(path: &Path, text: &str) -> Result<Vec<Planned>, Box<Diagnostic>> {
     let file: LaunchFile = toml::from_str(text).map_err(|e| {
         let d = Diagnostic::error(path, e.message().to_string());
-        match e.span() {
+        Box::new(match e.span() {
             Some(s) => d.at_offset(text, s.start),
             None => d,
-        }
+        })
     })?;
     let at = |k: usize, key: &str, msg: String| {
         let spans = aeroswarm_show::source::TomlSpans::new(text);
         let d = Diagnostic::error(path, msg);
-        match spans.offset(&format!("node[{k}].{key}")) {
+        Box::new(match spans.offset(&format!("node[{k}].{key}")) {
             Some(o) => d.at_offset(text, o),
             None => d,
-        }
+        })
     };
     if file.domain > 232 {
-        return Err(Diagnostic::error(path, "`domain` must be 0–232"));
+        return Err(Box::new(Diagnostic::error(path, "`domain` must be 0–232")));
     }
     let mut out = Vec::new();
     let mut names = std::collections::BTreeSet::new();
     for (k, n) in file.nodes.iter().enumerate() {
         if n.args.is_empty() {
-            return Err(at(k, "args", "`args` is empty: give the aeroswarm subcommand".into()));
+            return Err(at(
+                k,
+                "args",
+                "`args` is empty: give the aeroswarm subcommand".into(),
+            ));
         }
         if n.count == 0 || n.count > 10_000 {
             return Err(at(k, "count", "`count` must be 1–10000".into()));
@@ -134,13 +138,20 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Planned>, Diagnostic> {
             return Err(at(k, "domain", "`domain` must be 0–232".into()));
         }
         if !(n.delay_s.is_finite() && n.delay_s >= 0.0) {
-            return Err(at(k, "delay_s", "`delay_s` must be a non-negative number".into()));
+            return Err(at(
+                k,
+                "delay_s",
+                "`delay_s` must be a non-negative number".into(),
+            ));
         }
         if n.count > 1 && !n.name.contains("{i}") {
             return Err(at(
                 k,
                 "name",
-                format!("`{}` is started {} times: put `{{i}}` in the name", n.name, n.count),
+                format!(
+                    "`{}` is started {} times: put `{{i}}` in the name",
+                    n.name, n.count
+                ),
             ));
         }
         for i in 0..n.count {
@@ -160,7 +171,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Vec<Planned>, Diagnostic> {
         }
     }
     if out.is_empty() {
-        return Err(Diagnostic::error(path, "no `[[node]]` to launch"));
+        return Err(Box::new(Diagnostic::error(path, "no `[[node]]` to launch")));
     }
     Ok(out)
 }
@@ -192,8 +203,12 @@ fn spawn(exe: &Path, p: &Planned, lines: &mpsc::Sender<String>) -> std::io::Resu
         .stderr(Stdio::piped())
         .spawn()?;
     for pipe in [
-        c.stdout.take().map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
-        c.stderr.take().map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+        c.stdout
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+        c.stderr
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
     ]
     .into_iter()
     .flatten()
@@ -241,7 +256,12 @@ pub fn supervise(
             std::thread::sleep(Duration::from_millis(20));
         }
         let child = spawn(exe, p, &tx)?;
-        log(&format!("launch: started {} (pid {}, domain {})", p.name, child.id(), p.domain));
+        log(&format!(
+            "launch: started {} (pid {}, domain {})",
+            p.name,
+            child.id(),
+            p.domain
+        ));
         nodes.push(Running {
             plan: p.clone(),
             child: Some(child),
@@ -259,20 +279,29 @@ pub fn supervise(
         }
         for n in nodes.iter_mut() {
             let Some(c) = n.child.as_mut() else { continue };
-            let Some(status) = c.try_wait()? else { continue };
+            let Some(status) = c.try_wait()? else {
+                continue;
+            };
             let code = status.code();
             n.child = None;
             n.exit = Some(code);
-            log(&format!("launch: {} exited ({})", n.plan.name, match code {
-                Some(c) => format!("code {c}"),
-                None => "signal".into(),
-            }));
+            log(&format!(
+                "launch: {} exited ({})",
+                n.plan.name,
+                match code {
+                    Some(c) => format!("code {c}"),
+                    None => "signal".into(),
+                }
+            ));
             if n.plan.restart == Restart::OnFailure && code != Some(0) && n.restarts < 3 {
                 n.restarts += 1;
                 restarts += 1;
                 n.child = Some(spawn(exe, &n.plan, &tx)?);
                 n.exit = None;
-                log(&format!("launch: restarted {} ({} of 3)", n.plan.name, n.restarts));
+                log(&format!(
+                    "launch: restarted {} ({} of 3)",
+                    n.plan.name, n.restarts
+                ));
                 continue;
             }
             if n.plan.required {
@@ -315,7 +344,10 @@ pub fn supervise(
         if Instant::now() > until {
             for n in nodes.iter_mut() {
                 if let Some(mut c) = n.child.take() {
-                    log(&format!("launch: {} did not stop in time; killed", n.plan.name));
+                    log(&format!(
+                        "launch: {} did not stop in time; killed",
+                        n.plan.name
+                    ));
                     let _ = c.kill();
                     n.exit = c.wait().ok().map(|s| s.code());
                 }
@@ -362,12 +394,36 @@ mod tests {
     #[test]
     fn bad_launch_files_say_where() {
         let cases = [
-            ("[[node]]\nname = \"a\"\nargs = []\n", "3:8", "`args` is empty"),
-            ("[[node]]\nname = \"a\"\nargs = [\"x\"]\ncount = 2\n", "", "put `{i}`"),
-            ("[[node]]\nname = \"a\"\nargs = [\"x\"]\nrestrat = \"never\"\n", "4:1", "unknown field"),
-            ("[[node]]\nname = \"a\"\nargs = [\"x\"]\nrestart = \"always\"\n", "4:11", "unknown variant"),
-            ("[[node]]\nname = \"a\"\nargs = [\"x\"]\n[[node]]\nname = \"a\"\nargs = [\"y\"]\n", "", "two nodes are named `a`"),
-            ("domain = 999\n[[node]]\nname = \"a\"\nargs = [\"x\"]\n", "", "0–232"),
+            (
+                "[[node]]\nname = \"a\"\nargs = []\n",
+                "3:8",
+                "`args` is empty",
+            ),
+            (
+                "[[node]]\nname = \"a\"\nargs = [\"x\"]\ncount = 2\n",
+                "",
+                "put `{i}`",
+            ),
+            (
+                "[[node]]\nname = \"a\"\nargs = [\"x\"]\nrestrat = \"never\"\n",
+                "4:1",
+                "unknown field",
+            ),
+            (
+                "[[node]]\nname = \"a\"\nargs = [\"x\"]\nrestart = \"always\"\n",
+                "4:11",
+                "unknown variant",
+            ),
+            (
+                "[[node]]\nname = \"a\"\nargs = [\"x\"]\n[[node]]\nname = \"a\"\nargs = [\"y\"]\n",
+                "",
+                "two nodes are named `a`",
+            ),
+            (
+                "domain = 999\n[[node]]\nname = \"a\"\nargs = [\"x\"]\n",
+                "",
+                "0–232",
+            ),
         ];
         for (text, pos, want) in cases {
             let e = parse(Path::new("l.toml"), text).unwrap_err().to_string();

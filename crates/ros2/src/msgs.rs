@@ -360,11 +360,11 @@ mod tests {
         c.0[7] = 2.5;
         let bytes = crate::raw::to_cdr(&c).unwrap();
         assert_eq!(bytes.len(), 36 * 8);
-        let (back, _) =
-            ros2_client::rustdds::cdr_encoding::from_bytes::<Covariance, byteorder::LittleEndian>(
-                &bytes,
-            )
-            .unwrap();
+        let (back, _) = ros2_client::rustdds::cdr_encoding::from_bytes::<
+            Covariance,
+            byteorder::LittleEndian,
+        >(&bytes)
+        .unwrap();
         assert_eq!(back, c);
     }
 

@@ -7,8 +7,10 @@
 //! counted and not forwarded, since re-encoding it would need its type.
 
 use bytes::Bytes;
-use ros2_client::rustdds::no_key::{DeserializerAdapter, Decode, DefaultDecoder, SerializerAdapter};
 use ros2_client::rustdds::RepresentationIdentifier;
+use ros2_client::rustdds::no_key::{
+    Decode, DefaultDecoder, DeserializerAdapter, SerializerAdapter,
+};
 
 /// One sample, still serialized.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -59,7 +61,10 @@ impl DeserializerAdapter<RawCdr> for RawAdapter {
     type Error = Never;
     type Decoded = RawCdr;
     fn supported_encodings() -> &'static [RepresentationIdentifier] {
-        &[RepresentationIdentifier::CDR_LE, RepresentationIdentifier::CDR_BE]
+        &[
+            RepresentationIdentifier::CDR_LE,
+            RepresentationIdentifier::CDR_BE,
+        ]
     }
     fn transform_decoded(decoded: RawCdr) -> RawCdr {
         decoded

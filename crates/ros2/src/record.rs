@@ -151,8 +151,14 @@ mod tests {
         let mut r = Recorder::create(&path).unwrap();
         let m = StringMsg { data: "hi".into() };
         let cdr = crate::raw::to_cdr(&m).unwrap();
-        r.record("/swarm/status", &StringMsg::full_name(), &StringMsg::schema(), &cdr, 5)
-            .unwrap();
+        r.record(
+            "/swarm/status",
+            &StringMsg::full_name(),
+            &StringMsg::schema(),
+            &cdr,
+            5,
+        )
+        .unwrap();
         assert!(!path.exists());
         let counts = r.finish().unwrap();
         assert_eq!(counts["/swarm/status"], 1);

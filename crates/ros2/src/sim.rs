@@ -17,8 +17,8 @@ use aeroswarm_types::Vec3;
 
 use crate::bus::{Bus, Pub, Ros2Error, Stop, Sub, stopped};
 use crate::msgs::{
-    Clock, Header, Odometry, StringMsg, Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Time,
-    Twist, TwistStamped, TwistWithCovariance,
+    Clock, Header, Odometry, Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, StringMsg,
+    Time, Twist, TwistStamped, TwistWithCovariance,
 };
 use crate::qos;
 use crate::vehicle::{Command, DroneModel, Vehicle};
@@ -86,6 +86,8 @@ pub struct SimReport {
     pub states_published: u64,
     /// Commands received, per vehicle.
     pub commands: Vec<u64>,
+    /// Sim time of the first and the last command received, per vehicle (s).
+    pub command_span_s: Vec<Option<(f64, f64)>>,
     /// Loop latencies measured from stamped commands (wall ms; sorted).
     pub latency_ms: Vec<f64>,
     /// Closest distance between any two drones seen at the state rate (m).
@@ -130,17 +132,23 @@ pub fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[k]
 }
 
+/// Called at the state rate with the time, the vehicle ids and their states.
+pub type OnState<'a> = dyn FnMut(f64, &[usize], &[Vehicle]) + 'a;
+
 /// Runs the vehicles; `on_state(t, ids, vehicles)` at the state rate (for `states.csv`).
 pub fn run(
     cfg: &SimConfig,
-    on_state: &mut dyn FnMut(f64, &[usize], &[Vehicle]),
+    on_state: &mut OnState<'_>,
     log: &mut dyn FnMut(&str),
 ) -> Result<SimReport, Ros2Error> {
     if cfg.ids.len() != cfg.vehicles.len() || cfg.vehicles.is_empty() {
         return Err(Ros2Error::Config("one id per vehicle, at least one".into()));
     }
-    if !(cfg.physics_hz > 0.0 && cfg.pose_hz > 0.0 && cfg.pose_hz <= cfg.physics_hz)
-        || !(cfg.speed > 0.0 && cfg.speed.is_finite())
+    if !(cfg.physics_hz > 0.0
+        && cfg.pose_hz > 0.0
+        && cfg.pose_hz <= cfg.physics_hz
+        && cfg.speed > 0.0
+        && cfg.speed.is_finite())
     {
         return Err(Ros2Error::Config(
             "rates must be positive, the state rate at most the physics rate, speed positive"
@@ -186,6 +194,7 @@ pub fn run(
     let mut vehicles = cfg.vehicles.clone();
     let mut last: Vec<Option<Command>> = vec![None; vehicles.len()];
     let mut counts = vec![0u64; vehicles.len()];
+    let mut span: Vec<Option<(f64, f64)>> = vec![None; vehicles.len()];
     let mut latency_ms = Vec::new();
     let dt = 1.0 / cfg.physics_hz;
     let state_every = (cfg.physics_hz / cfg.pose_hz).round().max(1.0) as u64;
@@ -217,6 +226,8 @@ pub fn run(
                 let Some((tw, stamp)) = got else { break };
                 counts[k] += 1;
                 last_cmd_wall[k] = Some(Instant::now());
+                let span = span[k].get_or_insert((t, t));
+                span.1 = t;
                 // The loop's latency: from the wall time the answered state was sent.
                 if let Some(s) = stamp {
                     let k = sent.partition_point(|(ts, _)| *ts < s - 1e-9);
@@ -332,6 +343,7 @@ pub fn run(
         wall_s,
         states_published: published,
         commands: counts,
+        command_span_s: span,
         latency_ms,
         closest_m: closest,
         recorded,

@@ -106,7 +106,9 @@ impl Vehicle {
                     want.x *= k;
                     want.y *= k;
                 }
-                want.z = want.z.clamp(-m.max_speed_vertical_mps, m.max_speed_vertical_mps);
+                want.z = want
+                    .z
+                    .clamp(-m.max_speed_vertical_mps, m.max_speed_vertical_mps);
                 let mut a = (want - *velocity) / m.tau_s;
                 let an = a.norm();
                 if an > m.max_accel_mps2 {
@@ -118,8 +120,16 @@ impl Vehicle {
             }
             Vehicle::Ground { pose, v, w } => {
                 let (cv, cw) = live.map_or((0.0, 0.0), |c| (c.linear.x, c.angular.z));
-                *v = if cv.is_finite() { cv.clamp(-2.0, 2.0) } else { 0.0 };
-                *w = if cw.is_finite() { cw.clamp(-3.0, 3.0) } else { 0.0 };
+                *v = if cv.is_finite() {
+                    cv.clamp(-2.0, 2.0)
+                } else {
+                    0.0
+                };
+                *w = if cw.is_finite() {
+                    cw.clamp(-3.0, 3.0)
+                } else {
+                    0.0
+                };
                 unicycle::advance(pose, *v, *w, dt);
             }
         }
@@ -145,10 +155,17 @@ mod tests {
         let dt = 0.01;
         for k in 0..150 {
             // Re-sent every step, as a 100 Hz controller would.
-            let c = Command { at_s: k as f64 * dt, ..c };
+            let c = Command {
+                at_s: k as f64 * dt,
+                ..c
+            };
             d.step(Some(&c), k as f64 * dt, dt, &m);
         }
-        assert!((d.velocity() - Vec3::new(2.0, 0.0, 1.0)).norm() < 0.05, "{:?}", d.velocity());
+        assert!(
+            (d.velocity() - Vec3::new(2.0, 0.0, 1.0)).norm() < 0.05,
+            "{:?}",
+            d.velocity()
+        );
         // Silence: after the timeout the drone brakes to a stop.
         let c = Command { at_s: 1.5, ..c };
         let mut t = 1.5;
@@ -173,14 +190,20 @@ mod tests {
         let mut worst_a: f64 = 0.0;
         let mut v0 = d.velocity();
         for k in 0..400 {
-            let c = Command { at_s: k as f64 * 0.01, ..c };
+            let c = Command {
+                at_s: k as f64 * 0.01,
+                ..c
+            };
             d.step(Some(&c), k as f64 * 0.01, 0.01, &m);
             worst_a = worst_a.max((d.velocity() - v0).norm() / 0.01);
             v0 = d.velocity();
         }
         assert!(worst_a <= m.max_accel_mps2 + 1e-9);
         assert!((d.velocity().x - 12.0).abs() < 0.01 && (d.velocity().z + 4.0).abs() < 0.01);
-        let nan = Command { linear: Vec3::new(f64::NAN, 0.0, 0.0), ..Command::default() };
+        let nan = Command {
+            linear: Vec3::new(f64::NAN, 0.0, 0.0),
+            ..Command::default()
+        };
         d.step(Some(&nan), 0.0, 0.01, &m);
         assert!(d.position().iter().all(|x| x.is_finite()));
     }

@@ -50,7 +50,21 @@ def main():
         time.sleep(0.2)
     check(bool(pub_a.get_matched_subscriptions()) and bool(sub_b.get_matched_publications()),
           "the bridge has a participant in each domain (matched in A and in B)")
+    # DDS matches each end separately: probe until the bridge's writer in B delivers.
+    end = time.time() + 40
+    probes = 0
+    while time.time() < end:
+        pub_a.write(String("probe"))
+        probes += 1
+        time.sleep(0.2)
+        if any(m.data == "probe" for m in sub_b.take(N=100)):
+            break
+    else:
+        check(False, "a probe crossed the bridge within 40 s")
+    check(True, f"a probe crossed the bridge (after {probes})")
     time.sleep(1.0)
+    for r in (sub_a, sub_b, sub_c):
+        r.take(N=1000)
     sent = [f"hello {i} from domain {a}: " + "x" * (i % 7) for i in range(50)]
     for s in sent:
         pub_a.write(String(s))
@@ -68,9 +82,10 @@ def main():
     got_b += [m.data for m in sub_b.take(N=100)]
     got_a += [m.data for m in sub_a.take(N=100)]
     got_c += [m.data for m in sub_c.take(N=100)]
-    bridged = [m for m in got_b if m != from_b_side]
+    bridged = [m for m in got_b if m not in (from_b_side, "probe")]
+    got_a = [m for m in got_a if m != "probe"]
     check(bridged == sent, f"all {len(sent)} messages from domain {a} arrived in domain {b}, in order ({len(bridged)})")
-    check(got_c == [], f"nothing leaked to domain {c} ({len(got_c)} messages)")
+    check(all(m != "probe" for m in got_c) and got_c == [], f"nothing leaked to domain {c} ({len(got_c)} messages)")
     check(from_b_side not in got_a, f"the bridge is one-way: nothing flowed from {b} back to {a}")
     check(got_a == sent, f"domain {a}'s own subscriber saw its messages once each (no echo from the bridge)")
     print(f"ros2 bridge: {checks} checks passed", flush=True)
