@@ -11,7 +11,8 @@
 #  3. `aeroswarm launch`: six agent processes and the controller; one agent killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains;
-#  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer.
+#  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
+#  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone.
 # Usage: scripts/ros2-test.sh   (prints "ros2: N checks passed" at the end)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -109,4 +110,19 @@ gctl=$!; pids+=("$gctl")
 inns "$venv/bin/python" crates/ros2/tests/ground_peer.py 24 5 2.0 | tee "$work/ground.log"
 kill -INT "$gsim" "$gctl"; wait "$gsim" "$gctl"
 count "$work/ground.log"
+echo "== 6. coordination scenarios on ROS 2 topics, read by Cyclone"
+$B coop map examples/coop/map.toml --out "$work/coop-map" > /dev/null
+$B coop allocate examples/coop/allocate.toml --out "$work/coop-allocate" > /dev/null
+d=25
+for kind in map allocate localize; do
+  d=$((d + 1))
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$d $B ros2 coop "$kind" "examples/coop/$kind.toml" --run-for 60 \
+    > "$work/coop-$kind.log" 2>&1 &
+  cnode=$!; pids+=("$cnode")
+  sleep 1
+  inns "$venv/bin/python" crates/ros2/tests/coop_peer.py $d "$kind" "$work/coop-$kind.log" \
+    "$work/coop-$kind/report.json" | tee "$work/coop-$kind-peer.log"
+  kill -INT "$cnode"; wait "$cnode"
+  count "$work/coop-$kind-peer.log"
+done
 echo "ros2: $total checks passed"

@@ -21,7 +21,7 @@ pub enum Kind {
 }
 
 /// Reads a TOML scenario; errors name `file:line:column`.
-fn read<T: DeserializeOwned>(path: &Path) -> Result<T> {
+pub(crate) fn read<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
     toml::from_str(&text).map_err(|e| {

@@ -111,6 +111,24 @@ pub enum Ros2Cmd {
         #[command(flatten)]
         common: Common,
     },
+    /// Play a coordination scenario (`aeroswarm coop`) on ROS 2 topics: odom and swarm_pose,
+    /// scan, map and /swarm/map, /swarm/task.
+    Coop {
+        /// Which scenario.
+        #[arg(value_enum)]
+        kind: crate::coop_cmd::Kind,
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Track points (simulated seconds) per wall second (localize).
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+        /// Stop after this many seconds.
+        #[arg(long, default_value_t = 60.0)]
+        run_for: f64,
+        /// Record what is published (MCAP).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
     /// Forward topics from one DDS domain to another (one participant in each).
     Bridge {
         /// Source domain.
@@ -422,6 +440,54 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 }])
             };
             run_sim(&cfg, None)
+        }
+        Ros2Cmd::Coop {
+            kind,
+            scenario,
+            rate,
+            run_for,
+            record,
+        } => {
+            use crate::coop_cmd::Kind;
+            positive("--rate", *rate)?;
+            positive("--run-for", *run_for)?;
+            let cfg = aeroswarm_ros2::coop::CoopConfig {
+                domain_id,
+                rate: *rate,
+                run_for_s: *run_for,
+                record: record.clone(),
+                stop: Some(stop),
+            };
+            let bad =
+                |e: &dyn std::fmt::Display| invalid(format!("error: {}: {e}", scenario.display()));
+            let mut say = |l: &str| print_line(l);
+            let sent = match kind {
+                Kind::Localize => {
+                    let s: aeroswarm_coop::localization::scenario::Scenario =
+                        crate::coop_cmd::read(scenario)?;
+                    let o = s.run().map_err(|e| bad(&e))?;
+                    aeroswarm_ros2::coop::localize(&cfg, &o, &mut say)
+                }
+                Kind::Map => {
+                    let s: aeroswarm_coop::scenarios::MapScenario =
+                        crate::coop_cmd::read(scenario)?;
+                    let o = s.run().map_err(|e| bad(&e))?;
+                    aeroswarm_ros2::coop::map(&cfg, &s, &o, &mut say)
+                }
+                Kind::Allocate => {
+                    let s: aeroswarm_coop::scenarios::AllocateScenario =
+                        crate::coop_cmd::read(scenario)?;
+                    let r = s.run().map_err(|e| bad(&e))?;
+                    print_line(&format!(
+                        "cbba routes: {}",
+                        serde_json::json!(r.cbba_routes)
+                    ));
+                    aeroswarm_ros2::coop::allocate(&cfg, &r, &mut say)
+                }
+            }
+            .map_err(|e| invalid(format!("error: {e}")))?;
+            print_line(&format!("coop: {sent} messages published"));
+            Ok(())
         }
         Ros2Cmd::Bridge {
             from,

@@ -411,6 +411,8 @@ pub struct AllocateReport {
     pub auction_routes: Vec<Vec<usize>>,
     /// CBBA routes (after rebalancing, when asked).
     pub cbba_routes: Vec<Vec<usize>>,
+    /// Per task, the marginal score it adds to its CBBA route (0 when unassigned).
+    pub cbba_bids: Vec<f64>,
     /// Wall time (s).
     pub wall_s: f64,
 }
@@ -547,6 +549,23 @@ impl AllocateScenario {
         } else {
             None
         };
+        // Each assigned task's marginal score: its route's score with it, less without it.
+        let route_score = |r: usize, route: Vec<usize>| {
+            let mut routes = vec![Vec::new(); starts.len()];
+            routes[r] = route;
+            crate::allocation::Allocation { routes }.total(&self.score, &starts, &tasks, travel)
+        };
+        let mut cbba_bids = vec![0.0; tasks.len()];
+        for (r, route) in cbba_routes.iter().enumerate() {
+            let whole = route_score(r, route.clone());
+            for (k, &t) in route.iter().enumerate() {
+                let mut without = route.clone();
+                without.remove(k);
+                if let Some(b) = cbba_bids.get_mut(t) {
+                    *b = whole - route_score(r, without);
+                }
+            }
+        }
         Ok(AllocateReport {
             robots: starts.iter().map(|p| [p.x, p.y]).collect(),
             auction: serde_json::json!({
@@ -562,6 +581,7 @@ impl AllocateScenario {
             diameter: diameter(&graph),
             auction_routes: a.allocation.routes,
             cbba_routes,
+            cbba_bids,
             tasks,
             wall_s: clock.elapsed().as_secs_f64(),
         })

@@ -10,6 +10,8 @@
 //! - [`raw`]: topics as undecoded CDR (bridging and recording any type);
 //! - [`control`]: the seed's `SwarmControlNode` done properly: formation commands and shows
 //!   in, certified transitions out (`/drone_i/planned_path`), tracked with `/drone_i/cmd_vel`;
+//! - [`coop`]: the coordination scenarios played out on ROS 2 topics (odom, swarm_pose,
+//!   scan, map, /swarm/map, /swarm/task);
 //! - [`ground`]: the controller's ground-robot mode (unicycles about a moving centre);
 //! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
 //! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
@@ -18,6 +20,7 @@
 pub mod bridge;
 pub mod bus;
 pub mod control;
+pub mod coop;
 pub mod ground;
 pub mod launch;
 pub mod msgs;

@@ -350,6 +350,136 @@ impl Time {
     }
 }
 
+/// `geometry_msgs/msg/PoseWithCovarianceStamped`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PoseWithCovarianceStamped {
+    /// Header.
+    pub header: Header,
+    /// Pose and covariance.
+    pub pose: PoseWithCovariance,
+}
+
+/// `sensor_msgs/msg/LaserScan`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct LaserScan {
+    /// Header (`frame_id`: the robot's laser).
+    pub header: Header,
+    /// First beam's angle (rad).
+    pub angle_min: f32,
+    /// Last beam's angle (rad).
+    pub angle_max: f32,
+    /// Between beams (rad).
+    pub angle_increment: f32,
+    /// Between measurements (s).
+    pub time_increment: f32,
+    /// Between scans (s).
+    pub scan_time: f32,
+    /// Shortest range (m).
+    pub range_min: f32,
+    /// Longest range (m).
+    pub range_max: f32,
+    /// Ranges (m; +inf: nothing within range).
+    pub ranges: Vec<f32>,
+    /// Intensities (empty).
+    pub intensities: Vec<f32>,
+}
+
+/// `nav_msgs/msg/MapMetaData`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MapMetaData {
+    /// When the map was loaded.
+    pub map_load_time: Time,
+    /// Cell size (m).
+    pub resolution: f32,
+    /// Cells across.
+    pub width: u32,
+    /// Cells up.
+    pub height: u32,
+    /// The cell (0, 0) corner's pose.
+    pub origin: Pose,
+}
+
+/// `nav_msgs/msg/OccupancyGrid`: row-major from the origin, −1 unknown, 0–100 occupied.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OccupancyGrid {
+    /// Header.
+    pub header: Header,
+    /// Size and placement.
+    pub info: MapMetaData,
+    /// Cells.
+    pub data: Vec<i8>,
+}
+
+/// `aeroswarm/msg/SwarmTask` (`msg/SwarmTask.msg`): one task and who won it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SwarmTask {
+    /// Header.
+    pub header: Header,
+    /// Task index.
+    pub task_id: u32,
+    /// Where (m, map frame).
+    pub position: Point,
+    /// Its reward.
+    pub reward: f64,
+    /// The winning robot, −1 while open.
+    pub winner: i32,
+    /// The winning bid (CBBA's marginal score), 0 while open.
+    pub bid: f64,
+    /// The consensus round this reflects.
+    pub round: u32,
+}
+
+const POSE_WITH_COV: (&str, &str) = (
+    "geometry_msgs/PoseWithCovariance",
+    "geometry_msgs/Pose pose\nfloat64[36] covariance\n",
+);
+
+impl Message for PoseWithCovarianceStamped {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "PoseWithCovarianceStamped";
+    const DEFINITION: &'static str =
+        "std_msgs/Header header\ngeometry_msgs/PoseWithCovariance pose\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![POSE_WITH_COV], pose_deps()].concat()
+    }
+}
+
+impl Message for LaserScan {
+    const PACKAGE: &'static str = "sensor_msgs";
+    const NAME: &'static str = "LaserScan";
+    const DEFINITION: &'static str = "std_msgs/Header header\nfloat32 angle_min\nfloat32 angle_max\nfloat32 angle_increment\nfloat32 time_increment\nfloat32 scan_time\nfloat32 range_min\nfloat32 range_max\nfloat32[] ranges\nfloat32[] intensities\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        header_deps()
+    }
+}
+
+impl Message for OccupancyGrid {
+    const PACKAGE: &'static str = "nav_msgs";
+    const NAME: &'static str = "OccupancyGrid";
+    const DEFINITION: &'static str =
+        "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [
+            header_deps(),
+            vec![(
+                "nav_msgs/MapMetaData",
+                "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n",
+            )],
+            pose_deps(),
+        ]
+        .concat()
+    }
+}
+
+impl Message for SwarmTask {
+    const PACKAGE: &'static str = "aeroswarm";
+    const NAME: &'static str = "SwarmTask";
+    const DEFINITION: &'static str = "std_msgs/Header header\nuint32 task_id\ngeometry_msgs/Point position\nfloat64 reward\nint32 winner\nfloat64 bid\nuint32 round\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![POINT]].concat()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
