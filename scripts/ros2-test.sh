@@ -13,7 +13,7 @@
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains;
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
 #  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone.
-# Usage: scripts/ros2-test.sh   (prints "ros2: N checks passed" at the end)
+# Usage: scripts/ros2-test.sh   (prints "ros2 total: N checks passed" at the end)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/test-venv
@@ -125,4 +125,4 @@ for kind in map allocate localize; do
   kill -INT "$cnode"; wait "$cnode"
   count "$work/coop-$kind-peer.log"
 done
-echo "ros2: $total checks passed"
+echo "ros2 total: $total checks passed"

@@ -32,7 +32,7 @@ scripts/browser-test.sh "$out" 2>&1 | tee -a "$log.browser"
 echo "== MAVLink: aeroswarm fly against a fake pymavlink fleet (loopback)"
 scripts/mavlink-test.sh "$out" 2>&1 | tee -a "$log.browser"
 
-echo "== ROS 2: the swarm controller node against Cyclone DDS (isolated network namespace)"
+echo "== ROS 2: the nodes over DDS, against Cyclone DDS (isolated network namespace)"
 scripts/ros2-test.sh 2>&1 | tee -a "$log.browser"
 
 # One closing line over every test binary (cargo prints one per binary).
@@ -40,5 +40,5 @@ passed=$(grep -Eo 'test result: [a-zA-Z]+\. [0-9]+ passed' "$log" | grep -Eo '[0
 failed=$(grep -Eo '[0-9]+ failed;' "$log" | awk '{s+=$1} END {print s+0}')
 browser=$(grep -E '^viewer' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
 mav=$(grep -E '^mavlink' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
-ros=$(grep -E '^ros2' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
+ros=$(grep -E '^ros2 total:' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
 echo "tests: $passed passed, $failed failed; viewer browser checks: $browser passed; MAVLink checks: $mav passed; ROS 2 checks: $ros passed"
