@@ -106,6 +106,7 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
         let w = publ
             .create_datawriter_no_key::<RawCdr, RawAdapter>(&tb, Some(q.clone()))
             .map_err(dds)?;
+        crate::bus::settle();
         pairs.push((r, w));
     }
     log(&format!(

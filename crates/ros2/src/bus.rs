@@ -121,6 +121,7 @@ impl Bus {
             .node
             .create_publisher::<M>(&t, Some(qos))
             .map_err(dds)?;
+        settle();
         Ok(Pub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -138,6 +139,7 @@ impl Bus {
             .node
             .create_subscription::<M>(&t, Some(qos))
             .map_err(dds)?;
+        settle();
         Ok(Sub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -186,6 +188,15 @@ impl Bus {
             None => Ok(Default::default()),
         }
     }
+}
+
+/// A pause after creating an endpoint. RustDDS 0.11 hands each new endpoint to its event loop
+/// over a bounded channel (10 writers) while holding its discovery database's write lock, and
+/// the event loop may be waiting for that lock: created back to back, a few dozen endpoints
+/// can deadlock the participant (seen here: a controller of 4 drones hung at start, and a
+/// 500-drone simulator). Pausing lets the event loop drain the channel.
+pub(crate) fn settle() {
+    std::thread::sleep(std::time::Duration::from_millis(3));
 }
 
 fn record_into(

@@ -330,6 +330,25 @@ struct Active {
     last_path: f64,
 }
 
+impl Active {
+    /// A command's transition flown by drones `ids` (the plan's trajectories in that order).
+    fn command(plan: Plan, t0: f64, ids: &[usize], drones: usize, cmd: Command) -> Active {
+        let mut slot = vec![None; drones];
+        for (k, &d) in ids.iter().enumerate() {
+            slot[d] = Some(k);
+        }
+        Active {
+            plan,
+            t0,
+            slot,
+            show: false,
+            command: Some(cmd),
+            formed_for: ids.len(),
+            last_path: f64::NEG_INFINITY,
+        }
+    }
+}
+
 /// What the node did, for the CLI.
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct ControlReport {
@@ -643,19 +662,7 @@ pub fn run(
                             "drones": ids.len()}),
                         log,
                     );
-                    let mut slot = vec![None; cfg.drones];
-                    for (k, &d) in ids.iter().enumerate() {
-                        slot[d] = Some(k);
-                    }
-                    active = Some(Active {
-                        plan,
-                        t0: now,
-                        slot,
-                        show: false,
-                        command: Some(cmd),
-                        formed_for: ids.len(),
-                        last_path: f64::NEG_INFINITY,
-                    });
+                    active = Some(Active::command(plan, now, &ids, cfg.drones, cmd));
                 }
             }
         }
@@ -780,19 +787,7 @@ pub fn run(
                                 "fly_on": ids.len(), "min_separation_m": cert.min_separation_m}),
                             log,
                         );
-                        let mut slot = vec![None; cfg.drones];
-                        for (k, &d) in ids.iter().enumerate() {
-                            slot[d] = Some(k);
-                        }
-                        active = Some(Active {
-                            plan,
-                            t0: now,
-                            slot,
-                            show: false,
-                            command: Some(cmd),
-                            formed_for: ids.len(),
-                            last_path: f64::NEG_INFINITY,
-                        });
+                        active = Some(Active::command(plan, now, &ids, cfg.drones, cmd));
                     }
                     Ok(_) => say(
                         serde_json::json!({"event": "replan_failed", "reason": "not certified"}),

@@ -6,31 +6,16 @@ usage: bridge_peer.py A B C   (run inside the test namespace while the bridge ru
 """
 import sys
 import time
-from dataclasses import dataclass
 
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-checks = 0
+from ros_types import *  # noqa: F401,F403 (the message types and check)
 
-
-def check(cond, what):
-    global checks
-    if not cond:
-        print(f"FAIL: {what}", flush=True)
-        sys.exit(1)
-    checks += 1
-    print(f"ok: {what}", flush=True)
-
-
-@dataclass
-class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
-    data: str
 
 
 def main():
@@ -88,7 +73,7 @@ def main():
     check(all(m != "probe" for m in got_c) and got_c == [], f"nothing leaked to domain {c} ({len(got_c)} messages)")
     check(from_b_side not in got_a, f"the bridge is one-way: nothing flowed from {b} back to {a}")
     check(got_a == sent, f"domain {a}'s own subscriber saw its messages once each (no echo from the bridge)")
-    print(f"ros2 bridge: {checks} checks passed", flush=True)
+    print(f"ros2 bridge: {passed()} checks passed", flush=True)
 
 
 if __name__ == "__main__":

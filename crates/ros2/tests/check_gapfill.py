@@ -10,16 +10,7 @@ import json
 import math
 import sys
 
-checks = 0
-
-
-def check(cond, what):
-    global checks
-    if not cond:
-        print(f"FAIL: {what}", flush=True)
-        sys.exit(1)
-    checks += 1
-    print(f"ok: {what}", flush=True)
+from ros_types import check, passed  # noqa: E402
 
 
 def main():
@@ -62,7 +53,7 @@ def main():
                 if c < closest[0]:
                     closest = (c, b)
     check(closest[0] >= sep, f"separation kept among the live drones throughout: closest {closest[0]:.3f} m (limit {sep} m)")
-    print(f"ros2 gap-fill: {checks} checks passed", flush=True)
+    print(f"ros2 gap-fill: {passed()} checks passed", flush=True)
 
 
 if __name__ == "__main__":

@@ -10,16 +10,7 @@ import sys
 
 from mcap_ros2.reader import read_ros2_messages
 
-checks = 0
-
-
-def check(cond, what):
-    global checks
-    if not cond:
-        print(f"FAIL: {what}", flush=True)
-        sys.exit(1)
-    checks += 1
-    print(f"ok: {what}", flush=True)
+from ros_types import check, passed  # noqa: E402
 
 
 path = sys.argv[1]
@@ -42,4 +33,4 @@ for topic, ty in want.items():
     check(types.get(topic) == ty, f"{topic} recorded as {ty} ({types.get(topic)})")
 check(any(s.get("event") == "rejected" for s in status) and any(s.get("event") == "planned" for s in status),
       "the recorded /swarm/status holds the rejected and the planned commands")
-print(f"ros2 recording: {checks} checks passed", flush=True)
+print(f"ros2 recording: {passed()} checks passed", flush=True)

@@ -18,16 +18,7 @@ import json
 import math
 import sys
 
-checks = 0
-
-
-def check(cond, what):
-    global checks
-    if not cond:
-        print(f"FAIL: {what}", flush=True)
-        sys.exit(1)
-    checks += 1
-    print(f"ok: {what}", flush=True)
+from ros_types import check, passed  # noqa: E402
 
 
 def rows(path):
@@ -122,7 +113,7 @@ def main():
                 p = m.ros_msg.pose.position
                 assert all(math.isfinite(v) for v in (p.x, p.y, p.z))
         check(n == sum(counts[t] for t in topics), f"{path}: {n} messages of {len(topics)} topics decoded with their schemas")
-    print(f"ros2 show: {checks} checks passed", flush=True)
+    print(f"ros2 show: {passed()} checks passed", flush=True)
 
 
 if __name__ == "__main__":
