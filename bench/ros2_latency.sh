@@ -19,14 +19,8 @@ cargo build --release -q
 B=target/release/aeroswarm
 ns="aeroswarm-bench-$$"
 trap 'ip netns del "$ns" 2>/dev/null || true' EXIT
-ip netns add "$ns"
-ip netns exec "$ns" ip link set lo up
-ip netns exec "$ns" ip link add dds0 type veth peer name dds1
-ip netns exec "$ns" ip addr add 10.214.0.1/24 dev dds0
-ip netns exec "$ns" ip addr add 10.214.0.2/24 dev dds1
-ip netns exec "$ns" ip link set dds0 multicast on up
-ip netns exec "$ns" ip link set dds1 multicast on up
-ip netns exec "$ns" ip route add 224.0.0.0/4 dev dds0
+. scripts/netns.sh
+make_netns "$ns" 10.214.0
 out=bench/work/ros2; mkdir -p "$out"
 printf "%6s %10s %10s %10s %12s %12s %10s\n" drones "p50 ms" "p99 ms" samples "cmd deliv." "pose deliv." "all heard s"
 domain=40

@@ -32,14 +32,8 @@ cleanup() {
   ip netns del "$ns" 2>/dev/null || true
 }
 trap cleanup EXIT
-ip netns add "$ns"
-ip netns exec "$ns" ip link set lo up
-ip netns exec "$ns" ip link add dds0 type veth peer name dds1
-ip netns exec "$ns" ip addr add 10.213.0.1/24 dev dds0
-ip netns exec "$ns" ip addr add 10.213.0.2/24 dev dds1
-ip netns exec "$ns" ip link set dds0 multicast on up
-ip netns exec "$ns" ip link set dds1 multicast on up
-ip netns exec "$ns" ip route add 224.0.0.0/4 dev dds0
+. scripts/netns.sh
+make_netns "$ns" 10.213.0
 export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="dds0" multicast="true"/></Interfaces></General></Domain></CycloneDDS>'
 # (Background jobs start `ip netns exec` directly, not through a function, so that `$!` is the
 # node itself, which then gets the SIGINT.)

@@ -615,5 +615,11 @@ pub fn launch(file: &Path, grace_s: f64) -> Result<()> {
         outcome.restarts,
         failed.len()
     ));
-    Ok(())
+    match outcome.failed_required {
+        Some((name, code)) => Err(invalid(format!(
+            "error: launch: required node `{name}` failed ({})",
+            code.map_or("killed by a signal".into(), |c| format!("exit code {c}"))
+        ))),
+        None => Ok(()),
+    }
 }

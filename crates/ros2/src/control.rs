@@ -619,20 +619,21 @@ pub fn run(
                     }
                 }
                 None => {
-                    let plan = pending_show.take().unwrap_or_else(|| unreachable!());
-                    say(
-                        serde_json::json!({"event": "show_started", "duration_s": plan.duration_s, "at_s": now}),
-                        log,
-                    );
-                    active = Some(Active {
-                        slot: (0..cfg.drones).map(Some).collect(),
-                        plan,
-                        t0: now,
-                        show: true,
-                        command: None,
-                        formed_for: cfg.drones,
-                        last_path: f64::NEG_INFINITY,
-                    });
+                    if let Some(plan) = pending_show.take() {
+                        say(
+                            serde_json::json!({"event": "show_started", "duration_s": plan.duration_s, "at_s": now}),
+                            log,
+                        );
+                        active = Some(Active {
+                            slot: (0..cfg.drones).map(Some).collect(),
+                            plan,
+                            t0: now,
+                            show: true,
+                            command: None,
+                            formed_for: cfg.drones,
+                            last_path: f64::NEG_INFINITY,
+                        });
+                    }
                 }
             }
         }
@@ -673,12 +674,12 @@ pub fn run(
             // Paths once a second (late subscribers get them too).
             if now - a.last_path >= 1.0 {
                 a.last_path = now;
+                let times = a.plan.sample_times(4.0);
                 for (d, publ) in paths.iter().enumerate() {
                     let Some(k) = a.slot[d] else { continue };
-                    let poses = a
-                        .plan
-                        .sample_times(4.0)
-                        .into_iter()
+                    let poses = times
+                        .iter()
+                        .copied()
                         .map(|s| PoseStamped {
                             header: stamp(a.t0 + s),
                             pose: Pose {

@@ -185,6 +185,8 @@ pub struct LaunchOutcome {
     pub reason: String,
     /// Restarts done.
     pub restarts: usize,
+    /// The required node whose failure ended the launch, and its exit code (`None`: a signal).
+    pub failed_required: Option<(String, Option<i32>)>,
 }
 
 struct Running {
@@ -246,6 +248,7 @@ pub fn supervise(
     let t0 = Instant::now();
     let mut delay = 0.0;
     let reason;
+    let mut failed_required = None;
     let mut restarts = 0;
     for p in plan {
         delay += p.delay_s;
@@ -306,6 +309,9 @@ pub fn supervise(
             }
             if n.plan.required {
                 reason = format!("{} ended", n.plan.name);
+                if code != Some(0) {
+                    failed_required = Some((n.plan.name.clone(), code));
+                }
                 break 'watch;
             }
         }
@@ -368,6 +374,7 @@ pub fn supervise(
             .collect(),
         reason,
         restarts,
+        failed_required,
     })
 }
 
@@ -389,6 +396,38 @@ mod tests {
         assert_eq!(p[2].domain, 4);
         assert_eq!(p[2].restart, Restart::OnFailure);
         assert!(!p[2].required);
+    }
+
+    #[test]
+    fn a_failed_required_node_ends_the_launch_and_the_others_are_stopped() {
+        let node = |name: &str, script: &str, required: bool| Planned {
+            name: name.into(),
+            args: vec!["-c".into(), script.into()],
+            domain: 0,
+            restart: Restart::Never,
+            required,
+            delay_s: 0.0,
+        };
+        let plan = [
+            node("waits", "sleep 30", false),
+            node("fails", "exit 3", true),
+        ];
+        let started = std::time::Instant::now();
+        let mut lines = Vec::new();
+        let out = supervise(
+            Path::new("/bin/sh"),
+            &plan,
+            &None,
+            Duration::from_secs(5),
+            &mut |l| lines.push(l.to_string()),
+        )
+        .unwrap();
+        assert_eq!(out.failed_required, Some(("fails".into(), Some(3))));
+        assert_eq!(out.reason, "fails ended");
+        // The waiting node was interrupted, not left to run its 30 s.
+        assert!(started.elapsed() < Duration::from_secs(10), "{lines:?}");
+        assert_eq!(out.exits[0].0, "waits");
+        assert_ne!(out.exits[0].1, Some(0));
     }
 
     #[test]

@@ -37,16 +37,13 @@ def main():
           "the bridge has a participant in each domain (matched in A and in B)")
     # DDS matches each end separately: probe until the bridge's writer in B delivers.
     end = time.time() + 40
-    probes = 0
-    while time.time() < end:
+    probes, crossed = 0, False
+    while time.time() < end and not crossed:
         pub_a.write(String("probe"))
         probes += 1
         time.sleep(0.2)
-        if any(m.data == "probe" for m in sub_b.take(N=100)):
-            break
-    else:
-        check(False, "a probe crossed the bridge within 40 s")
-    check(True, f"a probe crossed the bridge (after {probes})")
+        crossed = any(m.data == "probe" for m in sub_b.take(N=100))
+    check(crossed, f"a probe crossed the bridge within 40 s (after {probes})")
     time.sleep(1.0)
     for r in (sub_a, sub_b, sub_c):
         r.take(N=1000)
