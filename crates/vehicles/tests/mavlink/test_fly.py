@@ -18,6 +18,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 checks = 0
 
 
+# Show seconds per wall second, and set-points per second (aeroswarm fly's default rate).
+SPEEDUP = 5
+RATE_HZ = 10.0
+
 def check(cond, what):
     global checks
     if not cond:
@@ -90,7 +94,7 @@ def main():
     samples = [[[plan_ned(d, k * duration / 2000) for k in range(2001)]] for d in drones]
 
     run, log = fleet(bin_, plan_dir, work, n, 14600,
-                     ["--speedup", "5", "--policy", "land", "--silence", "1.0", "--max-deviation", "5"],
+                     ["--speedup", str(SPEEDUP), "--policy", "land", "--silence", "1.0", "--max-deviation", "5"],
                      silent="7:3.0")
     check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:]})")
     fly = json.load(open(os.path.join(plan_dir, "fly.json")))
@@ -133,7 +137,13 @@ def main():
     check(isinstance(st, dict) and st["Handled"]["policy"] == "land" and "no telemetry" in st["Handled"]["reason"],
           f"fly.json: drone 7 handled by policy for its silence ({st})")
     worst = max(d["max_deviation_m"] for k, d in enumerate(report) if k != 7)
-    check(worst < 1.5, f"the others tracked within {worst:.2f} m (telemetry a set-point behind at 5x speed)")
+    # Telemetry runs up to a set-point behind: 1/rate wall seconds, `speedup` times that in show
+    # time, at up to the plan's top speed; half again for telemetry jitter on a busy machine.
+    dt = duration / 2000
+    vmax = max(math.dist(a[j], a[j + 1]) / dt for per in samples for a in per for j in range(len(a) - 1))
+    bound = 1.5 * vmax * SPEEDUP / RATE_HZ + 0.2
+    check(worst < bound, f"the others tracked within {worst:.2f} m of the plan (bound {bound:.2f} m: a set-point "
+                         f"behind at {SPEEDUP}x speed and {vmax:.2f} m/s)")
 
     # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
     lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
