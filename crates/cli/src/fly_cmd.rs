@@ -27,6 +27,19 @@ pub enum PolicyArg {
     Land,
 }
 
+/// How `aeroswarm fly` shows the fleet while it flies (on stderr).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StatusArg {
+    /// The table, redrawn in place, on a terminal; one summary line a second otherwise.
+    Auto,
+    /// The per-drone table every second (redrawn in place on a terminal).
+    Table,
+    /// One summary line a second.
+    Lines,
+    /// Nothing until the end.
+    Off,
+}
+
 /// Flags of `aeroswarm fly`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct FlyOpts {
@@ -58,9 +71,17 @@ pub struct FlyOpts {
     /// Upload the plan as missions instead of streaming (needs --origin).
     #[arg(long)]
     pub mission: bool,
-    /// Geographic origin for missions: LAT,LON,ALT[,HEADING].
+    /// The show's geographic origin, LAT,LON,ALT[,HEADING]: places missions, turns the show
+    /// frame by HEADING into NED for streaming, and places GPS-only telemetry
+    /// (GLOBAL_POSITION_INT).
     #[arg(long, value_parser = crate::export_cmd::parse_origin)]
     pub origin: Option<aeroswarm_vehicles::geodetic::Origin>,
+    /// Live status on stderr.
+    #[arg(long, value_enum, default_value_t = StatusArg::Auto)]
+    pub status: StatusArg,
+    /// Most drones listed in the status table (those needing attention first).
+    #[arg(long, default_value_t = 20)]
+    pub status_rows: usize,
 }
 
 /// `aeroswarm fly DIR ...`.
@@ -131,6 +152,7 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         silence_s: o.silence,
         speedup: o.speedup,
         lead_in_s: 1.0,
+        origin: o.origin,
     };
     // Gap-fill from the plan folder: the planner replans the others around a lost drone and
     // the result is flown only when certified.
@@ -154,17 +176,47 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     };
     // The plan read back with its phases (gap-fill needs them); the same trajectories.
     let flown = base.as_ref().map_or(&folder.plan, |b| &b.plan);
-    let (reports, events) = offboard::fly(flown, &fleet, &cfg, &mut |t, r| {
-        let handled = r
-            .iter()
-            .filter(|d| d.state != offboard::DroneState::Flying)
-            .count();
-        let worst = r.iter().map(|d| d.max_deviation_m).fold(0.0, f64::max);
-        eprintln!(
-            "t = {t:6.1} s: {} flying, {handled} handled by policy, worst deviation {worst:.2} m",
-            r.len() - handled
-        );
-    }, &mut replan)
+    let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let table = match o.status {
+        StatusArg::Auto => terminal.then_some(true),
+        StatusArg::Table => Some(true),
+        StatusArg::Lines => Some(false),
+        StatusArg::Off => None,
+    };
+    // Lines of the table last drawn, to redraw it in place on a terminal.
+    let mut drawn = 0usize;
+    let (reports, events) = offboard::fly(
+        flown,
+        &fleet,
+        &cfg,
+        &mut |t, r| match table {
+            Some(true) => {
+                let text = aeroswarm_vehicles::status::table(t, r, o.status_rows);
+                if terminal && drawn > 0 {
+                    // Up to the table's first line, clear to the end of the screen.
+                    eprint!("\x1b[{drawn}F\x1b[J");
+                }
+                drawn = text.lines().count();
+                eprint!("{text}");
+                if !terminal {
+                    eprintln!();
+                }
+            }
+            Some(false) => {
+                let handled = r
+                    .iter()
+                    .filter(|d| d.state != offboard::DroneState::Flying)
+                    .count();
+                let worst = r.iter().map(|d| d.max_deviation_m).fold(0.0, f64::max);
+                eprintln!(
+                    "t = {t:6.1} s: {} flying, {handled} handled by policy, worst deviation {worst:.2} m",
+                    r.len() - handled
+                );
+            }
+            None => {}
+        },
+        &mut replan,
+    )
     .map_err(|e| invalid(format!("error: {e}")))?;
     for e in &events {
         println!("{e}");

@@ -78,18 +78,28 @@ fn enu_axes(g: &Geodetic) -> [Vec3; 3] {
     ]
 }
 
+/// A show-frame vector as ENU, the show's +y axis facing compass heading `heading_deg`.
+pub fn show_to_enu(heading_deg: f64, p: Vec3) -> Vec3 {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    // +y faces the heading: (x, y) = (0, 1) → (sin ψ, cos ψ) east/north.
+    Vec3::new(p.x * c + p.y * s, -p.x * s + p.y * c, p.z)
+}
+
+/// An ENU vector in the show frame (the inverse of [`show_to_enu`]).
+pub fn enu_to_show(heading_deg: f64, e: Vec3) -> Vec3 {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    Vec3::new(e.x * c - e.y * s, e.x * s + e.y * c, e.z)
+}
+
 impl Origin {
     /// A show point (m, local frame) as ENU metres at the origin.
     pub fn local_to_enu(&self, p: Vec3) -> Vec3 {
-        let (s, c) = self.heading_deg.to_radians().sin_cos();
-        // +y faces the heading: (x, y) = (0, 1) → (sin ψ, cos ψ) east/north.
-        Vec3::new(p.x * c + p.y * s, -p.x * s + p.y * c, p.z)
+        show_to_enu(self.heading_deg, p)
     }
 
     /// ENU metres at the origin as a show point.
     pub fn enu_to_local(&self, e: Vec3) -> Vec3 {
-        let (s, c) = self.heading_deg.to_radians().sin_cos();
-        Vec3::new(e.x * c - e.y * s, e.x * s + e.y * c, e.z)
+        enu_to_show(self.heading_deg, e)
     }
 
     /// A show point (m) on the Earth.

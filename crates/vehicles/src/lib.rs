@@ -7,10 +7,15 @@
 //!   within the Crazyflie's piece limit;
 //! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map;
 //! - [`offboard`]: MAVLink offboard streaming to PX4 or ArduPilot with telemetry checks and a
-//!   hold/land policy, and mission upload.
+//!   hold/land policy, and mission upload;
+//! - [`telemetry`]: what vehicles report back (local and GPS positions, arm state, mode) in the
+//!   show's frame;
+//! - [`status`]: the live per-drone status table.
 
 pub mod crazyflie;
 pub mod export;
 pub mod frames;
 pub mod geodetic;
 pub mod offboard;
+pub mod status;
+pub mod telemetry;

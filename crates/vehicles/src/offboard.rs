@@ -1,8 +1,11 @@
 //! MAVLink offboard flight: each drone's certified trajectory streamed as
 //! `SET_POSITION_TARGET_LOCAL_NED` (position, velocity and acceleration feed-forward, NED) at a
 //! fixed rate over its link, after `HEARTBEAT`s, a mode switch (PX4 offboard or ArduPilot
-//! guided) and arming; telemetry (`LOCAL_POSITION_NED`, `HEARTBEAT`) read back and compared
-//! with the plan; a drone that strays too far or goes silent is commanded to hold or land.
+//! guided) and arming; telemetry (`LOCAL_POSITION_NED`, `GLOBAL_POSITION_INT`, `HEARTBEAT`;
+//! see [`crate::telemetry`]) read back and compared with the plan; a drone that strays too far
+//! or goes silent is commanded to hold or land. Every status tick hands a [`DroneReport`] per
+//! drone (state, armed, mode, telemetry age and source, deviation) to the caller, which
+//! [`crate::status`] draws as a table.
 //! The alternative for autopilots that fly on their own: the plan as a mission, uploaded with
 //! the MAVLink mission protocol ([`upload_mission`]).
 //!
@@ -19,8 +22,8 @@ use aeroswarm_types::Vec3;
 use mavlink::common::{self, MavMessage};
 use mavlink::{MavConnection, MavHeader, MavlinkVersion};
 
-use crate::frames::enu_to_ned;
 use crate::geodetic::Origin;
+use crate::telemetry::{PositionSource, Telemetry, VehicleFrame, mode_name};
 
 /// Which autopilot firmware the vehicles run (their mode numbers differ).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -59,6 +62,10 @@ pub struct Vehicle {
     pub link: usize,
     /// MAVLink system id on that link (1–255).
     pub system_id: u8,
+    /// Where the vehicle's `LOCAL_NED` origin is in show coordinates (m), when its estimator
+    /// did not start at the show's origin (PX4 and ArduPilot start it where they booted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub local_origin: Option<[f64; 3]>,
 }
 
 /// Links and which vehicle flies which drone.
@@ -76,7 +83,11 @@ impl Fleet {
         Fleet {
             links: links.to_vec(),
             vehicles: (0..links.len())
-                .map(|link| Vehicle { link, system_id: 1 })
+                .map(|link| Vehicle {
+                    link,
+                    system_id: 1,
+                    local_origin: None,
+                })
                 .collect(),
         }
     }
@@ -126,6 +137,10 @@ pub struct FlyConfig {
     pub speedup: f64,
     /// Set-points streamed before the mode switch, and the delay to the synchronised start (s).
     pub lead_in_s: f64,
+    /// The show's place on the Earth: its heading turns the show frame into ENU (and so NED),
+    /// and `GLOBAL_POSITION_INT` fixes are placed with it. `None`: the show frame is ENU and
+    /// GPS-only vehicles cannot be placed.
+    pub origin: Option<Origin>,
 }
 
 impl Default for FlyConfig {
@@ -138,6 +153,7 @@ impl Default for FlyConfig {
             silence_s: 2.0,
             speedup: 1.0,
             lead_in_s: 1.0,
+            origin: None,
         }
     }
 }
@@ -180,26 +196,39 @@ pub enum DroneState {
     },
 }
 
-/// What a flight did, per drone.
+/// What a flight did (or is doing), per drone.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DroneReport {
     /// The drone.
     pub drone: usize,
+    /// Its link (index into [`Fleet::links`]).
+    pub link: usize,
+    /// Its system id on that link.
+    pub system_id: u8,
     /// Set-points sent.
     pub setpoints: usize,
     /// Telemetry messages received.
     pub telemetry: usize,
+    /// Of those, `LOCAL_POSITION_NED`.
+    pub local_positions: usize,
+    /// Of those, `GLOBAL_POSITION_INT`.
+    pub global_positions: usize,
+    /// Of those, `HEARTBEAT`.
+    pub heartbeats: usize,
+    /// Where the position came from.
+    pub position_source: Option<PositionSource>,
+    /// Wall seconds since the vehicle was last heard.
+    pub telemetry_age_s: Option<f64>,
+    /// Armed, by its last heartbeat.
+    pub armed: Option<bool>,
+    /// Flight mode, by its last heartbeat.
+    pub mode: Option<String>,
+    /// Distance of the last fresh position from the plan (m).
+    pub deviation_m: Option<f64>,
     /// Largest distance of reported positions from the plan (m), while flying.
     pub max_deviation_m: f64,
-    /// Final state.
+    /// State now (at the end: the final state).
     pub state: DroneState,
-}
-
-#[derive(Default)]
-struct Telemetry {
-    last_seen: Option<Instant>,
-    position_ned: Option<Vec3>,
-    count: usize,
 }
 
 fn header(seq: u8) -> MavHeader {
@@ -253,14 +282,21 @@ fn heartbeat() -> MavMessage {
     })
 }
 
-/// The set-point of drone `d` at show time `t`: position, velocity and acceleration in NED;
-/// yaw and yaw rate ignored.
-pub fn setpoint(plan: &Plan, d: usize, t: f64, system: u8, time_boot_ms: u32) -> MavMessage {
+/// The set-point of drone `d` at show time `t`: position, velocity and acceleration in the
+/// vehicle's NED frame; yaw and yaw rate ignored.
+pub fn setpoint(
+    plan: &Plan,
+    d: usize,
+    t: f64,
+    frame: &VehicleFrame,
+    system: u8,
+    time_boot_ms: u32,
+) -> MavMessage {
     let s = plan.sample(d, t);
     let (p, v, a) = (
-        enu_to_ned(s.position),
-        enu_to_ned(s.velocity),
-        enu_to_ned(s.acceleration),
+        frame.position_to_ned(s.position),
+        frame.vector_to_ned(s.velocity),
+        frame.vector_to_ned(s.acceleration),
     );
     MavMessage::SET_POSITION_TARGET_LOCAL_NED(common::SET_POSITION_TARGET_LOCAL_NED_DATA {
         time_boot_ms,
@@ -284,6 +320,7 @@ pub fn setpoint(plan: &Plan, d: usize, t: f64, system: u8, time_boot_ms: u32) ->
     })
 }
 
+/// A position-only set-point at `p` (vehicle NED).
 fn hold_at(p: Vec3, system: u8, time_boot_ms: u32) -> MavMessage {
     use common::PositionTargetTypemask as M;
     MavMessage::SET_POSITION_TARGET_LOCAL_NED(common::SET_POSITION_TARGET_LOCAL_NED_DATA {
@@ -335,12 +372,23 @@ pub fn fly(
         ));
     }
     let links = open(&fleet.links)?;
+    let heading = cfg.origin.map_or(0.0, |o| o.heading_deg);
+    let frames: Vec<VehicleFrame> = fleet
+        .vehicles
+        .iter()
+        .map(|v| VehicleFrame {
+            heading_deg: heading,
+            local_origin: v.local_origin.map_or(Vec3::zeros(), Vec3::from),
+        })
+        .collect();
     // One receiver thread per link; telemetry by (link, system id).
     let tele: Arc<Mutex<Vec<Telemetry>>> =
         Arc::new(Mutex::new((0..n).map(|_| Telemetry::default()).collect()));
     for (li, link) in links.iter().enumerate() {
         let link = Arc::clone(link);
         let tele = Arc::clone(&tele);
+        let frames = frames.clone();
+        let origin = cfg.origin;
         let index: Vec<(u8, usize)> = fleet
             .vehicles
             .iter()
@@ -354,12 +402,7 @@ pub fn fly(
                     continue;
                 };
                 let Ok(mut t) = tele.lock() else { return };
-                let entry = &mut t[d];
-                entry.last_seen = Some(Instant::now());
-                entry.count += 1;
-                if let MavMessage::LOCAL_POSITION_NED(p) = msg {
-                    entry.position_ned = Some(Vec3::new(p.x as f64, p.y as f64, p.z as f64));
-                }
+                t[d].update(&msg, Instant::now(), &frames[d], origin.as_ref());
             }
         });
     }
@@ -373,12 +416,24 @@ pub fn fly(
     let mut reports: Vec<DroneReport> = (0..n)
         .map(|drone| DroneReport {
             drone,
+            link: fleet.vehicles[drone].link,
+            system_id: fleet.vehicles[drone].system_id,
             setpoints: 0,
             telemetry: 0,
+            local_positions: 0,
+            global_positions: 0,
+            heartbeats: 0,
+            position_source: None,
+            telemetry_age_s: None,
+            armed: None,
+            mode: None,
+            deviation_m: None,
             max_deviation_m: 0.0,
             state: DroneState::Flying,
         })
         .collect();
+    // Per drone: already warned about GPS fixes it cannot place, or another firmware.
+    let mut warned = vec![false; n];
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut seq: u8 = 0;
     // The plan being flown (replaced by gap-fill) and each drone's trajectory in it.
@@ -390,10 +445,10 @@ pub fn fly(
     let lead = Instant::now();
     let mut switched = false;
     while lead.elapsed().as_secs_f64() < cfg.lead_in_s.max(0.5) {
-        for d in 0..n {
+        for (d, frame) in frames.iter().enumerate() {
             let sys = fleet.vehicles[d].system_id;
             send(d, &heartbeat(), seq);
-            send(d, &setpoint(plan, d, 0.0, sys, boot_ms(&clock)), seq);
+            send(d, &setpoint(plan, d, 0.0, frame, sys, boot_ms(&clock)), seq);
             if !switched && lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
                 send(
                     d,
@@ -430,19 +485,46 @@ pub fn fly(
         if t > current.duration_s.max(plan.duration_s) + 1e-9 {
             break;
         }
-        let snapshot: Vec<(Option<Instant>, Option<Vec3>, usize)> = match tele.lock() {
-            Ok(g) => g
-                .iter()
-                .map(|e| (e.last_seen, e.position_ned, e.count))
-                .collect(),
-            Err(_) => vec![(None, None, 0); n],
+        let snapshot: Vec<Telemetry> = match tele.lock() {
+            Ok(g) => g.clone(),
+            Err(_) => vec![Telemetry::default(); n],
         };
         let beat = wall - last_heartbeat >= 1.0;
         let mut lost_now: Vec<usize> = Vec::new();
         for d in 0..n {
             let sys = fleet.vehicles[d].system_id;
-            let (seen, pos, count) = snapshot[d];
-            reports[d].telemetry = count;
+            let tm = &snapshot[d];
+            let seen = tm.last_seen;
+            let pos = tm.position.map(|(p, _)| p);
+            let r = &mut reports[d];
+            r.telemetry = tm.messages;
+            r.local_positions = tm.local_positions;
+            r.global_positions = tm.global_positions;
+            r.heartbeats = tm.heartbeats;
+            r.position_source = tm.source;
+            r.telemetry_age_s = seen.map(|s| s.elapsed().as_secs_f64());
+            r.armed = tm.armed;
+            r.mode = tm.custom_mode.map(|m| mode_name(tm.autopilot, m));
+            if !warned[d] {
+                if tm.unplaced_global > 0 && tm.local_positions == 0 {
+                    warned[d] = true;
+                    events.push(format!(
+                        "drone {d}: reports GLOBAL_POSITION_INT only; give the show's origin \
+                         (--origin) to place it"
+                    ));
+                }
+                let expected = match cfg.autopilot {
+                    Autopilot::Px4 => common::MavAutopilot::MAV_AUTOPILOT_PX4,
+                    Autopilot::ArduPilot => common::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+                };
+                if let Some(a) = tm.autopilot.filter(|&a| a != expected) {
+                    warned[d] = true;
+                    events.push(format!(
+                        "drone {d}: its heartbeat names {a:?}, but the flight is set for {:?}",
+                        cfg.autopilot
+                    ));
+                }
+            }
             if beat {
                 send(d, &heartbeat(), seq);
             }
@@ -450,7 +532,11 @@ pub fn fly(
                 if policy == Policy::Hold
                     && let Some(p) = pos
                 {
-                    send(d, &hold_at(p, sys, boot_ms(&clock)), seq);
+                    send(
+                        d,
+                        &hold_at(frames[d].position_to_ned(p), sys, boot_ms(&clock)),
+                        seq,
+                    );
                 }
                 continue;
             }
@@ -458,15 +544,18 @@ pub fn fly(
             let silent = seen.is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s)
                 && wall > cfg.silence_s;
             // Only fresh telemetry measures deviation; a stale position is silence, not drift.
-            let fresh =
-                seen.is_some_and(|s| s.elapsed().as_secs_f64() < (3.0 / cfg.rate_hz).max(0.3));
+            let fresh = tm
+                .position
+                .is_some_and(|(_, at)| at.elapsed().as_secs_f64() < (3.0 / cfg.rate_hz).max(0.3));
             let Some(k) = slot[d] else { continue };
+            // Distances are the same in every frame; compared in the show's.
             let dev = pos.filter(|_| fresh).map(|p| {
                 let lag = (t - cfg.speedup / cfg.rate_hz).max(0.0);
-                (p - enu_to_ned(current.sample(k, lag).position))
+                (p - current.sample(k, lag).position)
                     .norm()
-                    .min((p - enu_to_ned(current.sample(k, t).position)).norm())
+                    .min((p - current.sample(k, t).position).norm())
             });
+            reports[d].deviation_m = dev;
             if let Some(dv) = dev {
                 reports[d].max_deviation_m = reports[d].max_deviation_m.max(dv);
             }
@@ -489,7 +578,11 @@ pub fn fly(
                     ),
                     Policy::Hold => {
                         if let Some(p) = pos {
-                            send(d, &hold_at(p, sys, boot_ms(&clock)), seq);
+                            send(
+                                d,
+                                &hold_at(frames[d].position_to_ned(p), sys, boot_ms(&clock)),
+                                seq,
+                            );
                         }
                     }
                 }
@@ -501,7 +594,11 @@ pub fn fly(
                 lost_now.push(d);
                 continue;
             }
-            send(d, &setpoint(&current, k, t, sys, boot_ms(&clock)), seq);
+            send(
+                d,
+                &setpoint(&current, k, t, &frames[d], sys, boot_ms(&clock)),
+                seq,
+            );
             reports[d].setpoints += 1;
         }
         // Gap-fill: the others close the hole the lost drone left, on a certified plan.

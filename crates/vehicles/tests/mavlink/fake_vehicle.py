@@ -3,14 +3,18 @@
 Each vehicle listens on its own UDP port on 127.0.0.1, answers HEARTBEAT, mode and arm
 commands with COMMAND_ACK, follows SET_POSITION_TARGET_LOCAL_NED (position, then velocity
 integrated between set-points), lands on MAV_CMD_NAV_LAND, reports LOCAL_POSITION_NED at 10 Hz
-and HEARTBEAT at 1 Hz, and takes missions with the mission protocol (count, request, item, ack).
+(or, for the --global vehicles, only GLOBAL_POSITION_INT placed at --origin, like a GPS-only
+autopilot) and HEARTBEAT at 1 Hz (PX4 custom mode, armed flag), and takes missions with the
+mission protocol (count, request, item, ack).
 
 Usage: fake_vehicle.py --ports 14600-14619 --log LOG.json [--silent DRONE:SECONDS] [--duration S]
+       [--global 3,12 --origin LAT,LON,ALT]
 Runs until --duration or SIGTERM, then writes the log: per vehicle, the set-points, commands and
 mission items it received, and the positions it reported.
 """
 import argparse
 import json
+import math
 import signal
 import sys
 import time
@@ -19,6 +23,33 @@ from pymavlink import mavutil
 
 POS_IGNORE = 0b111  # x, y, z ignore bits of POSITION_TARGET_TYPEMASK
 VEL_IGNORE = 0b111000
+
+
+A = 6378137.0
+F = 1 / 298.257223563
+E2 = F * (2 - F)
+
+
+def ned_to_geodetic(ned, lat0, lon0, alt0):
+    """A local NED offset at a WGS-84 origin as (lat, lon, height): through ECEF, exactly."""
+    e, n, u = ned[1], ned[0], -ned[2]
+    la, lo = math.radians(lat0), math.radians(lon0)
+    N = A / math.sqrt(1 - E2 * math.sin(la) ** 2)
+    x0 = (N + alt0) * math.cos(la) * math.cos(lo)
+    y0 = (N + alt0) * math.cos(la) * math.sin(lo)
+    z0 = (N * (1 - E2) + alt0) * math.sin(la)
+    x = x0 - math.sin(lo) * e - math.sin(la) * math.cos(lo) * n + math.cos(la) * math.cos(lo) * u
+    y = y0 + math.cos(lo) * e - math.sin(la) * math.sin(lo) * n + math.cos(la) * math.sin(lo) * u
+    z = z0 + math.cos(la) * n + math.sin(la) * u
+    lon = math.atan2(y, x)
+    p = math.hypot(x, y)
+    lat = math.atan2(z, p * (1 - E2))
+    h = 0.0
+    for _ in range(10):
+        Nl = A / math.sqrt(1 - E2 * math.sin(lat) ** 2)
+        h = p / math.cos(lat) - Nl
+        lat = math.atan2(z, p * (1 - E2 * Nl / (Nl + h)))
+    return math.degrees(lat), math.degrees(lon), h
 
 
 class Vehicle:
@@ -88,7 +119,11 @@ def main():
     ap.add_argument("--log", required=True)
     ap.add_argument("--silent", default=None, help="DRONE:SECONDS after the first set-point")
     ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--global", dest="gps", default="", help="vehicles that report GLOBAL_POSITION_INT only")
+    ap.add_argument("--origin", default=None, help="LAT,LON,ALT of the show's origin (for --global)")
     a = ap.parse_args()
+    gps = {int(x) for x in a.gps.split(",") if x}
+    origin = [float(x) for x in a.origin.split(",")] if a.origin else None
     lo, hi = (int(x) for x in a.ports.split("-"))
     fleet = [Vehicle(p) for p in range(lo, hi + 1)]
     silent = None
@@ -129,12 +164,22 @@ def main():
                 # Reply only once the ground station has been heard (udpin needs its address).
                 if not (v.setpoints or v.commands or v.mission_count is not None):
                     continue
-                v.conn.mav.local_position_ned_send(int(now * 1000), *v.pos, *v.vel)
+                if i in gps:
+                    lat, lon, h = ned_to_geodetic(v.pos, *origin)
+                    # alt is MSL, here with a 40 m geoid/baro offset that relative_alt does not have.
+                    v.conn.mav.global_position_int_send(
+                        int(now * 1000), round(lat * 1e7), round(lon * 1e7), round((h + 40.0) * 1000),
+                        round((h - origin[2]) * 1000), *(round(x * 100) for x in v.vel), 65535)
+                else:
+                    v.conn.mav.local_position_ned_send(int(now * 1000), *v.pos, *v.vel)
                 v.reported.append({"wall": now, "ned": list(v.pos)})
                 if beat:
+                    flags = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                    if v.armed:
+                        flags |= mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+                    # PX4 puts its main mode in bits 16-23 of custom_mode.
                     v.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
-                                              mavutil.mavlink.MAV_AUTOPILOT_PX4,
-                                              mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, v.mode, 4)
+                                              mavutil.mavlink.MAV_AUTOPILOT_PX4, flags, v.mode << 16, 4)
         if not busy:
             time.sleep(0.002)
     with open(a.log, "w") as f:

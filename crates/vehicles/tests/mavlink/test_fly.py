@@ -1,11 +1,12 @@
 """aeroswarm fly against a fake pymavlink fleet on loopback.
 
 Usage: test_fly.py AEROSWARM PLAN_DIR WORK_DIR
-Flies the plan (20 drones, 10x faster than real time) with one vehicle going silent, checks
-that every set-point lies on its drone's certified trajectory in NED and carries velocity and
-acceleration feed-forward, that mode and arm were commanded, that the silent vehicle was landed
-by policy, then uploads missions and checks the items against the plan. Prints one line per
-check; exits 1 on the first failure.
+Flies the plan (20 drones, 5x faster than real time) with one vehicle going silent and two
+reporting GPS fixes only (GLOBAL_POSITION_INT), checks that every set-point lies on its drone's
+certified trajectory in NED and carries velocity and acceleration feed-forward, that mode and
+arm were commanded and reported back, that the GPS-only drones were tracked, that the silent
+vehicle was landed by policy and shown so in the live status table, then uploads missions and
+checks the items against the plan. Prints one line per check; exits 1 on the first failure.
 """
 import json
 import math
@@ -67,11 +68,12 @@ def path_dist(p, curves):
     return best
 
 
-def fleet(bin_, plan_dir, work, n, base, extra, silent=None):
+def fleet(bin_, plan_dir, work, n, base, extra, silent=None, fake_extra=()):
     log = os.path.join(work, f"fake-{base}.json")
     cmd = [sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", f"{base}-{base + n - 1}", "--log", log]
     if silent:
         cmd += ["--silent", silent]
+    cmd += list(fake_extra)
     fake = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     fake.stdout.readline()  # "ready"
     links = ",".join(f"udpout:127.0.0.1:{p}" for p in range(base, base + n))
@@ -93,12 +95,38 @@ def main():
     duration = traj["duration_s"]
     samples = [[[plan_ned(d, k * duration / 2000) for k in range(2001)]] for d in drones]
 
+    lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
+    origin = f"{lat0},{lon0},{alt0}"
+    gps = [3, 12]
     run, log = fleet(bin_, plan_dir, work, n, 14600,
-                     ["--speedup", str(SPEEDUP), "--policy", "land", "--silence", "1.0", "--max-deviation", "5"],
-                     silent="7:3.0")
-    check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:]})")
+                     ["--speedup", str(SPEEDUP), "--policy", "land", "--silence", "1.0", "--max-deviation", "5",
+                      "--origin", origin, "--status", "table"],
+                     silent="7:3.0", fake_extra=["--global", ",".join(map(str, gps)), "--origin", origin])
+    check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
     fly = json.load(open(os.path.join(plan_dir, "fly.json")))
     report = fly["drones"]
+    # The live table: printed every second; its last drawing lists drone 7 first, landed.
+    tables = [t for t in run.stderr.split("\n\n") if "link:sys" in t]
+    check(len(tables) >= 5, f"the status table was drawn every second ({len(tables)} times)")
+    last = tables[-1].strip().splitlines()
+    check(last[0].startswith("t =") and f"{n} drones: {n - 1} flying, 1 handled by policy" in last[0],
+          f"the last table's summary counts the landed drone ({last[0]})")
+    rows = {int(l.split()[0]): l for l in last[2:] if l.split()[0].isdigit()}
+    check(len(rows) == n and last[2].split()[0] == "7" and " land " in last[2] and "no telemetry" in last[2],
+          f"drone 7 heads the table, landed for its silence ({last[2]})")
+    check(all(" yes " in rows[i] and " offboard " in rows[i] for i in rows if i != 7),
+          "the table shows every flying drone armed in offboard mode")
+    check(all((" gps " in rows[i]) == (i in gps) for i in rows if i != 7),
+          "the table names the GPS-only drones' position source")
+    for i in gps:
+        r = report[i]
+        check(r["global_positions"] > 20 and r["local_positions"] == 0 and r["position_source"] == "global"
+              and r["state"] == "Flying",
+              f"drone {i} (GLOBAL_POSITION_INT only): {r['global_positions']} fixes placed, flew the whole show")
+    check(all(report[i]["armed"] is True and report[i]["mode"] == "offboard" for i in range(n) if i != 7),
+          "fly.json: every vehicle's heartbeat reported armed and offboard")
+    check(not any("heartbeat names" in e or "GLOBAL_POSITION_INT only" in e for e in fly["events"]),
+          "no firmware or placement warnings")
     # After the silent drone is taken out, the others fly the certified gap-fill: a set-point
     # lies on the original trajectory or on the replanned one.
     check("replanned" in fly and any("gap-fill replan certified" in e for e in fly["events"]),
@@ -146,7 +174,6 @@ def main():
                          f"behind at {SPEEDUP}x speed and {vmax:.2f} m/s)")
 
     # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
-    lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
     run, log = fleet(bin_, plan_dir, work, n, 14650, ["--mission", "--origin", f"{lat0},{lon0},{alt0}"])
     check(run.returncode == 0, f"mission upload exits 0 ({run.stderr[-300:]})")
     R = 6378137.0
