@@ -8,7 +8,9 @@ autopilot) and HEARTBEAT at 1 Hz (PX4 custom mode, armed flag), and takes missio
 mission protocol (count, request, item, ack).
 
 Usage: fake_vehicle.py --ports 14600-14619 --log LOG.json [--silent DRONE:SECONDS] [--duration S]
-       [--global 3,12 --origin LAT,LON,ALT]
+       [--global 3,12 --origin LAT,LON,ALT] [--per-port K]
+With --per-port K every port carries K vehicles, system ids 1..K (a fleet file's link); vehicles
+are numbered port by port.
 Runs until --duration or SIGTERM, then writes the log: per vehicle, the set-points, commands and
 mission items it received, and the positions it reported.
 """
@@ -53,11 +55,10 @@ def ned_to_geodetic(ned, lat0, lon0, alt0):
 
 
 class Vehicle:
-    def __init__(self, port):
+    def __init__(self, conn, port, sysid):
         self.port = port
-        self.conn = mavutil.mavlink_connection(
-            f"udpin:127.0.0.1:{port}", source_system=1, source_component=1
-        )
+        self.sysid = sysid
+        self.conn = conn
         self.pos = [0.0, 0.0, 0.0]
         self.vel = [0.0, 0.0, 0.0]
         self.mode = 0
@@ -70,12 +71,15 @@ class Vehicle:
         self.mission = []
         self.mission_acked = False
 
+    def mav(self):
+        """The link's sender, speaking as this vehicle."""
+        self.conn.mav.srcSystem = self.sysid
+        return self.conn.mav
+
     def handle(self, msg, now):
         t = msg.get_type()
-        m = self.conn.mav
+        m = self.mav()
         if t == "SET_POSITION_TARGET_LOCAL_NED":
-            if msg.target_system != 1:
-                return
             if not msg.type_mask & POS_IGNORE:
                 self.pos = [msg.x, msg.y, msg.z]
             self.vel = [0.0, 0.0, 0.0] if msg.type_mask & VEL_IGNORE else [msg.vx, msg.vy, msg.vz]
@@ -108,7 +112,7 @@ class Vehicle:
                 self.mission_acked = True
 
     def log(self):
-        return {"port": self.port, "mode": self.mode, "armed": self.armed, "landing": self.landing,
+        return {"port": self.port, "system_id": self.sysid, "mode": self.mode, "armed": self.armed, "landing": self.landing,
                 "setpoints": self.setpoints, "commands": self.commands, "reported": self.reported,
                 "mission": self.mission, "mission_acked": self.mission_acked}
 
@@ -121,11 +125,15 @@ def main():
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--global", dest="gps", default="", help="vehicles that report GLOBAL_POSITION_INT only")
     ap.add_argument("--origin", default=None, help="LAT,LON,ALT of the show's origin (for --global)")
+    ap.add_argument("--per-port", type=int, default=1, help="vehicles per port (system ids 1..K)")
     a = ap.parse_args()
     gps = {int(x) for x in a.gps.split(",") if x}
     origin = [float(x) for x in a.origin.split(",")] if a.origin else None
     lo, hi = (int(x) for x in a.ports.split("-"))
-    fleet = [Vehicle(p) for p in range(lo, hi + 1)]
+    conns = {p: mavutil.mavlink_connection(f"udpin:127.0.0.1:{p}", source_system=1, source_component=1)
+             for p in range(lo, hi + 1)}
+    fleet = [Vehicle(conns[p], p, s) for p in range(lo, hi + 1) for s in range(1, a.per_port + 1)]
+    by_target = {(v.port, v.sysid): v for v in fleet}
     silent = None
     if a.silent:
         d, s = a.silent.split(":")
@@ -140,14 +148,17 @@ def main():
     while not stop and time.time() - start < a.duration:
         now = time.time() - start
         busy = False
-        for v in fleet:
-            msg = v.conn.recv_match(blocking=False)
+        for port, conn in conns.items():
+            msg = conn.recv_match(blocking=False)
             while msg is not None:
                 busy = True
-                v.handle(msg, now)
-                if first_sp is None and v.setpoints:
-                    first_sp = now
-                msg = v.conn.recv_match(blocking=False)
+                # Messages for a vehicle name it as their target; the station's heartbeats do not.
+                v = by_target.get((port, getattr(msg, "target_system", None)))
+                if v is not None:
+                    v.handle(msg, now)
+                    if first_sp is None and v.setpoints:
+                        first_sp = now
+                msg = conn.recv_match(blocking=False)
         if now - last_tick >= 0.1:
             dt = now - last_tick
             last_tick = now
@@ -167,18 +178,18 @@ def main():
                 if i in gps:
                     lat, lon, h = ned_to_geodetic(v.pos, *origin)
                     # alt is MSL, here with a 40 m geoid/baro offset that relative_alt does not have.
-                    v.conn.mav.global_position_int_send(
+                    v.mav().global_position_int_send(
                         int(now * 1000), round(lat * 1e7), round(lon * 1e7), round((h + 40.0) * 1000),
                         round((h - origin[2]) * 1000), *(round(x * 100) for x in v.vel), 65535)
                 else:
-                    v.conn.mav.local_position_ned_send(int(now * 1000), *v.pos, *v.vel)
+                    v.mav().local_position_ned_send(int(now * 1000), *v.pos, *v.vel)
                 v.reported.append({"wall": now, "ned": list(v.pos)})
                 if beat:
                     flags = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
                     if v.armed:
                         flags |= mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
                     # PX4 puts its main mode in bits 16-23 of custom_mode.
-                    v.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                    v.mav().heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
                                               mavutil.mavlink.MAV_AUTOPILOT_PX4, flags, v.mode << 16, 4)
         if not busy:
             time.sleep(0.002)

@@ -173,6 +173,49 @@ def main():
     check(worst < bound, f"the others tracked within {worst:.2f} m of the plan (bound {bound:.2f} m: a set-point "
                          f"behind at {SPEEDUP}x speed and {vmax:.2f} m/s)")
 
+    # A fleet file: two links of 10 vehicles each, system ids 1-10 on both (each link its own id
+    # space); drones 0 and 11 have their LOCAL_NED origin away from the show's.
+    per = n // 2
+    offsets = {0: [5.0, -3.0, 0.0], 11: [-2.5, 4.0, 0.5]}
+    vehicles = []
+    for d in range(n):
+        v = {"link": d // per, "system_id": d % per + 1}
+        if d in offsets:
+            v["local_origin"] = offsets[d]
+        vehicles.append(v)
+    fleet_file = os.path.join(work, "fleet.json")
+    with open(fleet_file, "w") as f:
+        json.dump({"links": ["udpout:127.0.0.1:14700", "udpout:127.0.0.1:14701"], "vehicles": vehicles}, f)
+    log_path = os.path.join(work, "fake-fleet.json")
+    fake = subprocess.Popen([sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", "14700-14701",
+                             "--per-port", str(per), "--log", log_path], stdout=subprocess.PIPE, text=True)
+    fake.stdout.readline()
+    run = subprocess.run([bin_, "fly", plan_dir, "--fleet", fleet_file, "--speedup", str(SPEEDUP), "--status", "off"],
+                         capture_output=True, text=True, timeout=120)
+    time.sleep(0.3)
+    fake.terminate()
+    fake.wait(timeout=10)
+    log = json.load(open(log_path))
+    check(run.returncode == 0, f"fleet file: aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
+    check([(v["port"], v["system_id"]) for v in log] == [(14700 + d // per, d % per + 1) for d in range(n)],
+          "fleet file: 20 vehicles on 2 links, system ids 1-10 on each")
+    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
+    plain = [[plan_ned(d, k * duration / 2000) for k in range(2001)] for d in drones]
+    worst_sp = 0.0
+    for i, v in enumerate(log):
+        off = offsets.get(i, [0.0, 0.0, 0.0])
+        off_ned = [off[1], off[0], -off[2]]
+        sps = [sp for sp in v["setpoints"] if not sp["type_mask"] & 0b111]
+        check(len(sps) > 40, f"fleet file: drone {i} (link {i // per}, system id {i % per + 1}) got {len(sps)} set-points")
+        worst_sp = max([worst_sp] + [path_dist([a + b for a, b in zip(sp["ned"], off_ned)], [plain[i]]) for sp in sps])
+    check(worst_sp < 0.01, f"fleet file: every set-point, shifted by the vehicle's local origin, on its trajectory "
+                           f"(worst {worst_sp:.4f} m)")
+    raw0 = max(path_dist(sp["ned"], [plain[0]]) for sp in log[0]["setpoints"])
+    check(raw0 > 4.0, f"fleet file: drone 0's set-points are in its own frame, {raw0:.1f} m from the show's")
+    check(all(r["state"] == "Flying" for r in fly["drones"]), "fleet file: every drone flew the whole show")
+    worst = max(r["max_deviation_m"] for r in fly["drones"])
+    check(worst < bound, f"fleet file: tracked within {worst:.2f} m (telemetry shifted back by the local origin)")
+
     # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
     run, log = fleet(bin_, plan_dir, work, n, 14650, ["--mission", "--origin", f"{lat0},{lon0},{alt0}"])
     check(run.returncode == 0, f"mission upload exits 0 ({run.stderr[-300:]})")
