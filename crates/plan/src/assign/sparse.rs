@@ -315,7 +315,12 @@ impl Solver<'_> {
         let mut owner = vec![FREE; m];
         let mut col_of = vec![FREE; m];
         let mut eps = c_max * eps_start_frac;
-        let eps_min = c_max * 1e-10;
+        // Stop at ε = 1e-6 of the largest cost: the auction is here for prices, not for the
+        // matching (only tight pairs are kept and augmenting paths finish the rest, cheaply
+        // from those prices); its last ε phases cost the most on lattices, where costs tie.
+        // Measured on a 20,000-drone show's five transitions: 1e-10 → 1e-6 took the total
+        // from 23.4 s to 18.1 s.
+        let eps_min = c_max * 1e-6;
         let bid_cap = 400 * m + 10_000;
         loop {
             owner.iter_mut().for_each(|o| *o = FREE);
@@ -448,6 +453,64 @@ impl Solver<'_> {
 /// Per row with a violated dual constraint: the row, the columns to add, its worst reduced cost.
 type Violations = Vec<(usize, Vec<usize>, f64)>;
 
+/// Drones lifted to 4-D for squared-distance queries by reduced cost: the nearest lifted drone
+/// of a lifted slot minimises `|g_i − s_j|² − v_j` over all drones `j` (a power-diagram query).
+///
+/// Both sets are centred and scaled to unit RMS radius first. For squared distances that
+/// changes every cost to `k·c_ij + A_i + B_j` (`k = 1/(r_g r_s)`), so with `v'_j = k v_j + B_j`
+/// the ranking of `c_ij − v_j` over `j` is unchanged — but the lifted coordinate
+/// `√(max v' − v'_j)` no longer carries the formations' offset and size (a show's formations sit
+/// tens of metres apart), which otherwise makes every query's ball cover most of the tree.
+struct Lifted {
+    tree: kiddo::KdTree<f64, 4>,
+    c_g: Vec3,
+    r_g: f64,
+}
+
+impl Lifted {
+    fn new(slots: &[Vec3], drones: &[Vec3], v: &[f64]) -> Lifted {
+        let centre_rms = |p: &[Vec3]| {
+            let n = p.len().max(1) as f64;
+            let c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / n;
+            let r = (p.iter().map(|q| (q - c).norm_squared()).sum::<f64>() / n).sqrt();
+            (c, if r > 0.0 { r } else { 1.0 })
+        };
+        let (c_g, r_g) = centre_rms(slots);
+        let (c_s, r_s) = centre_rms(drones);
+        let k = 1.0 / (r_g * r_s);
+        let d = c_g - c_s;
+        // B_j in centred coordinates (little cancellation): |s̃|²(1/r_s² − k) + 2k d·s̃.
+        let vp: Vec<f64> = drones
+            .iter()
+            .zip(v)
+            .map(|(s, &vj)| {
+                let st = s - c_s;
+                k * vj + st.norm_squared() * (1.0 / (r_s * r_s) - k) + 2.0 * k * d.dot(&st)
+            })
+            .collect();
+        let top = vp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut tree: kiddo::KdTree<f64, 4> = kiddo::KdTree::with_capacity(drones.len());
+        for (j, s) in drones.iter().enumerate() {
+            let st = (s - c_s) / r_s;
+            tree.add(&[st.x, st.y, st.z, (top - vp[j]).max(0.0).sqrt()], j as u64);
+        }
+        Lifted { tree, c_g, r_g }
+    }
+
+    fn query(&self, g: &Vec3) -> [f64; 4] {
+        let q = (g - self.c_g) / self.r_g;
+        [q.x, q.y, q.z, 0.0]
+    }
+
+    /// The `k` drones with the smallest `c_ij − v_j` for slot position `g`.
+    fn nearest(&self, g: &Vec3, k: usize) -> impl Iterator<Item = usize> {
+        self.tree
+            .nearest_n::<kiddo::SquaredEuclidean>(&self.query(g), k)
+            .into_iter()
+            .map(|nb| nb.item as usize)
+    }
+}
+
 /// Pairs whose reduced cost `c_ij − u_i − v_j` is below `−tol`, over **all** pairs.
 ///
 /// For squared distances this needs no scan of all pairs: `c_ij − v_j = |g_i − s_j|² − v_j`, and
@@ -459,32 +522,26 @@ fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
     let (slots, drones, u, v) = (s.slots, s.drones, &s.u, &s.v);
     let m = slots.len();
     const ADD: usize = 48;
-    if s.cost == PairCost::SquaredDistance && v.iter().all(|&x| x <= 0.0) {
-        let mut tree: kiddo::KdTree<f64, 4> = kiddo::KdTree::with_capacity(drones.len());
-        for (j, d) in drones.iter().enumerate() {
-            tree.add(&[d.x, d.y, d.z, (-v[j]).sqrt()], j as u64);
-        }
+    if s.cost == PairCost::SquaredDistance {
+        let lifted = Lifted::new(slots, drones, v);
         return (0..m)
             .into_par_iter()
             .filter_map(|i| {
                 let g = &slots[i];
-                let q = [g.x, g.y, g.z, 0.0];
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
-                // The nearest lifted drone decides; only a violated row pays for more.
-                let best = tree.nearest_one::<kiddo::SquaredEuclidean>(&q).item as usize;
-                if reduced(best) >= -tol {
+                // The nearest lifted drones decide (a few, and their reduced costs recomputed
+                // exactly, so rounding in the lifted coordinates cannot hide a violation); only
+                // a violated row pays for more.
+                let worst = lifted
+                    .nearest(g, 4.min(drones.len()))
+                    .map(reduced)
+                    .fold(f64::INFINITY, f64::min);
+                if worst >= -tol {
                     return None;
                 }
-                let near = tree.nearest_n::<kiddo::SquaredEuclidean>(&q, ADD.min(drones.len()));
-                let worst = near
-                    .iter()
-                    .map(|nb| reduced(nb.item as usize))
-                    .fold(reduced(best), f64::min);
-                let add = near
-                    .iter()
-                    .map(|nb| nb.item as usize)
-                    .filter(|&j| reduced(j) < -tol)
-                    .collect();
+                let near: Vec<usize> = lifted.nearest(g, ADD.min(drones.len())).collect();
+                let worst = near.iter().map(|&j| reduced(j)).fold(worst, f64::min);
+                let add = near.into_iter().filter(|&j| reduced(j) < -tol).collect();
                 Some((i, add, worst))
             })
             .collect();
@@ -539,24 +596,20 @@ fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Coarse {
     let cs: Vec<Vec3> = si[..c].iter().map(|&i| slots[i]).collect();
     let cd: Vec<Vec3> = di[..c].iter().map(|&j| drones[j]).collect();
     let coarse = solve_inner(&cs, &cd, PairCost::SquaredDistance, k);
-    let mut tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(c);
-    for (j, d) in cd.iter().enumerate() {
-        tree.add(&[d.x, d.y, d.z], j as u64);
-    }
-    // First-order extension: for squared distances the drone potential's gradient at a drone
-    // `s` flying to `g` is `2 (s − g)`, so `v(s) ≈ v_c + 2 (s_c − g_c) · (s − s_c)` around the
-    // nearest sampled drone `c`.
-    let mut goal_of = vec![Vec3::zeros(); c];
-    for (i, &j) in coarse.0.drone_of_slot.iter().enumerate() {
-        goal_of[j] = cs[i];
-    }
+    // Every drone's potential is the c-transform of the subsample's slot potentials,
+    // `v(s) = min_c |g_c − s|² − u_c`: dual feasible against every sampled slot by
+    // construction, and right on both sides of a fold of the transport (two faces of a box onto
+    // one panel), where extending a neighbouring sampled drone's potential along its gradient
+    // takes the wrong branch. A dense pass over the subsample (n/8 slots per drone) is cheaper
+    // here than a lifted tree query, whose ball covers most of the subsample.
+    let (cu, _) = &coarse.1;
     let mut v: Vec<f64> = drones
         .par_iter()
         .map(|d| {
-            let c = tree
-                .nearest_one::<kiddo::SquaredEuclidean>(&[d.x, d.y, d.z])
-                .item as usize;
-            coarse.1[c] + 2.0 * (cd[c] - goal_of[c]).dot(&(d - cd[c]))
+            cs.iter()
+                .zip(cu)
+                .map(|(g, u)| (g - d).norm_squared() - u)
+                .fold(f64::INFINITY, f64::min)
         })
         .collect();
     let top = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -603,15 +656,12 @@ fn mapped_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], coarse: &Co
 
 /// Adds, for every slot, the `k` drones with the smallest `c_ij − v_j` (4-D lifted k-d tree).
 fn lifted_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], v: &[f64], k: usize) {
-    let mut tree: kiddo::KdTree<f64, 4> = kiddo::KdTree::with_capacity(drones.len());
-    for (j, d) in drones.iter().enumerate() {
-        tree.add(&[d.x, d.y, d.z, (-v[j]).max(0.0).sqrt()], j as u64);
-    }
+    let lifted = Lifted::new(slots, drones, v);
     let k = k.min(drones.len());
     g.adj.par_iter_mut().enumerate().for_each(|(i, row)| {
         let q = &slots[i];
-        for nb in tree.nearest_n::<kiddo::SquaredEuclidean>(&[q.x, q.y, q.z, 0.0], k) {
-            let j = nb.item as u32;
+        for j in lifted.nearest(q, k) {
+            let j = j as u32;
             if let Err(pos) = row.binary_search_by_key(&j, |e| e.0) {
                 row.insert(pos, (j, (q - drones[j as usize]).norm_squared()));
             }
@@ -632,6 +682,9 @@ pub fn solve(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Solve
 pub fn solve_sparse(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Solved {
     solve_inner(slots, drones, cost, k).0
 }
+
+/// A solved assignment with its dual potentials `(u per slot, v per drone)`.
+type WithDuals = (Solved, (Vec<f64>, Vec<f64>));
 
 /// Up to this size a dense matrix (≤ 200 KB) and the `O(n³)` solver beat building the sparse
 /// graph and its k-d trees.
@@ -681,15 +734,14 @@ fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
     }
 }
 
-fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (Solved, Vec<f64>) {
+fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> WithDuals {
     let m = slots.len();
     let n = drones.len();
     assert!(n >= m, "need at least as many drones as slots");
     // Multiscale start (square squared-distance problems): solve a spread subsample exactly,
-    // carry its drone potentials to every drone (the potential of the nearest sampled drone),
-    // and take candidates by reduced cost under those potentials. The potentials of a
-    // squared-distance assignment vary smoothly, so the coarse ones already point each slot at
-    // its likely partners.
+    // carry its slot potentials to every drone (their c-transform), and take candidates by
+    // reduced cost under those potentials. The potentials of a squared-distance assignment
+    // vary smoothly, so the coarse ones already point each slot at its likely partners.
     let coarse_v = if cost == PairCost::SquaredDistance && m == n && n >= MULTISCALE_MIN {
         Some(coarse_potentials(slots, drones, k))
     } else {
@@ -775,9 +827,10 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
             s.solve_free_rows();
             continue;
         }
-        if auctioned && violations.len() * 20 > m {
-            // Grow the graph and auction again from the current prices: cheaper than repairing
-            // thousands of rows one augmenting path at a time.
+        if auctioned && violations.len() * 2 > m {
+            // Most rows violated: grow the graph and auction again from the current prices.
+            // Fewer are repaired by augmenting paths (a box onto a panel at 20,000 drones:
+            // 2,300 rows in 2.4 s by paths, 7.5 s by a new auction).
             for (i, vs, _) in &violations {
                 for &j in vs {
                     s.add_edge(*i, j);
@@ -826,7 +879,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> (So
     let free_ok = (0..n).all(|j| s.row_of[j] != FREE || s.v[j] >= -tolerance);
     let gap_bound = slack + m as f64 * (-worst).max(tolerance);
     let optimal = worst >= -tolerance && free_ok && slack <= m as f64 * tolerance;
-    let potentials = s.v.clone();
+    let potentials = (s.u.clone(), s.v.clone());
     (
         Solved {
             drone_of_slot: s.col_of.iter().map(|&j| j as usize).collect(),

@@ -207,3 +207,71 @@ fn hopcroft_karp_finds_maximum_matchings() {
     assert_eq!(hopcroft_karp(&[vec![0], vec![0], vec![0]], 1), 1);
     assert_eq!(hopcroft_karp(&[vec![1], vec![0, 2], vec![1]], 3), 2);
 }
+
+fn dense_best(drones: &[Vec3], slots: &[Vec3]) -> f64 {
+    let n = slots.len();
+    let cost: Vec<f64> = slots
+        .iter()
+        .flat_map(|s| drones.iter().map(move |d| (s - d).norm_squared()))
+        .collect();
+    let col = dense::dense_min_cost(&cost, n);
+    col.iter().enumerate().map(|(i, &j)| cost[i * n + j]).sum()
+}
+
+#[test]
+fn a_folding_transport_between_lattices_is_exact() {
+    // The surface of a 10 × 10 × 10 lattice cube (two faces fold onto one side of the panel)
+    // onto a flat vertical 22 × 22 panel 30 m away: exact lattices tie everywhere, and the
+    // multiscale start (above 400 drones) must carry its potentials across the fold.
+    let mut cube: Vec<Vec3> = Vec::new();
+    for x in 0..10 {
+        for y in 0..10 {
+            for z in 0..10 {
+                if [x, y, z].iter().any(|&c| c == 0 || c == 9) {
+                    cube.push(Vec3::new(
+                        x as f64 * 2.0,
+                        y as f64 * 2.0,
+                        20.0 + z as f64 * 2.0,
+                    ));
+                }
+            }
+        }
+    }
+    cube.truncate(484);
+    let panel: Vec<Vec3> = (0..484)
+        .map(|i| {
+            Vec3::new(
+                50.0 + (i % 22) as f64 * 2.0,
+                9.0,
+                5.0 + (i / 22) as f64 * 2.0,
+            )
+        })
+        .collect();
+    for (drones, slots) in [(&cube, &panel), (&panel, &cube)] {
+        let a = Exact::default().assign(drones, slots).unwrap();
+        is_injection(&a, slots.len());
+        assert!(a.certificate.optimal, "{:?}", a.certificate);
+        let best = dense_best(drones, slots);
+        assert!(
+            (a.sum_sq_m2 - best).abs() <= 1e-9 * best,
+            "{} vs {best}",
+            a.sum_sq_m2
+        );
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3))]
+
+    /// Above the multiscale threshold (400), against the dense solver.
+    #[test]
+    fn multiscale_instances_are_exact(n in 400usize..520, seed in any::<u64>(), lift in 0.0..80.0f64) {
+        let drones = pts(n, seed, 30.0, 0.0);
+        let slots = pts(n, seed.rotate_left(29), 12.0, lift);
+        let a = Exact::default().assign(&drones, &slots).unwrap();
+        is_injection(&a, n);
+        prop_assert!(a.certificate.optimal);
+        let best = dense_best(&drones, &slots);
+        prop_assert!((a.sum_sq_m2 - best).abs() <= 1e-9 * best, "{} vs {best}", a.sum_sq_m2);
+    }
+}
