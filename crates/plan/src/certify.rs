@@ -8,10 +8,12 @@
 //!
 //! Broad phase: between consecutive segment boundaries every drone flies one straight segment,
 //! monotonically (a quintic never reverses). That interval is cut into slices in which no drone
-//! moves more than one separation, so within a slice each drone stays within one (scaled)
-//! separation of where it is at the slice's middle: only pairs whose middles are within 3 can
-//! meet (the grid looks within 4, so every approach closer than 2 separations is measured
-//! exactly). The cost is `O(slices · n)`, near `n log n` for real shows.
+//! moves much more than one separation, so within a slice each drone stays within its own
+//! *reach* (about one separation for the fastest, less for the others) of where it is at the
+//! slice's middle: a pair whose middles are more than 2 plus both reaches apart keeps a
+//! clearance above 2 throughout, so it is safe and every approach closer than 2 separations is
+//! measured exactly. A grid over the middles visits each pair of neighbouring cells once. The
+//! cost is `O(slices · n)`, near `n log n` for real shows.
 //!
 //! Narrow phase: two drones on segments with the same timing move as `a + s·b` in the common
 //! blend `s ∈ [0, 1]`, so their squared distance is a quadratic in `s` whose minimum is exact. Other
@@ -142,9 +144,6 @@ pub struct Certificate {
     /// Pairs that reached the narrow phase.
     pub pairs_checked: usize,
 }
-
-/// Broad-phase reach in scaled units (separations).
-const REACH: f64 = 4.0;
 
 /// Closest approach found for one pair on one slice.
 #[derive(Debug, Clone, Copy)]
@@ -301,9 +300,32 @@ fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
     best
 }
 
-/// The closest approach (exact below 2 separations) and the unproven approaches among the
-/// drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how many pairs
-/// reached the narrow phase.
+/// Below this clearance (in separations) every approach is measured exactly.
+const EXACT_BELOW: f64 = 2.0;
+
+/// One drone on one slice, in scaled space.
+struct Mover<'a> {
+    q: &'a Quintic,
+    /// Scaled start and displacement of its segment.
+    a0: Vec3,
+    da: Vec3,
+    /// Its blend at the slice's ends.
+    s0: f64,
+    s1: f64,
+    /// Where it is at the slice's middle, and how far it strays from there over the slice.
+    mid: Vec3,
+    reach: f64,
+}
+
+/// The closest approach (exact below [`EXACT_BELOW`] separations) and the unproven approaches
+/// among the drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how
+/// many pairs reached the narrow phase.
+///
+/// Broad phase: the drones' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
+/// largest reach; every pair of
+/// neighbouring cells is visited once (a cell and its 13 forward neighbours), and a pair goes to
+/// the narrow phase only when its middles are closer than `EXACT_BELOW` plus how far the two
+/// stray from them on this slice (each drone's own travel, not the fastest drone's).
 fn check_slice(
     plan: &Plan,
     sep: &Separation,
@@ -313,58 +335,131 @@ fn check_slice(
     is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
 ) -> (Option<Approach>, Vec<Approach>, usize) {
     let n = plan.segments.len();
-    let segs: Vec<&Quintic> = (0..n)
-        .map(|d| &plan.segments[d][index[d] as usize])
-        .collect();
-    let mids: Vec<Vec3> = segs
-        .iter()
-        .map(|q| sep.scale(&q.eval(0.5 * (t0 + t1)).0))
-        .collect();
-    // Each drone stays within 1 (its slice travel) of its midpoint position, so pairs whose
-    // midpoints are more than R apart keep a clearance above R − 2: R = 4 proves safety (> 1)
-    // and finds every approach closer than 2 exactly.
-    let grid = Grid::build(&mids, REACH);
-    let mut best: Option<(Approach, When)> = None;
-    let mut bad: Vec<(Approach, When)> = Vec::new();
-    let mut checked = 0;
-    for i in 0..n {
-        if is_parked(i, t0, t1) {
+    let tm = 0.5 * (t0 + t1);
+    let mut ids: Vec<usize> = Vec::with_capacity(n);
+    let mut movers: Vec<Mover<'_>> = Vec::with_capacity(n);
+    for d in 0..n {
+        if is_parked(d, t0, t1) {
             continue;
         }
-        let mut worst_bad: Option<(Approach, When)> = None;
-        grid.for_each_candidate(&mids[i], REACH, |j| {
-            if j <= i || (mids[i] - mids[j]).norm() > REACH || is_parked(j, t0, t1) {
-                return;
-            }
-            checked += 1;
-            let (c, when, proven) = narrow(segs[i], segs[j], sep, t0, t1);
-            let ap = Approach {
-                clearance: c,
-                time_s: 0.0,
-                a: i,
-                b: j,
-            };
-            if best.is_none_or(|(b, _)| c < b.clearance) {
-                best = Some((ap, when));
-            }
-            // Unproven counts as unsafe: the certificate only says yes with a proof.
-            if proven < 1.0 - 1e-9 && worst_bad.is_none_or(|(w, _)| c < w.clearance) {
-                worst_bad = Some((ap, when));
-            }
+        let q = &plan.segments[d][index[d] as usize];
+        let a0 = sep.scale(&q.p0);
+        let da = sep.scale(&q.p1) - a0;
+        let (s0, s1, sm) = (blend(q, t0), blend(q, t1), blend(q, tm));
+        // The drone moves along its segment monotonically: over the slice it stays between its
+        // positions at t0 and t1, so within max(sm − s0, s1 − sm)·|da| of its middle position.
+        let reach = da.norm() * (sm - s0).max(s1 - sm);
+        ids.push(d);
+        movers.push(Mover {
+            q,
+            a0,
+            da,
+            s0,
+            s1,
+            mid: a0 + da * sm,
+            reach,
         });
-        bad.extend(worst_bad);
     }
-    // Times are worked out only for the approaches kept.
-    let timed = |(mut ap, when): (Approach, When)| {
-        ap.time_s = when.time();
-        ap
+    let mids: Vec<Vec3> = movers.iter().map(|m| m.mid).collect();
+    // Cells as wide as the farthest pair that can need the narrow phase, so that neighbouring
+    // cells hold every such pair (slices keep each drone's reach near or below 1).
+    let reach_max = movers.iter().map(|m| m.reach).fold(0.0, f64::max);
+    let grid = Grid::build(&mids, EXACT_BELOW + 2.0 * reach_max);
+    // Closest so far, and per drone (by its lower index) its worst unproven approach.
+    let mut best: Option<(f64, usize, usize, When)> = None;
+    let mut bad: Vec<(usize, f64, usize, When)> = Vec::new();
+    let mut checked = 0;
+    let mut pair = |x: usize, y: usize| {
+        let (mx, my) = (&movers[x], &movers[y]);
+        let gap = (mx.mid - my.mid).norm() - mx.reach - my.reach;
+        if gap >= EXACT_BELOW {
+            return;
+        }
+        checked += 1;
+        let same_timing = (mx.q.t0 - my.q.t0).abs() < 1e-12
+            && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
+        let (c, when, proven) = if same_timing {
+            // Both at the common blend s: rel(s) = A + s·B, an exact minimum on [s0, s1].
+            let big_a = mx.a0 - my.a0;
+            let big_b = mx.da - my.da;
+            let bb = big_b.norm_squared();
+            let s = if bb > 0.0 {
+                (-big_a.dot(&big_b) / bb).clamp(mx.s0, mx.s1)
+            } else {
+                mx.s0
+            };
+            let c = (big_a + big_b * s).norm();
+            let when = if bb > 0.0 {
+                When::Blend {
+                    q: *mx.q,
+                    s,
+                    t0,
+                    t1,
+                }
+            } else {
+                When::At(t0)
+            };
+            (c, when, c)
+        } else {
+            narrow(mx.q, my.q, sep, t0, t1)
+        };
+        let (a, b) = (ids[x].min(ids[y]), ids[x].max(ids[y]));
+        if best.is_none_or(|(bc, ba, bb, _)| (c, a, b) < (bc, ba, bb)) {
+            best = Some((c, a, b, when));
+        }
+        // Unproven counts as unsafe: the certificate only says yes with a proof.
+        if proven < 1.0 - 1e-9 {
+            bad.push((a, c, b, when));
+        }
+    };
+    for (key, here) in grid.occupied() {
+        for (k, &x) in here.iter().enumerate() {
+            for &y in &here[k + 1..] {
+                pair(x as usize, y as usize);
+            }
+        }
+        for off in FORWARD {
+            let there = grid.cell([key[0] + off[0], key[1] + off[1], key[2] + off[2]]);
+            for &x in here {
+                for &y in there {
+                    pair(x as usize, y as usize);
+                }
+            }
+        }
+    }
+    // One unproven approach per drone (its worst), whatever order the cells were visited in.
+    bad.sort_by(|p, q| (p.0, p.1, p.2).partial_cmp(&(q.0, q.1, q.2)).unwrap_or(std::cmp::Ordering::Equal));
+    bad.dedup_by_key(|p| p.0);
+    let timed = |a: usize, b: usize, c: f64, when: When| Approach {
+        clearance: c,
+        time_s: when.time(),
+        a,
+        b,
     };
     (
-        best.map(timed),
-        bad.into_iter().map(timed).collect(),
+        best.map(|(c, a, b, when)| timed(a, b, c, when)),
+        bad.into_iter().map(|(a, c, b, when)| timed(a, b, c, when)).collect(),
         checked,
     )
 }
+
+/// The 13 neighbouring cell offsets "after" a cell: with the cell itself they visit every
+/// pair of neighbouring cells once.
+const FORWARD: [[i64; 3]; 13] = [
+    [1, 0, 0],
+    [-1, 1, 0],
+    [0, 1, 0],
+    [1, 1, 0],
+    [-1, -1, 1],
+    [0, -1, 1],
+    [1, -1, 1],
+    [-1, 0, 1],
+    [0, 0, 1],
+    [1, 0, 1],
+    [-1, 1, 1],
+    [0, 1, 1],
+    [1, 1, 1],
+];
 
 /// Checks a plan; see the module documentation for the method and its guarantee.
 pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
