@@ -567,20 +567,38 @@ fn write_plan_files(
     let times = plan.sample_times(rate);
     let csv_path = out.join("trajectories.csv");
     write_atomic(&csv_path, |w| {
+        use aeroswarm_types::fixed;
+        use rayon::prelude::*;
         w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
-        for d in 0..plan.segments.len() {
-            for &t in &times {
-                let q = plan.sample(d, t);
-                writeln!(
-                    w,
-                    "{d},{t:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
-                    q.position.x,
-                    q.position.y,
-                    q.position.z,
-                    q.velocity.x,
-                    q.velocity.y,
-                    q.velocity.z
-                )?;
+        // Rows formatted in parallel, a block of drones at a time, and written in order.
+        let n = plan.segments.len();
+        for block in (0..n).collect::<Vec<_>>().chunks(1024) {
+            let texts: Vec<Vec<u8>> = block
+                .par_iter()
+                .map(|&d| {
+                    let mut b = Vec::with_capacity(times.len() * 64);
+                    for &t in &times {
+                        let q = plan.sample(d, t);
+                        fixed::push_u64(&mut b, d as u64);
+                        for v in [
+                            t,
+                            q.position.x,
+                            q.position.y,
+                            q.position.z,
+                            q.velocity.x,
+                            q.velocity.y,
+                            q.velocity.z,
+                        ] {
+                            b.push(b',');
+                            fixed::push(&mut b, v, 4);
+                        }
+                        b.push(b'\n');
+                    }
+                    b
+                })
+                .collect();
+            for t in texts {
+                w.write_all(&t)?;
             }
         }
         Ok(())

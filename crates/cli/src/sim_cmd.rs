@@ -240,15 +240,25 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) ->
         let mut err: Option<std::io::Error> = None;
         let r = sim.run(
             &mut |s| {
+                use aeroswarm_types::fixed;
+                let mut row: Vec<u8> = Vec::with_capacity(s.bodies.len() * 96);
                 for (d, b) in s.bodies.iter().enumerate() {
                     let (p, v, a) = (b.position, b.velocity, b.attitude);
-                    if let Err(e) = writeln!(
-                        w,
-                        "{d},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5}",
-                        s.t_s, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
-                    ) {
-                        err.get_or_insert(e);
+                    fixed::push_u64(&mut row, d as u64);
+                    row.push(b',');
+                    fixed::push(&mut row, s.t_s, 3);
+                    for x in [p.x, p.y, p.z, v.x, v.y, v.z] {
+                        row.push(b',');
+                        fixed::push(&mut row, x, 4);
                     }
+                    for x in [a.x, a.y, a.z] {
+                        row.push(b',');
+                        fixed::push(&mut row, x, 5);
+                    }
+                    row.push(b'\n');
+                }
+                if let Err(e) = w.write_all(&row) {
+                    err.get_or_insert(e);
                 }
             },
             &mut |row| rows.push(*row),

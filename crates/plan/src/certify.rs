@@ -376,8 +376,8 @@ fn check_slice(
             return;
         }
         checked += 1;
-        let same_timing = (mx.q.t0 - my.q.t0).abs() < 1e-12
-            && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
+        let same_timing =
+            (mx.q.t0 - my.q.t0).abs() < 1e-12 && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
         let (c, when, proven) = if same_timing {
             // Both at the common blend s: rel(s) = A + s·B, an exact minimum on [s0, s1].
             let big_a = mx.a0 - my.a0;
@@ -428,7 +428,11 @@ fn check_slice(
         }
     }
     // One unproven approach per drone (its worst), whatever order the cells were visited in.
-    bad.sort_by(|p, q| (p.0, p.1, p.2).partial_cmp(&(q.0, q.1, q.2)).unwrap_or(std::cmp::Ordering::Equal));
+    bad.sort_by(|p, q| {
+        (p.0, p.1, p.2)
+            .partial_cmp(&(q.0, q.1, q.2))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     bad.dedup_by_key(|p| p.0);
     let timed = |a: usize, b: usize, c: f64, when: When| Approach {
         clearance: c,
@@ -438,7 +442,9 @@ fn check_slice(
     };
     (
         best.map(|(c, a, b, when)| timed(a, b, c, when)),
-        bad.into_iter().map(|(a, c, b, when)| timed(a, b, c, when)).collect(),
+        bad.into_iter()
+            .map(|(a, c, b, when)| timed(a, b, c, when))
+            .collect(),
         checked,
     )
 }

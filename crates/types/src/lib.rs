@@ -8,9 +8,11 @@
 //! - [`Aabb`]: an axis-aligned box, used for geofences and bounds.
 //! - [`DroneId`]: the index of a drone in its show (0-based).
 //! - [`spatial`]: a uniform grid over points for neighbour queries and the closest pair, shared
-//!   by the pattern library, the planner and the simulator.
+//!   by the pattern library, the planner and the simulator;
+//! - [`fixed`]: fast fixed-point decimal text for the large CSV outputs.
 
 pub mod aabb;
+pub mod fixed;
 pub mod spatial;
 
 pub use aabb::Aabb;
