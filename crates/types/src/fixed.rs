@@ -25,7 +25,7 @@ pub fn push(buf: &mut Vec<u8>, x: f64, decimals: usize) {
     let d = decimals.min(9);
     let scale = POW[d] as f64;
     let scaled = (x.abs() * scale).round();
-    if !(scaled < 9.0e15) || decimals > 9 {
+    if !x.is_finite() || scaled >= 9.0e15 || decimals > 9 {
         use std::io::Write as _;
         let _ = write!(buf, "{x:.decimals$}");
         return;
