@@ -338,11 +338,11 @@ fn check_slice(
     let tm = 0.5 * (t0 + t1);
     let mut ids: Vec<usize> = Vec::with_capacity(n);
     let mut movers: Vec<Mover<'_>> = Vec::with_capacity(n);
-    for d in 0..n {
+    for (d, &k) in index.iter().enumerate() {
         if is_parked(d, t0, t1) {
             continue;
         }
-        let q = &plan.segments[d][index[d] as usize];
+        let q = &plan.segments[d][k as usize];
         let a0 = sep.scale(&q.p0);
         let da = sep.scale(&q.p1) - a0;
         let (s0, s1, sm) = (blend(q, t0), blend(q, t1), blend(q, tm));
