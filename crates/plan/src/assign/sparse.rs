@@ -502,6 +502,14 @@ impl Lifted {
         [q.x, q.y, q.z, 0.0]
     }
 
+    /// The drone with the smallest `c_ij − v_j` for slot position `g` (up to rounding in the
+    /// lifted coordinates).
+    fn nearest_one(&self, g: &Vec3) -> usize {
+        self.tree
+            .nearest_one::<kiddo::SquaredEuclidean>(&self.query(g))
+            .item as usize
+    }
+
     /// The `k` drones with the smallest `c_ij − v_j` for slot position `g`.
     fn nearest(&self, g: &Vec3, k: usize) -> impl Iterator<Item = usize> {
         self.tree
@@ -529,18 +537,22 @@ fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
             .filter_map(|i| {
                 let g = &slots[i];
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
-                // The nearest lifted drones decide (a few, and their reduced costs recomputed
-                // exactly, so rounding in the lifted coordinates cannot hide a violation); only
-                // a violated row pays for more.
-                let worst = lifted
-                    .nearest(g, 4.min(drones.len()))
-                    .map(reduced)
+                // The nearest lifted drone decides. Rounding in the lifted coordinates can rank
+                // drones wrongly only when their reduced costs differ by far less than `tol/2`
+                // (~1e-11 against ~1e-8 m² for a show), so a row whose nearest has a reduced
+                // cost ≥ −tol/2 has none below −tol. Only a suspect row pays for more, with
+                // exact reduced costs.
+                if reduced(lifted.nearest_one(g)) >= -tol / 2.0 {
+                    return None;
+                }
+                let near: Vec<usize> = lifted.nearest(g, ADD.min(drones.len())).collect();
+                let worst = near
+                    .iter()
+                    .map(|&j| reduced(j))
                     .fold(f64::INFINITY, f64::min);
                 if worst >= -tol {
                     return None;
                 }
-                let near: Vec<usize> = lifted.nearest(g, ADD.min(drones.len())).collect();
-                let worst = near.iter().map(|&j| reduced(j)).fold(worst, f64::min);
                 let add = near.into_iter().filter(|&j| reduced(j) < -tol).collect();
                 Some((i, add, worst))
             })
