@@ -7,12 +7,18 @@
 # the pose it used (--stamped); the simulator measures wall time from sending that pose to
 # receiving the answer. Delivered ratios count messages between the first and the last received
 # per drone, against the publishing rate (discovery time is excluded: it is reported apart).
-# Usage: bench/ros2_latency.sh [N ...] [--seconds S]   (default: 10 100 500, 30 s measured)
+# With --swarm-topics both nodes use one /swarm/poses and one /swarm/cmd_vel for the fleet
+# instead of per-drone topics (then latency samples are per message, not per drone).
+# Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics]   (default: 10 100 500, 30 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sizes=(); secs=30
+sizes=(); secs=30; mode=()
 while [ $# -gt 0 ]; do
-  case "$1" in --seconds) secs=$2; shift 2 ;; *) sizes+=("$1"); shift ;; esac
+  case "$1" in
+    --seconds) secs=$2; shift 2 ;;
+    --swarm-topics) mode=(--swarm-topics); shift ;;
+    *) sizes+=("$1"); shift ;;
+  esac
 done
 [ ${#sizes[@]} -gt 0 ] || sizes=(10 100 500)
 cargo build --release -q
@@ -27,10 +33,10 @@ domain=40
 for n in "${sizes[@]}"; do
   domain=$((domain + 1))
   # The controller runs until discovery has matched every drone and S more seconds have passed.
-  ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 sim --drones "$n" --pose-rate 50 --stamped \
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 sim --drones "$n" --pose-rate 50 --stamped "${mode[@]}" \
     > "$out/sim-$n.log" 2>&1 &
   sim=$!
-  ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 control --drones "$n" --stamped --fence 1000 \
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 control --drones "$n" --stamped --fence 1000 "${mode[@]}" \
     > "$out/control-$n.log" 2>&1 &
   ctl=$!
   # Wait (up to 15 min) until the controller has heard every drone, then measure S seconds.

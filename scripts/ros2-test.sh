@@ -7,7 +7,8 @@
 #  1. the controller against an independent DDS (Cyclone DDS, Python): commands, bad commands,
 #     paths, cmd_vel, convergence; its MCAP recording read back with mcap_ros2;
 #  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
-#     DDS, compared with its certificate and with the in-process simulation;
+#     DDS, compared with its certificate and with the in-process simulation; 2b. the same on
+#     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2;
 #  3. `aeroswarm launch`: six agent processes and the controller; one agent killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains;
@@ -56,15 +57,39 @@ count "$work/peer.log"
 echo "== 2. the demo show over DDS: controller and simulator as two processes"
 $B plan examples/seed-demo.toml --out "$work/plan" > /dev/null
 $B sim examples/seed-demo.toml --out "$work/inproc" --dynamics point-mass --no-safety > /dev/null
-ip netns exec "$ns" env ROS_DOMAIN_ID=18 $B ros2 sim --plan "$work/plan" --speed 2 --stamped --out "$work/dds" \
-  --record "$work/sim.mcap" > "$work/sim.mcap.log" 2>&1 &
-sim=$!; pids+=("$sim")
-inns env ROS_DOMAIN_ID=18 timeout 300 $B ros2 control --plan "$work/plan" --use-sim-time --stamped \
-  --record "$work/control.mcap" > "$work/control.mcap.log" 2>&1
-kill -INT "$sim"; wait "$sim"
+# RustDDS 0.11 now and then never matches one of the ~60 per-drone endpoints (a lost discovery
+# message that is not repaired); the controller then waits for it. Such a run is repeated once
+# on a fresh domain, and says so; the swarm-topic run (2b) has four endpoints a side.
+show_over_dds() { # DOMAIN -> the controller's exit status
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$1 $B ros2 sim --plan "$work/plan" --speed 2 --stamped --out "$work/dds" \
+    --record "$work/sim.mcap" > "$work/sim.mcap.log" 2>&1 &
+  sim=$!; pids+=("$sim")
+  local rc=0
+  inns env ROS_DOMAIN_ID=$1 timeout 240 $B ros2 control --plan "$work/plan" --use-sim-time --stamped \
+    --record "$work/control.mcap" > "$work/control.mcap.log" 2>&1 || rc=$?
+  kill -INT "$sim"; wait "$sim" || true
+  return $rc
+}
+rc=0; show_over_dds 18 || rc=$?
+if [ "$rc" = 124 ]; then
+  echo "retry: discovery did not match every endpoint in 240 s ($(grep -o 'nobody subscribes [^"]*' "$work/control.mcap.log" | tail -1)); once more on domain 28"
+  rc=0; show_over_dds 28 || rc=$?
+fi
+[ "$rc" = 0 ] || { echo "FAIL: the controller exited with $rc"; exit 1; }
 "$venv/bin/python" crates/ros2/tests/check_show.py "$work/plan" "$work/dds" "$work/control.mcap.log" \
   "$work/inproc" "$work/sim.mcap" "$work/control.mcap" | tee "$work/show.log"
 count "$work/show.log"
+
+echo "== 2b. the same show on swarm topics (one PoseArray and one TwistArray for the fleet)"
+ip netns exec "$ns" env ROS_DOMAIN_ID=19 $B ros2 sim --plan "$work/plan" --speed 2 --swarm-topics --out "$work/dds-swarm" \
+  --record "$work/sim-swarm.mcap" > "$work/sim-swarm.mcap.log" 2>&1 &
+sim=$!; pids+=("$sim")
+inns env ROS_DOMAIN_ID=19 timeout 300 $B ros2 control --plan "$work/plan" --use-sim-time --swarm-topics \
+  --record "$work/control-swarm.mcap" > "$work/control-swarm.mcap.log" 2>&1
+kill -INT "$sim"; wait "$sim"
+"$venv/bin/python" crates/ros2/tests/check_show.py "$work/plan" "$work/dds-swarm" "$work/control-swarm.mcap.log" \
+  "$work/inproc" "$work/sim-swarm.mcap" "$work/control-swarm.mcap" | tee "$work/show-swarm.log"
+count "$work/show-swarm.log"
 
 echo "== 3. aeroswarm launch: six agent processes and the controller; one agent killed mid-show"
 $B plan examples/ros2/six.toml --out "$work/six" > /dev/null

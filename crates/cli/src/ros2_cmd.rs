@@ -50,6 +50,10 @@ pub enum Ros2Cmd {
         /// Ground robots (/robot_i/odom in, unicycle cmd_vel out) about /formation_center.
         #[arg(long)]
         ground: bool,
+        /// One /swarm/poses (PoseArray) in and one /swarm/cmd_vel (aeroswarm/TwistArray) out for
+        /// all drones, instead of per-drone topics (for fleets of hundreds; no planned_path).
+        #[arg(long, conflicts_with = "ground")]
+        swarm_topics: bool,
         /// Ground formation: triangle, line or circle.
         #[arg(long, default_value = "triangle")]
         shape: String,
@@ -86,6 +90,10 @@ pub enum Ros2Cmd {
         /// Ground robots (unicycles on /robot_i/...) instead of drones.
         #[arg(long)]
         ground: bool,
+        /// One /swarm/poses (PoseArray) out and one /swarm/cmd_vel (aeroswarm/TwistArray) in for
+        /// all drones, instead of per-drone topics.
+        #[arg(long, conflicts_with = "ground")]
+        swarm_topics: bool,
         #[command(flatten)]
         common: Common,
     },
@@ -223,6 +231,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             ceiling,
             floor,
             ground,
+            swarm_topics,
             shape,
             spacing,
             common,
@@ -284,6 +293,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 stamped: common.stamped,
                 record: common.record.clone(),
                 stop: Some(stop),
+                swarm_topics: *swarm_topics,
                 ..ControlConfig::default()
             };
             let report = match plan {
@@ -346,6 +356,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             pose_rate,
             out,
             ground,
+            swarm_topics,
             common,
         } => {
             positive("--speed", *speed)?;
@@ -399,6 +410,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 run_for_s: common.run_for,
                 stop: Some(stop),
                 record: common.record.clone(),
+                swarm_topics: *swarm_topics,
                 ..SimConfig::new(vehicles)
             };
             run_sim(&cfg, out.as_deref())

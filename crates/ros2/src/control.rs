@@ -27,7 +27,10 @@ use aeroswarm_types::{Aabb, Vec3};
 
 pub use crate::bus::Ros2Error;
 use crate::bus::{Bus, NodeClock, Pub, Stop, Sub, stopped};
-use crate::msgs::{Header, Path, Point, Pose, PoseStamped, StringMsg, Time, Twist, TwistStamped};
+use crate::msgs::{
+    Header, Path, Point, Pose, PoseArray, PoseStamped, StringMsg, Time, Twist, TwistArray,
+    TwistStamped,
+};
 use crate::qos;
 
 /// A gap-fill replanner: given the plan being flown, the index (in it) of a drone that was
@@ -78,6 +81,10 @@ pub struct ControlConfig {
     pub record: Option<PathBuf>,
     /// Set to stop.
     pub stop: Option<Stop>,
+    /// Read all poses from one `/swarm/poses` (`geometry_msgs/PoseArray`) and send all
+    /// commands on one `/swarm/cmd_vel` (`aeroswarm/TwistArray`, stamped with the poses'
+    /// stamp) instead of per-drone topics; no per-drone `planned_path`.
+    pub swarm_topics: bool,
 }
 
 impl Default for ControlConfig {
@@ -108,6 +115,7 @@ impl Default for ControlConfig {
             stamped: false,
             record: None,
             stop: None,
+            swarm_topics: false,
         }
     }
 }
@@ -411,7 +419,15 @@ pub fn run(
     let mut poses: Vec<Sub<PoseStamped>> = Vec::new();
     let mut cmd_vel = Vec::new();
     let mut paths: Vec<Pub<Path>> = Vec::new();
-    for i in 0..cfg.drones {
+    let swarm: Option<(Sub<PoseArray>, Pub<TwistArray>)> = if cfg.swarm_topics {
+        Some((
+            bus.subscription("/swarm/poses", qos::sensor_data())?,
+            bus.publisher("/swarm/cmd_vel", reliable.clone())?,
+        ))
+    } else {
+        None
+    };
+    for i in (0..cfg.drones).filter(|_| swarm.is_none()) {
         let ns = format!("/drone_{i}");
         // Streams read best effort (the sensor-data profile): a late pose is worth nothing,
         // and a reliable reader makes the writer hold and repair old samples.
@@ -481,6 +497,18 @@ pub fn run(
             continue;
         }
         next_tick = Some(due + period * ((now - due) / period).floor().max(0.0) + period);
+        if let Some((sub, _)) = &swarm {
+            while let Some(m) = sub.take() {
+                for (i, p) in m.poses.iter().enumerate().take(cfg.drones) {
+                    let v = Vec3::new(p.position.x, p.position.y, p.position.z);
+                    if v.iter().all(|x| x.is_finite()) {
+                        latest[i] = Some((v, m.header.stamp, now));
+                        report.poses[i] += 1;
+                        report.pose_span_s[i].get_or_insert((now, now)).1 = now;
+                    }
+                }
+            }
+        }
         for (i, sub) in poses.iter().enumerate() {
             while let Some(p) = sub.take() {
                 let q = p.pose.position;
@@ -586,7 +614,13 @@ pub fn run(
                 }
             }
             if far.is_none()
-                && let Some(d) = (0..cfg.drones).find(|&d| match &cmd_vel[d] {
+                && let Some((_, p)) = &swarm
+                && bus.subscribers(p) == 0
+            {
+                far = Some("nobody subscribes /swarm/cmd_vel yet".into());
+            }
+            if far.is_none()
+                && let Some(d) = (0..cmd_vel.len()).find(|&d| match &cmd_vel[d] {
                     CmdVel::Plain(p) => bus.subscribers(p) == 0,
                     CmdVel::Stamped(p) => bus.subscribers(p) == 0,
                 })
@@ -704,7 +738,20 @@ pub fn run(
                 finished = true;
             }
         }
-        // Commands: along the plan, or holding the last formation.
+        // Commands: along the plan, or holding the last formation. In the swarm-topic mode one
+        // array carries them all (a drone not heard, or dropped, gets zero velocity).
+        let mut array: Option<TwistArray> = swarm.as_ref().map(|_| TwistArray {
+            header: Header {
+                stamp: latest
+                    .iter()
+                    .flatten()
+                    .map(|l| l.1)
+                    .max_by(|a, b| a.secs().total_cmp(&b.secs()))
+                    .unwrap_or_default(),
+                frame_id: "map".into(),
+            },
+            twists: vec![Twist::default(); cfg.drones],
+        });
         for d in 0..cfg.drones {
             if !alive[d] {
                 continue;
@@ -738,6 +785,10 @@ pub fn run(
                 angular: Point::default(),
             };
             report.commands_sent += 1;
+            if let Some(a) = array.as_mut() {
+                a.twists[d] = tw;
+                continue;
+            }
             match &cmd_vel[d] {
                 CmdVel::Plain(p) => {
                     p.publish(tw);
@@ -752,6 +803,11 @@ pub fn run(
                     });
                 }
             }
+        }
+        if let (Some(a), Some((_, p))) = (array, &swarm)
+            && latest.iter().any(Option::is_some)
+        {
+            p.publish(a);
         }
         if finished && let Some(a) = active.take() {
             let mut worst: f64 = 0.0;

@@ -480,6 +480,43 @@ impl Message for SwarmTask {
     }
 }
 
+/// `geometry_msgs/PoseArray`: every drone's pose in one message (the swarm-topic mode).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PoseArray {
+    /// Header.
+    pub header: Header,
+    /// Poses, in drone order.
+    pub poses: Vec<Pose>,
+}
+
+impl Message for PoseArray {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "PoseArray";
+    const DEFINITION: &'static str = "std_msgs/Header header\ngeometry_msgs/Pose[] poses\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), pose_deps()].concat()
+    }
+}
+
+/// `aeroswarm/msg/TwistArray` (`msg/TwistArray.msg`): every drone's velocity command in one
+/// message (the swarm-topic mode); the header carries the stamp of the poses it answers.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TwistArray {
+    /// Header.
+    pub header: Header,
+    /// Commands, in drone order.
+    pub twists: Vec<Twist>,
+}
+
+impl Message for TwistArray {
+    const PACKAGE: &'static str = "aeroswarm";
+    const NAME: &'static str = "TwistArray";
+    const DEFINITION: &'static str = "std_msgs/Header header\ngeometry_msgs/Twist[] twists\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![TWIST, VECTOR3]].concat()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -506,5 +543,42 @@ mod tests {
         assert_eq!(s.matches("MSG: geometry_msgs/Pose\n").count(), 1);
         assert!(s.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"));
         assert_eq!(Odometry::full_name(), "nav_msgs/msg/Odometry");
+    }
+
+    #[test]
+    fn the_swarm_arrays_match_their_msg_files_and_round_trip_in_cdr() {
+        let file = include_str!("../../../msg/TwistArray.msg");
+        let fields: String = file
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_eq!(fields, TwistArray::DEFINITION);
+        assert_eq!(TwistArray::full_name(), "aeroswarm/msg/TwistArray");
+        assert!(TwistArray::schema().contains("MSG: geometry_msgs/Vector3\n"));
+        assert_eq!(PoseArray::full_name(), "geometry_msgs/msg/PoseArray");
+        let m = TwistArray {
+            header: Header {
+                stamp: Time::from_secs(12.5),
+                frame_id: "map".into(),
+            },
+            twists: (0..3)
+                .map(|i| Twist {
+                    linear: Point {
+                        x: i as f64,
+                        y: -1.0,
+                        z: 0.5,
+                    },
+                    angular: Point::default(),
+                })
+                .collect(),
+        };
+        let bytes = crate::raw::to_cdr(&m).unwrap();
+        let (back, _) = ros2_client::rustdds::cdr_encoding::from_bytes::<
+            TwistArray,
+            byteorder::LittleEndian,
+        >(&bytes)
+        .unwrap();
+        assert_eq!(back, m);
     }
 }

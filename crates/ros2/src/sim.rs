@@ -9,6 +9,11 @@
 //! is the time of the state the command answers: the vehicle measures the loop's latency from
 //! it). The simulator steps at a fixed rate on its own clock, `speed` simulated seconds per
 //! wall second, and publishes `/clock` for nodes with `use_sim_time`; stamps are sim time.
+//!
+//! Swarm topics (`swarm_topics`, drones only): one `/swarm/poses` (`geometry_msgs/PoseArray`,
+//! drone `ids[k]` at index `k`) and one `/swarm/cmd_vel` (`aeroswarm/TwistArray`, stamped) for
+//! the whole fleet instead of two topics per drone — two DDS endpoints instead of `2n`, for
+//! fleets whose per-drone endpoints take DDS discovery minutes to match.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -17,8 +22,8 @@ use aeroswarm_types::Vec3;
 
 use crate::bus::{Bus, Pub, Ros2Error, Stop, Sub, stopped};
 use crate::msgs::{
-    Clock, Header, Odometry, Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, StringMsg,
-    Time, Twist, TwistStamped, TwistWithCovariance,
+    Clock, Header, Odometry, Point, Pose, PoseArray, PoseStamped, PoseWithCovariance, Quaternion,
+    StringMsg, Time, Twist, TwistArray, TwistStamped, TwistWithCovariance,
 };
 use crate::qos;
 use crate::vehicle::{Command, DroneModel, Vehicle};
@@ -52,6 +57,8 @@ pub struct SimConfig {
     pub record: Option<PathBuf>,
     /// Node name.
     pub node_name: String,
+    /// One `/swarm/poses` and one `/swarm/cmd_vel` for all drones instead of per-drone topics.
+    pub swarm_topics: bool,
 }
 
 impl SimConfig {
@@ -71,6 +78,7 @@ impl SimConfig {
             stop: None,
             record: None,
             node_name: "swarm_sim".into(),
+            swarm_topics: false,
         }
     }
 }
@@ -155,11 +163,32 @@ pub fn run(
                 .into(),
         ));
     }
+    if cfg.swarm_topics
+        && cfg
+            .vehicles
+            .iter()
+            .any(|v| matches!(v, Vehicle::Ground { .. }))
+    {
+        return Err(Ros2Error::Config(
+            "swarm topics carry drones only (ground robots keep /robot_i/odom)".into(),
+        ));
+    }
     let mut bus = Bus::new(&cfg.node_name, cfg.domain_id, cfg.record.as_deref())?;
     let reliable = qos::ros_default();
     let mut cmds = Vec::new();
     let mut states = Vec::new();
+    let swarm: Option<(Pub<PoseArray>, Sub<TwistArray>)> = if cfg.swarm_topics {
+        Some((
+            bus.publisher("/swarm/poses", reliable.clone())?,
+            bus.subscription("/swarm/cmd_vel", qos::sensor_data())?,
+        ))
+    } else {
+        None
+    };
     for (id, v) in cfg.ids.iter().zip(&cfg.vehicles) {
+        if swarm.is_some() {
+            break;
+        }
         let ns = match v {
             Vehicle::Drone { .. } => format!("/drone_{id}"),
             Vehicle::Ground { .. } => format!("/robot_{id}"),
@@ -216,7 +245,28 @@ pub fn run(
         if stopped(&cfg.stop) || cfg.run_for_s.is_some_and(|r| t > r) {
             break;
         }
-        // Commands that arrived.
+        // Commands that arrived: one array for the fleet, or one topic per vehicle.
+        if let Some((_, sub)) = &swarm {
+            while let Some(m) = sub.take() {
+                let s = m.header.stamp.secs();
+                let k = sent.partition_point(|(ts, _)| *ts < s - 1e-9);
+                if let Some((ts, at)) = sent.get(k)
+                    && (ts - s).abs() < 1e-6
+                {
+                    latency_ms.push(at.elapsed().as_secs_f64() * 1e3);
+                }
+                for (k, tw) in m.twists.iter().enumerate().take(vehicles.len()) {
+                    counts[k] += 1;
+                    last_cmd_wall[k] = Some(Instant::now());
+                    span[k].get_or_insert((t, t)).1 = t;
+                    last[k] = Some(Command {
+                        linear: Vec3::new(tw.linear.x, tw.linear.y, tw.linear.z),
+                        angular: Vec3::new(tw.angular.x, tw.angular.y, tw.angular.z),
+                        at_s: t,
+                    });
+                }
+            }
+        }
         for (k, c) in cmds.iter().enumerate() {
             loop {
                 let got = match c {
@@ -259,6 +309,19 @@ pub fn run(
                 stamp,
                 frame_id: "map".into(),
             };
+            if let Some((p, _)) = &swarm {
+                p.publish(PoseArray {
+                    header: header.clone(),
+                    poses: vehicles
+                        .iter()
+                        .map(|v| Pose {
+                            position: point(v.position()),
+                            orientation: yaw_quaternion(v.yaw()),
+                        })
+                        .collect(),
+                });
+                published += vehicles.len() as u64;
+            }
             for ((v, s), id) in vehicles.iter().zip(&states).zip(&cfg.ids) {
                 let pose = Pose {
                     position: point(v.position()),

@@ -100,18 +100,32 @@ def main():
                 counts[channel.topic] += 1
                 types[channel.topic] = schema.name
         check(dict(counts) == said, f"{path}: {len(counts)} topics, {sum(counts.values())} messages, counts equal the node's")
-        want = {"/drone_0/pose": "geometry_msgs/msg/PoseStamped", "/drone_0/cmd_vel": "geometry_msgs/msg/TwistStamped",
-                "/swarm/vehicles": "std_msgs/msg/String"}
+        # Per-drone topics, or the swarm-topic mode's one array each way.
+        swarm = "/swarm/poses" in counts
+        if swarm:
+            want = {"/swarm/poses": "geometry_msgs/msg/PoseArray", "/swarm/cmd_vel": "aeroswarm/msg/TwistArray",
+                    "/swarm/vehicles": "std_msgs/msg/String"}
+            check(not any(t.startswith("/drone_") for t in counts), f"{path}: no per-drone topics in the swarm-topic mode")
+        else:
+            want = {"/drone_0/pose": "geometry_msgs/msg/PoseStamped",
+                    "/drone_0/cmd_vel": "geometry_msgs/msg/TwistStamped", "/swarm/vehicles": "std_msgs/msg/String"}
         for topic, ty in want.items():
             check(types.get(topic) == ty, f"{path}: {topic} is {types.get(topic)}")
-        # Decoded with the schemas by mcap_ros2: three drones' topics in full.
-        topics = [t for t in counts if t.startswith(("/drone_0/", "/drone_7/", "/drone_19/")) or t == "/swarm/vehicles"]
+        # Decoded with the schemas by mcap_ros2: three drones' topics (or the arrays) in full.
+        if swarm:
+            topics = list(want)
+        else:
+            topics = [t for t in counts if t.startswith(("/drone_0/", "/drone_7/", "/drone_19/")) or t == "/swarm/vehicles"]
         n = 0
         for m in read_ros2_messages(path, topics=topics):
             n += 1
             if m.channel.topic.endswith("/pose"):
                 p = m.ros_msg.pose.position
                 assert all(math.isfinite(v) for v in (p.x, p.y, p.z))
+            elif m.channel.topic == "/swarm/poses":
+                assert len(m.ros_msg.poses) == 20 and all(math.isfinite(q.position.z) for q in m.ros_msg.poses)
+            elif m.channel.topic == "/swarm/cmd_vel":
+                assert len(m.ros_msg.twists) == 20 and all(math.isfinite(w.linear.x) for w in m.ros_msg.twists)
         check(n == sum(counts[t] for t in topics), f"{path}: {n} messages of {len(topics)} topics decoded with their schemas")
     print(f"ros2 show: {passed()} checks passed", flush=True)
 
