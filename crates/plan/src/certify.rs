@@ -322,8 +322,8 @@ struct Mover<'a> {
 /// many pairs reached the narrow phase.
 ///
 /// Broad phase: the drones' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
-/// largest reach; every pair of
-/// neighbouring cells is visited once (a cell and its 13 forward neighbours), and a pair goes to
+/// largest reach; every pair of neighbouring cells is visited once
+/// ([`Grid::for_each_neighbour_pair`]), and a pair goes to
 /// the narrow phase only when its middles are closer than `EXACT_BELOW` plus how far the two
 /// stray from them on this slice (each drone's own travel, not the fastest drone's).
 fn check_slice(
@@ -412,21 +412,7 @@ fn check_slice(
             bad.push((a, c, b, when));
         }
     };
-    for (key, here) in grid.occupied() {
-        for (k, &x) in here.iter().enumerate() {
-            for &y in &here[k + 1..] {
-                pair(x as usize, y as usize);
-            }
-        }
-        for off in FORWARD {
-            let there = grid.cell([key[0] + off[0], key[1] + off[1], key[2] + off[2]]);
-            for &x in here {
-                for &y in there {
-                    pair(x as usize, y as usize);
-                }
-            }
-        }
-    }
+    grid.for_each_neighbour_pair(|x, y| pair(x as usize, y as usize));
     // One unproven approach per drone (its worst), whatever order the cells were visited in.
     bad.sort_by(|p, q| {
         (p.0, p.1, p.2)
@@ -448,24 +434,6 @@ fn check_slice(
         checked,
     )
 }
-
-/// The 13 neighbouring cell offsets "after" a cell: with the cell itself they visit every
-/// pair of neighbouring cells once.
-const FORWARD: [[i64; 3]; 13] = [
-    [1, 0, 0],
-    [-1, 1, 0],
-    [0, 1, 0],
-    [1, 1, 0],
-    [-1, -1, 1],
-    [0, -1, 1],
-    [1, -1, 1],
-    [-1, 0, 1],
-    [0, 0, 1],
-    [1, 0, 1],
-    [-1, 1, 1],
-    [0, 1, 1],
-    [1, 1, 1],
-];
 
 /// Checks a plan; see the module documentation for the method and its guarantee.
 pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {

@@ -497,27 +497,32 @@ pub fn run(
             continue;
         }
         next_tick = Some(due + period * ((now - due) / period).floor().max(0.0) + period);
+        // Poses that arrived (drone, position, stamp): one array for the fleet, or one topic
+        // per drone.
+        let mut arrived: Vec<(usize, Point, Time)> = Vec::new();
         if let Some((sub, _)) = &swarm {
             while let Some(m) = sub.take() {
-                for (i, p) in m.poses.iter().enumerate().take(cfg.drones) {
-                    let v = Vec3::new(p.position.x, p.position.y, p.position.z);
-                    if v.iter().all(|x| x.is_finite()) {
-                        latest[i] = Some((v, m.header.stamp, now));
-                        report.poses[i] += 1;
-                        report.pose_span_s[i].get_or_insert((now, now)).1 = now;
-                    }
-                }
+                let stamp = m.header.stamp;
+                arrived.extend(
+                    m.poses
+                        .into_iter()
+                        .take(cfg.drones)
+                        .enumerate()
+                        .map(|(i, p)| (i, p.position, stamp)),
+                );
             }
         }
         for (i, sub) in poses.iter().enumerate() {
             while let Some(p) = sub.take() {
-                let q = p.pose.position;
-                let v = Vec3::new(q.x, q.y, q.z);
-                if v.iter().all(|x| x.is_finite()) {
-                    latest[i] = Some((v, p.header.stamp, now));
-                    report.poses[i] += 1;
-                    report.pose_span_s[i].get_or_insert((now, now)).1 = now;
-                }
+                arrived.push((i, p.pose.position, p.header.stamp));
+            }
+        }
+        for (i, q, stamp) in arrived {
+            let v = Vec3::new(q.x, q.y, q.z);
+            if v.iter().all(|x| x.is_finite()) {
+                latest[i] = Some((v, stamp, now));
+                report.poses[i] += 1;
+                report.pose_span_s[i].get_or_insert((now, now)).1 = now;
             }
         }
         while let Some(m) = vehicles.take() {

@@ -245,54 +245,51 @@ pub fn run(
         if stopped(&cfg.stop) || cfg.run_for_s.is_some_and(|r| t > r) {
             break;
         }
-        // Commands that arrived: one array for the fleet, or one topic per vehicle.
+        // Commands that arrived: one array for the fleet, or one topic per vehicle; each
+        // stamp (the state it answers) gives one loop latency.
+        let mut arrived: Vec<(usize, Twist)> = Vec::new();
+        let mut stamps: Vec<f64> = Vec::new();
         if let Some((_, sub)) = &swarm {
             while let Some(m) = sub.take() {
-                let s = m.header.stamp.secs();
-                let k = sent.partition_point(|(ts, _)| *ts < s - 1e-9);
-                if let Some((ts, at)) = sent.get(k)
-                    && (ts - s).abs() < 1e-6
-                {
-                    latency_ms.push(at.elapsed().as_secs_f64() * 1e3);
-                }
-                for (k, tw) in m.twists.iter().enumerate().take(vehicles.len()) {
-                    counts[k] += 1;
-                    last_cmd_wall[k] = Some(Instant::now());
-                    span[k].get_or_insert((t, t)).1 = t;
-                    last[k] = Some(Command {
-                        linear: Vec3::new(tw.linear.x, tw.linear.y, tw.linear.z),
-                        angular: Vec3::new(tw.angular.x, tw.angular.y, tw.angular.z),
-                        at_s: t,
-                    });
-                }
+                stamps.push(m.header.stamp.secs());
+                arrived.extend(m.twists.into_iter().take(vehicles.len()).enumerate());
             }
         }
         for (k, c) in cmds.iter().enumerate() {
             loop {
-                let got = match c {
-                    Cmds::Plain(s) => s.take().map(|m| (m, None)),
-                    Cmds::Stamped(s) => s.take().map(|m| (m.twist, Some(m.header.stamp.secs()))),
-                };
-                let Some((tw, stamp)) = got else { break };
-                counts[k] += 1;
-                last_cmd_wall[k] = Some(Instant::now());
-                let span = span[k].get_or_insert((t, t));
-                span.1 = t;
-                // The loop's latency: from the wall time the answered state was sent.
-                if let Some(s) = stamp {
-                    let k = sent.partition_point(|(ts, _)| *ts < s - 1e-9);
-                    if let Some((ts, at)) = sent.get(k)
-                        && (ts - s).abs() < 1e-6
-                    {
-                        latency_ms.push(at.elapsed().as_secs_f64() * 1e3);
-                    }
+                match c {
+                    Cmds::Plain(s) => match s.take() {
+                        Some(tw) => arrived.push((k, tw)),
+                        None => break,
+                    },
+                    Cmds::Stamped(s) => match s.take() {
+                        Some(m) => {
+                            stamps.push(m.header.stamp.secs());
+                            arrived.push((k, m.twist));
+                        }
+                        None => break,
+                    },
                 }
-                last[k] = Some(Command {
-                    linear: Vec3::new(tw.linear.x, tw.linear.y, tw.linear.z),
-                    angular: Vec3::new(tw.angular.x, tw.angular.y, tw.angular.z),
-                    at_s: t,
-                });
             }
+        }
+        for s in stamps {
+            // The loop's latency: from the wall time the answered state was sent.
+            let k = sent.partition_point(|(ts, _)| *ts < s - 1e-9);
+            if let Some((ts, at)) = sent.get(k)
+                && (ts - s).abs() < 1e-6
+            {
+                latency_ms.push(at.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        for (k, tw) in arrived {
+            counts[k] += 1;
+            last_cmd_wall[k] = Some(Instant::now());
+            span[k].get_or_insert((t, t)).1 = t;
+            last[k] = Some(Command {
+                linear: Vec3::new(tw.linear.x, tw.linear.y, tw.linear.z),
+                angular: Vec3::new(tw.angular.x, tw.angular.y, tw.angular.z),
+                at_s: t,
+            });
         }
         for (v, c) in vehicles.iter_mut().zip(&last) {
             v.step(c.as_ref(), t, dt, &cfg.model);

@@ -101,6 +101,27 @@ impl Grid {
         }
     }
 
+    /// Calls `f(i, j)` once for every pair of points in the same or in neighbouring cells
+    /// (each cell with itself and its 13 neighbours that come after it): every pair closer
+    /// than one cell edge, and some farther. Order: by occupied cell, in no particular order.
+    pub fn for_each_neighbour_pair(&self, mut f: impl FnMut(u32, u32)) {
+        for (k, members) in self.occupied() {
+            for (x, &i) in members.iter().enumerate() {
+                for &j in &members[x + 1..] {
+                    f(i, j);
+                }
+            }
+            for off in FORWARD {
+                let other = self.cell([k[0] + off[0], k[1] + off[1], k[2] + off[2]]);
+                for &i in members {
+                    for &j in other {
+                        f(i, j);
+                    }
+                }
+            }
+        }
+    }
+
     /// Occupied cells, in no particular order.
     pub fn occupied(&self) -> impl Iterator<Item = (&CellKey, &[u32])> {
         self.cells
@@ -179,23 +200,7 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
                 Some(b) => better(b, cand),
             });
         };
-        for (k, members) in grid.occupied() {
-            // Pairs inside the cell, then with the 13 neighbours that come "after" it (each
-            // neighbouring pair of cells is visited once).
-            for (x, &i) in members.iter().enumerate() {
-                for &j in &members[x + 1..] {
-                    consider(i, j);
-                }
-            }
-            for off in FORWARD {
-                let other = grid.cell([k[0] + off[0], k[1] + off[1], k[2] + off[2]]);
-                for &i in members {
-                    for &j in other {
-                        consider(i, j);
-                    }
-                }
-            }
-        }
+        grid.for_each_neighbour_pair(&mut consider);
         if let Some(b) = best
             && b.distance_m <= cell
         {

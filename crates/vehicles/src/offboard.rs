@@ -432,8 +432,13 @@ pub fn fly(
             state: DroneState::Flying,
         })
         .collect();
-    // Per drone: already warned about GPS fixes it cannot place, or another firmware.
-    let mut warned = vec![false; n];
+    // Per drone: already warned about GPS fixes it cannot place, and about another firmware.
+    let mut warned_gps = vec![false; n];
+    let mut warned_firmware = vec![false; n];
+    let expected_firmware = match cfg.autopilot {
+        Autopilot::Px4 => common::MavAutopilot::MAV_AUTOPILOT_PX4,
+        Autopilot::ArduPilot => common::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+    };
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let mut seq: u8 = 0;
     // The plan being flown (replaced by gap-fill) and each drone's trajectory in it.
@@ -505,25 +510,21 @@ pub fn fly(
             r.telemetry_age_s = seen.map(|s| s.elapsed().as_secs_f64());
             r.armed = tm.armed;
             r.mode = tm.custom_mode.map(|m| mode_name(tm.autopilot, m));
-            if !warned[d] {
-                if tm.unplaced_global > 0 && tm.local_positions == 0 {
-                    warned[d] = true;
-                    events.push(format!(
-                        "drone {d}: reports GLOBAL_POSITION_INT only; give the show's origin \
+            if !warned_gps[d] && tm.unplaced_global > 0 && tm.local_positions == 0 {
+                warned_gps[d] = true;
+                events.push(format!(
+                    "drone {d}: reports GLOBAL_POSITION_INT only; give the show's origin \
                          (--origin) to place it"
-                    ));
-                }
-                let expected = match cfg.autopilot {
-                    Autopilot::Px4 => common::MavAutopilot::MAV_AUTOPILOT_PX4,
-                    Autopilot::ArduPilot => common::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-                };
-                if let Some(a) = tm.autopilot.filter(|&a| a != expected) {
-                    warned[d] = true;
-                    events.push(format!(
-                        "drone {d}: its heartbeat names {a:?}, but the flight is set for {:?}",
-                        cfg.autopilot
-                    ));
-                }
+                ));
+            }
+            if !warned_firmware[d]
+                && let Some(a) = tm.autopilot.filter(|&a| a != expected_firmware)
+            {
+                warned_firmware[d] = true;
+                events.push(format!(
+                    "drone {d}: its heartbeat names {a:?}, but the flight is set for {:?}",
+                    cfg.autopilot
+                ));
             }
             if beat {
                 send(d, &heartbeat(), seq);

@@ -12,10 +12,15 @@ use crate::telemetry::PositionSource;
 /// Telemetry older than this (wall s) counts as late in the table.
 const LATE_S: f64 = 0.5;
 
+/// Flying, and not heard lately (or never).
+fn late(r: &DroneReport) -> bool {
+    r.state == DroneState::Flying && r.telemetry_age_s.is_none_or(|a| a > LATE_S)
+}
+
 fn attention(r: &DroneReport) -> (u8, f64) {
     let rank = if r.state != DroneState::Flying {
         0
-    } else if r.telemetry_age_s.is_none_or(|a| a > LATE_S) {
+    } else if late(r) {
         1
     } else if r.armed != Some(true) {
         2
@@ -35,10 +40,7 @@ pub fn table(t: f64, reports: &[DroneReport], max_rows: usize) -> String {
         .iter()
         .filter(|r| r.state != DroneState::Flying)
         .count();
-    let late = reports
-        .iter()
-        .filter(|r| r.state == DroneState::Flying && r.telemetry_age_s.is_none_or(|a| a > LATE_S))
-        .count();
+    let late = reports.iter().filter(|r| late(r)).count();
     let worst = reports
         .iter()
         .map(|r| r.max_deviation_m)

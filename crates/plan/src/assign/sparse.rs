@@ -97,14 +97,19 @@ impl Graph {
     }
 }
 
-fn normalise(p: &[Vec3]) -> Vec<[f64; 3]> {
+/// Centroid and RMS radius about it (1 for a single point or none).
+fn centre_rms(p: &[Vec3]) -> (Vec3, f64) {
     let n = p.len().max(1) as f64;
     let c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / n;
     let rms = (p.iter().map(|q| (q - c).norm_squared()).sum::<f64>() / n).sqrt();
-    let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
+    (c, if rms > 0.0 { rms } else { 1.0 })
+}
+
+fn normalise(p: &[Vec3]) -> Vec<[f64; 3]> {
+    let (c, rms) = centre_rms(p);
     p.iter()
         .map(|q| {
-            let r = (q - c) * s;
+            let r = (q - c) * (1.0 / rms);
             [r.x, r.y, r.z]
         })
         .collect()
@@ -469,12 +474,6 @@ struct Lifted {
 
 impl Lifted {
     fn new(slots: &[Vec3], drones: &[Vec3], v: &[f64]) -> Lifted {
-        let centre_rms = |p: &[Vec3]| {
-            let n = p.len().max(1) as f64;
-            let c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / n;
-            let r = (p.iter().map(|q| (q - c).norm_squared()).sum::<f64>() / n).sqrt();
-            (c, if r > 0.0 { r } else { 1.0 })
-        };
         let (c_g, r_g) = centre_rms(slots);
         let (c_s, r_s) = centre_rms(drones);
         let k = 1.0 / (r_g * r_s);
