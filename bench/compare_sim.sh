@@ -28,3 +28,7 @@ for n in 1000 5000 20000; do
   read -r rs rt < <("$bin" "$n" 500 full)
   printf '%7d %18.0f %15.2f\n' "$n" "$rs" "$rt"
 done
+echo
+printf '%7s %18s %15s   (point mass flown by the seed MPC at 10 Hz, dt = 0.01 s)\n' n drone_steps_s realtime_x
+read -r rs rt < <("$bin" 1000 1000 mpc)
+printf '%7d %18.0f %15.2f\n' 1000 "$rs" "$rt"

@@ -10,12 +10,14 @@
 //! - [`track`]: PD tracking with velocity and acceleration feed-forward.
 //! - [`mpc`]: the seed's MPC (double integrator, horizon 20) on the Clarabel QP solver, built
 //!   once per drone and updated per step.
+//! - [`boxqp`]: the MPC's warm start, an exact active-set method for small box QPs.
 //! - [`cascade`]: acceleration → thrust and attitude set-points for a quadrotor.
 //! - [`safety`]: reciprocal safety barrier filter (decentralised, pairwise).
 //! - [`obstacles`]: spheres and boxes, the seed's potential field, surface distances.
 //! - [`formation`]: leader–follower, virtual structure (with unicycle ground robots) and
 //!   behaviour-based formations.
 
+pub mod boxqp;
 pub mod cascade;
 pub mod formation;
 pub mod mpc;

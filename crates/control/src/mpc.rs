@@ -14,14 +14,17 @@
 //!
 //! Each drone owns three Clarabel solvers built once (the Hessian and constraints never change);
 //! every solve only updates the linear term `q = 2 Γᵀ Q̄ (Φ x₀ − r)`. Clarabel is an interior-
-//! point method, which has no warm start in the ADMM sense; building once is what saves the
-//! time (no modelling layer, no factorisation symbolic phase per call). The controller
-//! re-solves every `dt` and holds the first input in between (zero-order hold), as the seed's
-//! 10 Hz loop does.
+//! point method, which cannot start from the previous answer, so each axis is first tried by
+//! the warm-started active-set method of [`crate::boxqp`], started from the previous step's
+//! active bounds shifted by one step: it returns only KKT points (the exact optimum), and when
+//! it does not settle the axis goes to Clarabel. [`Mpc::stats`] counts which solver answered.
+//! The controller re-solves every `dt` and holds the first input in between (zero-order
+//! hold), as the seed's 10 Hz loop does.
 
 // Matrix code reads clearer with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use crate::boxqp::{Bound, BoxQp};
 use crate::{Controller, Measured, Reference};
 use aeroswarm_types::Vec3;
 use clarabel::algebra::CscMatrix;
@@ -153,6 +156,8 @@ impl Condensed {
 /// One drone's three single-axis solvers.
 struct AxisSolvers {
     solvers: [DefaultSolver<f64>; 3],
+    /// Each axis's active bounds at the last solve (the warm start).
+    sets: [Vec<Bound>; 3],
     /// The input being held (m/s²) and when it was computed (s).
     held: Vec3,
     since: f64,
@@ -170,8 +175,26 @@ pub struct Mpc {
     preview: Preview,
     q: Vec<f64>,
     refs: Vec<[f64; 2]>,
+    previews: Vec<Reference>,
+    u: Vec<f64>,
+    fast: BoxQp,
+    stats: MpcStats,
+    /// Try the warm-started active-set method before Clarabel (default on; off, every axis
+    /// is solved by Clarabel, for comparison).
+    pub warm_start: bool,
     /// Solves that did not reach `Solved` (their input falls back to the held one).
     pub failures: u64,
+}
+
+/// Which solver answered, per single-axis QP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct MpcStats {
+    /// Axes solved by the warm-started active-set method.
+    pub active_set: u64,
+    /// Axes solved by Clarabel (active set off, or it did not settle).
+    pub clarabel: u64,
+    /// Active-set iterations over all its solves.
+    pub active_set_iterations: u64,
 }
 
 fn settings() -> DefaultSettings<f64> {
@@ -185,8 +208,10 @@ fn settings() -> DefaultSettings<f64> {
         .presolve_enable(false)
         .max_threads(1)
         .direct_solve_method("qdldl".to_string())
-        .iterative_refinement_enable(false)
-        .equilibrate_enable(false)
+        .tol_gap_abs(1e-11)
+        .tol_gap_rel(1e-11)
+        .tol_feas(1e-11)
+        .tol_ktratio(1e-9)
         .build()
         .expect("static settings are valid")
 }
@@ -231,6 +256,7 @@ impl Mpc {
         for _ in 0..n {
             drones.push(AxisSolvers {
                 solvers: [build()?, build()?, build()?],
+                sets: std::array::from_fn(|_| vec![Bound::Free; nh]),
                 held: Vec3::zeros(),
                 since: f64::NEG_INFINITY,
                 solves: 0,
@@ -243,6 +269,11 @@ impl Mpc {
             preview,
             q: vec![0.0; nh],
             refs: vec![[0.0; 2]; nh],
+            previews: Vec::with_capacity(nh),
+            u: vec![0.0; nh],
+            fast: BoxQp::new(&h),
+            stats: MpcStats::default(),
+            warm_start: true,
             failures: 0,
         })
     }
@@ -250,20 +281,45 @@ impl Mpc {
     /// The first input of the optimal sequence from state `x` at time `t` for drone `d`.
     pub fn solve(&mut self, d: usize, x: &Measured, t: f64) -> Vec3 {
         let nh = self.params.horizon;
-        let refs: Vec<Reference> = (1..=nh)
-            .map(|k| (self.preview)(d, t + k as f64 * self.params.dt))
-            .collect();
+        let u_max = self.params.u_max;
+        self.previews.clear();
+        for k in 1..=nh {
+            self.previews
+                .push((self.preview)(d, t + k as f64 * self.params.dt));
+        }
         let mut u = Vec3::zeros();
         for ax in 0..3 {
-            for (k, r) in refs.iter().enumerate() {
+            for (k, r) in self.previews.iter().enumerate() {
                 self.refs[k] = [r.position[ax], r.velocity[ax]];
             }
             self.model
                 .linear(x.position[ax], x.velocity[ax], &self.refs, &mut self.q);
-            let s = &mut self.drones[d].solvers[ax];
+            let slot = &mut self.drones[d];
+            if self.warm_start {
+                // Receding horizon: the last solve's bounds, one step on.
+                let set = &mut slot.sets[ax];
+                set.rotate_left(1);
+                set[nh - 1] = set[nh.saturating_sub(2)];
+                let mut answer = self.fast.solve(&self.q, u_max, set, &mut self.u);
+                if answer.is_none() {
+                    // A poor guess can make the method cycle: start again from no bounds
+                    // (its first step is then the clipped unconstrained minimiser).
+                    set.iter_mut().for_each(|b| *b = Bound::Free);
+                    answer = self.fast.solve(&self.q, u_max, set, &mut self.u);
+                }
+                if let Some(it) = answer {
+                    self.stats.active_set += 1;
+                    self.stats.active_set_iterations += it as u64;
+                    u[ax] = self.u[0].clamp(-u_max, u_max);
+                    continue;
+                }
+                set.iter_mut().for_each(|b| *b = Bound::Free);
+            }
+            self.stats.clarabel += 1;
+            let s = &mut slot.solvers[ax];
             if s.update_q(&self.q).is_err() {
                 self.failures += 1;
-                u[ax] = self.drones[d].held[ax];
+                u[ax] = slot.held[ax];
                 continue;
             }
             s.solve();
@@ -271,10 +327,22 @@ impl Mpc {
                 s.solution.status,
                 SolverStatus::Solved | SolverStatus::AlmostSolved
             ) {
-                u[ax] = s.solution.x[0].clamp(-self.params.u_max, self.params.u_max);
+                u[ax] = s.solution.x[0].clamp(-u_max, u_max);
+                if self.warm_start {
+                    // Seed the next warm start with Clarabel's active bounds.
+                    for (b, &v) in slot.sets[ax].iter_mut().zip(&s.solution.x) {
+                        *b = if v > u_max * (1.0 - 1e-6) {
+                            Bound::Upper
+                        } else if v < -u_max * (1.0 - 1e-6) {
+                            Bound::Lower
+                        } else {
+                            Bound::Free
+                        };
+                    }
+                }
             } else {
                 self.failures += 1;
-                u[ax] = self.drones[d].held[ax];
+                u[ax] = slot.held[ax];
             }
         }
         let slot = &mut self.drones[d];
@@ -282,6 +350,11 @@ impl Mpc {
         slot.since = t;
         slot.solves += 1;
         u
+    }
+
+    /// Which solver answered so far.
+    pub fn stats(&self) -> MpcStats {
+        self.stats
     }
 
     /// Total QP solves so far (three axes count as one).
@@ -383,7 +456,7 @@ mod tests {
             model.linear(x.position[ax], x.velocity[ax], &refs, &mut q);
             let reference = projected_gradient(&model, &h, &q, p.u_max);
             assert!(
-                (u[ax] - reference[0]).abs() < 1e-4,
+                (u[ax] - reference[0]).abs() < 1e-9,
                 "axis {ax}: {} vs {}",
                 u[ax],
                 reference[0]
@@ -416,6 +489,48 @@ mod tests {
         assert!((p - target).norm() < 0.05, "{p:?}");
         assert_eq!(mpc.failures, 0);
         assert_eq!(mpc.solves(), 150);
+    }
+
+    #[test]
+    fn warm_started_active_set_agrees_with_clarabel() {
+        // A drone chasing a moving reference from a scatter of states, solved twice: with the
+        // active-set warm start and by Clarabel alone. Same first inputs; the warm start
+        // answers nearly every axis.
+        let target = Arc::new(|_: usize, t: f64| Reference {
+            position: Vec3::new(3.0 * t, 20.0 * (0.3 * t).sin(), 1.0),
+            velocity: Vec3::new(3.0, 6.0 * (0.3 * t).cos(), 0.0),
+            acceleration: Vec3::zeros(),
+        });
+        let mut warm = Mpc::new(1, MpcParams::default(), target.clone()).unwrap();
+        let mut cold = Mpc::new(1, MpcParams::default(), target).unwrap();
+        cold.warm_start = false;
+        let mut worst = 0.0f64;
+        let mut saturated = 0;
+        for k in 0..400 {
+            let t = k as f64 * 0.1;
+            let f = k as f64;
+            let x = Measured {
+                position: Vec3::new(
+                    3.0 * t + 8.0 * (f * 0.37).sin(),
+                    12.0 * (f * 0.11).cos(),
+                    0.0,
+                ),
+                velocity: Vec3::new(2.0 * (f * 0.7).cos(), (f * 0.3).sin(), 0.5),
+            };
+            let (a, b) = (warm.solve(0, &x, t), cold.solve(0, &x, t));
+            worst = worst.max((a - b).amax());
+            saturated += a.iter().filter(|c| c.abs() > 4.999).count();
+        }
+        // Clarabel stops at its tolerances, up to a few 1e-5 from the optimum on these
+        // flat-bottomed problems (the active set agrees with projected gradient to 1e-12).
+        assert!(worst < 1e-4, "active set vs Clarabel: {worst:e}");
+        assert!(saturated > 100, "the bounds were exercised ({saturated})");
+        let (w, c) = (warm.stats(), cold.stats());
+        assert_eq!(c.active_set, 0);
+        assert_eq!(c.clarabel, 1200);
+        assert_eq!(w.active_set + w.clarabel, 1200);
+        assert!(w.active_set >= 1150, "{w:?}");
+        assert_eq!((warm.failures, cold.failures), (0, 0));
     }
 
     #[test]

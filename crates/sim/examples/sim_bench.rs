@@ -4,6 +4,8 @@
 //! scatter holding their slots of a grid, no safety filter, metrics only at the ends.
 //! `sim_bench N STEPS full`: quadrotors with the safety filter, wind, GPS noise and the
 //! communication graph and metrics at 10 Hz, at dt = 0.01 s.
+//! `sim_bench N STEPS mpc`: the seed's setting flown by the seed's MPC (re-solved at 10 Hz,
+//! held in between) at dt = 0.01 s.
 //! Prints `drone_steps_per_s realtime_factor`.
 
 use aeroswarm_plan::{Plan, Quintic};
@@ -13,8 +15,8 @@ use aeroswarm_types::Vec3;
 
 fn main() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: sim_bench N STEPS seed|full";
-    if args.len() != 3 || !matches!(args[2].as_str(), "seed" | "full") {
+    let usage = "usage: sim_bench N STEPS seed|full|mpc";
+    if args.len() != 3 || !matches!(args[2].as_str(), "seed" | "full" | "mpc") {
         return Err(usage.into());
     }
     let n: usize = args[0]
@@ -73,7 +75,11 @@ fn main() -> Result<(), String> {
         cfg.metrics_every = 10;
     } else {
         cfg.dynamics = DynamicsKind::point_mass();
-        cfg.controller = ControllerKind::Pid(Default::default());
+        cfg.controller = if args[2] == "mpc" {
+            ControllerKind::Mpc(Default::default())
+        } else {
+            ControllerKind::Pid(Default::default())
+        };
         cfg.safety = None;
         cfg.metrics_every = steps.max(1);
     }
