@@ -39,11 +39,23 @@ pub struct AttitudeTarget {
 
 /// The thrust and attitude that produce acceleration `a` (m/s², ENU) at heading `yaw`.
 pub fn attitude_for(a: Vec3, yaw: f64, lim: &ThrustLimits) -> AttitudeTarget {
+    attitude_for_tilt(a, yaw, lim, lim.max_tilt_rad.tan())
+}
+
+/// [`attitude_for`] with `tan(lim.max_tilt_rad)` computed by the caller (once per run, not
+/// per drone and step).
+#[inline]
+pub fn attitude_for_tilt(
+    a: Vec3,
+    yaw: f64,
+    lim: &ThrustLimits,
+    tan_max_tilt: f64,
+) -> AttitudeTarget {
     let mut f = (a + Vec3::new(0.0, 0.0, GRAVITY)) * lim.mass_kg;
     // Never ask for thrust pointing down: keep a small upward component.
     f.z = f.z.max(0.05 * lim.mass_kg * GRAVITY);
     let horizontal = (f.x * f.x + f.y * f.y).sqrt();
-    let max_h = f.z * lim.max_tilt_rad.tan();
+    let max_h = f.z * tan_max_tilt;
     if horizontal > max_h && horizontal > 0.0 {
         let k = max_h / horizontal;
         f.x *= k;
@@ -61,6 +73,7 @@ pub fn attitude_for(a: Vec3, yaw: f64, lim: &ThrustLimits) -> AttitudeTarget {
 }
 
 /// The body z axis of ZYX Euler angles `(roll, pitch, yaw)`.
+#[inline]
 pub fn body_z(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
     let (sf, cf) = roll.sin_cos();
     let (st, ct) = pitch.sin_cos();

@@ -56,11 +56,13 @@ pub trait Controller: Send {
 }
 
 /// Clamps each component of `v` to `[-limit, limit]`.
+#[inline]
 pub fn clamp_each(v: Vec3, limit: f64) -> Vec3 {
     v.map(|c| c.clamp(-limit, limit))
 }
 
 /// Scales `v` down to norm `limit` when it is longer.
+#[inline]
 pub fn clamp_norm(v: Vec3, limit: f64) -> Vec3 {
     let n = v.norm();
     if n > limit && n > 0.0 {

@@ -67,6 +67,7 @@ struct Row {
 
 /// The neighbours far enough apart never constrain: beyond this range, even closing at
 /// `v_close` m/s, a pair can brake in time. Callers query neighbours within it.
+#[inline]
 pub fn sensing_radius(p: &SafetyParams, v_close: f64) -> f64 {
     p.distance_m + v_close * v_close / (4.0 * p.accel_max) + p.distance_m
 }

@@ -27,6 +27,7 @@ pub struct Quintic {
 
 impl Quintic {
     /// Position, velocity and acceleration at absolute time `t` (clamped to the segment).
+    #[inline]
     pub fn eval(&self, t: f64) -> (Vec3, Vec3, Vec3) {
         let tau = ((t - self.t0) / self.duration_s).clamp(0.0, 1.0);
         let (t2, t3) = (tau * tau, tau * tau * tau);
@@ -39,6 +40,7 @@ impl Quintic {
     }
 
     /// End time (s).
+    #[inline]
     pub fn t1(&self) -> f64 {
         self.t0 + self.duration_s
     }

@@ -733,6 +733,7 @@ pub fn plan_with_progress(
 impl Plan {
     /// Drone `d`'s state at time `t` (before the first segment: its start; after the last: its
     /// final position at rest).
+    #[inline]
     pub fn sample(&self, d: usize, t: f64) -> Sample {
         let segs = &self.segments[d];
         let i = segs

@@ -9,7 +9,7 @@
 
 use crate::airframe::Airframe;
 use aeroswarm_control::Reference;
-use aeroswarm_control::cascade::{GRAVITY, attitude_for, body_z};
+use aeroswarm_control::cascade::{GRAVITY, ThrustLimits, attitude_for_tilt, body_z};
 use aeroswarm_types::Vec3;
 
 /// Which model a run uses.
@@ -88,58 +88,100 @@ pub const GROUND_Z: f64 = 0.0;
 /// Advances `b` by `dt` and returns the energy spent (J): induced rotor power for the
 /// quadrotor, `m ∫|a|² dt`-style effort (m²/s³ · kg) for the others.
 pub fn step(kind: &DynamicsKind, b: &mut Body, u: &Inputs<'_>, dt: f64) -> f64 {
-    let energy = match kind {
-        DynamicsKind::Ideal => {
-            b.position = u.reference.position;
-            b.velocity = u.reference.velocity;
-            b.attitude.z = u.yaw;
-            u.reference.acceleration.norm_squared() * dt
-        }
-        DynamicsKind::PointMass { v_max, a_max } => {
-            let a = if u.motors_off {
-                Vec3::new(0.0, 0.0, -GRAVITY)
-            } else {
-                aeroswarm_control::clamp_each(u.accel, *a_max)
-            };
-            b.velocity += a * dt;
-            let s = b.velocity.norm();
-            if s > *v_max && !u.motors_off {
-                b.velocity *= v_max / s;
-            }
-            b.position += b.velocity * dt;
-            b.attitude.z = u.yaw;
-            if u.motors_off {
-                0.0
-            } else {
-                a.norm_squared() * dt
-            }
-        }
-        DynamicsKind::Quadrotor(af) => {
-            let target = attitude_for(u.accel, u.yaw, &af.limits());
-            let (ka, kt) = (
+    Model::new(*kind, dt).step(b, u)
+}
+
+/// A model at a fixed step with its per-run constants (the lags' exact factors, the tilt
+/// limit's tangent) worked out once.
+#[derive(Debug, Clone, Copy)]
+pub struct Model {
+    kind: DynamicsKind,
+    dt: f64,
+    /// Attitude and thrust lag factors `1 − e^(−dt/τ)`.
+    ka: f64,
+    kt: f64,
+    tan_max_tilt: f64,
+    limits: Option<ThrustLimits>,
+}
+
+impl Model {
+    /// `kind` stepped by `dt` seconds.
+    pub fn new(kind: DynamicsKind, dt: f64) -> Self {
+        let (ka, kt, tan_max_tilt, limits) = match kind {
+            DynamicsKind::Quadrotor(af) => (
                 1.0 - (-dt / af.attitude_tau_s).exp(),
                 1.0 - (-dt / af.thrust_tau_s).exp(),
-            );
-            let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
-            b.thrust_n += (thrust_target - b.thrust_n) * kt;
-            if !u.motors_off {
-                b.attitude.x += (target.roll - b.attitude.x) * ka;
-                b.attitude.y += (target.pitch - b.attitude.y) * ka;
-                b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
-            }
-            let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
-                + (u.wind - b.velocity) * af.drag_kg_per_s
-                - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
-            b.velocity += f / af.mass_kg * dt;
-            b.position += b.velocity * dt;
-            af.induced_power_w(b.thrust_n) * dt
+                af.max_tilt_rad.tan(),
+                Some(af.limits()),
+            ),
+            _ => (1.0, 1.0, 0.0, None),
+        };
+        Model {
+            kind,
+            dt,
+            ka,
+            kt,
+            tan_max_tilt,
+            limits,
         }
-    };
-    if b.position.z < GROUND_Z {
-        b.position.z = GROUND_Z;
-        b.velocity = Vec3::zeros();
     }
-    energy
+
+    /// Advances `b` by one step under `u`; returns the energy spent (J, or m²/s³ per kg for
+    /// the point mass).
+    #[inline]
+    pub fn step(&self, b: &mut Body, u: &Inputs<'_>) -> f64 {
+        let dt = self.dt;
+        let energy = match &self.kind {
+            DynamicsKind::Ideal => {
+                b.position = u.reference.position;
+                b.velocity = u.reference.velocity;
+                b.attitude.z = u.yaw;
+                u.reference.acceleration.norm_squared() * dt
+            }
+            DynamicsKind::PointMass { v_max, a_max } => {
+                let a = if u.motors_off {
+                    Vec3::new(0.0, 0.0, -GRAVITY)
+                } else {
+                    aeroswarm_control::clamp_each(u.accel, *a_max)
+                };
+                b.velocity += a * dt;
+                let s = b.velocity.norm();
+                if s > *v_max && !u.motors_off {
+                    b.velocity *= v_max / s;
+                }
+                b.position += b.velocity * dt;
+                b.attitude.z = u.yaw;
+                if u.motors_off {
+                    0.0
+                } else {
+                    a.norm_squared() * dt
+                }
+            }
+            DynamicsKind::Quadrotor(af) => {
+                let lim = self.limits.unwrap_or_else(|| af.limits());
+                let target = attitude_for_tilt(u.accel, u.yaw, &lim, self.tan_max_tilt);
+                let (ka, kt) = (self.ka, self.kt);
+                let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
+                b.thrust_n += (thrust_target - b.thrust_n) * kt;
+                if !u.motors_off {
+                    b.attitude.x += (target.roll - b.attitude.x) * ka;
+                    b.attitude.y += (target.pitch - b.attitude.y) * ka;
+                    b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
+                }
+                let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
+                    + (u.wind - b.velocity) * af.drag_kg_per_s
+                    - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
+                b.velocity += f / af.mass_kg * dt;
+                b.position += b.velocity * dt;
+                af.induced_power_w(b.thrust_n) * dt
+            }
+        };
+        if b.position.z < GROUND_Z {
+            b.position.z = GROUND_Z;
+            b.velocity = Vec3::zeros();
+        }
+        energy
+    }
 }
 
 /// `a` wrapped to `(−π, π]`.

@@ -8,8 +8,8 @@
 //! rayon; every random draw is addressed by `(seed, drone, step)` and every reduction runs in
 //! drone order, so results are identical whatever the thread count.
 
-use crate::comm::CommGraph;
-use crate::dynamics::{Body, DynamicsKind, Inputs, step};
+use crate::comm::{CommGraph, CommStats};
+use crate::dynamics::{Body, DynamicsKind, Inputs, Model};
 use crate::faults::{FailureMode, Faults};
 use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
 use crate::noise;
@@ -195,6 +195,10 @@ pub struct Sim {
     lf: Option<LeaderFollowing>,
     promotions: Vec<(f64, usize)>,
     verlet: Option<Verlet>,
+    /// The next step's states (the filtered step writes here, then swaps).
+    next: Vec<Body>,
+    /// Scratch: this step's positions.
+    positions: Vec<Vec3>,
     /// States exchanged at the last comm step (behaviour strategy).
     seen: Vec<(Vec3, Vec3)>,
     /// Virtual structure: each drone's reference in the spinning frame.
@@ -209,12 +213,30 @@ const VERLET_EVERY: u64 = 10;
 /// drone has moved more than `skin / 2` since the build (checked every step) and the radius
 /// asked for stays within the one built for, so every pair within `radius` is in the lists.
 struct Verlet {
-    lists: Vec<Vec<u32>>,
+    lists: NeighbourLists,
     at: Vec<Vec3>,
     radius: f64,
     skin: f64,
     built_k: u64,
     failures: usize,
+}
+
+/// Every drone's neighbours in one flat array (drone `d`'s are
+/// `flat[starts[d] .. starts[d + 1]]`): one allocation instead of one per drone.
+#[derive(Default)]
+struct NeighbourLists {
+    starts: Vec<u32>,
+    flat: Vec<u32>,
+}
+
+impl NeighbourLists {
+    fn neighbours(&self, d: usize) -> &[u32] {
+        &self.flat[self.starts[d] as usize..self.starts[d + 1] as usize]
+    }
+
+    fn len(&self) -> usize {
+        self.starts.len().saturating_sub(1)
+    }
 }
 
 /// The current lists, rebuilt when stale. `skin_hint` is how far drones may move before the
@@ -226,14 +248,14 @@ fn verlet_lists<'a>(
     skin_hint: f64,
     k: u64,
     failures: usize,
-) -> &'a [Vec<u32>] {
+) -> &'a NeighbourLists {
     let fresh = cache.as_ref().is_some_and(|v| {
         k - v.built_k < VERLET_EVERY
             && radius <= v.radius
             && v.failures == failures
             && v.lists.len() == positions.len()
             && positions
-                .iter()
+                .par_iter()
                 .zip(&v.at)
                 .all(|(p, q)| (p - q).norm_squared() <= 0.25 * v.skin * v.skin)
     });
@@ -243,22 +265,43 @@ fn verlet_lists<'a>(
         let skin = skin_hint.max(0.1 * radius).max(0.05);
         let reach = radius + skin;
         let grid = Grid::build(positions, reach.max(1e-3));
-        let lists = (0..positions.len())
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| {
-                let mut v = Vec::new();
-                grid.for_each_candidate(&positions[i], reach, |j| {
-                    if j != i && (positions[j] - positions[i]).norm() <= reach {
-                        v.push(j as u32);
-                    }
-                });
-                v
+        // Per chunk of drones, their lists back to back; then the chunks concatenated.
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = positions
+            .par_chunks(256)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let (mut lens, mut flat) = (Vec::with_capacity(chunk.len()), Vec::new());
+                for (o, p) in chunk.iter().enumerate() {
+                    let i = c * 256 + o;
+                    let before = flat.len();
+                    grid.for_each_candidate(p, reach, |j| {
+                        if j != i && (positions[j] - p).norm_squared() <= reach * reach {
+                            flat.push(j as u32);
+                        }
+                    });
+                    lens.push((flat.len() - before) as u32);
+                }
+                (lens, flat)
             })
             .collect();
+        let mut lists = NeighbourLists {
+            starts: Vec::with_capacity(positions.len() + 1),
+            flat: Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum()),
+        };
+        lists.starts.push(0);
+        for (lens, flat) in chunks {
+            for l in lens {
+                let last = *lists.starts.last().unwrap_or(&0);
+                lists.starts.push(last + l);
+            }
+            lists.flat.extend_from_slice(&flat);
+        }
+        let mut at = cache.take().map(|v| v.at).unwrap_or_default();
+        at.clear();
+        at.extend_from_slice(positions);
         *cache = Some(Verlet {
             lists,
-            at: positions.to_vec(),
+            at,
             radius,
             skin,
             built_k: k,
@@ -267,7 +310,7 @@ fn verlet_lists<'a>(
     }
     match cache {
         Some(v) => &v.lists,
-        None => &[],
+        None => unreachable!("built above"),
     }
 }
 
@@ -535,6 +578,8 @@ impl Sim {
             lf,
             promotions: Vec::new(),
             verlet: None,
+            next: Vec::new(),
+            positions: Vec::new(),
             seen: Vec::new(),
             structure: Vec::new(),
             bodies,
@@ -667,7 +712,7 @@ impl Sim {
                 _ => None,
             },
         };
-        let kind = self.cfg.dynamics;
+        let model = Model::new(self.cfg.dynamics, dt);
         if self.cfg.safety.is_none() {
             // Without the filter a drone's command depends on itself alone: one fused pass.
             let status = &self.status;
@@ -679,7 +724,7 @@ impl Sim {
                 .with_min_len(64)
                 .for_each(|(d, ((ctl, b), e))| {
                     let (a, r, w) = cx.command(d, ctl.as_mut(), b, status[d]);
-                    *e += step(&kind, b, &cx.inputs(a, &r, w, status[d]), dt);
+                    *e += model.step(b, &cx.inputs(a, &r, w, status[d]));
                 });
             drop(flight);
             self.compute_s = clock.elapsed().as_secs_f64();
@@ -687,105 +732,103 @@ impl Sim {
             self.k += 1;
             return;
         }
-        // Nominal commands from each drone's own (noisy) measurement.
+        // With the filter a drone's command depends on its neighbours' states, so the pass
+        // reads this step's states and writes the next ones into a second buffer: one fused
+        // pass (command, filter, dynamics) per drone, the same result in any order.
+        let Some(sp) = self.cfg.safety else {
+            unreachable!("the filter-free step returned above")
+        };
+        let sp = SafetyParams {
+            accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
+            distance_m: match self.cfg.strategy {
+                Strategy::Plan | Strategy::VirtualStructure { .. } => {
+                    sp.distance_m * self.cfg.filter_fraction_on_plan
+                }
+                Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
+            },
+            ..sp
+        };
+        let mut positions = std::mem::take(&mut self.positions);
+        self.bodies
+            .par_iter()
+            .map(|b| b.position)
+            .collect_into_vec(&mut positions);
+        let v_close = 2.0
+            * self
+                .bodies
+                .par_iter()
+                .map(|b| b.velocity.norm())
+                .reduce(|| 0.0, f64::max);
+        let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
+        let lists = verlet_lists(
+            &mut self.verlet,
+            &positions,
+            radius,
+            v_close * VERLET_EVERY as f64 * dt,
+            self.k,
+            self.failures.len(),
+        );
         let bodies = &self.bodies;
         let status = &self.status;
-        let cmds: Vec<(Vec3, Reference, Vec3)> = self
+        let obstacles = &self.cfg.faults.obstacles;
+        let margin = self.cfg.faults.obstacle_margin_m;
+        let positions_ref = &positions;
+        self.next.resize(bodies.len(), Body::default());
+        self.safety_active = self
             .controllers
             .par_iter_mut()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(d, ctl)| cx.command(d, ctl.as_mut(), &bodies[d], status[d]))
-            .collect();
-        drop(flight);
-        // Safety filter against the neighbours sensed within braking range.
-        let cmds = match self.cfg.safety {
-            Some(sp) => {
-                let sp = SafetyParams {
-                    accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
-                    distance_m: match self.cfg.strategy {
-                        Strategy::Plan | Strategy::VirtualStructure { .. } => {
-                            sp.distance_m * self.cfg.filter_fraction_on_plan
-                        }
-                        Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
-                    },
-                    ..sp
-                };
-                let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
-                let v_close = 2.0
-                    * self
-                        .bodies
-                        .iter()
-                        .map(|b| b.velocity.norm())
-                        .fold(0.0, f64::max);
-                let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
-                let lists = verlet_lists(
-                    &mut self.verlet,
-                    &positions,
-                    radius,
-                    v_close * VERLET_EVERY as f64 * dt,
-                    self.k,
-                    self.failures.len(),
-                );
-                let status = &self.status;
-                let obstacles = &self.cfg.faults.obstacles;
-                let margin = self.cfg.faults.obstacle_margin_m;
-                let out: Vec<((Vec3, Reference, Vec3), bool)> = cmds
-                    .into_par_iter()
-                    .enumerate()
-                    .map_init(
-                        || (Vec::new(), Vec::new()),
-                        |(nbs, rows), (d, (a, r, w))| {
-                            if status[d] != Status::Flying {
-                                return ((a, r, w), false);
-                            }
-                            nbs.clear();
-                            let b = &bodies[d];
-                            for &j in &lists[d] {
-                                let j = j as usize;
-                                if status[j] == Status::Flying
-                                    && (positions[j] - b.position).norm() <= radius
-                                {
-                                    nbs.push(Neighbour {
-                                        position: positions[j],
-                                        velocity: bodies[j].velocity,
-                                        accel_max: sp.accel_max,
-                                        keep_m: sp.distance_m,
-                                    });
-                                }
-                            }
-                            for o in obstacles {
-                                let (q, clearance) = o.nearest(b.position);
-                                if clearance < radius {
-                                    nbs.push(Neighbour {
-                                        position: q,
-                                        velocity: Vec3::zeros(),
-                                        accel_max: 0.0,
-                                        keep_m: margin,
-                                    });
-                                }
-                            }
-                            let (a2, active) = filter(&sp, b.position, b.velocity, a, nbs, rows);
-                            ((a2, r, w), active)
-                        },
-                    )
-                    .collect();
-                self.safety_active = out.iter().filter(|o| o.1).count();
-                out.into_iter().map(|o| o.0).collect()
-            }
-            None => cmds,
-        };
-        self.compute_s = clock.elapsed().as_secs_f64();
-        let status = &self.status;
-        self.bodies
-            .par_iter_mut()
+            .zip(self.next.par_iter_mut())
             .zip(self.energy.par_iter_mut())
-            .zip(cmds.par_iter())
             .enumerate()
             .with_min_len(64)
-            .for_each(|(d, ((b, e), (a, r, w)))| {
-                *e += step(&kind, b, &cx_inputs(*a, r, *w, status[d]), dt);
-            });
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(nbs, rows), (d, ((ctl, next), e))| {
+                    let b = &bodies[d];
+                    let (a, r, w) = cx.command(d, ctl.as_mut(), b, status[d]);
+                    let mut active = false;
+                    let a = if status[d] == Status::Flying {
+                        nbs.clear();
+                        for &j in lists.neighbours(d) {
+                            let j = j as usize;
+                            if status[j] == Status::Flying
+                                && (positions_ref[j] - b.position).norm() <= radius
+                            {
+                                nbs.push(Neighbour {
+                                    position: positions_ref[j],
+                                    velocity: bodies[j].velocity,
+                                    accel_max: sp.accel_max,
+                                    keep_m: sp.distance_m,
+                                });
+                            }
+                        }
+                        for o in obstacles {
+                            let (q, clearance) = o.nearest(b.position);
+                            if clearance < radius {
+                                nbs.push(Neighbour {
+                                    position: q,
+                                    velocity: Vec3::zeros(),
+                                    accel_max: 0.0,
+                                    keep_m: margin,
+                                });
+                            }
+                        }
+                        let (a2, on) = filter(&sp, b.position, b.velocity, a, nbs, rows);
+                        active = on;
+                        a2
+                    } else {
+                        a
+                    };
+                    *next = *b;
+                    *e += model.step(next, &cx_inputs(a, &r, w, status[d]));
+                    usize::from(active)
+                },
+            )
+            .sum();
+        drop(flight);
+        std::mem::swap(&mut self.bodies, &mut self.next);
+        self.positions = positions;
+        self.compute_s = clock.elapsed().as_secs_f64();
         self.k += 1;
     }
 
@@ -1094,7 +1137,12 @@ impl Sim {
         let up: Vec<bool> = (0..positions.len())
             .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
             .collect();
-        self.comm = CommGraph::build(&positions, &up, self.cfg.faults.comm.range_m);
+        let range = self.cfg.faults.comm.range_m;
+        let stats = CommStats::measure(&positions, &up, range);
+        // The neighbour lists only for the strategies that act on what the mesh delivers.
+        if self.lf.is_some() || matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
+            self.comm = CommGraph::build(&positions, &up, range);
+        }
         self.deliver_leader_state(t, &up);
         if matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
             self.seen = self
@@ -1103,24 +1151,31 @@ impl Sim {
                 .map(|b| (b.position, b.velocity))
                 .collect();
         }
+        // Every link carries one state message per comm step; each is lost with probability
+        // `loss`, so a sender's losses are binomial in its links.
         let loss = self.cfg.faults.comm.loss;
         let (seed, k) = (self.cfg.seed, self.k);
-        let (delivered, lost): (u64, u64) = self
-            .comm
-            .neighbours
+        let (delivered, lost): (u64, u64) = stats
+            .degree
             .par_iter()
             .enumerate()
-            .map(|(i, nb)| {
-                if loss <= 0.0 {
-                    return (nb.len() as u64, 0);
+            .map(|(i, &deg)| {
+                let deg = deg as u64;
+                if loss <= 0.0 || deg == 0 {
+                    return (deg, 0);
                 }
                 let mut r = noise::at(seed, noise::channel::LINKS + i as u64, k);
-                let lost = nb.iter().filter(|_| noise::uniform(&mut r) < loss).count() as u64;
-                (nb.len() as u64 - lost, lost)
+                let lost = rand_distr::Binomial::new(deg, loss.min(1.0))
+                    .map_or(0, |b| rand_distr::Distribution::sample(&b, &mut r));
+                (deg - lost, lost)
             })
             .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
         self.delivered += delivered;
         self.lost += lost;
+        // Drones that fly with their link down are islands of their own.
+        let islands = (0..positions.len())
+            .filter(|&d| flying[d] && !up[d])
+            .count();
         let speeds: f64 = ids.iter().map(|&d| self.bodies[d].velocity.norm()).sum();
         let obstacle_clearance_m = ids
             .iter()
@@ -1148,11 +1203,11 @@ impl Sim {
                 speeds / ids.len() as f64
             },
             energy_j: self.energy.iter().sum(),
-            comm_links: self.comm.edges(),
+            comm_links: stats.links,
             comm_delivered: delivered,
             comm_lost: lost,
             comm_bytes: delivered * crate::metrics::STATE_MESSAGE_BYTES,
-            comm_components: self.comm.components(&flying),
+            comm_components: stats.components + islands,
             safety_active: self.safety_active,
             compute_ms: self.compute_s * 1e3,
             flying: ids.len(),

@@ -18,10 +18,29 @@ pub type CellKey = [i64; 3];
 #[derive(Debug, Clone)]
 pub struct Grid {
     cell_m: f64,
-    /// Point indices sorted by cell.
+    /// Point indices sorted by cell (by key, then by index).
     order: Vec<u32>,
+    /// Where each occupied cell's points sit in `order`.
+    index: CellIndex,
+}
+
+/// Cells whose bounding box holds at most this many cells per point (plus a constant) get a
+/// dense table: a lookup is then an array index instead of a hash probe, the inner step of
+/// every neighbour query. Sparser sets (a few points spread far apart) keep a hash map.
+const DENSE_CELLS_PER_POINT: u128 = 8;
+const DENSE_CELLS_EXTRA: u128 = 4096;
+
+#[derive(Debug, Clone)]
+enum CellIndex {
     /// For each occupied cell, the range of `order` holding its points.
-    cells: HashMap<CellKey, (u32, u32)>,
+    Hash(HashMap<CellKey, (u32, u32)>),
+    /// Every cell of the box `lo ..= lo + dims − 1`, x-major: cell `c`'s points are
+    /// `order[starts[c] .. starts[c + 1]]`.
+    Dense {
+        lo: CellKey,
+        dims: [i64; 3],
+        starts: Vec<u32>,
+    },
 }
 
 impl Grid {
@@ -32,6 +51,44 @@ impl Grid {
             "grid cell size must be positive and finite, got {cell_m}"
         );
         let keys: Vec<CellKey> = points.iter().map(|p| key_of(p, cell_m)).collect();
+        let mut lo = [i64::MAX; 3];
+        let mut hi = [i64::MIN; 3];
+        for k in &keys {
+            for a in 0..3 {
+                lo[a] = lo[a].min(k[a]);
+                hi[a] = hi[a].max(k[a]);
+            }
+        }
+        let dims = [0, 1, 2].map(|a| hi[a].saturating_sub(lo[a]).saturating_add(1).max(1));
+        let total = dims.iter().map(|&d| d as u128).product::<u128>();
+        if !keys.is_empty()
+            && total <= DENSE_CELLS_PER_POINT * points.len() as u128 + DENSE_CELLS_EXTRA
+        {
+            // Counting sort by linear cell index: stable, so each cell lists its points in
+            // index order, the same `order` as sorting by (key, index).
+            let linear = |k: &CellKey| {
+                (((k[0] - lo[0]) * dims[1] + (k[1] - lo[1])) * dims[2] + (k[2] - lo[2])) as usize
+            };
+            let mut starts = vec![0u32; total as usize + 1];
+            for k in &keys {
+                starts[linear(k) + 1] += 1;
+            }
+            for c in 0..total as usize {
+                starts[c + 1] += starts[c];
+            }
+            let mut next = starts.clone();
+            let mut order = vec![0u32; points.len()];
+            for (i, k) in keys.iter().enumerate() {
+                let c = linear(k);
+                order[next[c] as usize] = i as u32;
+                next[c] += 1;
+            }
+            return Grid {
+                cell_m,
+                order,
+                index: CellIndex::Dense { lo, dims, starts },
+            };
+        }
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         order.sort_by_key(|&i| (keys[i as usize], i));
         let mut cells = HashMap::default();
@@ -49,7 +106,7 @@ impl Grid {
         Grid {
             cell_m,
             order,
-            cells,
+            index: CellIndex::Hash(cells),
         }
     }
 
@@ -64,10 +121,32 @@ impl Grid {
     }
 
     /// Indices of the points bucketed in cell `k`, in ascending order.
+    #[inline]
     pub fn cell(&self, k: CellKey) -> &[u32] {
-        match self.cells.get(&k) {
-            Some(&(s, e)) => &self.order[s as usize..e as usize],
+        let range = match &self.index {
+            CellIndex::Hash(cells) => cells.get(&k).copied(),
+            CellIndex::Dense { lo, dims, starts } => {
+                let (x, y, z) = (k[0] - lo[0], k[1] - lo[1], k[2] - lo[2]);
+                if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
+                    None
+                } else {
+                    let c = ((x * dims[1] + y) * dims[2] + z) as usize;
+                    Some((starts[c], starts[c + 1]))
+                }
+            }
+        };
+        match range {
+            Some((s, e)) => &self.order[s as usize..e as usize],
             None => &[],
+        }
+    }
+
+    /// Number of occupied cells.
+    fn occupied_count(&self) -> usize {
+        match &self.index {
+            CellIndex::Hash(cells) => cells.len(),
+            // Never more than the points.
+            CellIndex::Dense { .. } => self.order.len(),
         }
     }
 
@@ -79,11 +158,11 @@ impl Grid {
         let span = (0..3)
             .map(|i| (hi[i] - lo[i] + 1) as u128)
             .product::<u128>();
-        if span as usize > self.cells.len() {
+        if span as usize > self.occupied_count() {
             // The query box covers more cells than are occupied: walk the occupied ones.
-            for (k, &(s, e)) in &self.cells {
+            for (k, members) in self.occupied() {
                 if (0..3).all(|i| k[i] >= lo[i] && k[i] <= hi[i]) {
-                    for &j in &self.order[s as usize..e as usize] {
+                    for &j in members {
                         f(j as usize);
                     }
                 }
@@ -92,6 +171,31 @@ impl Grid {
         }
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
+                // One z-run of cells is contiguous in the dense table.
+                if let CellIndex::Dense {
+                    lo: l,
+                    dims,
+                    starts,
+                } = &self.index
+                {
+                    let (gx, gy) = (x - l[0], y - l[1]);
+                    if gx < 0 || gy < 0 || gx >= dims[0] || gy >= dims[1] {
+                        continue;
+                    }
+                    let (z0, z1) = ((lo[2] - l[2]).max(0), (hi[2] - l[2]).min(dims[2] - 1));
+                    if z0 > z1 {
+                        continue;
+                    }
+                    let base = (gx * dims[1] + gy) * dims[2];
+                    let (s, e) = (
+                        starts[(base + z0) as usize],
+                        starts[(base + z1 + 1) as usize],
+                    );
+                    for &j in &self.order[s as usize..e as usize] {
+                        f(j as usize);
+                    }
+                    continue;
+                }
                 for z in lo[2]..=hi[2] {
                     for &j in self.cell([x, y, z]) {
                         f(j as usize);
@@ -123,10 +227,33 @@ impl Grid {
     }
 
     /// Occupied cells, in no particular order.
-    pub fn occupied(&self) -> impl Iterator<Item = (&CellKey, &[u32])> {
-        self.cells
-            .iter()
-            .map(|(k, &(s, e))| (k, &self.order[s as usize..e as usize]))
+    pub fn occupied(&self) -> Box<dyn Iterator<Item = (CellKey, &[u32])> + '_> {
+        match &self.index {
+            CellIndex::Hash(cells) => Box::new(
+                cells
+                    .iter()
+                    .map(|(k, &(s, e))| (*k, &self.order[s as usize..e as usize])),
+            ),
+            CellIndex::Dense { lo, dims, starts } => {
+                let (lo, dims) = (*lo, *dims);
+                Box::new(
+                    starts
+                        .windows(2)
+                        .enumerate()
+                        .filter(|(_, w)| w[0] < w[1])
+                        .map(move |(c, w)| {
+                            let c = c as i64;
+                            let z = c % dims[2];
+                            let y = (c / dims[2]) % dims[1];
+                            let x = c / (dims[2] * dims[1]);
+                            (
+                                [lo[0] + x, lo[1] + y, lo[2] + z],
+                                &self.order[w[0] as usize..w[1] as usize],
+                            )
+                        }),
+                )
+            }
+        }
     }
 }
 
@@ -308,6 +435,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn dense_and_hashed_grids_agree() {
+        // A compact lattice gets the dense table; the same points plus one far outlier a hash
+        // map. Same cells, same order, same candidates, same neighbour pairs.
+        let pts: Vec<Vec3> = (0..500)
+            .map(|i| {
+                Vec3::new(
+                    (i % 10) as f64 * 1.3,
+                    ((i / 10) % 10) as f64 * 0.7,
+                    (i / 100) as f64,
+                )
+            })
+            .collect();
+        let mut far = pts.clone();
+        far.push(Vec3::new(1e7, -1e7, 3e6));
+        let (d, h) = (Grid::build(&pts, 1.1), Grid::build(&far, 1.1));
+        assert!(matches!(d.index, CellIndex::Dense { .. }));
+        assert!(matches!(h.index, CellIndex::Hash(_)));
+        for p in &pts {
+            let k = d.key(p);
+            assert_eq!(d.cell(k), h.cell(k));
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            d.for_each_candidate(p, 2.5, |j| a.push(j));
+            h.for_each_candidate(p, 2.5, |j| b.push(j));
+            b.retain(|&j| j < pts.len());
+            a.sort_unstable();
+            b.sort_unstable();
+            assert_eq!(a, b);
+        }
+        let pairs = |g: &Grid| {
+            let mut v = Vec::new();
+            g.for_each_neighbour_pair(|i, j| v.push((i.min(j), i.max(j))));
+            v.sort_unstable();
+            v
+        };
+        assert_eq!(pairs(&d), pairs(&h));
+        let mut cells: Vec<_> = d.occupied().map(|(k, m)| (k, m.to_vec())).collect();
+        let mut hashed: Vec<_> = h.occupied().map(|(k, m)| (k, m.to_vec())).collect();
+        hashed.retain(|(_, m)| m[0] < pts.len() as u32);
+        cells.sort();
+        hashed.sort();
+        assert_eq!(cells, hashed);
     }
 
     #[test]
