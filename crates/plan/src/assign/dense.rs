@@ -33,62 +33,105 @@ pub fn dense_rectangular(
         return (Vec::new(), Vec::new(), vec![0.0; m]);
     }
     const NONE: usize = usize::MAX;
-    let mut u = vec![0.0; n + 1]; // row potentials (1-based, 0 is a sentinel)
-    let mut v = vec![0.0; m + 1]; // column potentials
-    let mut row_of = vec![0usize; m + 1]; // row matched to column j (0: none)
-    let mut way = vec![0usize; m + 1];
-    for i in 1..=n {
-        row_of[0] = i;
-        let mut j0 = 0usize;
-        let mut minv = vec![f64::INFINITY; m + 1];
-        let mut used = vec![false; m + 1];
-        loop {
-            used[j0] = true;
-            let i0 = row_of[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = NONE;
-            for j in 1..=m {
-                if !used[j] {
-                    let cur = cost[(i0 - 1) * m + (j - 1)] - u[i0] - v[j];
-                    if cur < minv[j] {
-                        minv[j] = cur;
-                        way[j] = j0;
-                    }
-                    if minv[j] < delta {
-                        delta = minv[j];
-                        j1 = j;
-                    }
-                }
-            }
-            for j in 0..=m {
-                if used[j] {
-                    u[row_of[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    minv[j] -= delta;
-                }
-            }
-            j0 = j1;
-            if row_of[j0] == 0 {
-                break;
+    let mut u = vec![0.0; n];
+    let mut v = vec![0.0; m];
+    let mut col_of = vec![NONE; n];
+    let mut row_of = vec![NONE; m];
+    // Row reduction and a greedy start: each row's potential is its smallest cost (so every
+    // reduced cost is ≥ 0 with v = 0), and a row whose cheapest column is still free takes it
+    // at reduced cost 0. Only the rows left over need an augmenting path.
+    for i in 0..n {
+        let row = &cost[i * m..(i + 1) * m];
+        let (mut best, mut arg) = (f64::INFINITY, NONE);
+        for (j, &c) in row.iter().enumerate() {
+            if c < best {
+                best = c;
+                arg = j;
             }
         }
-        loop {
-            let j1 = way[j0];
-            row_of[j0] = row_of[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
+        if !best.is_finite() {
+            continue;
+        }
+        u[i] = best;
+        if row_of[arg] == NONE {
+            row_of[arg] = i;
+            col_of[i] = arg;
         }
     }
-    let mut col_of = vec![0usize; n];
-    for j in 1..=m {
-        if row_of[j] != 0 {
-            col_of[row_of[j] - 1] = j - 1;
+    // Shortest augmenting paths (Dijkstra on reduced costs) for the other rows, in the form
+    // of Crouse (IEEE TAES 2016, the scheme of scipy's solver): each step scans only the
+    // columns not yet reached, ties go to a free column (ends the path sooner), and the
+    // potentials are updated once per path, only where the search went.
+    let mut shortest = vec![f64::INFINITY; m];
+    let mut path = vec![NONE; m];
+    let mut remaining: Vec<usize> = Vec::with_capacity(m);
+    let mut scanned_rows: Vec<usize> = Vec::with_capacity(n);
+    let mut scanned_cols: Vec<usize> = Vec::with_capacity(m);
+    for start in 0..n {
+        if col_of[start] != NONE {
+            continue;
+        }
+        remaining.clear();
+        remaining.extend(0..m);
+        shortest.iter_mut().for_each(|x| *x = f64::INFINITY);
+        scanned_rows.clear();
+        scanned_cols.clear();
+        let (mut i, mut min_val, mut sink) = (start, 0.0f64, NONE);
+        while sink == NONE {
+            scanned_rows.push(i);
+            let row = &cost[i * m..(i + 1) * m];
+            let base = min_val - u[i];
+            let (mut lowest, mut at) = (f64::INFINITY, NONE);
+            for (k, &j) in remaining.iter().enumerate() {
+                let r = base + row[j] - v[j];
+                if r < shortest[j] {
+                    path[j] = i;
+                    shortest[j] = r;
+                }
+                if shortest[j] < lowest || (shortest[j] == lowest && row_of[j] == NONE) {
+                    lowest = shortest[j];
+                    at = k;
+                }
+            }
+            if at == NONE || !lowest.is_finite() {
+                // No column reachable at finite cost: leave the row unassigned.
+                break;
+            }
+            min_val = lowest;
+            let j = remaining.swap_remove(at);
+            scanned_cols.push(j);
+            if row_of[j] == NONE {
+                sink = j;
+            } else {
+                i = row_of[j];
+            }
+        }
+        if sink == NONE {
+            continue;
+        }
+        u[start] += min_val;
+        for &r in &scanned_rows[1..] {
+            u[r] += min_val - shortest[col_of[r]];
+        }
+        for &j in &scanned_cols {
+            v[j] -= min_val - shortest[j];
+        }
+        let mut j = sink;
+        loop {
+            let r = path[j];
+            row_of[j] = r;
+            let prev = std::mem::replace(&mut col_of[r], j);
+            if r == start {
+                break;
+            }
+            j = prev;
         }
     }
-    (col_of, u[1..].to_vec(), v[1..].to_vec())
+    let col_of = col_of
+        .into_iter()
+        .map(|c| if c == NONE { 0 } else { c })
+        .collect();
+    (col_of, u, v)
 }
 
 #[cfg(test)]
