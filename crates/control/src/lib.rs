@@ -64,9 +64,9 @@ pub fn clamp_each(v: Vec3, limit: f64) -> Vec3 {
 /// Scales `v` down to norm `limit` when it is longer.
 #[inline]
 pub fn clamp_norm(v: Vec3, limit: f64) -> Vec3 {
-    let n = v.norm();
-    if n > limit && n > 0.0 {
-        v * (limit / n)
+    let n2 = v.norm_squared();
+    if n2 > limit * limit && n2 > 0.0 {
+        v * (limit / n2.sqrt())
     } else {
         v
     }

@@ -107,16 +107,36 @@ impl CommStats {
             .enumerate()
             .map(|(c, (k, _))| (*k, c as u32))
             .collect();
+        // Coordinates in cell order, one array per axis, so that testing a point against a
+        // cell's points is a contiguous loop the compiler vectorises.
+        let mut first = Vec::with_capacity(cells.len() + 1);
+        let (mut xs, mut ys, mut zs) = (
+            Vec::with_capacity(pts.len()),
+            Vec::with_capacity(pts.len()),
+            Vec::with_capacity(pts.len()),
+        );
+        for (_, members) in &cells {
+            first.push(xs.len());
+            for &i in *members {
+                let p = pts[i as usize];
+                xs.push(p.x);
+                ys.push(p.y);
+                zs.push(p.z);
+            }
+        }
+        first.push(xs.len());
         let r2 = range_m * range_m;
-        // Box-to-box distances with a margin against rounding at cell borders.
+        // Box distances with a margin against rounding at cell borders.
         let (sure, never) = (r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9));
         // Per cell: its members' degrees and the cells it links to (both directions are
         // visited, so each cell owns its members' counts and the work is parallel).
         let per_cell: Vec<(Vec<u32>, Vec<u32>)> = cells
             .par_iter()
-            .map(|(k, members)| {
+            .enumerate()
+            .map(|(me, (k, members))| {
                 let mut deg = vec![members.len() as u32 - 1; members.len()];
                 let mut linked = Vec::new();
+                let mine = first[me]..first[me + 1];
                 for dx in -2i64..=2 {
                     for dy in -2i64..=2 {
                         for dz in -2i64..=2 {
@@ -134,19 +154,44 @@ impl CommStats {
                             if near > never {
                                 continue;
                             }
-                            let theirs = cells[c as usize].1;
+                            let theirs = first[c as usize]..first[c as usize + 1];
                             if far <= sure {
                                 deg.iter_mut().for_each(|d| *d += theirs.len() as u32);
                                 linked.push(c);
                                 continue;
                             }
+                            // Each of my points against the other cell's box first: wholly
+                            // in range, wholly out, or test its points.
+                            let lo = other.map(|x| x as f64 * cell);
                             let mut any = false;
-                            for (a, &i) in members.iter().enumerate() {
-                                let p = pts[i as usize];
-                                let n = theirs
-                                    .iter()
-                                    .filter(|&&j| (pts[j as usize] - p).norm_squared() <= r2)
-                                    .count() as u32;
+                            for (a, m) in mine.clone().enumerate() {
+                                let p = [xs[m], ys[m], zs[m]];
+                                let (mut dmin, mut dmax) = (0.0, 0.0);
+                                for ax in 0..3 {
+                                    let (l, h) = (lo[ax], lo[ax] + cell);
+                                    let out = (l - p[ax]).max(p[ax] - h).max(0.0);
+                                    let spread = (p[ax] - l).abs().max((h - p[ax]).abs());
+                                    dmin += out * out;
+                                    dmax += spread * spread;
+                                }
+                                let n = if dmin > never {
+                                    0
+                                } else if dmax <= sure {
+                                    theirs.len() as u32
+                                } else {
+                                    let (bx, by, bz) = (
+                                        &xs[theirs.clone()],
+                                        &ys[theirs.clone()],
+                                        &zs[theirs.clone()],
+                                    );
+                                    let mut n = 0u32;
+                                    for j in 0..bx.len() {
+                                        let (ex, ey, ez) =
+                                            (bx[j] - p[0], by[j] - p[1], bz[j] - p[2]);
+                                        n += u32::from(ex * ex + ey * ey + ez * ez <= r2);
+                                    }
+                                    n
+                                };
                                 deg[a] += n;
                                 any |= n > 0;
                             }

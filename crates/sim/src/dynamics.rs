@@ -145,9 +145,10 @@ impl Model {
                     aeroswarm_control::clamp_each(u.accel, *a_max)
                 };
                 b.velocity += a * dt;
-                let s = b.velocity.norm();
-                if s > *v_max && !u.motors_off {
-                    b.velocity *= v_max / s;
+                // The square root only when the speed limit bites.
+                let s2 = b.velocity.norm_squared();
+                if s2 > v_max * v_max && !u.motors_off {
+                    b.velocity *= v_max / s2.sqrt();
                 }
                 b.position += b.velocity * dt;
                 b.attitude.z = u.yaw;
