@@ -525,15 +525,23 @@ impl Lifted {
 /// `|(g_i, 0) − (s_j, √(−v_j))|²`. The most negative reduced cost of a row is then the nearest
 /// lifted drone of `(g_i, 0)`, an exact k-d tree query: the whole certificate costs
 /// `O(n log n)`. Other costs stream over all pairs in parallel.
-fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
+fn find_violations(s: &Solver<'_>, tol: f64, rows: Option<&[usize]>) -> Violations {
     let (slots, drones, u, v) = (s.slots, s.drones, &s.u, &s.v);
     let m = slots.len();
+    let all: Vec<usize>;
+    let rows = match rows {
+        Some(r) => r,
+        None => {
+            all = (0..m).collect();
+            &all
+        }
+    };
     const ADD: usize = 48;
     if s.cost == PairCost::SquaredDistance {
         let lifted = Lifted::new(slots, drones, v);
-        return (0..m)
-            .into_par_iter()
-            .filter_map(|i| {
+        return rows
+            .par_iter()
+            .filter_map(|&i| {
                 let g = &slots[i];
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
                 // The nearest lifted drone decides. Rounding in the lifted coordinates can rank
@@ -557,9 +565,8 @@ fn find_violations(s: &Solver<'_>, tol: f64) -> Violations {
             })
             .collect();
     }
-    (0..m)
-        .into_par_iter()
-        .filter_map(|i| {
+    rows.par_iter()
+        .filter_map(|&i| {
             let mut worst_row: Vec<(f64, usize)> = Vec::new();
             for (j, d) in drones.iter().enumerate() {
                 let r = s.cost.eval(&slots[i], d) - u[i] - v[j];
@@ -810,9 +817,30 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
     s.solve_free_rows();
 
     let mut rounds = 0;
+    // The potentials at the last check and the rows it found violated. Augmenting paths only
+    // raise row potentials and lower column ones, and the repairs below only lower row
+    // potentials, so between checks a reduced cost can only fall below zero on a row whose
+    // potential rose: the next check needs only those rows and the ones found violated
+    // (the auction moves prices both ways: a full check follows it).
+    let mut last: Option<(Vec<f64>, Vec<f64>, Vec<usize>)> = None;
     let worst = loop {
         rounds += 1;
-        let violations = find_violations(&s, tolerance);
+        let recheck: Option<Vec<usize>> = last.as_ref().and_then(|(u0, v0, bad)| {
+            if s.v.iter().zip(v0).any(|(v, v0)| v > v0) {
+                return None;
+            }
+            let mut rows: Vec<usize> = (0..m).filter(|&i| s.u[i] > u0[i]).collect();
+            rows.extend(bad);
+            rows.sort_unstable();
+            rows.dedup();
+            Some(rows)
+        });
+        let violations = find_violations(&s, tolerance, recheck.as_deref());
+        last = Some((
+            s.u.clone(),
+            s.v.clone(),
+            violations.iter().map(|v| v.0).collect(),
+        ));
         // Free drones must have v = 0 (they may stay unassigned at no cost).
         let free_bad = (0..n).any(|j| s.row_of[j] == FREE && s.v[j] < -tolerance);
         let worst = violations.iter().map(|v| v.2).fold(0.0, f64::min);
