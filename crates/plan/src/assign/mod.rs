@@ -6,6 +6,7 @@
 //! gives them parking or hover slots.
 
 pub mod dense;
+mod power;
 pub mod sparse;
 
 use aeroswarm_types::{Aabb, Vec3};

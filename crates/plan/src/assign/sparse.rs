@@ -15,6 +15,7 @@
 //!    problem (LP duality). The check streams over all pairs in parallel with no matrix in memory;
 //!    violated pairs are added to the graph and the solve resumes until none remain.
 
+use super::power::PowerTree;
 use aeroswarm_types::Vec3;
 use rayon::prelude::*;
 use std::cmp::Reverse;
@@ -501,14 +502,6 @@ impl Lifted {
         [q.x, q.y, q.z, 0.0]
     }
 
-    /// The drone with the smallest `c_ij − v_j` for slot position `g` (up to rounding in the
-    /// lifted coordinates).
-    fn nearest_one(&self, g: &Vec3) -> usize {
-        self.tree
-            .nearest_one::<kiddo::SquaredEuclidean>(&self.query(g))
-            .item as usize
-    }
-
     /// The `k` drones with the smallest `c_ij − v_j` for slot position `g`.
     fn nearest(&self, g: &Vec3, k: usize) -> impl Iterator<Item = usize> {
         self.tree
@@ -520,12 +513,19 @@ impl Lifted {
 
 /// Pairs whose reduced cost `c_ij − u_i − v_j` is below `−tol`, over **all** pairs.
 ///
-/// For squared distances this needs no scan of all pairs: `c_ij − v_j = |g_i − s_j|² − v_j`, and
-/// with every `v_j ≤ 0` lifting drone `j` to `(s_j, √(−v_j))` in 4-D makes it
-/// `|(g_i, 0) − (s_j, √(−v_j))|²`. The most negative reduced cost of a row is then the nearest
-/// lifted drone of `(g_i, 0)`, an exact k-d tree query: the whole certificate costs
-/// `O(n log n)`. Other costs stream over all pairs in parallel.
-fn find_violations(s: &Solver<'_>, tol: f64, rows: Option<&[usize]>) -> Violations {
+/// For squared distances this needs no scan of all pairs: whether some drone has
+/// `|g_i − s_j|² − v_j < u_i − tol/2` is a threshold query on a k-d tree over the drones
+/// carrying their largest potential per node ([`PowerTree`]), and only rows that fail it ask
+/// the 4-D lifted tree for their most negative reduced costs (lifting drone `j` to
+/// `(s_j, √(−v_j))` makes `c_ij − v_j` a squared distance): the whole certificate costs
+/// about `O(n log n)`. `rows` limits the check to those rows (see the caller for when that is
+/// enough). Other costs stream over all pairs in parallel.
+fn find_violations(
+    s: &Solver<'_>,
+    tol: f64,
+    rows: Option<&[usize]>,
+    power: Option<&PowerTree>,
+) -> Violations {
     let (slots, drones, u, v) = (s.slots, s.drones, &s.u, &s.v);
     let m = slots.len();
     let all: Vec<usize>;
@@ -537,21 +537,24 @@ fn find_violations(s: &Solver<'_>, tol: f64, rows: Option<&[usize]>) -> Violatio
         }
     };
     const ADD: usize = 48;
-    if s.cost == PairCost::SquaredDistance {
+    if let (PairCost::SquaredDistance, Some(power)) = (s.cost, power) {
+        // A row is suspect when some drone undercuts its potential by tol/2 (an exact
+        // threshold query on the weighted tree; rounding there is ~1e-11 against ~1e-8 m²
+        // for a show). Only suspect rows pay for the lifted k-d tree, with exact reduced costs.
+        let suspects: Vec<usize> = rows
+            .par_iter()
+            .copied()
+            .filter(|&i| power.any_below(&slots[i], u[i] - tol / 2.0))
+            .collect();
+        if suspects.is_empty() {
+            return Vec::new();
+        }
         let lifted = Lifted::new(slots, drones, v);
-        return rows
+        return suspects
             .par_iter()
             .filter_map(|&i| {
                 let g = &slots[i];
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
-                // The nearest lifted drone decides. Rounding in the lifted coordinates can rank
-                // drones wrongly only when their reduced costs differ by far less than `tol/2`
-                // (~1e-11 against ~1e-8 m² for a show), so a row whose nearest has a reduced
-                // cost ≥ −tol/2 has none below −tol. Only a suspect row pays for more, with
-                // exact reduced costs.
-                if reduced(lifted.nearest_one(g)) >= -tol / 2.0 {
-                    return None;
-                }
                 let near: Vec<usize> = lifted.nearest(g, ADD.min(drones.len())).collect();
                 let worst = near
                     .iter()
@@ -823,6 +826,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
     // potential rose: the next check needs only those rows and the ones found violated
     // (the auction moves prices both ways: a full check follows it).
     let mut last: Option<(Vec<f64>, Vec<f64>, Vec<usize>)> = None;
+    let mut power = (cost == PairCost::SquaredDistance).then(|| PowerTree::new(drones));
     let worst = loop {
         rounds += 1;
         let recheck: Option<Vec<usize>> = last.as_ref().and_then(|(u0, v0, bad)| {
@@ -835,7 +839,10 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
             rows.dedup();
             Some(rows)
         });
-        let violations = find_violations(&s, tolerance, recheck.as_deref());
+        if let Some(p) = power.as_mut() {
+            p.set_weights(&s.v);
+        }
+        let violations = find_violations(&s, tolerance, recheck.as_deref(), power.as_ref());
         last = Some((
             s.u.clone(),
             s.v.clone(),
