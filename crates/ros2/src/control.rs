@@ -618,16 +618,26 @@ pub fn run(
                     _ => {}
                 }
             }
+            // A vehicle that reports receiving its commands (the handshake) is proof enough
+            // that they arrive: RustDDS now and then never updates a writer's matched
+            // readers although the reader gets every sample.
+            let receives = |d: usize| {
+                cfg.handshake && confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3))
+            };
             if far.is_none()
                 && let Some((_, p)) = &swarm
                 && bus.subscribers(p) == 0
+                && !(0..cfg.drones).all(receives)
             {
                 far = Some("nobody subscribes /swarm/cmd_vel yet".into());
             }
             if far.is_none()
-                && let Some(d) = (0..cmd_vel.len()).find(|&d| match &cmd_vel[d] {
-                    CmdVel::Plain(p) => bus.subscribers(p) == 0,
-                    CmdVel::Stamped(p) => bus.subscribers(p) == 0,
+                && let Some(d) = (0..cmd_vel.len()).find(|&d| {
+                    !receives(d)
+                        && match &cmd_vel[d] {
+                            CmdVel::Plain(p) => bus.subscribers(p) == 0,
+                            CmdVel::Stamped(p) => bus.subscribers(p) == 0,
+                        }
                 })
             {
                 far = Some(format!("nobody subscribes /drone_{d}/cmd_vel yet"));
