@@ -235,7 +235,7 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(300))]
-        /// Whatever the start, a returned answer satisfies the KKT conditions (hence is the
+        /// Whatever the start, it settles, and its answer satisfies the KKT conditions (hence is the
         /// unique optimum of the strictly convex QP).
         #[test]
         fn returned_answers_are_kkt_points(
@@ -252,10 +252,10 @@ mod tests {
                 .map(|s| [Bound::Free, Bound::Upper, Bound::Lower][*s as usize])
                 .collect();
             let mut u = vec![0.0; n];
-            if qp.solve(&q[..n], m, &mut set, &mut u).is_some() {
-                let r = kkt(&h, &q[..n], m, &u);
-                prop_assert!(r < 1e-8 * (1.0 + q.iter().fold(0.0f64, |a, x| a.max(x.abs()))), "KKT residual {}", r);
-            }
+            let settled = qp.solve(&q[..n], m, &mut set, &mut u);
+            prop_assert!(settled.is_some(), "did not settle in {} rounds", MAX_ITERATIONS);
+            let r = kkt(&h, &q[..n], m, &u);
+            prop_assert!(r < 1e-8 * (1.0 + q.iter().fold(0.0f64, |a, x| a.max(x.abs()))), "KKT residual {}", r);
         }
     }
 }

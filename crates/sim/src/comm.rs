@@ -51,6 +51,15 @@ impl CommGraph {
         self.neighbours.iter().map(Vec::len).sum::<usize>() / 2
     }
 
+    /// The counts of [`CommStats`], read off the lists (drones `up` as built).
+    pub fn stats(&self, up: &[bool]) -> CommStats {
+        CommStats {
+            links: self.edges(),
+            degree: self.neighbours.iter().map(|v| v.len() as u32).collect(),
+            components: self.components(up),
+        }
+    }
+
     /// Connected components among the drones in `members` (union–find, iterative).
     pub fn components(&self, members: &[bool]) -> usize {
         let n = self.neighbours.len();
@@ -299,12 +308,8 @@ mod tests {
                 })
                 .collect();
             let up: Vec<bool> = (0..positions.len()).map(|i| !downs[i]).collect();
-            let g = CommGraph::build(&positions, &up, range);
-            let s = CommStats::measure(&positions, &up, range);
-            let deg: Vec<u32> = g.neighbours.iter().map(|v| v.len() as u32).collect();
-            proptest::prop_assert_eq!(s.links, g.edges());
-            proptest::prop_assert_eq!(s.degree, deg);
-            proptest::prop_assert_eq!(s.components, g.components(&up));
+            let lists = CommGraph::build(&positions, &up, range).stats(&up);
+            proptest::prop_assert_eq!(CommStats::measure(&positions, &up, range), lists);
         }
     }
 }

@@ -9,7 +9,7 @@
 
 use crate::airframe::Airframe;
 use aeroswarm_control::Reference;
-use aeroswarm_control::cascade::{GRAVITY, ThrustLimits, attitude_for_tilt, body_z};
+use aeroswarm_control::cascade::{GRAVITY, attitude_for_tilt, body_z};
 use aeroswarm_types::Vec3;
 
 /// Which model a run uses.
@@ -101,20 +101,18 @@ pub struct Model {
     ka: f64,
     kt: f64,
     tan_max_tilt: f64,
-    limits: Option<ThrustLimits>,
 }
 
 impl Model {
     /// `kind` stepped by `dt` seconds.
     pub fn new(kind: DynamicsKind, dt: f64) -> Self {
-        let (ka, kt, tan_max_tilt, limits) = match kind {
+        let (ka, kt, tan_max_tilt) = match kind {
             DynamicsKind::Quadrotor(af) => (
                 1.0 - (-dt / af.attitude_tau_s).exp(),
                 1.0 - (-dt / af.thrust_tau_s).exp(),
                 af.max_tilt_rad.tan(),
-                Some(af.limits()),
             ),
-            _ => (1.0, 1.0, 0.0, None),
+            _ => (1.0, 1.0, 0.0),
         };
         Model {
             kind,
@@ -122,7 +120,6 @@ impl Model {
             ka,
             kt,
             tan_max_tilt,
-            limits,
         }
     }
 
@@ -159,8 +156,7 @@ impl Model {
                 }
             }
             DynamicsKind::Quadrotor(af) => {
-                let lim = self.limits.unwrap_or_else(|| af.limits());
-                let target = attitude_for_tilt(u.accel, u.yaw, &lim, self.tan_max_tilt);
+                let target = attitude_for_tilt(u.accel, u.yaw, &af.limits(), self.tan_max_tilt);
                 let (ka, kt) = (self.ka, self.kt);
                 let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
                 b.thrust_n += (thrust_target - b.thrust_n) * kt;

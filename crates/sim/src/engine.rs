@@ -713,7 +713,7 @@ impl Sim {
             },
         };
         let model = Model::new(self.cfg.dynamics, dt);
-        if self.cfg.safety.is_none() {
+        let Some(sp) = self.cfg.safety else {
             // Without the filter a drone's command depends on itself alone: one fused pass.
             let status = &self.status;
             self.controllers
@@ -731,13 +731,10 @@ impl Sim {
             self.safety_active = 0;
             self.k += 1;
             return;
-        }
+        };
         // With the filter a drone's command depends on its neighbours' states, so the pass
         // reads this step's states and writes the next ones into a second buffer: one fused
         // pass (command, filter, dynamics) per drone, the same result in any order.
-        let Some(sp) = self.cfg.safety else {
-            unreachable!("the filter-free step returned above")
-        };
         let sp = SafetyParams {
             accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
             distance_m: match self.cfg.strategy {
@@ -1138,11 +1135,14 @@ impl Sim {
             .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
             .collect();
         let range = self.cfg.faults.comm.range_m;
-        let stats = CommStats::measure(&positions, &up, range);
-        // The neighbour lists only for the strategies that act on what the mesh delivers.
-        if self.lf.is_some() || matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
+        // The neighbour lists only for the strategies that act on what the mesh delivers;
+        // the others need only the counts.
+        let stats = if self.lf.is_some() || matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
             self.comm = CommGraph::build(&positions, &up, range);
-        }
+            self.comm.stats(&up)
+        } else {
+            CommStats::measure(&positions, &up, range)
+        };
         self.deliver_leader_state(t, &up);
         if matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
             self.seen = self

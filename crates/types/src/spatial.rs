@@ -66,9 +66,7 @@ impl Grid {
         {
             // Counting sort by linear cell index: stable, so each cell lists its points in
             // index order, the same `order` as sorting by (key, index).
-            let linear = |k: &CellKey| {
-                (((k[0] - lo[0]) * dims[1] + (k[1] - lo[1])) * dims[2] + (k[2] - lo[2])) as usize
-            };
+            let linear = |k: &CellKey| dense_slot(&lo, &dims, *k).unwrap_or(0);
             let mut starts = vec![0u32; total as usize + 1];
             for k in &keys {
                 starts[linear(k) + 1] += 1;
@@ -126,13 +124,7 @@ impl Grid {
         let range = match &self.index {
             CellIndex::Hash(cells) => cells.get(&k).copied(),
             CellIndex::Dense { lo, dims, starts } => {
-                let (x, y, z) = (k[0] - lo[0], k[1] - lo[1], k[2] - lo[2]);
-                if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
-                    None
-                } else {
-                    let c = ((x * dims[1] + y) * dims[2] + z) as usize;
-                    Some((starts[c], starts[c + 1]))
-                }
+                dense_slot(lo, dims, k).map(|c| (starts[c], starts[c + 1]))
             }
         };
         match range {
@@ -178,21 +170,15 @@ impl Grid {
                     starts,
                 } = &self.index
                 {
-                    let (gx, gy) = (x - l[0], y - l[1]);
-                    if gx < 0 || gy < 0 || gx >= dims[0] || gy >= dims[1] {
-                        continue;
-                    }
-                    let (z0, z1) = ((lo[2] - l[2]).max(0), (hi[2] - l[2]).min(dims[2] - 1));
-                    if z0 > z1 {
-                        continue;
-                    }
-                    let base = (gx * dims[1] + gy) * dims[2];
-                    let (s, e) = (
-                        starts[(base + z0) as usize],
-                        starts[(base + z1 + 1) as usize],
-                    );
-                    for &j in &self.order[s as usize..e as usize] {
-                        f(j as usize);
+                    let (z0, z1) = (lo[2].max(l[2]), hi[2].min(l[2] + dims[2] - 1));
+                    if let (Some(a), Some(b)) = (
+                        dense_slot(l, dims, [x, y, z0]),
+                        dense_slot(l, dims, [x, y, z1]),
+                    ) && a <= b
+                    {
+                        for &j in &self.order[starts[a] as usize..starts[b + 1] as usize] {
+                            f(j as usize);
+                        }
                     }
                     continue;
                 }
@@ -255,6 +241,16 @@ impl Grid {
             }
         }
     }
+}
+
+/// Where cell `k` sits in a dense table over `lo ..= lo + dims − 1` (x-major), if inside.
+#[inline]
+fn dense_slot(lo: &CellKey, dims: &[i64; 3], k: CellKey) -> Option<usize> {
+    let (x, y, z) = (k[0] - lo[0], k[1] - lo[1], k[2] - lo[2]);
+    if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
+        return None;
+    }
+    Some(((x * dims[1] + y) * dims[2] + z) as usize)
 }
 
 fn key_of(p: &Vec3, cell_m: f64) -> CellKey {

@@ -19,7 +19,7 @@ pub fn dense_with_duals(cost: &[f64], n: usize) -> (Vec<usize>, Vec<f64>, Vec<f6
 /// Exact minimum-cost assignment of every row of a dense `rows × cols` matrix (row-major,
 /// `rows ≤ cols`) to a distinct column, with the duals `(col_of_row, u, v)`: `c_ij − u_i − v_j ≥
 /// 0` everywhere, equality on the matching, and `v_j ≤ 0` on unmatched columns (optimal over
-/// every choice of columns). `O(rows² · cols)`: a hundred robots over a thousand tasks is ten
+/// every choice of columns). Costs must be finite. `O(rows² · cols)`: a hundred robots over a thousand tasks is ten
 /// million steps, not a padded thousand-square problem.
 pub fn dense_rectangular(
     cost: &[f64],
@@ -28,6 +28,7 @@ pub fn dense_rectangular(
 ) -> (Vec<usize>, Vec<f64>, Vec<f64>) {
     assert_eq!(cost.len(), rows * cols, "cost matrix must be rows × cols");
     assert!(rows <= cols, "more rows than columns");
+    assert!(cost.iter().all(|c| c.is_finite()), "costs must be finite");
     let (n, m) = (rows, cols);
     if n == 0 {
         return (Vec::new(), Vec::new(), vec![0.0; m]);
@@ -48,9 +49,6 @@ pub fn dense_rectangular(
                 best = c;
                 arg = j;
             }
-        }
-        if !best.is_finite() {
-            continue;
         }
         u[i] = best;
         if row_of[arg] == NONE {
@@ -93,10 +91,6 @@ pub fn dense_rectangular(
                     at = k;
                 }
             }
-            if at == NONE || !lowest.is_finite() {
-                // No column reachable at finite cost: leave the row unassigned.
-                break;
-            }
             min_val = lowest;
             let j = remaining.swap_remove(at);
             scanned_cols.push(j);
@@ -105,9 +99,6 @@ pub fn dense_rectangular(
             } else {
                 i = row_of[j];
             }
-        }
-        if sink == NONE {
-            continue;
         }
         u[start] += min_val;
         for &r in &scanned_rows[1..] {
@@ -127,10 +118,6 @@ pub fn dense_rectangular(
             j = prev;
         }
     }
-    let col_of = col_of
-        .into_iter()
-        .map(|c| if c == NONE { 0 } else { c })
-        .collect();
     (col_of, u, v)
 }
 
