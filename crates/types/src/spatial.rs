@@ -301,12 +301,11 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
     dims.sort_by(|a, b| b.total_cmp(a));
     // ... or through its volume, for solid sets: the larger estimate is the nearer one (a
     // cell much smaller than the spacing finds no pair and costs a rebuild).
-    let face = (dims[0] * dims[1]).max(dims[0] * dims[0] * 1e-6);
-    let volume = dims[0] * dims[1] * dims[2];
-    let mut cell = (face / n as f64)
-        .sqrt()
-        .max((volume / n as f64).cbrt())
-        .max(diag * 1e-9);
+    // (Both written relative to the largest side, so that huge coordinates do not overflow.)
+    let (d0, n) = (dims[0], n as f64);
+    let by_face = d0 * ((dims[1] / d0).max(1e-6) / n).sqrt();
+    let by_volume = d0 * ((dims[1] / d0) * (dims[2] / d0) / n).cbrt();
+    let mut cell = by_face.max(by_volume).max(diag * 1e-9);
     loop {
         let grid = Grid::build(points, cell);
         let mut best: Option<ClosestPair> = None;
@@ -329,7 +328,8 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
         {
             return Some(b);
         }
-        cell *= 2.0;
+        // A cell as wide as the whole box puts every pair in neighbouring cells.
+        cell = (cell * 2.0).min(diag);
     }
 }
 
@@ -475,6 +475,25 @@ mod tests {
         cells.sort();
         hashed.sort();
         assert_eq!(cells, hashed);
+    }
+
+    #[test]
+    fn huge_coordinates_find_their_pair() {
+        // A sphere of radius 1.5e146 (a fuzzed show command): spacing near 1e146, squares
+        // still finite.
+        for n in [2usize, 3, 5, 20, 100] {
+            let pts: Vec<Vec3> = (0..n)
+                .map(|i| {
+                    let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let a = i as f64 * 2.399963;
+                    Vec3::new(r * a.cos(), r * a.sin(), z) * 1.4597417090278656e146
+                })
+                .collect();
+            let fast = closest_pair(&pts).unwrap();
+            let slow = closest_pair_brute(&pts).unwrap();
+            assert_eq!(fast.distance_m, slow.distance_m, "n = {n}");
+        }
     }
 
     #[test]
