@@ -15,11 +15,21 @@
 //! measured exactly. A grid over the middles visits each pair of neighbouring cells once. The
 //! cost is `O(slices · n)`, near `n log n` for real shows.
 //!
+//! Synchronised legs (every drone on one whole segment with the same timing) skip the sweep
+//! when every pair is shown CAPT-ordered — by an affine fit of the leg, or by the dual
+//! potentials of its assignment that the planner attaches and this module checks ([`capt`]):
+//! then only pairs close at the start or the end can come within two separations, and those
+//! are measured exactly. The answer is the sweep's (a property test holds them together).
+//!
 //! Narrow phase: two drones on segments with the same timing move as `a + s·b` in the common
 //! blend `s ∈ [0, 1]`, so their squared distance is a quadratic in `s` whose minimum is exact. Other
 //! pairs are checked by bisection with a Lipschitz bound (each drone's peak speed on its
 //! segment): an interval is safe when the midpoint clearance minus the distance both drones can
 //! cover in half the interval is ≥ 1 — a proof, not a sample.
+
+mod capt;
+
+pub use capt::LegProof;
 
 use crate::quintic::Quintic;
 use crate::timeline::Plan;
@@ -143,6 +153,9 @@ pub struct Certificate {
     pub violation_count: usize,
     /// Pairs that reached the narrow phase.
     pub pairs_checked: usize,
+    /// Synchronised legs settled by CAPT's pairwise argument (only their pairs that are close
+    /// at the start or the end measured) instead of a sweep.
+    pub legs_by_theorem: usize,
 }
 
 /// Closest approach found for one pair on one slice.
@@ -317,25 +330,17 @@ struct Mover<'a> {
     reach: f64,
 }
 
-/// The closest approach (exact below [`EXACT_BELOW`] separations) and the unproven approaches
-/// among the drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how
-/// many pairs reached the narrow phase.
-///
-/// Broad phase: the drones' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
-/// largest reach; every pair of neighbouring cells is visited once
-/// ([`Grid::for_each_neighbour_pair`]), and a pair goes to
-/// the narrow phase only when its middles are closer than `EXACT_BELOW` plus how far the two
-/// stray from them on this slice (each drone's own travel, not the fastest drone's).
-fn check_slice(
-    plan: &Plan,
+/// The drones not parked on `[t0, t1]`, on segments `index[d]` of their plans, in scaled space.
+fn movers<'a>(
+    plan: &'a Plan,
     sep: &Separation,
     t0: f64,
     t1: f64,
     index: &[u32],
     is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
-) -> (Option<Approach>, Vec<Approach>, usize) {
-    let n = plan.segments.len();
+) -> (Vec<usize>, Vec<Mover<'a>>) {
     let tm = 0.5 * (t0 + t1);
+    let n = index.len();
     let mut ids: Vec<usize> = Vec::with_capacity(n);
     let mut movers: Vec<Mover<'_>> = Vec::with_capacity(n);
     for (d, &k) in index.iter().enumerate() {
@@ -360,6 +365,27 @@ fn check_slice(
             reach,
         });
     }
+    (ids, movers)
+}
+
+/// The closest approach (exact below [`EXACT_BELOW`] separations) and the unproven approaches
+/// among the drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how
+/// many pairs reached the narrow phase.
+///
+/// Broad phase: the drones' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
+/// largest reach; every pair of neighbouring cells is visited once
+/// ([`Grid::for_each_neighbour_pair`]), and a pair goes to
+/// the narrow phase only when its middles are closer than `EXACT_BELOW` plus how far the two
+/// stray from them on this slice (each drone's own travel, not the fastest drone's).
+fn check_slice(
+    plan: &Plan,
+    sep: &Separation,
+    t0: f64,
+    t1: f64,
+    index: &[u32],
+    is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
+) -> (Option<Approach>, Vec<Approach>, usize) {
+    let (ids, movers) = movers(plan, sep, t0, t1, index, is_parked);
     let mids: Vec<Vec3> = movers.iter().map(|m| m.mid).collect();
     // Cells as wide as the farthest pair that can need the narrow phase, so that neighbouring
     // cells hold every such pair (slices keep each drone's reach near or below 1).
@@ -437,6 +463,11 @@ fn check_slice(
 
 /// Checks a plan; see the module documentation for the method and its guarantee.
 pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
+    certify_with(plan, limits, true)
+}
+
+/// [`certify`]; with `by_theorem` false every window is swept (the tests' reference).
+pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool) -> Certificate {
     let n = plan.segments.len();
     let sep = limits.separation;
     let mut violations: Vec<Violation> = Vec::new();
@@ -526,6 +557,7 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
         |d: usize, t0: f64, t1: f64| t1 <= parked[d].0 + 1e-9 || t0 >= parked[d].1 - 1e-9;
     let mut bad: Vec<Approach> = Vec::new();
     let mut pairs_checked = 0usize;
+    let mut legs_by_theorem = 0usize;
     if n >= 2 {
         // Slices in which no drone moves more than one (scaled) separation, listed first so
         // that they can be checked in parallel (each on one thread: a slice's grid is built
@@ -533,7 +565,7 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
         // Each window's segment per drone is looked up once and shared by its slices (as
         // indices, to keep long plans with many windows small).
         let mut windows: Vec<Vec<u32>> = Vec::new();
-        let mut slices: Vec<(f64, f64, usize)> = Vec::new();
+        let mut tasks: Vec<Task> = Vec::new();
         for w in cuts.windows(2) {
             let (ta, tb) = (w[0], w[1]);
             if tb - ta <= 1e-12 {
@@ -545,23 +577,46 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
                 .iter()
                 .map(|segs| segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1) as u32)
                 .collect();
-            let travel = (0..n)
-                .map(|d| {
-                    let q = &plan.segments[d][index[d] as usize];
-                    (sep.scale(&q.p1) - sep.scale(&q.p0)).norm() * (blend(q, tb) - blend(q, ta))
-                })
+            // A window in which every drone flies one whole segment with the same timing may
+            // be settled by CAPT's pairwise argument (see `capt`); else it is swept.
+            let (ids, movers) = movers(plan, &sep, ta, tb, &index, &is_parked);
+            let synchronised = movers
+                .iter()
+                .all(|m| (m.q.t0 - ta).abs() <= 1e-9 && (m.q.t1() - tb).abs() <= 1e-9);
+            let proof = plan
+                .proofs
+                .iter()
+                .find(|p| (p.t0 - ta).abs() <= 1e-9 && (p.t0 + p.duration_s - tb).abs() <= 1e-9);
+            if let Some(delta) = (by_theorem && synchronised)
+                .then(|| capt::pairwise_bound(&movers, &ids, proof))
+                .flatten()
+            {
+                tasks.push(Task::Leg(ta, tb, windows.len(), delta));
+                windows.push(index);
+                legs_by_theorem += 1;
+                continue;
+            }
+            let travel = movers
+                .iter()
+                .map(|m| m.da.norm() * (m.s1 - m.s0))
                 .fold(0.0, f64::max);
             let k = (travel.ceil() as usize).max(1);
             for s in 0..k {
                 let t0 = ta + (tb - ta) * s as f64 / k as f64;
                 let t1 = ta + (tb - ta) * (s + 1) as f64 / k as f64;
-                slices.push((t0, t1, windows.len()));
+                tasks.push(Task::Slice(t0, t1, windows.len()));
             }
             windows.push(index);
         }
-        let per_slice: Vec<(Option<Approach>, Vec<Approach>, usize)> = slices
+        let per_slice: Vec<(Option<Approach>, Vec<Approach>, usize)> = tasks
             .par_iter()
-            .map(|&(t0, t1, w)| check_slice(plan, &sep, t0, t1, &windows[w], &is_parked))
+            .map(|task| match *task {
+                Task::Slice(t0, t1, w) => check_slice(plan, &sep, t0, t1, &windows[w], &is_parked),
+                Task::Leg(t0, t1, w, delta) => {
+                    let (ids, movers) = movers(plan, &sep, t0, t1, &windows[w], &is_parked);
+                    capt::proven_leg(&movers, &ids, delta, t0, t1)
+                }
+            })
             .collect();
         for (found, slice_bad, checked) in per_slice {
             pairs_checked += checked;
@@ -622,7 +677,16 @@ pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
         violations: all,
         violation_count,
         pairs_checked,
+        legs_by_theorem,
     }
+}
+
+/// One unit of the separation check, run in parallel with the others.
+enum Task {
+    /// Sweep the slice `[t0, t1]` of window `w`.
+    Slice(f64, f64, usize),
+    /// Settle the synchronised leg `[t0, t1]` (window `w`) whose pairs have `A·B ≥ −δ`.
+    Leg(f64, f64, usize, f64),
 }
 
 #[cfg(test)]
@@ -640,6 +704,7 @@ mod tests {
             segments,
             phases: Vec::new(),
             duration_s,
+            proofs: Vec::new(),
         }
     }
 
@@ -781,6 +846,103 @@ mod tests {
     }
 
     use proptest::prelude::*;
+
+    /// One synchronised leg `starts[d] → goals[order[d]]` over 4 s, then the same formation
+    /// scaled ×1.3 about a point (an affine leg).
+    fn synchronised(starts: &[[f64; 3]], goals: &[[f64; 3]], order: &[usize]) -> Plan {
+        plan_of(
+            starts
+                .iter()
+                .enumerate()
+                .map(|(d, s)| {
+                    let g = goals[order[d]];
+                    let far = [g[0] * 1.3 + 1.0, g[1] * 1.3 - 2.0, g[2] * 1.3];
+                    vec![q(0.0, 4.0, *s, g), q(4.0, 3.0, g, far)]
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn a_proven_leg_is_settled_by_the_theorem_and_agrees_with_the_sweep() {
+        use crate::assign::{Assigner, Exact};
+        let starts: Vec<[f64; 3]> = (0..60)
+            .map(|i| [(i % 8) as f64 * 1.6, (i / 8) as f64 * 1.6, 0.0])
+            .collect();
+        let goals: Vec<[f64; 3]> = (0..60)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 60.0;
+                [12.0 * a.cos(), 12.0 * a.sin(), 8.0 + (i % 3) as f64 * 1.6]
+            })
+            .collect();
+        let v = |p: &[[f64; 3]]| p.iter().map(|&x| Vec3::from(x)).collect::<Vec<_>>();
+        let a = Exact::default().assign(&v(&starts), &v(&goals)).unwrap();
+        let order: Vec<usize> = a.slot_of_drone.iter().map(|s| s.unwrap()).collect();
+        let duals = a.duals.unwrap();
+        let sep = Separation::sphere(1.5);
+        let mut p = synchronised(&starts, &goals, &order);
+        p.proofs.push(LegProof {
+            t0: 0.0,
+            duration_s: 4.0,
+            start: duals.drone.iter().map(|x| x / 2.25).collect(),
+            goal: order.iter().map(|&s| duals.slot[s] / 2.25).collect(),
+        });
+        let fast = certify(&p, &limits(sep));
+        let swept = certify_with(&p, &limits(sep), false);
+        assert_eq!(
+            fast.legs_by_theorem, 2,
+            "the assignment leg and the scaling leg"
+        );
+        assert_eq!(swept.legs_by_theorem, 0);
+        assert_eq!(fast.certified, swept.certified);
+        assert!((fast.min_clearance - swept.min_clearance).abs() < 1e-9);
+        // Without the proof only the scaling leg is settled by the theorem.
+        p.proofs.clear();
+        assert_eq!(certify(&p, &limits(sep)).legs_by_theorem, 1);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Whatever potentials a plan carries (random ones here: most are rejected, the
+        /// feasible ones prove only a weak bound) and whatever the assignment, the theorem's
+        /// answer is the sweep's: the same verdict and, below two separations, the same
+        /// minimum clearance.
+        #[test]
+        fn no_proof_can_hide_an_approach(
+            starts in prop::collection::vec(prop::array::uniform3(-6.0..6.0f64), 2..24),
+            goals in prop::collection::vec(prop::array::uniform3(-6.0..6.0f64), 24),
+            shuffle in prop::collection::vec(0usize..1000, 24),
+            potentials in prop::collection::vec(-20.0..20.0f64, 48),
+            zero in any::<bool>(),
+        ) {
+            let n = starts.len();
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by_key(|&i| shuffle[i]);
+            let mut p = synchronised(&starts, &goals, &order);
+            p.proofs.push(LegProof {
+                t0: 0.0,
+                duration_s: 4.0,
+                start: (0..n).map(|d| if zero { 0.0 } else { potentials[d] }).collect(),
+                goal: (0..n).map(|d| if zero { 0.0 } else { potentials[24 + d] }).collect(),
+            });
+            let sep = Separation { horizontal_m: 1.5, vertical_m: 2.5 };
+            let fast = certify(&p, &limits(sep));
+            let swept = certify_with(&p, &limits(sep), false);
+            prop_assert!(fast.legs_by_theorem >= 1);
+            if zero {
+                // Zero potentials are always feasible (a weak proof, but a proof).
+                prop_assert_eq!(fast.legs_by_theorem, 2);
+            }
+            prop_assert_eq!(fast.certified, swept.certified);
+            if swept.min_clearance < 2.0 || fast.min_clearance < 2.0 {
+                prop_assert!(
+                    (fast.min_clearance - swept.min_clearance).abs() < 1e-9,
+                    "{} vs {}", fast.min_clearance, swept.min_clearance
+                );
+            }
+        }
+    }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]

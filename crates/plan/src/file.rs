@@ -190,6 +190,7 @@ impl TrajectoriesFile {
                 segments,
                 phases: Vec::new(),
                 duration_s,
+                proofs: Vec::new(),
             },
             self.limits.clone(),
         ))
@@ -230,6 +231,7 @@ mod tests {
             segments: vec![vec![q]],
             phases: Vec::new(),
             duration_s: 3.0,
+            proofs: Vec::new(),
         };
         let l = limits(Separation::sphere(1.5), [10.0, 2.0, 4.0], None, 120.0);
         let f = TrajectoriesFile::from_plan(&plan, &l);

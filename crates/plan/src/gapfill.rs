@@ -200,11 +200,16 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     for p in &mut phases {
         p.start_s += from_s;
     }
+    let mut proofs = rest.proofs;
+    for p in &mut proofs {
+        p.t0 += from_s;
+    }
     Ok(Replanned {
         plan: Plan {
             segments,
             phases,
             duration_s,
+            proofs,
         },
         original_ids: keep,
         from_s,

@@ -1,6 +1,7 @@
 //! The show timeline: per drone, a sequence of quintic transitions and holds.
 
-use crate::assign::{Assigner, Exact, Objective};
+use crate::assign::{Assigner, Duals, Exact, Objective};
+use crate::certify::LegProof;
 use crate::certify::{CertifyLimits, Separation, certify};
 use crate::quintic::{Quintic, min_duration};
 use aeroswarm_types::{Aabb, Vec3};
@@ -99,6 +100,11 @@ pub struct Plan {
     pub phases: Vec<Phase>,
     /// End of the show (s).
     pub duration_s: f64,
+    /// Optimality proofs of the synchronised legs' assignments, which let the certificate
+    /// settle those legs by CAPT's argument (checked there, never trusted; not written to the
+    /// plan files, so `certify DIR` sweeps those legs instead).
+    #[serde(skip)]
+    pub proofs: Vec<crate::certify::LegProof>,
 }
 
 /// Why a plan could not be made.
@@ -190,15 +196,111 @@ fn leg_segments(legs: &[Leg], t0: f64) -> Vec<Vec<Quintic>> {
     out
 }
 
-fn legs_certified(legs: &[Leg], t0: f64, limits: &CertifyLimits) -> bool {
+fn legs_certified(legs: &[Leg], t0: f64, limits: &CertifyLimits, proof: Option<&LegProof>) -> bool {
     let segments = leg_segments(legs, t0);
     let end = t0 + legs.iter().map(|l| l.duration_s).sum::<f64>();
     let mini = Plan {
         segments,
         phases: Vec::new(),
         duration_s: end,
+        proofs: proof.into_iter().cloned().collect(),
     };
     certify(&mini, limits).certified
+}
+
+/// The proof of a synchronised leg whose drone `d` flies from the assignment's drone
+/// `drone_of(d)` to slot `slot_of_drone[d]`: its potentials in the separation's scaled space.
+/// The assignment ran in the metric of [`assign_scaled`] (z stretched by `h/v`), which is the
+/// scaled space times `h`, so potentials divide by `h²`.
+fn leg_proof(
+    duals: &Duals,
+    drone_of: impl Fn(usize) -> usize,
+    slot_of_drone: &[usize],
+    sep: &Separation,
+    t0: f64,
+    duration_s: f64,
+) -> LegProof {
+    let h2 = sep.horizontal_m * sep.horizontal_m;
+    LegProof {
+        t0,
+        duration_s,
+        start: (0..slot_of_drone.len())
+            .map(|d| duals.drone[drone_of(d)] / h2)
+            .collect(),
+        goal: slot_of_drone.iter().map(|&s| duals.slot[s] / h2).collect(),
+    }
+}
+
+/// `p` (for the leg `from[d] → to[d]`) carried to the leg `ca + Ka·(from − ca) → cb +
+/// Kb·(to − cb)`, where `ka·kb` is one `λ` on every axis on which both sets have extent (what
+/// [`same_optimum`] checks). In scaled coordinates, with `ã = a − ca`, `b̃ = b − cb` and
+/// `D = ca − cb`, each axis' squared difference becomes `λ·(ã − b̃ + D)²` plus
+/// `(ka² − λ)ã² + 2(ka − λ)ãD + (1 − λ)D²` (a function of the start) plus
+/// `(kb² − λ)b̃² − 2(kb − λ)b̃D` (of the goal), since the cross term `−2(ka·kb − λ)ãb̃`
+/// vanishes; so the potentials scale by `λ` and take those two terms.
+#[allow(clippy::too_many_arguments)]
+fn expanded_proof(
+    p: &LegProof,
+    from: &[Vec3],
+    to: &[Vec3],
+    (ca, ka): (Vec3, Vec3),
+    (cb, kb): (Vec3, Vec3),
+    sep: &Separation,
+    t0: f64,
+    duration_s: f64,
+) -> LegProof {
+    let sc = |q: &Vec3| {
+        Vec3::new(
+            q.x / sep.horizontal_m,
+            q.y / sep.horizontal_m,
+            q.z / sep.vertical_m,
+        )
+    };
+    let extent = |pts: &[Vec3], ax: usize| {
+        let (lo, hi) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+                (l.min(q[ax]), h.max(q[ax]))
+            });
+        hi - lo > 0.0
+    };
+    let lambda = (0..3)
+        .find(|&ax| extent(from, ax) && extent(to, ax))
+        .map_or(1.0, |ax| ka[ax] * kb[ax]);
+    let (sa, sb) = (sc(&ca), sc(&cb));
+    let dd = sa - sb;
+    let f = |a: &Vec3| {
+        let t = sc(a) - sa;
+        (0..3)
+            .map(|x| {
+                (ka[x] * ka[x] - lambda) * t[x] * t[x]
+                    + 2.0 * (ka[x] - lambda) * t[x] * dd[x]
+                    + (1.0 - lambda) * dd[x] * dd[x]
+            })
+            .sum::<f64>()
+    };
+    let g = |b: &Vec3| {
+        let t = sc(b) - sb;
+        (0..3)
+            .map(|x| (kb[x] * kb[x] - lambda) * t[x] * t[x] - 2.0 * (kb[x] - lambda) * t[x] * dd[x])
+            .sum::<f64>()
+    };
+    LegProof {
+        t0,
+        duration_s,
+        start: p
+            .start
+            .iter()
+            .zip(from)
+            .map(|(v, a)| lambda * v + f(a))
+            .collect(),
+        goal: p
+            .goal
+            .iter()
+            .zip(to)
+            .map(|(v, b)| lambda * v + g(b))
+            .collect(),
+    }
 }
 
 /// Assignment in the separation's metric (z scaled for a downwash ellipsoid), so CAPT's
@@ -273,7 +375,7 @@ fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
 /// where even that cannot fit, a smaller factor on that axis alone (scaling each axis by a
 /// factor ≥ 1 still only moves drones apart). A flat axis keeps its value, so a formation on
 /// the ground stays on the ground.
-fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> (Vec<Vec3>, Vec3) {
+fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> (Vec<Vec3>, Vec3, Vec3) {
     let mut c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / p.len().max(1) as f64;
     let mut ks = Vec3::new(k, k, k);
     if let (Some(b), Some(bb)) = (bounds, Aabb::from_points(p))
@@ -297,6 +399,7 @@ fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> (Vec<Vec3>, Vec3) {
     (
         p.iter().map(|q| c + (q - c).component_mul(&ks)).collect(),
         ks,
+        c,
     )
 }
 
@@ -473,6 +576,7 @@ pub fn plan_with_progress(
     let mut pos = input.start.clone();
     let mut segments: Vec<Vec<Quintic>> = vec![Vec::new(); n];
     let mut phases = Vec::new();
+    let mut proofs = Vec::new();
     let mut t = 0.0;
     let need = 1.05 * std::f64::consts::SQRT_2;
     // Staggered takeoff when everyone starts on the ground: groups whose members are CAPT-far
@@ -562,18 +666,24 @@ pub fn plan_with_progress(
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
-        let (mut slot_of_drone, a) = match solved {
+        // `drone_of[d]`: drone d's index in the assignment (the previous slot it sits on, when
+        // the assignment was solved up front between slot sets).
+        let (mut slot_of_drone, a, drone_of) = match solved {
             // Drone d sits on the previous formation's slot prev_slot[d].
             Some(r) => {
                 let (slots, a) = r.map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
-                (prev_slot.iter().map(|&s| slots[s]).collect::<Vec<_>>(), a)
+                (
+                    prev_slot.iter().map(|&s| slots[s]).collect::<Vec<_>>(),
+                    a,
+                    prev_slot.clone(),
+                )
             }
             None => {
                 let clock = Instant::now();
-                let r = slots_for(&pos, &ph.targets, input.separation, input.objective)
+                let (slots, a) = slots_for(&pos, &ph.targets, input.separation, input.objective)
                     .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                 stats.assign_s += clock.elapsed().as_secs_f64();
-                r
+                (slots, a, (0..n).collect())
             }
         };
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
@@ -585,11 +695,25 @@ pub fn plan_with_progress(
             to: goal.clone(),
             duration_s: dur,
         }];
+        // The assignment's potentials prove the direct leg CAPT-ordered (square problems only:
+        // with spare slots the solver's roles are swapped).
+        let direct_proof = match (&a.duals, input.separation) {
+            (Some(duals), Some(sep)) if ph.targets.len() == n => Some(leg_proof(
+                duals,
+                |d| drone_of[d],
+                &slot_of_drone,
+                &sep,
+                t,
+                dur,
+            )),
+            _ => None,
+        };
+        let mut proof = direct_proof.clone();
         let mut repair = None;
         let mut certified = None;
         if let (Some(lim), Some(sep)) = (&check, input.separation) {
             let clock = Instant::now();
-            let ok = legs_certified(&legs, t, lim);
+            let ok = legs_certified(&legs, t, lim, direct_proof.as_ref());
             stats.check_s += clock.elapsed().as_secs_f64();
             certified = Some(ok);
             if !ok {
@@ -597,21 +721,21 @@ pub fn plan_with_progress(
                 let ka = (need / scaled_spacing(&pos, &sep)).max(1.0);
                 let kb = (need / scaled_spacing(&ph.targets, &sep)).max(1.0);
                 if ka.is_finite() && kb.is_finite() {
-                    let (a2, ka3) = expanded(&pos, ka, input.bounds.as_ref());
-                    let (b2_slots, kb3) = expanded(&ph.targets, kb, input.bounds.as_ref());
+                    let (a2, ka3, ca) = expanded(&pos, ka, input.bounds.as_ref());
+                    let (b2_slots, kb3, cb) = expanded(&ph.targets, kb, input.bounds.as_ref());
                     // Scaling both formations alike keeps the direct assignment optimal (the
                     // metric's z factor applies to both, so the test is unchanged by it).
-                    let slots = if input.objective == Objective::SumSquared
-                        && same_optimum(&pos, &ph.targets, &ka3, &kb3)
-                    {
-                        slot_of_drone.clone()
+                    let reused = input.objective == Objective::SumSquared
+                        && same_optimum(&pos, &ph.targets, &ka3, &kb3);
+                    let (slots, resolved) = if reused {
+                        (slot_of_drone.clone(), None)
                     } else {
                         let clock = Instant::now();
-                        let (slots, _) =
+                        let (slots, a2nd) =
                             slots_for(&a2, &b2_slots, input.separation, Objective::SumSquared)
                                 .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                         stats.assign_s += clock.elapsed().as_secs_f64();
-                        slots
+                        (slots, Some(a2nd))
                     };
                     let b2: Vec<Vec3> = slots.iter().map(|&s| b2_slots[s]).collect();
                     let g2: Vec<Vec3> = slots.iter().map(|&s| ph.targets[s]).collect();
@@ -643,8 +767,32 @@ pub fn plan_with_progress(
                         && scaled_spacing(&b2_slots, &sep) >= std::f64::consts::SQRT_2
                         && scaled_spacing(&pos, &sep) >= 1.0
                         && scaled_spacing(&ph.targets, &sep) >= 1.0;
+                    // The middle leg's proof: the direct one carried through the expansion,
+                    // or the second assignment's own.
+                    let mid = usize::from(ka > 1.0);
+                    let (t_mid, dur_mid) = (
+                        t + rl[..mid].iter().map(|l| l.duration_s).sum::<f64>(),
+                        rl[mid].duration_s,
+                    );
+                    proof = match (&resolved, &direct_proof) {
+                        (None, Some(p)) => Some(expanded_proof(
+                            p,
+                            &pos,
+                            &goal,
+                            (ca, ka3),
+                            (cb, kb3),
+                            &sep,
+                            t_mid,
+                            dur_mid,
+                        )),
+                        (Some(a2nd), _) if b2_slots.len() == n => a2nd
+                            .duals
+                            .as_ref()
+                            .map(|d| leg_proof(d, |i| i, &slots, &sep, t_mid, dur_mid)),
+                        _ => None,
+                    };
                     let clock = Instant::now();
-                    let ok2 = by_theorem || legs_certified(&rl, t, lim);
+                    let ok2 = by_theorem || legs_certified(&rl, t, lim, proof.as_ref());
                     stats.check_s += clock.elapsed().as_secs_f64();
                     repair = Some(format!(
                         "expand-capt-contract: expand start ×{ka:.3}, target ×{kb:.3}; {}",
@@ -686,6 +834,7 @@ pub fn plan_with_progress(
             (c + dist * dist, m.max(dist))
         });
         prev_slot.clone_from(&slot_of_drone);
+        proofs.extend(proof);
         phases.push(Phase {
             name: ph.name.clone(),
             start_s: t,
@@ -725,6 +874,7 @@ pub fn plan_with_progress(
             segments,
             phases,
             duration_s: t,
+            proofs,
         },
         stats,
     ))
@@ -824,8 +974,8 @@ mod tests {
                 .rev()
                 .map(|p| Vec3::new(p.y + shift.0, -p.x + shift.1, p.z * 0.5 + shift.2))
                 .collect();
-            let (a2, ka3) = expanded(&a, ka, None);
-            let (b2, kb3) = expanded(&b, kb, None);
+            let (a2, ka3, _) = expanded(&a, ka, None);
+            let (b2, kb3, _) = expanded(&b, kb, None);
             let (direct, _) = slots_for(&a, &b, None, Objective::SumSquared).unwrap();
             let (scaled, _) = slots_for(&a2, &b2, None, Objective::SumSquared).unwrap();
             let cost = |s: &[usize]| -> f64 {
@@ -849,6 +999,88 @@ mod tests {
         // An axis flat in one set does not count.
         let flat = vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0)];
         assert!(same_optimum(&a, &flat, &uniform, &clipped));
+    }
+
+    /// Every leg the planner proves is settled by the theorem — the direct legs, the middle
+    /// legs of repairs whose assignment was carried through a uniform expansion, and those
+    /// whose bounds made the expansion uneven (a second assignment) — with the sweep's answer.
+    #[test]
+    fn the_planners_proofs_check_and_agree_with_the_sweep() {
+        let grid = |n: usize, s: f64, z: f64, yaw: f64| -> Vec<Vec3> {
+            (0..n)
+                .map(|i| {
+                    let (x, y) = ((i % 10) as f64 * s - 7.0, (i / 10) as f64 * s - 7.0);
+                    // Tilted by `yaw / 4` about x, so that it has extent on z when yaw ≠ 0.
+                    let (c, sn) = ((yaw / 4.0).cos(), (yaw / 4.0).sin());
+                    let (y, dz) = (y * c, y * sn);
+                    Vec3::new(
+                        x * yaw.cos() - y * yaw.sin(),
+                        x * yaw.sin() + y * yaw.cos(),
+                        z + dz,
+                    )
+                })
+                .collect()
+        };
+        let sphere: Vec<Vec3> = (0..100)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / 100.0;
+                let (r, th) = ((1.0 - z * z).sqrt(), 2.399_963 * i as f64);
+                Vec3::new(5.2 * r * th.cos(), 5.2 * r * th.sin(), 30.0 + 5.2 * z)
+            })
+            .collect();
+        let phase = |name: &str, targets: Vec<Vec3>| PhaseInput {
+            name: name.into(),
+            targets,
+            transition_s: None,
+            hold_s: 2.0,
+        };
+        let sep = Separation::sphere(1.5);
+        for bounds in [
+            None,
+            // Little room on z: the sphere's expansion is capped there, so uneven.
+            Some(Aabb {
+                min: Vec3::new(-200.0, -200.0, 24.0),
+                max: Vec3::new(200.0, 200.0, 38.0),
+            }),
+        ] {
+            let input = PlanInput {
+                start: grid(100, 1.55, 10.0, 0.0),
+                phases: vec![
+                    phase("sphere", sphere.clone()),
+                    phase("grid", grid(100, 1.55, 20.0, 2.0)),
+                ],
+                limits: limits(),
+                separation: Some(sep),
+                bounds,
+                ground_z_m: None,
+                objective: Objective::SumSquared,
+            };
+            let p = plan(&input).unwrap();
+            let repairs: Vec<_> = p.phases.iter().map(|ph| ph.repair.clone()).collect();
+            assert!(repairs.iter().all(Option::is_some), "{repairs:?}");
+            assert_eq!(p.proofs.len(), 2, "one proven leg per transition");
+            let l = CertifyLimits {
+                separation: sep,
+                max_speed_horizontal_mps: 10.0,
+                max_speed_vertical_mps: 2.0,
+                max_accel_mps2: 4.0,
+                geofence: None,
+                altitude_ceiling_m: f64::INFINITY,
+                ground_z_m: None,
+            };
+            let fast = certify(&p, &l);
+            let swept = crate::certify::certify_with(&p, &l, false);
+            let mut bare = p.clone();
+            bare.proofs.clear();
+            let without = certify(&bare, &l);
+            assert_eq!(
+                fast.legs_by_theorem - without.legs_by_theorem,
+                p.proofs.len(),
+                "every proof checks ({bounds:?})"
+            );
+            assert!(fast.certified && swept.certified);
+            assert!((fast.min_clearance - swept.min_clearance).abs() < 1e-9);
+        }
     }
 
     #[test]

@@ -54,6 +54,7 @@ fn main() -> Result<(), String> {
         segments,
         phases: Vec::new(),
         duration_s: 1e6,
+        proofs: Vec::new(),
     };
     let mut cfg = SimConfig::new(1.5);
     cfg.dt_s = dt;

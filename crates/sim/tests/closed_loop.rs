@@ -227,6 +227,7 @@ fn crossing() -> Plan {
         segments,
         phases: Vec::new(),
         duration_s: 16.0,
+        proofs: Vec::new(),
     }
 }
 
@@ -350,6 +351,7 @@ fn obstacles_are_avoided_in_closed_loop() {
         segments,
         phases: Vec::new(),
         duration_s: 17.0,
+        proofs: Vec::new(),
     };
     let through = (0..=170)
         .flat_map(|k| (0..count).map(move |d| (d, k as f64 * 0.1)))
@@ -415,6 +417,7 @@ fn route_show(n: usize) -> Plan {
         segments,
         phases: Vec::new(),
         duration_s: 50.0,
+        proofs: Vec::new(),
     }
 }
 

@@ -76,6 +76,7 @@ fn plan(legs: usize, hold: f64, hop: f64) -> Plan {
         segments: vec![segs],
         phases: Vec::new(),
         duration_s: t,
+        proofs: Vec::new(),
     }
 }
 

@@ -6,7 +6,7 @@
 //! gives them parking or hover slots.
 
 pub mod dense;
-mod power;
+pub(crate) mod power;
 pub mod sparse;
 
 use aeroswarm_types::{Aabb, Vec3};
@@ -41,6 +41,21 @@ pub struct Assignment {
     pub longest_m: f64,
     /// The proof of optimality for the objective's sum.
     pub certificate: DualCertificate,
+    /// For the sum of squares: the dual potentials behind the certificate, per slot and per
+    /// drone (m²), `|drone_j − slot_i|² − slot[i] − drone[j] ≥ −tolerance` for every pair.
+    /// They let the separation certificate use CAPT's theorem on the transition (see
+    /// [`crate::certify::LegProof`]).
+    #[serde(skip)]
+    pub duals: Option<Duals>,
+}
+
+/// Dual potentials of a sum-of-squares assignment (m²).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Duals {
+    /// One per slot.
+    pub slot: Vec<f64>,
+    /// One per drone.
+    pub drone: Vec<f64>,
 }
 
 /// Why an assignment could not be made.
@@ -123,9 +138,17 @@ fn check(drones: &[Vec3], slots: &[Vec3]) -> Result<(), AssignError> {
 impl Assigner for Exact {
     fn assign(&self, drones: &[Vec3], slots: &[Vec3]) -> Result<Assignment, AssignError> {
         check(drones, slots)?;
+        let mut duals = None;
         let solved = match self.objective {
             Objective::SumSquared => {
-                sparse::solve(slots, drones, PairCost::SquaredDistance, self.candidates)
+                let (s, (u, v)) = sparse::solve_with_duals(
+                    slots,
+                    drones,
+                    PairCost::SquaredDistance,
+                    self.candidates,
+                );
+                duals = Some(Duals { slot: u, drone: v });
+                s
             }
             Objective::SumDistance => {
                 sparse::solve(slots, drones, PairCost::Distance, self.candidates)
@@ -162,6 +185,7 @@ impl Assigner for Exact {
             sum_m: sum,
             longest_m: longest,
             certificate: solved.certificate,
+            duals,
         })
     }
 }

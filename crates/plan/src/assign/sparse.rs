@@ -693,10 +693,16 @@ fn lifted_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], v: &[f64], 
 /// Minimum-cost assignment of every slot to a distinct drone (`drones.len() ≥ slots.len()`),
 /// exact over all pairs and certified by duality. `k` is the initial candidates per slot.
 pub fn solve(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Solved {
+    solve_with_duals(slots, drones, cost, k).0
+}
+
+/// [`solve`], with the dual potentials behind its certificate: `(u per slot, v per drone)`,
+/// `c_ij − u_i − v_j ≥ −tolerance` for every pair and near zero on the matched ones.
+pub fn solve_with_duals(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> WithDuals {
     if slots.len() == drones.len() && slots.len() <= DENSE_MAX {
         return solve_dense(slots, drones, cost);
     }
-    solve_sparse(slots, drones, cost, k)
+    solve_inner(slots, drones, cost, k)
 }
 
 /// [`solve`] on the sparse graph whatever the size (the tests hold it against the dense solver).
@@ -705,7 +711,7 @@ pub fn solve_sparse(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -
 }
 
 /// A solved assignment with its dual potentials `(u per slot, v per drone)`.
-type WithDuals = (Solved, (Vec<f64>, Vec<f64>));
+pub type WithDuals = (Solved, (Vec<f64>, Vec<f64>));
 
 /// Up to this size a dense matrix (≤ 200 KB) and the `O(n³)` solver beat building the sparse
 /// graph and its k-d trees.
@@ -727,7 +733,7 @@ fn dual_tolerance(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> f64 {
 }
 
 /// Small square instances: the dense solver, certified by the same dual check over all pairs.
-fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
+fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> WithDuals {
     let n = slots.len();
     let c: Vec<f64> = slots
         .iter()
@@ -741,18 +747,21 @@ fn solve_dense(slots: &[Vec3], drones: &[Vec3], cost: PairCost) -> Solved {
     let slack: f64 = (0..n)
         .map(|i| (c[i * n + col[i]] - u[i] - v[col[i]]).max(0.0))
         .sum();
-    Solved {
-        cost: (0..n).map(|i| c[i * n + col[i]]).sum(),
-        drone_of_slot: col,
-        certificate: DualCertificate {
-            optimal: worst >= -tolerance && slack <= n as f64 * tolerance,
-            worst_reduced_cost: worst,
-            gap_bound: slack + n as f64 * (-worst).max(tolerance),
-            tolerance,
-            rounds: 1,
-            edges: n * n,
+    (
+        Solved {
+            cost: (0..n).map(|i| c[i * n + col[i]]).sum(),
+            drone_of_slot: col,
+            certificate: DualCertificate {
+                optimal: worst >= -tolerance && slack <= n as f64 * tolerance,
+                worst_reduced_cost: worst,
+                gap_bound: slack + n as f64 * (-worst).max(tolerance),
+                tolerance,
+                rounds: 1,
+                edges: n * n,
+            },
         },
-    }
+        (u, v),
+    )
 }
 
 fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> WithDuals {

@@ -1,0 +1,204 @@
+//! Synchronised straight legs certified by CAPT's pairwise argument instead of a sweep.
+//!
+//! On a leg where every drone flies its own straight segment with the same timing, two drones'
+//! relative position is `(1 − β)·A + β·B` for the common blend `β ∈ [0, 1]`, with `A` and `B`
+//! their relative positions at the start and at the end (in the separation's scaled space).
+//! When `A·B ≥ −δ`,
+//!
+//! `|(1 − β)A + βB|² ≥ (1 − β)²|A|² + β²|B|² − δ/2 ≥ min(|A|², |B|²)/2 − δ/2`,
+//!
+//! so a pair that is at least `√(2c² + δ)` apart at both ends keeps a clearance of at least `c`
+//! throughout. With `c` = [`super::EXACT_BELOW`], only the pairs that are close at the start or
+//! at the end need the exact (quadratic) minimum: two fixed-radius neighbour searches instead
+//! of a sweep over the whole leg.
+//!
+//! `A·B ≥ −δ` for **every** pair is what has to be shown, and it is shown here, never assumed:
+//! - an *affine* leg, where every end is `c + K·start` for one diagonal `K ≥ 0` (a climb, a
+//!   descent, a formation scaled about a point), has `A·B = Σ K_x A_x²` up to the residual of
+//!   the fit;
+//! - an *assignment* leg carries the dual potentials of its sum-of-squares assignment
+//!   ([`LegProof`]). They are checked against every pair with threshold queries on a k-d tree
+//!   that keeps per-node weight maxima (no pair loop), and then for any two drones
+//!   `|a_i − b_i|² + |a_j − b_j|² ≤ |a_i − b_j|² + |a_j − b_i|² + ε` (no swap helps), which
+//!   expands to `A·B ≥ −ε/2`. This is CAPT's proof (Turpin, Michael and Kumar 2014), applied
+//!   pair by pair, so it needs no spacing condition on the formations: the close pairs are
+//!   measured exactly either way.
+//!
+//! A leg that fails both tests goes to the sweep.
+
+use super::{Approach, EXACT_BELOW, Mover, When};
+use crate::assign::power::PowerTree;
+use aeroswarm_types::{Vec3, spatial::Grid};
+use rayon::prelude::*;
+
+/// The dual potentials of one synchronised leg's sum-of-squares assignment, in the
+/// separation's scaled space (a sphere of one separation has radius 1): drone `d` flies from
+/// `a_d` to `b_d`, and `|a_e − b_d|² − start[e] − goal[d] ≥ −tolerance` for every pair.
+/// Carried by a [`crate::Plan`] from the planner to the certificate, which checks them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LegProof {
+    /// When the leg starts (s).
+    pub t0: f64,
+    /// How long it lasts (s).
+    pub duration_s: f64,
+    /// Per drone, the potential of its start.
+    pub start: Vec<f64>,
+    /// Per drone, the potential of its goal.
+    pub goal: Vec<f64>,
+}
+
+/// The largest `δ` with `A·B ≥ −δ` proven for every pair of `movers`, or `None` when neither
+/// test applies. `ids[k]` is mover `k`'s drone.
+pub(super) fn pairwise_bound(
+    movers: &[Mover<'_>],
+    ids: &[usize],
+    proof: Option<&LegProof>,
+) -> Option<f64> {
+    if movers.len() < 2 {
+        return Some(0.0);
+    }
+    affine_bound(movers).or_else(|| proof.and_then(|p| proof_bound(movers, ids, p)))
+}
+
+/// `Σ_x η_x² / K_x` for an end layout `c + K·start` fitted per axis (residual `η_x`), when
+/// every `K_x ≥ 0` (and `η_x = 0` where `K_x = 0`).
+fn affine_bound(movers: &[Mover<'_>]) -> Option<f64> {
+    let scale = movers
+        .iter()
+        .map(|m| m.a0.abs().max().max((m.a0 + m.da).abs().max()))
+        .fold(1.0, f64::max);
+    let mut delta = 0.0;
+    for x in 0..3 {
+        let (mut lo, mut hi) = (0, 0);
+        for (k, m) in movers.iter().enumerate() {
+            if m.a0[x] < movers[lo].a0[x] {
+                lo = k;
+            }
+            if m.a0[x] > movers[hi].a0[x] {
+                hi = k;
+            }
+        }
+        let end = |m: &Mover<'_>| m.a0[x] + m.da[x];
+        let range = movers[hi].a0[x] - movers[lo].a0[x];
+        let k = if range > 0.0 {
+            (end(&movers[hi]) - end(&movers[lo])) / range
+        } else {
+            1.0
+        };
+        if k.is_nan() || k < 0.0 {
+            return None;
+        }
+        let c = end(&movers[lo]) - k * movers[lo].a0[x];
+        let eta = movers
+            .iter()
+            .map(|m| (end(m) - (c + k * m.a0[x])).abs())
+            .fold(0.0, f64::max);
+        if eta > 1e-9 * scale {
+            return None;
+        }
+        if eta > 0.0 {
+            if k <= 1e-6 {
+                return None;
+            }
+            delta += eta * eta / k;
+        }
+    }
+    Some(delta)
+}
+
+/// `ε/2` from the leg's potentials after checking them against every pair.
+fn proof_bound(movers: &[Mover<'_>], ids: &[usize], p: &LegProof) -> Option<f64> {
+    let n = p.start.len();
+    if p.goal.len() != n || ids.iter().any(|&d| d >= n) {
+        return None;
+    }
+    let starts: Vec<Vec3> = movers.iter().map(|m| m.a0).collect();
+    let ends: Vec<Vec3> = movers.iter().map(|m| m.a0 + m.da).collect();
+    let phi: Vec<f64> = ids.iter().map(|&d| p.start[d]).collect();
+    let psi: Vec<f64> = ids.iter().map(|&d| p.goal[d]).collect();
+    if phi.iter().chain(&psi).any(|v| !v.is_finite()) {
+        return None;
+    }
+    let scale = starts
+        .iter()
+        .chain(&ends)
+        .map(|q| q.norm_squared())
+        .fold(1.0, f64::max);
+    let tol = 1e-10 * scale;
+    let mut tree = PowerTree::new(&starts);
+    tree.set_weights(&phi);
+    // Dual feasibility over all pairs: no start undercuts a goal's potential.
+    let feasible = (0..movers.len())
+        .into_par_iter()
+        .all(|d| !tree.any_below(&ends[d], psi[d] - tol));
+    if !feasible {
+        return None;
+    }
+    // Each matched pair's slack; with feasibility, any swap of two drones' goals gains at most
+    // ε = r_i + r_j + 2·tol.
+    let r_max = (0..movers.len())
+        .map(|d| (ends[d] - starts[d]).norm_squared() - phi[d] - psi[d])
+        .fold(0.0, f64::max);
+    Some(r_max + tol)
+}
+
+/// The closest approach (exact below [`EXACT_BELOW`]) and the unproven approaches of a
+/// synchronised leg `[t0, t1]` whose pairs all have `A·B ≥ −delta`; and how many pairs were
+/// measured.
+pub(super) fn proven_leg(
+    movers: &[Mover<'_>],
+    ids: &[usize],
+    delta: f64,
+    t0: f64,
+    t1: f64,
+) -> (Option<Approach>, Vec<Approach>, usize) {
+    let reach2 = 2.0 * EXACT_BELOW * EXACT_BELOW + delta.max(0.0);
+    let reach = reach2.sqrt() * (1.0 + 1e-12);
+    let starts: Vec<Vec3> = movers.iter().map(|m| m.a0).collect();
+    let ends: Vec<Vec3> = movers.iter().map(|m| m.a0 + m.da).collect();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    for pts in [&starts, &ends] {
+        let grid = Grid::build(pts, reach);
+        grid.for_each_neighbour_pair(|x, y| {
+            if (pts[x as usize] - pts[y as usize]).norm_squared() < reach * reach {
+                pairs.push((x.min(y), x.max(y)));
+            }
+        });
+    }
+    pairs.par_sort_unstable();
+    pairs.dedup();
+    let measured: Vec<(f64, usize, usize, f64)> = pairs
+        .par_iter()
+        .map(|&(x, y)| {
+            let (mx, my) = (&movers[x as usize], &movers[y as usize]);
+            let big_a = mx.a0 - my.a0;
+            let big_b = mx.da - my.da;
+            let bb = big_b.norm_squared();
+            let s = if bb > 0.0 {
+                (-big_a.dot(&big_b) / bb).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (a, b) = (ids[x as usize], ids[y as usize]);
+            ((big_a + big_b * s).norm(), a.min(b), a.max(b), s)
+        })
+        .collect();
+    let when = |x: &(f64, usize, usize, f64), q| When::Blend { q, s: x.3, t0, t1 };
+    let q = *movers[0].q;
+    let timed = |x: &(f64, usize, usize, f64)| Approach {
+        clearance: x.0,
+        time_s: when(x, q).time(),
+        a: x.1,
+        b: x.2,
+    };
+    let best = measured
+        .iter()
+        .min_by(|p, r| p.0.total_cmp(&r.0).then(p.1.cmp(&r.1)).then(p.2.cmp(&r.2)))
+        .map(timed);
+    let bad = measured
+        .iter()
+        .filter(|x| x.0 < 1.0 - 1e-9)
+        .map(timed)
+        .collect();
+    (best, bad, measured.len())
+}
