@@ -456,6 +456,15 @@ fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
     let o = run(&["certify", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).starts_with("CERTIFIED"));
+    // The file carries the assignments' potentials, and the re-check uses them.
+    let o = run(&["certify", out.to_str().unwrap(), "--json"]);
+    let cert: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let plan_cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
+            .unwrap();
+    assert!(cert["legs_by_theorem"].as_u64().unwrap() >= 5, "{cert}");
+    assert_eq!(cert["legs_by_theorem"], plan_cert["legs_by_theorem"]);
+    assert_eq!(cert["min_clearance"], plan_cert["min_clearance"]);
     // Move drone 1's last segment onto drone 0's final position: a collision made by hand.
     let path = out.join("trajectories.json");
     let mut v: serde_json::Value =

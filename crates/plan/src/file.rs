@@ -2,7 +2,7 @@
 //! polynomial segments plus the limits the plan was made for, enough to certify it again from
 //! the file alone. Serde types only; reading and writing files is the caller's.
 
-use crate::certify::{CertifyLimits, Separation};
+use crate::certify::{CertifyLimits, LegProof, Separation};
 use crate::quintic::Quintic;
 use crate::timeline::Plan;
 use aeroswarm_types::{Aabb, Vec3};
@@ -58,6 +58,11 @@ pub struct TrajectoriesFile {
     pub limits: CertifyLimits,
     /// Per drone.
     pub drones: Vec<DroneFile>,
+    /// Optional: the dual potentials of synchronised legs' assignments, one value per drone
+    /// in id order, which let the certificate settle those legs by CAPT's argument. They are
+    /// checked against the segments, never trusted: a stale or edited one only costs time.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub proofs: Vec<LegProof>,
 }
 
 /// Why a trajectories file cannot be used.
@@ -73,6 +78,14 @@ pub enum FileError {
         drone: usize,
         /// Segment index.
         segment: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A proof is malformed.
+    #[error("proof {index}: {message}")]
+    Proof {
+        /// Position in `proofs`.
+        index: usize,
         /// What is wrong.
         message: String,
     },
@@ -122,6 +135,7 @@ impl TrajectoriesFile {
                         .collect(),
                 })
                 .collect(),
+            proofs: plan.proofs.clone(),
         }
     }
 
@@ -185,12 +199,30 @@ impl TrajectoriesFile {
             .flatten()
             .map(|q| q.t1())
             .fold(0.0, f64::max);
+        for (index, p) in self.proofs.iter().enumerate() {
+            let bad = |message: String| FileError::Proof { index, message };
+            for (what, v) in [("start", &p.start), ("goal", &p.goal)] {
+                if v.len() != segments.len() {
+                    return Err(bad(format!(
+                        "`{what}` has {} values for {} drones",
+                        v.len(),
+                        segments.len()
+                    )));
+                }
+            }
+            let nums = [p.t0, p.duration_s]
+                .into_iter()
+                .chain(p.start.iter().copied());
+            if nums.chain(p.goal.iter().copied()).any(|x| !x.is_finite()) {
+                return Err(bad("has a number that is not finite".into()));
+            }
+        }
         Ok((
             Plan {
                 segments,
                 phases: Vec::new(),
                 duration_s,
-                proofs: Vec::new(),
+                proofs: self.proofs.clone(),
             },
             self.limits.clone(),
         ))
@@ -265,6 +297,7 @@ mod tests {
                 id: 0,
                 segments: vec![q(0.0, 0.0), q(1.5, 0.0)],
             }],
+            proofs: Vec::new(),
         };
         assert!(matches!(
             f.to_plan(),
@@ -281,6 +314,24 @@ mod tests {
                 .to_string()
                 .contains("does not start where")
         );
+        f.drones[0].segments[1] = q(1.0, 0.0);
+        f.proofs.push(LegProof {
+            t0: 0.0,
+            duration_s: 1.0,
+            start: vec![0.0],
+            goal: vec![0.0, 1.0],
+        });
+        assert_eq!(
+            f.to_plan().unwrap_err().to_string(),
+            "proof 0: `goal` has 2 values for 1 drones"
+        );
+        f.proofs[0].goal = vec![f64::NAN];
+        assert!(matches!(
+            f.to_plan(),
+            Err(FileError::Proof { index: 0, .. })
+        ));
+        f.proofs[0].goal = vec![0.5];
+        assert_eq!(f.to_plan().unwrap().0.proofs, f.proofs);
         f.drones[0].id = 3;
         assert!(matches!(
             f.to_plan(),

@@ -35,7 +35,9 @@ use rayon::prelude::*;
 /// separation's scaled space (a sphere of one separation has radius 1): drone `d` flies from
 /// `a_d` to `b_d`, and `|a_e − b_d|² − start[e] − goal[d] ≥ −tolerance` for every pair.
 /// Carried by a [`crate::Plan`] from the planner to the certificate, which checks them.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// Written to `trajectories.json` as `proofs` (so `aeroswarm certify DIR` uses them too).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LegProof {
     /// When the leg starts (s).
     pub t0: f64,
