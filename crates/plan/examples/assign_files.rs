@@ -19,5 +19,8 @@ fn main() -> Result<(), String> {
         .map_err(|e| format!("assignment: {e}"))?;
     let secs = t.elapsed().as_secs_f64();
     println!("{:.9e} {secs:.6} {}", a.sum_sq_m2, a.certificate.optimal);
+    if std::env::var_os("ASSIGN_STATS").is_some() {
+        eprintln!("{:?}", a.certificate);
+    }
     Ok(())
 }

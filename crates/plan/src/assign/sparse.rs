@@ -2,7 +2,7 @@
 //! potentials) on a sparse candidate graph, then a dual certificate over **all** pairs.
 //!
 //! 1. Candidates: each formation slot is linked to its `k` nearest drones, found with a k-d tree
-//!    after both point sets are centred and scaled to unit RMS radius. For the squared-distance
+//!    ([`PowerTree`] with zero weights) after both point sets are centred and scaled to unit RMS radius. For the squared-distance
 //!    cost that normalisation changes no assignment's rank (the cost differs from
 //!    `−2·Σ sᵢ·g_σ(i)` by a constant, and a translation or a positive scale of either set only adds
 //!    a constant or multiplies the sum), so the nearest in normalised space are the likely partners
@@ -133,34 +133,26 @@ fn morton(p: &[f64; 3]) -> u64 {
 fn candidates(slots: &[Vec3], drones: &[Vec3], k: usize, cost: PairCost) -> Graph {
     let ns = normalise(slots);
     let nd = normalise(drones);
-    let mut tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(nd.len());
-    for (j, q) in nd.iter().enumerate() {
-        tree.add(q, j as u64);
-    }
+    let as_vec = |p: &[[f64; 3]]| p.iter().map(|&q| Vec3::from(q)).collect::<Vec<_>>();
+    let (vs, vd) = (as_vec(&ns), as_vec(&nd));
+    // Plain k nearest neighbours: a power tree with every weight 0.
+    let tree = PowerTree::new(&vd);
     let k = k.min(drones.len());
-    let mut adj: Vec<Vec<(u32, f64)>> = ns
+    let mut adj: Vec<Vec<(u32, f64)>> = vs
         .par_iter()
-        .map(|q| {
-            tree.nearest_n::<kiddo::SquaredEuclidean>(q, k)
-                .into_iter()
-                .map(|nb| (nb.item as u32, 0.0))
-                .collect()
+        .map_init(Vec::new, |out, q| {
+            tree.k_best(q, k, out);
+            out.iter().map(|&(_, j)| (j, 0.0)).collect()
         })
         .collect();
     // And every drone to its nearest slots, so no drone is out of reach.
-    let mut slot_tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(ns.len());
-    for (i, q) in ns.iter().enumerate() {
-        slot_tree.add(q, i as u64);
-    }
+    let slot_tree = PowerTree::new(&vs);
     let back = k.min(slots.len()).min(8);
-    let reverse: Vec<Vec<u64>> = nd
+    let reverse: Vec<Vec<u32>> = vd
         .par_iter()
-        .map(|q| {
-            slot_tree
-                .nearest_n::<kiddo::SquaredEuclidean>(q, back)
-                .into_iter()
-                .map(|nb| nb.item)
-                .collect()
+        .map_init(Vec::new, |out, q| {
+            slot_tree.k_best(q, back, out);
+            out.iter().map(|&(_, i)| i).collect()
         })
         .collect();
     for (j, rows) in reverse.into_iter().enumerate() {
@@ -459,66 +451,13 @@ impl Solver<'_> {
 /// Per row with a violated dual constraint: the row, the columns to add, its worst reduced cost.
 type Violations = Vec<(usize, Vec<usize>, f64)>;
 
-/// Drones lifted to 4-D for squared-distance queries by reduced cost: the nearest lifted drone
-/// of a lifted slot minimises `|g_i − s_j|² − v_j` over all drones `j` (a power-diagram query).
-///
-/// Both sets are centred and scaled to unit RMS radius first. For squared distances that
-/// changes every cost to `k·c_ij + A_i + B_j` (`k = 1/(r_g r_s)`), so with `v'_j = k v_j + B_j`
-/// the ranking of `c_ij − v_j` over `j` is unchanged — but the lifted coordinate
-/// `√(max v' − v'_j)` no longer carries the formations' offset and size (a show's formations sit
-/// tens of metres apart), which otherwise makes every query's ball cover most of the tree.
-struct Lifted {
-    tree: kiddo::KdTree<f64, 4>,
-    c_g: Vec3,
-    r_g: f64,
-}
-
-impl Lifted {
-    fn new(slots: &[Vec3], drones: &[Vec3], v: &[f64]) -> Lifted {
-        let (c_g, r_g) = centre_rms(slots);
-        let (c_s, r_s) = centre_rms(drones);
-        let k = 1.0 / (r_g * r_s);
-        let d = c_g - c_s;
-        // B_j in centred coordinates (little cancellation): |s̃|²(1/r_s² − k) + 2k d·s̃.
-        let vp: Vec<f64> = drones
-            .iter()
-            .zip(v)
-            .map(|(s, &vj)| {
-                let st = s - c_s;
-                k * vj + st.norm_squared() * (1.0 / (r_s * r_s) - k) + 2.0 * k * d.dot(&st)
-            })
-            .collect();
-        let top = vp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let mut tree: kiddo::KdTree<f64, 4> = kiddo::KdTree::with_capacity(drones.len());
-        for (j, s) in drones.iter().enumerate() {
-            let st = (s - c_s) / r_s;
-            tree.add(&[st.x, st.y, st.z, (top - vp[j]).max(0.0).sqrt()], j as u64);
-        }
-        Lifted { tree, c_g, r_g }
-    }
-
-    fn query(&self, g: &Vec3) -> [f64; 4] {
-        let q = (g - self.c_g) / self.r_g;
-        [q.x, q.y, q.z, 0.0]
-    }
-
-    /// The `k` drones with the smallest `c_ij − v_j` for slot position `g`.
-    fn nearest(&self, g: &Vec3, k: usize) -> impl Iterator<Item = usize> {
-        self.tree
-            .nearest_n::<kiddo::SquaredEuclidean>(&self.query(g), k)
-            .into_iter()
-            .map(|nb| nb.item as usize)
-    }
-}
-
 /// Pairs whose reduced cost `c_ij − u_i − v_j` is below `−tol`, over **all** pairs.
 ///
 /// For squared distances this needs no scan of all pairs: whether some drone has
 /// `|g_i − s_j|² − v_j < u_i − tol/2` is a threshold query on a k-d tree over the drones
 /// carrying their largest potential per node ([`PowerTree`]), and only rows that fail it ask
-/// the 4-D lifted tree for their most negative reduced costs (lifting drone `j` to
-/// `(s_j, √(−v_j))` makes `c_ij − v_j` a squared distance): the whole certificate costs
-/// about `O(n log n)`. `rows` limits the check to those rows (see the caller for when that is
+/// the same tree for their `k` most negative reduced costs: the whole certificate costs about
+/// `O(n log n)`. `rows` limits the check to those rows (see the caller for when that is
 /// enough). Other costs stream over all pairs in parallel.
 fn find_violations(
     s: &Solver<'_>,
@@ -540,7 +479,7 @@ fn find_violations(
     if let (PairCost::SquaredDistance, Some(power)) = (s.cost, power) {
         // A row is suspect when some drone undercuts its potential by tol/2 (an exact
         // threshold query on the weighted tree; rounding there is ~1e-11 against ~1e-8 m²
-        // for a show). Only suspect rows pay for the lifted k-d tree, with exact reduced costs.
+        // for a show). Only suspect rows pay for a k-best query, with exact reduced costs.
         let suspects: Vec<usize> = rows
             .par_iter()
             .copied()
@@ -549,13 +488,14 @@ fn find_violations(
         if suspects.is_empty() {
             return Vec::new();
         }
-        let lifted = Lifted::new(slots, drones, v);
         return suspects
             .par_iter()
             .filter_map(|&i| {
                 let g = &slots[i];
                 let reduced = |j: usize| (g - drones[j]).norm_squared() - u[i] - v[j];
-                let near: Vec<usize> = lifted.nearest(g, ADD.min(drones.len())).collect();
+                let mut best = Vec::new();
+                power.k_best(g, ADD.min(drones.len()), &mut best);
+                let near: Vec<usize> = best.iter().map(|&(_, j)| j as usize).collect();
                 let worst = near
                     .iter()
                     .map(|&j| reduced(j))
@@ -622,7 +562,7 @@ fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Coarse {
     // construction, and right on both sides of a fold of the transport (two faces of a box onto
     // one panel), where extending a neighbouring sampled drone's potential along its gradient
     // takes the wrong branch. A dense pass over the subsample (n/8 slots per drone) is cheaper
-    // here than a lifted tree query, whose ball covers most of the subsample.
+    // here than tree queries, whose balls cover most of the subsample.
     let (cu, _) = &coarse.1;
     let mut v: Vec<f64> = drones
         .par_iter()
@@ -651,43 +591,44 @@ fn coarse_potentials(slots: &[Vec3], drones: &[Vec3], k: usize) -> Coarse {
 fn mapped_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], coarse: &Coarse) {
     const AROUND: usize = 4;
     const NEAR_IMAGE: usize = 16;
-    let mut coarse_tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(coarse.slots.len());
-    for (c, p) in coarse.slots.iter().enumerate() {
-        coarse_tree.add(&[p.x, p.y, p.z], c as u64);
-    }
-    let mut drone_tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(drones.len());
-    for (j, d) in drones.iter().enumerate() {
-        drone_tree.add(&[d.x, d.y, d.z], j as u64);
-    }
+    let coarse_tree = PowerTree::new(&coarse.slots);
+    let drone_tree = PowerTree::new(drones);
     let around = AROUND.min(coarse.slots.len());
     let near = NEAR_IMAGE.min(drones.len());
-    g.adj.par_iter_mut().enumerate().for_each(|(i, row)| {
-        let q = &slots[i];
-        for c in coarse_tree.nearest_n::<kiddo::SquaredEuclidean>(&[q.x, q.y, q.z], around) {
-            let p = coarse.image[c.item as usize];
-            for nb in drone_tree.nearest_n::<kiddo::SquaredEuclidean>(&[p.x, p.y, p.z], near) {
-                let j = nb.item as u32;
+    g.adj.par_iter_mut().enumerate().for_each_init(
+        || (Vec::new(), Vec::new()),
+        |(cs, ds), (i, row)| {
+            let q = &slots[i];
+            coarse_tree.k_best(q, around, cs);
+            for &(_, c) in cs.iter() {
+                drone_tree.k_best(&coarse.image[c as usize], near, ds);
+                for &(_, j) in ds.iter() {
+                    if let Err(pos) = row.binary_search_by_key(&j, |e| e.0) {
+                        row.insert(pos, (j, (q - drones[j as usize]).norm_squared()));
+                    }
+                }
+            }
+        },
+    );
+}
+
+/// Adds, for every slot, the `k` drones with the smallest `c_ij − v_j` (power tree).
+fn lifted_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], v: &[f64], k: usize) {
+    let mut tree = PowerTree::new(drones);
+    tree.set_weights(v);
+    let k = k.min(drones.len());
+    g.adj
+        .par_iter_mut()
+        .enumerate()
+        .for_each_init(Vec::new, |out, (i, row)| {
+            let q = &slots[i];
+            tree.k_best(q, k, out);
+            for &(_, j) in out.iter() {
                 if let Err(pos) = row.binary_search_by_key(&j, |e| e.0) {
                     row.insert(pos, (j, (q - drones[j as usize]).norm_squared()));
                 }
             }
-        }
-    });
-}
-
-/// Adds, for every slot, the `k` drones with the smallest `c_ij − v_j` (4-D lifted k-d tree).
-fn lifted_candidates(g: &mut Graph, slots: &[Vec3], drones: &[Vec3], v: &[f64], k: usize) {
-    let lifted = Lifted::new(slots, drones, v);
-    let k = k.min(drones.len());
-    g.adj.par_iter_mut().enumerate().for_each(|(i, row)| {
-        let q = &slots[i];
-        for j in lifted.nearest(q, k) {
-            let j = j as u32;
-            if let Err(pos) = row.binary_search_by_key(&j, |e| e.0) {
-                row.insert(pos, (j, (q - drones[j as usize]).norm_squared()));
-            }
-        }
-    });
+        });
 }
 
 /// Minimum-cost assignment of every slot to a distinct drone (`drones.len() ≥ slots.len()`),
