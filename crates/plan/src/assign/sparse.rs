@@ -718,10 +718,15 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
     } else {
         None
     };
-    let mut g = candidates(slots, drones, k.max(1), cost);
+    // With coarse potentials the slots' likely partners come from them (by reduced cost, and
+    // around the coarse map's image); a few plain nearest neighbours are enough beside them,
+    // and fewer edges make every auction bid cheaper. Measured on the 20,000-drone show's six
+    // transitions: plain 48 → 8 and reduced-cost 48 → 32 took 23.4 to 19.7 s of CPU.
+    let plain = if coarse_v.is_some() { 8 } else { k };
+    let mut g = candidates(slots, drones, plain.max(1), cost);
     let v0 = match &coarse_v {
         Some(c) => {
-            lifted_candidates(&mut g, slots, drones, &c.v, k);
+            lifted_candidates(&mut g, slots, drones, &c.v, (2 * k / 3).max(1));
             mapped_candidates(&mut g, slots, drones, c);
             c.v.clone()
         }
