@@ -11,8 +11,71 @@
 use aeroswarm_types::{Aabb, Vec3};
 use rustc_hash::FxHashMap;
 
-fn place(candidates: &[Vec3], r: f64, stop_after: usize) -> Vec<usize> {
-    let mut cells: FxHashMap<[i64; 3], Vec<u32>> = FxHashMap::default();
+/// Kept points by cell of side `r`: a dense table of list heads over the candidates' box when
+/// it has at most a few cells per candidate (no hashing in the hot loop; the walk spends
+/// nearly all its time asking for the 27 cells around a candidate), else a hash map.
+enum Cells {
+    Dense {
+        lo: [i64; 3],
+        dims: [i64; 3],
+        head: Vec<u32>,
+    },
+    Hash(FxHashMap<[i64; 3], u32>),
+}
+
+const NONE: u32 = u32::MAX;
+
+impl Cells {
+    fn new(b: &Aabb, r: f64, m: usize) -> Cells {
+        let key = |v: f64| (v / r).floor() as i64;
+        let lo = [key(b.min.x), key(b.min.y), key(b.min.z)];
+        let dims = [
+            key(b.max.x) - lo[0] + 1,
+            key(b.max.y) - lo[1] + 1,
+            key(b.max.z) - lo[2] + 1,
+        ];
+        let total = dims.iter().map(|&d| d.max(1) as u128).product::<u128>();
+        if total <= 4 * m as u128 + 4096 {
+            Cells::Dense {
+                lo,
+                dims,
+                head: vec![NONE; total as usize],
+            }
+        } else {
+            Cells::Hash(FxHashMap::default())
+        }
+    }
+
+    fn slot(lo: &[i64; 3], dims: &[i64; 3], k: [i64; 3]) -> Option<usize> {
+        let (x, y, z) = (k[0] - lo[0], k[1] - lo[1], k[2] - lo[2]);
+        if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
+            return None;
+        }
+        Some(((x * dims[1] + y) * dims[2] + z) as usize)
+    }
+
+    /// The first kept point of cell `k` (then follow `next`).
+    fn first(&self, k: [i64; 3]) -> u32 {
+        match self {
+            Cells::Dense { lo, dims, head } => Self::slot(lo, dims, k).map_or(NONE, |i| head[i]),
+            Cells::Hash(h) => h.get(&k).copied().unwrap_or(NONE),
+        }
+    }
+
+    /// Makes `i` the first kept point of cell `k`, returning the previous first.
+    fn push(&mut self, k: [i64; 3], i: u32) -> u32 {
+        match self {
+            Cells::Dense { lo, dims, head } => {
+                let s = Self::slot(lo, dims, k).expect("candidates lie in their box");
+                std::mem::replace(&mut head[s], i)
+            }
+            Cells::Hash(h) => h.insert(k, i).unwrap_or(NONE),
+        }
+    }
+}
+
+fn place(candidates: &[Vec3], b: &Aabb, r: f64, stop_after: usize) -> Vec<usize> {
+    let mut cells = Cells::new(b, r, candidates.len());
     let key = |p: &Vec3| {
         [
             (p.x / r).floor() as i64,
@@ -21,23 +84,25 @@ fn place(candidates: &[Vec3], r: f64, stop_after: usize) -> Vec<usize> {
         ]
     };
     let r2 = r * r;
+    // `next[i]`: the kept point after candidate `i` in its cell's list.
+    let mut next = vec![NONE; candidates.len()];
     let mut kept = Vec::new();
     'next: for (i, p) in candidates.iter().enumerate() {
         let k = key(p);
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    if let Some(v) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &j in v {
-                            if (candidates[j as usize] - p).norm_squared() < r2 {
-                                continue 'next;
-                            }
+                    let mut j = cells.first([k[0] + dx, k[1] + dy, k[2] + dz]);
+                    while j != NONE {
+                        if (candidates[j as usize] - p).norm_squared() < r2 {
+                            continue 'next;
                         }
+                        j = next[j as usize];
                     }
                 }
             }
         }
-        cells.entry(k).or_default().push(i as u32);
+        next[i] = cells.push(k, i as u32);
         kept.push(i);
         if kept.len() > stop_after {
             break;
@@ -86,7 +151,7 @@ pub fn walk_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
         } else {
             0.5 * (lo + hi)
         };
-        let kept = place(candidates, mid, surplus);
+        let kept = place(candidates, &b, mid, surplus);
         if kept.len() >= n {
             lo = mid;
             c_lo = kept.len() as f64;
@@ -98,7 +163,7 @@ pub fn walk_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
     }
     if best.len() > surplus {
         // The set at `lo` was cut short; recompute it in full.
-        best = place(candidates, lo, usize::MAX);
+        best = place(candidates, &b, lo, usize::MAX);
     }
     let extra = best.len() - n;
     if extra > 0 {
