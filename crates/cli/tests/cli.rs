@@ -645,7 +645,39 @@ fn losing_a_drone_mid_show_replans_the_rest_and_certifies() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("500");
     plan_ok("examples/show-500.toml", &out, "1");
-    for (lost, at) in [("0", "150"), ("250", "30"), ("499", "300")] {
+    // The first and last drones and one in the middle, then a drone spread over the fleet in
+    // the middle of every transition and every hold after the takeoff.
+    let mut cases: Vec<(String, String)> = [("0", "150"), ("250", "30"), ("499", "300")]
+        .iter()
+        .map(|&(d, t)| (d.to_string(), t.to_string()))
+        .collect();
+    let planned = json(&out.join("plan.json"));
+    for (k, ph) in planned["phases"].as_array().unwrap()[1..]
+        .iter()
+        .enumerate()
+    {
+        let (t0, tr, hold) = (
+            ph["start_s"].as_f64().unwrap(),
+            ph["transition_s"].as_f64().unwrap(),
+            ph["hold_s"].as_f64().unwrap(),
+        );
+        if ph["name"] == "landing" {
+            continue;
+        }
+        cases.push((
+            ((2 * k * 97 + 13) % 500).to_string(),
+            format!("{:.2}", t0 + tr / 2.0),
+        ));
+        if hold > 0.0 {
+            cases.push((
+                ((2 * k * 97 + 110) % 500).to_string(),
+                format!("{:.2}", t0 + tr + hold / 2.0),
+            ));
+        }
+    }
+    assert!(cases.len() >= 12, "{cases:?}");
+    for (lost, at) in &cases {
+        let (lost, at) = (lost.as_str(), at.as_str());
         let new = dir.path().join(format!("lost-{lost}"));
         let o = run(&[
             "replan",

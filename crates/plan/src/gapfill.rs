@@ -140,8 +140,16 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         // Descend from the layered slots above the ground grid, lowest layer first, each drone
         // straight down (the layering keeps the descents apart, as at takeoff).
         let end = rest.duration_s;
+        // Lost during the last approach, nothing is left to fly before the descent: the
+        // drones are where that approach ends.
         let pos: Vec<Vec3> = (0..keep.len())
-            .map(|d| rest.sample(d, end).position)
+            .map(|d| {
+                if rest.segments[d].is_empty() {
+                    start[d]
+                } else {
+                    rest.sample(d, end).position
+                }
+            })
             .collect();
         let mut layers: Vec<f64> = pos.iter().map(|p| p.z).collect();
         layers.sort_by(f64::total_cmp);
