@@ -1,5 +1,6 @@
 //! Solves one assignment instance given as two CSV files (`x,y,z` header): drones, then slots.
-//! Prints `cost_sum_sq seconds optimal` on one line, for `bench/compare_assignment.sh`.
+//! Prints `cost_sum_sq seconds optimal` on one line, for `bench/compare_assignment.sh`; with
+//! `ASSIGN_STATS` set, also the dual certificate (rounds, edges) on stderr.
 
 use aeroswarm_plan::assign::{Assigner, Exact};
 use std::time::Instant;

@@ -901,6 +901,25 @@ mod tests {
         assert_eq!(certify(&p, &limits(sep)).legs_by_theorem, 1);
     }
 
+    #[test]
+    fn a_leg_with_one_drone_flying_or_none_is_settled_without_pairs() {
+        // Both wait on the ground (parked: no pair to check), then drone 0 climbs and holds
+        // while drone 1 stays parked (one drone flying).
+        let p = plan_of(vec![
+            vec![
+                q(0.0, 1.0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]),
+                q(1.0, 2.0, [0.0, 0.0, 0.0], [0.0, 0.0, 5.0]),
+                q(3.0, 1.0, [0.0, 0.0, 5.0], [0.0, 0.0, 5.0]),
+            ],
+            vec![q(0.0, 4.0, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0])],
+        ]);
+        let mut l = limits(Separation::sphere(1.5));
+        l.ground_z_m = Some(0.0);
+        let c = certify(&p, &l);
+        assert!(c.certified, "{c:?}");
+        assert!(c.legs_by_theorem >= 1);
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
 

@@ -154,6 +154,9 @@ pub(super) fn proven_leg(
     t0: f64,
     t1: f64,
 ) -> (Option<Approach>, Vec<Approach>, usize) {
+    if movers.len() < 2 {
+        return (None, Vec::new(), 0);
+    }
     let reach2 = 2.0 * EXACT_BELOW * EXACT_BELOW + delta.max(0.0);
     let reach = reach2.sqrt() * (1.0 + 1e-12);
     let starts: Vec<Vec3> = movers.iter().map(|m| m.a0).collect();
