@@ -1,8 +1,7 @@
 //! The show timeline: per drone, a sequence of quintic transitions and holds.
 
 use crate::assign::{Assigner, Duals, Exact, Objective};
-use crate::certify::LegProof;
-use crate::certify::{CertifyLimits, Separation, certify};
+use crate::certify::{CertifyLimits, LegProof, Separation, certify};
 use crate::quintic::{Quintic, min_duration};
 use aeroswarm_types::{Aabb, Vec3};
 use serde::Serialize;
@@ -101,10 +100,10 @@ pub struct Plan {
     /// End of the show (s).
     pub duration_s: f64,
     /// Optimality proofs of the synchronised legs' assignments, which let the certificate
-    /// settle those legs by CAPT's argument (checked there, never trusted; not written to the
-    /// plan files, so `certify DIR` sweeps those legs instead).
+    /// settle those legs by CAPT's argument (checked there, never trusted; `trajectories.json`
+    /// carries them as `proofs`).
     #[serde(skip)]
-    pub proofs: Vec<crate::certify::LegProof>,
+    pub proofs: Vec<LegProof>,
 }
 
 /// Why a plan could not be made.
@@ -374,7 +373,7 @@ fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
 /// centroid where it fits, else a centre shifted towards the room there is, and on an axis
 /// where even that cannot fit, a smaller factor on that axis alone (scaling each axis by a
 /// factor ≥ 1 still only moves drones apart). A flat axis keeps its value, so a formation on
-/// the ground stays on the ground.
+/// the ground stays on the ground. Returns the points, the factor per axis and the centre.
 fn expanded(p: &[Vec3], k: f64, bounds: Option<&Aabb>) -> (Vec<Vec3>, Vec3, Vec3) {
     let mut c = p.iter().fold(Vec3::zeros(), |a, q| a + q) / p.len().max(1) as f64;
     let mut ks = Vec3::new(k, k, k);
