@@ -183,6 +183,18 @@ fn blend(q: &Quintic, t: f64) -> f64 {
     tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
 }
 
+/// The smallest `|A + s·B|` over `s ∈ [s0, s1]` and where it is: two drones sharing a time
+/// scaling, their relative position `A` at blend 0 and its change `B` over the segment.
+fn closest_on_blend(big_a: Vec3, big_b: Vec3, s0: f64, s1: f64) -> (f64, f64) {
+    let bb = big_b.norm_squared();
+    let s = if bb > 0.0 {
+        (-big_a.dot(&big_b) / bb).clamp(s0, s1)
+    } else {
+        s0
+    };
+    ((big_a + big_b * s).norm(), s)
+}
+
 /// Closest approach of two drones on `[t0, t1]`, in scaled space: `(clearance, time, proven
 /// lower bound)`. The bound equals the clearance when the minimum is exact.
 fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f64, When, f64) {
@@ -199,16 +211,9 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
         } else {
             (blend(q, t0), blend(q, t1))
         };
-        let big_a = a0 - b0;
         let big_b = da - db;
-        let bb = big_b.norm_squared();
-        let s = if bb > 0.0 {
-            (-big_a.dot(&big_b) / bb).clamp(s0, s1)
-        } else {
-            s0
-        };
-        let d = (big_a + big_b * s).norm();
-        let when = if bb > 0.0 && same_timing {
+        let (d, s) = closest_on_blend(a0 - b0, big_b, s0, s1);
+        let when = if big_b.norm_squared() > 0.0 && same_timing {
             When::Blend { q: *q, s, t0, t1 }
         } else {
             When::At(t0)
@@ -406,16 +411,9 @@ fn check_slice(
             (mx.q.t0 - my.q.t0).abs() < 1e-12 && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
         let (c, when, proven) = if same_timing {
             // Both at the common blend s: rel(s) = A + s·B, an exact minimum on [s0, s1].
-            let big_a = mx.a0 - my.a0;
             let big_b = mx.da - my.da;
-            let bb = big_b.norm_squared();
-            let s = if bb > 0.0 {
-                (-big_a.dot(&big_b) / bb).clamp(mx.s0, mx.s1)
-            } else {
-                mx.s0
-            };
-            let c = (big_a + big_b * s).norm();
-            let when = if bb > 0.0 {
+            let (c, s) = closest_on_blend(mx.a0 - my.a0, big_b, mx.s0, mx.s1);
+            let when = if big_b.norm_squared() > 0.0 {
                 When::Blend {
                     q: *mx.q,
                     s,

@@ -113,14 +113,13 @@ impl PowerTree {
         }
         let (q, k) = self.moved(g);
         let t = t + k;
-        let mut stack: Vec<u32> = Vec::with_capacity(64);
-        stack.push(0);
-        while let Some(n) = stack.pop() {
-            let n = n as usize;
-            let node = &self.nodes[n];
-            if self.beta * box_dist2(&q, &node.lo, &node.hi) - self.wmax[n] >= t {
+        let mut stack: Vec<(f64, u32)> = Vec::with_capacity(64);
+        stack.push((f64::NEG_INFINITY, 0));
+        while let Some((bound, n)) = stack.pop() {
+            if bound >= t {
                 continue;
             }
+            let node = &self.nodes[n as usize];
             if node.left == 0 {
                 for k in node.start as usize..node.end as usize {
                     let p = &self.xyz[k];
@@ -132,16 +131,7 @@ impl PowerTree {
                 continue;
             }
             // Nearer child last, so it is searched first.
-            let (l, r) = (node.left as usize, node.right as usize);
-            let dl = self.beta * box_dist2(&q, &self.nodes[l].lo, &self.nodes[l].hi) - self.wmax[l];
-            let dr = self.beta * box_dist2(&q, &self.nodes[r].lo, &self.nodes[r].hi) - self.wmax[r];
-            if dl <= dr {
-                stack.push(r as u32);
-                stack.push(l as u32);
-            } else {
-                stack.push(l as u32);
-                stack.push(r as u32);
-            }
+            self.push_children(&q, node, &mut stack);
         }
         false
     }
@@ -187,20 +177,27 @@ impl PowerTree {
                 }
                 continue;
             }
-            let (l, r) = (node.left as usize, node.right as usize);
-            let dl = self.beta * box_dist2(&q, &self.nodes[l].lo, &self.nodes[l].hi) - self.wmax[l];
-            let dr = self.beta * box_dist2(&q, &self.nodes[r].lo, &self.nodes[r].hi) - self.wmax[r];
-            // Nearer child last, so it is searched first.
-            if dl <= dr {
-                stack.push((dr, r as u32));
-                stack.push((dl, l as u32));
-            } else {
-                stack.push((dl, l as u32));
-                stack.push((dr, r as u32));
-            }
+            self.push_children(&q, node, &mut stack);
         }
         for e in out.iter_mut() {
             e.0 -= lifted_by;
+        }
+    }
+
+    /// Pushes an inner node's children with their bounds, the nearer last so that it is
+    /// searched first.
+    fn push_children(&self, q: &[f64; 3], node: &Node, stack: &mut Vec<(f64, u32)>) {
+        let bound = |c: usize| {
+            self.beta * box_dist2(q, &self.nodes[c].lo, &self.nodes[c].hi) - self.wmax[c]
+        };
+        let (l, r) = (node.left, node.right);
+        let (dl, dr) = (bound(l as usize), bound(r as usize));
+        if dl <= dr {
+            stack.push((dr, r));
+            stack.push((dl, l));
+        } else {
+            stack.push((dl, l));
+            stack.push((dr, r));
         }
     }
 

@@ -26,7 +26,7 @@
 //!
 //! A leg that fails both tests goes to the sweep.
 
-use super::{Approach, EXACT_BELOW, Mover, When};
+use super::{Approach, EXACT_BELOW, Mover, When, closest_on_blend};
 use crate::assign::power::PowerTree;
 use aeroswarm_types::{Vec3, spatial::Grid};
 use rayon::prelude::*;
@@ -176,16 +176,9 @@ pub(super) fn proven_leg(
         .par_iter()
         .map(|&(x, y)| {
             let (mx, my) = (&movers[x as usize], &movers[y as usize]);
-            let big_a = mx.a0 - my.a0;
-            let big_b = mx.da - my.da;
-            let bb = big_b.norm_squared();
-            let s = if bb > 0.0 {
-                (-big_a.dot(&big_b) / bb).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
+            let (c, s) = closest_on_blend(mx.a0 - my.a0, mx.da - my.da, 0.0, 1.0);
             let (a, b) = (ids[x as usize], ids[y as usize]);
-            ((big_a + big_b * s).norm(), a.min(b), a.max(b), s)
+            (c, a.min(b), a.max(b), s)
         })
         .collect();
     let when = |x: &(f64, usize, usize, f64), q| When::Blend { q, s: x.3, t0, t1 };
