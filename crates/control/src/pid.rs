@@ -13,7 +13,7 @@
 //! for small steps; the step test states the bound for a saturated 10 m step. Use [`crate::track`]
 //! to follow a plan: its feed-forward removes the lag a PID has on a moving set-point.
 
-use crate::{Controller, Measured, Reference, clamp_each};
+use crate::{Controller, Measured, Reference};
 use aeroswarm_types::Vec3;
 
 /// PID gains and limits (per axis, SI).
@@ -68,22 +68,32 @@ impl Pid {
 
 impl Controller for Pid {
     fn command(&mut self, d: usize, x: &Measured, r: &Reference, dt: f64) -> Vec3 {
-        let g = &self.gains;
-        let e = r.position - x.position;
-        // Derivative on measurement; the reference velocity is still fed back so that a moving
-        // set-point is followed without lag (it is smooth, so it cannot kick).
-        let pd = e * g.kp + (r.velocity - x.velocity) * g.kd;
-        let i = &mut self.integral[d];
-        let unsat = pd + *i * g.ki;
-        for ax in 0..3 {
-            let saturated_up = unsat[ax] >= g.a_max && e[ax] > 0.0;
-            let saturated_down = unsat[ax] <= -g.a_max && e[ax] < 0.0;
-            if !(saturated_up || saturated_down) {
-                i[ax] = (i[ax] + e[ax] * dt).clamp(-g.i_limit, g.i_limit);
-            }
-        }
-        clamp_each(pd + *i * g.ki, g.a_max)
+        pid_step(&self.gains, &mut self.integral[d], x, r, dt)
     }
+}
+
+/// One drone's PID step with its integral state `i` (m·s): the command, and `i` advanced.
+/// [`Pid`] is this over a fleet; the simulator keeps the integrals beside its other state.
+#[inline(always)]
+pub fn pid_step(g: &PidGains, i: &mut Vec3, x: &Measured, r: &Reference, dt: f64) -> Vec3 {
+    let e = r.position - x.position;
+    // Derivative on measurement; the reference velocity is still fed back so that a moving
+    // set-point is followed without lag (it is smooth, so it cannot kick).
+    let pd = e * g.kp + (r.velocity - x.velocity) * g.kd;
+    let axis = |pd: f64, e: f64, i: &mut f64| {
+        let unsat = pd + *i * g.ki;
+        let saturated_up = unsat >= g.a_max && e > 0.0;
+        let saturated_down = unsat <= -g.a_max && e < 0.0;
+        if !(saturated_up || saturated_down) {
+            *i = (*i + e * dt).clamp(-g.i_limit, g.i_limit);
+        }
+        (pd + *i * g.ki).clamp(-g.a_max, g.a_max)
+    };
+    Vec3::new(
+        axis(pd.x, e.x, &mut i.x),
+        axis(pd.y, e.y, &mut i.y),
+        axis(pd.z, e.z, &mut i.z),
+    )
 }
 
 #[cfg(test)]

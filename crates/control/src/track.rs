@@ -37,6 +37,7 @@ pub struct Track {
 }
 
 impl Controller for Track {
+    #[inline]
     fn command(&mut self, _d: usize, x: &Measured, r: &Reference, _dt: f64) -> Vec3 {
         let g = &self.gains;
         clamp_norm(

@@ -127,57 +127,77 @@ impl Model {
     /// the point mass).
     #[inline]
     pub fn step(&self, b: &mut Body, u: &Inputs<'_>) -> f64 {
-        let dt = self.dt;
-        let energy = match &self.kind {
-            DynamicsKind::Ideal => {
-                b.position = u.reference.position;
-                b.velocity = u.reference.velocity;
-                b.attitude.z = u.yaw;
-                u.reference.acceleration.norm_squared() * dt
-            }
-            DynamicsKind::PointMass { v_max, a_max } => {
-                let a = if u.motors_off {
-                    Vec3::new(0.0, 0.0, -GRAVITY)
-                } else {
-                    aeroswarm_control::clamp_each(u.accel, *a_max)
-                };
-                b.velocity += a * dt;
-                // The square root only when the speed limit bites.
-                let s2 = b.velocity.norm_squared();
-                if s2 > v_max * v_max && !u.motors_off {
-                    b.velocity *= v_max / s2.sqrt();
-                }
-                b.position += b.velocity * dt;
-                b.attitude.z = u.yaw;
-                if u.motors_off {
-                    0.0
-                } else {
-                    a.norm_squared() * dt
-                }
-            }
-            DynamicsKind::Quadrotor(af) => {
-                let target = attitude_for_tilt(u.accel, u.yaw, &af.limits(), self.tan_max_tilt);
-                let (ka, kt) = (self.ka, self.kt);
-                let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
-                b.thrust_n += (thrust_target - b.thrust_n) * kt;
-                if !u.motors_off {
-                    b.attitude.x += (target.roll - b.attitude.x) * ka;
-                    b.attitude.y += (target.pitch - b.attitude.y) * ka;
-                    b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
-                }
-                let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
-                    + (u.wind - b.velocity) * af.drag_kg_per_s
-                    - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
-                b.velocity += f / af.mass_kg * dt;
-                b.position += b.velocity * dt;
-                af.induced_power_w(b.thrust_n) * dt
-            }
-        };
-        if b.position.z < GROUND_Z {
-            b.position.z = GROUND_Z;
-            b.velocity = Vec3::zeros();
+        match &self.kind {
+            DynamicsKind::Ideal => self.step_ideal(b, u),
+            DynamicsKind::PointMass { v_max, a_max } => self.step_point_mass(b, u, *v_max, *a_max),
+            DynamicsKind::Quadrotor(af) => self.step_quadrotor(b, u, af),
         }
-        energy
+    }
+
+    /// [`Model::step`] for `ideal` (callers that loop over a fleet pick the model once).
+    #[inline(always)]
+    pub fn step_ideal(&self, b: &mut Body, u: &Inputs<'_>) -> f64 {
+        b.position = u.reference.position;
+        b.velocity = u.reference.velocity;
+        b.attitude.z = u.yaw;
+        ground(b);
+        u.reference.acceleration.norm_squared() * self.dt
+    }
+
+    /// [`Model::step`] for `point-mass` with its limits.
+    #[inline(always)]
+    pub fn step_point_mass(&self, b: &mut Body, u: &Inputs<'_>, v_max: f64, a_max: f64) -> f64 {
+        let dt = self.dt;
+        let a = if u.motors_off {
+            Vec3::new(0.0, 0.0, -GRAVITY)
+        } else {
+            aeroswarm_control::clamp_each(u.accel, a_max)
+        };
+        b.velocity += a * dt;
+        // The square root only when the speed limit bites.
+        let s2 = b.velocity.norm_squared();
+        if s2 > v_max * v_max && !u.motors_off {
+            b.velocity *= v_max / s2.sqrt();
+        }
+        b.position += b.velocity * dt;
+        b.attitude.z = u.yaw;
+        ground(b);
+        if u.motors_off {
+            0.0
+        } else {
+            a.norm_squared() * dt
+        }
+    }
+
+    /// [`Model::step`] for the quadrotor `af`.
+    #[inline(always)]
+    pub fn step_quadrotor(&self, b: &mut Body, u: &Inputs<'_>, af: &Airframe) -> f64 {
+        let dt = self.dt;
+        let target = attitude_for_tilt(u.accel, u.yaw, &af.limits(), self.tan_max_tilt);
+        let (ka, kt) = (self.ka, self.kt);
+        let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
+        b.thrust_n += (thrust_target - b.thrust_n) * kt;
+        if !u.motors_off {
+            b.attitude.x += (target.roll - b.attitude.x) * ka;
+            b.attitude.y += (target.pitch - b.attitude.y) * ka;
+            b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
+        }
+        let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
+            + (u.wind - b.velocity) * af.drag_kg_per_s
+            - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
+        b.velocity += f / af.mass_kg * dt;
+        b.position += b.velocity * dt;
+        ground(b);
+        af.induced_power_w(b.thrust_n) * dt
+    }
+}
+
+/// Nothing goes below the ground: a drone that reaches it stops there.
+#[inline(always)]
+fn ground(b: &mut Body) {
+    if b.position.z < GROUND_Z {
+        b.position.z = GROUND_Z;
+        b.velocity = Vec3::zeros();
     }
 }
 

@@ -13,9 +13,10 @@ use crate::dynamics::{Body, DynamicsKind, Inputs, Model};
 use crate::faults::{FailureMode, Faults};
 use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
 use crate::noise;
+use crate::routes::Routes;
 use aeroswarm_control::formation::leader_follower::{LeaderFollower, LeaderState, offsets};
 use aeroswarm_control::mpc::{Mpc, MpcController, MpcParams, Preview};
-use aeroswarm_control::pid::{Pid, PidGains};
+use aeroswarm_control::pid::{PidGains, pid_step};
 use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius};
 use aeroswarm_control::track::{Track, TrackGains};
 use aeroswarm_control::{Controller, Measured, Reference};
@@ -162,6 +163,46 @@ enum Status {
 struct Flight {
     plan: Arc<Plan>,
     index: Vec<Option<usize>>,
+    /// The same, laid out for the step loop.
+    routes: Routes,
+}
+
+impl Flight {
+    fn new(plan: Arc<Plan>, index: Vec<Option<usize>>) -> Self {
+        let routes = Routes::new(&plan, &index);
+        Flight {
+            plan,
+            index,
+            routes,
+        }
+    }
+
+    /// After a change of plan or index.
+    fn relayout(&mut self) {
+        self.routes = Routes::new(&self.plan, &self.index);
+    }
+}
+
+/// One drone's controller: its state, the gains are the run's.
+enum DroneCtl {
+    /// PID with its integral (m·s).
+    Pid(Vec3),
+    /// Feed-forward tracking (stateless).
+    Track,
+    /// The seed's MPC.
+    Mpc(Box<MpcController>),
+}
+
+impl DroneCtl {
+    #[inline(always)]
+    fn command(&mut self, kind: &ControllerKind, x: &Measured, r: &Reference, dt: f64) -> Vec3 {
+        match (self, kind) {
+            (DroneCtl::Pid(i), ControllerKind::Pid(g)) => pid_step(g, i, x, r, dt),
+            (DroneCtl::Mpc(m), _) => m.command(0, x, r, dt),
+            (DroneCtl::Track, ControllerKind::Track(g)) => Track { gains: *g }.command(0, x, r, dt),
+            _ => unreachable!("Sim::new builds every drone's controller from the run's kind"),
+        }
+    }
 }
 
 /// The states at one instant, for writers.
@@ -180,7 +221,9 @@ pub struct Sim {
     flight: Arc<RwLock<Flight>>,
     bodies: Vec<Body>,
     status: Vec<Status>,
-    controllers: Vec<Box<dyn Controller>>,
+    controllers: Vec<DroneCtl>,
+    /// Each drone's segment in `Flight::routes`.
+    cursors: Vec<u32>,
     gust: Vec3,
     energy: Vec<f64>,
     k: u64,
@@ -204,6 +247,10 @@ pub struct Sim {
     /// Virtual structure: each drone's reference in the spinning frame.
     structure: Vec<Option<Reference>>,
 }
+
+/// Fewest drones per parallel task: a drone-step costs tens of nanoseconds, a task hand-off
+/// a few microseconds.
+const PAR_MIN: usize = 256;
 
 /// Steps a neighbour list may be reused for.
 const VERLET_EVERY: u64 = 10;
@@ -359,14 +406,18 @@ impl LeaderFollowing {
     }
 }
 
+/// Holding still at `p`.
+#[inline]
+fn at_rest(p: Vec3) -> Reference {
+    Reference {
+        position: p,
+        velocity: Vec3::zeros(),
+        acceleration: Vec3::zeros(),
+    }
+}
+
 fn reference(flight: &Flight, d: usize, t: f64) -> Option<Reference> {
-    let i = flight.index[d]?;
-    let s = flight.plan.sample(i, t);
-    Some(Reference {
-        position: s.position,
-        velocity: s.velocity,
-        acceleration: s.acceleration,
-    })
+    flight.routes.sample(d, t)
 }
 
 /// Behaviour weights, the mesh, and the states it last exchanged.
@@ -379,6 +430,7 @@ type BehaviourView<'a> = (
 /// What every drone's command needs at one step.
 struct StepContext<'a> {
     flight: &'a Flight,
+    controller: &'a ControllerKind,
     seed: u64,
     k: u64,
     t: f64,
@@ -392,14 +444,46 @@ struct StepContext<'a> {
     overrides: Option<&'a [Option<Reference>]>,
     /// Behaviour weights, the mesh and the states it last exchanged.
     behaviour: Option<BehaviourView<'a>>,
+    /// No noise, overrides, behaviour or obstacles: a flying drone's command is its
+    /// controller on the plan's reference.
+    plain: bool,
 }
 
 impl StepContext<'_> {
     /// Drone `d`'s nominal command, its reference and the air velocity at it.
+    #[inline(always)]
     fn command(
         &self,
         d: usize,
-        ctl: &mut dyn Controller,
+        ctl: &mut DroneCtl,
+        cursor: &mut u32,
+        b: &Body,
+        status: Status,
+    ) -> (Vec3, Reference, Vec3) {
+        if self.plain && status == Status::Flying {
+            // The common case in few instructions: the plan's reference, the true state.
+            let reference = self
+                .flight
+                .routes
+                .sample_from(d, self.t_ref, cursor)
+                .unwrap_or_else(|| at_rest(b.position));
+            let measured = Measured {
+                position: b.position,
+                velocity: b.velocity,
+            };
+            let a = ctl.command(self.controller, &measured, &reference, self.dt);
+            return (a, reference, self.mean_wind);
+        }
+        self.command_general(d, ctl, cursor, b, status)
+    }
+
+    /// [`StepContext::command`] with noise, overrides, behaviour and obstacles.
+    #[inline(never)]
+    fn command_general(
+        &self,
+        d: usize,
+        ctl: &mut DroneCtl,
+        cursor: &mut u32,
         b: &Body,
         status: Status,
     ) -> (Vec3, Reference, Vec3) {
@@ -429,11 +513,11 @@ impl StepContext<'_> {
         let own = self.overrides.and_then(|o| o[d]);
         let reference = match (status, own) {
             (Status::Flying, Some(r)) => r,
-            (Status::Flying, None) => reference(self.flight, d, self.t_ref).unwrap_or(Reference {
-                position: b.position,
-                velocity: Vec3::zeros(),
-                acceleration: Vec3::zeros(),
-            }),
+            (Status::Flying, None) => self
+                .flight
+                .routes
+                .sample_from(d, self.t_ref, cursor)
+                .unwrap_or_else(|| at_rest(b.position)),
             (Status::Failed { at_s, from, .. }, _) => {
                 // Straight down at 1 m/s from where it left the show.
                 let z = (from.z - (self.t - at_s)).max(crate::dynamics::GROUND_Z);
@@ -466,7 +550,7 @@ impl StepContext<'_> {
                     &nb,
                 )
             }
-            _ => ctl.command(0, &measured, &reference, self.dt),
+            _ => ctl.command(self.controller, &measured, &reference, self.dt),
         };
         if !self.obstacles.is_empty() {
             a += aeroswarm_control::obstacles::repulsion(
@@ -525,15 +609,15 @@ impl Sim {
                 ..Body::default()
             })
             .collect();
-        let flight = Arc::new(RwLock::new(Flight {
-            plan: Arc::new(plan),
-            index: (0..n).map(Some).collect(),
-        }));
-        let mut controllers: Vec<Box<dyn Controller>> = Vec::with_capacity(n);
+        let flight = Arc::new(RwLock::new(Flight::new(
+            Arc::new(plan),
+            (0..n).map(Some).collect(),
+        )));
+        let mut controllers: Vec<DroneCtl> = Vec::with_capacity(n);
         for d in 0..n {
             controllers.push(match cfg.controller {
-                ControllerKind::Pid(g) => Box::new(Pid::new(1, g)),
-                ControllerKind::Track(g) => Box::new(Track { gains: g }),
+                ControllerKind::Pid(_) => DroneCtl::Pid(Vec3::zeros()),
+                ControllerKind::Track(_) => DroneCtl::Track,
                 ControllerKind::Mpc(p) => {
                     let f = Arc::clone(&flight);
                     let preview: Preview = Arc::new(move |_, t| {
@@ -544,7 +628,7 @@ impl Sim {
                             acceleration: Vec3::zeros(),
                         })
                     });
-                    Box::new(MpcController::new(Mpc::new(1, p, preview)?, 0.0))
+                    DroneCtl::Mpc(Box::new(MpcController::new(Mpc::new(1, p, preview)?, 0.0)))
                 }
             });
         }
@@ -585,6 +669,7 @@ impl Sim {
             bodies,
             status: vec![Status::Flying; n],
             controllers,
+            cursors: vec![0; n],
             gust: Vec3::zeros(),
             energy: vec![0.0; n],
             k: 0,
@@ -621,10 +706,23 @@ impl Sim {
     }
 
     /// Runs to the end, calling `states` at every snapshot and `rows` with every metric row.
+    ///
+    /// The loop runs on a thread of rayon's pool (the callbacks with it, hence `Send`): each
+    /// step's parallel pass then starts by pushing work onto that thread's own queue, where a
+    /// loop on another thread would hand every step to the pool and sleep until it is done
+    /// (measured: a third of a 1,000-drone step, `bench/compare_sim.sh`).
     pub fn run(
         &mut self,
-        states: &mut dyn FnMut(&Snapshot<'_>),
-        rows: &mut dyn FnMut(&MetricRow),
+        states: &mut (dyn FnMut(&Snapshot<'_>) + Send),
+        rows: &mut (dyn FnMut(&MetricRow) + Send),
+    ) -> Report {
+        rayon::scope(|_| self.run_on_pool(states, rows))
+    }
+
+    fn run_on_pool(
+        &mut self,
+        states: &mut (dyn FnMut(&Snapshot<'_>) + Send),
+        rows: &mut (dyn FnMut(&MetricRow) + Send),
     ) -> Report {
         let wall = Instant::now();
         let end = self
@@ -692,8 +790,23 @@ impl Sim {
             .flight
             .read()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let overrides = match &self.cfg.strategy {
+            Strategy::VirtualStructure { .. } => Some(self.structure.as_slice()),
+            _ => self.lf.as_ref().map(|l| l.flown.as_slice()),
+        };
+        let behaviour = match &self.cfg.strategy {
+            Strategy::Behaviour(w) => Some((w, &self.comm, self.seen.as_slice())),
+            _ => None,
+        };
+        let obstacles = &self.cfg.faults.obstacles;
         let cx = StepContext {
+            plain: gps <= 0.0
+                && turb <= 0.0
+                && overrides.is_none()
+                && behaviour.is_none()
+                && obstacles.is_empty(),
             flight: &flight,
+            controller: &self.cfg.controller,
             seed,
             k,
             t,
@@ -702,131 +815,157 @@ impl Sim {
             gps,
             turb,
             mean_wind,
-            obstacles: &self.cfg.faults.obstacles,
-            overrides: match &self.cfg.strategy {
-                Strategy::VirtualStructure { .. } => Some(self.structure.as_slice()),
-                _ => self.lf.as_ref().map(|l| l.flown.as_slice()),
-            },
-            behaviour: match &self.cfg.strategy {
-                Strategy::Behaviour(w) => Some((w, &self.comm, self.seen.as_slice())),
-                _ => None,
-            },
+            obstacles,
+            overrides,
+            behaviour,
         };
         let model = Model::new(self.cfg.dynamics, dt);
-        let Some(sp) = self.cfg.safety else {
-            // Without the filter a drone's command depends on itself alone: one fused pass.
-            let status = &self.status;
-            self.controllers
-                .par_iter_mut()
-                .zip(self.bodies.par_iter_mut())
-                .zip(self.energy.par_iter_mut())
-                .enumerate()
-                .with_min_len(64)
-                .for_each(|(d, ((ctl, b), e))| {
-                    let (a, r, w) = cx.command(d, ctl.as_mut(), b, status[d]);
-                    *e += model.step(b, &cx.inputs(a, &r, w, status[d]));
-                });
-            drop(flight);
-            self.compute_s = clock.elapsed().as_secs_f64();
-            self.safety_active = 0;
-            self.k += 1;
-            return;
-        };
-        // With the filter a drone's command depends on its neighbours' states, so the pass
-        // reads this step's states and writes the next ones into a second buffer: one fused
-        // pass (command, filter, dynamics) per drone, the same result in any order.
-        let sp = SafetyParams {
-            accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
-            distance_m: match self.cfg.strategy {
-                Strategy::Plan | Strategy::VirtualStructure { .. } => {
-                    sp.distance_m * self.cfg.filter_fraction_on_plan
-                }
-                Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
-            },
-            ..sp
-        };
-        let mut positions = std::mem::take(&mut self.positions);
-        self.bodies
-            .par_iter()
-            .map(|b| b.position)
-            .collect_into_vec(&mut positions);
-        let v_close = 2.0
-            * self
-                .bodies
-                .par_iter()
-                .map(|b| b.velocity.norm())
-                .reduce(|| 0.0, f64::max);
-        let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
-        let lists = verlet_lists(
-            &mut self.verlet,
-            &positions,
-            radius,
-            v_close * VERLET_EVERY as f64 * dt,
-            self.k,
-            self.failures.len(),
-        );
-        let bodies = &self.bodies;
-        let status = &self.status;
-        let obstacles = &self.cfg.faults.obstacles;
-        let margin = self.cfg.faults.obstacle_margin_m;
-        let positions_ref = &positions;
-        self.next.resize(bodies.len(), Body::default());
-        self.safety_active = self
-            .controllers
-            .par_iter_mut()
-            .zip(self.next.par_iter_mut())
-            .zip(self.energy.par_iter_mut())
-            .enumerate()
-            .with_min_len(64)
-            .map_init(
-                || (Vec::new(), Vec::new()),
-                |(nbs, rows), (d, ((ctl, next), e))| {
-                    let b = &bodies[d];
-                    let (a, r, w) = cx.command(d, ctl.as_mut(), b, status[d]);
-                    let mut active = false;
-                    let a = if status[d] == Status::Flying {
-                        nbs.clear();
-                        for &j in lists.neighbours(d) {
-                            let j = j as usize;
-                            if status[j] == Status::Flying
-                                && (positions_ref[j] - b.position).norm() <= radius
-                            {
-                                nbs.push(Neighbour {
-                                    position: positions_ref[j],
-                                    velocity: bodies[j].velocity,
-                                    accel_max: sp.accel_max,
-                                    keep_m: sp.distance_m,
-                                });
+        // The model is picked once per step, so that the loops below are compiled for it.
+        macro_rules! passes {
+            ($advance:expr) => {{
+                let advance = $advance;
+                let Some(sp) = self.cfg.safety else {
+                    // Without the filter a drone's command depends on itself alone: one fused pass.
+                    let status = &self.status;
+                    self.controllers
+                        .par_iter_mut()
+                        .zip(self.cursors.par_iter_mut())
+                        .zip(self.bodies.par_iter_mut())
+                        .zip(self.energy.par_iter_mut())
+                        .enumerate()
+                        .with_min_len(PAR_MIN)
+                        .for_each(|(d, (((ctl, cur), b), e))| {
+                            if cx.plain && status[d] == Status::Flying {
+                                // The common case written out: no tuple of results to pass.
+                                let r = cx
+                                    .flight
+                                    .routes
+                                    .sample_from(d, cx.t_ref, cur)
+                                    .unwrap_or_else(|| at_rest(b.position));
+                                let x = Measured {
+                                    position: b.position,
+                                    velocity: b.velocity,
+                                };
+                                let a = ctl.command(cx.controller, &x, &r, cx.dt);
+                                *e += advance(b, &cx_inputs(a, &r, cx.mean_wind, Status::Flying));
+                                return;
                             }
+                            let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
+                            *e += advance(b, &cx.inputs(a, &r, w, status[d]));
+                        });
+                    drop(flight);
+                    self.compute_s = clock.elapsed().as_secs_f64();
+                    self.safety_active = 0;
+                    self.k += 1;
+                    return;
+                };
+                // With the filter a drone's command depends on its neighbours' states, so the pass
+                // reads this step's states and writes the next ones into a second buffer: one fused
+                // pass (command, filter, dynamics) per drone, the same result in any order.
+                let sp = SafetyParams {
+                    accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
+                    distance_m: match self.cfg.strategy {
+                        Strategy::Plan | Strategy::VirtualStructure { .. } => {
+                            sp.distance_m * self.cfg.filter_fraction_on_plan
                         }
-                        for o in obstacles {
-                            let (q, clearance) = o.nearest(b.position);
-                            if clearance < radius {
-                                nbs.push(Neighbour {
-                                    position: q,
-                                    velocity: Vec3::zeros(),
-                                    accel_max: 0.0,
-                                    keep_m: margin,
-                                });
-                            }
-                        }
-                        let (a2, on) = filter(&sp, b.position, b.velocity, a, nbs, rows);
-                        active = on;
-                        a2
-                    } else {
-                        a
-                    };
-                    *next = *b;
-                    *e += model.step(next, &cx_inputs(a, &r, w, status[d]));
-                    usize::from(active)
-                },
-            )
-            .sum();
-        drop(flight);
-        std::mem::swap(&mut self.bodies, &mut self.next);
-        self.positions = positions;
-        self.compute_s = clock.elapsed().as_secs_f64();
-        self.k += 1;
+                        Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
+                    },
+                    ..sp
+                };
+                let mut positions = std::mem::take(&mut self.positions);
+                self.bodies
+                    .par_iter()
+                    .map(|b| b.position)
+                    .collect_into_vec(&mut positions);
+                let v_close = 2.0
+                    * self
+                        .bodies
+                        .par_iter()
+                        .map(|b| b.velocity.norm())
+                        .reduce(|| 0.0, f64::max);
+                let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
+                let lists = verlet_lists(
+                    &mut self.verlet,
+                    &positions,
+                    radius,
+                    v_close * VERLET_EVERY as f64 * dt,
+                    self.k,
+                    self.failures.len(),
+                );
+                let bodies = &self.bodies;
+                let status = &self.status;
+                let obstacles = &self.cfg.faults.obstacles;
+                let margin = self.cfg.faults.obstacle_margin_m;
+                let positions_ref = &positions;
+                self.next.resize(bodies.len(), Body::default());
+                self.safety_active = self
+                    .controllers
+                    .par_iter_mut()
+                    .zip(self.cursors.par_iter_mut())
+                    .zip(self.next.par_iter_mut())
+                    .zip(self.energy.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(PAR_MIN)
+                    .map_init(
+                        || (Vec::new(), Vec::new()),
+                        |(nbs, rows), (d, (((ctl, cur), next), e))| {
+                            let b = &bodies[d];
+                            let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
+                            let mut active = false;
+                            let a = if status[d] == Status::Flying {
+                                nbs.clear();
+                                for &j in lists.neighbours(d) {
+                                    let j = j as usize;
+                                    if status[j] == Status::Flying
+                                        && (positions_ref[j] - b.position).norm() <= radius
+                                    {
+                                        nbs.push(Neighbour {
+                                            position: positions_ref[j],
+                                            velocity: bodies[j].velocity,
+                                            accel_max: sp.accel_max,
+                                            keep_m: sp.distance_m,
+                                        });
+                                    }
+                                }
+                                for o in obstacles {
+                                    let (q, clearance) = o.nearest(b.position);
+                                    if clearance < radius {
+                                        nbs.push(Neighbour {
+                                            position: q,
+                                            velocity: Vec3::zeros(),
+                                            accel_max: 0.0,
+                                            keep_m: margin,
+                                        });
+                                    }
+                                }
+                                let (a2, on) = filter(&sp, b.position, b.velocity, a, nbs, rows);
+                                active = on;
+                                a2
+                            } else {
+                                a
+                            };
+                            *next = *b;
+                            *e += advance(next, &cx_inputs(a, &r, w, status[d]));
+                            usize::from(active)
+                        },
+                    )
+                    .sum();
+                drop(flight);
+                std::mem::swap(&mut self.bodies, &mut self.next);
+                self.positions = positions;
+                self.compute_s = clock.elapsed().as_secs_f64();
+                self.k += 1;
+            }};
+        }
+        match self.cfg.dynamics {
+            DynamicsKind::Ideal => passes!(|b: &mut Body, u: &Inputs<'_>| model.step_ideal(b, u)),
+            DynamicsKind::PointMass { v_max, a_max } => {
+                passes!(|b: &mut Body, u: &Inputs<'_>| model.step_point_mass(b, u, v_max, a_max))
+            }
+            DynamicsKind::Quadrotor(af) => {
+                passes!(|b: &mut Body, u: &Inputs<'_>| model.step_quadrotor(b, u, &af))
+            }
+        }
     }
 
     /// Leader–follower: the leader's route reference, and every follower's reference from the
@@ -1034,6 +1173,7 @@ impl Sim {
                 .write()
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
             f.index[drone] = None;
+            f.relayout();
             return "off".into();
         };
         let mut f = self
@@ -1073,6 +1213,7 @@ impl Sim {
                     .map(|i| i.and_then(|i| new_of_old[i]))
                     .collect();
                 f.plan = Arc::new(r.plan);
+                f.relayout();
                 if cert.certified {
                     format!("replanned from {:.2} s, certified", r.from_s)
                 } else {
@@ -1084,6 +1225,7 @@ impl Sim {
             }
             Err(e) => {
                 f.index[drone] = None;
+                f.relayout();
                 format!("no replan: {e}")
             }
         }

@@ -7,6 +7,7 @@
 //! - [`faults`]: the fault and environment description (failures, GPS noise, wind, links).
 //! - [`comm`]: the communication graph by range on the spatial grid, connectivity, counters.
 //! - [`metrics`]: per-step metrics and the performance report (mean, std, min, max).
+//! - [`routes`]: the plan flattened for the step loop, with a per-drone cursor.
 //! - [`engine`]: the fixed-step loop, structure-of-arrays state, parallel over drones.
 //!
 //! Frame: ENU world (x east, y north, z up, REP 103), metres, seconds, radians; attitude as
@@ -19,6 +20,7 @@ pub mod engine;
 pub mod faults;
 pub mod metrics;
 pub mod noise;
+pub mod routes;
 
 pub use airframe::Airframe;
 pub use dynamics::DynamicsKind;
