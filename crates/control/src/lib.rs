@@ -58,7 +58,22 @@ pub trait Controller: Send {
 /// Clamps each component of `v` to `[-limit, limit]`.
 #[inline]
 pub fn clamp_each(v: Vec3, limit: f64) -> Vec3 {
-    v.map(|c| c.clamp(-limit, limit))
+    Vec3::new(
+        limit_abs(v.x, limit),
+        limit_abs(v.y, limit),
+        limit_abs(v.z, limit),
+    )
+}
+
+/// `x` within `[−limit, limit]` (`limit ≥ 0`). Two instructions where `f64::clamp`
+/// also checks its bounds and keeps NaN; the controllers run it several times per drone and
+/// step. A NaN becomes `−limit`.
+#[inline(always)]
+pub fn limit_abs(x: f64, limit: f64) -> f64 {
+    // Written as comparisons so that they compile to x86's `maxsd` and `minsd` (`f64::max`
+    // adds NaN handling around them).
+    let y = if x > -limit { x } else { -limit };
+    if y < limit { y } else { limit }
 }
 
 /// Scales `v` down to norm `limit` when it is longer.

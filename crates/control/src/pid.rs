@@ -13,7 +13,7 @@
 //! for small steps; the step test states the bound for a saturated 10 m step. Use [`crate::track`]
 //! to follow a plan: its feed-forward removes the lag a PID has on a moving set-point.
 
-use crate::{Controller, Measured, Reference};
+use crate::{Controller, Measured, Reference, limit_abs};
 use aeroswarm_types::Vec3;
 
 /// PID gains and limits (per axis, SI).
@@ -85,9 +85,9 @@ pub fn pid_step(g: &PidGains, i: &mut Vec3, x: &Measured, r: &Reference, dt: f64
         let saturated_up = unsat >= g.a_max && e > 0.0;
         let saturated_down = unsat <= -g.a_max && e < 0.0;
         if !(saturated_up || saturated_down) {
-            *i = (*i + e * dt).clamp(-g.i_limit, g.i_limit);
+            *i = limit_abs(*i + e * dt, g.i_limit);
         }
-        (pd + *i * g.ki).clamp(-g.a_max, g.a_max)
+        limit_abs(pd + *i * g.ki, g.a_max)
     };
     Vec3::new(
         axis(pd.x, e.x, &mut i.x),

@@ -111,29 +111,19 @@ impl CommStats {
         let cell = (range_m * CELL_OF_RANGE).max(1e-6);
         let grid = Grid::build(&pts, cell);
         let cells: Vec<(CellKey, &[u32])> = grid.occupied().collect();
-        let index: rustc_hash::FxHashMap<CellKey, u32> = cells
-            .iter()
-            .enumerate()
-            .map(|(c, (k, _))| (*k, c as u32))
-            .collect();
-        // Coordinates in cell order, one array per axis, so that testing a point against a
-        // cell's points is a contiguous loop the compiler vectorises.
-        let mut first = Vec::with_capacity(cells.len() + 1);
-        let (mut xs, mut ys, mut zs) = (
-            Vec::with_capacity(pts.len()),
-            Vec::with_capacity(pts.len()),
-            Vec::with_capacity(pts.len()),
-        );
-        for (_, members) in &cells {
-            first.push(xs.len());
-            for &i in *members {
-                let p = pts[i as usize];
-                xs.push(p.x);
-                ys.push(p.y);
-                zs.push(p.z);
-            }
+        let order = grid.order();
+        // Coordinates in the grid's cell order, one array per axis, so that testing a point
+        // against a cell's points is a contiguous loop the compiler vectorises; a cell is
+        // found by the grid's own index (a dense table for compact fleets) and named by the
+        // ordinal stored at its first position.
+        let spans: Vec<std::ops::Range<usize>> = cells.iter().map(|(k, _)| grid.span(*k)).collect();
+        let mut cell_at = vec![u32::MAX; order.len()];
+        for (c, span) in spans.iter().enumerate() {
+            cell_at[span.start] = c as u32;
         }
-        first.push(xs.len());
+        let xs: Vec<f64> = order.iter().map(|&i| pts[i as usize].x).collect();
+        let ys: Vec<f64> = order.iter().map(|&i| pts[i as usize].y).collect();
+        let zs: Vec<f64> = order.iter().map(|&i| pts[i as usize].z).collect();
         let r2 = range_m * range_m;
         // Box distances with a margin against rounding at cell borders.
         let (sure, never) = (r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9));
@@ -145,7 +135,7 @@ impl CommStats {
             .map(|(me, (k, members))| {
                 let mut deg = vec![members.len() as u32 - 1; members.len()];
                 let mut linked = Vec::new();
-                let mine = first[me]..first[me + 1];
+                let mine = spans[me].clone();
                 for dx in -2i64..=2 {
                     for dy in -2i64..=2 {
                         for dz in -2i64..=2 {
@@ -153,9 +143,11 @@ impl CommStats {
                                 continue;
                             }
                             let other = [k[0] + dx, k[1] + dy, k[2] + dz];
-                            let Some(&c) = index.get(&other) else {
+                            let theirs = grid.span(other);
+                            if theirs.is_empty() {
                                 continue;
-                            };
+                            }
+                            let c = cell_at[theirs.start];
                             let gap = |d: i64| ((d.abs() - 1).max(0) as f64) * cell;
                             let span = |d: i64| ((d.abs() + 1) as f64) * cell;
                             let near = gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2);
@@ -163,7 +155,6 @@ impl CommStats {
                             if near > never {
                                 continue;
                             }
-                            let theirs = first[c as usize]..first[c as usize + 1];
                             if far <= sure {
                                 deg.iter_mut().for_each(|d| *d += theirs.len() as u32);
                                 linked.push(c);

@@ -202,7 +202,12 @@ fn ground(b: &mut Body) {
 }
 
 /// `a` wrapped to `(−π, π]`.
+#[inline(always)]
 fn wrap(a: f64) -> f64 {
+    // Already inside (the usual case): the formula below gives `a` itself.
+    if a > -std::f64::consts::PI && a < std::f64::consts::PI {
+        return a;
+    }
     let two_pi = std::f64::consts::TAU;
     a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
 }

@@ -253,7 +253,7 @@ pub struct Sim {
 const PAR_MIN: usize = 256;
 
 /// Steps a neighbour list may be reused for.
-const VERLET_EVERY: u64 = 10;
+const VERLET_EVERY: u64 = 25;
 
 /// Verlet neighbour lists for the safety filter: every drone's neighbours within
 /// `radius + skin`, rebuilt on the grid at most every [`VERLET_EVERY`] steps. Valid while no
@@ -827,31 +827,38 @@ impl Sim {
                 let Some(sp) = self.cfg.safety else {
                     // Without the filter a drone's command depends on itself alone: one fused pass.
                     let status = &self.status;
+                    // In chunks of a fixed size (so the result does not depend on the thread
+                    // count): a plain loop per chunk, which the compiler keeps in registers,
+                    // rather than a call per drone.
                     self.controllers
-                        .par_iter_mut()
-                        .zip(self.cursors.par_iter_mut())
-                        .zip(self.bodies.par_iter_mut())
-                        .zip(self.energy.par_iter_mut())
+                        .par_chunks_mut(PAR_MIN)
+                        .zip(self.cursors.par_chunks_mut(PAR_MIN))
+                        .zip(self.bodies.par_chunks_mut(PAR_MIN))
+                        .zip(self.energy.par_chunks_mut(PAR_MIN))
                         .enumerate()
-                        .with_min_len(PAR_MIN)
-                        .for_each(|(d, (((ctl, cur), b), e))| {
-                            if cx.plain && status[d] == Status::Flying {
-                                // The common case written out: no tuple of results to pass.
-                                let r = cx
-                                    .flight
-                                    .routes
-                                    .sample_from(d, cx.t_ref, cur)
-                                    .unwrap_or_else(|| at_rest(b.position));
-                                let x = Measured {
-                                    position: b.position,
-                                    velocity: b.velocity,
-                                };
-                                let a = ctl.command(cx.controller, &x, &r, cx.dt);
-                                *e += advance(b, &cx_inputs(a, &r, cx.mean_wind, Status::Flying));
-                                return;
+                        .for_each(|(c, (((ctls, curs), bs), es))| {
+                            let drones = ctls.iter_mut().zip(curs).zip(bs).zip(es);
+                            for (o, (((ctl, cur), b), e)) in drones.enumerate() {
+                                let d = c * PAR_MIN + o;
+                                if cx.plain && status[d] == Status::Flying {
+                                    // The common case written out: no tuple of results.
+                                    let r = cx
+                                        .flight
+                                        .routes
+                                        .sample_from(d, cx.t_ref, cur)
+                                        .unwrap_or_else(|| at_rest(b.position));
+                                    let x = Measured {
+                                        position: b.position,
+                                        velocity: b.velocity,
+                                    };
+                                    let a = ctl.command(cx.controller, &x, &r, cx.dt);
+                                    let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
+                                    *e += advance(b, &u);
+                                    continue;
+                                }
+                                let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
+                                *e += advance(b, &cx.inputs(a, &r, w, status[d]));
                             }
-                            let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
-                            *e += advance(b, &cx.inputs(a, &r, w, status[d]));
                         });
                     drop(flight);
                     self.compute_s = clock.elapsed().as_secs_f64();
@@ -897,6 +904,7 @@ impl Sim {
                 let obstacles = &self.cfg.faults.obstacles;
                 let margin = self.cfg.faults.obstacle_margin_m;
                 let positions_ref = &positions;
+                let radius2 = radius * radius;
                 self.next.resize(bodies.len(), Body::default());
                 self.safety_active = self
                     .controllers
@@ -917,7 +925,7 @@ impl Sim {
                                 for &j in lists.neighbours(d) {
                                     let j = j as usize;
                                     if status[j] == Status::Flying
-                                        && (positions_ref[j] - b.position).norm() <= radius
+                                        && (positions_ref[j] - b.position).norm_squared() <= radius2
                                     {
                                         nbs.push(Neighbour {
                                             position: positions_ref[j],
@@ -1231,6 +1239,45 @@ impl Sim {
         }
     }
 
+    /// The closest pair of flying drones read off the safety filter's neighbour lists, when
+    /// they hold it: the lists must still be valid at the current positions (no drone has
+    /// moved more than half the skin since they were built, so they contain every pair
+    /// within their radius) and the closest listed pair must be within that radius. `None`
+    /// otherwise (no filter, stale lists, a sparse fleet): the caller searches the grid.
+    fn closest_flying(&self, flying: &[bool]) -> Option<(f64, usize, usize)> {
+        let v = self.verlet.as_ref()?;
+        let n = self.bodies.len();
+        if v.lists.len() != n || v.failures != self.failures.len() {
+            return None;
+        }
+        let half_skin2 = 0.25 * v.skin * v.skin;
+        let valid = self
+            .bodies
+            .par_iter()
+            .zip(&v.at)
+            .all(|(b, q)| (b.position - q).norm_squared() <= half_skin2);
+        if !valid {
+            return None;
+        }
+        // The least (squared distance, i, j): the same pair whatever the thread count.
+        let best = (0..n)
+            .into_par_iter()
+            .with_min_len(PAR_MIN)
+            .filter(|&i| flying[i])
+            .filter_map(|i| {
+                let p = self.bodies[i].position;
+                v.lists
+                    .neighbours(i)
+                    .iter()
+                    .map(|&j| j as usize)
+                    .filter(|&j| j > i && flying[j])
+                    .map(|j| ((self.bodies[j].position - p).norm_squared(), i, j))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)))?;
+        (best.0 <= v.radius * v.radius).then(|| (best.0.sqrt(), best.1, best.2))
+    }
+
     fn metrics(&mut self) -> MetricRow {
         let t = self.t();
         let flying = self.flying();
@@ -1259,16 +1306,18 @@ impl Sim {
         drop(flight);
         let live: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
         let ids: Vec<usize> = (0..self.bodies.len()).filter(|&d| flying[d]).collect();
-        let pts: Vec<Vec3> = ids.iter().map(|&d| self.bodies[d].position).collect();
-        let closest = aeroswarm_types::spatial::closest_pair(&pts);
-        let min_d = closest.map_or(f64::INFINITY, |c| c.distance_m);
-        if let Some(c) = closest
-            && c.distance_m < self.closest.distance_m
+        let closest = self.closest_flying(&flying).or_else(|| {
+            let pts: Vec<Vec3> = ids.iter().map(|&d| self.bodies[d].position).collect();
+            aeroswarm_types::spatial::closest_pair(&pts).map(|c| (c.distance_m, ids[c.a], ids[c.b]))
+        });
+        let min_d = closest.map_or(f64::INFINITY, |c| c.0);
+        if let Some((distance_m, a, b)) = closest
+            && distance_m < self.closest.distance_m
         {
             self.closest = Closest {
-                distance_m: c.distance_m,
+                distance_m,
                 t_s: t,
-                drones: [ids[c.a], ids[c.b]],
+                drones: [a, b],
             };
         }
         // Communication: every flying drone broadcasts its state to those in range.

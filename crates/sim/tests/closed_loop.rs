@@ -522,3 +522,43 @@ fn a_spinning_virtual_structure_keeps_the_plans_distances() {
     }
     assert!((flown[0] - planned[0]).norm() > 1.0, "the frame turned");
 }
+
+#[test]
+fn the_minimum_distance_metric_is_the_true_closest_pair_at_every_row() {
+    // With the filter on, the metric reads the closest pair off its neighbour lists when
+    // they hold it; every row must equal a brute-force search over the flying drones.
+    for (plan, fraction) in [(crossing(), 1.0), (show(40), 0.9)] {
+        let mut cfg = SimConfig::new(1.5);
+        cfg.filter_fraction_on_plan = fraction;
+        cfg.faults = windy();
+        cfg.faults.failures = vec![Failure {
+            drone: 3,
+            at_s: 2.0,
+            mode: FailureMode::Land,
+        }];
+        cfg.states_every = cfg.metrics_every;
+        let mut sim = Sim::new(plan, cfg).expect("sim");
+        let mut truth: Vec<f64> = Vec::new();
+        let mut rows: Vec<f64> = Vec::new();
+        sim.run(
+            &mut |s| {
+                let pts: Vec<Vec3> = s
+                    .bodies
+                    .iter()
+                    .zip(s.flying)
+                    .filter(|(_, f)| **f)
+                    .map(|(b, _)| b.position)
+                    .collect();
+                let d = aeroswarm_types::spatial::closest_pair_brute(&pts)
+                    .map_or(f64::INFINITY, |c| c.distance_m);
+                truth.push(d);
+            },
+            &mut |r| rows.push(r.min_distance_m),
+        );
+        assert_eq!(truth.len(), rows.len());
+        assert!(rows.len() > 50);
+        for (k, (a, b)) in truth.iter().zip(&rows).enumerate() {
+            assert!((a - b).abs() <= 1e-12 * a.max(1.0), "row {k}: {b} vs {a}");
+        }
+    }
+}

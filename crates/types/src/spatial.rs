@@ -121,16 +121,25 @@ impl Grid {
     /// Indices of the points bucketed in cell `k`, in ascending order.
     #[inline]
     pub fn cell(&self, k: CellKey) -> &[u32] {
+        &self.order[self.span(k)]
+    }
+
+    /// Every point index, sorted by cell: [`Grid::cell`] and [`Grid::occupied`] hand out
+    /// slices of it, and [`Grid::span`] says where.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Where cell `k`'s points sit in [`Grid::order`] (an empty range for an empty cell).
+    #[inline]
+    pub fn span(&self, k: CellKey) -> std::ops::Range<usize> {
         let range = match &self.index {
             CellIndex::Hash(cells) => cells.get(&k).copied(),
             CellIndex::Dense { lo, dims, starts } => {
                 dense_slot(lo, dims, k).map(|c| (starts[c], starts[c + 1]))
             }
         };
-        match range {
-            Some((s, e)) => &self.order[s as usize..e as usize],
-            None => &[],
-        }
+        range.map_or(0..0, |(s, e)| s as usize..e as usize)
     }
 
     /// Number of occupied cells.
