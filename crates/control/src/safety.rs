@@ -72,6 +72,16 @@ pub fn sensing_radius(p: &SafetyParams, v_close: f64) -> f64 {
     p.distance_m + v_close * v_close / (4.0 * p.accel_max) + p.distance_m
 }
 
+/// Whether a neighbour at squared distance `dist2` and squared relative speed `dv2` needs a
+/// row: the pair's own [`sensing_radius`] (it closes at most at `√dv2`), capped at `cap`.
+/// The fleet-wide radius (at twice the fastest drone's speed) only says which pairs to look
+/// at; this keeps hovering neighbours a lattice spacing apart out of every drone's QP.
+#[inline]
+pub fn within_reach(p: &SafetyParams, dist2: f64, dv2: f64, cap: f64) -> bool {
+    let r = (2.0 * p.distance_m + dv2 / (4.0 * p.accel_max)).min(cap);
+    dist2 <= r * r
+}
+
 /// The filtered acceleration for a drone at `(p, v)` with nominal command `a_nom`.
 /// Returns the command and whether any constraint was active.
 pub fn filter(
@@ -109,15 +119,18 @@ pub fn filter(
         // −Δpᵀ aᵢ ≤ share · b (drone i's part of −Δpᵀ Δa ≤ b), normalised by ‖Δp‖.
         rows.push((-n, share * b / dist));
     }
+    // The box alone is a clamp. When the clamped command also meets every neighbour's row,
+    // it is the projection onto the whole feasible set (the nearest point of the box lies in
+    // the smaller set), so the dual ascent is needed only when a neighbour binds.
+    let boxed = crate::clamp_each(a_nom, ai);
+    if !rows.iter().any(|(g, b)| g.dot(&boxed) > *b + 1e-12) {
+        return (boxed, boxed != a_nom);
+    }
     for ax in 0..3 {
         let mut e = Vec3::zeros();
         e[ax] = 1.0;
         rows.push((e, ai));
         rows.push((-e, ai));
-    }
-    let active = rows.iter().any(|(g, b)| g.dot(&a_nom) > *b + 1e-12);
-    if !active {
-        return (a_nom, false);
     }
     (hildreth(a_nom, rows), true)
 }
@@ -127,12 +140,21 @@ pub fn filter(
 /// non-empty; when it is empty (conflicting neighbours) it ends near the least-violating point
 /// and the box rows keep the command physical.
 fn hildreth(a0: Vec3, rows: &[(Vec3, f64)]) -> Vec3 {
-    let rs: Vec<Row> = rows.iter().map(|&(g, b)| Row { g, b }).collect();
-    let mut lambda = vec![0.0; rs.len()];
+    // The multipliers on the stack for the usual handful of rows (this runs for every drone
+    // whose neighbours bind, every step).
+    let mut on_stack = [0.0f64; 64];
+    let mut on_heap = Vec::new();
+    let lambda: &mut [f64] = if rows.len() <= on_stack.len() {
+        &mut on_stack[..rows.len()]
+    } else {
+        on_heap.resize(rows.len(), 0.0);
+        &mut on_heap
+    };
     let mut a = a0;
     for _ in 0..200 {
         let mut change = 0.0f64;
-        for (k, r) in rs.iter().enumerate() {
+        for (k, &(g, b)) in rows.iter().enumerate() {
+            let r = Row { g, b };
             let gg = r.g.norm_squared();
             if gg == 0.0 {
                 continue;

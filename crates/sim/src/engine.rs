@@ -17,7 +17,7 @@ use crate::routes::Routes;
 use aeroswarm_control::formation::leader_follower::{LeaderFollower, LeaderState, offsets};
 use aeroswarm_control::mpc::{Mpc, MpcController, MpcParams, Preview};
 use aeroswarm_control::pid::{PidGains, pid_step};
-use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius};
+use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius, within_reach};
 use aeroswarm_control::track::{Track, TrackGains};
 use aeroswarm_control::{Controller, Measured, Reference};
 use aeroswarm_plan::Plan;
@@ -904,7 +904,6 @@ impl Sim {
                 let obstacles = &self.cfg.faults.obstacles;
                 let margin = self.cfg.faults.obstacle_margin_m;
                 let positions_ref = &positions;
-                let radius2 = radius * radius;
                 self.next.resize(bodies.len(), Body::default());
                 self.safety_active = self
                     .controllers
@@ -925,7 +924,12 @@ impl Sim {
                                 for &j in lists.neighbours(d) {
                                     let j = j as usize;
                                     if status[j] == Status::Flying
-                                        && (positions_ref[j] - b.position).norm_squared() <= radius2
+                                        && within_reach(
+                                            &sp,
+                                            (positions_ref[j] - b.position).norm_squared(),
+                                            (bodies[j].velocity - b.velocity).norm_squared(),
+                                            radius,
+                                        )
                                     {
                                         nbs.push(Neighbour {
                                             position: positions_ref[j],
