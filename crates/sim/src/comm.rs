@@ -96,22 +96,108 @@ const CELL_OF_RANGE: f64 = 0.51;
 impl CommStats {
     /// Counts over `positions` with `range_m` (the same links as [`CommGraph::build`]).
     pub fn measure(positions: &[Vec3], up: &[bool], range_m: f64) -> Self {
+        Shell::build(positions, up, range_m, 0.0).stats(positions)
+    }
+}
+
+/// [`CommStats::measure`] kept from one call to the next, for a fleet that moves a little
+/// between them (the simulator counts the mesh ten times a second).
+///
+/// A count is built with a skin `s`: pairs closer than `R − s` are linked and pairs farther
+/// than `R + s` are not for as long as no drone has moved `s / 2` from where it was, so only
+/// the pairs in the shell between are measured again, and connectivity only needs the shell
+/// pairs that join parts the sure links leave apart (usually none). The counts are exactly
+/// [`CommStats::measure`]'s (a property test moves fleets and compares); the count is rebuilt
+/// when a drone has moved too far, a link went up or down, or the range changed.
+#[derive(Debug, Default)]
+pub struct CommCounter {
+    shell: Option<Shell>,
+}
+
+impl CommCounter {
+    /// The counts for `positions` now.
+    pub fn stats(&mut self, positions: &[Vec3], up: &[bool], range_m: f64) -> CommStats {
+        let fresh = self
+            .shell
+            .as_ref()
+            .is_some_and(|s| s.valid(positions, up, range_m));
+        if !fresh {
+            // Same-cell pairs must stay linked: a cell's diagonal (0.883 R) plus the skin
+            // within R.
+            let skin = (0.05 * range_m).min(1.0);
+            self.shell = Some(Shell::build(positions, up, range_m, skin));
+        }
+        match &self.shell {
+            Some(s) => s.stats(positions),
+            None => CommStats::measure(positions, up, range_m),
+        }
+    }
+}
+
+/// The mesh counted with a skin (see [`CommCounter`]; skin 0 is an exact count).
+#[derive(Debug)]
+struct Shell {
+    range: f64,
+    skin: f64,
+    at: Vec<Vec3>,
+    up: Vec<bool>,
+    /// The drones that are up, in the grid's cell order; everything below is indexed by
+    /// this order ("slots").
+    ids: Vec<u32>,
+    /// Per slot: links sure at the build.
+    sure: Vec<u32>,
+    /// Per slot, its partners (slots) in the shell: `near[starts[i]..starts[i + 1]]`.
+    starts: Vec<u32>,
+    near: Vec<u32>,
+    /// Shell pairs whose cells the sure links leave in different parts.
+    bridges: Vec<(u32, u32)>,
+    /// Each slot's cell, and the cells' union–find forest under the sure links.
+    cell_of: Vec<u32>,
+    parent: Vec<u32>,
+}
+
+impl Shell {
+    fn valid(&self, positions: &[Vec3], up: &[bool], range_m: f64) -> bool {
+        let half2 = 0.25 * self.skin * self.skin;
+        self.range == range_m
+            && self.skin > 0.0
+            && self.up.as_slice() == up
+            && self.at.len() == positions.len()
+            && positions
+                .par_iter()
+                .zip(&self.at)
+                .all(|(p, q)| (p - q).norm_squared() <= half2)
+    }
+
+    fn build(positions: &[Vec3], up: &[bool], range_m: f64, skin: f64) -> Self {
         let live: Vec<u32> = (0..positions.len() as u32)
             .filter(|&i| up[i as usize])
             .collect();
         let pts: Vec<Vec3> = live.iter().map(|&i| positions[i as usize]).collect();
-        let mut degree = vec![0u32; positions.len()];
+        let mut shell = Shell {
+            range: range_m,
+            skin,
+            at: positions.to_vec(),
+            up: up.to_vec(),
+            ids: Vec::new(),
+            sure: Vec::with_capacity(live.len()),
+            starts: Vec::with_capacity(live.len() + 1),
+            near: Vec::new(),
+            bridges: Vec::new(),
+            cell_of: Vec::with_capacity(live.len()),
+            parent: Vec::new(),
+        };
+        shell.starts.push(0);
         if pts.is_empty() {
-            return CommStats {
-                links: 0,
-                degree,
-                components: 0,
-            };
+            return shell;
         }
         let cell = (range_m * CELL_OF_RANGE).max(1e-6);
         let grid = Grid::build(&pts, cell);
-        let cells: Vec<(CellKey, &[u32])> = grid.occupied().collect();
         let order = grid.order();
+        shell.ids = order.iter().map(|&i| live[i as usize]).collect();
+        // In slot order, so that the cells' outputs concatenate into per-slot arrays.
+        let mut cells: Vec<(CellKey, &[u32])> = grid.occupied().collect();
+        cells.sort_by_key(|(k, _)| grid.span(*k).start);
         // Coordinates in the grid's cell order, one array per axis, so that testing a point
         // against a cell's points is a contiguous loop the compiler vectorises; a cell is
         // found by the grid's own index (a dense table for compact fleets) and named by the
@@ -124,16 +210,21 @@ impl CommStats {
         let xs: Vec<f64> = order.iter().map(|&i| pts[i as usize].x).collect();
         let ys: Vec<f64> = order.iter().map(|&i| pts[i as usize].y).collect();
         let zs: Vec<f64> = order.iter().map(|&i| pts[i as usize].z).collect();
-        let r2 = range_m * range_m;
-        // Box distances with a margin against rounding at cell borders.
-        let (sure, never) = (r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9));
-        // Per cell: its members' degrees and the cells it links to (both directions are
-        // visited, so each cell owns its members' counts and the work is parallel).
-        let per_cell: Vec<(Vec<u32>, Vec<u32>)> = cells
+        // Sure within `lo`, never beyond `hi` (squared); box tests with a margin against
+        // rounding at cell borders.
+        let (lo, hi) = ((range_m - skin).max(0.0).powi(2), (range_m + skin).powi(2));
+        let (sure, never) = (lo * (1.0 - 1e-9), hi * (1.0 + 1e-9));
+        // Per cell: its members' sure links and shell partners (positions in `order`), and
+        // the cells it is surely linked to. Both directions are visited, so each cell owns
+        // its members' counts and the work is parallel.
+        type PerCell = (Vec<u32>, Vec<(u32, u32)>, Vec<u32>);
+        let per_cell: Vec<PerCell> = cells
             .par_iter()
             .enumerate()
             .map(|(me, (k, members))| {
                 let mut deg = vec![members.len() as u32 - 1; members.len()];
+                // (member, partner slot) for the pairs in the shell.
+                let mut near: Vec<(u32, u32)> = Vec::new();
                 let mut linked = Vec::new();
                 let mine = spans[me].clone();
                 for dx in -2i64..=2 {
@@ -150,25 +241,25 @@ impl CommStats {
                             let c = cell_at[theirs.start];
                             let gap = |d: i64| ((d.abs() - 1).max(0) as f64) * cell;
                             let span = |d: i64| ((d.abs() + 1) as f64) * cell;
-                            let near = gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2);
-                            let far = span(dx).powi(2) + span(dy).powi(2) + span(dz).powi(2);
-                            if near > never {
+                            let nearest = gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2);
+                            let farthest = span(dx).powi(2) + span(dy).powi(2) + span(dz).powi(2);
+                            if nearest > never {
                                 continue;
                             }
-                            if far <= sure {
+                            if farthest <= sure {
                                 deg.iter_mut().for_each(|d| *d += theirs.len() as u32);
                                 linked.push(c);
                                 continue;
                             }
                             // Each of my points against the other cell's box first: wholly
-                            // in range, wholly out, or test its points.
-                            let lo = other.map(|x| x as f64 * cell);
+                            // sure, wholly out, or test its points.
+                            let corner = other.map(|x| x as f64 * cell);
                             let mut any = false;
                             for (a, m) in mine.clone().enumerate() {
                                 let p = [xs[m], ys[m], zs[m]];
                                 let (mut dmin, mut dmax) = (0.0, 0.0);
                                 for ax in 0..3 {
-                                    let (l, h) = (lo[ax], lo[ax] + cell);
+                                    let (l, h) = (corner[ax], corner[ax] + cell);
                                     let out = (l - p[ax]).max(p[ax] - h).max(0.0);
                                     let spread = (p[ax] - l).abs().max((h - p[ax]).abs());
                                     dmin += out * out;
@@ -188,7 +279,12 @@ impl CommStats {
                                     for j in 0..bx.len() {
                                         let (ex, ey, ez) =
                                             (bx[j] - p[0], by[j] - p[1], bz[j] - p[2]);
-                                        n += u32::from(ex * ex + ey * ey + ez * ez <= r2);
+                                        let d2 = ex * ex + ey * ey + ez * ez;
+                                        if d2 <= lo {
+                                            n += 1;
+                                        } else if d2 <= hi {
+                                            near.push((a as u32, (theirs.start + j) as u32));
+                                        }
                                     }
                                     n
                                 };
@@ -201,24 +297,95 @@ impl CommStats {
                         }
                     }
                 }
-                (deg, linked)
+                (deg, near, linked)
             })
             .collect();
         let mut parent: Vec<u32> = (0..cells.len() as u32).collect();
-        let mut links = 0usize;
-        for (c, ((_, members), (deg, linked))) in cells.iter().zip(&per_cell).enumerate() {
-            for (&i, &d) in members.iter().zip(deg) {
-                degree[live[i as usize] as usize] = d;
-                links += d as usize;
+        for (c, ((_, members), (deg, mut near, linked))) in cells.iter().zip(per_cell).enumerate() {
+            // Member-major (stable, so each member's partners keep the grid's order).
+            near.sort_by_key(|&(a, _)| a);
+            let mut at = 0;
+            for (a, d) in deg.into_iter().enumerate() {
+                shell.sure.push(d);
+                shell.cell_of.push(c as u32);
+                while at < near.len() && near[at].0 as usize == a {
+                    shell.near.push(near[at].1);
+                    at += 1;
+                }
+                shell.starts.push(shell.near.len() as u32);
             }
-            for &o in linked {
+            debug_assert_eq!(at, near.len());
+            debug_assert_eq!(
+                members.len(),
+                shell.sure.len() - grid.span(cells[c].0).start
+            );
+            for o in linked {
                 let (a, b) = (find(&mut parent, c as u32), find(&mut parent, o));
                 if a != b {
                     parent[a.max(b) as usize] = a.min(b);
                 }
             }
         }
-        let components = (0..cells.len() as u32)
+        // Shell pairs only matter to connectivity where the sure links leave parts apart.
+        let parts = (0..cells.len() as u32)
+            .filter(|&c| find(&mut parent, c) == c)
+            .count();
+        if parts > 1 {
+            for i in 0..shell.sure.len() {
+                let nb = &shell.near[shell.starts[i] as usize..shell.starts[i + 1] as usize];
+                for &j in nb {
+                    if (j as usize) > i
+                        && find(&mut parent, shell.cell_of[i])
+                            != find(&mut parent, shell.cell_of[j as usize])
+                    {
+                        shell.bridges.push((i as u32, j));
+                    }
+                }
+            }
+        }
+        shell.parent = parent;
+        shell
+    }
+
+    fn stats(&self, positions: &[Vec3]) -> CommStats {
+        let mut degree = vec![0u32; positions.len()];
+        if self.ids.is_empty() {
+            return CommStats {
+                links: 0,
+                degree,
+                components: 0,
+            };
+        }
+        let r2 = self.range * self.range;
+        let pos = |i: u32| positions[self.ids[i as usize] as usize];
+        let slot_degree: Vec<u32> = (0..self.ids.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                let p = pos(i as u32);
+                let near = &self.near[self.starts[i] as usize..self.starts[i + 1] as usize];
+                let linked = near.iter().filter(|&&j| (pos(j) - p).norm_squared() <= r2);
+                self.sure[i] + linked.count() as u32
+            })
+            .collect();
+        let mut links = 0usize;
+        for (&i, d) in self.ids.iter().zip(slot_degree) {
+            degree[i as usize] = d;
+            links += d as usize;
+        }
+        let mut parent = self.parent.clone();
+        for &(i, j) in &self.bridges {
+            if (pos(i) - pos(j)).norm_squared() <= r2 {
+                let (a, b) = (
+                    find(&mut parent, self.cell_of[i as usize]),
+                    find(&mut parent, self.cell_of[j as usize]),
+                );
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+        let components = (0..parent.len() as u32)
             .filter(|&c| find(&mut parent, c) == c)
             .count();
         CommStats {
@@ -273,6 +440,38 @@ mod tests {
         up[2] = false;
         let s = CommStats::measure(&chain, &up, 12.0);
         assert_eq!((s.links, s.components, s.degree[2]), (2, 2, 0));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The kept counts equal a fresh count after every move: small moves (the shell is
+        /// reused), large ones (rebuilt), drones going down and up.
+        #[test]
+        fn kept_counts_equal_fresh_ones(
+            pts in proptest::collection::vec((-30.0f64..30.0, -30.0f64..30.0, -4.0f64..4.0), 1..200),
+            moves in proptest::collection::vec((0usize..200, -1.0f64..1.0, -1.0f64..1.0, 0.0f64..1.0), 1..40),
+            range in 2.0f64..20.0,
+        ) {
+            let mut positions: Vec<Vec3> = pts.iter().map(|&(x, y, z)| Vec3::new(x, y, z)).collect();
+            let mut up = vec![true; positions.len()];
+            let mut counter = CommCounter::default();
+            for (k, &(who, dx, dy, scale)) in moves.iter().enumerate() {
+                let n = positions.len();
+                // Everyone drifts a little; one drone jumps now and then; one toggles.
+                for (i, p) in positions.iter_mut().enumerate() {
+                    let w = ((i * 7 + k * 13) % 11) as f64 / 11.0 - 0.5;
+                    *p += Vec3::new(dx * w, dy * w, 0.3 * w) * (0.05 * scale * range);
+                }
+                if k % 5 == 4 {
+                    positions[who % n] += Vec3::new(dx, dy, 0.0) * range;
+                }
+                if k % 7 == 6 {
+                    up[who % n] = !up[who % n];
+                }
+                let kept = counter.stats(&positions, &up, range);
+                proptest::prop_assert_eq!(kept, CommStats::measure(&positions, &up, range));
+            }
+        }
     }
 
     proptest::proptest! {

@@ -8,7 +8,7 @@
 //! rayon; every random draw is addressed by `(seed, drone, step)` and every reduction runs in
 //! drone order, so results are identical whatever the thread count.
 
-use crate::comm::{CommGraph, CommStats};
+use crate::comm::{CommCounter, CommGraph};
 use crate::dynamics::{Body, DynamicsKind, Inputs, Model};
 use crate::faults::{FailureMode, Faults};
 use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
@@ -231,6 +231,8 @@ pub struct Sim {
     closest: Closest,
     failures: Vec<FailureEvent>,
     comm: CommGraph,
+    /// The mesh's counts, kept between metric rows.
+    counter: CommCounter,
     delivered: u64,
     lost: u64,
     safety_active: usize,
@@ -681,6 +683,7 @@ impl Sim {
             },
             failures: Vec::new(),
             comm: CommGraph::default(),
+            counter: CommCounter::default(),
             delivered: 0,
             lost: 0,
             safety_active: 0,
@@ -1336,7 +1339,7 @@ impl Sim {
             self.comm = CommGraph::build(&positions, &up, range);
             self.comm.stats(&up)
         } else {
-            CommStats::measure(&positions, &up, range)
+            self.counter.stats(&positions, &up, range)
         };
         self.deliver_leader_state(t, &up);
         if matches!(self.cfg.strategy, Strategy::Behaviour(_)) {
