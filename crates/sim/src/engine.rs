@@ -830,19 +830,22 @@ impl Sim {
                 let Some(sp) = self.cfg.safety else {
                     // Without the filter a drone's command depends on itself alone: one fused pass.
                     let status = &self.status;
-                    // In chunks of a fixed size (so the result does not depend on the thread
-                    // count): a plain loop per chunk, which the compiler keeps in registers,
-                    // rather than a call per drone.
+                    // A plain loop per chunk, which the compiler keeps in registers, rather
+                    // than a call per drone; one chunk per thread, since a drone-step here is
+                    // a few tens of nanoseconds and every hand-off costs microseconds. Drones
+                    // are independent, so the chunking does not change the result.
+                    let chunk =
+                        PAR_MIN.max(self.bodies.len().div_ceil(rayon::current_num_threads()));
                     self.controllers
-                        .par_chunks_mut(PAR_MIN)
-                        .zip(self.cursors.par_chunks_mut(PAR_MIN))
-                        .zip(self.bodies.par_chunks_mut(PAR_MIN))
-                        .zip(self.energy.par_chunks_mut(PAR_MIN))
+                        .par_chunks_mut(chunk)
+                        .zip(self.cursors.par_chunks_mut(chunk))
+                        .zip(self.bodies.par_chunks_mut(chunk))
+                        .zip(self.energy.par_chunks_mut(chunk))
                         .enumerate()
                         .for_each(|(c, (((ctls, curs), bs), es))| {
                             let drones = ctls.iter_mut().zip(curs).zip(bs).zip(es);
                             for (o, (((ctl, cur), b), e)) in drones.enumerate() {
-                                let d = c * PAR_MIN + o;
+                                let d = c * chunk + o;
                                 if cx.plain && status[d] == Status::Flying {
                                     // The common case written out: no tuple of results.
                                     let r = cx

@@ -8,6 +8,7 @@
 //! - [`comm`]: the communication graph by range on the spatial grid, connectivity, counters.
 //! - [`metrics`]: per-step metrics and the performance report (mean, std, min, max).
 //! - [`routes`]: the plan flattened for the step loop, with a per-drone cursor.
+//! - [`scenarios`]: the benchmark runs, shared by the compare scripts and criterion.
 //! - [`engine`]: the fixed-step loop, structure-of-arrays state, parallel over drones.
 //!
 //! Frame: ENU world (x east, y north, z up, REP 103), metres, seconds, radians; attitude as
@@ -21,6 +22,7 @@ pub mod faults;
 pub mod metrics;
 pub mod noise;
 pub mod routes;
+pub mod scenarios;
 
 pub use airframe::Airframe;
 pub use dynamics::DynamicsKind;
