@@ -62,7 +62,7 @@ pub fn attitude_for_tilt(
         f.y *= k;
     }
     let norm = f.norm();
-    let b = f / norm;
+    let b = f * (1.0 / norm);
     let (s, c) = yaw.sin_cos();
     AttitudeTarget {
         thrust_n: norm.min(lim.max_thrust_n),

@@ -72,14 +72,36 @@ pub fn sensing_radius(p: &SafetyParams, v_close: f64) -> f64 {
     p.distance_m + v_close * v_close / (4.0 * p.accel_max) + p.distance_m
 }
 
-/// Whether a neighbour at squared distance `dist2` and squared relative speed `dv2` needs a
-/// row: the pair's own [`sensing_radius`] (it closes at most at `√dv2`), capped at `cap`.
-/// The fleet-wide radius (at twice the fastest drone's speed) only says which pairs to look
-/// at; this keeps hovering neighbours a lattice spacing apart out of every drone's QP.
-#[inline]
-pub fn within_reach(p: &SafetyParams, dist2: f64, dv2: f64, cap: f64) -> bool {
-    let r = (2.0 * p.distance_m + dv2 / (4.0 * p.accel_max)).min(cap);
-    dist2 <= r * r
+/// Which neighbours need a row: those within the pair's own [`sensing_radius`] (a pair
+/// closes at most at its relative speed `|Δv|`), capped at `cap`. The fleet-wide radius (at
+/// twice the fastest drone's speed) only says which pairs to look at; this keeps hovering
+/// neighbours a lattice spacing apart out of every drone's QP. Built once per step: the test
+/// runs for every listed neighbour of every drone, so it multiplies instead of dividing.
+#[derive(Debug, Clone, Copy)]
+pub struct PairReach {
+    two_d: f64,
+    inv_4a: f64,
+    cap: f64,
+}
+
+impl PairReach {
+    /// The test for `p`, never beyond `cap` (m).
+    pub fn new(p: &SafetyParams, cap: f64) -> Self {
+        PairReach {
+            two_d: 2.0 * p.distance_m,
+            inv_4a: 0.25 / p.accel_max,
+            cap,
+        }
+    }
+
+    /// Whether a neighbour at squared distance `dist2` and squared relative speed `dv2`
+    /// needs a row.
+    #[inline(always)]
+    pub fn covers(&self, dist2: f64, dv2: f64) -> bool {
+        let r = self.two_d + dv2 * self.inv_4a;
+        let r = if r < self.cap { r } else { self.cap };
+        dist2 <= r * r
+    }
 }
 
 /// The filtered acceleration for a drone at `(p, v)` with nominal command `a_nom`.

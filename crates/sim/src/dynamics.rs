@@ -101,6 +101,10 @@ pub struct Model {
     ka: f64,
     kt: f64,
     tan_max_tilt: f64,
+    /// `dt / m` and the induced-power constant `1 / √(2 ρ A)`: multiplications per step
+    /// instead of divisions.
+    dt_over_m: f64,
+    power_k: f64,
 }
 
 impl Model {
@@ -114,12 +118,18 @@ impl Model {
             ),
             _ => (1.0, 1.0, 0.0),
         };
+        let (dt_over_m, power_k) = match kind {
+            DynamicsKind::Quadrotor(af) => (dt / af.mass_kg, af.induced_power_w(1.0)),
+            _ => (dt, 0.0),
+        };
         Model {
             kind,
             dt,
             ka,
             kt,
             tan_max_tilt,
+            dt_over_m,
+            power_k,
         }
     }
 
@@ -185,10 +195,12 @@ impl Model {
         let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
             + (u.wind - b.velocity) * af.drag_kg_per_s
             - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
-        b.velocity += f / af.mass_kg * dt;
+        b.velocity += f * self.dt_over_m;
         b.position += b.velocity * dt;
         ground(b);
-        af.induced_power_w(b.thrust_n) * dt
+        // Momentum theory, `T^(3/2) / √(2 ρ A)` (see `Airframe::induced_power_w`).
+        let t = b.thrust_n.max(0.0);
+        t * t.sqrt() * self.power_k * dt
     }
 }
 

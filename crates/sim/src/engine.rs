@@ -17,7 +17,7 @@ use crate::routes::Routes;
 use aeroswarm_control::formation::leader_follower::{LeaderFollower, LeaderState, offsets};
 use aeroswarm_control::mpc::{Mpc, MpcController, MpcParams, Preview};
 use aeroswarm_control::pid::{PidGains, pid_step};
-use aeroswarm_control::safety::{Neighbour, SafetyParams, filter, sensing_radius, within_reach};
+use aeroswarm_control::safety::{Neighbour, PairReach, SafetyParams, filter, sensing_radius};
 use aeroswarm_control::track::{Track, TrackGains};
 use aeroswarm_control::{Controller, Measured, Reference};
 use aeroswarm_plan::Plan;
@@ -570,6 +570,22 @@ impl StepContext<'_> {
     }
 }
 
+/// One drone's step outside the plain case (noise, overrides, behaviour, obstacles, a failed
+/// drone), kept out of line so that the plain loop stays small.
+#[inline(never)]
+fn general_step<F: Fn(&mut Body, &Inputs<'_>) -> f64>(
+    cx: &StepContext<'_>,
+    d: usize,
+    ctl: &mut DroneCtl,
+    cursor: &mut u32,
+    b: &mut Body,
+    status: Status,
+    advance: &F,
+) -> f64 {
+    let (a, r, w) = cx.command(d, ctl, cursor, b, status);
+    advance(b, &cx.inputs(a, &r, w, status))
+}
+
 fn cx_inputs(a: Vec3, r: &Reference, wind: Vec3, status: Status) -> Inputs<'_> {
     Inputs {
         accel: a,
@@ -862,8 +878,7 @@ impl Sim {
                                     *e += advance(b, &u);
                                     continue;
                                 }
-                                let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
-                                *e += advance(b, &cx.inputs(a, &r, w, status[d]));
+                                *e += general_step(&cx, d, ctl, cur, b, status[d], &advance);
                             }
                         });
                     drop(flight);
@@ -910,6 +925,7 @@ impl Sim {
                 let obstacles = &self.cfg.faults.obstacles;
                 let margin = self.cfg.faults.obstacle_margin_m;
                 let positions_ref = &positions;
+                let reach = PairReach::new(&sp, radius);
                 self.next.resize(bodies.len(), Body::default());
                 self.safety_active = self
                     .controllers
@@ -930,11 +946,9 @@ impl Sim {
                                 for &j in lists.neighbours(d) {
                                     let j = j as usize;
                                     if status[j] == Status::Flying
-                                        && within_reach(
-                                            &sp,
+                                        && reach.covers(
                                             (positions_ref[j] - b.position).norm_squared(),
                                             (bodies[j].velocity - b.velocity).norm_squared(),
-                                            radius,
                                         )
                                     {
                                         nbs.push(Neighbour {
