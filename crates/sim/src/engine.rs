@@ -494,11 +494,7 @@ impl StepContext<'_> {
             let mut r = noise::at(self.seed, d as u64, self.k);
             let mut n3 = |s: f64| {
                 if s > 0.0 {
-                    Vec3::new(
-                        noise::normal(&mut r),
-                        noise::normal(&mut r),
-                        noise::normal(&mut r),
-                    ) * s
+                    Vec3::from(noise::normal3(&mut r)) * s
                 } else {
                     Vec3::zeros()
                 }
@@ -784,12 +780,7 @@ impl Sim {
             let mut r = noise::at(self.cfg.seed, noise::channel::GUST, self.k);
             let a = (-dt / w.gust_tau_s).exp();
             let s = w.gust_sigma * (1.0 - a * a).sqrt();
-            self.gust = self.gust * a
-                + Vec3::new(
-                    noise::normal(&mut r),
-                    noise::normal(&mut r),
-                    noise::normal(&mut r),
-                ) * s;
+            self.gust = self.gust * a + Vec3::from(noise::normal3(&mut r)) * s;
         }
         let mean_wind = self.cfg.faults.mean_wind() + self.gust;
         let (seed, k, gps, turb) = (

@@ -66,7 +66,22 @@ pub fn at(seed: u64, stream: u64, counter: u64) -> Draws {
 /// the Kolmogorov–Smirnov distance.
 #[inline]
 pub fn normal(rng: &mut Draws) -> f64 {
+    normal_from(rng, zig())
+}
+
+/// Three standard normals from `rng` (the tables looked up once).
+#[inline]
+pub fn normal3(rng: &mut Draws) -> [f64; 3] {
     let z = zig();
+    [
+        normal_from(rng, z),
+        normal_from(rng, z),
+        normal_from(rng, z),
+    ]
+}
+
+#[inline(always)]
+fn normal_from(rng: &mut Draws, z: &Zig) -> f64 {
     let u = rng.next_u64();
     let (i, h) = ((u & 127) as usize, (u >> 32) as u32 as i32);
     if h.unsigned_abs() < z.k[i] {
