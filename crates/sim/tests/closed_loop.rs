@@ -143,6 +143,25 @@ fn results_do_not_depend_on_the_thread_count() {
     c.seed = 12;
     let (_, s5) = one.install(|| run(p.clone(), c));
     assert_ne!(s1, s5);
+    // The plain pass (no noise, no filter: chunked by thread count) too, for each model.
+    let big = show(300);
+    for dynamics in [
+        DynamicsKind::point_mass(),
+        DynamicsKind::quadrotor(),
+        DynamicsKind::Ideal,
+    ] {
+        let plain = || {
+            let mut c = SimConfig::new(1.5);
+            c.safety = None;
+            c.dynamics = dynamics;
+            c.controller = ControllerKind::Pid(Default::default());
+            c
+        };
+        let (a, sa) = one.install(|| run(big.clone(), plain()));
+        let (b, sb) = four.install(|| run(big.clone(), plain()));
+        assert_eq!(sa, sb, "{dynamics:?}: bit-identical states");
+        assert_eq!(a.metrics["energy_j"], b.metrics["energy_j"]);
+    }
 }
 
 #[test]
