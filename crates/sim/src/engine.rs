@@ -463,20 +463,33 @@ impl StepContext<'_> {
         status: Status,
     ) -> (Vec3, Reference, Vec3) {
         if self.plain && status == Status::Flying {
-            // The common case in few instructions: the plan's reference, the true state.
-            let reference = self
-                .flight
-                .routes
-                .sample_from(d, self.t_ref, cursor)
-                .unwrap_or_else(|| at_rest(b.position));
-            let measured = Measured {
-                position: b.position,
-                velocity: b.velocity,
-            };
-            let a = ctl.command(self.controller, &measured, &reference, self.dt);
+            let (a, reference) = self.plain_command(d, ctl, cursor, b);
             return (a, reference, self.mean_wind);
         }
         self.command_general(d, ctl, cursor, b, status)
+    }
+
+    /// The common case in few instructions (`plain`, flying): the controller on the plan's
+    /// reference and the true state. The air is `mean_wind`.
+    #[inline(always)]
+    fn plain_command(
+        &self,
+        d: usize,
+        ctl: &mut DroneCtl,
+        cursor: &mut u32,
+        b: &Body,
+    ) -> (Vec3, Reference) {
+        let reference = self
+            .flight
+            .routes
+            .sample_from(d, self.t_ref, cursor)
+            .unwrap_or_else(|| at_rest(b.position));
+        let measured = Measured {
+            position: b.position,
+            velocity: b.velocity,
+        };
+        let a = ctl.command(self.controller, &measured, &reference, self.dt);
+        (a, reference)
     }
 
     /// [`StepContext::command`] with noise, overrides, behaviour and obstacles.
@@ -854,17 +867,7 @@ impl Sim {
                             for (o, (((ctl, cur), b), e)) in drones.enumerate() {
                                 let d = c * chunk + o;
                                 if cx.plain && status[d] == Status::Flying {
-                                    // The common case written out: no tuple of results.
-                                    let r = cx
-                                        .flight
-                                        .routes
-                                        .sample_from(d, cx.t_ref, cur)
-                                        .unwrap_or_else(|| at_rest(b.position));
-                                    let x = Measured {
-                                        position: b.position,
-                                        velocity: b.velocity,
-                                    };
-                                    let a = ctl.command(cx.controller, &x, &r, cx.dt);
+                                    let (a, r) = cx.plain_command(d, ctl, cur, b);
                                     let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
                                     *e += advance(b, &u);
                                     continue;
