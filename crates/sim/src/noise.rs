@@ -58,10 +58,11 @@ pub fn at(seed: u64, stream: u64, counter: u64) -> Draws {
 /// A standard normal from `rng`: Marsaglia and Tsang's ziggurat ("The Ziggurat Method for
 /// Generating Random Variables", J. Stat. Softw. 5(8), 2000) with 128 layers. Written here
 /// rather than taken from `rand_distr::StandardNormal` (also a ziggurat) because the
-/// simulator draws six normals per drone and step with wind and GPS noise, and this one is
-/// a third of the instructions (callgrind, 2,000 quadrotors × 200 steps: 68 → 22 per draw):
-/// one 64-bit word gives both the layer (low 7 bits) and the signed abscissa (high 32 bits),
-/// so 99 % of draws are a table lookup, a compare and a multiply. Exact in distribution
+/// simulator draws six normals per drone and step with wind and GPS noise, and this one
+/// takes a third fewer instructions (callgrind, 2,000 quadrotors × 200 steps: 58 → 38 per
+/// draw, the generator included): one 64-bit word gives both the layer (low 7 bits) and the
+/// signed abscissa (high 32 bits), so 97 % of draws are a table lookup, a compare and a
+/// multiply. Exact in distribution
 /// (the wedges and the tail are sampled by rejection); a test checks moments, tails and
 /// the Kolmogorov–Smirnov distance.
 #[inline]
