@@ -58,18 +58,11 @@ pub struct Neighbour {
     pub keep_m: f64,
 }
 
-/// One half-space `gᵀ a ≤ b`.
-#[derive(Debug, Clone, Copy)]
-struct Row {
-    g: Vec3,
-    b: f64,
-}
-
 /// The neighbours far enough apart never constrain: beyond this range, even closing at
 /// `v_close` m/s, a pair can brake in time. Callers query neighbours within it.
 #[inline]
 pub fn sensing_radius(p: &SafetyParams, v_close: f64) -> f64 {
-    p.distance_m + v_close * v_close / (4.0 * p.accel_max) + p.distance_m
+    PairReach::new(p, f64::INFINITY).radius(v_close * v_close)
 }
 
 /// Which neighbours need a row: those within the pair's own [`sensing_radius`] (a pair
@@ -94,12 +87,18 @@ impl PairReach {
         }
     }
 
+    /// The reach for a squared closing speed `v2`: `2D + v²/(4α)`, at most the cap.
+    #[inline(always)]
+    pub fn radius(&self, v2: f64) -> f64 {
+        let r = self.two_d + v2 * self.inv_4a;
+        if r < self.cap { r } else { self.cap }
+    }
+
     /// Whether a neighbour at squared distance `dist2` and squared relative speed `dv2`
     /// needs a row.
     #[inline(always)]
     pub fn covers(&self, dist2: f64, dv2: f64) -> bool {
-        let r = self.two_d + dv2 * self.inv_4a;
-        let r = if r < self.cap { r } else { self.cap };
+        let r = self.radius(dv2);
         dist2 <= r * r
     }
 }
@@ -176,17 +175,16 @@ fn hildreth(a0: Vec3, rows: &[(Vec3, f64)]) -> Vec3 {
     for _ in 0..200 {
         let mut change = 0.0f64;
         for (k, &(g, b)) in rows.iter().enumerate() {
-            let r = Row { g, b };
-            let gg = r.g.norm_squared();
+            let gg = g.norm_squared();
             if gg == 0.0 {
                 continue;
             }
             // Raise λₖ until row k holds, never below 0.
-            let step = (r.g.dot(&a) - r.b) / gg;
+            let step = (g.dot(&a) - b) / gg;
             let new = (lambda[k] + step).max(0.0);
             let d = new - lambda[k];
             if d != 0.0 {
-                a -= r.g * d;
+                a -= g * d;
                 lambda[k] = new;
                 change = change.max(d.abs() * gg.sqrt());
             }

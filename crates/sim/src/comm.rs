@@ -66,10 +66,7 @@ impl CommGraph {
         let mut parent: Vec<u32> = (0..n as u32).collect();
         for (i, nb) in self.neighbours.iter().enumerate() {
             for &j in nb {
-                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+                union(&mut parent, i as u32, j);
             }
         }
         (0..n)
@@ -320,10 +317,7 @@ impl Shell {
                 shell.sure.len() - grid.span(cells[c].0).start
             );
             for o in linked {
-                let (a, b) = (find(&mut parent, c as u32), find(&mut parent, o));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+                union(&mut parent, c as u32, o);
             }
         }
         // Shell pairs only matter to connectivity where the sure links leave parts apart.
@@ -376,13 +370,11 @@ impl Shell {
         let mut parent = self.parent.clone();
         for &(i, j) in &self.bridges {
             if (pos(i) - pos(j)).norm_squared() <= r2 {
-                let (a, b) = (
-                    find(&mut parent, self.cell_of[i as usize]),
-                    find(&mut parent, self.cell_of[j as usize]),
+                union(
+                    &mut parent,
+                    self.cell_of[i as usize],
+                    self.cell_of[j as usize],
                 );
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
             }
         }
         let components = (0..parent.len() as u32)
@@ -393,6 +385,15 @@ impl Shell {
             degree,
             components,
         }
+    }
+}
+
+/// Joins the sets of `a` and `b` in the union–find forest `p` (the smaller root wins, so the
+/// forest does not depend on the order of the unions' sides).
+fn union(p: &mut [u32], a: u32, b: u32) {
+    let (a, b) = (find(p, a), find(p, b));
+    if a != b {
+        p[a.max(b) as usize] = a.min(b);
     }
 }
 

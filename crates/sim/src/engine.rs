@@ -270,6 +270,20 @@ struct Verlet {
     failures: usize,
 }
 
+impl Verlet {
+    /// Whether the lists still contain every pair within `radius` at `positions`: built for
+    /// this fleet (no failure since) and no drone has moved half the skin.
+    fn holds(&self, positions: &[Vec3], failures: usize) -> bool {
+        let half_skin2 = 0.25 * self.skin * self.skin;
+        self.failures == failures
+            && self.lists.len() == positions.len()
+            && positions
+                .par_iter()
+                .zip(&self.at)
+                .all(|(p, q)| (p - q).norm_squared() <= half_skin2)
+    }
+}
+
 /// Every drone's neighbours in one flat array (drone `d`'s are
 /// `flat[starts[d] .. starts[d + 1]]`): one allocation instead of one per drone.
 #[derive(Default)]
@@ -299,14 +313,7 @@ fn verlet_lists<'a>(
     failures: usize,
 ) -> &'a NeighbourLists {
     let fresh = cache.as_ref().is_some_and(|v| {
-        k - v.built_k < VERLET_EVERY
-            && radius <= v.radius
-            && v.failures == failures
-            && v.lists.len() == positions.len()
-            && positions
-                .par_iter()
-                .zip(&v.at)
-                .all(|(p, q)| (p - q).norm_squared() <= 0.25 * v.skin * v.skin)
+        k - v.built_k < VERLET_EVERY && radius <= v.radius && v.holds(positions, failures)
     });
     if !fresh {
         // Headroom on the radius, so that a slowly growing radius does not rebuild each step.
@@ -1262,34 +1269,25 @@ impl Sim {
     /// moved more than half the skin since they were built, so they contain every pair
     /// within their radius) and the closest listed pair must be within that radius. `None`
     /// otherwise (no filter, stale lists, a sparse fleet): the caller searches the grid.
-    fn closest_flying(&self, flying: &[bool]) -> Option<(f64, usize, usize)> {
+    fn closest_flying(&self, positions: &[Vec3], flying: &[bool]) -> Option<(f64, usize, usize)> {
         let v = self.verlet.as_ref()?;
-        let n = self.bodies.len();
-        if v.lists.len() != n || v.failures != self.failures.len() {
+        if !v.holds(positions, self.failures.len()) {
             return None;
         }
-        let half_skin2 = 0.25 * v.skin * v.skin;
-        let valid = self
-            .bodies
-            .par_iter()
-            .zip(&v.at)
-            .all(|(b, q)| (b.position - q).norm_squared() <= half_skin2);
-        if !valid {
-            return None;
-        }
+        let n = positions.len();
         // The least (squared distance, i, j): the same pair whatever the thread count.
         let best = (0..n)
             .into_par_iter()
             .with_min_len(PAR_MIN)
             .filter(|&i| flying[i])
             .filter_map(|i| {
-                let p = self.bodies[i].position;
+                let p = positions[i];
                 v.lists
                     .neighbours(i)
                     .iter()
                     .map(|&j| j as usize)
                     .filter(|&j| j > i && flying[j])
-                    .map(|j| ((self.bodies[j].position - p).norm_squared(), i, j))
+                    .map(|j| ((positions[j] - p).norm_squared(), i, j))
                     .min_by(|a, b| a.0.total_cmp(&b.0))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)))?;
@@ -1324,8 +1322,9 @@ impl Sim {
         drop(flight);
         let live: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
         let ids: Vec<usize> = (0..self.bodies.len()).filter(|&d| flying[d]).collect();
-        let closest = self.closest_flying(&flying).or_else(|| {
-            let pts: Vec<Vec3> = ids.iter().map(|&d| self.bodies[d].position).collect();
+        let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
+        let closest = self.closest_flying(&positions, &flying).or_else(|| {
+            let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
             aeroswarm_types::spatial::closest_pair(&pts).map(|c| (c.distance_m, ids[c.a], ids[c.b]))
         });
         let min_d = closest.map_or(f64::INFINITY, |c| c.0);
@@ -1339,7 +1338,6 @@ impl Sim {
             };
         }
         // Communication: every flying drone broadcasts its state to those in range.
-        let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
         let up: Vec<bool> = (0..positions.len())
             .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
             .collect();
@@ -1452,5 +1450,31 @@ impl Sim {
             failures: self.failures.clone(),
             promotions: self.promotions.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::{Setting, config, hold_grid};
+
+    #[test]
+    fn the_filters_lists_give_the_closest_pair_in_a_hovering_fleet() {
+        // The metric's fast path must actually be taken (not only fall back to the grid)
+        // and agree with a brute-force search.
+        let mut sim = Sim::new(hold_grid(60), config(Setting::Full, 300)).expect("sim");
+        sim.run(&mut |_| {}, &mut |_| {});
+        let positions: Vec<Vec3> = sim.bodies.iter().map(|b| b.position).collect();
+        let flying = sim.flying();
+        let (d, a, b) = sim
+            .closest_flying(&positions, &flying)
+            .expect("the lists hold the closest pair of a fleet 3 m apart");
+        let brute = aeroswarm_types::spatial::closest_pair_brute(&positions).expect("pair");
+        assert!(
+            (d - brute.distance_m).abs() < 1e-12,
+            "{d} vs {}",
+            brute.distance_m
+        );
+        assert!((positions[a] - positions[b]).norm() - d < 1e-12);
     }
 }
