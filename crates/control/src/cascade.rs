@@ -63,7 +63,7 @@ pub fn attitude_for_tilt(
     }
     let norm = f.norm();
     let b = f * (1.0 / norm);
-    let (s, c) = yaw.sin_cos();
+    let (s, c) = sin_cos(yaw);
     AttitudeTarget {
         thrust_n: norm.min(lim.max_thrust_n),
         roll: (b.x * s - b.y * c).clamp(-1.0, 1.0).asin(),
@@ -75,10 +75,19 @@ pub fn attitude_for_tilt(
 /// The body z axis of ZYX Euler angles `(roll, pitch, yaw)`.
 #[inline]
 pub fn body_z(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
-    let (sf, cf) = roll.sin_cos();
-    let (st, ct) = pitch.sin_cos();
-    let (sp, cp) = yaw.sin_cos();
+    let (sf, cf) = sin_cos(roll);
+    let (st, ct) = sin_cos(pitch);
+    let (sp, cp) = sin_cos(yaw);
     Vec3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+}
+
+/// `(sin x, cos x)`, without the library call at zero (the usual yaw; exact, the sign of
+/// zero kept). Measured: a quadrotor step calls this five times, twice for a yaw that is
+/// zero in most shows. An inlined fdlibm port was tried for the rest and was slower than the
+/// C library's FMA paths on a baseline x86-64 build (`bench/compare_sim.sh`, 20,000 drones).
+#[inline(always)]
+fn sin_cos(x: f64) -> (f64, f64) {
+    if x == 0.0 { (x, 1.0) } else { x.sin_cos() }
 }
 
 #[cfg(test)]

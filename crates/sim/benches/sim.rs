@@ -60,6 +60,18 @@ fn bench_mesh(c: &mut Criterion) {
             counter.stats(&pts, &up, 20.0)
         })
     });
+    // Moving: the fleet flies 6 m/s between counts at 10 Hz (0.6 m, past the skin's half),
+    // so no count can be kept.
+    let mut counter = CommCounter::default();
+    let mut k = 0u64;
+    g.bench_function("moving_5000", |b| {
+        b.iter(|| {
+            k += 1;
+            let shift = Vec3::new(0.6 * k as f64, 0.0, 0.0);
+            let pts: Vec<Vec3> = base.iter().map(|p| p + shift).collect();
+            counter.stats(&pts, &up, 20.0)
+        })
+    });
     g.finish();
 }
 

@@ -106,29 +106,70 @@ impl CommStats {
 /// pairs that join parts the sure links leave apart (usually none). The counts are exactly
 /// [`CommStats::measure`]'s (a property test moves fleets and compares); the count is rebuilt
 /// when a drone has moved too far, a link went up or down, or the range changed.
+///
+/// A count with a skin costs about twice a plain one (`cargo bench -p aeroswarm-sim --
+/// mesh_counts`, 5,000 drones: 4.7 ms against 2.3 ms) and kept counts cost a tenth, so it pays
+/// only when it is kept for two counts or more. When the fleet moves more than a quarter of
+/// the skin between counts (a show's transitions at speed), it would not be, and the fleet is
+/// counted plainly until it slows down.
 #[derive(Debug, Default)]
 pub struct CommCounter {
     shell: Option<Shell>,
+    /// Where the fleet was at the last plain count (empty after a skinned build).
+    plain_at: Vec<Vec3>,
 }
 
 impl CommCounter {
     /// The counts for `positions` now.
     pub fn stats(&mut self, positions: &[Vec3], up: &[bool], range_m: f64) -> CommStats {
-        let fresh = self
+        if let Some(s) = self
             .shell
-            .as_ref()
-            .is_some_and(|s| s.valid(positions, up, range_m));
-        if !fresh {
-            // Same-cell pairs must stay linked: a cell's diagonal (0.883 R) plus the skin
-            // within R.
-            let skin = (0.05 * range_m).min(1.0);
-            self.shell = Some(Shell::build(positions, up, range_m, skin));
+            .as_mut()
+            .filter(|s| s.valid(positions, up, range_m))
+        {
+            s.kept += 1;
+            return s.stats(positions);
         }
-        match &self.shell {
-            Some(s) => s.stats(positions),
-            None => CommStats::measure(positions, up, range_m),
+        // Same-cell pairs must stay linked: a cell's diagonal (0.883 R) plus the skin within R.
+        let skin = (0.05 * range_m).min(1.0);
+        // How far a drone moved per count: since the last build (over the counts it was kept
+        // for), or since the last plain count.
+        let per_count = match &self.shell {
+            Some(s) => max_move(positions, &s.at) / f64::from(s.kept + 1),
+            None => max_move(positions, &self.plain_at),
+        };
+        if per_count <= 0.25 * skin {
+            self.plain_at.clear();
+            let shell = Shell::build(positions, up, range_m, skin);
+            let stats = shell.stats(positions);
+            self.shell = Some(shell);
+            stats
+        } else {
+            self.shell = None;
+            self.plain_at.clear();
+            self.plain_at.extend_from_slice(positions);
+            CommStats::measure(positions, up, range_m)
         }
     }
+
+    /// Whether the last count was kept or built to be kept (for tests).
+    #[cfg(test)]
+    fn skinned(&self) -> bool {
+        self.shell.is_some()
+    }
+}
+
+/// The farthest any drone is from where it was (infinite when the fleets differ).
+fn max_move(positions: &[Vec3], before: &[Vec3]) -> f64 {
+    if positions.len() != before.len() || positions.is_empty() {
+        return f64::INFINITY;
+    }
+    positions
+        .par_iter()
+        .zip(before)
+        .map(|(p, q)| (p - q).norm_squared())
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
 }
 
 /// The mesh counted with a skin (see [`CommCounter`]; skin 0 is an exact count).
@@ -136,6 +177,8 @@ impl CommCounter {
 struct Shell {
     range: f64,
     skin: f64,
+    /// Counts kept since the build.
+    kept: u32,
     at: Vec<Vec3>,
     up: Vec<bool>,
     /// The drones that are up, in the grid's cell order; everything below is indexed by
@@ -174,6 +217,7 @@ impl Shell {
         let mut shell = Shell {
             range: range_m,
             skin,
+            kept: 0,
             at: positions.to_vec(),
             up: up.to_vec(),
             ids: Vec::new(),
@@ -441,6 +485,54 @@ mod tests {
         up[2] = false;
         let s = CommStats::measure(&chain, &up, 12.0);
         assert_eq!((s.links, s.components, s.degree[2]), (2, 2, 0));
+    }
+
+    #[test]
+    fn a_fast_fleet_is_counted_plainly_and_a_slow_one_kept() {
+        let base: Vec<Vec3> = (0..400)
+            .map(|i| Vec3::new((i % 20) as f64 * 3.0, (i / 20) as f64 * 3.0, 20.0))
+            .collect();
+        let up = vec![true; base.len()];
+        let at = |shift: f64| -> Vec<Vec3> {
+            base.iter()
+                .map(|p| p + Vec3::new(shift, 0.0, 0.0))
+                .collect()
+        };
+        // Range 20 m: skin 1 m. At 0.6 m per count a skinned count would never be kept.
+        let mut counter = CommCounter::default();
+        for k in 0..6 {
+            let pts = at(0.6 * k as f64);
+            assert_eq!(
+                counter.stats(&pts, &up, 20.0),
+                CommStats::measure(&pts, &up, 20.0)
+            );
+            assert!(!counter.skinned(), "count {k} built a skin it cannot keep");
+        }
+        // Then it slows to 2 cm per count: the next count is built with the skin and kept.
+        for k in 0..6 {
+            let pts = at(3.0 + 0.02 * (k + 1) as f64);
+            assert_eq!(
+                counter.stats(&pts, &up, 20.0),
+                CommStats::measure(&pts, &up, 20.0)
+            );
+            assert!(counter.skinned(), "count {k} after slowing down");
+            assert_eq!(
+                counter.shell.as_ref().map(|s| s.kept),
+                Some(k),
+                "kept since the build"
+            );
+        }
+        // A burst of speed drops the skin again after the build it invalidates.
+        let mut skinned = Vec::new();
+        for k in 0..4 {
+            let pts = at(10.0 + 0.9 * k as f64);
+            assert_eq!(
+                counter.stats(&pts, &up, 20.0),
+                CommStats::measure(&pts, &up, 20.0)
+            );
+            skinned.push(counter.skinned());
+        }
+        assert_eq!(skinned, [false, false, false, false]);
     }
 
     proptest::proptest! {
