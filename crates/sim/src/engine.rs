@@ -248,6 +248,8 @@ pub struct Sim {
     seen: Vec<(Vec3, Vec3)>,
     /// Virtual structure: each drone's reference in the spinning frame.
     structure: Vec<Option<Reference>>,
+    /// Passes that ran a block of several steps (see [`Sim::independent`]).
+    blocks: u64,
 }
 
 /// Fewest drones per parallel task: a drone-step costs tens of nanoseconds, a task hand-off
@@ -437,6 +439,7 @@ type BehaviourView<'a> = (
 );
 
 /// What every drone's command needs at one step.
+#[derive(Clone, Copy)]
 struct StepContext<'a> {
     flight: &'a Flight,
     controller: &'a ControllerKind,
@@ -700,6 +703,7 @@ impl Sim {
             positions: Vec::new(),
             seen: Vec::new(),
             structure: Vec::new(),
+            blocks: 0,
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -782,27 +786,67 @@ impl Sim {
             if self.k == steps {
                 break;
             }
-            self.step();
+            // Up to the next output, in one pass when the drones are independent.
+            let next = |every: u64| (self.k / every + 1).saturating_mul(every);
+            let to = next(self.cfg.states_every)
+                .min(next(self.cfg.metrics_every))
+                .min(steps);
+            let block = to - self.k;
+            if block > 1 && self.independent(block) {
+                self.blocks += 1;
+                self.advance(block);
+            } else {
+                self.step();
+            }
         }
         self.report(wall.elapsed().as_secs_f64())
     }
 
     /// Advances one step.
     pub fn step(&mut self) {
+        self.advance(1);
+    }
+
+    /// Whether the next `steps` steps can run as one pass in which every thread advances its
+    /// drones through all of them: no drone's command depends on another's (no filter, the
+    /// plan's own references) and nothing happens to the fleet in between (no failure due).
+    fn independent(&self, steps: u64) -> bool {
+        let dt = self.cfg.dt_s;
+        let (from, to) = (self.t() - 1e-6, (self.k + steps) as f64 * dt + 1e-6);
+        self.cfg.safety.is_none()
+            && self.cfg.strategy == Strategy::Plan
+            && self.lf.is_none()
+            && !self
+                .cfg
+                .faults
+                .failures
+                .iter()
+                .any(|f| f.at_s >= from && f.at_s < to)
+    }
+
+    /// Advances `steps` steps: one, or several when [`Sim::independent`], in which case each
+    /// drone goes through exactly the operations of as many single steps (the same results,
+    /// bit for bit; a test compares) without a hand-over between threads at every step.
+    fn advance(&mut self, steps: u64) {
+        debug_assert!(steps == 1 || self.independent(steps));
         let t = self.t();
         let dt = self.cfg.dt_s;
         self.apply_failures(t);
         self.update_leader_following(t);
         self.update_structure(t);
-        // Shared gust: Ornstein–Uhlenbeck, exact discretisation.
+        // Shared gust: Ornstein–Uhlenbeck, exact discretisation; one value per step.
         let w = self.cfg.faults.wind;
-        if w.gust_sigma > 0.0 {
-            let mut r = noise::at(self.cfg.seed, noise::channel::GUST, self.k);
-            let a = (-dt / w.gust_tau_s).exp();
-            let s = w.gust_sigma * (1.0 - a * a).sqrt();
-            self.gust = self.gust * a + Vec3::from(noise::normal3(&mut r)) * s;
+        let mut winds = Vec::with_capacity(steps as usize);
+        for s in 0..steps {
+            if w.gust_sigma > 0.0 {
+                let mut r = noise::at(self.cfg.seed, noise::channel::GUST, self.k + s);
+                let a = (-dt / w.gust_tau_s).exp();
+                let sd = w.gust_sigma * (1.0 - a * a).sqrt();
+                self.gust = self.gust * a + Vec3::from(noise::normal3(&mut r)) * sd;
+            }
+            winds.push(self.cfg.faults.mean_wind() + self.gust);
         }
-        let mean_wind = self.cfg.faults.mean_wind() + self.gust;
+        let mean_wind = winds[0];
         let (seed, k, gps, turb) = (
             self.cfg.seed,
             self.k,
@@ -811,11 +855,8 @@ impl Sim {
         );
         let clock = Instant::now();
         // The ideal model lands exactly on the reference at the end of the step.
-        let t_ref = if self.cfg.dynamics == DynamicsKind::Ideal {
-            t + dt
-        } else {
-            t
-        };
+        let ideal = self.cfg.dynamics == DynamicsKind::Ideal;
+        let t_ref = if ideal { t + dt } else { t };
         let flight = self
             .flight
             .read()
@@ -860,7 +901,10 @@ impl Sim {
                     // A plain loop per chunk, which the compiler keeps in registers, rather
                     // than a call per drone; one chunk per thread, since a drone-step here is
                     // a few tens of nanoseconds and every hand-off costs microseconds. Drones
-                    // are independent, so the chunking does not change the result.
+                    // are independent, so the chunking does not change the result. A block of
+                    // steps pays one hand-off for all its steps, but small chunks would share
+                    // cache lines at their borders, written at every step (measured: 20 drones
+                    // in two chunks ran at half the speed of one).
                     let chunk =
                         PAR_MIN.max(self.bodies.len().div_ceil(rayon::current_num_threads()));
                     self.controllers
@@ -870,27 +914,43 @@ impl Sim {
                         .zip(self.energy.par_chunks_mut(chunk))
                         .enumerate()
                         .for_each(|(c, (((ctls, curs), bs), es))| {
-                            let drones = ctls.iter_mut().zip(curs).zip(bs).zip(es);
-                            for (o, (((ctl, cur), b), e)) in drones.enumerate() {
-                                let d = c * chunk + o;
-                                if cx.plain && status[d] == Status::Flying {
-                                    let (a, r) = cx.plain_command(d, ctl, cur, b);
-                                    let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
-                                    *e += advance(b, &u);
-                                    continue;
+                            // Step by step through the block, this chunk's drones each time
+                            // (they stay in cache from one step to the next).
+                            for (s, &wind) in winds.iter().enumerate() {
+                                let kk = k + s as u64;
+                                let tt = kk as f64 * dt;
+                                let cx = StepContext {
+                                    k: kk,
+                                    t: tt,
+                                    t_ref: if ideal { tt + dt } else { tt },
+                                    mean_wind: wind,
+                                    ..cx
+                                };
+                                let drones =
+                                    ctls.iter_mut().zip(curs.iter_mut()).zip(bs.iter_mut());
+                                for (o, ((ctl, cur), b)) in drones.enumerate() {
+                                    let d = c * chunk + o;
+                                    let e = &mut es[o];
+                                    if cx.plain && status[d] == Status::Flying {
+                                        let (a, r) = cx.plain_command(d, ctl, cur, b);
+                                        let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
+                                        *e += advance(b, &u);
+                                        continue;
+                                    }
+                                    *e += general_step(&cx, d, ctl, cur, b, status[d], &advance);
                                 }
-                                *e += general_step(&cx, d, ctl, cur, b, status[d], &advance);
                             }
                         });
                     drop(flight);
-                    self.compute_s = clock.elapsed().as_secs_f64();
+                    self.compute_s = clock.elapsed().as_secs_f64() / steps as f64;
                     self.safety_active = 0;
-                    self.k += 1;
+                    self.k += steps;
                     return;
                 };
                 // With the filter a drone's command depends on its neighbours' states, so the pass
                 // reads this step's states and writes the next ones into a second buffer: one fused
                 // pass (command, filter, dynamics) per drone, the same result in any order.
+                debug_assert_eq!(steps, 1, "the filter couples drones: one step at a time");
                 let sp = SafetyParams {
                     accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
                     distance_m: match self.cfg.strategy {
@@ -1456,7 +1516,84 @@ impl Sim {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::faults::{Failure, Wind};
     use crate::scenarios::{Setting, config, hold_grid};
+
+    /// Every body's state and energy, bit for bit.
+    fn state_bits(sim: &Sim) -> Vec<u64> {
+        sim.bodies
+            .iter()
+            .zip(&sim.energy)
+            .flat_map(|(b, e)| {
+                let v = [b.position, b.velocity, b.attitude];
+                v.into_iter()
+                    .flat_map(|v| [v.x, v.y, v.z])
+                    .chain([b.thrust_n, *e])
+                    .map(f64::to_bits)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blocks_of_steps_give_the_single_steps_results_bit_for_bit() {
+        for dynamics in [
+            DynamicsKind::point_mass(),
+            DynamicsKind::quadrotor(),
+            DynamicsKind::Ideal,
+        ] {
+            for (noisy, controller) in [
+                (false, ControllerKind::Pid(Default::default())),
+                (true, ControllerKind::Track(Default::default())),
+            ] {
+                let mut cfg = config(Setting::Seed, 400);
+                cfg.dynamics = dynamics;
+                cfg.controller = controller;
+                cfg.metrics_every = 50;
+                cfg.states_every = 37;
+                cfg.seed = 5;
+                if noisy {
+                    // The general path: GPS noise, turbulence, a gust that changes every
+                    // step, and a drone that fails inside what would be a block.
+                    cfg.faults = Faults {
+                        gps_sigma_m: 0.1,
+                        wind: Wind {
+                            mean: [1.0, 0.5, 0.0],
+                            gust_sigma: 0.8,
+                            gust_tau_s: 1.5,
+                            turbulence_sigma: 0.2,
+                        },
+                        failures: vec![Failure {
+                            drone: 3,
+                            at_s: 1.234,
+                            mode: FailureMode::Fall,
+                        }],
+                        ..Faults::default()
+                    };
+                }
+                let label = format!("{dynamics:?}, noisy {noisy}");
+                let mut blocked = Sim::new(hold_grid(300), cfg.clone()).expect("sim");
+                let mut seen = Vec::new();
+                blocked.run(&mut |s| seen.push((s.t_s, s.bodies.to_vec())), &mut |_| {});
+                assert!(blocked.blocks > 5, "{label}: blocks were run");
+                let mut single = Sim::new(hold_grid(300), cfg).expect("sim");
+                let mut at = seen.iter();
+                for k in 0..=400u64 {
+                    if k % 37 == 0 {
+                        let (t, bodies) = at.next().expect("a snapshot every 37 steps");
+                        assert_eq!(*t, single.t(), "{label}");
+                        assert!(bodies == &single.bodies, "{label}: step {k}");
+                    }
+                    if k == 400 {
+                        break;
+                    }
+                    single.step();
+                }
+                assert_eq!(state_bits(&blocked), state_bits(&single), "{label}");
+                assert_eq!(blocked.failures.len(), usize::from(noisy), "{label}");
+            }
+        }
+    }
 
     #[test]
     fn the_filters_lists_give_the_closest_pair_in_a_hovering_fleet() {
