@@ -256,6 +256,10 @@ pub struct Sim {
 /// a few microseconds.
 const PAR_MIN: usize = 256;
 
+/// Fewest drones per parallel task when each task runs a whole block of steps
+/// ([`Sim::independent`]): the hand-off is paid once for the block.
+const BLOCK_PAR_MIN: usize = 8;
+
 /// Steps a neighbour list may be reused for.
 const VERLET_EVERY: u64 = 25;
 
@@ -901,12 +905,48 @@ impl Sim {
                     // A plain loop per chunk, which the compiler keeps in registers, rather
                     // than a call per drone; one chunk per thread, since a drone-step here is
                     // a few tens of nanoseconds and every hand-off costs microseconds. Drones
-                    // are independent, so the chunking does not change the result. A block of
-                    // steps pays one hand-off for all its steps, but small chunks would share
-                    // cache lines at their borders, written at every step (measured: 20 drones
-                    // in two chunks ran at half the speed of one).
-                    let chunk =
-                        PAR_MIN.max(self.bodies.len().div_ceil(rayon::current_num_threads()));
+                    // are independent, so the chunking does not change the result.
+                    let per_thread = self.bodies.len().div_ceil(rayon::current_num_threads());
+                    let chunk = if steps > 1 {
+                        // A block pays one hand-off for all its steps, so a small fleet is
+                        // split too; each task then works on its own copy of its drones, or
+                        // the chunks' borders would share cache lines written at every step
+                        // (measured: 100 drones in two chunks in place ran slower than one).
+                        BLOCK_PAR_MIN.max(per_thread)
+                    } else {
+                        PAR_MIN.max(per_thread)
+                    };
+                    // One chunk through every step of the block, a step at a time (the chunk
+                    // stays in cache from one step to the next).
+                    let run_chunk = |c: usize,
+                                     ctls: &mut [DroneCtl],
+                                     curs: &mut [u32],
+                                     bs: &mut [Body],
+                                     es: &mut [f64]| {
+                        for (s, &wind) in winds.iter().enumerate() {
+                            let kk = k + s as u64;
+                            let tt = kk as f64 * dt;
+                            let cx = StepContext {
+                                k: kk,
+                                t: tt,
+                                t_ref: if ideal { tt + dt } else { tt },
+                                mean_wind: wind,
+                                ..cx
+                            };
+                            let drones = ctls.iter_mut().zip(curs.iter_mut()).zip(bs.iter_mut());
+                            for (o, ((ctl, cur), b)) in drones.enumerate() {
+                                let d = c * chunk + o;
+                                let e = &mut es[o];
+                                if cx.plain && status[d] == Status::Flying {
+                                    let (a, r) = cx.plain_command(d, ctl, cur, b);
+                                    let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
+                                    *e += advance(b, &u);
+                                    continue;
+                                }
+                                *e += general_step(&cx, d, ctl, cur, b, status[d], &advance);
+                            }
+                        }
+                    };
                     self.controllers
                         .par_chunks_mut(chunk)
                         .zip(self.cursors.par_chunks_mut(chunk))
@@ -914,32 +954,22 @@ impl Sim {
                         .zip(self.energy.par_chunks_mut(chunk))
                         .enumerate()
                         .for_each(|(c, (((ctls, curs), bs), es))| {
-                            // Step by step through the block, this chunk's drones each time
-                            // (they stay in cache from one step to the next).
-                            for (s, &wind) in winds.iter().enumerate() {
-                                let kk = k + s as u64;
-                                let tt = kk as f64 * dt;
-                                let cx = StepContext {
-                                    k: kk,
-                                    t: tt,
-                                    t_ref: if ideal { tt + dt } else { tt },
-                                    mean_wind: wind,
-                                    ..cx
-                                };
-                                let drones =
-                                    ctls.iter_mut().zip(curs.iter_mut()).zip(bs.iter_mut());
-                                for (o, ((ctl, cur), b)) in drones.enumerate() {
-                                    let d = c * chunk + o;
-                                    let e = &mut es[o];
-                                    if cx.plain && status[d] == Status::Flying {
-                                        let (a, r) = cx.plain_command(d, ctl, cur, b);
-                                        let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
-                                        *e += advance(b, &u);
-                                        continue;
-                                    }
-                                    *e += general_step(&cx, d, ctl, cur, b, status[d], &advance);
-                                }
+                            if steps == 1 {
+                                return run_chunk(c, ctls, curs, bs, es);
                             }
+                            let mut own_ctls: Vec<DroneCtl> = ctls
+                                .iter_mut()
+                                .map(|x| std::mem::replace(x, DroneCtl::Track))
+                                .collect();
+                            let (mut own_curs, mut own_bs, mut own_es) =
+                                (curs.to_vec(), bs.to_vec(), es.to_vec());
+                            run_chunk(c, &mut own_ctls, &mut own_curs, &mut own_bs, &mut own_es);
+                            for (x, own) in ctls.iter_mut().zip(own_ctls) {
+                                *x = own;
+                            }
+                            curs.copy_from_slice(&own_curs);
+                            bs.copy_from_slice(&own_bs);
+                            es.copy_from_slice(&own_es);
                         });
                     drop(flight);
                     self.compute_s = clock.elapsed().as_secs_f64() / steps as f64;
@@ -1572,9 +1602,20 @@ mod tests {
                     };
                 }
                 let label = format!("{dynamics:?}, noisy {noisy}");
+                // Blocks on four threads (four chunks, each on its own copy), single steps on
+                // one.
+                let pool = |n| {
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(n)
+                        .build()
+                        .expect("pool")
+                };
+                let (four, one) = (pool(4), pool(1));
                 let mut blocked = Sim::new(hold_grid(300), cfg.clone()).expect("sim");
                 let mut seen = Vec::new();
-                blocked.run(&mut |s| seen.push((s.t_s, s.bodies.to_vec())), &mut |_| {});
+                four.install(|| {
+                    blocked.run(&mut |s| seen.push((s.t_s, s.bodies.to_vec())), &mut |_| {})
+                });
                 assert!(blocked.blocks > 5, "{label}: blocks were run");
                 let mut single = Sim::new(hold_grid(300), cfg).expect("sim");
                 let mut at = seen.iter();
@@ -1587,7 +1628,7 @@ mod tests {
                     if k == 400 {
                         break;
                     }
-                    single.step();
+                    one.install(|| single.step());
                 }
                 assert_eq!(state_bits(&blocked), state_bits(&single), "{label}");
                 assert_eq!(blocked.failures.len(), usize::from(noisy), "{label}");
