@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the simulator's hot paths: a whole step in the seed's setting and
-//! with everything on, the mesh counts (fresh and kept), the safety filter, and one MPC
+//! with everything on, whole runs in blocks of steps against single steps, the mesh counts (fresh and kept), the safety filter, and one MPC
 //! solve. Throughputs are in drones, so criterion prints drone-steps per second. Compare runs
 //! with each other (ratios), not against absolute numbers: the machines are shared.
 //! `cargo bench -p aeroswarm-sim`; `bench/compare_sim.sh` runs the Python peer beside it.
@@ -29,6 +29,36 @@ fn bench_step(c: &mut Criterion) {
         }
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| b.iter(|| sim.step()));
+    }
+    g.finish();
+}
+
+/// Whole runs of 2,000 steps in the seed's setting, which [`Sim::run`] advances in blocks of
+/// steps (no coupling between drones), against the same steps one call at a time.
+fn bench_blocks(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sim_2000_steps");
+    g.sample_size(10);
+    for n in [100usize, 1000] {
+        g.throughput(Throughput::Elements((n * 2000) as u64));
+        let fresh = || Sim::new(hold_grid(n), config(Setting::Seed, 2000)).expect("sim");
+        g.bench_with_input(BenchmarkId::new("blocks", n), &n, |b, _| {
+            b.iter_batched(
+                fresh,
+                |mut sim| sim.run(&mut |_| {}, &mut |_| {}),
+                criterion::BatchSize::LargeInput,
+            )
+        });
+        g.bench_with_input(BenchmarkId::new("single_steps", n), &n, |b, _| {
+            b.iter_batched(
+                fresh,
+                |mut sim| {
+                    for _ in 0..2000 {
+                        sim.step();
+                    }
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
     }
     g.finish();
 }
@@ -122,5 +152,12 @@ fn bench_mpc(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_step, bench_mesh, bench_filter, bench_mpc);
+criterion_group!(
+    benches,
+    bench_step,
+    bench_blocks,
+    bench_mesh,
+    bench_filter,
+    bench_mpc
+);
 criterion_main!(benches);
