@@ -14,12 +14,21 @@ if [ ! -x bench/.venv/bin/python ]; then
 fi
 cargo build --release -q -p aeroswarm-sim --example sim_bench
 bin=target/release/examples/sim_bench
-printf '%7s %16s %18s %9s\n' n seed_py_steps_s aeroswarm_steps_s ratio
+# The median of the first field of a command's output over `reps` runs, the two sides
+# interleaved (a run takes a fraction of a second, and the shared machine's speed drifts).
+median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+reps=5
+printf '%7s %16s %18s %9s   (medians of %d interleaved runs)\n' n seed_py_steps_s aeroswarm_steps_s ratio "$reps"
 for n in "${sizes[@]}"; do
   # The Python side runs fewer steps at large N to finish in reasonable time; both are rates.
   py_steps=$(( n >= 1000 ? 100 : 1000 ))
-  py=$(bench/.venv/bin/python bench/sim_seed.py "$n" "$py_steps")
-  read -r rs _ < <("$bin" "$n" 3000 seed)
+  pys=() ; ours=()
+  for _ in $(seq "$reps"); do
+    pys+=("$(bench/.venv/bin/python bench/sim_seed.py "$n" "$py_steps")")
+    ours+=("$("$bin" "$n" 3000 seed | awk '{print $1}')")
+  done
+  py=$(printf '%s\n' "${pys[@]}" | median)
+  rs=$(printf '%s\n' "${ours[@]}" | median)
   printf '%7d %16.0f %18.0f %8.0fx\n' "$n" "$py" "$rs" "$(python3 -c "print($rs / $py)")"
 done
 echo
