@@ -82,9 +82,10 @@ pub fn body_z(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
 }
 
 /// `(sin x, cos x)`, without the library call at zero (the usual yaw; exact, the sign of
-/// zero kept). Measured: a quadrotor step calls this five times, twice for a yaw that is
-/// zero in most shows. An inlined fdlibm port was tried for the rest and was slower than the
-/// C library's FMA paths on a baseline x86-64 build (`bench/compare_sim.sh`, 20,000 drones).
+/// zero kept). A quadrotor step calls this five times, twice for a yaw that is zero in most
+/// shows (callgrind, 2,000 quadrotors: 1.4 % fewer instructions). An inlined fdlibm port was
+/// tried for the other calls and was 6 % slower at 20,000 quadrotors (`sim_bench 20000 150
+/// full`): on a baseline x86-64 build it has no FMA, which the C library picks at run time.
 #[inline(always)]
 fn sin_cos(x: f64) -> (f64, f64) {
     if x == 0.0 { (x, 1.0) } else { x.sin_cos() }

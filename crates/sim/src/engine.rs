@@ -858,9 +858,14 @@ impl Sim {
             w.turbulence_sigma,
         );
         let clock = Instant::now();
-        // The ideal model lands exactly on the reference at the end of the step.
+        // Step `kk`'s time and reference time: the ideal model lands exactly on the reference
+        // at the end of the step.
         let ideal = self.cfg.dynamics == DynamicsKind::Ideal;
-        let t_ref = if ideal { t + dt } else { t };
+        let times = |kk: u64| {
+            let t = kk as f64 * dt;
+            (t, if ideal { t + dt } else { t })
+        };
+        let t_ref = times(k).1;
         let flight = self
             .flight
             .read()
@@ -925,11 +930,11 @@ impl Sim {
                                      es: &mut [f64]| {
                         for (s, &wind) in winds.iter().enumerate() {
                             let kk = k + s as u64;
-                            let tt = kk as f64 * dt;
+                            let (t, t_ref) = times(kk);
                             let cx = StepContext {
                                 k: kk,
-                                t: tt,
-                                t_ref: if ideal { tt + dt } else { tt },
+                                t,
+                                t_ref,
                                 mean_wind: wind,
                                 ..cx
                             };
@@ -1546,7 +1551,7 @@ impl Sim {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::{Failure, Wind};
+    use crate::faults::Failure;
     use crate::scenarios::{Setting, config, hold_grid};
 
     /// Every body's state and energy, bit for bit.
@@ -1585,21 +1590,12 @@ mod tests {
                 if noisy {
                     // The general path: GPS noise, turbulence, a gust that changes every
                     // step, and a drone that fails inside what would be a block.
-                    cfg.faults = Faults {
-                        gps_sigma_m: 0.1,
-                        wind: Wind {
-                            mean: [1.0, 0.5, 0.0],
-                            gust_sigma: 0.8,
-                            gust_tau_s: 1.5,
-                            turbulence_sigma: 0.2,
-                        },
-                        failures: vec![Failure {
-                            drone: 3,
-                            at_s: 1.234,
-                            mode: FailureMode::Fall,
-                        }],
-                        ..Faults::default()
-                    };
+                    cfg.faults = config(Setting::Full, 400).faults;
+                    cfg.faults.failures = vec![Failure {
+                        drone: 3,
+                        at_s: 1.234,
+                        mode: FailureMode::Fall,
+                    }];
                 }
                 let label = format!("{dynamics:?}, noisy {noisy}");
                 // Blocks on four threads (four chunks, each on its own copy), single steps on
