@@ -55,34 +55,6 @@ pub trait Controller: Send {
     fn command(&mut self, d: usize, x: &Measured, r: &Reference, dt: f64) -> Vec3;
 }
 
-/// Clamps each component of `v` to `[-limit, limit]`.
-#[inline]
-pub fn clamp_each(v: Vec3, limit: f64) -> Vec3 {
-    Vec3::new(
-        limit_abs(v.x, limit),
-        limit_abs(v.y, limit),
-        limit_abs(v.z, limit),
-    )
-}
-
-/// `x` within `[−limit, limit]` (`limit ≥ 0`). Two instructions where `f64::clamp`
-/// also checks its bounds and keeps NaN; the controllers run it several times per drone and
-/// step. A NaN becomes `−limit`.
-#[inline(always)]
-pub fn limit_abs(x: f64, limit: f64) -> f64 {
-    // Written as comparisons so that they compile to x86's `maxsd` and `minsd` (`f64::max`
-    // adds NaN handling around them).
-    let y = if x > -limit { x } else { -limit };
-    if y < limit { y } else { limit }
-}
-
-/// Scales `v` down to norm `limit` when it is longer.
-#[inline]
-pub fn clamp_norm(v: Vec3, limit: f64) -> Vec3 {
-    let n2 = v.norm_squared();
-    if n2 > limit * limit && n2 > 0.0 {
-        v * (limit / n2.sqrt())
-    } else {
-        v
-    }
-}
+/// Limits on components and norms, written once for one drone or four side by side
+/// ([`aeroswarm_types::lanes`]).
+pub use aeroswarm_types::lanes::{clamp_each, clamp_norm, limit_abs};

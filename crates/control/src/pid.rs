@@ -15,6 +15,8 @@
 
 use crate::{Controller, Measured, Reference, limit_abs};
 use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::Lane;
+use nalgebra::Vector3;
 
 /// PID gains and limits (per axis, SI).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -76,20 +78,37 @@ impl Controller for Pid {
 /// [`Pid`] is this over a fleet; the simulator keeps the integrals beside its other state.
 #[inline(always)]
 pub fn pid_step(g: &PidGains, i: &mut Vec3, x: &Measured, r: &Reference, dt: f64) -> Vec3 {
-    let e = r.position - x.position;
+    pid_lanes(g, i, x.position, x.velocity, r.position, r.velocity, dt)
+}
+
+/// [`pid_step`] on one drone (`T = f64`) or several side by side ([`aeroswarm_types::lanes`]),
+/// from the measured position and velocity `p`, `v` and the reference's `rp`, `rv`.
+#[inline(always)]
+pub fn pid_lanes<T: Lane>(
+    g: &PidGains,
+    i: &mut Vector3<T>,
+    p: Vector3<T>,
+    v: Vector3<T>,
+    rp: Vector3<T>,
+    rv: Vector3<T>,
+    dt: f64,
+) -> Vector3<T> {
+    let e = rp - p;
     // Derivative on measurement; the reference velocity is still fed back so that a moving
     // set-point is followed without lag (it is smooth, so it cannot kick).
-    let pd = e * g.kp + (r.velocity - x.velocity) * g.kd;
-    let axis = |pd: f64, e: f64, i: &mut f64| {
-        let unsat = pd + *i * g.ki;
-        let saturated_up = unsat >= g.a_max && e > 0.0;
-        let saturated_down = unsat <= -g.a_max && e < 0.0;
-        if !(saturated_up || saturated_down) {
-            *i = limit_abs(*i + e * dt, g.i_limit);
-        }
-        limit_abs(pd + *i * g.ki, g.a_max)
+    let pd = e * T::k(g.kp) + (rv - v) * T::k(g.kd);
+    let (ki, a_max, zero) = (T::k(g.ki), T::k(g.a_max), T::k(0.0));
+    let axis = |pd: T, e: T, i: &mut T| {
+        let unsat = pd + *i * ki;
+        let saturated_up = unsat.simd_ge(a_max) & e.simd_gt(zero);
+        let saturated_down = unsat.simd_le(-a_max) & e.simd_lt(zero);
+        // Conditional integration: the integral holds while the output is saturated in the
+        // direction that would grow it.
+        let grown = limit_abs(*i + e * T::k(dt), T::k(g.i_limit));
+        *i = T::pick(saturated_up | saturated_down, *i, grown);
+        limit_abs(pd + *i * ki, a_max)
     };
-    Vec3::new(
+    Vector3::new(
         axis(pd.x, e.x, &mut i.x),
         axis(pd.y, e.y, &mut i.y),
         axis(pd.z, e.z, &mut i.z),

@@ -7,6 +7,8 @@
 
 use crate::{Controller, Measured, Reference, clamp_norm};
 use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::Lane;
+use nalgebra::Vector3;
 
 /// Tracking gains (SI).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -39,10 +41,31 @@ pub struct Track {
 impl Controller for Track {
     #[inline]
     fn command(&mut self, _d: usize, x: &Measured, r: &Reference, _dt: f64) -> Vec3 {
-        let g = &self.gains;
-        clamp_norm(
-            r.acceleration + (r.position - x.position) * g.kp + (r.velocity - x.velocity) * g.kd,
-            g.a_max,
+        track_lanes(
+            &self.gains,
+            x.position,
+            x.velocity,
+            r.position,
+            r.velocity,
+            r.acceleration,
         )
     }
+}
+
+/// [`Track`]'s command on one drone (`T = f64`) or several side by side
+/// ([`aeroswarm_types::lanes`]), from the measured position `p` and velocity `v` and the
+/// reference's position, velocity and acceleration `rp`, `rv`, `ra`.
+#[inline(always)]
+pub fn track_lanes<T: Lane>(
+    g: &TrackGains,
+    p: Vector3<T>,
+    v: Vector3<T>,
+    rp: Vector3<T>,
+    rv: Vector3<T>,
+    ra: Vector3<T>,
+) -> Vector3<T> {
+    clamp_norm(
+        ra + (rp - p) * T::k(g.kp) + (rv - v) * T::k(g.kd),
+        T::k(g.a_max),
+    )
 }

@@ -5,6 +5,8 @@
 //! shortest duration that respects given limits in closed form.
 
 use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::{Lane, clamp};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// Peak of `s'(τ)` for the quintic blend `s(τ)`.
@@ -29,14 +31,7 @@ impl Quintic {
     /// Position, velocity and acceleration at absolute time `t` (clamped to the segment).
     #[inline]
     pub fn eval(&self, t: f64) -> (Vec3, Vec3, Vec3) {
-        let tau = ((t - self.t0) / self.duration_s).clamp(0.0, 1.0);
-        let (t2, t3) = (tau * tau, tau * tau * tau);
-        let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
-        let ds = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / self.duration_s;
-        let dds =
-            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (self.duration_s * self.duration_s);
-        let d = self.p1 - self.p0;
-        (self.p0 + d * s, d * ds, d * dds)
+        eval_lanes(self.t0, self.duration_s, self.p0, self.p1, t)
     }
 
     /// End time (s).
@@ -55,6 +50,26 @@ impl Quintic {
             PEAK_ACC * d.norm() / (t * t),
         )
     }
+}
+
+/// [`Quintic::eval`] of the segment `(t0, duration, p0, p1)` on one drone (`T = f64`) or
+/// several side by side ([`aeroswarm_types::lanes`]), the same operations on every lane.
+#[inline(always)]
+pub fn eval_lanes<T: Lane>(
+    t0: T,
+    duration_s: T,
+    p0: Vector3<T>,
+    p1: Vector3<T>,
+    t: T,
+) -> (Vector3<T>, Vector3<T>, Vector3<T>) {
+    let one = T::k(1.0);
+    let tau = clamp((t - t0) / duration_s, T::k(0.0), one);
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    let s = t3 * (T::k(10.0) - T::k(15.0) * tau + T::k(6.0) * t2);
+    let ds = T::k(30.0) * t2 * (one - tau) * (one - tau) / duration_s;
+    let dds = T::k(60.0) * tau * (one - tau) * (one - T::k(2.0) * tau) / (duration_s * duration_s);
+    let d = p1 - p0;
+    (p0 + d * s, d * ds, d * dds)
 }
 
 /// The shortest duration for a straight quintic over `d` that keeps horizontal speed ≤ `vh`,

@@ -11,6 +11,8 @@ use crate::airframe::Airframe;
 use aeroswarm_control::Reference;
 use aeroswarm_control::cascade::{GRAVITY, attitude_for_tilt, body_z};
 use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::{Lane, any, clamp_each};
+use nalgebra::Vector3;
 
 /// Which model a run uses.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -133,6 +135,11 @@ impl Model {
         }
     }
 
+    /// The step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
     /// Advances `b` by one step under `u`; returns the energy spent (J, or m²/s³ per kg for
     /// the point mass).
     #[inline]
@@ -147,36 +154,70 @@ impl Model {
     /// [`Model::step`] for `ideal` (callers that loop over a fleet pick the model once).
     #[inline(always)]
     pub fn step_ideal(&self, b: &mut Body, u: &Inputs<'_>) -> f64 {
-        b.position = u.reference.position;
-        b.velocity = u.reference.velocity;
+        let r = u.reference;
         b.attitude.z = u.yaw;
-        ground(b);
-        u.reference.acceleration.norm_squared() * self.dt
+        self.ideal_lanes(
+            &mut b.position,
+            &mut b.velocity,
+            (r.position, r.velocity, r.acceleration),
+        )
+    }
+
+    /// [`Model::step_ideal`] of a drone's position and velocity on one drone or several side
+    /// by side ([`aeroswarm_types::lanes`]), with the reference `(p, v, a)`; the heading is
+    /// the caller's.
+    #[inline(always)]
+    pub fn ideal_lanes<T: Lane>(
+        &self,
+        p: &mut Vector3<T>,
+        v: &mut Vector3<T>,
+        (rp, rv, ra): (Vector3<T>, Vector3<T>, Vector3<T>),
+    ) -> T {
+        *p = rp;
+        *v = rv;
+        ground(p, v);
+        ra.norm_squared() * T::k(self.dt)
     }
 
     /// [`Model::step`] for `point-mass` with its limits.
     #[inline(always)]
     pub fn step_point_mass(&self, b: &mut Body, u: &Inputs<'_>, v_max: f64, a_max: f64) -> f64 {
-        let dt = self.dt;
-        let a = if u.motors_off {
-            Vec3::new(0.0, 0.0, -GRAVITY)
-        } else {
-            aeroswarm_control::clamp_each(u.accel, a_max)
-        };
-        b.velocity += a * dt;
-        // The square root only when the speed limit bites.
-        let s2 = b.velocity.norm_squared();
-        if s2 > v_max * v_max && !u.motors_off {
-            b.velocity *= v_max / s2.sqrt();
-        }
-        b.position += b.velocity * dt;
         b.attitude.z = u.yaw;
-        ground(b);
         if u.motors_off {
-            0.0
-        } else {
-            a.norm_squared() * dt
+            // Falling: gravity alone, no limits, no effort.
+            b.velocity += Vec3::new(0.0, 0.0, -GRAVITY) * self.dt;
+            b.position += b.velocity * self.dt;
+            ground(&mut b.position, &mut b.velocity);
+            return 0.0;
         }
+        self.point_mass_lanes(&mut b.position, &mut b.velocity, u.accel, v_max, a_max)
+    }
+
+    /// [`Model::step_point_mass`] with the motors on, of a drone's position and velocity on
+    /// one drone or several side by side ([`aeroswarm_types::lanes`]); the heading is the
+    /// caller's.
+    #[inline(always)]
+    pub fn point_mass_lanes<T: Lane>(
+        &self,
+        p: &mut Vector3<T>,
+        v: &mut Vector3<T>,
+        accel: Vector3<T>,
+        v_max: f64,
+        a_max: f64,
+    ) -> T {
+        let dt = T::k(self.dt);
+        let a = clamp_each(accel, T::k(a_max));
+        *v += a * dt;
+        // The square root only when the speed limit bites (for some lane); `× 1` leaves the
+        // other lanes as they were.
+        let s2 = v.norm_squared();
+        let over = s2.simd_gt(T::k(v_max * v_max));
+        if any(over) {
+            *v *= T::pick(over, T::k(v_max) / s2.simd_sqrt(), T::k(1.0));
+        }
+        *p += *v * dt;
+        ground(p, v);
+        a.norm_squared() * dt
     }
 
     /// [`Model::step`] for the quadrotor `af`.
@@ -197,7 +238,7 @@ impl Model {
             - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
         b.velocity += f * self.dt_over_m;
         b.position += b.velocity * dt;
-        ground(b);
+        ground(&mut b.position, &mut b.velocity);
         // Momentum theory, `T^(3/2) / √(2 ρ A)` (see `Airframe::induced_power_w`).
         let t = b.thrust_n.max(0.0);
         t * t.sqrt() * self.power_k * dt
@@ -206,10 +247,11 @@ impl Model {
 
 /// Nothing goes below the ground: a drone that reaches it stops there.
 #[inline(always)]
-fn ground(b: &mut Body) {
-    if b.position.z < GROUND_Z {
-        b.position.z = GROUND_Z;
-        b.velocity = Vec3::zeros();
+fn ground<T: Lane>(p: &mut Vector3<T>, v: &mut Vector3<T>) {
+    let below = p.z.simd_lt(T::k(GROUND_Z));
+    if any(below) {
+        p.z = T::pick(below, T::k(GROUND_Z), p.z);
+        *v = v.map(|c| T::pick(below, T::k(0.0), c));
     }
 }
 

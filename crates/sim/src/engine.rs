@@ -11,6 +11,7 @@
 use crate::comm::{CommCounter, CommGraph};
 use crate::dynamics::{Body, DynamicsKind, Inputs, Model};
 use crate::faults::{FailureMode, Faults};
+use crate::lanes;
 use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
 use crate::noise;
 use crate::routes::Routes;
@@ -250,6 +251,8 @@ pub struct Sim {
     structure: Vec<Option<Reference>>,
     /// Passes that ran a block of several steps (see [`Sim::independent`]).
     blocks: u64,
+    /// Of those, the ones run four drones at a time (see `lanes`).
+    lane_blocks: u64,
 }
 
 /// Fewest drones per parallel task: a drone-step costs tens of nanoseconds, a task hand-off
@@ -708,6 +711,7 @@ impl Sim {
             seen: Vec::new(),
             structure: Vec::new(),
             blocks: 0,
+            lane_blocks: 0,
             bodies,
             status: vec![Status::Flying; n],
             controllers,
@@ -900,6 +904,61 @@ impl Sim {
             behaviour,
         };
         let model = Model::new(self.cfg.dynamics, dt);
+        if steps > 1
+            && cx.plain
+            && lanes::supports(&self.cfg.dynamics, &self.cfg.controller)
+            && self
+                .status
+                .iter()
+                .enumerate()
+                .all(|(d, s)| *s == Status::Flying && flight.routes.has(d))
+        {
+            // Four drones at a time (see `lanes`), each task on its own chunk.
+            let t_refs: Vec<f64> = (0..steps).map(|s| times(k + s).1).collect();
+            let per_thread = self.bodies.len().div_ceil(rayon::current_num_threads());
+            let chunk = BLOCK_PAR_MIN.max(per_thread);
+            let (dynamics, controller, routes) =
+                (&self.cfg.dynamics, &self.cfg.controller, &flight.routes);
+            self.controllers
+                .par_chunks_mut(chunk)
+                .zip(self.cursors.par_chunks_mut(chunk))
+                .zip(self.bodies.par_chunks_mut(chunk))
+                .zip(self.energy.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(c, (((ctls, curs), bs), es))| {
+                    // The PID's integral is the controller's state; tracking has none.
+                    let mut states: Vec<Vec3> = ctls
+                        .iter()
+                        .map(|x| match x {
+                            DroneCtl::Pid(i) => *i,
+                            _ => Vec3::zeros(),
+                        })
+                        .collect();
+                    lanes::run_chunk(
+                        dynamics,
+                        controller,
+                        &model,
+                        routes,
+                        c * chunk,
+                        &t_refs,
+                        bs,
+                        &mut states,
+                        curs,
+                        es,
+                    );
+                    for (x, s) in ctls.iter_mut().zip(states) {
+                        if let DroneCtl::Pid(i) = x {
+                            *i = s;
+                        }
+                    }
+                });
+            drop(flight);
+            self.compute_s = clock.elapsed().as_secs_f64() / steps as f64;
+            self.safety_active = 0;
+            self.k += steps;
+            self.lane_blocks += 1;
+            return;
+        }
         // The model is picked once per step, so that the loops below are compiled for it.
         macro_rules! passes {
             ($advance:expr) => {{
@@ -1553,6 +1612,7 @@ mod tests {
     use super::*;
     use crate::faults::Failure;
     use crate::scenarios::{Setting, config, hold_grid};
+    use aeroswarm_plan::Quintic;
 
     /// Every body's state and energy, bit for bit.
     fn state_bits(sim: &Sim) -> Vec<u64> {
@@ -1570,6 +1630,32 @@ mod tests {
             .collect()
     }
 
+    /// The grid-holding plan with first transitions of seven lengths (1.5–2.1 s) and then a
+    /// second one, a metre up in 1.3 s, before the hold: drones side by side change segment
+    /// at different steps, some inside a block, from one moving segment to another.
+    fn staggered() -> Plan {
+        let mut plan = hold_grid(300);
+        for (i, segs) in plan.segments.iter_mut().enumerate() {
+            let t1 = 1.5 + 0.1 * (i % 7) as f64;
+            let (slot, up) = (segs[1].p0, segs[1].p0 + Vec3::z());
+            segs[0].duration_s = t1;
+            let second = Quintic {
+                t0: t1,
+                duration_s: 1.3,
+                p0: slot,
+                p1: up,
+            };
+            segs[1] = Quintic {
+                t0: t1 + 1.3,
+                p0: up,
+                p1: up,
+                ..segs[1]
+            };
+            segs.insert(1, second);
+        }
+        plan
+    }
+
     #[test]
     fn blocks_of_steps_give_the_single_steps_results_bit_for_bit() {
         for dynamics in [
@@ -1579,6 +1665,7 @@ mod tests {
         ] {
             for (noisy, controller) in [
                 (false, ControllerKind::Pid(Default::default())),
+                (false, ControllerKind::Track(Default::default())),
                 (true, ControllerKind::Track(Default::default())),
             ] {
                 let mut cfg = config(Setting::Seed, 400);
@@ -1597,7 +1684,7 @@ mod tests {
                         mode: FailureMode::Fall,
                     }];
                 }
-                let label = format!("{dynamics:?}, noisy {noisy}");
+                let label = format!("{dynamics:?}, {controller:?}, noisy {noisy}");
                 // Blocks on four threads (four chunks, each on its own copy), single steps on
                 // one.
                 let pool = |n| {
@@ -1607,13 +1694,17 @@ mod tests {
                         .expect("pool")
                 };
                 let (four, one) = (pool(4), pool(1));
-                let mut blocked = Sim::new(hold_grid(300), cfg.clone()).expect("sim");
+                let mut blocked = Sim::new(staggered(), cfg.clone()).expect("sim");
                 let mut seen = Vec::new();
                 four.install(|| {
                     blocked.run(&mut |s| seen.push((s.t_s, s.bodies.to_vec())), &mut |_| {})
                 });
                 assert!(blocked.blocks > 5, "{label}: blocks were run");
-                let mut single = Sim::new(hold_grid(300), cfg).expect("sim");
+                // Four drones at a time where the model has a lane form and the command is
+                // plain; the per-drone blocks otherwise.
+                let on_lanes = !noisy && dynamics != DynamicsKind::quadrotor();
+                assert_eq!(blocked.lane_blocks > 5, on_lanes, "{label}: lanes");
+                let mut single = Sim::new(staggered(), cfg).expect("sim");
                 let mut at = seen.iter();
                 for k in 0..=400u64 {
                     if k % 37 == 0 {

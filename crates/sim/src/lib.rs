@@ -19,6 +19,7 @@ pub mod comm;
 pub mod dynamics;
 pub mod engine;
 pub mod faults;
+mod lanes;
 pub mod metrics;
 pub mod noise;
 pub mod routes;

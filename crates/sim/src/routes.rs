@@ -10,7 +10,8 @@
 
 use aeroswarm_control::Reference;
 use aeroswarm_plan::{Plan, Quintic};
-use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::{Lane, all, any};
+use nalgebra::Vector3;
 
 /// Every fleet drone's planned segments, flattened.
 #[derive(Debug, Clone, Default)]
@@ -61,6 +62,13 @@ impl Routes {
     /// go back (or a cursor from another layout) fall back to the binary search.
     #[inline(always)]
     pub fn sample_from(&self, d: usize, t: f64, cursor: &mut u32) -> Option<Reference> {
+        self.segment_from(d, t, cursor).map(|(q, _)| eval(q, t))
+    }
+
+    /// The segment [`Routes::sample_from`] evaluates at `t`, moving `cursor` to it, and
+    /// the last time it stays the one (`t1`, or infinity for the drone's last segment).
+    #[inline(always)]
+    pub fn segment_from(&self, d: usize, t: f64, cursor: &mut u32) -> Option<(&Quintic, f64)> {
         let segs = self.of(d);
         let last = segs.len().checked_sub(1)?;
         let mut i = (*cursor as usize).min(last);
@@ -71,22 +79,24 @@ impl Routes {
             i += 1;
         }
         *cursor = i as u32;
-        Some(eval(&segs[i], t))
+        let until = if i < last {
+            segs[i].t1()
+        } else {
+            f64::INFINITY
+        };
+        Some((&segs[i], until))
+    }
+
+    /// Whether drone `d` has a route.
+    pub fn has(&self, d: usize) -> bool {
+        !self.of(d).is_empty()
     }
 }
 
+/// Segment `q`'s reference at `t`.
 #[inline(always)]
-fn eval(q: &Quintic, t: f64) -> Reference {
-    // A hold (the same point at both ends) is that point at rest, whatever the time: the
-    // polynomial's value too (d = 0), without evaluating it.
-    if q.p0 == q.p1 {
-        return Reference {
-            position: q.p0,
-            velocity: Vec3::zeros(),
-            acceleration: Vec3::zeros(),
-        };
-    }
-    let (position, velocity, acceleration) = q.eval(t);
+pub fn eval(q: &Quintic, t: f64) -> Reference {
+    let (position, velocity, acceleration) = eval_lanes(q.t0, q.duration_s, q.p0, q.p1, t);
     Reference {
         position,
         velocity,
@@ -94,9 +104,36 @@ fn eval(q: &Quintic, t: f64) -> Reference {
     }
 }
 
+/// The reference `(position, velocity, acceleration)` at `t` of segments
+/// `(t0, duration, p0, p1)`, one drone's or several side by side
+/// ([`aeroswarm_types::lanes`]).
+#[inline(always)]
+pub fn eval_lanes<T: Lane>(
+    t0: T,
+    duration_s: T,
+    p0: Vector3<T>,
+    p1: Vector3<T>,
+    t: T,
+) -> (Vector3<T>, Vector3<T>, Vector3<T>) {
+    // A hold (the same point at both ends) is that point at rest, whatever the time: the
+    // polynomial's value too (d = 0), without evaluating it.
+    let hold = p0.x.simd_eq(p1.x) & p0.y.simd_eq(p1.y) & p0.z.simd_eq(p1.z);
+    let rest = Vector3::repeat(T::k(0.0));
+    if all(hold) {
+        return (p0, rest, rest);
+    }
+    let (p, v, a) = aeroswarm_plan::quintic::eval_lanes(t0, duration_s, p0, p1, t);
+    if !any(hold) {
+        return (p, v, a);
+    }
+    let pick = |h: Vector3<T>, c: Vector3<T>| h.zip_map(&c, |h, c| T::pick(hold, h, c));
+    (pick(p0, p), pick(rest, v), pick(rest, a))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aeroswarm_types::Vec3;
     use proptest::prelude::*;
 
     fn plan(n: usize, segments: usize) -> Plan {

@@ -10,9 +10,12 @@
 //! - [`spatial`]: a uniform grid over points for neighbour queries and the closest pair, shared
 //!   by the pattern library, the planner and the simulator;
 //! - [`fixed`]: fast fixed-point decimal text for the large CSV outputs.
+//! - [`lanes`]: arithmetic written once for one drone (`f64`) or four side by side
+//!   (`WideF64x4`), for the simulator's inner loops.
 
 pub mod aabb;
 pub mod fixed;
+pub mod lanes;
 pub mod spatial;
 
 pub use aabb::Aabb;
