@@ -7,8 +7,14 @@
 //! keeps priority over horizontal acceleration, as in PX4's position controller). For
 //! `R = Rz(ψ) Ry(θ) Rx(φ)` the body z axis is `(cψ sθ cφ + sψ sφ, sψ sθ cφ − cψ sφ, cθ cφ)`,
 //! so `φ = asin(bx sψ − by cψ)` and `θ = atan2(bx cψ + by sψ, bz)`.
+//!
+//! Written for four drones side by side ([`attitude_lanes`], [`body_z_lanes`]), which is how
+//! the simulator steps quadrotors; the one-drone forms are lane 0 of them.
 
 use aeroswarm_types::Vec3;
+use aeroswarm_types::lanes::{F64x4, Lane, all, any, asin4, atan2_4, clamp, one, sin_cos4};
+use nalgebra::Vector3;
+use simba::simd::{SimdComplexField, SimdPartialOrd, SimdValue};
 
 /// Standard gravity (m/s²).
 pub const GRAVITY: f64 = 9.806_65;
@@ -43,7 +49,7 @@ pub fn attitude_for(a: Vec3, yaw: f64, lim: &ThrustLimits) -> AttitudeTarget {
 }
 
 /// [`attitude_for`] with `tan(lim.max_tilt_rad)` computed by the caller (once per run, not
-/// per drone and step).
+/// per drone and step): lane 0 of [`attitude_lanes`].
 #[inline]
 pub fn attitude_for_tilt(
     a: Vec3,
@@ -51,44 +57,74 @@ pub fn attitude_for_tilt(
     lim: &ThrustLimits,
     tan_max_tilt: f64,
 ) -> AttitudeTarget {
-    let mut f = (a + Vec3::new(0.0, 0.0, GRAVITY)) * lim.mass_kg;
-    // Never ask for thrust pointing down: keep a small upward component.
-    f.z = f.z.max(0.05 * lim.mass_kg * GRAVITY);
-    let horizontal = (f.x * f.x + f.y * f.y).sqrt();
-    let max_h = f.z * tan_max_tilt;
-    if horizontal > max_h && horizontal > 0.0 {
-        let k = max_h / horizontal;
-        f.x *= k;
-        f.y *= k;
-    }
-    let norm = f.norm();
-    let b = f * (1.0 / norm);
-    let (s, c) = sin_cos(yaw);
+    let a = Vector3::new(one(a.x), one(a.y), one(a.z));
+    let (thrust, roll, pitch) = attitude_lanes(a, one(yaw), lim, tan_max_tilt);
     AttitudeTarget {
-        thrust_n: norm.min(lim.max_thrust_n),
-        roll: (b.x * s - b.y * c).clamp(-1.0, 1.0).asin(),
-        pitch: (b.x * c + b.y * s).atan2(b.z),
+        thrust_n: thrust.extract(0),
+        roll: roll.extract(0),
+        pitch: pitch.extract(0),
         yaw,
     }
 }
 
-/// The body z axis of ZYX Euler angles `(roll, pitch, yaw)`.
-#[inline]
-pub fn body_z(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
-    let (sf, cf) = sin_cos(roll);
-    let (st, ct) = sin_cos(pitch);
-    let (sp, cp) = sin_cos(yaw);
-    Vec3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+/// [`attitude_for_tilt`] for four drones side by side: thrust, roll and pitch set-points.
+/// The simulator steps quadrotors four at a time with this; a drone alone is lane 0 of it, so
+/// the two give the same bits.
+#[inline(always)]
+pub fn attitude_lanes(
+    a: Vector3<F64x4>,
+    yaw: F64x4,
+    lim: &ThrustLimits,
+    tan_max_tilt: f64,
+) -> (F64x4, F64x4, F64x4) {
+    let k = F64x4::splat;
+    let mut f = (a + Vector3::new(k(0.0), k(0.0), k(GRAVITY))) * k(lim.mass_kg);
+    // Never ask for thrust pointing down: keep a small upward component.
+    let floor = k(0.05 * lim.mass_kg * GRAVITY);
+    f.z = F64x4::pick(f.z.simd_gt(floor), f.z, floor);
+    let horizontal = (f.x * f.x + f.y * f.y).simd_sqrt();
+    let max_h = f.z * k(tan_max_tilt);
+    let over = horizontal.simd_gt(max_h) & horizontal.simd_gt(k(0.0));
+    if any(over) {
+        // `× 1` leaves the other lanes as they were.
+        let shrink = F64x4::pick(over, max_h / horizontal, k(1.0));
+        f.x *= shrink;
+        f.y *= shrink;
+    }
+    let norm = f.norm();
+    let b = f * (k(1.0) / norm);
+    let (s, c) = yaw_sin_cos(yaw);
+    let thrust = F64x4::pick(norm.simd_lt(k(lim.max_thrust_n)), norm, k(lim.max_thrust_n));
+    let roll = asin4(clamp(b.x * s - b.y * c, k(-1.0), k(1.0)));
+    let pitch = atan2_4(b.x * c + b.y * s, b.z);
+    (thrust, roll, pitch)
 }
 
-/// `(sin x, cos x)`, without the library call at zero (the usual yaw; exact, the sign of
-/// zero kept). A quadrotor step calls this five times, twice for a yaw that is zero in most
-/// shows (callgrind, 2,000 quadrotors: 1.4 % fewer instructions). An inlined fdlibm port was
-/// tried for the other calls and was 6 % slower at 20,000 quadrotors (`sim_bench 20000 150
-/// full`): on a baseline x86-64 build it has no FMA, which the C library picks at run time.
+/// The body z axis of ZYX Euler angles `(roll, pitch, yaw)`: lane 0 of [`body_z_lanes`].
+#[inline]
+pub fn body_z(roll: f64, pitch: f64, yaw: f64) -> Vec3 {
+    let b = body_z_lanes(one(roll), one(pitch), one(yaw));
+    Vec3::new(b.x.extract(0), b.y.extract(0), b.z.extract(0))
+}
+
+/// [`body_z`] for four drones side by side.
 #[inline(always)]
-fn sin_cos(x: f64) -> (f64, f64) {
-    if x == 0.0 { (x, 1.0) } else { x.sin_cos() }
+pub fn body_z_lanes(roll: F64x4, pitch: F64x4, yaw: F64x4) -> Vector3<F64x4> {
+    let (sf, cf) = sin_cos4(roll);
+    let (st, ct) = sin_cos4(pitch);
+    let (sp, cp) = yaw_sin_cos(yaw);
+    Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+}
+
+/// `(sin ψ, cos ψ)` of headings, without the polynomials when every heading is zero (the
+/// usual case; the same values, `(±0, 1)`).
+#[inline(always)]
+fn yaw_sin_cos(yaw: F64x4) -> (F64x4, F64x4) {
+    if all(yaw.simd_eq(F64x4::splat(0.0))) {
+        (yaw, F64x4::splat(1.0))
+    } else {
+        sin_cos4(yaw)
+    }
 }
 
 #[cfg(test)]

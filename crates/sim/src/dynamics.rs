@@ -9,10 +9,11 @@
 
 use crate::airframe::Airframe;
 use aeroswarm_control::Reference;
-use aeroswarm_control::cascade::{GRAVITY, attitude_for_tilt, body_z};
+use aeroswarm_control::cascade::{GRAVITY, attitude_lanes, body_z_lanes};
 use aeroswarm_types::Vec3;
-use aeroswarm_types::lanes::{Lane, any, clamp_each};
+use aeroswarm_types::lanes::{F64x4, Lane, Mask4, all, any, clamp_each, map4};
 use nalgebra::Vector3;
+use simba::simd::{SimdComplexField, SimdPartialOrd, SimdValue};
 
 /// Which model a run uses.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -220,28 +221,123 @@ impl Model {
         a.norm_squared() * dt
     }
 
-    /// [`Model::step`] for the quadrotor `af`.
+    /// [`Model::step`] for the quadrotor `af`: lane 0 of [`Model::quadrotor_lanes`], so that a
+    /// drone stepped alone gets the bits it gets in a packet of four.
     #[inline(always)]
     pub fn step_quadrotor(&self, b: &mut Body, u: &Inputs<'_>, af: &Airframe) -> f64 {
-        let dt = self.dt;
-        let target = attitude_for_tilt(u.accel, u.yaw, &af.limits(), self.tan_max_tilt);
-        let (ka, kt) = (self.ka, self.kt);
-        let thrust_target = if u.motors_off { 0.0 } else { target.thrust_n };
-        b.thrust_n += (thrust_target - b.thrust_n) * kt;
-        if !u.motors_off {
-            b.attitude.x += (target.roll - b.attitude.x) * ka;
-            b.attitude.y += (target.pitch - b.attitude.y) * ka;
-            b.attitude.z += wrap(target.yaw - b.attitude.z) * ka;
-        }
-        let f = body_z(b.attitude.x, b.attitude.y, b.attitude.z) * b.thrust_n
-            + (u.wind - b.velocity) * af.drag_kg_per_s
-            - Vec3::new(0.0, 0.0, GRAVITY * af.mass_kg);
-        b.velocity += f * self.dt_over_m;
-        b.position += b.velocity * dt;
-        ground(&mut b.position, &mut b.velocity);
+        self.step_quadrotors(std::slice::from_mut(b), std::slice::from_ref(u), af)[0]
+    }
+
+    /// Up to four quadrotors `bodies` under `inputs`, side by side; the energies.
+    #[inline(always)]
+    pub fn step_quadrotors(
+        &self,
+        bodies: &mut [Body],
+        inputs: &[Inputs<'_>],
+        af: &Airframe,
+    ) -> [f64; 4] {
+        debug_assert!(!bodies.is_empty() && bodies.len() <= 4 && inputs.len() == bodies.len());
+        let mut q = Bodies4::pack(bodies);
+        let lane = |l: usize| &inputs[if l < inputs.len() { l } else { 0 }];
+        let v3 = |f: &dyn Fn(&Inputs<'_>) -> Vec3| {
+            let v: [Vec3; 4] = std::array::from_fn(|l| f(lane(l)));
+            Vector3::new(
+                F64x4::from(v.map(|v| v.x)),
+                F64x4::from(v.map(|v| v.y)),
+                F64x4::from(v.map(|v| v.z)),
+            )
+        };
+        let (accel, wind) = (v3(&|u| u.accel), v3(&|u| u.wind));
+        let yaw: [f64; 4] = std::array::from_fn(|l| lane(l).yaw);
+        let off: [bool; 4] = std::array::from_fn(|l| lane(l).motors_off);
+        let e = self.quadrotor_lanes(&mut q, accel, F64x4::from(yaw), wind, Mask4::from(off), af);
+        q.unpack(bodies);
+        e.0.to_array()
+    }
+
+    /// The quadrotor step for four drones side by side: `accel`, `yaw` and `wind` per lane,
+    /// motors off where `motors_off` holds. The energies spent.
+    #[inline(always)]
+    pub fn quadrotor_lanes(
+        &self,
+        q: &mut Bodies4,
+        accel: Vector3<F64x4>,
+        yaw: F64x4,
+        wind: Vector3<F64x4>,
+        motors_off: Mask4,
+        af: &Airframe,
+    ) -> F64x4 {
+        let k = F64x4::splat;
+        let (thrust, roll, pitch) = attitude_lanes(accel, yaw, &af.limits(), self.tan_max_tilt);
+        let (ka, kt) = (k(self.ka), k(self.kt));
+        let thrust_target = F64x4::pick(motors_off, k(0.0), thrust);
+        q.thrust_n += (thrust_target - q.thrust_n) * kt;
+        // A drone with its motors off keeps its attitude.
+        let att = q.attitude;
+        let lagged = Vector3::new(
+            att.x + (roll - att.x) * ka,
+            att.y + (pitch - att.y) * ka,
+            att.z + wrap4(yaw - att.z) * ka,
+        );
+        q.attitude = att.zip_map(&lagged, |a, l| F64x4::pick(motors_off, a, l));
+        let a = q.attitude;
+        let f = body_z_lanes(a.x, a.y, a.z) * q.thrust_n
+            + (wind - q.velocity) * k(af.drag_kg_per_s)
+            - Vector3::new(k(0.0), k(0.0), k(GRAVITY * af.mass_kg));
+        q.velocity += f * k(self.dt_over_m);
+        q.position += q.velocity * k(self.dt);
+        ground(&mut q.position, &mut q.velocity);
         // Momentum theory, `T^(3/2) / √(2 ρ A)` (see `Airframe::induced_power_w`).
-        let t = b.thrust_n.max(0.0);
-        t * t.sqrt() * self.power_k * dt
+        let t = F64x4::pick(q.thrust_n.simd_gt(k(0.0)), q.thrust_n, k(0.0));
+        t * t.simd_sqrt() * k(self.power_k) * k(self.dt)
+    }
+}
+
+/// Four drones' bodies side by side, for [`Model::quadrotor_lanes`].
+#[derive(Debug, Clone, Copy)]
+pub struct Bodies4 {
+    /// Positions (m).
+    pub position: Vector3<F64x4>,
+    /// Velocities (m/s).
+    pub velocity: Vector3<F64x4>,
+    /// Roll, pitch, yaw (rad).
+    pub attitude: Vector3<F64x4>,
+    /// Collective thrusts (N).
+    pub thrust_n: F64x4,
+}
+
+impl Bodies4 {
+    /// Up to four bodies in lanes; the spare lanes repeat the first body.
+    #[inline(always)]
+    pub fn pack(bodies: &[Body]) -> Self {
+        let b: [&Body; 4] = std::array::from_fn(|l| &bodies[if l < bodies.len() { l } else { 0 }]);
+        let v3 = |v: [Vec3; 4]| {
+            Vector3::new(
+                F64x4::from(v.map(|v| v.x)),
+                F64x4::from(v.map(|v| v.y)),
+                F64x4::from(v.map(|v| v.z)),
+            )
+        };
+        Bodies4 {
+            position: v3(b.map(|b| b.position)),
+            velocity: v3(b.map(|b| b.velocity)),
+            attitude: v3(b.map(|b| b.attitude)),
+            thrust_n: F64x4::from(b.map(|b| b.thrust_n)),
+        }
+    }
+
+    /// The lanes back into `bodies` (as many as there are).
+    #[inline(always)]
+    pub fn unpack(&self, bodies: &mut [Body]) {
+        let a = |v: &Vector3<F64x4>| [v.x.0.to_array(), v.y.0.to_array(), v.z.0.to_array()];
+        let (p, v, att) = (a(&self.position), a(&self.velocity), a(&self.attitude));
+        let t = self.thrust_n.0.to_array();
+        for (l, b) in bodies.iter_mut().enumerate().take(4) {
+            b.position = Vec3::new(p[0][l], p[1][l], p[2][l]);
+            b.velocity = Vec3::new(v[0][l], v[1][l], v[2][l]);
+            b.attitude = Vec3::new(att[0][l], att[1][l], att[2][l]);
+            b.thrust_n = t[l];
+        }
     }
 }
 
@@ -253,6 +349,16 @@ fn ground<T: Lane>(p: &mut Vector3<T>, v: &mut Vector3<T>) {
         p.z = T::pick(below, T::k(GROUND_Z), p.z);
         *v = v.map(|c| T::pick(below, T::k(0.0), c));
     }
+}
+
+/// [`wrap`] on four lanes.
+#[inline(always)]
+fn wrap4(a: F64x4) -> F64x4 {
+    let pi = F64x4::splat(std::f64::consts::PI);
+    if all(a.simd_gt(-pi) & a.simd_lt(pi)) {
+        return a;
+    }
+    map4(a, wrap)
 }
 
 /// `a` wrapped to `(−π, π]`.

@@ -596,6 +596,20 @@ impl StepContext<'_> {
     }
 }
 
+/// Up to four drones stepped by `f` one at a time; the energies.
+#[inline(always)]
+fn each<F: Fn(&mut Body, &Inputs<'_>) -> f64>(
+    f: &F,
+    bs: &mut [Body],
+    us: &[Inputs<'_>],
+) -> [f64; 4] {
+    let mut spent = [0.0; 4];
+    for ((e, b), u) in spent.iter_mut().zip(bs).zip(us) {
+        *e = f(b, u);
+    }
+    spent
+}
+
 /// One drone's step outside the plain case (noise, overrides, behaviour, obstacles, a failed
 /// drone), kept out of line so that the plain loop stays small.
 #[inline(never)]
@@ -961,8 +975,8 @@ impl Sim {
         }
         // The model is picked once per step, so that the loops below are compiled for it.
         macro_rules! passes {
-            ($advance:expr) => {{
-                let advance = $advance;
+            ($advance:expr, $advance4:expr) => {{
+                let (advance, advance4) = ($advance, $advance4);
                 let Some(sp) = self.cfg.safety else {
                     // Without the filter a drone's command depends on itself alone: one fused pass.
                     let status = &self.status;
@@ -1082,58 +1096,77 @@ impl Sim {
                 let positions_ref = &positions;
                 let reach = PairReach::new(&sp, radius);
                 self.next.resize(bodies.len(), Body::default());
+                // Packets of four drones, which the quadrotor's model steps side by side (the
+                // packets are fixed by drone index, so the thread count changes nothing).
                 self.safety_active = self
                     .controllers
-                    .par_iter_mut()
-                    .zip(self.cursors.par_iter_mut())
-                    .zip(self.next.par_iter_mut())
-                    .zip(self.energy.par_iter_mut())
+                    .par_chunks_mut(4)
+                    .zip(self.cursors.par_chunks_mut(4))
+                    .zip(self.next.par_chunks_mut(4))
+                    .zip(self.energy.par_chunks_mut(4))
                     .enumerate()
-                    .with_min_len(PAR_MIN)
+                    .with_min_len(PAR_MIN / 4)
                     .map_init(
                         || (Vec::new(), Vec::new()),
-                        |(nbs, rows), (d, (((ctl, cur), next), e))| {
-                            let b = &bodies[d];
-                            let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
-                            let mut active = false;
-                            let a = if status[d] == Status::Flying {
-                                nbs.clear();
-                                for &j in lists.neighbours(d) {
-                                    let j = j as usize;
-                                    if status[j] == Status::Flying
-                                        && reach.covers(
-                                            (positions_ref[j] - b.position).norm_squared(),
-                                            (bodies[j].velocity - b.velocity).norm_squared(),
-                                        )
-                                    {
-                                        nbs.push(Neighbour {
-                                            position: positions_ref[j],
-                                            velocity: bodies[j].velocity,
-                                            accel_max: sp.accel_max,
-                                            keep_m: sp.distance_m,
-                                        });
+                        |(nbs, rows), (c, (((ctls, curs), nexts), es))| {
+                            let mut active = 0;
+                            let mut planned =
+                                [(Vec3::zeros(), at_rest(Vec3::zeros()), Vec3::zeros()); 4];
+                            for (l, (ctl, cur)) in ctls.iter_mut().zip(curs.iter_mut()).enumerate()
+                            {
+                                let d = 4 * c + l;
+                                let b = &bodies[d];
+                                let (a, r, w) = cx.command(d, ctl, cur, b, status[d]);
+                                let a = if status[d] == Status::Flying {
+                                    nbs.clear();
+                                    for &j in lists.neighbours(d) {
+                                        let j = j as usize;
+                                        if status[j] == Status::Flying
+                                            && reach.covers(
+                                                (positions_ref[j] - b.position).norm_squared(),
+                                                (bodies[j].velocity - b.velocity).norm_squared(),
+                                            )
+                                        {
+                                            nbs.push(Neighbour {
+                                                position: positions_ref[j],
+                                                velocity: bodies[j].velocity,
+                                                accel_max: sp.accel_max,
+                                                keep_m: sp.distance_m,
+                                            });
+                                        }
                                     }
-                                }
-                                for o in obstacles {
-                                    let (q, clearance) = o.nearest(b.position);
-                                    if clearance < radius {
-                                        nbs.push(Neighbour {
-                                            position: q,
-                                            velocity: Vec3::zeros(),
-                                            accel_max: 0.0,
-                                            keep_m: margin,
-                                        });
+                                    for o in obstacles {
+                                        let (q, clearance) = o.nearest(b.position);
+                                        if clearance < radius {
+                                            nbs.push(Neighbour {
+                                                position: q,
+                                                velocity: Vec3::zeros(),
+                                                accel_max: 0.0,
+                                                keep_m: margin,
+                                            });
+                                        }
                                     }
-                                }
-                                let (a2, on) = filter(&sp, b.position, b.velocity, a, nbs, rows);
-                                active = on;
-                                a2
-                            } else {
-                                a
-                            };
-                            *next = *b;
-                            *e += advance(next, &cx_inputs(a, &r, w, status[d]));
-                            usize::from(active)
+                                    let (a2, on) =
+                                        filter(&sp, b.position, b.velocity, a, nbs, rows);
+                                    active += usize::from(on);
+                                    a2
+                                } else {
+                                    a
+                                };
+                                planned[l] = (a, r, w);
+                                nexts[l] = *b;
+                            }
+                            let n = nexts.len();
+                            let inputs: [Inputs<'_>; 4] = std::array::from_fn(|l| {
+                                let l = l.min(n - 1);
+                                let (a, r, w) = &planned[l];
+                                cx_inputs(*a, r, *w, status[4 * c + l])
+                            });
+                            let spent = advance4(nexts, &inputs[..n]);
+                            for (e, spent) in es.iter_mut().zip(spent) {
+                                *e += spent;
+                            }
+                            active
                         },
                     )
                     .sum();
@@ -1145,13 +1178,22 @@ impl Sim {
             }};
         }
         match self.cfg.dynamics {
-            DynamicsKind::Ideal => passes!(|b: &mut Body, u: &Inputs<'_>| model.step_ideal(b, u)),
-            DynamicsKind::PointMass { v_max, a_max } => {
-                passes!(|b: &mut Body, u: &Inputs<'_>| model.step_point_mass(b, u, v_max, a_max))
-            }
-            DynamicsKind::Quadrotor(af) => {
-                passes!(|b: &mut Body, u: &Inputs<'_>| model.step_quadrotor(b, u, &af))
-            }
+            DynamicsKind::Ideal => passes!(
+                |b: &mut Body, u: &Inputs<'_>| model.step_ideal(b, u),
+                |bs: &mut [Body], us: &[Inputs<'_>]| each(&|b, u| model.step_ideal(b, u), bs, us)
+            ),
+            DynamicsKind::PointMass { v_max, a_max } => passes!(
+                |b: &mut Body, u: &Inputs<'_>| model.step_point_mass(b, u, v_max, a_max),
+                |bs: &mut [Body], us: &[Inputs<'_>]| each(
+                    &|b, u| model.step_point_mass(b, u, v_max, a_max),
+                    bs,
+                    us
+                )
+            ),
+            DynamicsKind::Quadrotor(af) => passes!(
+                |b: &mut Body, u: &Inputs<'_>| model.step_quadrotor(b, u, &af),
+                |bs: &mut [Body], us: &[Inputs<'_>]| model.step_quadrotors(bs, us, &af)
+            ),
         }
     }
 
