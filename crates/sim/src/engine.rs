@@ -977,6 +977,8 @@ impl Sim {
         macro_rules! passes {
             ($advance:expr, $advance4:expr) => {{
                 let (advance, advance4) = ($advance, $advance4);
+                // Whether the model steps four drones at a time (`advance4`) faster than one.
+                let packed = matches!(self.cfg.dynamics, DynamicsKind::Quadrotor(_));
                 let Some(sp) = self.cfg.safety else {
                     // Without the filter a drone's command depends on itself alone: one fused pass.
                     let status = &self.status;
@@ -1011,6 +1013,34 @@ impl Sim {
                                 mean_wind: wind,
                                 ..cx
                             };
+                            if packed {
+                                // Four drones at a time through the model (the quadrotor's
+                                // lanes); each lane is its own drone, so the grouping changes
+                                // nothing.
+                                let n = bs.len();
+                                let mut o = 0;
+                                while o < n {
+                                    let m = (n - o).min(4);
+                                    let mut planned =
+                                        [(Vec3::zeros(), at_rest(Vec3::zeros()), Vec3::zeros()); 4];
+                                    for (l, p) in planned.iter_mut().enumerate().take(m) {
+                                        let d = c * chunk + o + l;
+                                        let (ctl, cur) = (&mut ctls[o + l], &mut curs[o + l]);
+                                        *p = cx.command(d, ctl, cur, &bs[o + l], status[d]);
+                                    }
+                                    let inputs: [Inputs<'_>; 4] = std::array::from_fn(|l| {
+                                        let l = l.min(m - 1);
+                                        let (a, r, w) = &planned[l];
+                                        cx_inputs(*a, r, *w, status[c * chunk + o + l])
+                                    });
+                                    let spent = advance4(&mut bs[o..o + m], &inputs[..m]);
+                                    for (e, spent) in es[o..o + m].iter_mut().zip(spent) {
+                                        *e += spent;
+                                    }
+                                    o += m;
+                                }
+                                continue;
+                            }
                             let drones = ctls.iter_mut().zip(curs.iter_mut()).zip(bs.iter_mut());
                             for (o, ((ctl, cur), b)) in drones.enumerate() {
                                 let d = c * chunk + o;
