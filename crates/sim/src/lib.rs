@@ -9,7 +9,8 @@
 //! - [`metrics`]: per-step metrics and the performance report (mean, std, min, max).
 //! - [`routes`]: the plan flattened for the step loop, with a per-drone cursor.
 //! - [`scenarios`]: the benchmark runs, shared by the compare scripts and criterion.
-//! - [`engine`]: the fixed-step loop, structure-of-arrays state, parallel over drones.
+//! - [`engine`]: the fixed-step loop, structure-of-arrays state, parallel over drones; its
+//!   blocks of independent steps run four drones at a time (the private `lanes` module).
 //!
 //! Frame: ENU world (x east, y north, z up, REP 103), metres, seconds, radians; attitude as
 //! ZYX Euler angles (roll, pitch, yaw) of the body (x forward, z up).
