@@ -5,7 +5,7 @@
 //! shortest duration that respects given limits in closed form.
 
 use aeroswarm_types::Vec3;
-use aeroswarm_types::lanes::{Lane, clamp};
+use aeroswarm_types::lanes::{Lane, all, any, clamp};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -62,6 +62,13 @@ pub fn eval_lanes<T: Lane>(
     p1: Vector3<T>,
     t: T,
 ) -> (Vector3<T>, Vector3<T>, Vector3<T>) {
+    // A hold (the same point at both ends) is that point at rest, whatever the time: the
+    // polynomial's value too (d = 0, up to the sign of zero), without evaluating it.
+    let hold = p0.x.simd_eq(p1.x) & p0.y.simd_eq(p1.y) & p0.z.simd_eq(p1.z);
+    let rest = Vector3::repeat(T::k(0.0));
+    if all(hold) {
+        return (p0, rest, rest);
+    }
     let one = T::k(1.0);
     let tau = clamp((t - t0) / duration_s, T::k(0.0), one);
     let (t2, t3) = (tau * tau, tau * tau * tau);
@@ -69,7 +76,12 @@ pub fn eval_lanes<T: Lane>(
     let ds = T::k(30.0) * t2 * (one - tau) * (one - tau) / duration_s;
     let dds = T::k(60.0) * tau * (one - tau) * (one - T::k(2.0) * tau) / (duration_s * duration_s);
     let d = p1 - p0;
-    (p0 + d * s, d * ds, d * dds)
+    let (p, v, a) = (p0 + d * s, d * ds, d * dds);
+    if !any(hold) {
+        return (p, v, a);
+    }
+    let pick = |h: Vector3<T>, c: Vector3<T>| h.zip_map(&c, |h, c| T::pick(hold, h, c));
+    (pick(p0, p), pick(rest, v), pick(rest, a))
 }
 
 /// The shortest duration for a straight quintic over `d` that keeps horizontal speed ≤ `vh`,

@@ -918,61 +918,53 @@ impl Sim {
             behaviour,
         };
         let model = Model::new(self.cfg.dynamics, dt);
-        if steps > 1
+        // Four drones at a time in the plain case of a block (see `lanes`).
+        let on_lanes = steps > 1
             && cx.plain
             && lanes::supports(&self.cfg.dynamics, &self.cfg.controller)
             && self
                 .status
                 .iter()
                 .enumerate()
-                .all(|(d, s)| *s == Status::Flying && flight.routes.has(d))
-        {
-            // Four drones at a time (see `lanes`), each task on its own chunk.
-            let t_refs: Vec<f64> = (0..steps).map(|s| times(k + s).1).collect();
-            let per_thread = self.bodies.len().div_ceil(rayon::current_num_threads());
-            let chunk = BLOCK_PAR_MIN.max(per_thread);
-            let (dynamics, controller, routes) =
-                (&self.cfg.dynamics, &self.cfg.controller, &flight.routes);
-            self.controllers
-                .par_chunks_mut(chunk)
-                .zip(self.cursors.par_chunks_mut(chunk))
-                .zip(self.bodies.par_chunks_mut(chunk))
-                .zip(self.energy.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(c, (((ctls, curs), bs), es))| {
-                    // The PID's integral is the controller's state; tracking has none.
-                    let mut states: Vec<Vec3> = ctls
-                        .iter()
-                        .map(|x| match x {
-                            DroneCtl::Pid(i) => *i,
-                            _ => Vec3::zeros(),
-                        })
-                        .collect();
-                    lanes::run_chunk(
-                        dynamics,
-                        controller,
-                        &model,
-                        routes,
-                        c * chunk,
-                        &t_refs,
-                        bs,
-                        &mut states,
-                        curs,
-                        es,
-                    );
-                    for (x, s) in ctls.iter_mut().zip(states) {
-                        if let DroneCtl::Pid(i) = x {
-                            *i = s;
-                        }
-                    }
-                });
-            drop(flight);
-            self.compute_s = clock.elapsed().as_secs_f64() / steps as f64;
-            self.safety_active = 0;
-            self.k += steps;
-            self.lane_blocks += 1;
-            return;
-        }
+                .all(|(d, s)| *s == Status::Flying && flight.routes.has(d));
+        let t_refs: Vec<f64> = if on_lanes {
+            (0..steps).map(|s| times(k + s).1).collect()
+        } else {
+            Vec::new()
+        };
+        let (dynamics, controller, routes) =
+            (&self.cfg.dynamics, &self.cfg.controller, &flight.routes);
+        let lanes_chunk = |first: usize,
+                           ctls: &mut [DroneCtl],
+                           curs: &mut [u32],
+                           bs: &mut [Body],
+                           es: &mut [f64]| {
+            // The PID's integral is the controller's state; tracking has none.
+            let mut states: Vec<Vec3> = ctls
+                .iter()
+                .map(|x| match x {
+                    DroneCtl::Pid(i) => *i,
+                    _ => Vec3::zeros(),
+                })
+                .collect();
+            lanes::run_chunk(
+                dynamics,
+                controller,
+                &model,
+                routes,
+                first,
+                &t_refs,
+                bs,
+                &mut states,
+                curs,
+                es,
+            );
+            for (x, s) in ctls.iter_mut().zip(states) {
+                if let DroneCtl::Pid(i) = x {
+                    *i = s;
+                }
+            }
+        };
         // The model is picked once per step, so that the loops below are compiled for it.
         macro_rules! passes {
             ($advance:expr, $advance4:expr) => {{
@@ -1062,6 +1054,9 @@ impl Sim {
                         .zip(self.energy.par_chunks_mut(chunk))
                         .enumerate()
                         .for_each(|(c, (((ctls, curs), bs), es))| {
+                            if on_lanes {
+                                return lanes_chunk(c * chunk, ctls, curs, bs, es);
+                            }
                             if steps == 1 {
                                 return run_chunk(c, ctls, curs, bs, es);
                             }
@@ -1083,6 +1078,7 @@ impl Sim {
                     self.compute_s = clock.elapsed().as_secs_f64() / steps as f64;
                     self.safety_active = 0;
                     self.k += steps;
+                    self.lane_blocks += u64::from(on_lanes);
                     return;
                 };
                 // With the filter a drone's command depends on its neighbours' states, so the pass

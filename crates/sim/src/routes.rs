@@ -10,8 +10,6 @@
 
 use aeroswarm_control::Reference;
 use aeroswarm_plan::{Plan, Quintic};
-use aeroswarm_types::lanes::{Lane, all, any};
-use nalgebra::Vector3;
 
 /// Every fleet drone's planned segments, flattened.
 #[derive(Debug, Clone, Default)]
@@ -106,29 +104,8 @@ pub fn eval(q: &Quintic, t: f64) -> Reference {
 
 /// The reference `(position, velocity, acceleration)` at `t` of segments
 /// `(t0, duration, p0, p1)`, one drone's or several side by side
-/// ([`aeroswarm_types::lanes`]).
-#[inline(always)]
-pub fn eval_lanes<T: Lane>(
-    t0: T,
-    duration_s: T,
-    p0: Vector3<T>,
-    p1: Vector3<T>,
-    t: T,
-) -> (Vector3<T>, Vector3<T>, Vector3<T>) {
-    // A hold (the same point at both ends) is that point at rest, whatever the time: the
-    // polynomial's value too (d = 0), without evaluating it.
-    let hold = p0.x.simd_eq(p1.x) & p0.y.simd_eq(p1.y) & p0.z.simd_eq(p1.z);
-    let rest = Vector3::repeat(T::k(0.0));
-    if all(hold) {
-        return (p0, rest, rest);
-    }
-    let (p, v, a) = aeroswarm_plan::quintic::eval_lanes(t0, duration_s, p0, p1, t);
-    if !any(hold) {
-        return (p, v, a);
-    }
-    let pick = |h: Vector3<T>, c: Vector3<T>| h.zip_map(&c, |h, c| T::pick(hold, h, c));
-    (pick(p0, p), pick(rest, v), pick(rest, a))
-}
+/// ([`aeroswarm_types::lanes`]): the plan's own evaluation.
+pub use aeroswarm_plan::quintic::eval_lanes;
 
 #[cfg(test)]
 mod tests {
