@@ -610,6 +610,28 @@ fn each<F: Fn(&mut Body, &Inputs<'_>) -> f64>(
     spent
 }
 
+/// Up to four drones `bs` (with `statuses`) through `advance4` on their planned command,
+/// reference and air velocity; their energies grow by what it spent.
+#[inline(always)]
+fn step_packet<F4: Fn(&mut [Body], &[Inputs<'_>]) -> [f64; 4]>(
+    advance4: &F4,
+    planned: &[(Vec3, Reference, Vec3); 4],
+    statuses: &[Status],
+    bs: &mut [Body],
+    es: &mut [f64],
+) {
+    let m = bs.len();
+    let inputs: [Inputs<'_>; 4] = std::array::from_fn(|l| {
+        // Spare lanes repeat the last drone; `advance4` reads only the first `m`.
+        let l = l.min(m - 1);
+        let (a, r, w) = &planned[l];
+        cx_inputs(*a, r, *w, statuses[l])
+    });
+    for (e, spent) in es.iter_mut().zip(advance4(bs, &inputs[..m])) {
+        *e += spent;
+    }
+}
+
 /// One drone's step outside the plain case (noise, overrides, behaviour, obstacles, a failed
 /// drone), kept out of line so that the plain loop stays small.
 #[inline(never)]
@@ -1020,15 +1042,14 @@ impl Sim {
                                         let (ctl, cur) = (&mut ctls[o + l], &mut curs[o + l]);
                                         *p = cx.command(d, ctl, cur, &bs[o + l], status[d]);
                                     }
-                                    let inputs: [Inputs<'_>; 4] = std::array::from_fn(|l| {
-                                        let l = l.min(m - 1);
-                                        let (a, r, w) = &planned[l];
-                                        cx_inputs(*a, r, *w, status[c * chunk + o + l])
-                                    });
-                                    let spent = advance4(&mut bs[o..o + m], &inputs[..m]);
-                                    for (e, spent) in es[o..o + m].iter_mut().zip(spent) {
-                                        *e += spent;
-                                    }
+                                    let first = c * chunk + o;
+                                    step_packet(
+                                        &advance4,
+                                        &planned,
+                                        &status[first..first + m],
+                                        &mut bs[o..o + m],
+                                        &mut es[o..o + m],
+                                    );
                                     o += m;
                                 }
                                 continue;
@@ -1182,16 +1203,9 @@ impl Sim {
                                 planned[l] = (a, r, w);
                                 nexts[l] = *b;
                             }
-                            let n = nexts.len();
-                            let inputs: [Inputs<'_>; 4] = std::array::from_fn(|l| {
-                                let l = l.min(n - 1);
-                                let (a, r, w) = &planned[l];
-                                cx_inputs(*a, r, *w, status[4 * c + l])
-                            });
-                            let spent = advance4(nexts, &inputs[..n]);
-                            for (e, spent) in es.iter_mut().zip(spent) {
-                                *e += spent;
-                            }
+                            let first = 4 * c;
+                            let statuses = &status[first..first + nexts.len()];
+                            step_packet(&advance4, &planned, statuses, nexts, es);
                             active
                         },
                     )

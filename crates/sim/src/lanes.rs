@@ -12,13 +12,17 @@
 //! goes through exactly the operations of a single step: the same results, bit for bit
 //! (`engine`'s block test compares with single steps).
 //!
-//! The quadrotor is not here: its attitude needs sines and cosines, a library call per drone.
+//! The quadrotor is not here: its packets also carry attitude and thrust, and its blocks go
+//! through the engine's per-step pass four drones at a time (`Model::step_quadrotors`); what
+//! this module adds, the segment lookups hoisted out of stretches of steps, matters little
+//! beside the quadrotor's own arithmetic.
 
 use crate::dynamics::{Body, DynamicsKind, Model};
 use crate::engine::ControllerKind;
-use crate::routes::{Routes, eval_lanes};
+use crate::routes::Routes;
 use aeroswarm_control::pid::pid_lanes;
 use aeroswarm_control::track::track_lanes;
+use aeroswarm_plan::quintic::eval_lanes;
 use aeroswarm_types::Vec3;
 use aeroswarm_types::lanes::{F64x4, extract, replace};
 use nalgebra::Vector3;

@@ -9,6 +9,7 @@
 //! [`aeroswarm_plan::Plan::sample`]'s (a test checks it on random times).
 
 use aeroswarm_control::Reference;
+use aeroswarm_plan::quintic::eval_lanes;
 use aeroswarm_plan::{Plan, Quintic};
 
 /// Every fleet drone's planned segments, flattened.
@@ -93,7 +94,7 @@ impl Routes {
 
 /// Segment `q`'s reference at `t`.
 #[inline(always)]
-pub fn eval(q: &Quintic, t: f64) -> Reference {
+fn eval(q: &Quintic, t: f64) -> Reference {
     let (position, velocity, acceleration) = eval_lanes(q.t0, q.duration_s, q.p0, q.p1, t);
     Reference {
         position,
@@ -101,11 +102,6 @@ pub fn eval(q: &Quintic, t: f64) -> Reference {
         acceleration,
     }
 }
-
-/// The reference `(position, velocity, acceleration)` at `t` of segments
-/// `(t0, duration, p0, p1)`, one drone's or several side by side
-/// ([`aeroswarm_types::lanes`]): the plan's own evaluation.
-pub use aeroswarm_plan::quintic::eval_lanes;
 
 #[cfg(test)]
 mod tests {

@@ -92,10 +92,10 @@ pub fn clamp_norm<T: Lane>(v: Vector3<T>, limit: T) -> Vector3<T> {
 /// fdlibm's kernels (Sun Microsystems, 1993; the C library's ancestor), which are within
 /// 1 ulp on their ranges without argument reduction: `sin` and `cos` on `|x| ≤ π/4`, `asin`
 /// on `|x| ≤ 0.5`, `atan` on `|x| < 7/16` (measured against the C library on 400,000 points
-/// of each range: at most 1 ulp apart; the property test allows 2). Lanes outside fall back to the C library one by
-/// one, so a value gets the same bits whichever lanes it shares a packet with. A quadrotor's
-/// tilts stay within those ranges in normal flight (the default tilt limit is 35°), and four
-/// lanes of polynomials cost about what one library call does.
+/// of each range: at most 1 ulp apart; the property test allows 2). Lanes outside fall back
+/// to the C library one by one, so a value gets the same bits whichever lanes it shares a
+/// packet with. A quadrotor's tilts stay within those ranges in normal flight (the default
+/// tilt limit is 35°), and four lanes of polynomials cost about what one library call does.
 mod fdlibm {
     pub const S: [f64; 6] = [
         -1.666_666_666_666_663_2e-1,
@@ -212,8 +212,8 @@ pub fn map4(x: F64x4, f: impl Fn(f64) -> f64) -> F64x4 {
     F64x4::from(x.0.to_array().map(f))
 }
 
-/// Lane 0 of a computation on four lanes, for the one-drone form of functions written only
-/// over four lanes (so that a drone stepped alone gets the same bits as in a packet).
+/// `x` in every lane: the input of a one-drone form of a function written only over four
+/// lanes, whose answer is then lane 0 (so a drone alone gets the bits it gets in a packet).
 #[inline(always)]
 pub fn one(x: f64) -> F64x4 {
     F64x4::splat(x)
@@ -285,7 +285,12 @@ mod tests {
             prop_assert_eq!(clamp(x, -1.0, 1.0), x.clamp(-1.0, 1.0));
             let v = Vector3::new(x, 2.0 * x, -x);
             let c = clamp_norm(v, limit);
-            prop_assert!(c.norm() <= limit.max(v.norm().min(limit)) * (1.0 + 1e-12) + 1e-12);
+            if v.norm() <= limit {
+                prop_assert_eq!(c, v);
+            } else {
+                prop_assert!((c.norm() - limit).abs() <= 1e-12 * limit.max(1.0));
+                prop_assert!((c - v * (limit / v.norm())).norm() <= 1e-9 * v.norm());
+            }
         }
     }
 
@@ -295,11 +300,11 @@ mod tests {
 
     proptest! {
         /// The four-lane trigonometry is the C library's within 2 ulp on the ranges the
-        /// quadrotor uses (any heading; tilts and their sines within ±1.2) and agrees lane by
-        /// lane with itself on one lane.
+        /// quadrotor uses (tilts and their sines within ±1.2, mostly on the polynomials;
+        /// headings anywhere) and agrees lane by lane with itself on one lane.
         #[test]
         fn lane_trigonometry_is_within_two_ulp(
-            x in prop::array::uniform4(-10.0f64..10.0),
+            x in prop::array::uniform4(prop_oneof![3 => -1.2f64..1.2, 1 => -10.0f64..10.0]),
             y in prop::array::uniform4(-1.2f64..1.2),
             z in prop::array::uniform4(0.05f64..3.0),
         ) {
