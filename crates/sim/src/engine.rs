@@ -243,8 +243,12 @@ pub struct Sim {
     verlet: Option<Verlet>,
     /// The next step's states (the filtered step writes here, then swaps).
     next: Vec<Body>,
-    /// Scratch: this step's positions.
+    /// This step's positions (current when `written` is for this step; otherwise scratch).
     positions: Vec<Vec3>,
+    /// Scratch: the next step's positions, written by the filtered pass.
+    next_positions: Vec<Vec3>,
+    /// What the last filtered pass found in the states it wrote.
+    written: Option<Written>,
     /// States exchanged at the last comm step (behaviour strategy).
     seen: Vec<(Vec3, Vec3)>,
     /// Virtual structure: each drone's reference in the spinning frame.
@@ -281,15 +285,19 @@ struct Verlet {
 
 impl Verlet {
     /// Whether the lists still contain every pair within `radius` at `positions`: built for
-    /// this fleet (no failure since) and no drone has moved half the skin.
-    fn holds(&self, positions: &[Vec3], failures: usize) -> bool {
+    /// this fleet (no failure since) and no drone has moved half the skin. `moved2`, when
+    /// known, is the largest squared distance of `positions` from `at`.
+    fn holds(&self, positions: &[Vec3], failures: usize, moved2: Option<f64>) -> bool {
         let half_skin2 = 0.25 * self.skin * self.skin;
         self.failures == failures
             && self.lists.len() == positions.len()
-            && positions
-                .par_iter()
-                .zip(&self.at)
-                .all(|(p, q)| (p - q).norm_squared() <= half_skin2)
+            && match moved2 {
+                Some(m) => m <= half_skin2,
+                None => positions
+                    .par_iter()
+                    .zip(&self.at)
+                    .all(|(p, q)| (p - q).norm_squared() <= half_skin2),
+            }
     }
 }
 
@@ -312,17 +320,20 @@ impl NeighbourLists {
 }
 
 /// The current lists, rebuilt when stale. `skin_hint` is how far drones may move before the
-/// next planned rebuild.
+/// next planned rebuild; `written` is what the last filtered pass found, if it wrote
+/// `positions`.
 fn verlet_lists<'a>(
     cache: &'a mut Option<Verlet>,
     positions: &[Vec3],
     radius: f64,
     skin_hint: f64,
-    k: u64,
-    failures: usize,
-) -> &'a NeighbourLists {
+    (k, failures): (u64, usize),
+    written: Option<Written>,
+) -> &'a Verlet {
     let fresh = cache.as_ref().is_some_and(|v| {
-        k - v.built_k < VERLET_EVERY && radius <= v.radius && v.holds(positions, failures)
+        k - v.built_k < VERLET_EVERY
+            && radius <= v.radius
+            && v.holds(positions, failures, moved_since(written, v))
     });
     if !fresh {
         // Headroom on the radius, so that a slowly growing radius does not rebuild each step.
@@ -374,9 +385,31 @@ fn verlet_lists<'a>(
         });
     }
     match cache {
-        Some(v) => &v.lists,
+        Some(v) => v,
         None => unreachable!("built above"),
     }
+}
+
+/// What the filtered pass found in the states it wrote, so that the next step (and the
+/// metrics row before it) need not read every body again: their positions (left in
+/// `Sim::positions`), the fastest speed, and the farthest any drone is from where the
+/// neighbour lists of the step before were built. Only the passes change the bodies, and
+/// each pass advances the step count, so a record is current when its `k` is the step's.
+#[derive(Debug, Clone, Copy)]
+struct Written {
+    /// The step the states are at.
+    k: u64,
+    /// The largest squared speed.
+    speed2: f64,
+    /// The largest squared distance from the neighbour lists' build positions...
+    moved2: f64,
+    /// ...of the lists built at this step.
+    built_k: u64,
+}
+
+/// The largest squared move since `v` was built, when `written` measured it against `v`.
+fn moved_since(written: Option<Written>, v: &Verlet) -> Option<f64> {
+    written.filter(|w| w.built_k == v.built_k).map(|w| w.moved2)
 }
 
 /// Leader–follower bookkeeping.
@@ -744,6 +777,8 @@ impl Sim {
             verlet: None,
             next: Vec::new(),
             positions: Vec::new(),
+            next_positions: Vec::new(),
+            written: None,
             seen: Vec::new(),
             structure: Vec::new(),
             blocks: 0,
@@ -1116,26 +1151,36 @@ impl Sim {
                     },
                     ..sp
                 };
+                let written = self.written.filter(|w| w.k == self.k);
                 let mut positions = std::mem::take(&mut self.positions);
-                self.bodies
-                    .par_iter()
-                    .map(|b| b.position)
-                    .collect_into_vec(&mut positions);
-                let v_close = 2.0
-                    * self
-                        .bodies
-                        .par_iter()
-                        .map(|b| b.velocity.norm())
-                        .reduce(|| 0.0, f64::max);
+                // The fastest speed is the square root of the largest squared speed, bit
+                // for bit (the square root is correctly rounded and monotonic).
+                let top_speed = match written {
+                    Some(w) => w.speed2.sqrt(),
+                    None => {
+                        self.bodies
+                            .par_iter()
+                            .map(|b| b.position)
+                            .collect_into_vec(&mut positions);
+                        self.bodies
+                            .par_iter()
+                            .map(|b| b.velocity.norm())
+                            .reduce(|| 0.0, f64::max)
+                    }
+                };
+                let v_close = 2.0 * top_speed;
                 let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
-                let lists = verlet_lists(
+                let verlet = verlet_lists(
                     &mut self.verlet,
                     &positions,
                     radius,
                     v_close * VERLET_EVERY as f64 * dt,
-                    self.k,
-                    self.failures.len(),
+                    (self.k, self.failures.len()),
+                    written,
                 );
+                let (lists, built_at, built_k) = (&verlet.lists, &verlet.at, verlet.built_k);
+                let mut next_positions = std::mem::take(&mut self.next_positions);
+                next_positions.resize(self.bodies.len(), Vec3::zeros());
                 let bodies = &self.bodies;
                 let status = &self.status;
                 let obstacles = &self.cfg.faults.obstacles;
@@ -1145,17 +1190,20 @@ impl Sim {
                 self.next.resize(bodies.len(), Body::default());
                 // Packets of four drones, which the quadrotor's model steps side by side (the
                 // packets are fixed by drone index, so the thread count changes nothing).
-                self.safety_active = self
+                // Each packet also reports its drones' next positions, largest squared speed
+                // and move from the lists' build positions (see `Written`).
+                let (active, speed2, moved2) = self
                     .controllers
                     .par_chunks_mut(4)
                     .zip(self.cursors.par_chunks_mut(4))
                     .zip(self.next.par_chunks_mut(4))
                     .zip(self.energy.par_chunks_mut(4))
+                    .zip(next_positions.par_chunks_mut(4))
                     .enumerate()
                     .with_min_len(PAR_MIN / 4)
                     .map_init(
                         || (Vec::new(), Vec::new()),
-                        |(nbs, rows), (c, (((ctls, curs), nexts), es))| {
+                        |(nbs, rows), (c, ((((ctls, curs), nexts), es), ps))| {
                             let mut active = 0;
                             let mut planned =
                                 [(Vec3::zeros(), at_rest(Vec3::zeros()), Vec3::zeros()); 4];
@@ -1206,15 +1254,36 @@ impl Sim {
                             let first = 4 * c;
                             let statuses = &status[first..first + nexts.len()];
                             step_packet(&advance4, &planned, statuses, nexts, es);
-                            active
+                            let (mut speed2, mut moved2) = (0.0f64, 0.0f64);
+                            for (l, (p, b)) in ps.iter_mut().zip(nexts.iter()).enumerate() {
+                                *p = b.position;
+                                speed2 = speed2.max(b.velocity.norm_squared());
+                                // A NaN position must fail the lists' check, as it does
+                                // there (`max` would drop it).
+                                let d2 = (b.position - built_at[first + l]).norm_squared();
+                                moved2 = moved2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
+                            }
+                            (active, speed2, moved2)
                         },
                     )
-                    .sum();
+                    .reduce(
+                        || (0, 0.0, 0.0),
+                        |a, b| (a.0 + b.0, a.1.max(b.1), a.2.max(b.2)),
+                    );
                 drop(flight);
                 std::mem::swap(&mut self.bodies, &mut self.next);
-                self.positions = positions;
+                self.safety_active = active;
+                self.positions = next_positions;
+                self.next_positions = positions;
                 self.compute_s = clock.elapsed().as_secs_f64();
                 self.k += 1;
+                // (A NaN speed is dropped by `max` here as by the fleet-wide maximum.)
+                self.written = Some(Written {
+                    k: self.k,
+                    speed2,
+                    moved2,
+                    built_k,
+                });
             }};
         }
         match self.cfg.dynamics {
@@ -1505,26 +1574,40 @@ impl Sim {
     /// moved more than half the skin since they were built, so they contain every pair
     /// within their radius) and the closest listed pair must be within that radius. `None`
     /// otherwise (no filter, stale lists, a sparse fleet): the caller searches the grid.
-    fn closest_flying(&self, positions: &[Vec3], flying: &[bool]) -> Option<(f64, usize, usize)> {
+    /// `written` is the last filtered pass's record, when it wrote `positions`.
+    fn closest_flying(
+        &self,
+        positions: &[Vec3],
+        flying: &[bool],
+        written: Option<Written>,
+    ) -> Option<(f64, usize, usize)> {
         let v = self.verlet.as_ref()?;
-        if !v.holds(positions, self.failures.len()) {
+        if !v.holds(positions, self.failures.len(), moved_since(written, v)) {
             return None;
         }
-        let n = positions.len();
-        // The least (squared distance, i, j): the same pair whatever the thread count.
-        let best = (0..n)
-            .into_par_iter()
-            .with_min_len(PAR_MIN)
-            .filter(|&i| flying[i])
-            .filter_map(|i| {
-                let p = positions[i];
-                v.lists
-                    .neighbours(i)
-                    .iter()
-                    .map(|&j| j as usize)
-                    .filter(|&j| j > i && flying[j])
-                    .map(|j| ((positions[j] - p).norm_squared(), i, j))
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
+        // The least (squared distance, i, j): the same pair whatever the thread count (a
+        // chunk keeps its first least pair, in the order of `i` and of the lists).
+        let best = positions
+            .par_chunks(PAR_MIN)
+            .enumerate()
+            .filter_map(|(c, chunk)| {
+                let mut best: Option<(f64, usize, usize)> = None;
+                for (o, p) in chunk.iter().enumerate() {
+                    let i = c * PAR_MIN + o;
+                    if !flying[i] {
+                        continue;
+                    }
+                    for &j in v.lists.neighbours(i) {
+                        let j = j as usize;
+                        if j > i && flying[j] {
+                            let d2 = (positions[j] - p).norm_squared();
+                            if best.is_none_or(|b| d2.total_cmp(&b.0).is_lt()) {
+                                best = Some((d2, i, j));
+                            }
+                        }
+                    }
+                }
+                best
             })
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)))?;
         (best.0 <= v.radius * v.radius).then(|| (best.0.sqrt(), best.1, best.2))
@@ -1558,11 +1641,21 @@ impl Sim {
         drop(flight);
         let live: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
         let ids: Vec<usize> = (0..self.bodies.len()).filter(|&d| flying[d]).collect();
-        let positions: Vec<Vec3> = self.bodies.iter().map(|b| b.position).collect();
-        let closest = self.closest_flying(&positions, &flying).or_else(|| {
-            let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
-            aeroswarm_types::spatial::closest_pair(&pts).map(|c| (c.distance_m, ids[c.a], ids[c.b]))
-        });
+        // The filtered pass left the positions (and how far they are from the neighbour
+        // lists' build positions) when it wrote these states.
+        let written = self.written.filter(|w| w.k == self.k);
+        let positions: Vec<Vec3> = if written.is_some() {
+            std::mem::take(&mut self.positions)
+        } else {
+            self.bodies.par_iter().map(|b| b.position).collect()
+        };
+        let closest = self
+            .closest_flying(&positions, &flying, written)
+            .or_else(|| {
+                let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
+                aeroswarm_types::spatial::closest_pair(&pts)
+                    .map(|c| (c.distance_m, ids[c.a], ids[c.b]))
+            });
         let min_d = closest.map_or(f64::INFINITY, |c| c.0);
         if let Some((distance_m, a, b)) = closest
             && distance_m < self.closest.distance_m
@@ -1619,6 +1712,7 @@ impl Sim {
         let islands = (0..positions.len())
             .filter(|&d| flying[d] && !up[d])
             .count();
+        self.positions = positions;
         let speeds: f64 = ids.iter().map(|&d| self.bodies[d].velocity.norm()).sum();
         let obstacle_clearance_m = ids
             .iter()
@@ -1814,7 +1908,7 @@ mod tests {
         let positions: Vec<Vec3> = sim.bodies.iter().map(|b| b.position).collect();
         let flying = sim.flying();
         let (d, a, b) = sim
-            .closest_flying(&positions, &flying)
+            .closest_flying(&positions, &flying, None)
             .expect("the lists hold the closest pair of a fleet 3 m apart");
         let brute = aeroswarm_types::spatial::closest_pair_brute(&positions).expect("pair");
         assert!(
