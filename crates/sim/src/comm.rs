@@ -134,8 +134,11 @@ impl CommCounter {
         let skin = (0.05 * range_m).min(1.0);
         // How far a drone moved per count: since the last build (over the counts it was kept
         // for), or since the last plain count.
+        // The first count has no history: it is built to be kept, since fleets start at rest
+        // (on the ground, or holding a formation); a wrong guess costs one build.
         let per_count = match &self.shell {
             Some(s) => max_move(positions, &s.at) / f64::from(s.kept + 1),
+            None if self.plain_at.is_empty() => 0.0,
             None => max_move(positions, &self.plain_at),
         };
         if per_count <= 0.25 * skin {
@@ -296,42 +299,26 @@ impl Shell {
                             // sure, wholly out, or test its points.
                             let corner = other.map(|x| x as f64 * cell);
                             let mut any = false;
-                            for (a, m) in mine.clone().enumerate() {
-                                let p = [xs[m], ys[m], zs[m]];
-                                let (mut dmin, mut dmax) = (0.0, 0.0);
-                                for ax in 0..3 {
-                                    let (l, h) = (corner[ax], corner[ax] + cell);
-                                    let out = (l - p[ax]).max(p[ax] - h).max(0.0);
-                                    let spread = (p[ax] - l).abs().max((h - p[ax]).abs());
-                                    dmin += out * out;
-                                    dmax += spread * spread;
-                                }
-                                let n = if dmin > never {
-                                    0
-                                } else if dmax <= sure {
-                                    theirs.len() as u32
-                                } else {
-                                    let (bx, by, bz) = (
-                                        &xs[theirs.clone()],
-                                        &ys[theirs.clone()],
-                                        &zs[theirs.clone()],
-                                    );
-                                    let mut n = 0u32;
-                                    for j in 0..bx.len() {
-                                        let (ex, ey, ez) =
-                                            (bx[j] - p[0], by[j] - p[1], bz[j] - p[2]);
-                                        let d2 = ex * ex + ey * ey + ez * ez;
-                                        if d2 <= lo {
-                                            n += 1;
-                                        } else if d2 <= hi {
+                            let (bx, by, bz) = (
+                                &xs[theirs.clone()],
+                                &ys[theirs.clone()],
+                                &zs[theirs.clone()],
+                            );
+                            let mine = (&xs[mine.clone()], &ys[mine.clone()], &zs[mine.clone()]);
+                            box_reach(mine, corner, cell, (sure, never), |a, reach| {
+                                let n = match reach {
+                                    Reach::None => 0,
+                                    Reach::All => theirs.len() as u32,
+                                    Reach::Some => {
+                                        let p = [mine.0[a], mine.1[a], mine.2[a]];
+                                        count_against(p, (bx, by, bz), (lo, hi), |j| {
                                             near.push((a as u32, (theirs.start + j) as u32));
-                                        }
+                                        })
                                     }
-                                    n
                                 };
                                 deg[a] += n;
                                 any |= n > 0;
-                            }
+                            });
                             if any {
                                 linked.push(c);
                             }
@@ -432,6 +419,95 @@ impl Shell {
     }
 }
 
+/// Where a cell's points are all within range of a point, none, or some.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    None,
+    All,
+    Some,
+}
+
+/// `each(a, reach)` for each point `(xs[a], ys[a], zs[a])`: whether the box of edge `cell`
+/// at `corner` is wholly beyond `√never` of it, wholly within `√sure`, or neither. (Four
+/// points at a time on the lanes measured slower here: the branch on the answer follows
+/// anyway.)
+#[inline(always)]
+fn box_reach(
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    corner: [f64; 3],
+    cell: f64,
+    (sure, never): (f64, f64),
+    mut each: impl FnMut(usize, Reach),
+) {
+    for a in 0..xs.len() {
+        let p = [xs[a], ys[a], zs[a]];
+        let (mut dmin, mut dmax) = (0.0, 0.0);
+        for ax in 0..3 {
+            let (l, h) = (corner[ax], corner[ax] + cell);
+            let out = (l - p[ax]).max(p[ax] - h).max(0.0);
+            let spread = (p[ax] - l).abs().max((h - p[ax]).abs());
+            dmin += out * out;
+            dmax += spread * spread;
+        }
+        let reach = if dmin > never {
+            Reach::None
+        } else if dmax <= sure {
+            Reach::All
+        } else {
+            Reach::Some
+        };
+        each(a, reach);
+    }
+}
+
+/// How many of the points `(xs[j], ys[j], zs[j])` are within `√lo` of `p`; `shell(j)` for
+/// each of the others within `√hi`, in order of `j`. Four points at a time (the squared
+/// distances are the scalar expression's, lane by lane): this test is most of a count's
+/// work, and the compiler does not vectorise the loop with its two-way branch.
+#[inline(always)]
+fn count_against(
+    p: [f64; 3],
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    (lo, hi): (f64, f64),
+    mut shell: impl FnMut(usize),
+) -> u32 {
+    use aeroswarm_types::lanes::{F64x4, one};
+    use simba::simd::{SimdBool, SimdPartialOrd};
+    let d2 = |x: f64, y: f64, z: f64| {
+        let (ex, ey, ez) = (x - p[0], y - p[1], z - p[2]);
+        ex * ex + ey * ey + ez * ez
+    };
+    let (px, py, pz) = (one(p[0]), one(p[1]), one(p[2]));
+    let (lo4, hi4) = (one(lo), one(hi));
+    let quads = xs.len() / 4;
+    let mut n = 0u32;
+    let four = |v: &[f64]| F64x4::from([v[0], v[1], v[2], v[3]]);
+    let chunks = xs
+        .chunks_exact(4)
+        .zip(ys.chunks_exact(4))
+        .zip(zs.chunks_exact(4));
+    for (q, ((x, y), z)) in chunks.enumerate() {
+        let (ex, ey, ez) = (four(x) - px, four(y) - py, four(z) - pz);
+        let e2 = ex * ex + ey * ey + ez * ez;
+        let inside = e2.simd_le(lo4).bitmask();
+        n += inside.count_ones();
+        let mut edge = e2.simd_le(hi4).bitmask() & !inside;
+        while edge != 0 {
+            shell(4 * q + edge.trailing_zeros() as usize);
+            edge &= edge - 1;
+        }
+    }
+    for j in 4 * quads..xs.len() {
+        let e2 = d2(xs[j], ys[j], zs[j]);
+        if e2 <= lo {
+            n += 1;
+        } else if e2 <= hi {
+            shell(j);
+        }
+    }
+    n
+}
+
 /// Joins the sets of `a` and `b` in the union–find forest `p` (the smaller root wins, so the
 /// forest does not depend on the order of the unions' sides).
 fn union(p: &mut [u32], a: u32, b: u32) {
@@ -498,7 +574,8 @@ mod tests {
                 .map(|p| p + Vec3::new(shift, 0.0, 0.0))
                 .collect()
         };
-        // Range 20 m: skin 1 m. At 0.6 m per count a skinned count would never be kept.
+        // Range 20 m: skin 1 m. The first count, with no history, is built with the skin;
+        // at 0.6 m per count that one is not kept and the next ones are plain.
         let mut counter = CommCounter::default();
         for k in 0..6 {
             let pts = at(0.6 * k as f64);
@@ -506,7 +583,7 @@ mod tests {
                 counter.stats(&pts, &up, 20.0),
                 CommStats::measure(&pts, &up, 20.0)
             );
-            assert!(!counter.skinned(), "count {k} built a skin it cannot keep");
+            assert_eq!(counter.skinned(), k == 0, "count {k}");
         }
         // Then it slows to 2 cm per count: the next count is built with the skin and kept.
         for k in 0..6 {
