@@ -554,16 +554,20 @@ impl StepContext<'_> {
     ) -> (Vec3, Reference, Vec3) {
         // Random draws only when there is noise to draw (they cost more than the rest).
         let (gps_noise, turbulence) = if self.gps > 0.0 || self.turb > 0.0 {
+            // GPS first, then turbulence, from the drone's stream at this step. (Written out
+            // rather than as a closure called twice, which was not inlined.)
             let mut r = noise::at(self.seed, d as u64, self.k);
-            let mut n3 = |s: f64| {
-                if s > 0.0 {
-                    Vec3::from(noise::normal3(&mut r)) * s
-                } else {
-                    Vec3::zeros()
-                }
+            let g = if self.gps > 0.0 {
+                Vec3::from(noise::normal3(&mut r)) * self.gps
+            } else {
+                Vec3::zeros()
             };
-            let g = n3(self.gps);
-            (g, n3(self.turb))
+            let t = if self.turb > 0.0 {
+                Vec3::from(noise::normal3(&mut r)) * self.turb
+            } else {
+                Vec3::zeros()
+            };
+            (g, t)
         } else {
             (Vec3::zeros(), Vec3::zeros())
         };

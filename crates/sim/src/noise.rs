@@ -70,8 +70,10 @@ pub fn normal(rng: &mut Draws) -> f64 {
     normal_from(rng, zig())
 }
 
-/// Three standard normals from `rng` (the tables looked up once).
-#[inline]
+/// Three standard normals from `rng` (the tables looked up once). Always inlined: called,
+/// it returns the three through memory and the caller's packed reads of them stall on the
+/// three separate stores (perf: a quarter of the noisy command's samples).
+#[inline(always)]
 pub fn normal3(rng: &mut Draws) -> [f64; 3] {
     let z = zig();
     [
