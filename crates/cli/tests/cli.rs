@@ -827,6 +827,11 @@ fn sim_flies_through_failures_and_rejects_bad_fault_files() {
         ),
         ("[wind]\nspeed = 3\n", "unknown field `speed`"),
         ("gps_sigma_m = \"x\"\n", "line 1"),
+        ("gps_rate_hz = 0.0\n", "`gps_rate_hz` must be > 0"),
+        (
+            "[wind]\nturbulence_rate_hz = -1.0\n",
+            "`wind.turbulence_rate_hz` must be > 0",
+        ),
     ] {
         std::fs::write(&faults, body).unwrap();
         let o = run(&[

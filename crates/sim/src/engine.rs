@@ -206,6 +206,17 @@ impl DroneCtl {
     }
 }
 
+/// What a drone carries from one step to the next besides its body and controller.
+#[derive(Debug, Clone, Copy, Default)]
+struct Carry {
+    /// Its segment in `Flight::routes`.
+    cursor: u32,
+    /// The GPS error of its last fix (m) and the turbulence of its last draw (m/s), held
+    /// between draws (see `StepContext::noise`).
+    gps: Vec3,
+    turbulence: Vec3,
+}
+
 /// The states at one instant, for writers.
 pub struct Snapshot<'a> {
     /// Time (s).
@@ -223,8 +234,8 @@ pub struct Sim {
     bodies: Vec<Body>,
     status: Vec<Status>,
     controllers: Vec<DroneCtl>,
-    /// Each drone's segment in `Flight::routes`.
-    cursors: Vec<u32>,
+    /// What each drone carries from step to step (its segment, its held noise).
+    carry: Vec<Carry>,
     gust: Vec3,
     energy: Vec<f64>,
     k: u64,
@@ -490,6 +501,9 @@ struct StepContext<'a> {
     dt: f64,
     gps: f64,
     turb: f64,
+    /// Steps between GPS fixes and between turbulence draws.
+    gps_every: u64,
+    turb_every: u64,
     mean_wind: Vec3,
     obstacles: &'a [aeroswarm_control::obstacles::Obstacle],
     /// References that replace the plan's (leader–follower followers, the route's leader).
@@ -508,15 +522,15 @@ impl StepContext<'_> {
         &self,
         d: usize,
         ctl: &mut DroneCtl,
-        cursor: &mut u32,
+        carry: &mut Carry,
         b: &Body,
         status: Status,
     ) -> (Vec3, Reference, Vec3) {
         if self.plain && status == Status::Flying {
-            let (a, reference) = self.plain_command(d, ctl, cursor, b);
+            let (a, reference) = self.plain_command(d, ctl, &mut carry.cursor, b);
             return (a, reference, self.mean_wind);
         }
-        self.command_general(d, ctl, cursor, b, status)
+        self.command_general(d, ctl, carry, b, status)
     }
 
     /// The common case in few instructions (`plain`, flying): the controller on the plan's
@@ -548,29 +562,11 @@ impl StepContext<'_> {
         &self,
         d: usize,
         ctl: &mut DroneCtl,
-        cursor: &mut u32,
+        carry: &mut Carry,
         b: &Body,
         status: Status,
     ) -> (Vec3, Reference, Vec3) {
-        // Random draws only when there is noise to draw (they cost more than the rest).
-        let (gps_noise, turbulence) = if self.gps > 0.0 || self.turb > 0.0 {
-            // GPS first, then turbulence, from the drone's stream at this step. (Written out
-            // rather than as a closure called twice, which was not inlined.)
-            let mut r = noise::at(self.seed, d as u64, self.k);
-            let g = if self.gps > 0.0 {
-                Vec3::from(noise::normal3(&mut r)) * self.gps
-            } else {
-                Vec3::zeros()
-            };
-            let t = if self.turb > 0.0 {
-                Vec3::from(noise::normal3(&mut r)) * self.turb
-            } else {
-                Vec3::zeros()
-            };
-            (g, t)
-        } else {
-            (Vec3::zeros(), Vec3::zeros())
-        };
+        let (gps_noise, turbulence) = self.noise(d, carry);
         let measured = Measured {
             position: b.position + gps_noise,
             velocity: b.velocity,
@@ -581,7 +577,7 @@ impl StepContext<'_> {
             (Status::Flying, None) => self
                 .flight
                 .routes
-                .sample_from(d, self.t_ref, cursor)
+                .sample_from(d, self.t_ref, &mut carry.cursor)
                 .unwrap_or_else(|| at_rest(b.position)),
             (Status::Failed { at_s, from, .. }, _) => {
                 // Straight down at 1 m/s from where it left the show.
@@ -626,6 +622,25 @@ impl StepContext<'_> {
             );
         }
         (a, reference, self.mean_wind + turbulence)
+    }
+
+    /// Drone `d`'s GPS error and turbulence at this step: each is drawn every
+    /// `gps_every` or `turb_every` steps (a GNSS fix, a turbulence sample) from the drone's
+    /// own stream at that draw's index, and held in `carry` until the next; zeros without
+    /// noise. Drawn in continuous time's terms, so that the noise's effect does not depend
+    /// on the step: a white draw at every step would weigh less the shorter the step.
+    #[inline(always)]
+    fn noise(&self, d: usize, carry: &mut Carry) -> (Vec3, Vec3) {
+        if self.gps > 0.0 && self.k % self.gps_every == 0 {
+            let mut r = noise::at(self.seed, d as u64, self.k / self.gps_every);
+            carry.gps = Vec3::from(noise::normal3(&mut r)) * self.gps;
+        }
+        if self.turb > 0.0 && self.k % self.turb_every == 0 {
+            let stream = noise::channel::TURBULENCE + d as u64;
+            let mut r = noise::at(self.seed, stream, self.k / self.turb_every);
+            carry.turbulence = Vec3::from(noise::normal3(&mut r)) * self.turb;
+        }
+        (carry.gps, carry.turbulence)
     }
 
     fn inputs<'r>(&self, a: Vec3, r: &'r Reference, wind: Vec3, status: Status) -> Inputs<'r> {
@@ -676,13 +691,24 @@ fn general_step<F: Fn(&mut Body, &Inputs<'_>) -> f64>(
     cx: &StepContext<'_>,
     d: usize,
     ctl: &mut DroneCtl,
-    cursor: &mut u32,
+    carry: &mut Carry,
     b: &mut Body,
     status: Status,
     advance: &F,
 ) -> f64 {
-    let (a, r, w) = cx.command(d, ctl, cursor, b, status);
+    let (a, r, w) = cx.command(d, ctl, carry, b, status);
     advance(b, &cx.inputs(a, &r, w, status))
+}
+
+/// Steps between draws of a noise drawn at `rate_hz` with step `dt`: the whole number nearest
+/// the draw's period, at least one (every step).
+fn noise_every(rate_hz: f64, dt: f64) -> u64 {
+    let steps = (1.0 / (rate_hz * dt)).round();
+    if steps.is_finite() && steps >= 1.0 {
+        steps as u64
+    } else {
+        1
+    }
 }
 
 fn cx_inputs(a: Vec3, r: &Reference, wind: Vec3, status: Status) -> Inputs<'_> {
@@ -790,7 +816,7 @@ impl Sim {
             bodies,
             status: vec![Status::Flying; n],
             controllers,
-            cursors: vec![0; n],
+            carry: vec![Carry::default(); n],
             gust: Vec3::zeros(),
             energy: vec![0.0; n],
             k: 0,
@@ -973,6 +999,8 @@ impl Sim {
             dt,
             gps,
             turb,
+            gps_every: noise_every(self.cfg.faults.gps_rate_hz, dt),
+            turb_every: noise_every(w.turbulence_rate_hz, dt),
             mean_wind,
             obstacles,
             overrides,
@@ -997,9 +1025,11 @@ impl Sim {
             (&self.cfg.dynamics, &self.cfg.controller, &flight.routes);
         let lanes_chunk = |first: usize,
                            ctls: &mut [DroneCtl],
-                           curs: &mut [u32],
+                           carry: &mut [Carry],
                            bs: &mut [Body],
                            es: &mut [f64]| {
+            // The lanes take the cursors alone (a plain run has no noise to hold).
+            let mut curs: Vec<u32> = carry.iter().map(|c| c.cursor).collect();
             // The PID's integral is the controller's state; tracking has none.
             let mut states: Vec<Vec3> = ctls
                 .iter()
@@ -1017,9 +1047,12 @@ impl Sim {
                 &t_refs,
                 bs,
                 &mut states,
-                curs,
+                &mut curs,
                 es,
             );
+            for (c, cursor) in carry.iter_mut().zip(curs) {
+                c.cursor = cursor;
+            }
             for (x, s) in ctls.iter_mut().zip(states) {
                 if let DroneCtl::Pid(i) = x {
                     *i = s;
@@ -1053,7 +1086,7 @@ impl Sim {
                     // stays in cache from one step to the next).
                     let run_chunk = |c: usize,
                                      ctls: &mut [DroneCtl],
-                                     curs: &mut [u32],
+                                     curs: &mut [Carry],
                                      bs: &mut [Body],
                                      es: &mut [f64]| {
                         for (s, &wind) in winds.iter().enumerate() {
@@ -1098,7 +1131,7 @@ impl Sim {
                                 let d = c * chunk + o;
                                 let e = &mut es[o];
                                 if cx.plain && status[d] == Status::Flying {
-                                    let (a, r) = cx.plain_command(d, ctl, cur, b);
+                                    let (a, r) = cx.plain_command(d, ctl, &mut cur.cursor, b);
                                     let u = cx_inputs(a, &r, cx.mean_wind, Status::Flying);
                                     *e += advance(b, &u);
                                     continue;
@@ -1109,7 +1142,7 @@ impl Sim {
                     };
                     self.controllers
                         .par_chunks_mut(chunk)
-                        .zip(self.cursors.par_chunks_mut(chunk))
+                        .zip(self.carry.par_chunks_mut(chunk))
                         .zip(self.bodies.par_chunks_mut(chunk))
                         .zip(self.energy.par_chunks_mut(chunk))
                         .enumerate()
@@ -1199,7 +1232,7 @@ impl Sim {
                 let (active, speed2, moved2) = self
                     .controllers
                     .par_chunks_mut(4)
-                    .zip(self.cursors.par_chunks_mut(4))
+                    .zip(self.carry.par_chunks_mut(4))
                     .zip(self.next.par_chunks_mut(4))
                     .zip(self.energy.par_chunks_mut(4))
                     .zip(next_positions.par_chunks_mut(4))
@@ -1793,6 +1826,22 @@ mod tests {
     use crate::faults::Failure;
     use crate::scenarios::{Setting, config, hold_grid};
     use aeroswarm_plan::Quintic;
+
+    #[test]
+    fn a_noise_is_drawn_every_whole_number_of_steps_nearest_its_period() {
+        for (rate_hz, dt, every) in [
+            (10.0, 0.01, 10),
+            (10.0, 0.0025, 40),
+            (3.0, 0.01, 33),
+            (100.0, 0.01, 1),
+            (1e6, 0.01, 1),
+            (10.0, 0.2, 1),
+            (0.0, 0.01, 1),
+            (f64::NAN, 0.01, 1),
+        ] {
+            assert_eq!(noise_every(rate_hz, dt), every, "{rate_hz} Hz at {dt} s");
+        }
+    }
 
     /// Every body's state and energy, bit for bit.
     fn state_bits(sim: &Sim) -> Vec<u64> {

@@ -3,11 +3,13 @@
 //!
 //! ```toml
 //! gps_sigma_m = 0.3                        # GPS noise per axis (m, 1σ)
+//! gps_rate_hz = 10.0                       # fix rate: each fix's error holds until the next
 //! [wind]
 //! mean = [3.0, 0.0, 0.0]                   # steady wind (m/s, ENU)
 //! gust_sigma = 1.5                         # gusts: Ornstein–Uhlenbeck, shared by the fleet
 //! gust_tau_s = 2.0
-//! turbulence_sigma = 0.3                   # per-drone white turbulence (m/s)
+//! turbulence_sigma = 0.3                   # per-drone turbulence (m/s), drawn …
+//! turbulence_rate_hz = 10.0                # … at this rate and held in between
 //! [comm]
 //! range_m = 25.0
 //! loss = 0.05                              # probability a message is lost
@@ -83,9 +85,18 @@ pub struct Wind {
     /// Gust correlation time (s).
     #[serde(default = "one")]
     pub gust_tau_s: f64,
-    /// Per-drone turbulence (m/s, 1σ, white).
+    /// Per-drone turbulence (m/s, 1σ): drawn independently at `turbulence_rate_hz` and held
+    /// in between (white at that rate, whatever the simulation step).
     #[serde(default)]
     pub turbulence_sigma: f64,
+    /// How often each drone's turbulence is drawn (Hz).
+    #[serde(default = "ten")]
+    pub turbulence_rate_hz: f64,
+}
+
+/// The default rate of the per-drone noises (Hz): a GNSS receiver's usual fix rate.
+fn ten() -> f64 {
+    10.0
 }
 
 fn one() -> f64 {
@@ -99,6 +110,7 @@ impl Default for Wind {
             gust_sigma: 0.0,
             gust_tau_s: 1.0,
             turbulence_sigma: 0.0,
+            turbulence_rate_hz: 10.0,
         }
     }
 }
@@ -136,9 +148,13 @@ impl Default for Comm {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Faults {
-    /// GPS noise per axis (m, 1σ).
+    /// GPS noise per axis (m, 1σ) of each fix; the measured position between fixes is the
+    /// true one plus the last fix's error (what a GNSS-aided estimator's error looks like).
     #[serde(default)]
     pub gps_sigma_m: f64,
+    /// GNSS fix rate (Hz); at the simulation's own rate or above, a fresh error every step.
+    #[serde(default = "ten")]
+    pub gps_rate_hz: f64,
     /// Wind.
     #[serde(default)]
     pub wind: Wind,
@@ -164,6 +180,7 @@ impl Default for Faults {
     fn default() -> Self {
         Faults {
             gps_sigma_m: 0.0,
+            gps_rate_hz: 10.0,
             wind: Wind::default(),
             comm: Comm::default(),
             failures: Vec::new(),
@@ -187,6 +204,14 @@ impl Faults {
         finite_nonneg("gps_sigma_m", self.gps_sigma_m)?;
         finite_nonneg("wind.gust_sigma", self.wind.gust_sigma)?;
         finite_nonneg("wind.turbulence_sigma", self.wind.turbulence_sigma)?;
+        for (name, rate) in [
+            ("gps_rate_hz", self.gps_rate_hz),
+            ("wind.turbulence_rate_hz", self.wind.turbulence_rate_hz),
+        ] {
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(format!("`{name}` must be > 0 (Hz), got {rate}"));
+            }
+        }
         if !(self.wind.gust_tau_s.is_finite() && self.wind.gust_tau_s > 0.0) {
             return Err(format!(
                 "`wind.gust_tau_s` must be > 0, got {}",

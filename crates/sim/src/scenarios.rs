@@ -70,6 +70,7 @@ pub fn config(setting: Setting, steps: u64) -> SimConfig {
                     gust_sigma: 1.0,
                     gust_tau_s: 2.0,
                     turbulence_sigma: 0.2,
+                    ..Wind::default()
                 },
                 ..Faults::default()
             };

@@ -111,6 +111,7 @@ fn windy() -> Faults {
             gust_sigma: 1.0,
             gust_tau_s: 2.0,
             turbulence_sigma: 0.3,
+            ..Wind::default()
         },
         ..Faults::default()
     }
@@ -160,6 +161,16 @@ fn results_do_not_depend_on_the_thread_count() {
         let (a, sa) = one.install(|| run(big.clone(), plain()));
         let (b, sb) = four.install(|| run(big.clone(), plain()));
         assert_eq!(sa, sb, "{dynamics:?}: bit-identical states");
+        assert_eq!(a.metrics["energy_j"], b.metrics["energy_j"]);
+        // With noise and no filter the blocks carry each drone's held GPS error and
+        // turbulence in the chunks' own copies.
+        let noisy = || SimConfig {
+            faults: windy(),
+            ..plain()
+        };
+        let (a, sa) = one.install(|| run(big.clone(), noisy()));
+        let (b, sb) = four.install(|| run(big.clone(), noisy()));
+        assert_eq!(sa, sb, "{dynamics:?} with noise: bit-identical states");
         assert_eq!(a.metrics["energy_j"], b.metrics["energy_j"]);
     }
 }
@@ -275,6 +286,7 @@ fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
             gust_sigma: 0.5,
             gust_tau_s: 2.0,
             turbulence_sigma: 0.2,
+            ..Wind::default()
         };
         let (r, _) = run(crossing(), safe);
         // Stated: within 5 % of the separation despite the step, gusts and turbulence.
@@ -580,4 +592,44 @@ fn the_minimum_distance_metric_is_the_true_closest_pair_at_every_row() {
             assert!((a - b).abs() <= 1e-12 * a.max(1.0), "row {k}: {b} vs {a}");
         }
     }
+}
+
+/// The mean tracking error of 16 drones holding a grid under GPS noise alone (0.3 m per
+/// fix at `rate_hz`), stepped at `dt`, from 4 s to 24 s.
+fn gps_error(rate_hz: f64, dt: f64) -> f64 {
+    let mut cfg = SimConfig::new(1.5);
+    cfg.dynamics = DynamicsKind::point_mass();
+    cfg.controller = ControllerKind::Pid(Default::default());
+    cfg.safety = None;
+    cfg.dt_s = dt;
+    cfg.duration_s = Some(24.0);
+    cfg.metrics_every = (0.1 / dt).round() as u64;
+    cfg.states_every = u64::MAX / 2;
+    cfg.faults.gps_sigma_m = 0.3;
+    cfg.faults.gps_rate_hz = rate_hz;
+    let mut sim = Sim::new(aeroswarm_sim::scenarios::hold_grid(16), cfg).expect("sim");
+    let mut errors = Vec::new();
+    sim.run(&mut |_| {}, &mut |r| {
+        if r.t_s > 4.0 {
+            errors.push(r.formation_error_mean_m);
+        }
+    });
+    errors.iter().sum::<f64>() / errors.len() as f64
+}
+
+#[test]
+fn gps_noise_held_between_fixes_weighs_the_same_at_any_step() {
+    // Fixes at 10 Hz: each error holds for 0.1 s whatever the step, so a four times finer
+    // step flies the same noise.
+    let (coarse, fine) = (gps_error(10.0, 0.01), gps_error(10.0, 0.0025));
+    assert!(coarse > 0.005, "the noise moves the drones: {coarse}");
+    let ratio = coarse / fine;
+    assert!(
+        (0.75..1.33).contains(&ratio),
+        "10 Hz fixes: {coarse} vs {fine}"
+    );
+    // A fresh error at every step (a rate above the step's) is white at the step's rate:
+    // its effect shrinks with the step (about √4 here), which the held fixes avoid.
+    let (coarse, fine) = (gps_error(1e6, 0.01), gps_error(1e6, 0.0025));
+    assert!(coarse / fine > 1.4, "per-step noise: {coarse} vs {fine}");
 }
