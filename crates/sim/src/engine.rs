@@ -258,6 +258,12 @@ pub struct Sim {
     positions: Vec<Vec3>,
     /// Scratch: the next step's positions, written by the filtered pass.
     next_positions: Vec<Vec3>,
+    /// The same for velocities (the filter reads its neighbours' from these compact arrays
+    /// rather than from their bodies).
+    velocities: Vec<Vec3>,
+    next_velocities: Vec<Vec3>,
+    /// Whether each drone is flying the show (`status` is `Flying`), kept with `status`.
+    airborne: Vec<bool>,
     /// What the last filtered pass found in the states it wrote.
     written: Option<Written>,
     /// States exchanged at the last comm step (behaviour strategy).
@@ -808,6 +814,9 @@ impl Sim {
             next: Vec::new(),
             positions: Vec::new(),
             next_positions: Vec::new(),
+            velocities: Vec::new(),
+            next_velocities: Vec::new(),
+            airborne: vec![true; n],
             written: None,
             seen: Vec::new(),
             structure: Vec::new(),
@@ -850,7 +859,7 @@ impl Sim {
 
     /// Whether each drone still flies the show.
     pub fn flying(&self) -> Vec<bool> {
-        self.status.iter().map(|s| *s == Status::Flying).collect()
+        self.airborne.clone()
     }
 
     /// Runs to the end, calling `states` at every snapshot and `rows` with every metric row.
@@ -1190,6 +1199,7 @@ impl Sim {
                 };
                 let written = self.written.filter(|w| w.k == self.k);
                 let mut positions = std::mem::take(&mut self.positions);
+                let mut velocities = std::mem::take(&mut self.velocities);
                 // The fastest speed is the square root of the largest squared speed, bit
                 // for bit (the square root is correctly rounded and monotonic).
                 let top_speed = match written {
@@ -1199,6 +1209,10 @@ impl Sim {
                             .par_iter()
                             .map(|b| b.position)
                             .collect_into_vec(&mut positions);
+                        self.bodies
+                            .par_iter()
+                            .map(|b| b.velocity)
+                            .collect_into_vec(&mut velocities);
                         self.bodies
                             .par_iter()
                             .map(|b| b.velocity.norm())
@@ -1218,6 +1232,9 @@ impl Sim {
                 let (lists, built_at, built_k) = (&verlet.lists, &verlet.at, verlet.built_k);
                 let mut next_positions = std::mem::take(&mut self.next_positions);
                 next_positions.resize(self.bodies.len(), Vec3::zeros());
+                let mut next_velocities = std::mem::take(&mut self.next_velocities);
+                next_velocities.resize(self.bodies.len(), Vec3::zeros());
+                let (velocities_ref, airborne) = (&velocities, &self.airborne);
                 let bodies = &self.bodies;
                 let status = &self.status;
                 let obstacles = &self.cfg.faults.obstacles;
@@ -1235,15 +1252,23 @@ impl Sim {
                     .zip(self.carry.par_chunks_mut(4))
                     .zip(self.next.par_chunks_mut(4))
                     .zip(self.energy.par_chunks_mut(4))
-                    .zip(next_positions.par_chunks_mut(4))
+                    .zip(
+                        next_positions
+                            .par_chunks_mut(4)
+                            .zip(next_velocities.par_chunks_mut(4)),
+                    )
                     .enumerate()
                     .with_min_len(PAR_MIN / 4)
                     .map_init(
-                        || (Vec::new(), Vec::new()),
-                        |(nbs, rows), (c, ((((ctls, curs), nexts), es), ps))| {
-                            let mut active = 0;
-                            let mut planned =
+                        // Per task: the neighbours' and the QP's rows, and the packet's
+                        // planned commands (each packet writes the lanes it reads).
+                        || {
+                            let planned =
                                 [(Vec3::zeros(), at_rest(Vec3::zeros()), Vec3::zeros()); 4];
+                            (Vec::new(), Vec::new(), planned)
+                        },
+                        |(nbs, rows, planned), (c, ((((ctls, curs), nexts), es), (ps, vs)))| {
+                            let mut active = 0;
                             for (l, (ctl, cur)) in ctls.iter_mut().zip(curs.iter_mut()).enumerate()
                             {
                                 let d = 4 * c + l;
@@ -1253,15 +1278,15 @@ impl Sim {
                                     nbs.clear();
                                     for &j in lists.neighbours(d) {
                                         let j = j as usize;
-                                        if status[j] == Status::Flying
+                                        if airborne[j]
                                             && reach.covers(
                                                 (positions_ref[j] - b.position).norm_squared(),
-                                                (bodies[j].velocity - b.velocity).norm_squared(),
+                                                (velocities_ref[j] - b.velocity).norm_squared(),
                                             )
                                         {
                                             nbs.push(Neighbour {
                                                 position: positions_ref[j],
-                                                velocity: bodies[j].velocity,
+                                                velocity: velocities_ref[j],
                                                 accel_max: sp.accel_max,
                                                 keep_m: sp.distance_m,
                                             });
@@ -1290,10 +1315,11 @@ impl Sim {
                             }
                             let first = 4 * c;
                             let statuses = &status[first..first + nexts.len()];
-                            step_packet(&advance4, &planned, statuses, nexts, es);
+                            step_packet(&advance4, planned, statuses, nexts, es);
                             let (mut speed2, mut moved2) = (0.0f64, 0.0f64);
-                            for (l, (p, b)) in ps.iter_mut().zip(nexts.iter()).enumerate() {
-                                *p = b.position;
+                            let states = ps.iter_mut().zip(vs.iter_mut()).zip(nexts.iter());
+                            for (l, ((p, v), b)) in states.enumerate() {
+                                (*p, *v) = (b.position, b.velocity);
                                 speed2 = speed2.max(b.velocity.norm_squared());
                                 // A NaN position must fail the lists' check, as it does
                                 // there (`max` would drop it).
@@ -1312,6 +1338,8 @@ impl Sim {
                 self.safety_active = active;
                 self.positions = next_positions;
                 self.next_positions = positions;
+                self.velocities = next_velocities;
+                self.next_velocities = velocities;
                 self.compute_s = clock.elapsed().as_secs_f64();
                 self.k += 1;
                 // (A NaN speed is dropped by `max` here as by the fleet-wide maximum.)
@@ -1527,6 +1555,7 @@ impl Sim {
                 at_s: t,
                 from: self.bodies[f.drone].position,
             };
+            self.airborne[f.drone] = false;
             let outcome = self.gap_fill(f.drone, t);
             self.failures.push(FailureEvent {
                 drone: f.drone,
