@@ -284,7 +284,10 @@ const PAR_MIN: usize = 256;
 /// ([`Sim::independent`]): the hand-off is paid once for the block.
 const BLOCK_PAR_MIN: usize = 8;
 
-/// Steps a neighbour list may be reused for.
+/// Steps after which a neighbour list is rebuilt if it was built for a radius more than a
+/// third larger than the one wanted now (the fleet has slowed down since): a list that
+/// still holds is otherwise kept, however old (a hovering fleet's lists last until a drone
+/// has drifted half the skin).
 const VERLET_EVERY: u64 = 25;
 
 /// Verlet neighbour lists for the safety filter: every drone's neighbours within
@@ -348,7 +351,7 @@ fn verlet_lists<'a>(
     written: Option<Written>,
 ) -> &'a Verlet {
     let fresh = cache.as_ref().is_some_and(|v| {
-        k - v.built_k < VERLET_EVERY
+        (k - v.built_k < VERLET_EVERY || 1.2 * radius >= 0.75 * v.radius)
             && radius <= v.radius
             && v.holds(positions, failures, moved_since(written, v))
     });
