@@ -261,7 +261,10 @@ impl Shell {
         // Per cell: its members' sure links and shell partners (positions in `order`), and
         // the cells it is surely linked to. Both directions are visited, so each cell owns
         // its members' counts and the work is parallel.
-        type PerCell = (Vec<u32>, Vec<(u32, u32)>, Vec<u32>);
+        // Each cell also orders its shell pairs member-major (stable, so that each member's
+        // partners keep the grid's order) and counts them per member, so that the cells'
+        // outputs only need concatenating.
+        type PerCell = (Vec<u32>, Vec<(u32, u32)>, Vec<u32>, Vec<u32>);
         let per_cell: Vec<PerCell> = cells
             .par_iter()
             .enumerate()
@@ -325,29 +328,40 @@ impl Shell {
                         }
                     }
                 }
-                (deg, near, linked)
+                near.sort_by_key(|&(a, _)| a);
+                let mut per_member = vec![0u32; members.len()];
+                for &(a, _) in &near {
+                    per_member[a as usize] += 1;
+                }
+                (deg, near, per_member, linked)
             })
             .collect();
-        let mut parent: Vec<u32> = (0..cells.len() as u32).collect();
-        for (c, ((_, members), (deg, mut near, linked))) in cells.iter().zip(per_cell).enumerate() {
-            // Member-major (stable, so each member's partners keep the grid's order).
-            near.sort_by_key(|&(a, _)| a);
-            let mut at = 0;
-            for (a, d) in deg.into_iter().enumerate() {
-                shell.sure.push(d);
-                shell.cell_of.push(c as u32);
-                while at < near.len() && near[at].0 as usize == a {
-                    shell.near.push(near[at].1);
-                    at += 1;
-                }
-                shell.starts.push(shell.near.len() as u32);
+        // Concatenated in slot order, in parallel (rayon's collect keeps the order).
+        shell.sure = per_cell
+            .par_iter()
+            .flat_map_iter(|pc| pc.0.iter().copied())
+            .collect();
+        shell.cell_of = per_cell
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(c, pc)| std::iter::repeat_n(c as u32, pc.0.len()))
+            .collect();
+        shell.near = per_cell
+            .par_iter()
+            .flat_map_iter(|pc| pc.1.iter().map(|&(_, j)| j))
+            .collect();
+        let mut total = 0u32;
+        for pc in &per_cell {
+            for &n in &pc.2 {
+                total += n;
+                shell.starts.push(total);
             }
-            debug_assert_eq!(at, near.len());
-            debug_assert_eq!(
-                members.len(),
-                shell.sure.len() - grid.span(cells[c].0).start
-            );
-            for o in linked {
+        }
+        debug_assert_eq!(shell.starts.len(), shell.sure.len() + 1);
+        debug_assert_eq!(total as usize, shell.near.len());
+        let mut parent: Vec<u32> = (0..cells.len() as u32).collect();
+        for (c, pc) in per_cell.iter().enumerate() {
+            for &o in &pc.3 {
                 union(&mut parent, c as u32, o);
             }
         }
