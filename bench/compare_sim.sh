@@ -34,8 +34,8 @@ done
 echo
 printf '%7s %18s %15s   (quadrotor + safety filter + wind + comm graph, dt = 0.01 s)\n' n drone_steps_s realtime_x
 for n in 1000 5000 20000; do
-  # The median of three runs (the real-time factor is the rate over 100 steps per second).
-  rs=$(for _ in 1 2 3; do "$bin" "$n" 500 full | awk '{print $1}'; done | median)
+  # The median of five runs (the real-time factor is the rate over 100 steps per second).
+  rs=$(for _ in 1 2 3 4 5; do "$bin" "$n" 500 full | awk '{print $1}'; done | median)
   printf '%7d %18.0f %15.2f\n' "$n" "$rs" "$(python3 -c "print($rs / ($n * 100))")"
 done
 echo
