@@ -133,9 +133,9 @@ impl CommCounter {
         // Same-cell pairs must stay linked: a cell's diagonal (0.883 R) plus the skin within R.
         let skin = (0.05 * range_m).min(1.0);
         // How far a drone moved per count: since the last build (over the counts it was kept
-        // for), or since the last plain count.
-        // The first count has no history: it is built to be kept, since fleets start at rest
-        // (on the ground, or holding a formation); a wrong guess costs one build.
+        // for), or since the last plain count. The first count has no history: it is built to
+        // be kept, since fleets start at rest (on the ground, or holding a formation); a
+        // wrong guess costs one build.
         let per_count = match &self.shell {
             Some(s) => max_move(positions, &s.at) / f64::from(s.kept + 1),
             None if self.plain_at.is_empty() => 0.0,

@@ -411,19 +411,20 @@ fn verlet_lists<'a>(
 }
 
 /// What the filtered pass found in the states it wrote, so that the next step (and the
-/// metrics row before it) need not read every body again: their positions (left in
-/// `Sim::positions`), the fastest speed, and the farthest any drone is from where the
-/// neighbour lists of the step before were built. Only the passes change the bodies, and
-/// each pass advances the step count, so a record is current when its `k` is the step's.
+/// metrics row before it) need not read every body again: their positions and velocities
+/// (left in `Sim::positions` and `Sim::velocities`), the fastest speed, and the farthest any
+/// drone is from where the neighbour lists the pass used were built. Only the passes change
+/// the bodies, and each pass advances the step count, so a record is current when its `k` is
+/// the step's.
 #[derive(Debug, Clone, Copy)]
 struct Written {
     /// The step the states are at.
     k: u64,
     /// The largest squared speed.
     speed2: f64,
-    /// The largest squared distance from the neighbour lists' build positions...
+    /// The largest squared distance from the build positions of the neighbour lists built
+    /// at step `built_k` (infinite if a position is not a number).
     moved2: f64,
-    /// ...of the lists built at this step.
     built_k: u64,
 }
 

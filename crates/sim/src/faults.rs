@@ -94,7 +94,8 @@ pub struct Wind {
     pub turbulence_rate_hz: f64,
 }
 
-/// The default rate of the per-drone noises (Hz): a GNSS receiver's usual fix rate.
+/// The default rate of the per-drone noises, GPS and turbulence (Hz): a GNSS receiver's
+/// usual fix rate.
 fn ten() -> f64 {
     10.0
 }
