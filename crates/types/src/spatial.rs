@@ -18,6 +18,8 @@ pub type CellKey = [i64; 3];
 #[derive(Debug, Clone)]
 pub struct Grid {
     cell_m: f64,
+    /// Where cell `[0, 0, 0]` starts.
+    origin: Vec3,
     /// Point indices sorted by cell (by key, then by index).
     order: Vec<u32>,
     /// Where each occupied cell's points sit in `order`.
@@ -46,11 +48,18 @@ enum CellIndex {
 impl Grid {
     /// Buckets `points` into cubes of edge `cell_m` metres (must be finite and > 0).
     pub fn build(points: &[Vec3], cell_m: f64) -> Self {
+        Self::build_from(points, cell_m, Vec3::zeros())
+    }
+
+    /// [`Grid::build`] with cell `[0, 0, 0]` starting at `origin` instead of the world's
+    /// origin: at the fleet's corner, a fleet flat in one axis lies in one layer of cells
+    /// instead of straddling a border wherever it happens to fly.
+    pub fn build_from(points: &[Vec3], cell_m: f64, origin: Vec3) -> Self {
         assert!(
             cell_m.is_finite() && cell_m > 0.0,
             "grid cell size must be positive and finite, got {cell_m}"
         );
-        let keys: Vec<CellKey> = points.iter().map(|p| key_of(p, cell_m)).collect();
+        let keys: Vec<CellKey> = points.iter().map(|p| key_of(p, origin, cell_m)).collect();
         let mut lo = [i64::MAX; 3];
         let mut hi = [i64::MIN; 3];
         for k in &keys {
@@ -83,6 +92,7 @@ impl Grid {
             }
             return Grid {
                 cell_m,
+                origin,
                 order,
                 index: CellIndex::Dense { lo, dims, starts },
             };
@@ -103,6 +113,7 @@ impl Grid {
         }
         Grid {
             cell_m,
+            origin,
             order,
             index: CellIndex::Hash(cells),
         }
@@ -115,7 +126,12 @@ impl Grid {
 
     /// The cell holding `p`.
     pub fn key(&self, p: &Vec3) -> CellKey {
-        key_of(p, self.cell_m)
+        key_of(p, self.origin, self.cell_m)
+    }
+
+    /// Where cell `[0, 0, 0]` starts (m).
+    pub fn origin(&self) -> Vec3 {
+        self.origin
     }
 
     /// Indices of the points bucketed in cell `k`, in ascending order.
@@ -154,8 +170,8 @@ impl Grid {
     /// Calls `f` with the index of every point whose cell intersects the cube of half-width
     /// `radius` around `p`: a superset of the points within `radius` of `p`.
     pub fn for_each_candidate(&self, p: &Vec3, radius: f64, mut f: impl FnMut(usize)) {
-        let lo = key_of(&p.add_scalar(-radius), self.cell_m);
-        let hi = key_of(&p.add_scalar(radius), self.cell_m);
+        let lo = key_of(&p.add_scalar(-radius), self.origin, self.cell_m);
+        let hi = key_of(&p.add_scalar(radius), self.origin, self.cell_m);
         let span = (0..3)
             .map(|i| (hi[i] - lo[i] + 1) as u128)
             .product::<u128>();
@@ -262,11 +278,13 @@ fn dense_slot(lo: &CellKey, dims: &[i64; 3], k: CellKey) -> Option<usize> {
     Some(((x * dims[1] + y) * dims[2] + z) as usize)
 }
 
-fn key_of(p: &Vec3, cell_m: f64) -> CellKey {
+fn key_of(p: &Vec3, origin: Vec3, cell_m: f64) -> CellKey {
+    // With the origin at zero, `p − 0` is `p` exactly: the same cells as before origins.
+    let d = p - origin;
     [
-        (p.x / cell_m).floor() as i64,
-        (p.y / cell_m).floor() as i64,
-        (p.z / cell_m).floor() as i64,
+        (d.x / cell_m).floor() as i64,
+        (d.y / cell_m).floor() as i64,
+        (d.z / cell_m).floor() as i64,
     ]
 }
 
