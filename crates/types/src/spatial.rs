@@ -446,15 +446,29 @@ mod tests {
         }
 
         #[test]
-        fn candidates_cover_the_ball(p in pts(), r in 0.1..30.0f64, cell in 0.5..20.0f64) {
+        fn candidates_cover_the_ball(
+            p in pts(),
+            r in 0.1..30.0f64,
+            cell in 0.5..20.0f64,
+            origin in (-50.0..50.0f64, -50.0..50.0f64, -50.0..50.0f64),
+        ) {
             prop_assume!(!p.is_empty());
-            let g = Grid::build(&p, cell);
-            let q = p[0];
-            let mut seen = vec![false; p.len()];
-            g.for_each_candidate(&q, r, |j| seen[j] = true);
-            for (j, pj) in p.iter().enumerate() {
-                if (pj - q).norm() <= r {
-                    prop_assert!(seen[j]);
+            let origin = Vec3::new(origin.0, origin.1, origin.2);
+            for g in [Grid::build(&p, cell), Grid::build_from(&p, cell, origin)] {
+                let q = p[0];
+                let mut seen = vec![false; p.len()];
+                g.for_each_candidate(&q, r, |j| seen[j] = true);
+                for (j, pj) in p.iter().enumerate() {
+                    if (pj - q).norm() <= r {
+                        prop_assert!(seen[j]);
+                    }
+                    // Every point sits in the cell its key names, from the grid's origin.
+                    let k = g.key(pj);
+                    prop_assert!(g.cell(k).contains(&(j as u32)));
+                    for a in 0..3 {
+                        let low = g.origin()[a] + k[a] as f64 * cell;
+                        prop_assert!(pj[a] >= low - 1e-9 && pj[a] < low + cell + 1e-9);
+                    }
                 }
             }
         }
