@@ -505,7 +505,6 @@ struct StepContext<'a> {
     flight: &'a Flight,
     controller: &'a ControllerKind,
     seed: u64,
-    k: u64,
     t: f64,
     t_ref: f64,
     dt: f64,
@@ -514,6 +513,10 @@ struct StepContext<'a> {
     /// Steps between GPS fixes and between turbulence draws.
     gps_every: u64,
     turb_every: u64,
+    /// The index of the fix and of the turbulence draw made at this step, if one is (set by
+    /// [`StepContext::at_step`] with `k`, once per step rather than once per drone).
+    gps_draw: Option<u64>,
+    turb_draw: Option<u64>,
     mean_wind: Vec3,
     obstacles: &'a [aeroswarm_control::obstacles::Obstacle],
     /// References that replace the plan's (leader–follower followers, the route's leader).
@@ -641,16 +644,30 @@ impl StepContext<'_> {
     /// on the step: a white draw at every step would weigh less the shorter the step.
     #[inline(always)]
     fn noise(&self, d: usize, carry: &mut Carry) -> (Vec3, Vec3) {
-        if self.gps > 0.0 && self.k % self.gps_every == 0 {
-            let mut r = noise::at(self.seed, d as u64, self.k / self.gps_every);
+        if let Some(fix) = self.gps_draw {
+            let mut r = noise::at(self.seed, d as u64, fix);
             carry.gps = Vec3::from(noise::normal3(&mut r)) * self.gps;
         }
-        if self.turb > 0.0 && self.k % self.turb_every == 0 {
+        if let Some(draw) = self.turb_draw {
             let stream = noise::channel::TURBULENCE + d as u64;
-            let mut r = noise::at(self.seed, stream, self.k / self.turb_every);
+            let mut r = noise::at(self.seed, stream, draw);
             carry.turbulence = Vec3::from(noise::normal3(&mut r)) * self.turb;
         }
         (carry.gps, carry.turbulence)
+    }
+
+    /// This context at step `k` (time `t`, reference time `t_ref`, air `mean_wind`), with
+    /// the step's noise draws.
+    fn at_step(self, k: u64, t: f64, t_ref: f64, mean_wind: Vec3) -> Self {
+        let draw = |sigma: f64, every: u64| (sigma > 0.0 && k % every == 0).then_some(k / every);
+        StepContext {
+            t,
+            t_ref,
+            mean_wind,
+            gps_draw: draw(self.gps, self.gps_every),
+            turb_draw: draw(self.turb, self.turb_every),
+            ..self
+        }
     }
 
     fn inputs<'r>(&self, a: Vec3, r: &'r Reference, wind: Vec3, status: Status) -> Inputs<'r> {
@@ -1006,7 +1023,6 @@ impl Sim {
             flight: &flight,
             controller: &self.cfg.controller,
             seed,
-            k,
             t,
             t_ref,
             dt,
@@ -1014,11 +1030,14 @@ impl Sim {
             turb,
             gps_every: noise_every(self.cfg.faults.gps_rate_hz, dt),
             turb_every: noise_every(w.turbulence_rate_hz, dt),
+            gps_draw: None,
+            turb_draw: None,
             mean_wind,
             obstacles,
             overrides,
             behaviour,
-        };
+        }
+        .at_step(k, t, t_ref, mean_wind);
         let model = Model::new(self.cfg.dynamics, dt);
         // Four drones at a time in the plain case of a block (see `lanes`).
         let on_lanes = steps > 1
@@ -1105,13 +1124,7 @@ impl Sim {
                         for (s, &wind) in winds.iter().enumerate() {
                             let kk = k + s as u64;
                             let (t, t_ref) = times(kk);
-                            let cx = StepContext {
-                                k: kk,
-                                t,
-                                t_ref,
-                                mean_wind: wind,
-                                ..cx
-                            };
+                            let cx = cx.at_step(kk, t, t_ref, wind);
                             if packed {
                                 // Four drones at a time through the model (the quadrotor's
                                 // lanes); each lane is its own drone, so the grouping changes
@@ -1239,6 +1252,13 @@ impl Sim {
                 let mut next_velocities = std::mem::take(&mut self.next_velocities);
                 next_velocities.resize(self.bodies.len(), Vec3::zeros());
                 let (velocities_ref, airborne) = (&velocities, &self.airborne);
+                debug_assert!(
+                    airborne
+                        .iter()
+                        .zip(&self.status)
+                        .all(|(a, s)| *a == (*s == Status::Flying)),
+                    "`airborne` is kept with `status`"
+                );
                 let bodies = &self.bodies;
                 let status = &self.status;
                 let obstacles = &self.cfg.faults.obstacles;

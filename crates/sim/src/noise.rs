@@ -176,10 +176,10 @@ pub mod channel {
     pub const GUST: u64 = u64::MAX;
     /// Packet loss draws live at `LINKS + sender`.
     pub const LINKS: u64 = 1 << 40;
-    /// Per-drone turbulence at `TURBULENCE + drone` (the GPS error is at `drone`).
-    pub const TURBULENCE: u64 = 1 << 42;
     /// Leader-to-follower message loss at `LEADER + follower`.
     pub const LEADER: u64 = 1 << 41;
+    /// Per-drone turbulence at `TURBULENCE + drone` (the GPS error is at `drone`).
+    pub const TURBULENCE: u64 = 1 << 42;
 }
 
 #[cfg(test)]
