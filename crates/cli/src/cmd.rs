@@ -260,10 +260,7 @@ pub fn plan_loaded(
     let load_s = clock.elapsed().as_secs_f64();
     let s = &l.show;
     // A start layout on the ground (a grid at ground level) takes off and lands.
-    let ground_z = match &l.raw.start {
-        aeroswarm_show::model::StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
-        _ => None,
-    };
+    let ground_z = show_ground(l);
     let input = PlanInput {
         start: s.start.clone(),
         phases: s
@@ -321,18 +318,7 @@ pub fn plan_loaded(
     bar.set_message("certifying the whole show");
     bar.set_position(bar.length().unwrap_or(1).saturating_sub(1));
     let lim = &s.limits;
-    let cert_limits = aeroswarm_plan::CertifyLimits {
-        separation: aeroswarm_plan::Separation {
-            horizontal_m: lim.min_separation_m,
-            vertical_m: lim.min_separation_vertical_m,
-        },
-        max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
-        max_speed_vertical_mps: lim.max_speed_vertical_mps,
-        max_accel_mps2: lim.max_accel_mps2,
-        geofence: lim.geofence,
-        altitude_ceiling_m: lim.altitude_ceiling_m,
-        ground_z_m: ground_z,
-    };
+    let cert_limits = show_certify_limits(l);
     let cert_clock = std::time::Instant::now();
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
     let cert_s = cert_clock.elapsed().as_secs_f64();
@@ -489,13 +475,41 @@ pub fn plan_loaded(
     })
 }
 
-/// Prints a certificate's verdict; the error when it is not certified.
-fn report(cert: &aeroswarm_plan::Certificate, json: bool) -> Result<()> {
+/// Limits that another description of the plan (`plan.json`, the show, `certificate.json`)
+/// gives differently from the ones certified against.
+pub struct Disagreement {
+    /// Where the other description is.
+    pub source: String,
+    /// What differs.
+    pub differences: Vec<aeroswarm_plan::LimitDifference>,
+}
+
+/// Prints a certificate's verdict; the error when it is not certified or when the limits it
+/// was checked against are not the plan's.
+fn report(cert: &aeroswarm_plan::Certificate, json: bool, disagree: &[Disagreement]) -> Result<()> {
+    let agree = disagree.is_empty();
     if json {
-        println!("{}", serde_json::to_string_pretty(cert)?);
+        let mut v = serde_json::to_value(cert)?;
+        v["limits_agree"] = agree.into();
+        v["limit_differences"] = disagree
+            .iter()
+            .flat_map(|d| {
+                d.differences.iter().map(|x| {
+                    serde_json::json!({
+                        "source": d.source, "field": x.field, "checked": x.checked, "other": x.other,
+                    })
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else if cert.certified {
         println!(
-            "CERTIFIED: closest {:.3} m (drones {} and {} at t = {:.2} s); peaks {:.2} m/s horizontal, {:.2} m/s vertical, {:.2} m/s²",
+            "{}: closest {:.3} m (drones {} and {} at t = {:.2} s); peaks {:.2} m/s horizontal, {:.2} m/s vertical, {:.2} m/s²",
+            if agree {
+                "CERTIFIED"
+            } else {
+                "CERTIFIED AGAINST OTHER LIMITS"
+            },
             cert.min_separation_m,
             cert.closest_pair[0],
             cert.closest_pair[1],
@@ -517,40 +531,168 @@ fn report(cert: &aeroswarm_plan::Certificate, json: bool) -> Result<()> {
             println!("  {}", serde_json::to_string(v)?);
         }
     }
-    if cert.certified {
-        Ok(())
-    } else {
-        Err(Failure::Uncertified(format!(
+    if !json {
+        for d in disagree {
+            for x in &d.differences {
+                println!(
+                    "  limits differ: `{}` is {} in trajectories.json but {} in {}",
+                    x.field, x.checked, x.other, d.source
+                );
+            }
+        }
+    }
+    if !cert.certified {
+        return Err(Failure::Uncertified(format!(
             "error: not certified ({} violation(s)); do not fly this plan",
             cert.violation_count
         ))
-        .into())
+        .into());
+    }
+    if !agree {
+        return Err(Failure::Uncertified(
+            "error: certified only against limits that differ from the plan's (listed above); \
+             do not fly this plan: re-plan it from its show"
+                .into(),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// Reads and parses a JSON input file within the size limit, errors with `file:line:column`.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = aeroswarm_show::io::read_text(path)
+        .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| {
+        invalid(format!(
+            "error: {}:{}:{}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })
+}
+
+/// The limits a loaded show is planned and certified against: the one place they are built
+/// from a show.
+pub fn show_certify_limits(l: &aeroswarm_show::Loaded) -> aeroswarm_plan::CertifyLimits {
+    let lim = &l.show.limits;
+    aeroswarm_plan::CertifyLimits {
+        separation: aeroswarm_plan::Separation {
+            horizontal_m: lim.min_separation_m,
+            vertical_m: lim.min_separation_vertical_m,
+        },
+        max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
+        max_speed_vertical_mps: lim.max_speed_vertical_mps,
+        max_accel_mps2: lim.max_accel_mps2,
+        geofence: lim.geofence,
+        altitude_ceiling_m: lim.altitude_ceiling_m,
+        ground_z_m: show_ground(l),
     }
 }
 
-/// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone.
+/// Ground level of a show that starts on a grid (it takes off and lands there), else none.
+fn show_ground(l: &aeroswarm_show::Loaded) -> Option<f64> {
+    match &l.raw.start {
+        aeroswarm_show::model::StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
+        _ => None,
+    }
+}
+
+/// The show's limits as `plan.json` records them.
+#[derive(serde::Deserialize)]
+struct RecordedLimits {
+    min_separation_m: f64,
+    min_separation_vertical_m: f64,
+    max_speed_horizontal_mps: f64,
+    max_speed_vertical_mps: f64,
+    max_accel_mps2: f64,
+    altitude_ceiling_m: f64,
+    geofence: Option<aeroswarm_types::Aabb>,
+}
+
+/// Compares the limits certified against with every other description of the plan found
+/// beside it: `plan.json` (and the show it names, when that file is still there) and the
+/// limits `certificate.json` says it used.
+fn disagreements(
+    folder: &Path,
+    limits: &aeroswarm_plan::CertifyLimits,
+) -> Result<Vec<Disagreement>> {
+    let mut out = Vec::new();
+    let mut add = |source: String, other: &aeroswarm_plan::CertifyLimits| {
+        let differences = limits.differences(other);
+        if !differences.is_empty() {
+            out.push(Disagreement {
+                source,
+                differences,
+            });
+        }
+    };
+    let plan_path = folder.join("plan.json");
+    if plan_path.exists() {
+        let summary: serde_json::Value = read_json(&plan_path)?;
+        let recorded: RecordedLimits = serde_json::from_value(summary["limits"].clone())
+            .map_err(|e| invalid(format!("error: {}: `limits`: {e}", plan_path.display())))?;
+        add(
+            "plan.json".into(),
+            &aeroswarm_plan::CertifyLimits {
+                separation: aeroswarm_plan::Separation {
+                    horizontal_m: recorded.min_separation_m,
+                    vertical_m: recorded.min_separation_vertical_m,
+                },
+                max_speed_horizontal_mps: recorded.max_speed_horizontal_mps,
+                max_speed_vertical_mps: recorded.max_speed_vertical_mps,
+                max_accel_mps2: recorded.max_accel_mps2,
+                geofence: recorded.geofence,
+                altitude_ceiling_m: recorded.altitude_ceiling_m,
+                ground_z_m: summary["ground_z_m"].as_f64(),
+            },
+        );
+        if let Some(show) = summary["source"].as_str().map(Path::new)
+            && show.is_file()
+            && let Ok(l) = aeroswarm_show::load(show)
+        {
+            add(
+                format!("the show `{}`", show.display()),
+                &show_certify_limits(&l),
+            );
+        }
+    }
+    let cert_path = folder.join("certificate.json");
+    if cert_path.exists() {
+        let cert: serde_json::Value = read_json(&cert_path)?;
+        match serde_json::from_value::<aeroswarm_plan::CertifyLimits>(cert["limits"].clone()) {
+            Ok(used) => add("certificate.json".into(), &used),
+            Err(e) => {
+                return Err(invalid(format!(
+                    "error: {}: `limits`: {e} (a certificate must say what it certified against)",
+                    cert_path.display()
+                )));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone, then compares
+/// the limits it was checked against with the plan's other files.
 pub fn certify(dir: &Path, json: bool) -> Result<()> {
     let path = if dir.is_dir() {
         dir.join("trajectories.json")
     } else {
         dir.to_path_buf()
     };
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
-    let file: aeroswarm_plan::file::TrajectoriesFile =
-        serde_json::from_str(&text).map_err(|e| {
-            invalid(format!(
-                "error: {}:{}:{}: {e}",
-                path.display(),
-                e.line(),
-                e.column()
-            ))
-        })?;
+    let file: aeroswarm_plan::file::TrajectoriesFile = read_json(&path)?;
     let (plan, limits) = file
         .to_plan()
         .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
     let cert = aeroswarm_plan::certify(&plan, &limits);
-    report(&cert, json)
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let disagree = disagreements(folder, &limits)?;
+    report(&cert, json, &disagree)
 }
 
 /// Writes a plan's four files into `out`: `trajectories.csv` (sampled at `rate` Hz),
@@ -653,30 +795,9 @@ pub struct Replannable {
 
 /// Reads `dir` for [`replan`] and for gap-fill during `aeroswarm fly`.
 pub fn load_replannable(dir: &Path) -> Result<Replannable> {
-    let read = |name: &str| -> Result<(std::path::PathBuf, String)> {
-        let p = dir.join(name);
-        let t = std::fs::read_to_string(&p)
-            .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", p.display())))?;
-        Ok((p, t))
-    };
-    let (tp, tt) = read("trajectories.json")?;
-    let (pp, pt) = read("plan.json")?;
-    let file: aeroswarm_plan::file::TrajectoriesFile = serde_json::from_str(&tt).map_err(|e| {
-        invalid(format!(
-            "error: {}:{}:{}: {e}",
-            tp.display(),
-            e.line(),
-            e.column()
-        ))
-    })?;
-    let summary: serde_json::Value = serde_json::from_str(&pt).map_err(|e| {
-        invalid(format!(
-            "error: {}:{}:{}: {e}",
-            pp.display(),
-            e.line(),
-            e.column()
-        ))
-    })?;
+    let (tp, pp) = (dir.join("trajectories.json"), dir.join("plan.json"));
+    let file: aeroswarm_plan::file::TrajectoriesFile = read_json(&tp)?;
+    let summary: serde_json::Value = read_json(&pp)?;
     let (mut plan, mut limits) = file
         .to_plan()
         .map_err(|e| invalid(format!("error: {}: {e}", tp.display())))?;
@@ -780,5 +901,5 @@ pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result
         r.plan.duration_s
     );
     println!("wrote {}", out.display());
-    report(&cert, false)
+    report(&cert, false, &[])
 }

@@ -39,6 +39,7 @@ use serde::{Deserialize, Serialize};
 
 /// The separation each drone keeps around it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Separation {
     /// Minimum horizontal centre distance (m).
     pub horizontal_m: f64,
@@ -66,6 +67,7 @@ impl Separation {
 
 /// What the certificate checks against.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CertifyLimits {
     /// Pairwise separation.
     pub separation: Separation,
@@ -79,11 +81,180 @@ pub struct CertifyLimits {
     pub geofence: Option<Aabb>,
     /// Highest altitude (m).
     pub altitude_ceiling_m: f64,
-    /// Ground level (m): a drone resting on the ground before its first move or after its last
-    /// is parked, and pairs with a parked drone are not checked (ground grids are denser than
-    /// the flying separation). `None`: every drone is checked all the time.
+    /// Ground level (m): a drone at rest on the ground before its first move or after its
+    /// last is parked, and a pair of two parked drones is not checked (ground grids are denser
+    /// than the flying separation); a pair with one drone parked is. The certificate never
+    /// takes the ground above the plan's own floor (its lowest point), so no value here can
+    /// exempt a drone in the air. `None`: every pair is checked all the time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_z_m: Option<f64>,
+}
+
+/// A limit that cannot be certified against: which field and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`limits.{field}`: {message}")]
+pub struct LimitError {
+    /// The field, as in `trajectories.json` (`separation.horizontal_m`).
+    pub field: &'static str,
+    /// What is wrong, with the limit it breaks.
+    pub message: String,
+}
+
+impl CertifyLimits {
+    /// Checks every limit against [`aeroswarm_types::limits`]: separations within
+    /// [`MIN_SEPARATION_M`](aeroswarm_types::limits::MIN_SEPARATION_M)`..=`
+    /// [`MAX_SEPARATION_M`](aeroswarm_types::limits::MAX_SEPARATION_M), speeds and the
+    /// acceleration positive and finite, the geofence finite with `min ≤ max`, the ground finite;
+    /// the ceiling may be `+∞` (no ceiling) but not NaN.
+    pub fn check(&self) -> Result<(), LimitError> {
+        use aeroswarm_types::limits::*;
+        let err = |field, message: String| Err(LimitError { field, message });
+        for (field, v) in [
+            ("separation.horizontal_m", self.separation.horizontal_m),
+            ("separation.vertical_m", self.separation.vertical_m),
+        ] {
+            if !(MIN_SEPARATION_M..=MAX_SEPARATION_M).contains(&v) {
+                return err(
+                    field,
+                    format!("must be within [{MIN_SEPARATION_M}, {MAX_SEPARATION_M}] m, got {v}"),
+                );
+            }
+        }
+        for (field, v, max) in [
+            (
+                "max_speed_horizontal_mps",
+                self.max_speed_horizontal_mps,
+                MAX_SPEED_MPS,
+            ),
+            (
+                "max_speed_vertical_mps",
+                self.max_speed_vertical_mps,
+                MAX_SPEED_MPS,
+            ),
+            ("max_accel_mps2", self.max_accel_mps2, MAX_ACCEL_MPS2),
+        ] {
+            if !(v > 0.0 && v <= max) {
+                return err(field, format!("must be within (0, {max}], got {v}"));
+            }
+        }
+        if let Some(g) = &self.geofence {
+            for (field, c) in [("geofence.min", &g.min), ("geofence.max", &g.max)] {
+                if c.iter().any(|v| !(v.abs() <= MAX_COORDINATE_M)) {
+                    return err(
+                        field,
+                        format!("coordinates must be finite and within ±{MAX_COORDINATE_M} m"),
+                    );
+                }
+            }
+            if (0..3).any(|i| g.min[i] > g.max[i]) {
+                return err("geofence", "`min` must not exceed `max` on any axis".into());
+            }
+        }
+        if self.altitude_ceiling_m.is_nan() {
+            return err("altitude_ceiling_m", "must be a number".into());
+        }
+        if let Some(g) = self.ground_z_m
+            && !(g.abs() <= MAX_COORDINATE_M)
+        {
+            return err(
+                "ground_z_m",
+                format!("must be finite and within ±{MAX_COORDINATE_M} m, got {g}"),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One limit on which two descriptions of the same plan disagree.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LimitDifference {
+    /// The field, as in `trajectories.json`.
+    pub field: &'static str,
+    /// Its value in the limits certified against.
+    pub checked: String,
+    /// Its value in the other description.
+    pub other: String,
+}
+
+impl CertifyLimits {
+    /// Every field on which `other` (the limits in `plan.json`, the show, or those a
+    /// `certificate.json` says it used) differs from these, to 1e-9 relative: a certificate
+    /// says nothing about limits it was not checked against.
+    pub fn differences(&self, other: &CertifyLimits) -> Vec<LimitDifference> {
+        let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
+        let text = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v}"));
+        let mut out = Vec::new();
+        let mut num = |field, a: f64, b: f64| {
+            if !same(a, b) {
+                out.push(LimitDifference {
+                    field,
+                    checked: text(Some(a)),
+                    other: text(Some(b)),
+                });
+            }
+        };
+        num(
+            "separation.horizontal_m",
+            self.separation.horizontal_m,
+            other.separation.horizontal_m,
+        );
+        num(
+            "separation.vertical_m",
+            self.separation.vertical_m,
+            other.separation.vertical_m,
+        );
+        num(
+            "max_speed_horizontal_mps",
+            self.max_speed_horizontal_mps,
+            other.max_speed_horizontal_mps,
+        );
+        num(
+            "max_speed_vertical_mps",
+            self.max_speed_vertical_mps,
+            other.max_speed_vertical_mps,
+        );
+        num("max_accel_mps2", self.max_accel_mps2, other.max_accel_mps2);
+        num(
+            "altitude_ceiling_m",
+            self.altitude_ceiling_m,
+            other.altitude_ceiling_m,
+        );
+        let boxed = |g: &Option<Aabb>| {
+            g.map_or("none".to_string(), |g| {
+                format!(
+                    "[{}, {}, {}]..[{}, {}, {}]",
+                    g.min.x, g.min.y, g.min.z, g.max.x, g.max.y, g.max.z
+                )
+            })
+        };
+        let fences_agree = match (&self.geofence, &other.geofence) {
+            (None, None) => true,
+            (Some(a), Some(b)) => {
+                (0..3).all(|i| same(a.min[i], b.min[i]) && same(a.max[i], b.max[i]))
+            }
+            _ => false,
+        };
+        if !fences_agree {
+            out.push(LimitDifference {
+                field: "geofence",
+                checked: boxed(&self.geofence),
+                other: boxed(&other.geofence),
+            });
+        }
+        let grounds_agree = match (self.ground_z_m, other.ground_z_m) {
+            (None, None) => true,
+            (Some(a), Some(b)) => same(a, b),
+            _ => false,
+        };
+        if !grounds_agree {
+            out.push(LimitDifference {
+                field: "ground_z_m",
+                checked: text(self.ground_z_m),
+                other: text(other.ground_z_m),
+            });
+        }
+        out
+    }
 }
 
 /// One thing the certificate found wrong.
@@ -113,6 +284,13 @@ pub enum Violation {
         value: f64,
         /// The limit.
         limit: f64,
+    },
+    /// The limits themselves cannot be certified against (nothing else was checked).
+    InvalidLimits {
+        /// The field.
+        field: &'static str,
+        /// Why.
+        message: String,
     },
     /// A drone leaves the geofence or flies above the ceiling.
     Geofence {
@@ -147,6 +325,8 @@ pub struct Certificate {
     pub max_accel_mps2: f64,
     /// The separation checked.
     pub separation: Separation,
+    /// Every limit checked (so a certificate says what it certifies against).
+    pub limits: CertifyLimits,
     /// Everything wrong, separation violations first (at most 1,000 listed).
     pub violations: Vec<Violation>,
     /// How many violations there are in all.
@@ -180,13 +360,17 @@ fn time_at_blend(q: &Quintic, s: f64) -> f64 {
 
 fn blend(q: &Quintic, t: f64) -> f64 {
     let tau = ((t - q.t0) / q.duration_s).clamp(0.0, 1.0);
-    tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+    // Rounding can carry the polynomial a hair past 1 just below τ = 1 (the property test
+    // found 1 + 2⁻⁵²): the blend is in [0, 1] by definition.
+    (tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)).clamp(0.0, 1.0)
 }
 
 /// The smallest `|A + s·B|` over `s ∈ [s0, s1]` and where it is: two drones sharing a time
 /// scaling, their relative position `A` at blend 0 and its change `B` over the segment.
 fn closest_on_blend(big_a: Vec3, big_b: Vec3, s0: f64, s1: f64) -> (f64, f64) {
     let bb = big_b.norm_squared();
+    // The blend's rounding is not monotone to the last bit: order the ends before clamping.
+    let (s0, s1) = (s0.min(s1), s0.max(s1));
     let s = if bb > 0.0 {
         (-big_a.dot(&big_b) / bb).clamp(s0, s1)
     } else {
@@ -220,11 +404,30 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
         };
         return (d, when, d);
     }
-    // Different timings: bisection with a Lipschitz bound.
+    // Different timings: bisection with two proven lower bounds per interval — a Lipschitz
+    // one (the peak relative speed) and a second-order one (the relative motion's tangent at
+    // the middle, less what the peak relative acceleration can bend it away in half the
+    // interval). The second is what keeps long, slow segments cheap: near a flat minimum the
+    // first alone keeps splitting intervals that cannot hide anything.
     let peak = |q: &Quintic, d: &Vec3| crate::quintic::PEAK_VEL * d.norm() / q.duration_s;
     let vmax = peak(qa, &da) + peak(qb, &db);
+    let peak_acc =
+        |q: &Quintic, d: &Vec3| crate::quintic::PEAK_ACC * d.norm() / (q.duration_s * q.duration_s);
+    let amax = peak_acc(qa, &da) + peak_acc(qb, &db);
     let pos = |q: &Quintic, p0: &Vec3, d: &Vec3, t: f64| p0 + d * blend(q, t);
-    let clearance = |t: f64| (pos(qa, &a0, &da, t) - pos(qb, &b0, &db, t)).norm();
+    let vel = |q: &Quintic, d: &Vec3, t: f64| {
+        let tau = ((t - q.t0) / q.duration_s).clamp(0.0, 1.0);
+        d * (30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / q.duration_s)
+    };
+    let rel = |t: f64| pos(qa, &a0, &da, t) - pos(qb, &b0, &db, t);
+    let clearance = |t: f64| rel(t).norm();
+    // |r(t)| ≥ |r(m) + r'(m)(t − m)| − amax·(t − m)²/2 on |t − m| ≤ h (Taylor's remainder),
+    // and the first term's minimum over the interval is exact (a point to a segment).
+    let second_order = |mid: f64, half: f64| {
+        let v = vel(qa, &da, mid) - vel(qb, &db, mid);
+        let (near, _) = closest_on_blend(rel(mid) - v * half, v * (2.0 * half), 0.0, 1.0);
+        near - 0.5 * amax * half * half
+    };
     let mut best = (clearance(t0), t0);
     let e = clearance(t1);
     if e < best.0 {
@@ -238,7 +441,7 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
         if c < best.0 {
             best = (c, mid);
         }
-        let bound = c - vmax * (hi - lo) / 2.0;
+        let bound = (c - vmax * (hi - lo) / 2.0).max(second_order(mid, 0.5 * (hi - lo)));
         // Done with an interval when it cannot hold anything closer than the best found so far
         // (so the pair's minimum is exact to 1e-6, and the pair is proven safe when that
         // minimum is ≥ 1), or when it is shorter than 10 µs.
@@ -278,9 +481,9 @@ impl When {
     }
 }
 
-/// The closest approach among the nearest pair (by middle position) of every slice: used only
-/// when all pairs stay beyond the broad phase's reach.
-fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
+/// The closest approach among the nearest pair (by middle position) of drones not parked of
+/// every slice: used only when all pairs stay beyond the broad phase's reach.
+fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation, parked: &Parked) -> Approach {
     let n = plan.segments.len();
     let mut best = Approach {
         clearance: f64::INFINITY,
@@ -295,10 +498,13 @@ fn far_closest(plan: &Plan, cuts: &[f64], sep: &Separation) -> Approach {
         }
         for k in 0..4 {
             let t = ta + (tb - ta) * (k as f64 + 0.5) / 4.0;
-            let mids: Vec<Vec3> = (0..n)
-                .map(|d| sep.scale(&plan.sample(d, t).position))
+            let ids: Vec<usize> = (0..n).filter(|&d| !parked.is_parked(d, ta, tb)).collect();
+            let mids: Vec<Vec3> = ids
+                .iter()
+                .map(|&d| sep.scale(&plan.sample(d, t).position))
                 .collect();
-            if let Some(c) = aeroswarm_types::spatial::closest_pair(&mids) {
+            if let Some(mut c) = aeroswarm_types::spatial::closest_pair(&mids) {
+                (c.a, c.b) = (ids[c.a], ids[c.b]);
                 let seg = |d: usize| {
                     let segs = &plan.segments[d];
                     &segs[segs.partition_point(|q| q.t1() <= t).min(segs.len() - 1)]
@@ -335,32 +541,99 @@ struct Mover<'a> {
     reach: f64,
 }
 
-/// The drones not parked on `[t0, t1]`, on segments `index[d]` of their plans, in scaled space.
-fn movers<'a>(
+/// When each drone is parked: at rest on the ground before its first move or after its last.
+/// The ground is the limits' `ground_z_m`, but never above the plan's own floor (its lowest
+/// point), so a drone is parked only while it rests at the lowest height anything in the plan
+/// reaches: no value in a file can exempt a drone in the air.
+struct Parked {
+    /// Per drone, parked before `.0` and after `.1`.
+    windows: Vec<(f64, f64)>,
+}
+
+impl Parked {
+    fn new(plan: &Plan, ground_z_m: Option<f64>) -> Self {
+        let floor = plan
+            .segments
+            .iter()
+            .flatten()
+            .map(|q| q.p0.z.min(q.p1.z))
+            .fold(f64::INFINITY, f64::min);
+        let windows = plan
+            .segments
+            .iter()
+            .map(|segs| {
+                let Some(g) = ground_z_m.map(|g| g.min(floor)) else {
+                    return (f64::NEG_INFINITY, f64::INFINITY);
+                };
+                // Before its first moving segment a drone holds at its first `p0` (segments
+                // are continuous), after its last at its last `p1`.
+                let moving: Vec<&Quintic> = segs.iter().filter(|q| q.p0 != q.p1).collect();
+                let first = moving.first().map_or(f64::INFINITY, |q| q.t0);
+                let last = moving.last().map_or(f64::NEG_INFINITY, |q| q.t1());
+                let on = |p: &Vec3| p.z <= g + 1e-6;
+                let (s0, s1) = (segs.first().map(|q| q.p0), segs.last().map(|q| q.p1));
+                (
+                    if s0.is_some_and(|p| on(&p)) {
+                        first
+                    } else {
+                        f64::NEG_INFINITY
+                    },
+                    if s1.is_some_and(|p| on(&p)) {
+                        last
+                    } else {
+                        f64::INFINITY
+                    },
+                )
+            })
+            .collect();
+        Parked { windows }
+    }
+
+    fn is_parked(&self, d: usize, t0: f64, t1: f64) -> bool {
+        let (before, after) = self.windows[d];
+        t1 <= before + 1e-9 || t0 >= after - 1e-9
+    }
+}
+
+/// The drones of one slice `[t0, t1]`, on segments `index[d]` of their plans, in scaled space:
+/// the movers, and the parked drones as points at rest.
+struct Slice<'a> {
+    /// Drone of each mover.
+    ids: Vec<usize>,
+    movers: Vec<Mover<'a>>,
+    /// Drone and resting point of each parked drone.
+    parked: Vec<(usize, Vec3)>,
+}
+
+fn slice<'a>(
     plan: &'a Plan,
     sep: &Separation,
     t0: f64,
     t1: f64,
     index: &[u32],
-    is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
-) -> (Vec<usize>, Vec<Mover<'a>>) {
+    parked: &Parked,
+) -> Slice<'a> {
     let tm = 0.5 * (t0 + t1);
     let n = index.len();
-    let mut ids: Vec<usize> = Vec::with_capacity(n);
-    let mut movers: Vec<Mover<'_>> = Vec::with_capacity(n);
+    let mut out = Slice {
+        ids: Vec::with_capacity(n),
+        movers: Vec::with_capacity(n),
+        parked: Vec::new(),
+    };
     for (d, &k) in index.iter().enumerate() {
-        if is_parked(d, t0, t1) {
-            continue;
-        }
         let q = &plan.segments[d][k as usize];
         let a0 = sep.scale(&q.p0);
         let da = sep.scale(&q.p1) - a0;
         let (s0, s1, sm) = (blend(q, t0), blend(q, t1), blend(q, tm));
+        if parked.is_parked(d, t0, t1) {
+            out.parked.push((d, a0 + da * sm));
+            continue;
+        }
         // The drone moves along its segment monotonically: over the slice it stays between its
         // positions at t0 and t1, so within max(sm − s0, s1 − sm)·|da| of its middle position.
         let reach = da.norm() * (sm - s0).max(s1 - sm);
-        ids.push(d);
-        movers.push(Mover {
+        out.ids.push(d);
+        out.movers.push(Mover {
             q,
             a0,
             da,
@@ -370,43 +643,94 @@ fn movers<'a>(
             reach,
         });
     }
-    (ids, movers)
+    out
+}
+
+/// What one task of the separation check found: the closest approach it measured, the
+/// unproven approaches (the worst per mover) and how many pairs it measured.
+#[derive(Default)]
+struct Found {
+    best: Option<Approach>,
+    bad: Vec<Approach>,
+    checked: usize,
+}
+
+/// Gathers a task's measured pairs in memory linear in its movers, however many pairs there
+/// are: the closest, and per mover its worst unproven approach.
+struct Collector {
+    best: Option<(f64, usize, usize, When)>,
+    worst: Vec<Option<(f64, usize, usize, When)>>,
+    checked: usize,
+}
+
+impl Collector {
+    fn new(movers: usize) -> Self {
+        Collector {
+            best: None,
+            worst: vec![None; movers],
+            checked: 0,
+        }
+    }
+
+    /// One measured pair `a < b` (drones), filed under mover `key`: clearance `c`, a proven
+    /// lower bound on it, and when.
+    fn add(&mut self, key: usize, (a, b): (usize, usize), c: f64, proven: f64, when: When) {
+        self.checked += 1;
+        let better = |o: &Option<(f64, usize, usize, When)>| {
+            o.is_none_or(|(oc, oa, ob, _)| (c, a, b) < (oc, oa, ob))
+        };
+        if better(&self.best) {
+            self.best = Some((c, a, b, when));
+        }
+        // Unproven counts as unsafe: the certificate only says yes with a proof.
+        if proven < 1.0 - 1e-9 && better(&self.worst[key]) {
+            self.worst[key] = Some((c, a, b, when));
+        }
+    }
+
+    fn finish(self) -> Found {
+        let timed = |(c, a, b, when): (f64, usize, usize, When)| Approach {
+            clearance: c,
+            time_s: when.time(),
+            a,
+            b,
+        };
+        Found {
+            best: self.best.map(timed),
+            bad: self.worst.into_iter().flatten().map(timed).collect(),
+            checked: self.checked,
+        }
+    }
+}
+
+fn ordered(x: usize, y: usize) -> (usize, usize) {
+    (x.min(y), x.max(y))
 }
 
 /// The closest approach (exact below [`EXACT_BELOW`] separations) and the unproven approaches
-/// among the drones of one slice `[t0, t1]`, flying segments `index[d]` of their plans; and how
-/// many pairs reached the narrow phase.
+/// among the drones of one slice `[t0, t1]`, moving and parked.
 ///
-/// Broad phase: the drones' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
+/// Broad phase: the movers' middle positions bucketed in cells of `EXACT_BELOW` plus twice the
 /// largest reach; every pair of neighbouring cells is visited once
 /// ([`Grid::for_each_neighbour_pair`]), and a pair goes to
 /// the narrow phase only when its middles are closer than `EXACT_BELOW` plus how far the two
-/// stray from them on this slice (each drone's own travel, not the fastest drone's).
-fn check_slice(
-    plan: &Plan,
-    sep: &Separation,
-    t0: f64,
-    t1: f64,
-    index: &[u32],
-    is_parked: &(dyn Fn(usize, f64, f64) -> bool + Sync),
-) -> (Option<Approach>, Vec<Approach>, usize) {
-    let (ids, movers) = movers(plan, sep, t0, t1, index, is_parked);
+/// stray from them on this slice (each drone's own travel, not the fastest drone's). Pairs
+/// with one parked drone are measured by [`check_parked`].
+fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
+    let movers = &s.movers;
+    let mut col = Collector::new(movers.len());
     let mids: Vec<Vec3> = movers.iter().map(|m| m.mid).collect();
     // Cells as wide as the farthest pair that can need the narrow phase, so that neighbouring
     // cells hold every such pair (slices keep each drone's reach near or below 1).
     let reach_max = movers.iter().map(|m| m.reach).fold(0.0, f64::max);
     let grid = Grid::build(&mids, EXACT_BELOW + 2.0 * reach_max);
-    // Closest so far, and per drone (by its lower index) its worst unproven approach.
-    let mut best: Option<(f64, usize, usize, When)> = None;
-    let mut bad: Vec<(usize, f64, usize, When)> = Vec::new();
-    let mut checked = 0;
-    let mut pair = |x: usize, y: usize| {
+    grid.for_each_neighbour_pair(|x, y| {
+        let (x, y) = (x as usize, y as usize);
         let (mx, my) = (&movers[x], &movers[y]);
         let gap = (mx.mid - my.mid).norm() - mx.reach - my.reach;
         if gap >= EXACT_BELOW {
             return;
         }
-        checked += 1;
         let same_timing =
             (mx.q.t0 - my.q.t0).abs() < 1e-12 && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
         let (c, when, proven) = if same_timing {
@@ -427,47 +751,62 @@ fn check_slice(
         } else {
             narrow(mx.q, my.q, sep, t0, t1)
         };
-        let (a, b) = (ids[x].min(ids[y]), ids[x].max(ids[y]));
-        if best.is_none_or(|(bc, ba, bb, _)| (c, a, b) < (bc, ba, bb)) {
-            best = Some((c, a, b, when));
-        }
-        // Unproven counts as unsafe: the certificate only says yes with a proof.
-        if proven < 1.0 - 1e-9 {
-            bad.push((a, c, b, when));
-        }
-    };
-    grid.for_each_neighbour_pair(|x, y| pair(x as usize, y as usize));
-    // One unproven approach per drone (its worst), whatever order the cells were visited in.
-    bad.sort_by(|p, q| {
-        (p.0, p.1, p.2)
-            .partial_cmp(&(q.0, q.1, q.2))
-            .unwrap_or(std::cmp::Ordering::Equal)
+        col.add(x.min(y), ordered(s.ids[x], s.ids[y]), c, proven, when);
     });
-    bad.dedup_by_key(|p| p.0);
-    let timed = |a: usize, b: usize, c: f64, when: When| Approach {
-        clearance: c,
-        time_s: when.time(),
-        a,
-        b,
-    };
-    (
-        best.map(|(c, a, b, when)| timed(a, b, c, when)),
-        bad.into_iter()
-            .map(|(a, c, b, when)| timed(a, b, c, when))
-            .collect(),
-        checked,
-    )
+    check_parked(s, t0, t1, &mut col);
+    col.finish()
 }
 
-/// Checks a plan; see the module documentation for the method and its guarantee.
+/// Measures every mover of `[t0, t1]` against the parked drones near it. A parked drone is a
+/// point at rest, so the distance to a mover's straight segment is an exact minimum; a pair
+/// with only one drone parked is checked like any other (a drone sliding along the ground
+/// through a parked one is a collision).
+fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
+    if s.parked.is_empty() || s.movers.is_empty() {
+        return;
+    }
+    let points: Vec<Vec3> = s.parked.iter().map(|p| p.1).collect();
+    let Some(bbox) = Aabb::from_points(&points) else {
+        return;
+    };
+    let near = |m: &Mover<'_>| {
+        let r = EXACT_BELOW + m.reach;
+        (0..3).all(|i| m.mid[i] + r >= bbox.min[i] && m.mid[i] - r <= bbox.max[i])
+    };
+    if !s.movers.iter().any(near) {
+        return;
+    }
+    let grid = Grid::build(&points, EXACT_BELOW);
+    for (x, m) in s.movers.iter().enumerate() {
+        if !near(m) {
+            continue;
+        }
+        grid.for_each_candidate(&m.mid, EXACT_BELOW + m.reach, |k| {
+            let (d, p) = s.parked[k];
+            let (c, at) = closest_on_blend(m.a0 - p, m.da, m.s0, m.s1);
+            let when = if m.da.norm_squared() > 0.0 {
+                When::Blend {
+                    q: *m.q,
+                    s: at,
+                    t0,
+                    t1,
+                }
+            } else {
+                When::At(t0)
+            };
+            col.add(x, ordered(s.ids[x], d), c, c, when);
+        });
+    }
+}
+
+/// Checks a plan; see the module documentation for the method and its guarantee. Limits that
+/// fail [`CertifyLimits::check`] give an uncertified certificate that says which.
 pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
     certify_with(plan, limits, true)
 }
 
-/// [`certify`]; with `by_theorem` false every window is swept (the tests' reference).
-pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool) -> Certificate {
-    let n = plan.segments.len();
-    let sep = limits.separation;
+/// Peaks of speed and acceleration over the plan, and the limit and geofence violations.
+fn limit_violations(plan: &Plan, limits: &CertifyLimits) -> ([f64; 3], Vec<Violation>) {
     let mut violations: Vec<Violation> = Vec::new();
     let (mut vh_max, mut vz_max, mut a_max) = (0.0f64, 0.0f64, 0.0f64);
     for (d, segs) in plan.segments.iter().enumerate() {
@@ -505,6 +844,169 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
             }
         }
     }
+    ([vh_max, vz_max, a_max], violations)
+}
+
+/// Most slices one window between segment boundaries is cut into. Past it slices are longer
+/// and each drone's reach on them larger: the check stays exact (the broad phase uses each
+/// drone's own reach), it only measures more pairs. Bounds the work a hostile file with a
+/// huge flight can ask for before anything is measured.
+const MAX_SLICES_PER_WINDOW: usize = 4096;
+/// Tasks (and window indices, in drone entries) gathered before a batch is checked: memory
+/// stays bounded however many windows a plan has.
+const TASKS_PER_BATCH: usize = 1 << 18;
+const INDEX_ENTRIES_PER_BATCH: usize = 1 << 25;
+
+/// What the separation sweep found over the whole plan.
+struct Sweep {
+    best: Approach,
+    bad: Vec<Approach>,
+    pairs_checked: usize,
+    legs_by_theorem: usize,
+}
+
+/// Tasks of windows waiting to be checked, and each window's segment index per drone.
+#[derive(Default)]
+struct Batch {
+    windows: Vec<Vec<u32>>,
+    tasks: Vec<Task>,
+}
+
+/// The separation over every window between segment boundaries, in batches of parallel tasks.
+fn sweep(plan: &Plan, sep: &Separation, cuts: &[f64], parked: &Parked, by_theorem: bool) -> Sweep {
+    let n = plan.segments.len();
+    let mut out = Sweep {
+        best: Approach {
+            clearance: f64::INFINITY,
+            time_s: 0.0,
+            a: 0,
+            b: 1.min(n.saturating_sub(1)),
+        },
+        bad: Vec::new(),
+        pairs_checked: 0,
+        legs_by_theorem: 0,
+    };
+    if n < 2 {
+        return out;
+    }
+    let mut batch = Batch::default();
+    for w in cuts.windows(2) {
+        let (ta, tb) = (w[0], w[1]);
+        if tb - ta <= 1e-12 {
+            continue;
+        }
+        let tm = 0.5 * (ta + tb);
+        let index: Vec<u32> = plan
+            .segments
+            .iter()
+            .map(|segs| segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1) as u32)
+            .collect();
+        plan_window(
+            plan,
+            sep,
+            (ta, tb),
+            index,
+            parked,
+            by_theorem,
+            &mut batch,
+            &mut out,
+        );
+        if batch.tasks.len() >= TASKS_PER_BATCH
+            || batch.windows.len() * n >= INDEX_ENTRIES_PER_BATCH
+        {
+            run_batch(plan, sep, parked, std::mem::take(&mut batch), &mut out);
+        }
+    }
+    run_batch(plan, sep, parked, batch, &mut out);
+    // When no pair ever comes within the broad phase's reach, report the closest approach
+    // among each slice's nearest pair instead: safe either way.
+    if !out.best.clearance.is_finite() {
+        out.best = far_closest(plan, cuts, sep, parked);
+    }
+    out
+}
+
+/// Cuts one window into tasks: the whole window when it is a synchronised leg settled by
+/// CAPT's pairwise argument (see `capt`), else slices in which no drone moves more than one
+/// (scaled) separation.
+#[allow(clippy::too_many_arguments)]
+fn plan_window(
+    plan: &Plan,
+    sep: &Separation,
+    (ta, tb): (f64, f64),
+    index: Vec<u32>,
+    parked: &Parked,
+    by_theorem: bool,
+    batch: &mut Batch,
+    out: &mut Sweep,
+) {
+    let s = slice(plan, sep, ta, tb, &index, parked);
+    let w = batch.windows.len();
+    batch.windows.push(index);
+    let synchronised = s
+        .movers
+        .iter()
+        .all(|m| (m.q.t0 - ta).abs() <= 1e-9 && (m.q.t1() - tb).abs() <= 1e-9);
+    let proof = plan
+        .proofs
+        .iter()
+        .find(|p| (p.t0 - ta).abs() <= 1e-9 && (p.t0 + p.duration_s - tb).abs() <= 1e-9);
+    if let Some(delta) = (by_theorem && synchronised)
+        .then(|| capt::pairwise_bound(&s.movers, &s.ids, proof))
+        .flatten()
+    {
+        batch.tasks.push(Task::Leg(ta, tb, w, delta));
+        out.legs_by_theorem += 1;
+        return;
+    }
+    let travel = s
+        .movers
+        .iter()
+        .map(|m| m.da.norm() * (m.s1 - m.s0))
+        .fold(0.0, f64::max);
+    let k = (travel.ceil() as usize).clamp(1, MAX_SLICES_PER_WINDOW);
+    for i in 0..k {
+        let t0 = ta + (tb - ta) * i as f64 / k as f64;
+        let t1 = ta + (tb - ta) * (i + 1) as f64 / k as f64;
+        batch.tasks.push(Task::Slice(t0, t1, w));
+    }
+}
+
+/// Checks a batch's tasks in parallel and folds what they found into `out`.
+fn run_batch(plan: &Plan, sep: &Separation, parked: &Parked, batch: Batch, out: &mut Sweep) {
+    let found: Vec<Found> = batch
+        .tasks
+        .par_iter()
+        .map(|task| match *task {
+            Task::Slice(t0, t1, w) => {
+                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked);
+                check_slice(&s, sep, t0, t1)
+            }
+            Task::Leg(t0, t1, w, delta) => {
+                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked);
+                capt::proven_leg(&s, delta, t0, t1)
+            }
+        })
+        .collect();
+    for f in found {
+        out.pairs_checked += f.checked;
+        if let Some(ap) = f.best
+            && ap.clearance < out.best.clearance
+        {
+            out.best = ap;
+        }
+        out.bad.extend(f.bad);
+    }
+}
+
+/// [`certify`]; with `by_theorem` false every window is swept (the tests' reference).
+pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool) -> Certificate {
+    let n = plan.segments.len();
+    let sep = limits.separation;
+    if let Err(e) = limits.check() {
+        return refused(plan, limits, e);
+    }
+    let ([vh_max, vz_max, a_max], violations) = limit_violations(plan, limits);
 
     // Boundaries where some drone changes segment.
     let mut cuts: Vec<f64> = plan
@@ -518,119 +1020,13 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
     cuts.sort_by(f64::total_cmp);
     cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
 
-    let mut best = Approach {
-        clearance: f64::INFINITY,
-        time_s: 0.0,
-        a: 0,
-        b: 1.min(n.saturating_sub(1)),
-    };
-    // Parked windows: [0, first move) and (last move, end] for drones resting on the ground.
-    let parked: Vec<(f64, f64)> = plan
-        .segments
-        .iter()
-        .map(|segs| {
-            let Some(g) = limits.ground_z_m else {
-                return (f64::NEG_INFINITY, f64::INFINITY);
-            };
-            let moving: Vec<&Quintic> = segs.iter().filter(|q| q.p0 != q.p1).collect();
-            let first = moving.first().map_or(f64::INFINITY, |q| q.t0);
-            let last = moving.last().map_or(f64::NEG_INFINITY, |q| q.t1());
-            let on = |p: &Vec3| p.z <= g + 1e-6;
-            let (s0, s1) = (segs.first().map(|q| q.p0), segs.last().map(|q| q.p1));
-            (
-                if s0.is_some_and(|p| on(&p)) {
-                    first
-                } else {
-                    f64::NEG_INFINITY
-                },
-                if s1.is_some_and(|p| on(&p)) {
-                    last
-                } else {
-                    f64::INFINITY
-                },
-            )
-        })
-        .collect();
-    let is_parked =
-        |d: usize, t0: f64, t1: f64| t1 <= parked[d].0 + 1e-9 || t0 >= parked[d].1 - 1e-9;
-    let mut bad: Vec<Approach> = Vec::new();
-    let mut pairs_checked = 0usize;
-    let mut legs_by_theorem = 0usize;
-    if n >= 2 {
-        // Slices in which no drone moves more than one (scaled) separation, listed first so
-        // that they can be checked in parallel (each on one thread: a slice's grid is built
-        // sequentially, so parallelism across slices scales better than within one).
-        // Each window's segment per drone is looked up once and shared by its slices (as
-        // indices, to keep long plans with many windows small).
-        let mut windows: Vec<Vec<u32>> = Vec::new();
-        let mut tasks: Vec<Task> = Vec::new();
-        for w in cuts.windows(2) {
-            let (ta, tb) = (w[0], w[1]);
-            if tb - ta <= 1e-12 {
-                continue;
-            }
-            let tm = 0.5 * (ta + tb);
-            let index: Vec<u32> = plan
-                .segments
-                .iter()
-                .map(|segs| segs.partition_point(|q| q.t1() <= tm).min(segs.len() - 1) as u32)
-                .collect();
-            // A window in which every drone flies one whole segment with the same timing may
-            // be settled by CAPT's pairwise argument (see `capt`); else it is swept.
-            let (ids, movers) = movers(plan, &sep, ta, tb, &index, &is_parked);
-            let synchronised = movers
-                .iter()
-                .all(|m| (m.q.t0 - ta).abs() <= 1e-9 && (m.q.t1() - tb).abs() <= 1e-9);
-            let proof = plan
-                .proofs
-                .iter()
-                .find(|p| (p.t0 - ta).abs() <= 1e-9 && (p.t0 + p.duration_s - tb).abs() <= 1e-9);
-            if let Some(delta) = (by_theorem && synchronised)
-                .then(|| capt::pairwise_bound(&movers, &ids, proof))
-                .flatten()
-            {
-                tasks.push(Task::Leg(ta, tb, windows.len(), delta));
-                windows.push(index);
-                legs_by_theorem += 1;
-                continue;
-            }
-            let travel = movers
-                .iter()
-                .map(|m| m.da.norm() * (m.s1 - m.s0))
-                .fold(0.0, f64::max);
-            let k = (travel.ceil() as usize).max(1);
-            for s in 0..k {
-                let t0 = ta + (tb - ta) * s as f64 / k as f64;
-                let t1 = ta + (tb - ta) * (s + 1) as f64 / k as f64;
-                tasks.push(Task::Slice(t0, t1, windows.len()));
-            }
-            windows.push(index);
-        }
-        let per_slice: Vec<(Option<Approach>, Vec<Approach>, usize)> = tasks
-            .par_iter()
-            .map(|task| match *task {
-                Task::Slice(t0, t1, w) => check_slice(plan, &sep, t0, t1, &windows[w], &is_parked),
-                Task::Leg(t0, t1, w, delta) => {
-                    let (ids, movers) = movers(plan, &sep, t0, t1, &windows[w], &is_parked);
-                    capt::proven_leg(&movers, &ids, delta, t0, t1)
-                }
-            })
-            .collect();
-        for (found, slice_bad, checked) in per_slice {
-            pairs_checked += checked;
-            if let Some(ap) = found
-                && ap.clearance < best.clearance
-            {
-                best = ap;
-            }
-            bad.extend(slice_bad);
-        }
-        // When no pair ever comes within the broad phase's reach, report
-        // the closest approach among each slice's nearest pair instead: safe either way.
-        if !best.clearance.is_finite() {
-            best = far_closest(plan, &cuts, &sep);
-        }
-    }
+    let parked = Parked::new(plan, limits.ground_z_m);
+    let Sweep {
+        best,
+        mut bad,
+        pairs_checked,
+        legs_by_theorem,
+    } = sweep(plan, &sep, &cuts, &parked, by_theorem);
     // One violation per pair: its worst moment.
     bad.sort_by(|x, y| {
         (x.a, x.b)
@@ -656,7 +1052,8 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
     let mut all = sep_violations;
     all.extend(violations);
     all.truncate(1000);
-    let min_sep = if n >= 2 {
+    // No pair to measure at all (one drone, or every pair parked): nothing comes close.
+    let min_sep = if n >= 2 && best.clearance.is_finite() {
         (plan.sample(best.a, best.time_s).position - plan.sample(best.b, best.time_s).position)
             .norm()
     } else {
@@ -672,10 +1069,34 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
         max_speed_vertical_mps: vz_max,
         max_accel_mps2: a_max,
         separation: sep,
+        limits: limits.clone(),
         violations: all,
         violation_count,
         pairs_checked,
         legs_by_theorem,
+    }
+}
+
+/// The certificate of limits that cannot be certified against: not certified, nothing measured.
+fn refused(plan: &Plan, limits: &CertifyLimits, e: LimitError) -> Certificate {
+    Certificate {
+        certified: false,
+        min_separation_m: f64::NAN,
+        min_clearance: f64::NAN,
+        closest_pair: [0, 1.min(plan.segments.len().saturating_sub(1))],
+        closest_time_s: 0.0,
+        max_speed_horizontal_mps: f64::NAN,
+        max_speed_vertical_mps: f64::NAN,
+        max_accel_mps2: f64::NAN,
+        separation: limits.separation,
+        limits: limits.clone(),
+        violations: vec![Violation::InvalidLimits {
+            field: e.field,
+            message: e.message,
+        }],
+        violation_count: 1,
+        pairs_checked: 0,
+        legs_by_theorem: 0,
     }
 }
 
@@ -909,13 +1330,27 @@ mod tests {
                 q(1.0, 2.0, [0.0, 0.0, 0.0], [0.0, 0.0, 5.0]),
                 q(3.0, 1.0, [0.0, 0.0, 5.0], [0.0, 0.0, 5.0]),
             ],
-            vec![q(0.0, 4.0, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0])],
+            vec![q(0.0, 4.0, [2.0, 0.0, 0.0], [2.0, 0.0, 0.0])],
         ]);
         let mut l = limits(Separation::sphere(1.5));
         l.ground_z_m = Some(0.0);
         let c = certify(&p, &l);
         assert!(c.certified, "{c:?}");
         assert!(c.legs_by_theorem >= 1);
+        // The climbing drone is measured against the parked one: 1 m beside it is too close.
+        let mut p = p;
+        for s in &mut p.segments[1] {
+            s.p0.x = 1.0;
+            s.p1.x = 1.0;
+        }
+        let c = certify(&p, &l);
+        assert!(!c.certified);
+        assert!(
+            (c.min_separation_m - 1.0).abs() < 1e-12,
+            "{}",
+            c.min_separation_m
+        );
+        assert_eq!(c.closest_pair, [0, 1]);
     }
 
     proptest! {
@@ -947,8 +1382,13 @@ mod tests {
             let fast = certify(&p, &limits(sep));
             let swept = certify_with(&p, &limits(sep), false);
             prop_assert!(fast.legs_by_theorem >= 1);
-            if zero {
-                // Zero potentials are always feasible (a weak proof, but a proof).
+            let sep_s = |p: [f64; 3]| Vec3::new(p[0] / 1.5, p[1] / 1.5, p[2] / 2.5);
+            let r_max = (0..n)
+                .map(|d| (sep_s(goals[order[d]]) - sep_s(starts[d])).norm_squared())
+                .fold(0.0, f64::max);
+            if zero && r_max < capt::MAX_DELTA * 0.99 {
+                // Zero potentials are always feasible (a weak proof, but a proof), and used
+                // while the bound they give is not weaker than a sweep's reach.
                 prop_assert_eq!(fast.legs_by_theorem, 2);
             }
             prop_assert_eq!(fast.certified, swept.certified);

@@ -65,14 +65,21 @@ pub struct TrajectoriesFile {
     pub proofs: Vec<LegProof>,
 }
 
-/// Why a trajectories file cannot be used.
+/// Why a trajectories file cannot be used. Places are JSON paths into the file
+/// (`drones[3].segments[1].t0`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FileError {
     /// Wrong format or version.
     #[error("not an {FORMAT} version {VERSION} file (format `{0}`, version {1})")]
     Format(String, u32),
+    /// A frame other than ENU.
+    #[error("`frame`: must be \"ENU\" (x east, y north, z up; REP 103), got \"{0}\"")]
+    Frame(String),
+    /// A limit that cannot be certified against.
+    #[error(transparent)]
+    Limits(#[from] crate::certify::LimitError),
     /// A drone's segments are not usable.
-    #[error("drone {drone}, segment {segment}: {message}")]
+    #[error("`drones[{drone}].segments[{segment}]`: {message}")]
     Segment {
         /// Drone index in the file.
         drone: usize,
@@ -82,7 +89,7 @@ pub enum FileError {
         message: String,
     },
     /// A proof is malformed.
-    #[error("proof {index}: {message}")]
+    #[error("`proofs[{index}]`: {message}")]
     Proof {
         /// Position in `proofs`.
         index: usize,
@@ -90,14 +97,28 @@ pub enum FileError {
         message: String,
     },
     /// Ids are not 0..n in order.
-    #[error("drone ids must be 0, 1, 2, … in order; found {found} at position {index}")]
+    #[error("`drones[{index}].id`: drone ids must be 0, 1, 2, … in order; found {found}")]
     Ids {
         /// Position in the list.
         index: usize,
         /// Id found there.
         found: usize,
     },
+    /// Anything else about the file as a whole: the field and what is wrong.
+    #[error("`{field}`: {message}")]
+    Field {
+        /// The field.
+        field: &'static str,
+        /// What is wrong, with the limit.
+        message: String,
+    },
 }
+
+/// How far a segment's `coefficients` may stray from the blend its `p0` and `p1` define, per
+/// coefficient, relative to `1 + |p0| + |p1|` (m): the file's two representations of a segment
+/// must describe the same motion (a reader that flies the coefficients flies what was
+/// certified, to within 6 times this), and decimal round trips stay far inside it.
+pub const COEFFICIENT_TOLERANCE: f64 = 1e-9;
 
 fn coefficients(q: &Quintic) -> [[f64; 6]; 3] {
     let d = q.p1 - q.p0;
@@ -139,83 +160,77 @@ impl TrajectoriesFile {
         }
     }
 
-    /// The plan in the file, checked: format, ids, finite numbers, positive durations,
-    /// segments in time order without gaps or overlaps (1 µs slack), each drone continuous.
+    /// The plan in the file, checked against what it claims and against
+    /// [`aeroswarm_types::limits`]: format, ENU frame, valid limits, ids `0, 1, …`, at most
+    /// `MAX_DRONES` drones and `MAX_SEGMENTS` segments, finite coordinates within
+    /// `MAX_COORDINATE_M`, times in `[0, MAX_DURATION_S]`, segments at least `MIN_SEGMENT_S`
+    /// long, in time order without gaps or overlaps (1 µs slack), each drone continuous (1 µm),
+    /// coefficients that agree with `p0`/`p1` ([`COEFFICIENT_TOLERANCE`]), `duration_s` equal
+    /// to the last segment's end, a ground no higher than the plan's lowest point, and proofs
+    /// of the right length with finite potentials within `MAX_POTENTIAL`.
     pub fn to_plan(&self) -> Result<(Plan, CertifyLimits), FileError> {
+        use aeroswarm_types::limits::{MAX_DRONES, MAX_DURATION_S, MAX_SEGMENTS};
         if self.format != FORMAT || self.version != VERSION {
             return Err(FileError::Format(self.format.clone(), self.version));
+        }
+        if self.frame != "ENU" {
+            return Err(FileError::Frame(self.frame.clone()));
+        }
+        self.limits.check()?;
+        let field = |field, message| Err(FileError::Field { field, message });
+        if self.drones.len() > MAX_DRONES {
+            return field(
+                "drones",
+                format!("at most {MAX_DRONES} drones, got {}", self.drones.len()),
+            );
+        }
+        let total: usize = self.drones.iter().map(|d| d.segments.len()).sum();
+        if total > MAX_SEGMENTS {
+            return field(
+                "drones",
+                format!("at most {MAX_SEGMENTS} segments in all, got {total}"),
+            );
         }
         let mut segments = Vec::with_capacity(self.drones.len());
         for (index, d) in self.drones.iter().enumerate() {
             if d.id != index {
                 return Err(FileError::Ids { index, found: d.id });
             }
-            let mut segs = Vec::with_capacity(d.segments.len());
-            for (k, s) in d.segments.iter().enumerate() {
-                let bad = |message: String| FileError::Segment {
-                    drone: index,
-                    segment: k,
-                    message,
-                };
-                let nums = [s.t0, s.duration_s].into_iter().chain(s.p0).chain(s.p1);
-                if nums.into_iter().any(|x| !x.is_finite()) {
-                    return Err(bad("has a number that is not finite".into()));
-                }
-                if s.duration_s <= 0.0 {
-                    return Err(bad(format!("duration must be > 0, got {}", s.duration_s)));
-                }
-                let q = Quintic {
-                    t0: s.t0,
-                    duration_s: s.duration_s,
-                    p0: Vec3::from(s.p0),
-                    p1: Vec3::from(s.p1),
-                };
-                if let Some(prev) = segs.last() {
-                    let prev: &Quintic = prev;
-                    if (q.t0 - prev.t1()).abs() > 1e-6 {
-                        return Err(bad(format!(
-                            "starts at {} s but the previous segment ends at {} s",
-                            q.t0,
-                            prev.t1()
-                        )));
-                    }
-                    if (q.p0 - prev.p1).norm() > 1e-6 {
-                        return Err(bad("does not start where the previous segment ends".into()));
-                    }
-                }
-                segs.push(q);
-            }
-            if segs.is_empty() {
-                return Err(FileError::Segment {
-                    drone: index,
-                    segment: 0,
-                    message: "has no segments".into(),
-                });
-            }
-            segments.push(segs);
+            segments.push(drone_segments(index, &d.segments)?);
         }
         let duration_s = segments
             .iter()
             .flatten()
             .map(|q| q.t1())
             .fold(0.0, f64::max);
+        if !(self.duration_s.is_finite() && (self.duration_s - duration_s).abs() <= 1e-6) {
+            return field(
+                "duration_s",
+                format!(
+                    "is {} s but the last segment ends at {duration_s} s (must agree to 1 µs, \
+                     at most {MAX_DURATION_S} s)",
+                    self.duration_s
+                ),
+            );
+        }
+        let floor = segments
+            .iter()
+            .flatten()
+            .map(|q| q.p0.z.min(q.p1.z))
+            .fold(f64::INFINITY, f64::min);
+        if let Some(g) = self.limits.ground_z_m
+            && g > floor + 1e-6
+        {
+            return field(
+                "limits.ground_z_m",
+                format!(
+                    "the ground ({g} m) is above the plan's lowest point ({floor} m): \
+                     drones parked there would be in the air"
+                ),
+            );
+        }
         for (index, p) in self.proofs.iter().enumerate() {
-            let bad = |message: String| FileError::Proof { index, message };
-            for (what, v) in [("start", &p.start), ("goal", &p.goal)] {
-                if v.len() != segments.len() {
-                    return Err(bad(format!(
-                        "`{what}` has {} values for {} drones",
-                        v.len(),
-                        segments.len()
-                    )));
-                }
-            }
-            let nums = [p.t0, p.duration_s]
-                .into_iter()
-                .chain(p.start.iter().copied());
-            if nums.chain(p.goal.iter().copied()).any(|x| !x.is_finite()) {
-                return Err(bad("has a number that is not finite".into()));
-            }
+            check_proof(index, p, segments.len())?;
         }
         Ok((
             Plan {
@@ -227,6 +242,117 @@ impl TrajectoriesFile {
             self.limits.clone(),
         ))
     }
+}
+
+/// One drone's segments, checked (see [`TrajectoriesFile::to_plan`]).
+fn drone_segments(drone: usize, file: &[SegmentFile]) -> Result<Vec<Quintic>, FileError> {
+    use aeroswarm_types::limits::{MAX_COORDINATE_M, MAX_DURATION_S, MIN_SEGMENT_S};
+    let mut segs: Vec<Quintic> = Vec::with_capacity(file.len());
+    for (k, s) in file.iter().enumerate() {
+        let bad = |message: String| FileError::Segment {
+            drone,
+            segment: k,
+            message,
+        };
+        let nums = [s.t0, s.duration_s].into_iter().chain(s.p0).chain(s.p1);
+        if nums.into_iter().any(|x| !x.is_finite()) {
+            return Err(bad("has a number that is not finite".into()));
+        }
+        if s.p0.iter().chain(&s.p1).any(|x| x.abs() > MAX_COORDINATE_M) {
+            return Err(bad(format!(
+                "a coordinate is beyond ±{MAX_COORDINATE_M} m (the limit for any file)"
+            )));
+        }
+        if s.t0 < 0.0 {
+            return Err(bad(format!("`t0` must be ≥ 0, got {}", s.t0)));
+        }
+        if s.duration_s < MIN_SEGMENT_S {
+            return Err(bad(format!(
+                "`duration_s` must be ≥ {MIN_SEGMENT_S} s, got {}",
+                s.duration_s
+            )));
+        }
+        if s.t0 + s.duration_s > MAX_DURATION_S {
+            return Err(bad(format!(
+                "ends at {} s, after the limit of {MAX_DURATION_S} s",
+                s.t0 + s.duration_s
+            )));
+        }
+        let q = Quintic {
+            t0: s.t0,
+            duration_s: s.duration_s,
+            p0: Vec3::from(s.p0),
+            p1: Vec3::from(s.p1),
+        };
+        if let Some(c) = &s.coefficients {
+            check_coefficients(&q, c).map_err(bad)?;
+        }
+        if let Some(prev) = segs.last() {
+            if (q.t0 - prev.t1()).abs() > 1e-6 {
+                return Err(bad(format!(
+                    "starts at {} s but the previous segment ends at {} s",
+                    q.t0,
+                    prev.t1()
+                )));
+            }
+            if (q.p0 - prev.p1).norm() > 1e-6 {
+                return Err(bad("does not start where the previous segment ends".into()));
+            }
+        }
+        segs.push(q);
+    }
+    if segs.is_empty() {
+        return Err(FileError::Segment {
+            drone,
+            segment: 0,
+            message: "has no segments".into(),
+        });
+    }
+    Ok(segs)
+}
+
+/// The coefficients must be the blend's: one segment, one motion.
+fn check_coefficients(q: &Quintic, c: &[[f64; 6]; 3]) -> Result<(), String> {
+    let want = coefficients(q);
+    let tol = COEFFICIENT_TOLERANCE * (1.0 + q.p0.abs().max() + q.p1.abs().max());
+    for ax in 0..3 {
+        for k in 0..6 {
+            if !((c[ax][k] - want[ax][k]).abs() <= tol) {
+                return Err(format!(
+                    "`coefficients[{ax}][{k}]` is {} but `p0`/`p1` give {} (the two must agree \
+                     to {tol:e} m; a segment is checked and flown as one motion)",
+                    c[ax][k], want[ax][k]
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_proof(index: usize, p: &LegProof, drones: usize) -> Result<(), FileError> {
+    use aeroswarm_types::limits::MAX_POTENTIAL;
+    let bad = |message: String| Err(FileError::Proof { index, message });
+    for (what, v) in [("start", &p.start), ("goal", &p.goal)] {
+        if v.len() != drones {
+            return bad(format!(
+                "`{what}` has {} values for {drones} drones",
+                v.len()
+            ));
+        }
+    }
+    if [p.t0, p.duration_s].iter().any(|x| !x.is_finite()) {
+        return bad("has a number that is not finite".into());
+    }
+    if p.start
+        .iter()
+        .chain(&p.goal)
+        .any(|x| !(x.abs() <= MAX_POTENTIAL))
+    {
+        return bad(format!(
+            "a potential is not finite or beyond ±{MAX_POTENTIAL:e} (scaled m²)"
+        ));
+    }
+    Ok(())
 }
 
 /// Certify limits with a geofence, for convenience of callers building one.
@@ -323,7 +449,7 @@ mod tests {
         });
         assert_eq!(
             f.to_plan().unwrap_err().to_string(),
-            "proof 0: `goal` has 2 values for 1 drones"
+            "`proofs[0]`: `goal` has 2 values for 1 drones"
         );
         f.proofs[0].goal = vec![f64::NAN];
         assert!(matches!(

@@ -21,7 +21,9 @@ pub mod quintic;
 pub mod timeline;
 
 pub use assign::Objective;
-pub use certify::{Certificate, CertifyLimits, Separation, Violation, certify};
+pub use certify::{
+    Certificate, CertifyLimits, LimitDifference, LimitError, Separation, Violation, certify,
+};
 pub use quintic::Quintic;
 pub use timeline::{
     Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, Stats, plan,

@@ -350,7 +350,21 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
                 ),
             );
         }
-        if let Some(c) = closest_pair(start)
+        if let StartSpec::Grid { spacing, .. } = &raw.start
+            && *spacing < limits.min_separation_m
+        {
+            // The certificate exempts only pairs of two parked drones: a drone taking off
+            // beside a parked neighbour must keep the separation from it.
+            cx.error_help(
+                "start.spacing",
+                format!(
+                    "a ground grid {spacing} m apart is closer than min_separation ({} m): a \
+                     drone taking off beside a parked neighbour would break the separation",
+                    limits.min_separation_m
+                ),
+                format!("use spacing ≥ {}", limits.min_separation_m),
+            );
+        } else if let Some(c) = closest_pair(start)
             && c.distance_m < limits.min_separation_m
         {
             cx.warn(

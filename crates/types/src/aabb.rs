@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// An axis-aligned box `[min, max]` in the ENU world frame, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Aabb {
     /// The corner with the smallest coordinates (m).
     pub min: Vec3,

@@ -12,10 +12,12 @@
 //! - [`fixed`]: fast fixed-point decimal text for the large CSV outputs.
 //! - [`lanes`]: arithmetic written once for one drone (`f64`) or four side by side
 //!   (`WideF64x4`), for the simulator's inner loops.
+//! - [`limits`]: the limits table, every size a user can type bounded in one place.
 
 pub mod aabb;
 pub mod fixed;
 pub mod lanes;
+pub mod limits;
 pub mod spatial;
 
 pub use aabb::Aabb;

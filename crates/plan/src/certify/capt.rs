@@ -26,7 +26,9 @@
 //!
 //! A leg that fails both tests goes to the sweep.
 
-use super::{Approach, EXACT_BELOW, Mover, When, closest_on_blend};
+use super::{
+    Collector, EXACT_BELOW, Found, Mover, Slice, When, check_parked, closest_on_blend, ordered,
+};
 use crate::assign::power::PowerTree;
 use aeroswarm_types::{Vec3, spatial::Grid};
 use rayon::prelude::*;
@@ -59,8 +61,15 @@ pub(super) fn pairwise_bound(
     if movers.len() < 2 {
         return Some(0.0);
     }
-    affine_bound(movers).or_else(|| proof.and_then(|p| proof_bound(movers, ids, p)))
+    affine_bound(movers)
+        .or_else(|| proof.and_then(|p| proof_bound(movers, ids, p)))
+        .filter(|&delta| delta.is_finite() && delta <= MAX_DELTA)
 }
+
+/// The weakest bound a leg is settled with: past it the pairs that would need measuring
+/// (closer than `√(2c² + δ)` at an end) are more than a sweep would measure, and a hostile
+/// proof (huge potentials that check out) could ask for every pair of the fleet.
+pub(super) const MAX_DELTA: f64 = 2.0 * EXACT_BELOW * EXACT_BELOW;
 
 /// `Σ_x η_x² / K_x` for an end layout `c + K·start` fitted per axis (residual `η_x`), when
 /// every `K_x ≥ 0` (and `η_x = 0` where `K_x = 0`).
@@ -138,65 +147,51 @@ fn proof_bound(movers: &[Mover<'_>], ids: &[usize], p: &LegProof) -> Option<f64>
     }
     // Each matched pair's slack; with feasibility, any swap of two drones' goals gains at most
     // ε = r_i + r_j + 2·tol.
-    let r_max = (0..movers.len())
+    let slack: Vec<f64> = (0..movers.len())
         .map(|d| (ends[d] - starts[d]).norm_squared() - phi[d] - psi[d])
-        .fold(0.0, f64::max);
+        .collect();
+    if slack.iter().any(|r| !r.is_finite()) {
+        return None;
+    }
+    let r_max = slack.into_iter().fold(0.0, f64::max);
     Some(r_max + tol)
 }
 
 /// The closest approach (exact below [`EXACT_BELOW`]) and the unproven approaches of a
-/// synchronised leg `[t0, t1]` whose pairs all have `A·B ≥ −delta`; and how many pairs were
-/// measured.
-pub(super) fn proven_leg(
-    movers: &[Mover<'_>],
-    ids: &[usize],
-    delta: f64,
-    t0: f64,
-    t1: f64,
-) -> (Option<Approach>, Vec<Approach>, usize) {
-    if movers.len() < 2 {
-        return (None, Vec::new(), 0);
-    }
-    let reach2 = 2.0 * EXACT_BELOW * EXACT_BELOW + delta.max(0.0);
-    let reach = reach2.sqrt() * (1.0 + 1e-12);
-    let starts: Vec<Vec3> = movers.iter().map(|m| m.a0).collect();
-    let ends: Vec<Vec3> = movers.iter().map(|m| m.a0 + m.da).collect();
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
-    for pts in [&starts, &ends] {
-        let grid = Grid::build(pts, reach);
-        grid.for_each_neighbour_pair(|x, y| {
-            if (pts[x as usize] - pts[y as usize]).norm_squared() < reach * reach {
-                pairs.push((x.min(y), x.max(y)));
+/// synchronised leg `[t0, t1]` whose movers' pairs all have `A·B ≥ −delta`, and of its movers
+/// against its parked drones; and how many pairs were measured.
+pub(super) fn proven_leg(s: &Slice<'_>, delta: f64, t0: f64, t1: f64) -> Found {
+    let movers = &s.movers;
+    let mut col = Collector::new(movers.len());
+    if movers.len() >= 2 {
+        let reach2 = 2.0 * EXACT_BELOW * EXACT_BELOW + delta.max(0.0);
+        let reach = reach2.sqrt() * (1.0 + 1e-12);
+        let starts: Vec<Vec3> = movers.iter().map(|m| m.a0).collect();
+        let ends: Vec<Vec3> = movers.iter().map(|m| m.a0 + m.da).collect();
+        let close = |pts: &[Vec3], x: u32, y: u32| {
+            (pts[x as usize] - pts[y as usize]).norm_squared() < reach * reach
+        };
+        let q = *movers[0].q;
+        let mut measure = |x: u32, y: u32| {
+            let (mx, my) = (&movers[x as usize], &movers[y as usize]);
+            let (c, at) = closest_on_blend(mx.a0 - my.a0, mx.da - my.da, 0.0, 1.0);
+            let when = When::Blend { q, s: at, t0, t1 };
+            let pair = ordered(s.ids[x as usize], s.ids[y as usize]);
+            col.add(x.min(y) as usize, pair, c, c, when);
+        };
+        // Pairs close at the start, then those close at the end but not at the start (each
+        // pair once, streamed: no list of pairs however dense the formations).
+        Grid::build(&starts, reach).for_each_neighbour_pair(|x, y| {
+            if close(&starts, x, y) {
+                measure(x, y);
+            }
+        });
+        Grid::build(&ends, reach).for_each_neighbour_pair(|x, y| {
+            if close(&ends, x, y) && !close(&starts, x, y) {
+                measure(x, y);
             }
         });
     }
-    pairs.par_sort_unstable();
-    pairs.dedup();
-    let measured: Vec<(f64, usize, usize, f64)> = pairs
-        .par_iter()
-        .map(|&(x, y)| {
-            let (mx, my) = (&movers[x as usize], &movers[y as usize]);
-            let (c, s) = closest_on_blend(mx.a0 - my.a0, mx.da - my.da, 0.0, 1.0);
-            let (a, b) = (ids[x as usize], ids[y as usize]);
-            (c, a.min(b), a.max(b), s)
-        })
-        .collect();
-    let when = |x: &(f64, usize, usize, f64), q| When::Blend { q, s: x.3, t0, t1 };
-    let q = *movers[0].q;
-    let timed = |x: &(f64, usize, usize, f64)| Approach {
-        clearance: x.0,
-        time_s: when(x, q).time(),
-        a: x.1,
-        b: x.2,
-    };
-    let best = measured
-        .iter()
-        .min_by(|p, r| p.0.total_cmp(&r.0).then(p.1.cmp(&r.1)).then(p.2.cmp(&r.2)))
-        .map(timed);
-    let bad = measured
-        .iter()
-        .filter(|x| x.0 < 1.0 - 1e-9)
-        .map(timed)
-        .collect();
-    (best, bad, measured.len())
+    check_parked(s, t0, t1, &mut col);
+    col.finish()
 }
