@@ -115,6 +115,12 @@ pub fn pattern(
     format: Format,
     out: Option<&Path>,
 ) -> Result<()> {
+    let max = aeroswarm_types::limits::MAX_DRONES;
+    if drones == 0 || drones > max {
+        return Err(invalid(format!(
+            "error: -n must be within 1..={max} drones (MAX_DRONES), got {drones}"
+        )));
+    }
     let mut map = toml::Table::new();
     map.insert("kind".into(), kind.into());
     for s in sets {
@@ -224,11 +230,13 @@ pub struct Planned {
     pub violations: usize,
 }
 
-pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
+pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool, force: bool) -> Result<()> {
     let clock = std::time::Instant::now();
     check_rate(rate)?;
     let l = load(show)?;
-    let p = plan_loaded(&l, show, out, rate, timings, clock)?;
+    let budget =
+        |plan: &aeroswarm_plan::Plan| output_budget(&[trajectories_csv_bytes(plan, rate)], force);
+    let p = plan_loaded(&l, show, out, rate, timings, clock, &budget)?;
     if !p.certified {
         return Err(Failure::Uncertified(format!(
             "error: the plan is not certified ({} violation(s)); it was written for inspection, but must not be flown",
@@ -240,9 +248,46 @@ pub fn plan(show: &Path, out: &Path, rate: f64, timings: bool) -> Result<()> {
 }
 
 pub fn check_rate(rate: f64) -> Result<()> {
-    if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
+    let max = aeroswarm_types::limits::MAX_RATE_HZ;
+    if !(rate.is_finite() && rate > 0.0 && rate <= max) {
         return Err(invalid(format!(
-            "error: --rate must be within (0, 1000] Hz, got {rate}"
+            "error: --rate must be within (0, {max}] Hz (MAX_RATE_HZ), got {rate}"
+        )));
+    }
+    Ok(())
+}
+
+/// Bytes a `trajectories.csv` row takes at most, near enough: `drone,t,x,y,z,vx,vy,vz` with
+/// four decimals.
+const TRAJECTORY_ROW_BYTES: u64 = 80;
+
+/// The estimated size of `trajectories.csv` for `plan` sampled at `rate` Hz.
+pub fn trajectories_csv_bytes(plan: &aeroswarm_plan::Plan, rate: f64) -> (&'static str, u64) {
+    let samples = (plan.duration_s * rate).ceil() as u64 + 1;
+    (
+        "trajectories.csv",
+        samples
+            .saturating_mul(plan.segments.len() as u64)
+            .saturating_mul(TRAJECTORY_ROW_BYTES),
+    )
+}
+
+/// Refuses, before anything is written, outputs whose estimated total passes
+/// [`MAX_OUTPUT_BYTES`](aeroswarm_types::limits::MAX_OUTPUT_BYTES) unless `force`.
+pub fn output_budget(outputs: &[(&'static str, u64)], force: bool) -> Result<()> {
+    let max = aeroswarm_types::limits::MAX_OUTPUT_BYTES;
+    let total: u64 = outputs.iter().map(|o| o.1).fold(0, u64::saturating_add);
+    if total > max && !force {
+        let parts: Vec<String> = outputs
+            .iter()
+            .map(|(name, b)| format!("{name} ≈ {:.1} GB", *b as f64 / 1e9))
+            .collect();
+        return Err(invalid(format!(
+            "error: the outputs would take about {:.1} GB ({}), more than the limit of {:.1} GB \
+             (MAX_OUTPUT_BYTES); lower --rate, or pass --force to write them anyway",
+            total as f64 / 1e9,
+            parts.join(", "),
+            max as f64 / 1e9
         )));
     }
     Ok(())
@@ -256,6 +301,7 @@ pub fn plan_loaded(
     rate: f64,
     timings: bool,
     clock: std::time::Instant,
+    budget: &dyn Fn(&aeroswarm_plan::Plan) -> Result<()>,
 ) -> Result<Planned> {
     let load_s = clock.elapsed().as_secs_f64();
     let s = &l.show;
@@ -411,6 +457,8 @@ pub fn plan_loaded(
         "ground_z_m": ground_z,
         "phases": phases,
     });
+    // Everything is checked before the first file is written.
+    budget(&p)?;
     let write_clock = std::time::Instant::now();
     write_plan_files(out, &p, &cert_limits, &cert, rate, summary)?;
     if timings {
@@ -559,6 +607,16 @@ fn report(cert: &aeroswarm_plan::Certificate, json: bool, disagree: &[Disagreeme
     Ok(())
 }
 
+/// `aeroswarm limits`: the limits table, as `docs/show-format.md` prints it.
+pub fn limits() -> Result<()> {
+    println!("| limit | value | bounds |");
+    println!("|---|---|---|");
+    for l in aeroswarm_types::limits::table() {
+        println!("| `{}` | {} | {} |", l.name, l.value, l.what);
+    }
+    Ok(())
+}
+
 /// Reads and parses a JSON input file within the size limit, errors with `file:line:column`.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = aeroswarm_show::io::read_text(path)
@@ -674,9 +732,9 @@ fn disagreements(
     Ok(out)
 }
 
-/// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone, then compares
-/// the limits it was checked against with the plan's other files.
-pub fn certify(dir: &Path, json: bool) -> Result<()> {
+/// Re-checks a plan folder (or a `trajectories.json`) from its trajectories: the certificate
+/// and how the limits it used compare with the plan's other files.
+fn recheck(dir: &Path) -> Result<(aeroswarm_plan::Certificate, Vec<Disagreement>)> {
     let path = if dir.is_dir() {
         dir.join("trajectories.json")
     } else {
@@ -692,7 +750,46 @@ pub fn certify(dir: &Path, json: bool) -> Result<()> {
         _ => Path::new("."),
     };
     let disagree = disagreements(folder, &limits)?;
+    Ok((cert, disagree))
+}
+
+/// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone, then compares
+/// the limits it was checked against with the plan's other files.
+pub fn certify(dir: &Path, json: bool) -> Result<()> {
+    let (cert, disagree) = recheck(dir)?;
     report(&cert, json, &disagree)
+}
+
+/// For commands that fly or export a plan: the folder's trajectories are certified again here
+/// (a `certified: true` in `certificate.json` is a claim, not a proof), against limits that
+/// agree with `plan.json`; otherwise exit 4 with the reason.
+pub fn verify_folder(dir: &Path) -> Result<aeroswarm_plan::Certificate> {
+    let (cert, disagree) = recheck(dir)?;
+    if !cert.certified {
+        return Err(Failure::Uncertified(format!(
+            "error: {}: the trajectories are not certified ({} violation(s)); they must not be \
+             flown or exported (run `aeroswarm certify {}` for the list)",
+            dir.display(),
+            cert.violation_count,
+            dir.display()
+        ))
+        .into());
+    }
+    if let Some(d) = disagree.first() {
+        let x = &d.differences[0];
+        return Err(Failure::Uncertified(format!(
+            "error: {}: trajectories.json was certified with `{}` = {} but {} says {}; run \
+             `aeroswarm certify {}`",
+            dir.display(),
+            x.field,
+            x.checked,
+            d.source,
+            x.other,
+            dir.display()
+        ))
+        .into());
+    }
+    Ok(cert)
 }
 
 /// Writes a plan's four files into `out`: `trajectories.csv` (sampled at `rate` Hz),
@@ -712,9 +809,12 @@ fn write_plan_files(
         use aeroswarm_types::fixed;
         use rayon::prelude::*;
         w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
-        // Rows formatted in parallel, a block of drones at a time, and written in order.
+        // Rows formatted in parallel, a block of drones at a time, and written in order; a
+        // block holds at most about 64 MB of text, so memory stays bounded at any rate.
         let n = plan.segments.len();
-        for block in (0..n).collect::<Vec<_>>().chunks(1024) {
+        let per_drone = (times.len() as u64 * TRAJECTORY_ROW_BYTES).max(1);
+        let block_len = ((64u64 << 20) / per_drone).clamp(1, 1024) as usize;
+        for block in (0..n).collect::<Vec<_>>().chunks(block_len) {
             let texts: Vec<Vec<u8>> = block
                 .par_iter()
                 .map(|&d| {

@@ -22,7 +22,7 @@ pub enum Kind {
 
 /// Reads a TOML scenario; errors name `file:line:column`.
 pub(crate) fn read<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path)
+    let text = aeroswarm_show::io::read_text(path)
         .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
     toml::from_str(&text).map_err(|e| {
         let (line, col) = e.span().map_or((1, 1), |s| {

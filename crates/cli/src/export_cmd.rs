@@ -55,6 +55,13 @@ pub fn parse_origin(s: &str) -> Result<Origin, String> {
             "`{s}`: latitude within ±90°, longitude within ±180°"
         ));
     }
+    let far = aeroswarm_types::limits::MAX_COORDINATE_M;
+    use aeroswarm_types::limits::within_abs;
+    if !within_abs(v[2], far) || v.get(3).is_some_and(|h| !within_abs(*h, 360.0)) {
+        return Err(format!(
+            "`{s}`: altitude within ±{far} m (MAX_COORDINATE_M), heading within ±360°"
+        ));
+    }
     Ok(Origin {
         at: Geodetic {
             lat_deg: v[0],
@@ -88,6 +95,8 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
             o.tolerance
         )));
     }
+    // Exports go to vehicles and their tools: only trajectories certified here are exported.
+    crate::cmd::verify_folder(dir)?;
     let folder =
         aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
     let plan = &folder.plan;

@@ -7,7 +7,7 @@ use aeroswarm_show::io::write_atomic;
 use aeroswarm_vehicles::offboard::{self, Autopilot, Fleet, FlyConfig, Policy};
 use anyhow::Result;
 
-use crate::cmd::{Failure, invalid, io_fail};
+use crate::cmd::{invalid, io_fail};
 
 /// Firmware.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -88,31 +88,22 @@ pub struct FlyOpts {
 pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     let folder =
         aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
-    let cert: serde_json::Value = std::fs::read_to_string(dir.join("certificate.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(serde_json::Value::Null);
-    if cert["certified"] != serde_json::Value::Bool(true) {
-        return Err(Failure::Uncertified(format!(
-            "error: {}: the plan is not certified (certificate.json); it must not be flown",
-            dir.display()
-        ))
-        .into());
+    for (what, v, max) in [
+        ("--max-deviation", o.max_deviation, 1000.0),
+        ("--silence", o.silence, 3600.0),
+        ("--speedup", o.speedup, 100.0),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= max) {
+            return Err(invalid(format!(
+                "error: {what} must be within (0, {max}], got {v}"
+            )));
+        }
     }
+    // Never flown on the folder's word: the trajectories are certified again here.
+    crate::cmd::verify_folder(dir)?;
     let n = folder.drones();
     let fleet = match (&o.fleet, o.mavlink.is_empty()) {
-        (Some(f), _) => {
-            let text = std::fs::read_to_string(f)
-                .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", f.display())))?;
-            serde_json::from_str::<Fleet>(&text).map_err(|e| {
-                invalid(format!(
-                    "error: {}:{}:{}: {e}",
-                    f.display(),
-                    e.line(),
-                    e.column()
-                ))
-            })?
-        }
+        (Some(f), _) => crate::cmd::read_json::<Fleet>(f)?,
         (None, false) => Fleet::one_per_link(&o.mavlink),
         (None, true) => {
             return Err(invalid(

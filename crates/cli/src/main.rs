@@ -4,10 +4,10 @@
 //! | code | meaning |
 //! |------|---------|
 //! | 0 | success |
-//! | 1 | invalid input: a show file, pattern spec or asset that does not check |
+//! | 1 | invalid input: a file that does not check, or a flag beyond its limit |
 //! | 2 | usage error (clap) |
 //! | 3 | an output could not be written |
-//! | 4 | the plan was written but is not certified (see `certificate.json`) |
+//! | 4 | not certified: a plan written for inspection only, or trajectories that `certify`, `fly` and `export` refuse |
 
 mod cmd;
 mod coop_cmd;
@@ -77,6 +77,9 @@ enum Command {
         /// Print where the time went (load, assignment, checks, certificate, writing) on stderr.
         #[arg(long)]
         timings: bool,
+        /// Write trajectories.csv even when its estimated size passes the limit (MAX_OUTPUT_BYTES).
+        #[arg(long)]
+        force: bool,
     },
     /// Replan the rest of a show after losing a drone, and certify it.
     Replan {
@@ -176,6 +179,8 @@ enum Command {
         #[command(flatten)]
         opts: export_cmd::ExportOpts,
     },
+    /// Print the limits table: the bound of every size a file or flag can carry.
+    Limits,
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
     Certify {
         /// A plan folder (or its trajectories.json).
@@ -203,8 +208,10 @@ fn main() -> ExitCode {
             out,
             rate,
             timings,
-        } => cmd::plan(&show, &out, rate, timings),
+            force,
+        } => cmd::plan(&show, &out, rate, timings, force),
         Command::Certify { dir, json } => cmd::certify(&dir, json),
+        Command::Limits => cmd::limits(),
         Command::Coop {
             kind,
             scenario,

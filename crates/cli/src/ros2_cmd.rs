@@ -194,12 +194,20 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-fn positive(what: &str, x: f64) -> Result<()> {
-    if x.is_finite() && x > 0.0 {
+/// Checks a flag's number against `[lo, hi]` (`lo` itself excluded when it is 0): every
+/// number a user types has a limit, said in the message.
+fn within(what: &str, x: f64, lo: f64, hi: f64) -> Result<()> {
+    let above = if lo == 0.0 { x > 0.0 } else { x >= lo };
+    if x.is_finite() && above && x <= hi {
         Ok(())
     } else {
+        let from = if lo == 0.0 {
+            "(0".to_string()
+        } else {
+            format!("[{lo}")
+        };
         Err(invalid(format!(
-            "error: {what} must be a positive number, got {x}"
+            "error: {what} must be within {from}, {hi}], got {x}"
         )))
     }
 }
@@ -237,7 +245,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             common,
         } => {
             if *ground {
-                positive("--spacing", *spacing)?;
+                within("--spacing", *spacing, 0.0, 1000.0)?;
                 let shape: aeroswarm_coop::formation::Shape = serde_json::from_value(
                     serde_json::Value::String(shape.clone()),
                 )
@@ -273,10 +281,25 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     "error: --drones must be positive, --rate within (0, 100] Hz",
                 ));
             }
-            positive("--separation", *separation)?;
-            positive("--pose-timeout", *pose_timeout)?;
-            positive("--fence", *fence)?;
-            positive("--ceiling", *ceiling)?;
+            within(
+                "--separation",
+                *separation,
+                aeroswarm_types::limits::MIN_SEPARATION_M,
+                aeroswarm_types::limits::MAX_SEPARATION_M,
+            )?;
+            within("--pose-timeout", *pose_timeout, 0.0, 3600.0)?;
+            within(
+                "--fence",
+                *fence,
+                0.0,
+                aeroswarm_types::limits::MAX_COORDINATE_M,
+            )?;
+            within(
+                "--ceiling",
+                *ceiling,
+                0.0,
+                aeroswarm_types::limits::MAX_COORDINATE_M,
+            )?;
             let mut cfg = ControlConfig {
                 drones: *drones,
                 rate_hz: *rate,
@@ -359,9 +382,14 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             swarm_topics,
             common,
         } => {
-            positive("--speed", *speed)?;
-            positive("--pose-rate", *pose_rate)?;
-            positive("--spacing", *spacing)?;
+            within("--speed", *speed, 1e-3, 1000.0)?;
+            within(
+                "--pose-rate",
+                *pose_rate,
+                1e-3,
+                aeroswarm_types::limits::MAX_RATE_HZ,
+            )?;
+            within("--spacing", *spacing, 0.0, 1000.0)?;
             let starts = match plan {
                 Some(dir) => plan_starts(dir)?,
                 None => {
@@ -422,7 +450,12 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             pose_rate,
             common,
         } => {
-            positive("--pose-rate", *pose_rate)?;
+            within(
+                "--pose-rate",
+                *pose_rate,
+                1e-3,
+                aeroswarm_types::limits::MAX_RATE_HZ,
+            )?;
             let at = match (plan, start.as_slice()) {
                 (Some(dir), _) => *plan_starts(dir)?.get(*id).ok_or_else(|| {
                     invalid(format!(
@@ -461,8 +494,13 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             record,
         } => {
             use crate::coop_cmd::Kind;
-            positive("--rate", *rate)?;
-            positive("--run-for", *run_for)?;
+            within("--rate", *rate, 1e-3, aeroswarm_types::limits::MAX_RATE_HZ)?;
+            within(
+                "--run-for",
+                *run_for,
+                0.0,
+                aeroswarm_types::limits::MAX_DURATION_S,
+            )?;
             let cfg = aeroswarm_ros2::coop::CoopConfig {
                 domain_id,
                 rate: *rate,
@@ -603,8 +641,8 @@ fn run_sim(cfg: &SimConfig, out: Option<&Path>) -> Result<()> {
 /// `aeroswarm launch FILE`: starts the nodes of a launch file, supervises them, stops them all
 /// on Ctrl-C.
 pub fn launch(file: &Path, grace_s: f64) -> Result<()> {
+    within("--grace", grace_s, 0.0, 3600.0)?;
     let plan = aeroswarm_ros2::launch::load(file).map_err(|d| invalid(d.to_string()))?;
-    positive("--grace", grace_s)?;
     let stop = stop_flag()?;
     let exe = std::env::current_exe().map_err(|e| invalid(format!("error: {e}")))?;
     let outcome = aeroswarm_ros2::launch::supervise(

@@ -85,10 +85,13 @@ pub struct SimOpts {
     /// With `--strategy virtual-structure`: the formation frame's spin (rad/s).
     #[arg(long, default_value_t = 0.05)]
     pub spin: f64,
+    /// Write outputs even when their estimated size passes the limit (MAX_OUTPUT_BYTES).
+    #[arg(long)]
+    pub force: bool,
 }
 
 fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = aeroswarm_show::io::read_text(path).map_err(|e| {
         invalid(format!(
             "error: cannot read faults file {}: {e}",
             path.display()
@@ -101,13 +104,71 @@ fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
     Ok(f)
 }
 
-/// `aeroswarm sim SHOW --out DIR ...`.
+/// Smallest simulator step (s): 10 kHz, finer than any flight controller's loop.
+const MIN_DT_S: f64 = 1e-4;
+/// Bytes a `states.csv` row takes at most, near enough.
+const STATE_ROW_BYTES: u64 = 110;
+
+impl SimOpts {
+    /// Checks every flag before anything is planned or written.
+    fn check(&self) -> Result<()> {
+        check_rate(self.rate)?;
+        if !(self.dt.is_finite() && (MIN_DT_S..=0.1).contains(&self.dt)) {
+            return Err(invalid(format!(
+                "error: --dt must be within [{MIN_DT_S}, 0.1] s, got {}",
+                self.dt
+            )));
+        }
+        let max = aeroswarm_types::limits::MAX_DURATION_S;
+        if let Some(u) = self.until
+            && !(u.is_finite() && u > 0.0 && u <= max)
+        {
+            return Err(invalid(format!(
+                "error: --until must be a time within (0, {max}] s (MAX_DURATION_S), got {u}"
+            )));
+        }
+        if !(self.spin.is_finite() && self.spin.abs() <= 10.0) {
+            return Err(invalid(format!(
+                "error: --spin must be within ±10 rad/s, got {}",
+                self.spin
+            )));
+        }
+        Ok(())
+    }
+
+    /// The estimated size of `states.csv` for a flight of `plan`.
+    fn states_bytes(&self, plan: &aeroswarm_plan::Plan) -> (&'static str, u64) {
+        let until = self.until.unwrap_or(plan.duration_s + 2.0);
+        let rows = (until * self.rate.min(1.0 / self.dt)).ceil() as u64 + 1;
+        (
+            "states.csv",
+            rows.saturating_mul(plan.segments.len() as u64)
+                .saturating_mul(STATE_ROW_BYTES),
+        )
+    }
+}
+
+/// `aeroswarm sim SHOW --out DIR ...`: every input (flags, show, faults, output size) is
+/// checked before the first file is written.
 pub fn sim(show: &Path, out: &Path, o: &SimOpts) -> Result<()> {
     let clock = std::time::Instant::now();
-    check_rate(o.rate)?;
+    o.check()?;
     let l = load(show)?;
-    let planned = plan_loaded(&l, show, out, o.rate, false, clock)?;
-    fly(&l, planned, out, o)
+    let faults = match &o.faults {
+        Some(f) => Some(read_faults(f, l.show.drones)?),
+        None => None,
+    };
+    let budget = |plan: &aeroswarm_plan::Plan| {
+        crate::cmd::output_budget(
+            &[
+                crate::cmd::trajectories_csv_bytes(plan, o.rate),
+                o.states_bytes(plan),
+            ],
+            o.force,
+        )
+    };
+    let planned = plan_loaded(&l, show, out, o.rate, false, clock, &budget)?;
+    fly(&l, planned, out, o, faults)
 }
 
 /// `aeroswarm demo --out DIR`: the seed's §7 demo, end to end.
@@ -122,7 +183,15 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
             )));
         }
     };
-    let planned = plan_loaded(&l, path, out, 10.0, false, std::time::Instant::now())?;
+    let planned = plan_loaded(
+        &l,
+        path,
+        out,
+        10.0,
+        false,
+        std::time::Instant::now(),
+        &|_| Ok(()),
+    )?;
     let o = SimOpts {
         dynamics: Dynamics::Quadrotor,
         controller: Control::Track,
@@ -134,11 +203,18 @@ pub fn demo(out: &Path, seed: u64) -> Result<()> {
         strategy: StrategyArg::Plan,
         until: None,
         spin: 0.05,
+        force: false,
     };
-    fly(&l, planned, out, &o)
+    fly(&l, planned, out, &o, None)
 }
 
-fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) -> Result<()> {
+fn fly(
+    l: &aeroswarm_show::Loaded,
+    planned: Planned,
+    out: &Path,
+    o: &SimOpts,
+    faults: Option<Faults>,
+) -> Result<()> {
     if !planned.certified {
         return Err(crate::cmd::Failure::Uncertified(format!(
             "error: the plan is not certified ({} violation(s)); it is written to {} for inspection but will not be flown",
@@ -147,13 +223,7 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) ->
         ))
         .into());
     }
-    if !(o.dt.is_finite() && o.dt > 0.0 && o.dt <= 0.1) {
-        return Err(invalid(format!(
-            "error: --dt must be within (0, 0.1] s, got {}",
-            o.dt
-        )));
-    }
-    let n = planned.plan.segments.len();
+    o.check()?;
     let lim = &l.show.limits;
     let mut cfg = SimConfig::new(lim.min_separation_m);
     cfg.dt_s = o.dt;
@@ -171,27 +241,12 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) ->
     if o.no_safety {
         cfg.safety = None;
     }
-    if let Some(u) = o.until {
-        if !(u.is_finite() && u > 0.0) {
-            return Err(invalid(format!(
-                "error: --until must be a positive time, got {u}"
-            )));
-        }
-        cfg.duration_s = Some(u);
-    }
+    cfg.duration_s = o.until;
     cfg.strategy = match o.strategy {
         StrategyArg::Plan => aeroswarm_sim::Strategy::Plan,
-        StrategyArg::VirtualStructure => {
-            if !o.spin.is_finite() {
-                return Err(invalid(format!(
-                    "error: --spin must be finite, got {}",
-                    o.spin
-                )));
-            }
-            aeroswarm_sim::Strategy::VirtualStructure {
-                yaw_rate_rad_s: o.spin,
-            }
-        }
+        StrategyArg::VirtualStructure => aeroswarm_sim::Strategy::VirtualStructure {
+            yaw_rate_rad_s: o.spin,
+        },
         StrategyArg::Behaviour => {
             aeroswarm_sim::Strategy::Behaviour(aeroswarm_control::formation::behaviour::Weights {
                 min_distance: 1.3 * lim.min_separation_m,
@@ -210,8 +265,8 @@ fn fly(l: &aeroswarm_show::Loaded, planned: Planned, out: &Path, o: &SimOpts) ->
             }
         }
     };
-    if let Some(f) = &o.faults {
-        cfg.faults = read_faults(f, n)?;
+    if let Some(f) = faults {
+        cfg.faults = f;
     }
     let per = |hz: f64| ((1.0 / (hz * o.dt)).round() as u64).max(1);
     cfg.states_every = per(o.rate);

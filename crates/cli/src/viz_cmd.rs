@@ -98,6 +98,18 @@ fn bar(len: usize, what: &str) -> indicatif::ProgressBar {
 /// `aeroswarm render DIR`.
 pub fn render(dir: &Path, o: &RenderOpts) -> Result<()> {
     let clock = std::time::Instant::now();
+    if !(o.orbit.is_finite() && o.orbit.abs() <= 3600.0) {
+        return Err(invalid(format!(
+            "error: --orbit must be within ±3600 degrees per second, got {}",
+            o.orbit
+        )));
+    }
+    if o.trail > 10_000 {
+        return Err(invalid(format!(
+            "error: --trail must be at most 10000 frames, got {}",
+            o.trail
+        )));
+    }
     let folder = open(dir)?;
     let src = source(&folder, o.source);
     let opts = GifOptions {

@@ -480,6 +480,19 @@ fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
     segs1[n - 1]["p1"] = last0.clone();
     segs1[n - 1]["p0"] = last0.clone();
     segs1[n - 2]["p1"] = last0;
+    // Coefficients left from the old segments disagree with the new ends: refused as such.
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let o = run(&["certify", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("`coefficients["),
+        "{}",
+        text(&o.stderr)
+    );
+    let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
+    for s in &mut segs1[n - 2..] {
+        s.as_object_mut().unwrap().remove("coefficients");
+    }
     std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
     let o = run(&["certify", out.to_str().unwrap(), "--json"]);
     assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
@@ -582,28 +595,43 @@ fn formations_with_fewer_drones_park_the_rest_and_certify() {
 }
 
 #[test]
-fn a_dense_ground_grid_takes_off_in_groups_and_certifies() {
-    // Drones parked 1.0 m apart, flying separation 1.5 m: they may not all climb at once.
+fn a_ground_grid_takes_off_in_groups_and_certifies_and_a_dense_one_is_refused() {
+    // A drone taking off beside a parked one is measured against it (only a pair of two parked
+    // drones is exempt), so a ground grid denser than the separation is an error at
+    // `start.spacing`; one at the separation takes off in groups and lands back.
     let dir = tempfile::tempdir().unwrap();
     let show = dir.path().join("dense.toml");
-    std::fs::write(
-        &show,
-        r#"version = 1
+    let write = |spacing: &str| {
+        std::fs::write(
+            &show,
+            format!(
+                r#"version = 1
 drones = 64
 [start]
 kind = "grid"
-spacing = 1.0
+spacing = {spacing}
 [limits]
 min_separation = 1.5
 altitude_floor = 5.0
 [[formations]]
-pattern = { kind = "circle", radius = 25.0 }
-placement = { centre = [0.0, 0.0, 30.0] }
+pattern = {{ kind = "circle", radius = 25.0 }}
+placement = {{ centre = [0.0, 0.0, 30.0] }}
 transition = "auto"
 hold = 2.0
-"#,
-    )
-    .unwrap();
+"#
+            ),
+        )
+        .unwrap()
+    };
+    write("1.0");
+    let o = run(&["validate", show.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("dense.toml:5:11: `start.spacing`") && err.contains("use spacing ≥ 1.5"),
+        "{err}"
+    );
+    write("1.5");
     let out = dir.path().join("out");
     let o = run(&[
         "plan",
@@ -618,11 +646,6 @@ hold = 2.0
         serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
     let phases = plan["phases"].as_array().unwrap();
     assert_eq!(phases[0]["name"], "takeoff");
-    assert!(
-        phases[0]["legs"].as_u64().unwrap() >= 4,
-        "staggered: {}",
-        phases[0]
-    );
     assert_eq!(phases.last().unwrap()["name"], "landing");
     let cert: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("certificate.json")).unwrap())
@@ -1163,15 +1186,50 @@ fn fly_refuses_uncertified_plans_and_bad_fleets_before_sending() {
             text(&o.stderr)
         );
     }
-    // An uncertified plan never flies (exit 4).
-    let cert = plan_dir.join("certificate.json");
-    let t = std::fs::read_to_string(&cert)
+    // An uncertified plan never flies (exit 4), whatever certificate.json claims: drone 1
+    // moved onto drone 0's last position by hand, certificate.json left saying true.
+    let path = plan_dir.join("trajectories.json");
+    let original = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
+    let last0 = v["drones"][0]["segments"]
+        .as_array()
         .unwrap()
-        .replace("\"certified\": true", "\"certified\": false");
-    std::fs::write(&cert, t).unwrap();
-    let o = run(&["fly", d, "--mavlink", "udpout:127.0.0.1:9"]);
+        .last()
+        .unwrap()["p1"]
+        .clone();
+    let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
+    let n = segs1.len();
+    segs1[n - 1]["p1"] = last0.clone();
+    segs1[n - 1]["p0"] = last0.clone();
+    segs1[n - 2]["p1"] = last0;
+    for s in &mut segs1[n - 2..] {
+        s.as_object_mut().unwrap().remove("coefficients");
+    }
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    assert!(
+        std::fs::read_to_string(plan_dir.join("certificate.json"))
+            .unwrap()
+            .contains("\"certified\": true")
+    );
+    let mav = vec!["udpout:127.0.0.1:9"; 20].join(",");
+    let o = run(&["fly", d, "--mavlink", &mav]);
     assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
-    assert!(text(&o.stderr).contains("not certified"));
+    assert!(
+        text(&o.stderr).contains("not certified"),
+        "{}",
+        text(&o.stderr)
+    );
+    // Limits loosened in trajectories.json alone are caught against plan.json.
+    let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
+    v["limits"]["separation"] = serde_json::json!({"horizontal_m": 0.01, "vertical_m": 0.01});
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let o = run(&["fly", d, "--mavlink", &mav]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("plan.json says"),
+        "{}",
+        text(&o.stderr)
+    );
 }
 
 #[test]

@@ -41,8 +41,11 @@ impl PatternError {
     }
 }
 
-/// Checks that `value` is finite and strictly positive.
+/// Checks that `value` is finite, strictly positive and at most
+/// [`MAX_COORDINATE_M`](aeroswarm_types::limits::MAX_COORDINATE_M) (every positive parameter is
+/// a size, a spacing or a count of turns: none needs more).
 pub(crate) fn positive(field: &str, value: f64) -> Result<f64, PatternError> {
+    use aeroswarm_types::limits::MAX_COORDINATE_M;
     if !value.is_finite() {
         return Err(PatternError::param(
             field,
@@ -55,17 +58,31 @@ pub(crate) fn positive(field: &str, value: f64) -> Result<f64, PatternError> {
             format!("must be greater than zero, got {value}"),
         ));
     }
+    if value > MAX_COORDINATE_M {
+        return Err(PatternError::param(
+            field,
+            format!(
+                "must be at most {MAX_COORDINATE_M} (the size limit, MAX_COORDINATE_M), got {value}"
+            ),
+        ));
+    }
     Ok(value)
 }
 
-/// Checks that `value` is finite.
+/// Checks that `value` is finite and within ±[`MAX_COORDINATE_M`](aeroswarm_types::limits::MAX_COORDINATE_M).
 pub(crate) fn finite(field: &str, value: f64) -> Result<f64, PatternError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
+    use aeroswarm_types::limits::MAX_COORDINATE_M;
+    if !value.is_finite() {
         Err(PatternError::param(
             field,
             format!("must be a finite number, got {value}"),
         ))
+    } else if value.abs() > MAX_COORDINATE_M {
+        Err(PatternError::param(
+            field,
+            format!("must be within ±{MAX_COORDINATE_M} (MAX_COORDINATE_M), got {value}"),
+        ))
+    } else {
+        Ok(value)
     }
 }

@@ -232,8 +232,26 @@ fn polygon_sides(sides: Option<u32>) -> Result<u32, PatternError> {
             format!("must be at least 3, got {s}"),
         ));
     }
+    corners("sides", s as u64)?;
     Ok(s)
 }
+
+/// Corner counts are bounded before any corner is made (a drone sits on every corner).
+fn corners(field: &str, n: u64) -> Result<(), PatternError> {
+    use aeroswarm_types::limits::MAX_PATTERN_CORNERS;
+    if n > MAX_PATTERN_CORNERS {
+        return Err(PatternError::param(
+            field,
+            format!("must be at most {MAX_PATTERN_CORNERS} (MAX_PATTERN_CORNERS), got {n}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Most candidate points a sampler builds for one pattern: past it the candidate step widens
+/// (the candidates stay even, only fewer), so a thin box or a huge drawing costs bounded
+/// time and memory.
+const MAX_CANDIDATES: f64 = 1_000_000.0;
 
 fn star_params(points: Option<u32>, ratio: Option<f64>) -> Result<(u32, f64), PatternError> {
     let p = points.unwrap_or(5);
@@ -243,6 +261,8 @@ fn star_params(points: Option<u32>, ratio: Option<f64>) -> Result<(u32, f64), Pa
             format!("must be at least 2, got {p}"),
         ));
     }
+    // Two corners per point (a tip and a notch).
+    corners("points", 2 * p as u64)?;
     let r = positive("inner_ratio", ratio.unwrap_or(0.4))?;
     if r >= 1.0 {
         return Err(PatternError::param(
@@ -285,6 +305,18 @@ fn box_edges(s: [f64; 3]) -> Vec<[Vec3; 2]> {
 /// Grid candidates over the six faces of a box, every `step` metres.
 fn box_surface_candidates(s: [f64; 3], step: f64) -> Vec<Vec3> {
     let mut out = Vec::new();
+    let count = |step: f64| {
+        (0..3)
+            .map(|a| {
+                2.0 * ((s[(a + 1) % 3] / step).ceil() + 1.0)
+                    * ((s[(a + 2) % 3] / step).ceil() + 1.0)
+            })
+            .sum::<f64>()
+    };
+    let mut step = step;
+    while count(step) > MAX_CANDIDATES {
+        step *= (count(step) / MAX_CANDIDATES).sqrt().max(1.01);
+    }
     let h = [s[0] / 2.0, s[1] / 2.0, s[2] / 2.0];
     for axis in 0..3 {
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -444,9 +476,13 @@ fn logo_candidates(
         return Err(PatternError::param("image", "the image has no pixels"));
     }
     let px = width_m / bmp.width as f64;
+    // A large image is read a pixel in `f` each way (blocks of f×f pixels stand for their
+    // corner), so the candidates stay within MAX_CANDIDATES however large the image.
+    let pixels = bmp.width as f64 * bmp.height as f64;
+    let f = ((pixels / MAX_CANDIDATES).sqrt().ceil() as usize).max(1);
     let mut kept = Vec::new();
-    for y in 0..bmp.height {
-        for x in 0..bmp.width {
+    for y in (0..bmp.height).step_by(f) {
+        for x in (0..bmp.width).step_by(f) {
             let [r, g, b, a] = bmp.rgba[(y * bmp.width + x) as usize];
             if a < 128 {
                 continue;
@@ -486,13 +522,13 @@ fn logo_candidates(
     for &(x, y) in &kept {
         for i in 0..sub {
             for j in 0..sub {
-                let fx = x as f64 + (i as f64 + 0.5) / sub as f64;
-                let fy = y as f64 + (j as f64 + 0.5) / sub as f64;
+                let fx = x as f64 + f as f64 * (i as f64 + 0.5) / sub as f64;
+                let fy = y as f64 + f as f64 * (j as f64 + 0.5) / sub as f64;
                 out.push(Vec3::new((fx - w2) * px, (h2 - fy) * px, 0.0));
             }
         }
     }
-    Ok((out, kept.len(), px * px * kept.len() as f64))
+    Ok((out, kept.len(), px * px * (f * f * kept.len()) as f64))
 }
 
 /// A polyline and whether it is closed.
@@ -571,6 +607,11 @@ fn fill_candidates(rings: &[&Vec<Vec3>], step: f64) -> Vec<Vec3> {
     let Some(b) = aeroswarm_types::Aabb::from_points(&all) else {
         return Vec::new();
     };
+    let count = |step: f64| ((b.size().x / step).ceil() + 1.0) * ((b.size().y / step).ceil() + 1.0);
+    let mut step = step;
+    while count(step) > MAX_CANDIDATES {
+        step *= (count(step) / MAX_CANDIDATES).sqrt().max(1.01);
+    }
     let nx = ((b.size().x / step).ceil() as usize).max(1);
     let ny = ((b.size().y / step).ceil() as usize).max(1);
     let mut out = Vec::new();
@@ -1035,7 +1076,15 @@ fn shape_points(shape: &Shape, n: usize, assets: &dyn Assets) -> Result<Vec<Vec3
             if fill {
                 let rings: Vec<&Vec<Vec3>> = paths.iter().map(|(p, _)| p).collect();
                 let a: f64 = rings.iter().map(|r| ring_area(r)).sum();
-                let step = area_step(a.max(1e-9), n);
+                let len: f64 = paths.iter().map(|(p, _)| polyline_length(p, true)).sum();
+                // A drawing that encloses nothing (a single line) has no inside to fill.
+                if a.is_nan() || a <= 1e-9 * len * len {
+                    return Err(PatternError::param(
+                        "fill",
+                        "the drawing encloses no area (its paths are lines); use fill = false",
+                    ));
+                }
+                let step = area_step(a, n).max(len / MAX_CANDIDATES);
                 c = fill_candidates(&rings, step);
                 for (p, _) in &paths {
                     dense_along(p, true, step, &mut c);

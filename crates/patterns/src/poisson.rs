@@ -27,12 +27,14 @@ const NONE: u32 = u32::MAX;
 
 impl Cells {
     fn new(b: &Aabb, r: f64, m: usize) -> Cells {
-        let key = |v: f64| (v / r).floor() as i64;
+        let key = |v: f64| aeroswarm_types::spatial::cell_coordinate(v, r);
         let lo = [key(b.min.x), key(b.min.y), key(b.min.z)];
+        // Saturating: a drawing whose extent dwarfs the radius (an SVG spanning 1e20 units
+        // with details of 1) has keys at the ends of i64 (the fuzzer found the overflow).
         let dims = [
-            key(b.max.x) - lo[0] + 1,
-            key(b.max.y) - lo[1] + 1,
-            key(b.max.z) - lo[2] + 1,
+            key(b.max.x).saturating_sub(lo[0]).saturating_add(1),
+            key(b.max.y).saturating_sub(lo[1]).saturating_add(1),
+            key(b.max.z).saturating_sub(lo[2]).saturating_add(1),
         ];
         let total = dims.iter().map(|&d| d.max(1) as u128).product::<u128>();
         if total <= 4 * m as u128 + 4096 {
@@ -47,7 +49,11 @@ impl Cells {
     }
 
     fn slot(lo: &[i64; 3], dims: &[i64; 3], k: [i64; 3]) -> Option<usize> {
-        let (x, y, z) = (k[0] - lo[0], k[1] - lo[1], k[2] - lo[2]);
+        let (x, y, z) = (
+            k[0].saturating_sub(lo[0]),
+            k[1].saturating_sub(lo[1]),
+            k[2].saturating_sub(lo[2]),
+        );
         if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
             return None;
         }
@@ -78,9 +84,9 @@ fn place(candidates: &[Vec3], b: &Aabb, r: f64, stop_after: usize) -> Vec<usize>
     let mut cells = Cells::new(b, r, candidates.len());
     let key = |p: &Vec3| {
         [
-            (p.x / r).floor() as i64,
-            (p.y / r).floor() as i64,
-            (p.z / r).floor() as i64,
+            aeroswarm_types::spatial::cell_coordinate(p.x, r),
+            aeroswarm_types::spatial::cell_coordinate(p.y, r),
+            aeroswarm_types::spatial::cell_coordinate(p.z, r),
         ]
     };
     let r2 = r * r;

@@ -139,7 +139,7 @@ impl CertifyLimits {
         }
         if let Some(g) = &self.geofence {
             for (field, c) in [("geofence.min", &g.min), ("geofence.max", &g.max)] {
-                if c.iter().any(|v| !(v.abs() <= MAX_COORDINATE_M)) {
+                if c.iter().any(|v| !within_abs(*v, MAX_COORDINATE_M)) {
                     return err(
                         field,
                         format!("coordinates must be finite and within ±{MAX_COORDINATE_M} m"),
@@ -154,7 +154,7 @@ impl CertifyLimits {
             return err("altitude_ceiling_m", "must be a number".into());
         }
         if let Some(g) = self.ground_z_m
-            && !(g.abs() <= MAX_COORDINATE_M)
+            && !within_abs(g, MAX_COORDINATE_M)
         {
             return err(
                 "ground_z_m",

@@ -317,7 +317,7 @@ fn check_coefficients(q: &Quintic, c: &[[f64; 6]; 3]) -> Result<(), String> {
     let tol = COEFFICIENT_TOLERANCE * (1.0 + q.p0.abs().max() + q.p1.abs().max());
     for ax in 0..3 {
         for k in 0..6 {
-            if !((c[ax][k] - want[ax][k]).abs() <= tol) {
+            if !aeroswarm_types::limits::within_abs(c[ax][k] - want[ax][k], tol) {
                 return Err(format!(
                     "`coefficients[{ax}][{k}]` is {} but `p0`/`p1` give {} (the two must agree \
                      to {tol:e} m; a segment is checked and flown as one motion)",
@@ -346,7 +346,7 @@ fn check_proof(index: usize, p: &LegProof, drones: usize) -> Result<(), FileErro
     if p.start
         .iter()
         .chain(&p.goal)
-        .any(|x| !(x.abs() <= MAX_POTENTIAL))
+        .any(|x| !aeroswarm_types::limits::within_abs(*x, MAX_POTENTIAL))
     {
         return bad(format!(
             "a potential is not finite or beyond ±{MAX_POTENTIAL:e} (scaled m²)"

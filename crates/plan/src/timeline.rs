@@ -128,6 +128,18 @@ pub enum PlanError {
     /// A duration is not a positive finite number.
     #[error("formation `{0}`: transition and hold must be finite, transition > 0, hold ≥ 0")]
     BadDuration(String),
+    /// The show would last longer than the limits table allows.
+    #[error(
+        "formation `{name}`: the show would already last {at_s:.3e} s, more than the limit of {} s \
+         (MAX_DURATION_S); shorten transitions and holds or raise the speed and acceleration limits",
+        aeroswarm_types::limits::MAX_DURATION_S
+    )]
+    TooLong {
+        /// The formation whose leg passes the limit.
+        name: String,
+        /// When that leg would end (s).
+        at_s: f64,
+    },
 }
 
 /// Where the planner spent its time (wall seconds; for `--timings` and the scale benchmark,
@@ -853,6 +865,12 @@ pub fn plan_with_progress(
             formation: (index < input.phases.len()).then_some(index),
         });
         t += total + ph.hold_s;
+        if t > aeroswarm_types::limits::MAX_DURATION_S {
+            return Err(PlanError::TooLong {
+                name: ph.name.clone(),
+                at_s: t,
+            });
+        }
         pos = goal;
     }
     if let Some((group, m, g)) = landing {

@@ -96,7 +96,7 @@ pub struct Planned {
 
 /// Reads and expands a launch file; errors say `file:line:column`.
 pub fn load(path: &Path) -> Result<Vec<Planned>, Box<Diagnostic>> {
-    let text = std::fs::read_to_string(path)
+    let text = aeroswarm_show::io::read_text(path)
         .map_err(|e| Box::new(Diagnostic::error(path, format!("cannot read: {e}"))))?;
     parse(path, &text)
 }

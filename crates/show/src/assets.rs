@@ -54,10 +54,25 @@ impl Assets for FileAssets {
             return Ok(b.clone());
         }
         let full = self.resolve(path);
-        let bytes = std::fs::read(&full).map_err(|e| read_err(&full, e))?;
-        let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
-            .map_err(|e| format!("`{}` is not a readable PNG image: {e}", full.display()))?
-            .to_rgba8();
+        let bytes = crate::io::read_bounded(&full, aeroswarm_types::limits::MAX_FILE_BYTES)
+            .map_err(|e| read_err(&full, e))?;
+        let not_png =
+            |e: image::ImageError| format!("`{}` is not a readable PNG image: {e}", full.display());
+        // The size is read from the header before any pixel is decoded.
+        let mut reader =
+            image::ImageReader::with_format(std::io::Cursor::new(&bytes), image::ImageFormat::Png);
+        let (w, h) = reader.into_dimensions().map_err(not_png)?;
+        let max = aeroswarm_types::limits::MAX_IMAGE_PIXELS;
+        if w as u64 * h as u64 > max {
+            return Err(format!(
+                "`{}` is {w}×{h} pixels, more than the limit of {max} (MAX_IMAGE_PIXELS); \
+                 scale it down",
+                full.display()
+            ));
+        }
+        reader =
+            image::ImageReader::with_format(std::io::Cursor::new(&bytes), image::ImageFormat::Png);
+        let img = reader.decode().map_err(not_png)?.to_rgba8();
         let b = Arc::new(Bitmap {
             width: img.width(),
             height: img.height(),
@@ -80,7 +95,7 @@ impl Assets for FileAssets {
             return Ok(d.clone());
         }
         let full = self.resolve(path);
-        let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
+        let text = crate::io::read_text(&full).map_err(|e| read_err(&full, e))?;
         let d = Arc::new(parse_svg(&text).map_err(|e| format!("`{}`: {e}", full.display()))?);
         self.drawings
             .lock()
@@ -99,7 +114,7 @@ impl Assets for FileAssets {
             return Ok(p.clone());
         }
         let full = self.resolve(path);
-        let text = std::fs::read_to_string(&full).map_err(|e| read_err(&full, e))?;
+        let text = crate::io::read_text(&full).map_err(|e| read_err(&full, e))?;
         let pts = Arc::new(parse_points(&text, &full)?);
         self.points
             .lock()

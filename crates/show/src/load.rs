@@ -99,7 +99,7 @@ pub struct Loaded {
 
 /// Reads and checks the show file at `path` (TOML, or JSON when it ends in `.json`).
 pub fn load(path: &Path) -> Result<Loaded, ShowError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ShowError::Io {
+    let text = crate::io::read_text(path).map_err(|source| ShowError::Io {
         path: path.to_path_buf(),
         source,
     })?;
@@ -216,6 +216,17 @@ impl Ctx<'_> {
         let d = self.diag(Severity::Warning, key, message.into(), None);
         self.diags.push(d);
     }
+    /// [`Ctx::positive`] and at most `max` (a limit of the table, named in the message).
+    fn positive_at_most(&mut self, key: &str, v: f64, max: f64, limit: &str) -> bool {
+        if !self.positive(key, v) {
+            return false;
+        }
+        if v > max {
+            self.error(key, format!("must be at most {max} ({limit}), got {v}"));
+            return false;
+        }
+        true
+    }
     fn positive(&mut self, key: &str, v: f64) -> bool {
         if !v.is_finite() {
             self.error(key, format!("must be a finite number, got {v}"));
@@ -263,7 +274,10 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
     if n == 0 {
         cx.error("drones", "a show needs at least one drone, got 0");
     }
-    const MAX_DRONES: usize = 100_000;
+    use aeroswarm_types::limits::{
+        MAX_ACCEL_MPS2, MAX_COORDINATE_M, MAX_DRONES, MAX_SEPARATION_M, MAX_SPEED_MPS,
+        MIN_SEPARATION_M, MIN_SPEED_MPS,
+    };
     if n > MAX_DRONES {
         cx.error(
             "drones",
@@ -273,14 +287,53 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
 
     // Limits.
     let l = &raw.limits;
-    for (k, v) in [
-        ("limits.min_separation", l.min_separation),
-        ("limits.max_speed_horizontal", l.max_speed_horizontal),
-        ("limits.max_speed_vertical", l.max_speed_vertical),
-        ("limits.max_acceleration", l.max_acceleration),
-        ("limits.altitude_ceiling", l.altitude_ceiling),
+    for (k, v, max, limit) in [
+        (
+            "limits.max_speed_horizontal",
+            l.max_speed_horizontal,
+            MAX_SPEED_MPS,
+            "MAX_SPEED_MPS",
+        ),
+        (
+            "limits.max_speed_vertical",
+            l.max_speed_vertical,
+            MAX_SPEED_MPS,
+            "MAX_SPEED_MPS",
+        ),
+        (
+            "limits.max_acceleration",
+            l.max_acceleration,
+            MAX_ACCEL_MPS2,
+            "MAX_ACCEL_MPS2",
+        ),
+        (
+            "limits.altitude_ceiling",
+            l.altitude_ceiling,
+            MAX_COORDINATE_M,
+            "MAX_COORDINATE_M",
+        ),
     ] {
-        cx.positive(k, v);
+        if cx.positive_at_most(k, v, max, limit)
+            && k != "limits.altitude_ceiling"
+            && v < MIN_SPEED_MPS
+        {
+            cx.error(
+                k,
+                format!("must be at least {MIN_SPEED_MPS} (MIN_SPEED_MPS), got {v}"),
+            );
+        }
+    }
+    if cx.positive("limits.min_separation", l.min_separation)
+        && !(MIN_SEPARATION_M..=MAX_SEPARATION_M).contains(&l.min_separation)
+    {
+        cx.error(
+            "limits.min_separation",
+            format!(
+                "must be within [{MIN_SEPARATION_M}, {MAX_SEPARATION_M}] m \
+                 (MIN_SEPARATION_M, MAX_SEPARATION_M), got {}",
+                l.min_separation
+            ),
+        );
     }
     if !l.altitude_floor.is_finite() {
         cx.error(
@@ -321,7 +374,12 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
     };
     let vertical = l.min_separation_vertical.unwrap_or(l.min_separation);
     if l.min_separation_vertical.is_some() {
-        cx.positive("limits.min_separation_vertical", vertical);
+        cx.positive_at_most(
+            "limits.min_separation_vertical",
+            vertical,
+            MAX_SEPARATION_M,
+            "MAX_SEPARATION_M",
+        );
     }
     let limits = Limits {
         min_separation_m: l.min_separation,
@@ -556,9 +614,16 @@ fn check_formation(
             "every drone flies this formation, so `spares` has no effect",
         );
     }
+    use aeroswarm_types::limits::{MAX_DURATION_S, MIN_SEGMENT_S};
     match f.transition {
         Duration::Secs(s) => {
-            cx.positive(&format!("{key}.transition"), s);
+            let k = format!("{key}.transition");
+            if cx.positive_at_most(&k, s, MAX_DURATION_S, "MAX_DURATION_S") && s < MIN_SEGMENT_S {
+                cx.error(
+                    &k,
+                    format!("must be at least {MIN_SEGMENT_S} s (MIN_SEGMENT_S), got {s}"),
+                );
+            }
         }
         Duration::Auto => {}
     }
@@ -567,6 +632,11 @@ fn check_formation(
         cx.error(
             &format!("{key}.hold"),
             format!("must be a number of seconds ≥ 0, got {hold}"),
+        );
+    } else if hold > MAX_DURATION_S {
+        cx.error(
+            &format!("{key}.hold"),
+            format!("must be at most {MAX_DURATION_S} s (MAX_DURATION_S), got {hold}"),
         );
     }
     let mut colors = match (&f.color, &f.colors) {
@@ -657,6 +727,17 @@ fn check_formation(
         cx.error(
             &pattern_key,
             format!("formation `{name}`: point {j} is not finite"),
+        );
+        return None;
+    }
+    let far = aeroswarm_types::limits::MAX_COORDINATE_M;
+    if let Some(j) = points.iter().position(|q| q.abs().max() > far) {
+        cx.error(
+            &pattern_key,
+            format!(
+                "formation `{name}`: point {j} at {} is beyond ±{far} m (MAX_COORDINATE_M)",
+                fmt3(&points[j])
+            ),
         );
         return None;
     }

@@ -391,7 +391,27 @@ fn missing_file_is_an_io_error() {
 fn warnings_do_not_stop_a_show() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("tight.toml");
+    // A ground grid denser than the separation is an error (a drone taking off beside a
+    // parked one must keep the separation); other start layouts only warn.
     std::fs::write(&p, BASE.replace("spacing = 3.0", "spacing = 0.5")).unwrap();
+    let Err(ShowError::Invalid(d)) = load(&p) else {
+        panic!("a dense ground grid must be refused")
+    };
+    assert_eq!(d[0].key.as_deref(), Some("start.spacing"));
+    assert_eq!(d[0].position, Some((6, 11)));
+    std::fs::write(
+        dir.path().join("start.csv"),
+        "x,y,z\n0,0,5\n0.5,0,5\n10,0,5\n20,0,5\n",
+    )
+    .unwrap();
+    std::fs::write(
+        &p,
+        BASE.replace(
+            "kind = \"grid\"\nspacing = 3.0",
+            "kind = \"file\"\nfile = \"start.csv\"",
+        ),
+    )
+    .unwrap();
     let l = load(&p).unwrap();
     assert!(
         l.warnings

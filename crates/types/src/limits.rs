@@ -20,8 +20,11 @@ pub const MAX_COORDINATE_M: f64 = 100_000.0;
 pub const MIN_SEPARATION_M: f64 = 0.01;
 /// Largest separation (m).
 pub const MAX_SEPARATION_M: f64 = 1_000.0;
-/// Largest speed limit (m/s) and acceleration limit (m/s²) a show or plan may declare.
+/// Largest speed limit (m/s) a show or plan may declare.
 pub const MAX_SPEED_MPS: f64 = 1_000.0;
+/// Smallest speed limit (m/s) and acceleration limit (m/s²) a show may declare: below them a
+/// show's automatic durations run past [`MAX_DURATION_S`] for any real distance.
+pub const MIN_SPEED_MPS: f64 = 0.01;
 /// Largest acceleration limit (m/s²).
 pub const MAX_ACCEL_MPS2: f64 = 1_000.0;
 /// Longest show, transition or hold, and latest time in a trajectory file (s): one day.
@@ -40,6 +43,11 @@ pub const MAX_IMAGE_PIXELS: u64 = 16_000_000;
 pub const MAX_RATE_HZ: f64 = 1_000.0;
 /// Largest output a command writes without `--force` (bytes, estimated before writing).
 pub const MAX_OUTPUT_BYTES: u64 = 8 << 30;
+
+/// True when `v` is a number within `±max` (NaN is not).
+pub fn within_abs(v: f64, max: f64) -> bool {
+    v.is_finite() && v.abs() <= max
+}
 
 /// One row of the limits table: name, value as printed, what it bounds.
 pub struct Limit {
@@ -84,6 +92,11 @@ pub fn table() -> Vec<Limit> {
             "MAX_SPEED_MPS",
             fmt(MAX_SPEED_MPS),
             "largest speed limit (m/s)",
+        ),
+        row(
+            "MIN_SPEED_MPS",
+            fmt(MIN_SPEED_MPS),
+            "smallest speed (m/s) and acceleration (m/s²) limit of a show",
         ),
         row(
             "MAX_ACCEL_MPS2",

@@ -278,13 +278,23 @@ fn dense_slot(lo: &CellKey, dims: &[i64; 3], k: CellKey) -> Option<usize> {
     Some(((x * dims[1] + y) * dims[2] + z) as usize)
 }
 
+/// Cell coordinates are clamped to ±2⁶⁰ so that a neighbour's key (±1) and a span of keys
+/// never overflow, however far a point lies in cells: clamped points share the outermost
+/// cells, which only makes the neighbour sets larger (they are supersets by contract).
+pub const KEY_LIMIT: f64 = (1u64 << 60) as f64;
+
+/// The cell coordinate of `x` for cells of edge `cell`, clamped to ±[`KEY_LIMIT`].
+pub fn cell_coordinate(x: f64, cell: f64) -> i64 {
+    (x / cell).floor().clamp(-KEY_LIMIT, KEY_LIMIT) as i64
+}
+
 fn key_of(p: &Vec3, origin: Vec3, cell_m: f64) -> CellKey {
     // With the origin at zero, `p − 0` is `p` exactly: the same cells as before origins.
     let d = p - origin;
     [
-        (d.x / cell_m).floor() as i64,
-        (d.y / cell_m).floor() as i64,
-        (d.z / cell_m).floor() as i64,
+        cell_coordinate(d.x, cell_m),
+        cell_coordinate(d.y, cell_m),
+        cell_coordinate(d.z, cell_m),
     ]
 }
 

@@ -360,8 +360,17 @@ pub fn render_gif(
     let batch = rayon::current_num_threads().max(1) * 2;
     let delay = (100.0 / opts.fps).round().max(2.0) as u16;
     let mut written = Vec::with_capacity(total);
-    aeroswarm_show::io::write_atomic(path, |out| {
-        let io = |e: VizError| std::io::Error::other(e.to_string());
+    // An input error met while streaming (a truncated states.csv) is kept as it is, so it is
+    // reported as bad input, not as a failed write.
+    let input_error: std::sync::Mutex<Option<VizError>> = std::sync::Mutex::new(None);
+    let written_ok = aeroswarm_show::io::write_atomic(path, |out| {
+        let io = |e: VizError| {
+            let text = e.to_string();
+            if let Ok(mut slot) = input_error.lock() {
+                slot.get_or_insert(e);
+            }
+            std::io::Error::other(text)
+        };
         let mut enc = gif::Encoder::new(out, w as u16, h as u16, &palette::rgb_table())
             .map_err(std::io::Error::other)?;
         enc.set_repeat(gif::Repeat::Infinite)
@@ -418,8 +427,11 @@ pub fn render_gif(
             }
         }
         Ok(())
-    })
-    .map_err(|e| VizError::io(path, e))?;
+    });
+    if let Some(e) = input_error.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    written_ok.map_err(|e| VizError::io(path, e))?;
     Ok(GifReport {
         frames: written.len(),
         times: written,

@@ -90,7 +90,7 @@ struct CertJson {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, VizError> {
-    let text = std::fs::read_to_string(path).map_err(|e| VizError::io(path, e))?;
+    let text = aeroswarm_show::io::read_text(path).map_err(|e| VizError::read(path, e))?;
     serde_json::from_str(&text).map_err(|e| VizError::Parse {
         path: path.to_path_buf(),
         line: e.line(),

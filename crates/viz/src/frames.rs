@@ -74,7 +74,7 @@ fn field(path: &Path, rec: &csv::StringRecord, i: usize, name: &str) -> Result<f
 impl StatesReader {
     /// Opens `path` for a fleet of `drones`.
     pub fn open(path: &Path, drones: usize) -> Result<StatesReader, VizError> {
-        let file = File::open(path).map_err(|e| VizError::io(path, e))?;
+        let file = File::open(path).map_err(|e| VizError::read(path, e))?;
         let mut reader = csv::ReaderBuilder::new().from_reader(file);
         let headers = reader.headers().map_err(|e| VizError::Csv {
             path: path.to_path_buf(),

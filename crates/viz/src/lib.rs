@@ -45,7 +45,15 @@ pub enum VizError {
         /// What to do.
         hint: &'static str,
     },
-    /// Reading or writing failed.
+    /// An input could not be read (bad input, exit 1 at the CLI).
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Writing failed.
     #[error("{path}: {source}")]
     Io {
         /// The file.
@@ -92,6 +100,13 @@ pub enum VizError {
 }
 
 impl VizError {
+    fn read(path: &Path, source: std::io::Error) -> VizError {
+        VizError::Read {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
     fn io(path: &Path, source: std::io::Error) -> VizError {
         VizError::Io {
             path: path.to_path_buf(),

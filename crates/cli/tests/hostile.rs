@@ -1,0 +1,434 @@
+//! Hostile inputs, each run as a user would under process limits: a 4 GB address space and a
+//! 30 s timeout (`ulimit -v`, `timeout`). Every case must answer with exit 1 (bad input) or
+//! 2 (usage), a message that names the field and the limit, within those bounds, and must
+//! leave nothing half written.
+
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Runs the binary in `dir` with `args` under the limits.
+fn limited(dir: &Path, args: &[&str]) -> Output {
+    std::process::Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000; exec timeout 30 \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_aeroswarm"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run aeroswarm under sh")
+}
+
+/// Asserts exit `code` and that stderr holds every one of `needles`.
+fn expect(o: &Output, code: i32, needles: &[&str], what: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "{what}: exit {:?} (124 is the timeout, 134 an abort, 101 a panic)\n{err}",
+        o.status.code()
+    );
+    for n in needles {
+        assert!(err.contains(n), "{what}: stderr lacks `{n}`:\n{err}");
+    }
+}
+
+/// A show of 20 drones on a grid with one formation `pattern` (a TOML inline table) and
+/// `extra` keys for the formation.
+fn show(dir: &Path, name: &str, pattern: &str, extra: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(
+        &p,
+        format!(
+            "version = 1\ndrones = 20\n[start]\nkind = \"grid\"\nspacing = 3.0\n[limits]\n\
+             min_separation = 1.5\n[[formations]]\npattern = {pattern}\n\
+             placement = {{ centre = [0.0, 0.0, 30.0] }}\n{extra}\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+/// The bytes of a PNG whose header says `w × h` (its pixel data is not valid: the size is
+/// refused before any pixel is decoded).
+fn png_header(w: u32, h: u32) -> Vec<u8> {
+    fn crc(bytes: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend(w.to_be_bytes());
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]); // 8-bit greyscale
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |body: &[u8]| {
+        png.extend((body.len() as u32 - 4).to_be_bytes());
+        png.extend(body);
+        png.extend(crc(body).to_be_bytes());
+    };
+    chunk(&ihdr);
+    // The start of a compressed stream, cut short: decoders read the header up to here.
+    chunk(b"IDAT\x78\x9c");
+    chunk(b"IEND");
+    png
+}
+
+#[test]
+fn hostile_pattern_parameters_are_refused_with_the_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    for (args, needles) in [
+        (
+            &["pattern", "cube", "-n", "50", "--set", "size=1e308"][..],
+            &["`size`", "MAX_COORDINATE_M"][..],
+        ),
+        (
+            &[
+                "pattern",
+                "box",
+                "-n",
+                "50",
+                "--set",
+                "size=[1e10,1e-10,1e-10]",
+            ],
+            &["`size[0]`", "MAX_COORDINATE_M"],
+        ),
+        (
+            &["pattern", "sphere", "-n", "50", "--set", "radius=1e308"],
+            &["`radius`", "100000"],
+        ),
+        (
+            &["pattern", "star", "-n", "50", "--set", "points=1000000000"],
+            &["`points`", "MAX_PATTERN_CORNERS"],
+        ),
+        (
+            &[
+                "pattern",
+                "polygon",
+                "-n",
+                "50",
+                "--set",
+                "sides=4294967295",
+            ],
+            &["`sides`", "MAX_PATTERN_CORNERS"],
+        ),
+        (
+            &["pattern", "grid", "-n", "100000000000"],
+            &["-n", "MAX_DRONES"],
+        ),
+    ] {
+        expect(&limited(dir, args), 1, needles, &args.join(" "));
+    }
+    // A thin box at the size limit is sampled within bounds (the candidate step widens).
+    let o = limited(
+        dir,
+        &[
+            "pattern",
+            "box",
+            "-n",
+            "50",
+            "--set",
+            "size=[1e5,1e-3,1e-3]",
+        ],
+    );
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(1),
+        "{o:?}"
+    );
+}
+
+#[test]
+fn hostile_assets_are_refused_before_they_are_read() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    std::fs::write(
+        dir.join("line.svg"),
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><path d="M 0 0 L 100 100"/></svg>"#,
+    )
+    .unwrap();
+    show(
+        dir,
+        "svg.toml",
+        r#"{ kind = "svg", file = "line.svg", fill = true }"#,
+        "transition = \"auto\"",
+    );
+    expect(
+        &limited(dir, &["validate", "svg.toml"]),
+        1,
+        &[
+            "svg.toml:9:",
+            "`formations[0].pattern.fill`",
+            "encloses no area",
+        ],
+        "filled SVG of a line",
+    );
+    for (w, h) in [(5000u32, 5000u32), (20000, 20000)] {
+        std::fs::write(dir.join("big.png"), png_header(w, h)).unwrap();
+        show(
+            dir,
+            "logo.toml",
+            r#"{ kind = "logo", image = "big.png" }"#,
+            "transition = \"auto\"",
+        );
+        expect(
+            &limited(dir, &["validate", "logo.toml"]),
+            1,
+            &[&format!("{w}×{h} pixels"), "MAX_IMAGE_PIXELS"],
+            "a huge PNG",
+        );
+    }
+    std::os::unix::fs::symlink("/dev/zero", dir.join("zero.png")).unwrap();
+    let fifo = dir.join("fifo.svg");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    std::fs::create_dir(dir.join("adir.csv")).unwrap();
+    for (pattern, needle) in [
+        (r#"{ kind = "logo", image = "zero.png" }"#, "device"),
+        (r#"{ kind = "svg", file = "fifo.svg" }"#, "FIFO"),
+        (r#"{ kind = "points", file = "adir.csv" }"#, "directory"),
+    ] {
+        show(dir, "asset.toml", pattern, "transition = \"auto\"");
+        expect(
+            &limited(dir, &["validate", "asset.toml"]),
+            1,
+            &[needle],
+            pattern,
+        );
+    }
+    expect(
+        &limited(dir, &["validate", "fifo.svg"]),
+        1,
+        &["FIFO"],
+        "a FIFO as the show file",
+    );
+}
+
+#[test]
+fn extreme_durations_and_limits_are_refused_by_validate() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let circle = r#"{ kind = "circle", radius = 10.0 }"#;
+    for (extra, needle) in [
+        ("transition = 1e300", "MAX_DURATION_S"),
+        ("transition = 1e-300", "MIN_SEGMENT_S"),
+        ("transition = \"auto\"\nhold = 1e300", "MAX_DURATION_S"),
+    ] {
+        show(dir, "d.toml", circle, extra);
+        expect(&limited(dir, &["validate", "d.toml"]), 1, &[needle], extra);
+    }
+    for (limit, needle) in [
+        ("max_acceleration = 1e-300", "MIN_SPEED_MPS"),
+        ("max_acceleration = 1e300", "MAX_ACCEL_MPS2"),
+        ("max_speed_horizontal = 1e-300", "MIN_SPEED_MPS"),
+        ("min_separation = 1e-300", "MIN_SEPARATION_M"),
+    ] {
+        let p = show(dir, "l.toml", circle, "transition = \"auto\"");
+        let t = std::fs::read_to_string(&p)
+            .unwrap()
+            .replace(
+                "min_separation = 1.5",
+                &format!("min_separation = 1.5\n{limit}"),
+            )
+            .replace(
+                "min_separation = 1.5\nmin_separation = 1e-300",
+                "min_separation = 1e-300",
+            );
+        std::fs::write(&p, t).unwrap();
+        expect(&limited(dir, &["validate", "l.toml"]), 1, &[needle], limit);
+    }
+}
+
+#[test]
+fn oversized_outputs_and_runs_are_refused_before_anything_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let ex = repo().join("examples");
+    let s500 = ex.join("show-500.toml");
+    let seed = ex.join("seed-demo.toml");
+    let o = limited(
+        dir,
+        &[
+            "plan",
+            s500.to_str().unwrap(),
+            "--out",
+            "p",
+            "--rate",
+            "1000",
+        ],
+    );
+    expect(&o, 1, &["MAX_OUTPUT_BYTES", "--force"], "plan --rate 1000");
+    assert!(!dir.join("p").exists(), "nothing is written");
+    for (flag, value, needle) in [
+        ("--until", "1e9", "MAX_DURATION_S"),
+        ("--dt", "1e-9", "--dt must be within"),
+        ("--spin", "1e300", "--spin"),
+    ] {
+        let o = limited(
+            dir,
+            &["sim", seed.to_str().unwrap(), "--out", "s", flag, value],
+        );
+        expect(&o, 1, &[needle], flag);
+        assert!(!dir.join("s").exists(), "{flag}: nothing is written");
+    }
+    std::fs::write(
+        dir.join("faults.toml"),
+        "[[failures]]\ndrone = 999\nat_s = 1.0\n",
+    )
+    .unwrap();
+    let o = limited(
+        dir,
+        &[
+            "sim",
+            seed.to_str().unwrap(),
+            "--out",
+            "f",
+            "--faults",
+            "faults.toml",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("faults.toml"));
+    assert!(
+        !dir.join("f").exists(),
+        "a bad faults file is found before planning"
+    );
+    let launch = repo().join("examples/ros2/show.launch.toml");
+    let o = limited(
+        dir,
+        &["launch", launch.to_str().unwrap(), "--grace", "1e300"],
+    );
+    expect(&o, 1, &["--grace must be within"], "launch --grace 1e300");
+}
+
+#[test]
+fn a_truncated_flight_is_bad_input_not_an_output_error() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let seed = repo().join("examples/seed-demo.toml");
+    let o = limited(
+        dir,
+        &[
+            "sim",
+            seed.to_str().unwrap(),
+            "--out",
+            "s",
+            "--dynamics",
+            "ideal",
+        ],
+    );
+    assert!(o.status.success(), "{o:?}");
+    let states = dir.join("s/states.csv");
+    let text = std::fs::read_to_string(&states).unwrap();
+    std::fs::write(&states, &text[..text.len() / 2]).unwrap();
+    let o = limited(dir, &["render", "s"]);
+    expect(&o, 1, &["states.csv:"], "render of a truncated states.csv");
+    assert!(!dir.join("s/swarm.gif").exists());
+}
+
+#[test]
+fn hostile_trajectory_files_are_refused_by_certify() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let seed = repo().join("examples/seed-demo.toml");
+    let o = limited(dir, &["plan", seed.to_str().unwrap(), "--out", "p"]);
+    assert!(o.status.success(), "{o:?}");
+    let original = std::fs::read_to_string(dir.join("p/trajectories.json")).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
+        f(&mut v);
+        std::fs::write(dir.join("p/trajectories.json"), v.to_string()).unwrap();
+    };
+    let scale = |v: &mut serde_json::Value| {
+        for d in v["drones"].as_array_mut().unwrap() {
+            for s in d["segments"].as_array_mut().unwrap() {
+                for k in ["p0", "p1"] {
+                    let x = s[k][0].as_f64().unwrap();
+                    s[k][0] = (x * 1e8).into();
+                }
+                s.as_object_mut().unwrap().remove("coefficients");
+            }
+        }
+    };
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        ("a 1e8 m flight", Box::new(scale), "±100000 m"),
+        (
+            "a separation of 1e-300",
+            Box::new(|v| v["limits"]["separation"]["horizontal_m"] = 1e-300.into()),
+            "`limits.separation.horizontal_m`",
+        ),
+        (
+            "a NED frame",
+            Box::new(|v| v["frame"] = "NED".into()),
+            "`frame`",
+        ),
+        (
+            "an unknown limit",
+            Box::new(|v| v["limits"]["exempt_below_m"] = 100.0.into()),
+            "unknown field `exempt_below_m`",
+        ),
+        (
+            "potentials of -1e308",
+            Box::new(|v| {
+                let n = v["drones"].as_array().unwrap().len();
+                v["proofs"] = serde_json::json!([{
+                    "t0": 0.0, "duration_s": 1.0,
+                    "start": vec![-1e308; n], "goal": vec![-1e308; n],
+                }]);
+            }),
+            "`proofs[0]`",
+        ),
+        (
+            "a ground above the floor",
+            Box::new(|v| v["limits"]["ground_z_m"] = 50.0.into()),
+            "`limits.ground_z_m`",
+        ),
+    ];
+    for (what, f, needle) in cases {
+        edit(&*f);
+        expect(&limited(dir, &["certify", "p"]), 1, &[needle], what);
+    }
+    // /dev/zero and a FIFO in place of the file.
+    std::fs::remove_file(dir.join("p/trajectories.json")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", dir.join("p/trajectories.json")).unwrap();
+    expect(
+        &limited(dir, &["certify", "p"]),
+        1,
+        &["device"],
+        "/dev/zero",
+    );
+}
+
+#[test]
+fn the_limits_table_in_the_docs_is_the_one_the_binary_enforces() {
+    let o = limited(&repo(), &["limits"]);
+    assert!(o.status.success(), "{o:?}");
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    let docs = std::fs::read_to_string(repo().join("docs/show-format.md")).unwrap();
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| `")).collect();
+    assert!(rows.len() >= 15, "{table}");
+    for row in rows {
+        assert!(
+            docs.contains(row),
+            "docs/show-format.md lacks the row\n{row}"
+        );
+    }
+}
