@@ -7,7 +7,7 @@ use aeroswarm_show::{Duration, FileAssets, ShowError, io::write_atomic};
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A failure with a known exit code.
 #[derive(Debug)]
@@ -734,13 +734,24 @@ fn disagreements(
 
 /// Re-checks a plan folder (or a `trajectories.json`) from its trajectories: the certificate
 /// and how the limits it used compare with the plan's other files.
-fn recheck(dir: &Path) -> Result<(aeroswarm_plan::Certificate, Vec<Disagreement>)> {
+fn recheck(dir: &Path) -> Result<Rechecked> {
     let path = if dir.is_dir() {
         dir.join("trajectories.json")
     } else {
         dir.to_path_buf()
     };
-    let file: aeroswarm_plan::file::TrajectoriesFile = read_json(&path)?;
+    let bytes = aeroswarm_show::io::read_bounded(&path, aeroswarm_types::limits::MAX_FILE_BYTES)
+        .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
+    let sha256 = sha256_hex(&bytes);
+    let file: aeroswarm_plan::file::TrajectoriesFile =
+        serde_json::from_slice(&bytes).map_err(|e| {
+            invalid(format!(
+                "error: {}:{}:{}: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
     let (plan, limits) = file
         .to_plan()
         .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
@@ -750,21 +761,96 @@ fn recheck(dir: &Path) -> Result<(aeroswarm_plan::Certificate, Vec<Disagreement>
         _ => Path::new("."),
     };
     let disagree = disagreements(folder, &limits)?;
-    Ok((cert, disagree))
+    let cert_path = folder.join("certificate.json");
+    let binding = if cert_path.exists() {
+        let v: serde_json::Value = read_json(&cert_path)?;
+        match v["trajectories_sha256"].as_str() {
+            Some(h) if h == sha256 => Binding::Bound,
+            Some(h) => Binding::Other(h.to_string()),
+            None => Binding::Other("none".into()),
+        }
+    } else {
+        Binding::Missing
+    };
+    Ok(Rechecked {
+        cert,
+        disagree,
+        sha256,
+        binding,
+        folder: folder.to_path_buf(),
+    })
+}
+
+/// What [`recheck`] found.
+struct Rechecked {
+    cert: aeroswarm_plan::Certificate,
+    disagree: Vec<Disagreement>,
+    /// SHA-256 of the trajectories.json checked.
+    sha256: String,
+    /// Whether the folder's certificate.json is the one of these trajectories.
+    binding: Binding,
+    folder: PathBuf,
+}
+
+/// How a folder's certificate.json relates to its trajectories.json.
+#[derive(Debug, Clone, PartialEq)]
+enum Binding {
+    /// It records their SHA-256.
+    Bound,
+    /// It records another hash (or none): it was made for other trajectories.
+    Other(String),
+    /// There is none.
+    Missing,
+}
+
+/// Lower-case hexadecimal SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone, then compares
 /// the limits it was checked against with the plan's other files.
+///
+/// When the trajectories certify against the plan's limits but the folder's certificate.json
+/// belongs to other trajectories (or is missing), a new one bound to these is written.
 pub fn certify(dir: &Path, json: bool) -> Result<()> {
-    let (cert, disagree) = recheck(dir)?;
-    report(&cert, json, &disagree)
+    let r = recheck(dir)?;
+    report(&r.cert, json, &r.disagree)?;
+    if r.binding != Binding::Bound {
+        let path = r.folder.join("certificate.json");
+        write_atomic(&path, |w| {
+            let mut v = serde_json::to_value(&r.cert)?;
+            v["trajectories_sha256"] = r.sha256.clone().into();
+            serde_json::to_writer_pretty(&mut *w, &v)?;
+            w.write_all(b"\n")
+        })
+        .map_err(|e| io_fail(&path, e))?;
+        if !json {
+            println!(
+                "wrote {} for these trajectories (sha256 {})",
+                path.display(),
+                &r.sha256[..16]
+            );
+        }
+    }
+    Ok(())
 }
 
 /// For commands that fly or export a plan: the folder's trajectories are certified again here
 /// (a `certified: true` in `certificate.json` is a claim, not a proof), against limits that
 /// agree with `plan.json`; otherwise exit 4 with the reason.
 pub fn verify_folder(dir: &Path) -> Result<aeroswarm_plan::Certificate> {
-    let (cert, disagree) = recheck(dir)?;
+    let Rechecked {
+        cert,
+        disagree,
+        sha256,
+        binding,
+        ..
+    } = recheck(dir)?;
     if !cert.certified {
         return Err(Failure::Uncertified(format!(
             "error: {}: the trajectories are not certified ({} violation(s)); they must not be \
@@ -789,6 +875,19 @@ pub fn verify_folder(dir: &Path) -> Result<aeroswarm_plan::Certificate> {
         ))
         .into());
     }
+    if binding != Binding::Bound {
+        let found = match &binding {
+            Binding::Other(h) => format!("one for other trajectories (sha256 {h})"),
+            _ => "none".into(),
+        };
+        return Err(Failure::Uncertified(format!(
+            "error: {}: certificate.json is not the certificate of this trajectories.json \
+             (sha256 {sha256}; found {found}); run `aeroswarm certify {}`",
+            dir.display(),
+            dir.display()
+        ))
+        .into());
+    }
     Ok(cert)
 }
 
@@ -803,6 +902,14 @@ fn write_plan_files(
     summary: serde_json::Value,
 ) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| io_fail(out, e))?;
+    // The old certificate goes first and the new one is written last, bound to the bytes of
+    // the trajectories.json written before it: no failure in between can leave a certificate
+    // beside trajectories it did not certify.
+    let cert_path = out.join("certificate.json");
+    match std::fs::remove_file(&cert_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_fail(&cert_path, e)),
+        _ => {}
+    }
     let times = plan.sample_times(rate);
     let csv_path = out.join("trajectories.csv");
     write_atomic(&csv_path, |w| {
@@ -848,20 +955,19 @@ fn write_plan_files(
     .map_err(|e| io_fail(&csv_path, e))?;
     let traj_path = out.join("trajectories.json");
     let traj = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, limits);
-    write_atomic(&traj_path, |w| {
-        serde_json::to_writer(&mut *w, &traj)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e| io_fail(&traj_path, e))?;
+    let mut traj_bytes = serde_json::to_vec(&traj).map_err(|e| io_fail(&traj_path, e.into()))?;
+    traj_bytes.push(b'\n');
+    write_atomic(&traj_path, |w| w.write_all(&traj_bytes)).map_err(|e| io_fail(&traj_path, e))?;
+    let traj_sha256 = sha256_hex(&traj_bytes);
     let json_path = out.join("plan.json");
     write_atomic(&json_path, |w| {
         serde_json::to_writer_pretty(&mut *w, &summary)?;
         w.write_all(b"\n")
     })
     .map_err(|e| io_fail(&json_path, e))?;
-    let cert_path = out.join("certificate.json");
     write_atomic(&cert_path, |w| {
         let mut v = serde_json::to_value(cert)?;
+        v["trajectories_sha256"] = traj_sha256.clone().into();
         v["repairs"] = serde_json::Value::Array(
             plan.phases
                 .iter()
@@ -896,7 +1002,27 @@ pub struct Replannable {
 /// Reads `dir` for [`replan`] and for gap-fill during `aeroswarm fly`.
 pub fn load_replannable(dir: &Path) -> Result<Replannable> {
     let (tp, pp) = (dir.join("trajectories.json"), dir.join("plan.json"));
-    let file: aeroswarm_plan::file::TrajectoriesFile = read_json(&tp)?;
+    let bytes = aeroswarm_show::io::read_bounded(&tp, aeroswarm_types::limits::MAX_FILE_BYTES)
+        .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", tp.display())))?;
+    let cert: serde_json::Value = read_json(&dir.join("certificate.json"))?;
+    if cert["trajectories_sha256"].as_str() != Some(sha256_hex(&bytes).as_str()) {
+        return Err(Failure::Uncertified(format!(
+            "error: {}: certificate.json is not the certificate of this trajectories.json; \
+             run `aeroswarm certify {}`",
+            dir.display(),
+            dir.display()
+        ))
+        .into());
+    }
+    let file: aeroswarm_plan::file::TrajectoriesFile =
+        serde_json::from_slice(&bytes).map_err(|e| {
+            invalid(format!(
+                "error: {}:{}:{}: {e}",
+                tp.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
     let summary: serde_json::Value = read_json(&pp)?;
     let (mut plan, mut limits) = file
         .to_plan()

@@ -432,3 +432,81 @@ fn the_limits_table_in_the_docs_is_the_one_the_binary_enforces() {
         );
     }
 }
+
+#[test]
+fn a_certificate_of_other_trajectories_is_refused_until_certify_rebinds_it() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let ex = repo().join("examples");
+    for (show, out) in [("seed-demo.toml", "a"), ("seed-demo.toml", "b")] {
+        let o = limited(
+            dir,
+            &["plan", ex.join(show).to_str().unwrap(), "--out", out],
+        );
+        assert!(o.status.success(), "{o:?}");
+    }
+    let cert: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("a/certificate.json")).unwrap())
+            .unwrap();
+    assert_eq!(cert["trajectories_sha256"].as_str().map(str::len), Some(64));
+    assert_eq!(cert["limits"]["separation"]["horizontal_m"], 1.5);
+    // The same plan, written out again with other bytes (pretty-printed): the certificate no
+    // longer names these bytes, so everything that flies or exports refuses the folder.
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("a/trajectories.json")).unwrap())
+            .unwrap();
+    std::fs::write(
+        dir.join("a/trajectories.json"),
+        serde_json::to_string_pretty(&t).unwrap(),
+    )
+    .unwrap();
+    let refusal = "certificate.json is not the certificate of this trajectories.json";
+    expect(
+        &limited(dir, &["export", "a", "--csv", "x.csv"]),
+        4,
+        &[refusal, "run `aeroswarm certify a`"],
+        "export",
+    );
+    assert!(!dir.join("x.csv").exists());
+    expect(
+        &limited(
+            dir,
+            &["replan", "a", "--lost", "1", "--at", "5", "--out", "c"],
+        ),
+        4,
+        &[refusal],
+        "replan",
+    );
+    expect(
+        &limited(
+            dir,
+            &[
+                "fly",
+                "a",
+                "--mavlink",
+                &vec!["udpout:127.0.0.1:9"; 20].join(","),
+            ],
+        ),
+        4,
+        &[refusal],
+        "fly",
+    );
+    // certify checks these trajectories and binds a new certificate to them.
+    let o = limited(dir, &["certify", "a"]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("wrote a/certificate.json"));
+    let o = limited(dir, &["export", "a", "--csv", "x.csv"]);
+    assert!(o.status.success(), "{o:?}");
+    // Another plan's certificate copied in is refused the same way.
+    std::fs::copy(
+        dir.join("b/certificate.json"),
+        dir.join("a/certificate.json"),
+    )
+    .unwrap();
+    expect(
+        &limited(dir, &["export", "a", "--csv", "y.csv"]),
+        4,
+        &[refusal],
+        "a copied certificate",
+    );
+}

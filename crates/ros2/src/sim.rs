@@ -296,7 +296,7 @@ pub fn run(
         }
         step += 1;
         let t = step as f64 * dt;
-        if step % state_every == 0 {
+        if step.is_multiple_of(state_every) {
             let stamp = Time::from_secs(t);
             sent.push_back((stamp.secs(), Instant::now()));
             if sent.len() > 4096 {

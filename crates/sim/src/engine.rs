@@ -659,7 +659,8 @@ impl StepContext<'_> {
     /// This context at step `k` (time `t`, reference time `t_ref`, air `mean_wind`), with
     /// the step's noise draws.
     fn at_step(self, k: u64, t: f64, t_ref: f64, mean_wind: Vec3) -> Self {
-        let draw = |sigma: f64, every: u64| (sigma > 0.0 && k % every == 0).then_some(k / every);
+        let draw =
+            |sigma: f64, every: u64| (sigma > 0.0 && k.is_multiple_of(every)).then_some(k / every);
         StepContext {
             t,
             t_ref,
@@ -909,7 +910,7 @@ impl Sim {
             .unwrap_or_else(|| self.flight.read().map_or(0.0, |f| f.plan.duration_s) + 2.0);
         let steps = (end / self.cfg.dt_s).round() as u64;
         while self.k <= steps {
-            if self.k % self.cfg.states_every == 0 {
+            if self.k.is_multiple_of(self.cfg.states_every) {
                 let flying = self.flying();
                 states(&Snapshot {
                     t_s: self.t(),
@@ -917,7 +918,7 @@ impl Sim {
                     flying: &flying,
                 });
             }
-            if self.k % self.cfg.metrics_every == 0 {
+            if self.k.is_multiple_of(self.cfg.metrics_every) {
                 let row = self.metrics();
                 rows(&row);
                 self.rows.push(row);
