@@ -815,12 +815,14 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// `aeroswarm certify DIR`: re-checks a plan from its `trajectories.json` alone, then compares
 /// the limits it was checked against with the plan's other files.
 ///
-/// When the trajectories certify against the plan's limits but the folder's certificate.json
-/// belongs to other trajectories (or is missing), a new one bound to these is written.
+/// When `dir` is a plan folder whose trajectories certify against the plan's limits but whose
+/// certificate.json belongs to other trajectories (or is missing), a new one bound to these
+/// is written.
 pub fn certify(dir: &Path, json: bool) -> Result<()> {
     let r = recheck(dir)?;
     report(&r.cert, json, &r.disagree)?;
-    if r.binding != Binding::Bound {
+    // Only a plan folder gets a certificate: a loose file is checked, nothing is written.
+    if dir.is_dir() && r.binding != Binding::Bound {
         let path = r.folder.join("certificate.json");
         write_atomic(&path, |w| {
             let mut v = serde_json::to_value(&r.cert)?;

@@ -114,9 +114,10 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Seed of the simulation's random draws.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Seed of the random start scatter and of the simulation's random draws (default:
+        /// the embedded show's start, seed 7, and draws seeded 0).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Draw a plan or simulation folder: DIR/swarm.gif (3D animation) and DIR/metrics.png.
     Render {

@@ -172,10 +172,20 @@ pub fn sim(show: &Path, out: &Path, o: &SimOpts) -> Result<()> {
 }
 
 /// `aeroswarm demo --out DIR`: the seed's §7 demo, end to end.
-pub fn demo(out: &Path, seed: u64) -> Result<()> {
-    let text = include_str!("../../../examples/seed-demo.toml");
+pub fn demo(out: &Path, seed: Option<u64>) -> Result<()> {
+    let mut text = include_str!("../../../examples/seed-demo.toml").to_string();
+    if let Some(n) = seed {
+        // Another random start: the show's own start seed replaced.
+        let mut doc: toml::Table =
+            toml::from_str(&text).map_err(|e| invalid(format!("error: the embedded demo: {e}")))?;
+        if let Some(toml::Value::Table(start)) = doc.get_mut("start") {
+            start.insert("seed".into(), toml::Value::Integer(n as i64));
+        }
+        text = toml::to_string(&doc).map_err(|e| invalid(format!("error: {e}")))?;
+    }
+    let seed = seed.unwrap_or(0);
     let path = Path::new("seed-demo.toml");
-    let l = match aeroswarm_show::load_str(text, path, &FileAssets::new(".")) {
+    let l = match aeroswarm_show::load_str(&text, path, &FileAssets::new(".")) {
         Ok(l) => l,
         Err(e) => {
             return Err(invalid(format!(

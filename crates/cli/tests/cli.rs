@@ -811,6 +811,31 @@ fn demo_plans_flies_and_reports_the_seed_show() {
         states,
         std::fs::read_to_string(again.join("states.csv")).unwrap()
     );
+    // `--seed N` starts from another random scatter, the same one for the same N.
+    let first_rows = |dir: &Path| -> Vec<String> {
+        std::fs::read_to_string(dir.join("trajectories.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| l.split(',').nth(1) == Some("0.0000"))
+            .map(str::to_string)
+            .collect()
+    };
+    let (s3, s3b) = (dir.path().join("s3"), dir.path().join("s3b"));
+    for d in [&s3, &s3b] {
+        let o = run(&["demo", "--out", d.to_str().unwrap(), "--seed", "3"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+    }
+    assert_eq!(first_rows(&out).len(), 20);
+    assert_ne!(
+        first_rows(&out),
+        first_rows(&s3),
+        "--seed changes the start"
+    );
+    assert_eq!(
+        first_rows(&s3),
+        first_rows(&s3b),
+        "the same seed, the same start"
+    );
 }
 
 #[test]

@@ -395,7 +395,7 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         return Err(ShowError::Invalid(cx.diags));
     }
 
-    let start = start_positions(&raw.start, n, &mut cx, assets);
+    let start = start_positions(&raw.start, n, limits.min_separation_m, &mut cx, assets);
     if let Some(start) = &start {
         if let Some(g) = &limits.geofence
             && let Some(i) = start.iter().position(|p| !g.contains(p))
@@ -483,6 +483,7 @@ fn fmt3(p: &Vec3) -> String {
 fn start_positions(
     s: &StartSpec,
     n: usize,
+    min_separation: f64,
     cx: &mut Ctx<'_>,
     assets: &FileAssets,
 ) -> Option<Vec<Vec3>> {
@@ -546,21 +547,55 @@ fn start_positions(
                 return None;
             }
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
-            Some(
-                (0..n)
-                    .map(|_| {
-                        let mut d = [0.0; 3];
-                        for v in d.iter_mut() {
-                            *v = StandardNormal.sample(&mut rng);
-                        }
-                        Vec3::new(
-                            c[0] + d[0] * sigma,
-                            c[1] + d[1] * sigma,
-                            c[2] + (d[2] * sigma).abs() + lift,
-                        )
-                    })
-                    .collect(),
-            )
+            let mut draw = || {
+                let mut d = [0.0; 3];
+                for v in d.iter_mut() {
+                    *v = StandardNormal.sample(&mut rng);
+                }
+                Vec3::new(
+                    c[0] + d[0] * sigma,
+                    c[1] + d[1] * sigma,
+                    c[2] + (d[2] * sigma).abs() + lift,
+                )
+            };
+            // The seed's scatter can put two drones on top of each other; a draw closer than
+            // the separation to an earlier drone is drawn again from the same stream (a seed
+            // whose scatter was already apart gives the same start as before).
+            let mut cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+            let key = |p: &Vec3| {
+                [0, 1, 2].map(|a| aeroswarm_types::spatial::cell_coordinate(p[a], min_separation))
+            };
+            let mut out: Vec<Vec3> = Vec::with_capacity(n);
+            for i in 0..n {
+                let mut tries = 0;
+                let p = loop {
+                    let p = draw();
+                    let k = key(&p);
+                    let close = (0..27).any(|o: i64| {
+                        let cell = [k[0] + o % 3 - 1, k[1] + (o / 3) % 3 - 1, k[2] + o / 9 - 1];
+                        cells.get(&cell).is_some_and(|js| {
+                            js.iter().any(|&j| (out[j] - p).norm() < min_separation)
+                        })
+                    });
+                    if !close {
+                        break p;
+                    }
+                    tries += 1;
+                    if tries == 1000 {
+                        cx.error(
+                            "start.sigma",
+                            format!(
+                                "a scatter of sigma {sigma} m has no room for drone {i} at \
+                                 min_separation ({min_separation} m) from the others; raise sigma"
+                            ),
+                        );
+                        return None;
+                    }
+                };
+                cells.entry(key(&p)).or_default().push(i);
+                out.push(p);
+            }
+            Some(out)
         }
         StartSpec::File { file } => match assets.points(file) {
             Ok(p) if p.len() == n => Some(p.to_vec()),
