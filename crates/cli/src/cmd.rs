@@ -306,7 +306,7 @@ pub fn plan_loaded(
     let load_s = clock.elapsed().as_secs_f64();
     let s = &l.show;
     // A start layout on the ground (a grid at ground level) takes off and lands.
-    let ground_z = show_ground(l);
+    let ground_z = show_ground(&l.raw);
     let input = PlanInput {
         start: s.start.clone(),
         phases: s
@@ -364,7 +364,7 @@ pub fn plan_loaded(
     bar.set_message("certifying the whole show");
     bar.set_position(bar.length().unwrap_or(1).saturating_sub(1));
     let lim = &s.limits;
-    let cert_limits = show_certify_limits(l);
+    let cert_limits = show_certify_limits(&l.raw);
     let cert_clock = std::time::Instant::now();
     let cert = aeroswarm_plan::certify(&p, &cert_limits);
     let cert_s = cert_clock.elapsed().as_secs_f64();
@@ -631,27 +631,30 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     })
 }
 
-/// The limits a loaded show is planned and certified against: the one place they are built
-/// from a show.
-pub fn show_certify_limits(l: &aeroswarm_show::Loaded) -> aeroswarm_plan::CertifyLimits {
-    let lim = &l.show.limits;
+/// The limits a show is planned and certified against, from the file as written (a loaded
+/// show's limits are these, checked): the one place they are built from a show.
+pub fn show_certify_limits(raw: &aeroswarm_show::ShowFile) -> aeroswarm_plan::CertifyLimits {
+    let lim = &raw.limits;
     aeroswarm_plan::CertifyLimits {
         separation: aeroswarm_plan::Separation {
-            horizontal_m: lim.min_separation_m,
-            vertical_m: lim.min_separation_vertical_m,
+            horizontal_m: lim.min_separation,
+            vertical_m: lim.min_separation_vertical.unwrap_or(lim.min_separation),
         },
-        max_speed_horizontal_mps: lim.max_speed_horizontal_mps,
-        max_speed_vertical_mps: lim.max_speed_vertical_mps,
-        max_accel_mps2: lim.max_accel_mps2,
-        geofence: lim.geofence,
-        altitude_ceiling_m: lim.altitude_ceiling_m,
-        ground_z_m: show_ground(l),
+        max_speed_horizontal_mps: lim.max_speed_horizontal,
+        max_speed_vertical_mps: lim.max_speed_vertical,
+        max_accel_mps2: lim.max_acceleration,
+        geofence: lim.geofence.as_ref().map(|g| aeroswarm_types::Aabb {
+            min: aeroswarm_types::Vec3::from(g.min),
+            max: aeroswarm_types::Vec3::from(g.max),
+        }),
+        altitude_ceiling_m: lim.altitude_ceiling,
+        ground_z_m: show_ground(raw),
     }
 }
 
 /// Ground level of a show that starts on a grid (it takes off and lands there), else none.
-fn show_ground(l: &aeroswarm_show::Loaded) -> Option<f64> {
-    match &l.raw.start {
+fn show_ground(raw: &aeroswarm_show::ShowFile) -> Option<f64> {
+    match &raw.start {
         aeroswarm_show::model::StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
         _ => None,
     }
@@ -706,13 +709,14 @@ fn disagreements(
                 ground_z_m: summary["ground_z_m"].as_f64(),
             },
         );
+        // The show as written is enough for its limits (its formations need not be built).
         if let Some(show) = summary["source"].as_str().map(Path::new)
             && show.is_file()
-            && let Ok(l) = aeroswarm_show::load(show)
+            && let Ok(raw) = aeroswarm_show::parse_file(show)
         {
             add(
                 format!("the show `{}`", show.display()),
-                &show_certify_limits(&l),
+                &show_certify_limits(&raw),
             );
         }
     }

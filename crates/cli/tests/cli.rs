@@ -41,6 +41,23 @@ fn plan_ok(show: &str, out: &Path, rate: &str) -> Output {
     o
 }
 
+/// Moves drone 1's last segment onto drone 0's final position in a `trajectories.json`
+/// value: a collision made by hand (the coefficients of the moved segments are left stale).
+fn collide_drone_1_with_drone_0(v: &mut serde_json::Value) -> usize {
+    let last0 = v["drones"][0]["segments"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()["p1"]
+        .clone();
+    let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
+    let n = segs1.len();
+    segs1[n - 1]["p1"] = last0.clone();
+    segs1[n - 1]["p0"] = last0.clone();
+    segs1[n - 2]["p1"] = last0;
+    n
+}
+
 #[test]
 fn patterns_lists_every_kind_with_parameters() {
     let o = run(&["patterns"]);
@@ -469,17 +486,7 @@ fn certify_rechecks_a_plan_from_its_files_and_catches_hand_edits() {
     let path = out.join("trajectories.json");
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let last0 = v["drones"][0]["segments"]
-        .as_array()
-        .unwrap()
-        .last()
-        .unwrap()["p1"]
-        .clone();
-    let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
-    let n = segs1.len();
-    segs1[n - 1]["p1"] = last0.clone();
-    segs1[n - 1]["p0"] = last0.clone();
-    segs1[n - 2]["p1"] = last0;
+    let n = collide_drone_1_with_drone_0(&mut v);
     // Coefficients left from the old segments disagree with the new ends: refused as such.
     std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
     let o = run(&["certify", out.to_str().unwrap()]);
@@ -1216,17 +1223,8 @@ fn fly_refuses_uncertified_plans_and_bad_fleets_before_sending() {
     let path = plan_dir.join("trajectories.json");
     let original = std::fs::read_to_string(&path).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
-    let last0 = v["drones"][0]["segments"]
-        .as_array()
-        .unwrap()
-        .last()
-        .unwrap()["p1"]
-        .clone();
+    let n = collide_drone_1_with_drone_0(&mut v);
     let segs1 = v["drones"][1]["segments"].as_array_mut().unwrap();
-    let n = segs1.len();
-    segs1[n - 1]["p1"] = last0.clone();
-    segs1[n - 1]["p0"] = last0.clone();
-    segs1[n - 2]["p1"] = last0;
     for s in &mut segs1[n - 2..] {
         s.as_object_mut().unwrap().remove("coefficients");
     }

@@ -20,5 +20,5 @@ pub mod source;
 
 pub use assets::FileAssets;
 pub use diag::{Diagnostic, Severity};
-pub use load::{Formation, Limits, Loaded, Show, ShowError, load, load_str};
+pub use load::{Formation, Limits, Loaded, Show, ShowError, load, load_str, parse_file};
 pub use model::{Duration, FORMAT_VERSION, ShowFile};

@@ -125,6 +125,16 @@ pub fn load_str(text: &str, path: &Path, assets: &FileAssets) -> Result<Loaded, 
     check(raw, ctx, assets)
 }
 
+/// Reads and parses the show file at `path` without checking or building it: syntax, types
+/// and unknown keys only (for tools that need the file as written, such as its limits).
+pub fn parse_file(path: &Path) -> Result<ShowFile, ShowError> {
+    let text = crate::io::read_text(path).map_err(|source| ShowError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
 fn parse(text: &str, path: &Path) -> Result<ShowFile, ShowError> {
     if is_json(path) {
         return serde_json::from_str(text).map_err(|e| {
