@@ -121,10 +121,19 @@ pub fn render(dir: &Path, o: &RenderOpts) -> Result<()> {
         orbit_rad_s: o.orbit.to_radians(),
         source: src,
     };
-    // Check the animation's options before writing anything.
+    // Check the animation's options, and the flight it draws, before writing anything: a
+    // truncated states.csv is found here, not after metrics.png is written.
     let total = aeroswarm_viz::animation::frame_times(&folder, &opts)
         .map_err(fail)?
         .len();
+    if !o.no_gif
+        && src == Source::Flown
+        && let Some(states) = &folder.states
+    {
+        let mut r =
+            aeroswarm_viz::frames::StatesReader::open(states, folder.drones()).map_err(fail)?;
+        while r.next_frame().map_err(fail)?.is_some() {}
+    }
     let m = aeroswarm_viz::plots::folder_metrics(&folder).map_err(fail)?;
     let png = dir.join("metrics.png");
     aeroswarm_viz::plots::render_png(&folder, &m, &png).map_err(fail)?;

@@ -340,7 +340,9 @@ fn a_truncated_flight_is_bad_input_not_an_output_error() {
     std::fs::write(&states, &text[..text.len() / 2]).unwrap();
     let o = limited(dir, &["render", "s"]);
     expect(&o, 1, &["states.csv:"], "render of a truncated states.csv");
+    // Found before anything is written.
     assert!(!dir.join("s/swarm.gif").exists());
+    assert!(!dir.join("s/metrics.png").exists());
 }
 
 #[test]
