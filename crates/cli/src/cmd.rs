@@ -747,6 +747,8 @@ fn recheck(dir: &Path) -> Result<Rechecked> {
     let bytes = aeroswarm_show::io::read_bounded(&path, aeroswarm_types::limits::MAX_FILE_BYTES)
         .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
     let sha256 = sha256_hex(&bytes);
+    aeroswarm_plan::file::precheck(&bytes)
+        .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
     let file: aeroswarm_plan::file::TrajectoriesFile =
         serde_json::from_slice(&bytes).map_err(|e| {
             invalid(format!(
@@ -1020,6 +1022,8 @@ pub fn load_replannable(dir: &Path) -> Result<Replannable> {
         ))
         .into());
     }
+    aeroswarm_plan::file::precheck(&bytes)
+        .map_err(|e| invalid(format!("error: {}: {e}", tp.display())))?;
     let file: aeroswarm_plan::file::TrajectoriesFile =
         serde_json::from_slice(&bytes).map_err(|e| {
             invalid(format!(

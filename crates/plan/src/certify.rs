@@ -308,8 +308,9 @@ pub enum Violation {
 pub struct Certificate {
     /// True when nothing is violated.
     pub certified: bool,
-    /// The smallest centre distance between two drones over the whole show (m): exact while it
-    /// is below two separations; above, the closest approach of each moment's nearest pair.
+    /// The centre distance (m) of the pair with the smallest clearance, when it is closest. For
+    /// a sphere that is the smallest centre distance over the show; for a downwash ellipsoid a
+    /// pair side by side can be nearer in metres and farther in clearance.
     pub min_separation_m: f64,
     /// The smallest clearance (≥ 1 is safe; equals `min_separation_m / separation` for spheres).
     pub min_clearance: f64,
@@ -385,8 +386,7 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
     let (a0, a1) = (sep.scale(&qa.p0), sep.scale(&qa.p1));
     let (b0, b1) = (sep.scale(&qb.p0), sep.scale(&qb.p1));
     let (da, db) = (a1 - a0, b1 - b0);
-    let same_timing =
-        (qa.t0 - qb.t0).abs() < 1e-12 && (qa.duration_s - qb.duration_s).abs() < 1e-12;
+    let same_timing = qa.t0 == qb.t0 && qa.duration_s == qb.duration_s;
     if same_timing || (da.norm() == 0.0 && db.norm() == 0.0) {
         // rel(s) = A + s·B, exact minimum over the slice's blend interval.
         let q = qa;
@@ -565,13 +565,23 @@ impl Parked {
                 let Some(g) = ground_z_m.map(|g| g.min(floor)) else {
                     return (f64::NEG_INFINITY, f64::INFINITY);
                 };
-                // Before its first moving segment a drone holds at its first `p0` (segments
-                // are continuous), after its last at its last `p1`.
-                let moving: Vec<&Quintic> = segs.iter().filter(|q| q.p0 != q.p1).collect();
-                let first = moving.first().map_or(f64::INFINITY, |q| q.t0);
-                let last = moving.last().map_or(f64::NEG_INFINITY, |q| q.t1());
-                let on = |p: &Vec3| p.z <= g + 1e-6;
+                // At rest means every segment is a hold at exactly the resting point: the
+                // first `p0` before the first move, the last `p1` after the last. (Holds that
+                // each start a hair above the one before, within the file's 1 µm continuity
+                // slack, climb: they are moves.)
                 let (s0, s1) = (segs.first().map(|q| q.p0), segs.last().map(|q| q.p1));
+                let away =
+                    |q: &Quintic, rest: Option<Vec3>| Some(q.p0) != rest || Some(q.p1) != rest;
+                let first = segs
+                    .iter()
+                    .find(|q| away(q, s0))
+                    .map_or(f64::INFINITY, |q| q.t0);
+                let last = segs
+                    .iter()
+                    .rev()
+                    .find(|q| away(q, s1))
+                    .map_or(f64::NEG_INFINITY, |q| q.t1());
+                let on = |p: &Vec3| p.z <= g + 1e-6;
                 (
                     if s0.is_some_and(|p| on(&p)) {
                         first
@@ -731,8 +741,9 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
         if gap >= EXACT_BELOW {
             return;
         }
-        let same_timing =
-            (mx.q.t0 - my.q.t0).abs() < 1e-12 && (mx.q.duration_s - my.q.duration_s).abs() < 1e-12;
+        // Exactly the same timing, or the common-blend minimum is not the pair's: a nanosecond
+        // of offset at 1 km/s is a micrometre, a tenth of a millimetre separation's 1e-4.
+        let same_timing = mx.q.t0 == my.q.t0 && mx.q.duration_s == my.q.duration_s;
         let (c, when, proven) = if same_timing {
             // Both at the common blend s: rel(s) = A + s·B, an exact minimum on [s0, s1].
             let big_b = mx.da - my.da;
@@ -943,10 +954,14 @@ fn plan_window(
     let s = slice(plan, sep, ta, tb, &index, parked);
     let w = batch.windows.len();
     batch.windows.push(index);
-    let synchronised = s
-        .movers
-        .iter()
-        .all(|m| (m.q.t0 - ta).abs() <= 1e-9 && (m.q.t1() - tb).abs() <= 1e-9);
+    // One common blend for the whole leg: every mover on a segment of exactly the same timing.
+    let synchronised = s.movers.first().is_none_or(|f| {
+        (f.q.t0 - ta).abs() <= 1e-9
+            && (f.q.t1() - tb).abs() <= 1e-9
+            && s.movers
+                .iter()
+                .all(|m| m.q.t0 == f.q.t0 && m.q.duration_s == f.q.duration_s)
+    });
     let proof = plan
         .proofs
         .iter()

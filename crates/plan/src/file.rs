@@ -129,6 +129,23 @@ fn coefficients(q: &Quintic) -> [[f64; 6]; 3] {
     c
 }
 
+/// Checks a trajectories file's size before it is parsed: every segment (and proof) has a
+/// `"t0"` key, so counting them bounds the segments the parser would allocate (a file of
+/// short holds near the byte limit once made the parser ask for 3.6 GB).
+pub fn precheck(bytes: &[u8]) -> Result<(), FileError> {
+    use aeroswarm_types::limits::MAX_SEGMENTS;
+    let keys = bytes.windows(4).filter(|w| w == b"\"t0\"").count();
+    if keys > MAX_SEGMENTS {
+        return Err(FileError::Field {
+            field: "drones",
+            message: format!(
+                "at most {MAX_SEGMENTS} segments in all (MAX_SEGMENTS); the file has {keys} `t0` keys"
+            ),
+        });
+    }
+    Ok(())
+}
+
 impl TrajectoriesFile {
     /// The file for `plan`, certified against `limits`.
     pub fn from_plan(plan: &Plan, limits: &CertifyLimits) -> Self {

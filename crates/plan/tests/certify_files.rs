@@ -585,3 +585,46 @@ proptest! {
         }
     }
 }
+
+/// Cases found by an adversarial review, each once certified although unsafe (or hung).
+#[test]
+fn adversarial_review_cases_are_caught() {
+    // A leader 0.99 ns (and, on the sweep's path, 0.9 ps) behind its follower at ~530 m/s,
+    // 10 mm apart: once treated as one blend (timings equal within 1e-9 s / 1e-12 s), the
+    // certificate computed 1.00003 (1.00000004) separations where the truth is 0.99993
+    // (0.99999995). Timings must now be exactly equal to share a blend.
+    for text in [A_TIMING_OFFSET_LEG, A4_TIMING_OFFSET_SWEEP] {
+        let f: TrajectoriesFile = serde_json::from_str(text).unwrap();
+        let (plan, limits) = f.to_plan().unwrap();
+        let c = certify(&plan, &limits);
+        assert!(!c.certified, "{c:?}");
+        assert!(c.min_clearance < 1.0, "{}", c.min_clearance);
+    }
+    // Holds that each start 0.99 µm above the one before (within the continuity slack) climb
+    // beside a parked drone: once both counted as parked, nothing was measured.
+    let mut climb = Vec::new();
+    let mut z = 0.0;
+    for k in 0..3000 {
+        let p = [0.005, 0.0, z];
+        climb.push(seg(k as f64 * 1e-3, 1e-3, p, p));
+        z += 0.99e-6;
+    }
+    let t = 3.0;
+    let drones = vec![vec![seg(0.0, t, [0.0; 3], [0.0; 3])], climb];
+    let c = certify_text(&file(drones, limits(0.01, Some(0.0)))).unwrap();
+    assert!(!c.certified, "{c:?}");
+    assert!(c.pairs_checked > 0);
+    // Two static drones straddling the world's origin by a hair: the closest-pair report once
+    // looped forever.
+    let drones = vec![
+        vec![seg(0.0, 1.0, [-1e-16, 0.0, 5.0], [-1e-16, 0.0, 5.0])],
+        vec![seg(0.0, 1.0, [3.0, 0.0, 5.0], [3.0, 0.0, 5.0])],
+    ];
+    let c = certify_text(&file(drones, limits(1.0, None))).unwrap();
+    assert!(c.certified);
+    assert!((c.min_separation_m - 3.0).abs() < 1e-12);
+}
+
+/// The adversarial review's files (kept verbatim).
+const A_TIMING_OFFSET_LEG: &str = r#"{"format": "aeroswarm-trajectories", "version": 1, "frame": "ENU", "duration_s": 9.40000000099, "limits": {"separation": {"horizontal_m": 0.01, "vertical_m": 0.01}, "max_speed_horizontal_mps": 1000.0, "max_speed_vertical_mps": 1000.0, "max_accel_mps2": 1000.0, "altitude_ceiling_m": 100000.0}, "drones": [{"id": 0, "segments": [{"t0": 9.9e-10, "duration_s": 9.4, "p0": [0.0100003, 0, 10], "p1": [5000.0100003, 0, 10]}]}, {"id": 1, "segments": [{"t0": 0.0, "duration_s": 9.4, "p0": [0, 0, 10], "p1": [5000.0, 0, 10]}]}]}"#;
+const A4_TIMING_OFFSET_SWEEP: &str = r#"{"format": "aeroswarm-trajectories", "version": 1, "frame": "ENU", "duration_s": 10.4, "limits": {"separation": {"horizontal_m": 0.01, "vertical_m": 0.01}, "max_speed_horizontal_mps": 1000.0, "max_speed_vertical_mps": 1000.0, "max_accel_mps2": 1000.0, "altitude_ceiling_m": 100000.0}, "drones": [{"id": 0, "segments": [{"t0": 9e-13, "duration_s": 9.4, "p0": [0.0100000004, 0, 10], "p1": [5000.0100000004, 0, 10]}]}, {"id": 1, "segments": [{"t0": 0.0, "duration_s": 9.4, "p0": [0, 0, 10], "p1": [5000.0, 0, 10]}]}, {"id": 2, "segments": [{"t0": 0.0, "duration_s": 10.4, "p0": [0, 500, 10], "p1": [0, 500, 10]}]}]}"#;

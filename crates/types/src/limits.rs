@@ -32,7 +32,7 @@ pub const MAX_DURATION_S: f64 = 86_400.0;
 /// Shortest segment in a trajectory file and shortest explicit transition (s).
 pub const MIN_SEGMENT_S: f64 = 1e-3;
 /// Most polynomial segments in one trajectory file, over all drones.
-pub const MAX_SEGMENTS: usize = 10_000_000;
+pub const MAX_SEGMENTS: usize = 2_000_000;
 /// Largest absolute proof potential in a trajectory file (scaled m²).
 pub const MAX_POTENTIAL: f64 = 1e15;
 /// Most bytes read from one input file (show, trajectories, faults, fleet, launch, asset).

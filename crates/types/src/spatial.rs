@@ -344,7 +344,15 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
     let by_volume = d0 * ((dims[1] / d0) * (dims[2] / d0) / n).cbrt();
     let mut cell = by_face.max(by_volume).max(diag * 1e-9);
     loop {
-        let grid = Grid::build(points, cell);
+        // At the last size, cells start at the box's corner: a cell as wide as the whole box
+        // then puts every pair in neighbouring cells. (From the world's origin it need not:
+        // points at −1e-16 and 3 in cells of 3 fall in cells −1 and 1, and the doubling,
+        // capped at the box, never ended.)
+        let grid = if cell >= diag {
+            Grid::build_from(points, cell, bounds.min)
+        } else {
+            Grid::build(points, cell)
+        };
         let mut best: Option<ClosestPair> = None;
         let mut consider = |i: u32, j: u32| {
             let (i, j) = (i.min(j), i.max(j));
@@ -365,7 +373,6 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
         {
             return Some(b);
         }
-        // A cell as wide as the whole box puts every pair in neighbouring cells.
         cell = (cell * 2.0).min(diag);
     }
 }
@@ -551,6 +558,10 @@ mod tests {
     fn duplicates_and_collinear() {
         let p = vec![Vec3::zeros(); 3];
         assert_eq!(closest_pair(&p).unwrap().distance_m, 0.0);
+        // Two points straddling the world's origin by a hair, a whole box apart: the last,
+        // box-wide cells must hold them as neighbours (this once looped forever).
+        let straddle = [Vec3::new(-1e-16, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0)];
+        assert_eq!(closest_pair(&straddle).unwrap().distance_m, 3.0);
         let line: Vec<Vec3> = (0..1000)
             .map(|i| Vec3::new(i as f64 * 0.5, 0.0, 0.0))
             .collect();
