@@ -621,7 +621,12 @@ pub fn limits() -> Result<()> {
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = aeroswarm_show::io::read_text(path)
         .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| {
+    parse_json(path, text.as_bytes())
+}
+
+/// Parses the JSON `bytes` read from `path`, errors with `file:line:column`.
+fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T> {
+    serde_json::from_slice(bytes).map_err(|e| {
         invalid(format!(
             "error: {}:{}:{}: {e}",
             path.display(),
@@ -749,15 +754,7 @@ fn recheck(dir: &Path) -> Result<Rechecked> {
     let sha256 = sha256_hex(&bytes);
     aeroswarm_plan::file::precheck(&bytes)
         .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
-    let file: aeroswarm_plan::file::TrajectoriesFile =
-        serde_json::from_slice(&bytes).map_err(|e| {
-            invalid(format!(
-                "error: {}:{}:{}: {e}",
-                path.display(),
-                e.line(),
-                e.column()
-            ))
-        })?;
+    let file: aeroswarm_plan::file::TrajectoriesFile = parse_json(&path, &bytes)?;
     let (plan, limits) = file
         .to_plan()
         .map_err(|e| invalid(format!("error: {}: {e}", path.display())))?;
@@ -1024,15 +1021,7 @@ pub fn load_replannable(dir: &Path) -> Result<Replannable> {
     }
     aeroswarm_plan::file::precheck(&bytes)
         .map_err(|e| invalid(format!("error: {}: {e}", tp.display())))?;
-    let file: aeroswarm_plan::file::TrajectoriesFile =
-        serde_json::from_slice(&bytes).map_err(|e| {
-            invalid(format!(
-                "error: {}:{}:{}: {e}",
-                tp.display(),
-                e.line(),
-                e.column()
-            ))
-        })?;
+    let file: aeroswarm_plan::file::TrajectoriesFile = parse_json(&tp, &bytes)?;
     let summary: serde_json::Value = read_json(&pp)?;
     let (mut plan, mut limits) = file
         .to_plan()
