@@ -96,10 +96,11 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
         )));
     }
     // Exports go to vehicles and their tools: only trajectories certified here are exported.
-    crate::cmd::verify_folder(dir)?;
+    let verified = crate::cmd::verify_folder(dir)?;
     let folder =
         aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
-    let plan = &folder.plan;
+    // The trajectories exported are the ones just certified (names and colours from the rest).
+    let plan = &verified.plan;
     let n = folder.drones();
     let mut wrote = Vec::new();
     if let Some(cf) = &o.crazyflie {

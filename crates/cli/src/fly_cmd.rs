@@ -86,8 +86,6 @@ pub struct FlyOpts {
 
 /// `aeroswarm fly DIR ...`.
 pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
-    let folder =
-        aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
     for (what, v, max) in [
         ("--max-deviation", o.max_deviation, 1000.0),
         ("--silence", o.silence, 3600.0),
@@ -99,9 +97,12 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
             )));
         }
     }
-    // Never flown on the folder's word: the trajectories are certified again here.
-    crate::cmd::verify_folder(dir)?;
-    let n = folder.drones();
+    // Never flown on the folder's word: the trajectories are certified again here, and the
+    // plan flown is the one certified (with its phases from plan.json, for gap-fill).
+    let base = aeroswarm_mission::PlanFolder::new(dir)
+        .replannable()
+        .map_err(crate::cmd::mission)?;
+    let n = base.plan.segments.len();
     let fleet = match (&o.fleet, o.mavlink.is_empty()) {
         (Some(f), _) => crate::cmd::read_json::<Fleet>(f)?,
         (None, false) => Fleet::one_per_link(&o.mavlink),
@@ -117,7 +118,7 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
             .origin
             .ok_or_else(|| invalid("error: --mission needs --origin LAT,LON,ALT[,HEADING]"))?;
         let sent = offboard::upload_mission(
-            &folder.plan,
+            &base.plan,
             &fleet,
             &origin,
             std::time::Duration::from_millis(500),
@@ -147,17 +148,17 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     };
     // Gap-fill from the plan folder: the planner replans the others around a lost drone and
     // the result is flown only when certified.
-    let base = crate::cmd::load_replannable(dir).ok();
     // The last certified gap-fill and, per trajectory of it, the original drone.
     let mut replanned: Option<(aeroswarm_plan::Plan, Vec<usize>)> = None;
     let mut orig_of: Vec<usize> = (0..n).collect();
     let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
-        let base = base.as_ref()?;
-        let mut input = base.input.clone();
-        input.lost = lost;
-        input.at_s = at;
+        let input = aeroswarm_plan::gapfill::ReplanInput {
+            lost,
+            at_s: at,
+            envelope: base.envelope.clone(),
+        };
         let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
-        let cert = aeroswarm_plan::certify(&r.plan, &base.limits);
+        let cert = aeroswarm_plan::certify(&r.plan, &base.envelope);
         if !cert.certified {
             return None;
         }
@@ -166,7 +167,7 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         Some((r.plan, r.original_ids))
     };
     // The plan read back with its phases (gap-fill needs them); the same trajectories.
-    let flown = base.as_ref().map_or(&folder.plan, |b| &b.plan);
+    let flown = &base.plan;
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let table = match o.status {
         StatusArg::Auto => terminal.then_some(true),
@@ -217,10 +218,10 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         "drones": reports,
         "events": events,
     });
-    if let (Some((plan, ids)), Some(base)) = (&replanned, &base) {
+    if let Some((plan, ids)) = &replanned {
         // The plan the fleet finished on, for inspection and for the tests.
         let path = dir.join("fly-replanned.json");
-        let file = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, &base.limits);
+        let file = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, &base.envelope);
         write_atomic(&path, |w| {
             serde_json::to_writer(&mut *w, &file)?;
             w.write_all(b"\n")

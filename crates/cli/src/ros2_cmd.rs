@@ -35,6 +35,10 @@ pub enum Ros2Cmd {
         /// Separation to certify transitions against (m); with --plan, the plan's.
         #[arg(long, default_value_t = 1.5)]
         separation: f64,
+        /// Vertical separation (m), for a downwash ellipsoid taller than wide; default
+        /// `--separation`. With --plan, the plan's.
+        #[arg(long)]
+        separation_vertical: Option<f64>,
         /// A drone silent this long is dropped (s).
         #[arg(long, default_value_t = 1.5)]
         pose_timeout: f64,
@@ -213,7 +217,9 @@ fn within(what: &str, x: f64, lo: f64, hi: f64) -> Result<()> {
 }
 
 fn plan_starts(dir: &Path) -> Result<Vec<Vec3>> {
-    let r = crate::cmd::load_replannable(dir)?;
+    let r = aeroswarm_mission::PlanFolder::new(dir)
+        .verify()
+        .map_err(crate::cmd::mission)?;
     Ok((0..r.plan.segments.len())
         .map(|d| r.plan.sample(d, 0.0).position)
         .collect())
@@ -234,6 +240,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             drones,
             rate,
             separation,
+            separation_vertical,
             pose_timeout,
             fence,
             ceiling,
@@ -281,12 +288,21 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     "error: --drones must be positive, --rate within (0, 100] Hz",
                 ));
             }
-            within(
-                "--separation",
-                *separation,
-                aeroswarm_types::limits::MIN_SEPARATION_M,
-                aeroswarm_types::limits::MAX_SEPARATION_M,
-            )?;
+            let separation = aeroswarm_types::Separation {
+                horizontal_m: *separation,
+                vertical_m: separation_vertical.unwrap_or(*separation),
+            };
+            for (flag, v) in [
+                ("--separation", separation.horizontal_m),
+                ("--separation-vertical", separation.vertical_m),
+            ] {
+                within(
+                    flag,
+                    v,
+                    aeroswarm_types::limits::MIN_SEPARATION_M,
+                    aeroswarm_types::limits::MAX_SEPARATION_M,
+                )?;
+            }
             within("--pose-timeout", *pose_timeout, 0.0, 3600.0)?;
             within(
                 "--fence",
@@ -304,12 +320,15 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 drones: *drones,
                 rate_hz: *rate,
                 domain_id,
-                separation_m: *separation,
+                envelope: aeroswarm_plan::Envelope {
+                    separation,
+                    geofence: Some(aeroswarm_types::Aabb {
+                        min: Vec3::new(-fence, -fence, 0.0),
+                        max: Vec3::new(*fence, *fence, *ceiling),
+                    }),
+                    ..ControlConfig::default().envelope
+                },
                 run_for_s: common.run_for,
-                geofence: Some(aeroswarm_types::Aabb {
-                    min: Vec3::new(-fence, -fence, 0.0),
-                    max: Vec3::new(*fence, *fence, *ceiling),
-                }),
                 altitude_floor_m: *floor,
                 pose_timeout_s: *pose_timeout,
                 use_sim_time: common.use_sim_time,
@@ -322,20 +341,22 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             let report = match plan {
                 None => control::run(&cfg, None, &mut |l| print_line(l)),
                 Some(dir) => {
-                    let base = crate::cmd::load_replannable(dir)?;
+                    let base = aeroswarm_mission::PlanFolder::new(dir)
+                        .replannable()
+                        .map_err(crate::cmd::mission)?;
                     cfg.drones = base.plan.segments.len();
-                    cfg.separation_m = base.limits.separation.horizontal_m;
-                    cfg.limits = base.input.limits;
-                    cfg.geofence = base.limits.geofence;
+                    cfg.envelope = base.envelope.clone();
                     // A show takes off and lands: its floor is its ground.
                     cfg.altitude_floor_m =
-                        base.limits.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
+                        base.envelope.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
                     let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
-                        let mut input = base.input.clone();
-                        input.lost = lost;
-                        input.at_s = at;
+                        let input = aeroswarm_plan::gapfill::ReplanInput {
+                            lost,
+                            at_s: at,
+                            envelope: base.envelope.clone(),
+                        };
                         let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
-                        aeroswarm_plan::certify(&r.plan, &base.limits)
+                        aeroswarm_plan::certify(&r.plan, &base.envelope)
                             .certified
                             .then_some((r.plan, r.original_ids))
                     };

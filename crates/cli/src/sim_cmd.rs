@@ -1,17 +1,14 @@
 //! `aeroswarm sim` and `aeroswarm demo`: plan a show, fly it in the simulator, write the
 //! states, metrics and report.
 
-use crate::cmd::{Planned, check_rate, invalid, io_fail, load, plan_loaded};
+use crate::cmd::{check_rate, invalid, load, plan_loaded};
 use aeroswarm_control::mpc::MpcParams;
 use aeroswarm_control::pid::PidGains;
 use aeroswarm_control::track::TrackGains;
-use aeroswarm_plan::gapfill::ReplanInput;
+use aeroswarm_mission::Planned;
 use aeroswarm_show::FileAssets;
-use aeroswarm_show::io::write_atomic;
-use aeroswarm_sim::engine::GapFill;
-use aeroswarm_sim::{ControllerKind, DynamicsKind, Faults, MetricRow, Sim, SimConfig};
+use aeroswarm_sim::{ControllerKind, DynamicsKind, Faults, SimConfig};
 use anyhow::Result;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Vehicle model on the command line.
@@ -106,8 +103,6 @@ fn read_faults(path: &Path, drones: usize) -> Result<Faults> {
 
 /// Smallest simulator step (s): 10 kHz, finer than any flight controller's loop.
 const MIN_DT_S: f64 = 1e-4;
-/// Bytes a `states.csv` row takes at most, near enough.
-const STATE_ROW_BYTES: u64 = 110;
 
 impl SimOpts {
     /// Checks every flag before anything is planned or written.
@@ -143,7 +138,7 @@ impl SimOpts {
         (
             "states.csv",
             rows.saturating_mul(plan.segments.len() as u64)
-                .saturating_mul(STATE_ROW_BYTES),
+                .saturating_mul(aeroswarm_mission::flight::STATE_ROW_BYTES),
         )
     }
 }
@@ -225,17 +220,39 @@ fn fly(
     o: &SimOpts,
     faults: Option<Faults>,
 ) -> Result<()> {
-    if !planned.certified {
+    if !planned.certificate.certified {
         return Err(crate::cmd::Failure::Uncertified(format!(
             "error: the plan is not certified ({} violation(s)); it is written to {} for inspection but will not be flown",
-            planned.violations,
+            planned.certificate.violation_count,
             out.display()
         ))
         .into());
     }
     o.check()?;
-    let lim = &l.show.limits;
-    let mut cfg = SimConfig::new(lim.min_separation_m);
+    let cfg = sim_config(l, planned.envelope.clone(), o, faults);
+    let report = aeroswarm_mission::flight::fly_in_sim(
+        &aeroswarm_mission::PlanFolder::new(out),
+        planned.plan,
+        cfg,
+    )
+    .map_err(crate::cmd::mission)?;
+    print_report(&report);
+    println!(
+        "wrote states.csv, metrics.csv and report.json to {}",
+        out.display()
+    );
+    Ok(())
+}
+
+/// The simulator's settings from the flags, within the show's envelope (gap-fill on).
+fn sim_config(
+    l: &aeroswarm_show::Loaded,
+    envelope: aeroswarm_plan::Envelope,
+    o: &SimOpts,
+    faults: Option<Faults>,
+) -> SimConfig {
+    let spacing = l.show.limits.min_separation_m;
+    let mut cfg = SimConfig::new(envelope);
     cfg.dt_s = o.dt;
     cfg.seed = o.seed;
     cfg.dynamics = match o.dynamics {
@@ -259,7 +276,7 @@ fn fly(
         },
         StrategyArg::Behaviour => {
             aeroswarm_sim::Strategy::Behaviour(aeroswarm_control::formation::behaviour::Weights {
-                min_distance: 1.3 * lim.min_separation_m,
+                min_distance: 1.3 * spacing,
                 ..Default::default()
             })
         }
@@ -271,7 +288,7 @@ fn fly(
                     "triangle"
                 }
                 .into(),
-                spacing_m: 2.0 * lim.min_separation_m,
+                spacing_m: 2.0 * spacing,
             }
         }
     };
@@ -281,79 +298,12 @@ fn fly(
     let per = |hz: f64| ((1.0 / (hz * o.dt)).round() as u64).max(1);
     cfg.states_every = per(o.rate);
     cfg.metrics_every = per(10.0);
-    let sep = planned
-        .input
-        .separation
-        .unwrap_or(aeroswarm_plan::Separation::sphere(lim.min_separation_m));
-    cfg.gapfill = Some(GapFill {
-        template: ReplanInput {
-            lost: 0,
-            at_s: 0.0,
-            limits: planned.input.limits,
-            separation: sep,
-            bounds: planned.input.bounds,
-            ground_z_m: planned.input.ground_z_m,
-        },
-    });
-    let mut sim = Sim::new(planned.plan, cfg).map_err(|e| invalid(format!("error: {e}")))?;
-    let mut rows: Vec<MetricRow> = Vec::new();
-    let states = out.join("states.csv");
-    let mut report: Option<aeroswarm_sim::Report> = None;
-    write_atomic(&states, |w| {
-        let mut w = std::io::BufWriter::new(w);
-        writeln!(w, "drone,t,x,y,z,vx,vy,vz,roll,pitch,yaw")?;
-        let mut err: Option<std::io::Error> = None;
-        let r = sim.run(
-            &mut |s| {
-                use aeroswarm_types::fixed;
-                let mut row: Vec<u8> = Vec::with_capacity(s.bodies.len() * 96);
-                for (d, b) in s.bodies.iter().enumerate() {
-                    let (p, v, a) = (b.position, b.velocity, b.attitude);
-                    fixed::push_u64(&mut row, d as u64);
-                    row.push(b',');
-                    fixed::push(&mut row, s.t_s, 3);
-                    for x in [p.x, p.y, p.z, v.x, v.y, v.z] {
-                        row.push(b',');
-                        fixed::push(&mut row, x, 4);
-                    }
-                    for x in [a.x, a.y, a.z] {
-                        row.push(b',');
-                        fixed::push(&mut row, x, 5);
-                    }
-                    row.push(b'\n');
-                }
-                if let Err(e) = w.write_all(&row) {
-                    err.get_or_insert(e);
-                }
-            },
-            &mut |row| rows.push(*row),
-        );
-        report = Some(r);
-        match err {
-            Some(e) => Err(e),
-            None => w.flush(),
-        }
-    })
-    .map_err(|e| io_fail(&states, e))?;
-    // `write_atomic` runs the closure (which sets the report) before it can succeed.
-    let Some(report) = report else {
-        return Err(invalid("error: the simulation did not run"));
-    };
-    let metrics = out.join("metrics.csv");
-    write_atomic(&metrics, |w| {
-        writeln!(w, "{}", aeroswarm_sim::metrics::COLUMNS.join(","))?;
-        for r in &rows {
-            writeln!(w, "{}", r.csv())?;
-        }
-        Ok(())
-    })
-    .map_err(|e| io_fail(&metrics, e))?;
-    let rp = out.join("report.json");
-    write_atomic(&rp, |w| {
-        serde_json::to_writer_pretty(&mut *w, &report)?;
-        writeln!(w)
-    })
-    .map_err(|e| io_fail(&rp, e))?;
+    cfg.gapfill = true;
+    cfg
+}
+
+/// The flight's summary lines.
+fn print_report(report: &aeroswarm_sim::Report) {
     println!(
         "simulated {} drones for {:.1} s ({} steps of {} s) in {:.2} s: {:.0} drone-steps/s",
         report.drones,
@@ -365,7 +315,7 @@ fn fly(
     );
     let err = report.metrics.get("formation_error_mean_m");
     println!(
-        "  formation error: mean {:.3} m, worst {:.3} m; closest approach {:.3} m (drones {} and {} at t = {:.2} s), separation {} m {}",
+        "  formation error: mean {:.3} m, worst {:.3} m; closest approach {:.3} m (drones {} and {} at t = {:.2} s, clearance {:.3}), separation {} {}",
         err.map_or(0.0, |s| s.mean),
         report
             .metrics
@@ -375,7 +325,8 @@ fn fly(
         report.closest.drones[0],
         report.closest.drones[1],
         report.closest.t_s,
-        report.separation_m,
+        report.closest.clearance,
+        report.separation,
         if report.separation_kept {
             "kept"
         } else {
@@ -388,9 +339,4 @@ fn fly(
             f.drone, f.mode, f.at_s, f.gapfill
         );
     }
-    println!(
-        "wrote states.csv, metrics.csv and report.json to {}",
-        out.display()
-    );
-    Ok(())
 }

@@ -186,8 +186,8 @@ pub fn view(
     let report = aeroswarm_viz::write_viewer(&folder, &opts, &path).map_err(fail)?;
     let low = report.lowest.map_or(String::new(), |l| {
         format!(
-            "; closest approach {:.3} m (drones {} and {} at t = {:.2} s)",
-            l.distance_m, l.pair.0, l.pair.1, l.t
+            "; closest approach {:.3} m (drones {} and {} at t = {:.2} s, clearance {:.3})",
+            l.distance_m, l.pair.0, l.pair.1, l.t, l.clearance
         )
     });
     println!(

@@ -29,6 +29,13 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// Whether a `report.json` failure says the gap-fill replanned and certified (the typed
+/// outcome: a replan that did not certify has `certified: false` and its violations).
+fn gapfill_certified(failure: &serde_json::Value) -> bool {
+    let g = &failure["gapfill"];
+    g["outcome"] == "replanned" && g["certified"] == true && g["violations"] == 0
+}
+
 /// Plans `show` into `out` at `rate` Hz and asserts that it succeeded.
 fn plan_ok(show: &str, out: &Path, rate: &str) -> Output {
     let o = run(&["plan", show, "--out", out.to_str().unwrap(), "--rate", rate]);
@@ -871,7 +878,7 @@ fn sim_flies_through_failures_and_rejects_bad_fault_files() {
     let report = json(&out.join("report.json"));
     let f = &report["failures"][0];
     assert_eq!(f["drone"], 4);
-    assert!(f["gapfill"].as_str().unwrap().contains("certified"), "{f}");
+    assert!(gapfill_certified(f), "{f}");
     assert_eq!(report["separation_kept"], true, "{report}");
     // Bad fault files: exit 1, the file and the field named.
     for (body, says) in [
@@ -940,8 +947,7 @@ fn failures_in_the_500_drone_example_are_absorbed_with_separation_kept() {
     let failures = report["failures"].as_array().unwrap();
     assert_eq!(failures.len(), 3);
     for f in failures {
-        let g = f["gapfill"].as_str().unwrap();
-        assert!(g.contains("certified") && !g.contains("NOT"), "{f}");
+        assert!(gapfill_certified(f), "{f}");
     }
     assert_eq!(report["separation_kept"], true, "{}", report["closest"]);
     assert_eq!(report["metrics"]["flying"]["min"], 497.0);

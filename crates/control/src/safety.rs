@@ -21,13 +21,16 @@
 //! (exact in the limit, no allocation per call) rather than by setting up a general solver
 //! for each: the setup alone would cost more than the solve.
 
-use aeroswarm_types::Vec3;
+use aeroswarm_types::{Separation, Vec3};
 
 /// Safety filter parameters.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SafetyParams {
-    /// Distance to keep (m), centre to centre.
-    pub distance_m: f64,
+    /// The separation to keep between drones. For a downwash ellipsoid each pair keeps the
+    /// ellipsoid's radius along the line between them ([`Separation::along`]), taken afresh
+    /// every step: the barrier's guarantee is the sphere's in the pair's current direction, and
+    /// the simulator measures the clearance reached.
+    pub separation: Separation,
     /// Braking capability of every drone (m/s²): the acceleration bound the filter may use.
     pub accel_max: f64,
     /// Barrier gain γ.
@@ -37,7 +40,7 @@ pub struct SafetyParams {
 impl Default for SafetyParams {
     fn default() -> Self {
         SafetyParams {
-            distance_m: 1.5,
+            separation: Separation::sphere(1.5),
             accel_max: 5.0,
             gamma: 1.0,
         }
@@ -81,7 +84,7 @@ impl PairReach {
     /// The test for `p`, never beyond `cap` (m).
     pub fn new(p: &SafetyParams, cap: f64) -> Self {
         PairReach {
-            two_d: 2.0 * p.distance_m,
+            two_d: 2.0 * p.separation.max_m(),
             inv_4a: 0.25 / p.accel_max,
             cap,
         }

@@ -3,7 +3,7 @@
 //! not against absolute numbers: the machines are shared. `cargo bench -p aeroswarm-plan`.
 
 use aeroswarm_plan::assign::{Assigner, Exact};
-use aeroswarm_plan::{CertifyLimits, PhaseInput, PlanInput, PlanLimits, Separation, certify, plan};
+use aeroswarm_plan::{Envelope, PhaseInput, PlanInput, PlanLimits, Separation, certify, plan};
 use aeroswarm_types::Vec3;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
@@ -62,14 +62,12 @@ fn bench_certificate(c: &mut Criterion) {
                 transition_s: None,
                 hold_s: 0.0,
             }],
-            limits,
-            separation: None,
-            bounds: None,
-            ground_z_m: None,
+            envelope: Envelope::new(Separation::sphere(1.5), limits),
+            check_transitions: false,
             objective: aeroswarm_plan::Objective::SumSquared,
         })
         .expect("plan");
-        let cl = CertifyLimits {
+        let cl = Envelope {
             separation: Separation::sphere(1.5),
             max_speed_horizontal_mps: 10.0,
             max_speed_vertical_mps: 3.0,
@@ -77,6 +75,7 @@ fn bench_certificate(c: &mut Criterion) {
             geofence: None,
             altitude_ceiling_m: 1e4,
             ground_z_m: None,
+            altitude_floor_m: None,
         };
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| certify(&p, &cl))

@@ -4,7 +4,7 @@
 //! line, for `bench/compare_pipeline.sh` (the seed's Python port runs the same instance).
 
 use aeroswarm_plan::{
-    CertifyLimits, Objective, PhaseInput, PlanInput, PlanLimits, Separation, certify, plan,
+    Envelope, Objective, PhaseInput, PlanInput, PlanLimits, Separation, certify, plan,
 };
 use std::time::Instant;
 
@@ -51,18 +51,16 @@ fn main() -> Result<(), String> {
             transition_s: Some(duration),
             hold_s: 0.0,
         }],
-        limits,
         // As in the seed: one straight transition, checked but not repaired.
-        separation: None,
-        bounds: None,
-        ground_z_m: None,
+        envelope: Envelope::new(Separation::sphere(safety), limits),
+        check_transitions: false,
         objective,
     })
     .map_err(|e| format!("plan: {e}"))?;
     let planned = t.elapsed().as_secs_f64();
     let c = certify(
         &p,
-        &CertifyLimits {
+        &Envelope {
             separation: Separation::sphere(safety),
             max_speed_horizontal_mps: 1e6,
             max_speed_vertical_mps: 1e6,
@@ -70,6 +68,7 @@ fn main() -> Result<(), String> {
             geofence: None,
             altitude_ceiling_m: f64::INFINITY,
             ground_z_m: None,
+            altitude_floor_m: None,
         },
     );
     let secs = t.elapsed().as_secs_f64();

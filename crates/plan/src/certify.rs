@@ -31,234 +31,16 @@ mod capt;
 
 pub use capt::LegProof;
 
+use crate::envelope::{Envelope, LimitError};
 use crate::quintic::Quintic;
 use crate::timeline::Plan;
+pub use aeroswarm_types::Separation;
 use aeroswarm_types::{Aabb, Vec3, spatial::Grid};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// The separation each drone keeps around it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Separation {
-    /// Minimum horizontal centre distance (m).
-    pub horizontal_m: f64,
-    /// Minimum vertical centre distance when directly above each other (m).
-    pub vertical_m: f64,
-}
-
-impl Separation {
-    /// A sphere of diameter `m`.
-    pub fn sphere(m: f64) -> Self {
-        Separation {
-            horizontal_m: m,
-            vertical_m: m,
-        }
-    }
-
-    fn scale(&self, p: &Vec3) -> Vec3 {
-        Vec3::new(
-            p.x / self.horizontal_m,
-            p.y / self.horizontal_m,
-            p.z / self.vertical_m,
-        )
-    }
-}
-
-/// What the certificate checks against.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CertifyLimits {
-    /// Pairwise separation.
-    pub separation: Separation,
-    /// Largest horizontal speed (m/s).
-    pub max_speed_horizontal_mps: f64,
-    /// Largest vertical speed (m/s).
-    pub max_speed_vertical_mps: f64,
-    /// Largest acceleration (m/s²).
-    pub max_accel_mps2: f64,
-    /// Box nothing may leave.
-    pub geofence: Option<Aabb>,
-    /// Highest altitude (m).
-    pub altitude_ceiling_m: f64,
-    /// Ground level (m): a drone at rest on the ground before its first move or after its
-    /// last is parked, and a pair of two parked drones is not checked (ground grids are denser
-    /// than the flying separation); a pair with one drone parked is. The certificate never
-    /// takes the ground above the plan's own floor (its lowest point), so no value here can
-    /// exempt a drone in the air. `None`: every pair is checked all the time.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ground_z_m: Option<f64>,
-}
-
-/// A limit that cannot be certified against: which field and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("`limits.{field}`: {message}")]
-pub struct LimitError {
-    /// The field, as in `trajectories.json` (`separation.horizontal_m`).
-    pub field: &'static str,
-    /// What is wrong, with the limit it breaks.
-    pub message: String,
-}
-
-impl CertifyLimits {
-    /// Checks every limit against [`aeroswarm_types::limits`]: separations within
-    /// [`MIN_SEPARATION_M`](aeroswarm_types::limits::MIN_SEPARATION_M)`..=`
-    /// [`MAX_SEPARATION_M`](aeroswarm_types::limits::MAX_SEPARATION_M), speeds and the
-    /// acceleration positive and finite, the geofence finite with `min ≤ max`, the ground finite;
-    /// the ceiling may be `+∞` (no ceiling) but not NaN.
-    pub fn check(&self) -> Result<(), LimitError> {
-        use aeroswarm_types::limits::*;
-        let err = |field, message: String| Err(LimitError { field, message });
-        for (field, v) in [
-            ("separation.horizontal_m", self.separation.horizontal_m),
-            ("separation.vertical_m", self.separation.vertical_m),
-        ] {
-            if !(MIN_SEPARATION_M..=MAX_SEPARATION_M).contains(&v) {
-                return err(
-                    field,
-                    format!("must be within [{MIN_SEPARATION_M}, {MAX_SEPARATION_M}] m, got {v}"),
-                );
-            }
-        }
-        for (field, v, max) in [
-            (
-                "max_speed_horizontal_mps",
-                self.max_speed_horizontal_mps,
-                MAX_SPEED_MPS,
-            ),
-            (
-                "max_speed_vertical_mps",
-                self.max_speed_vertical_mps,
-                MAX_SPEED_MPS,
-            ),
-            ("max_accel_mps2", self.max_accel_mps2, MAX_ACCEL_MPS2),
-        ] {
-            if !(v > 0.0 && v <= max) {
-                return err(field, format!("must be within (0, {max}], got {v}"));
-            }
-        }
-        if let Some(g) = &self.geofence {
-            for (field, c) in [("geofence.min", &g.min), ("geofence.max", &g.max)] {
-                if c.iter().any(|v| !within_abs(*v, MAX_COORDINATE_M)) {
-                    return err(
-                        field,
-                        format!("coordinates must be finite and within ±{MAX_COORDINATE_M} m"),
-                    );
-                }
-            }
-            if (0..3).any(|i| g.min[i] > g.max[i]) {
-                return err("geofence", "`min` must not exceed `max` on any axis".into());
-            }
-        }
-        if self.altitude_ceiling_m.is_nan() {
-            return err("altitude_ceiling_m", "must be a number".into());
-        }
-        if let Some(g) = self.ground_z_m
-            && !within_abs(g, MAX_COORDINATE_M)
-        {
-            return err(
-                "ground_z_m",
-                format!("must be finite and within ±{MAX_COORDINATE_M} m, got {g}"),
-            );
-        }
-        Ok(())
-    }
-}
-
-/// One limit on which two descriptions of the same plan disagree.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LimitDifference {
-    /// The field, as in `trajectories.json`.
-    pub field: &'static str,
-    /// Its value in the limits certified against.
-    pub checked: String,
-    /// Its value in the other description.
-    pub other: String,
-}
-
-impl CertifyLimits {
-    /// Every field on which `other` (the limits in `plan.json`, the show, or those a
-    /// `certificate.json` says it used) differs from these, to 1e-9 relative: a certificate
-    /// says nothing about limits it was not checked against.
-    pub fn differences(&self, other: &CertifyLimits) -> Vec<LimitDifference> {
-        let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
-        let text = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v}"));
-        let mut out = Vec::new();
-        let mut num = |field, a: f64, b: f64| {
-            if !same(a, b) {
-                out.push(LimitDifference {
-                    field,
-                    checked: text(Some(a)),
-                    other: text(Some(b)),
-                });
-            }
-        };
-        num(
-            "separation.horizontal_m",
-            self.separation.horizontal_m,
-            other.separation.horizontal_m,
-        );
-        num(
-            "separation.vertical_m",
-            self.separation.vertical_m,
-            other.separation.vertical_m,
-        );
-        num(
-            "max_speed_horizontal_mps",
-            self.max_speed_horizontal_mps,
-            other.max_speed_horizontal_mps,
-        );
-        num(
-            "max_speed_vertical_mps",
-            self.max_speed_vertical_mps,
-            other.max_speed_vertical_mps,
-        );
-        num("max_accel_mps2", self.max_accel_mps2, other.max_accel_mps2);
-        num(
-            "altitude_ceiling_m",
-            self.altitude_ceiling_m,
-            other.altitude_ceiling_m,
-        );
-        let boxed = |g: &Option<Aabb>| {
-            g.map_or("none".to_string(), |g| {
-                format!(
-                    "[{}, {}, {}]..[{}, {}, {}]",
-                    g.min.x, g.min.y, g.min.z, g.max.x, g.max.y, g.max.z
-                )
-            })
-        };
-        let fences_agree = match (&self.geofence, &other.geofence) {
-            (None, None) => true,
-            (Some(a), Some(b)) => {
-                (0..3).all(|i| same(a.min[i], b.min[i]) && same(a.max[i], b.max[i]))
-            }
-            _ => false,
-        };
-        if !fences_agree {
-            out.push(LimitDifference {
-                field: "geofence",
-                checked: boxed(&self.geofence),
-                other: boxed(&other.geofence),
-            });
-        }
-        let grounds_agree = match (self.ground_z_m, other.ground_z_m) {
-            (None, None) => true,
-            (Some(a), Some(b)) => same(a, b),
-            _ => false,
-        };
-        if !grounds_agree {
-            out.push(LimitDifference {
-                field: "ground_z_m",
-                checked: text(self.ground_z_m),
-                other: text(other.ground_z_m),
-            });
-        }
-        out
-    }
-}
-
 /// One thing the certificate found wrong.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Violation {
     /// Two drones come closer than the separation.
@@ -275,7 +57,7 @@ pub enum Violation {
     /// A speed or acceleration limit is exceeded.
     Limit {
         /// `speed_horizontal`, `speed_vertical` or `acceleration`.
-        what: &'static str,
+        what: String,
         /// The drone.
         drone: usize,
         /// Start of the segment (s).
@@ -288,7 +70,7 @@ pub enum Violation {
     /// The limits themselves cannot be certified against (nothing else was checked).
     InvalidLimits {
         /// The field.
-        field: &'static str,
+        field: String,
         /// Why.
         message: String,
     },
@@ -304,15 +86,17 @@ pub enum Violation {
 }
 
 /// The result of [`certify`].
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Certificate {
     /// True when nothing is violated.
     pub certified: bool,
     /// The centre distance (m) of the pair with the smallest clearance, when it is closest. For
     /// a sphere that is the smallest centre distance over the show; for a downwash ellipsoid a
     /// pair side by side can be nearer in metres and farther in clearance.
+    #[serde(deserialize_with = "crate::envelope::null_is_infinite")]
     pub min_separation_m: f64,
     /// The smallest clearance (≥ 1 is safe; equals `min_separation_m / separation` for spheres).
+    #[serde(deserialize_with = "crate::envelope::null_is_infinite")]
     pub min_clearance: f64,
     /// The pair with the smallest clearance.
     pub closest_pair: [usize; 2],
@@ -327,7 +111,7 @@ pub struct Certificate {
     /// The separation checked.
     pub separation: Separation,
     /// Every limit checked (so a certificate says what it certifies against).
-    pub limits: CertifyLimits,
+    pub limits: Envelope,
     /// Everything wrong, separation violations first (at most 1,000 listed).
     pub violations: Vec<Violation>,
     /// How many violations there are in all.
@@ -811,13 +595,13 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
 }
 
 /// Checks a plan; see the module documentation for the method and its guarantee. Limits that
-/// fail [`CertifyLimits::check`] give an uncertified certificate that says which.
-pub fn certify(plan: &Plan, limits: &CertifyLimits) -> Certificate {
+/// fail [`Envelope::check`] give an uncertified certificate that says which.
+pub fn certify(plan: &Plan, limits: &Envelope) -> Certificate {
     certify_with(plan, limits, true)
 }
 
 /// Peaks of speed and acceleration over the plan, and the limit and geofence violations.
-fn limit_violations(plan: &Plan, limits: &CertifyLimits) -> ([f64; 3], Vec<Violation>) {
+fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>) {
     let mut violations: Vec<Violation> = Vec::new();
     let (mut vh_max, mut vz_max, mut a_max) = (0.0f64, 0.0f64, 0.0f64);
     for (d, segs) in plan.segments.iter().enumerate() {
@@ -833,7 +617,7 @@ fn limit_violations(plan: &Plan, limits: &CertifyLimits) -> ([f64; 3], Vec<Viola
             ] {
                 if value > limit * (1.0 + 1e-9) {
                     violations.push(Violation::Limit {
-                        what,
+                        what: what.to_string(),
                         drone: d,
                         time_s: q.t0,
                         value,
@@ -1015,7 +799,7 @@ fn run_batch(plan: &Plan, sep: &Separation, parked: &Parked, batch: Batch, out: 
 }
 
 /// [`certify`]; with `by_theorem` false every window is swept (the tests' reference).
-pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool) -> Certificate {
+pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> Certificate {
     let n = plan.segments.len();
     let sep = limits.separation;
     if let Err(e) = limits.check() {
@@ -1084,7 +868,7 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
         max_speed_vertical_mps: vz_max,
         max_accel_mps2: a_max,
         separation: sep,
-        limits: limits.clone(),
+        limits: limits.certified_part(),
         violations: all,
         violation_count,
         pairs_checked,
@@ -1093,7 +877,7 @@ pub(crate) fn certify_with(plan: &Plan, limits: &CertifyLimits, by_theorem: bool
 }
 
 /// The certificate of limits that cannot be certified against: not certified, nothing measured.
-fn refused(plan: &Plan, limits: &CertifyLimits, e: LimitError) -> Certificate {
+fn refused(plan: &Plan, limits: &Envelope, e: LimitError) -> Certificate {
     Certificate {
         certified: false,
         min_separation_m: f64::NAN,
@@ -1104,9 +888,9 @@ fn refused(plan: &Plan, limits: &CertifyLimits, e: LimitError) -> Certificate {
         max_speed_vertical_mps: f64::NAN,
         max_accel_mps2: f64::NAN,
         separation: limits.separation,
-        limits: limits.clone(),
+        limits: limits.certified_part(),
         violations: vec![Violation::InvalidLimits {
-            field: e.field,
+            field: e.field.to_string(),
             message: e.message,
         }],
         violation_count: 1,
@@ -1142,8 +926,8 @@ mod tests {
         }
     }
 
-    fn limits(sep: Separation) -> CertifyLimits {
-        CertifyLimits {
+    fn limits(sep: Separation) -> Envelope {
+        Envelope {
             separation: sep,
             max_speed_horizontal_mps: 100.0,
             max_speed_vertical_mps: 100.0,
@@ -1151,6 +935,7 @@ mod tests {
             geofence: None,
             altitude_ceiling_m: 1000.0,
             ground_z_m: None,
+            altitude_floor_m: None,
         }
     }
 
@@ -1266,10 +1051,10 @@ mod tests {
         assert!(c.violations.iter().any(|v| matches!(
             v,
             Violation::Limit {
-                what: "speed_horizontal",
+                what,
                 drone: 0,
                 ..
-            }
+            } if what == "speed_horizontal"
         )));
         assert!(
             c.violations

@@ -2,7 +2,8 @@
 //! polynomial segments plus the limits the plan was made for, enough to certify it again from
 //! the file alone. Serde types only; reading and writing files is the caller's.
 
-use crate::certify::{CertifyLimits, LegProof, Separation};
+use crate::certify::{LegProof, Separation};
+use crate::envelope::Envelope;
 use crate::quintic::Quintic;
 use crate::timeline::Plan;
 use aeroswarm_types::{Aabb, Vec3};
@@ -55,7 +56,7 @@ pub struct TrajectoriesFile {
     /// End of the show (s).
     pub duration_s: f64,
     /// What the plan was certified against.
-    pub limits: CertifyLimits,
+    pub limits: Envelope,
     /// Per drone.
     pub drones: Vec<DroneFile>,
     /// Optional: the dual potentials of synchronised legs' assignments, one value per drone
@@ -77,7 +78,7 @@ pub enum FileError {
     Frame(String),
     /// A limit that cannot be certified against.
     #[error(transparent)]
-    Limits(#[from] crate::certify::LimitError),
+    Limits(#[from] crate::envelope::LimitError),
     /// A drone's segments are not usable.
     #[error("`drones[{drone}].segments[{segment}]`: {message}")]
     Segment {
@@ -148,13 +149,13 @@ pub fn precheck(bytes: &[u8]) -> Result<(), FileError> {
 
 impl TrajectoriesFile {
     /// The file for `plan`, certified against `limits`.
-    pub fn from_plan(plan: &Plan, limits: &CertifyLimits) -> Self {
+    pub fn from_plan(plan: &Plan, limits: &Envelope) -> Self {
         TrajectoriesFile {
             format: FORMAT.into(),
             version: VERSION,
             frame: "ENU".into(),
             duration_s: plan.duration_s,
-            limits: limits.clone(),
+            limits: limits.certified_part(),
             drones: plan
                 .segments
                 .iter()
@@ -185,7 +186,7 @@ impl TrajectoriesFile {
     /// coefficients that agree with `p0`/`p1` ([`COEFFICIENT_TOLERANCE`]), `duration_s` equal
     /// to the last segment's end, a ground no higher than the plan's lowest point, and proofs
     /// of the right length with finite potentials within `MAX_POTENTIAL`.
-    pub fn to_plan(&self) -> Result<(Plan, CertifyLimits), FileError> {
+    pub fn to_plan(&self) -> Result<(Plan, Envelope), FileError> {
         use aeroswarm_types::limits::{MAX_DRONES, MAX_DURATION_S, MAX_SEGMENTS};
         if self.format != FORMAT || self.version != VERSION {
             return Err(FileError::Format(self.format.clone(), self.version));
@@ -256,7 +257,7 @@ impl TrajectoriesFile {
                 duration_s,
                 proofs: self.proofs.clone(),
             },
-            self.limits.clone(),
+            self.limits.certified_part(),
         ))
     }
 }
@@ -378,8 +379,8 @@ pub fn limits(
     speeds: [f64; 3],
     geofence: Option<Aabb>,
     ceiling_m: f64,
-) -> CertifyLimits {
-    CertifyLimits {
+) -> Envelope {
+    Envelope {
         separation,
         max_speed_horizontal_mps: speeds[0],
         max_speed_vertical_mps: speeds[1],
@@ -387,6 +388,7 @@ pub fn limits(
         geofence,
         altitude_ceiling_m: ceiling_m,
         ground_z_m: None,
+        altitude_floor_m: None,
     }
 }
 

@@ -7,10 +7,10 @@
 //! same certify-and-repair as any transition. Formation targets are read back from the original
 //! plan (where its drones stood at the end of each transition), so replanning needs only the plan.
 
-use crate::certify::Separation;
+use crate::envelope::Envelope;
 use crate::quintic::Quintic;
-use crate::timeline::{PhaseInput, Plan, PlanError, PlanInput, PlanLimits, plan};
-use aeroswarm_types::{Aabb, Vec3};
+use crate::timeline::{PhaseInput, Plan, PlanError, PlanInput, plan};
+use aeroswarm_types::Vec3;
 
 /// What a replan needs besides the original plan.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,14 +19,9 @@ pub struct ReplanInput {
     pub lost: usize,
     /// When it is lost (s).
     pub at_s: f64,
-    /// Limits of the original show.
-    pub limits: PlanLimits,
-    /// Separation to certify against.
-    pub separation: Separation,
-    /// Where repairs may go.
-    pub bounds: Option<Aabb>,
-    /// Ground level, when the show lands at the end.
-    pub ground_z_m: Option<f64>,
+    /// The original show's envelope: the rest is planned within it (repairs within its
+    /// bounds, the landing on its ground) and certified against it.
+    pub envelope: Envelope,
 }
 
 /// The replanned show: the remaining drones' trajectories (index `k` is original drone
@@ -130,13 +125,15 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     let mut rest = plan(&PlanInput {
         start: start.clone(),
         phases,
-        limits: input.limits,
-        separation: Some(input.separation),
-        bounds: input.bounds,
-        ground_z_m: None,
+        // The rest starts in the air: no takeoff, so no ground; the landing is added below.
+        envelope: Envelope {
+            ground_z_m: None,
+            ..input.envelope.clone()
+        },
+        check_transitions: true,
         objective: crate::assign::Objective::SumSquared,
     })?;
-    if lands && let Some(g) = input.ground_z_m {
+    if lands && let Some(g) = input.envelope.ground_z_m {
         // Descend from the layered slots above the ground grid, lowest layer first, each drone
         // straight down (the layering keeps the descents apart, as at takeoff).
         let end = rest.duration_s;
@@ -173,9 +170,9 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
                 .map(|(a, b)| {
                     crate::quintic::min_duration(
                         b - a,
-                        input.limits.max_speed_horizontal_mps,
-                        input.limits.max_speed_vertical_mps,
-                        input.limits.max_accel_mps2,
+                        input.envelope.max_speed_horizontal_mps,
+                        input.envelope.max_speed_vertical_mps,
+                        input.envelope.max_accel_mps2,
                     )
                 })
                 .fold(0.1, f64::max);

@@ -9,22 +9,26 @@
 //!   candidate graph, proven optimal over all pairs by a dual certificate; no `n × n` matrix.
 //! - [`quintic`]: rest-to-rest minimum-jerk segments and the shortest limit-respecting duration.
 //! - [`timeline`]: the show as per-drone segment lists.
+//! - [`envelope`]: the safety envelope every plan keeps and every certificate checks.
 //! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
 //! - [`file`]: the `trajectories.json` exchange format.
 //! - [`gapfill`]: replanning the rest of a show after losing a drone.
+//! - [`repair`]: what the planner did to a transition that was not safe as a straight leg.
 
 pub mod assign;
 pub mod certify;
+pub mod envelope;
 pub mod file;
 pub mod gapfill;
 pub mod quintic;
+pub mod repair;
 pub mod timeline;
 
 pub use assign::Objective;
-pub use certify::{
-    Certificate, CertifyLimits, LimitDifference, LimitError, Separation, Violation, certify,
-};
+pub use certify::{Certificate, Separation, Violation, certify};
+pub use envelope::{Envelope, LimitDifference, LimitError};
 pub use quintic::Quintic;
+pub use repair::Repair;
 pub use timeline::{
     Phase, PhaseInput, Plan, PlanError, PlanInput, PlanLimits, Sample, Stats, plan,
     plan_with_progress,

@@ -1,8 +1,10 @@
 //! The show timeline: per drone, a sequence of quintic transitions and holds.
 
 use crate::assign::{Assigner, Duals, Exact, Objective};
-use crate::certify::{CertifyLimits, LegProof, Separation, certify};
+use crate::certify::{LegProof, Separation, certify};
+use crate::envelope::Envelope;
 use crate::quintic::{Quintic, min_duration};
+use crate::repair::Repair;
 use aeroswarm_types::{Aabb, Vec3};
 use serde::Serialize;
 use std::time::Instant;
@@ -38,16 +40,13 @@ pub struct PlanInput {
     pub start: Vec<Vec3>,
     /// Formations in order.
     pub phases: Vec<PhaseInput>,
-    /// Limits.
-    pub limits: PlanLimits,
-    /// Separation to certify and repair each transition against; `None` plans without checks.
-    pub separation: Option<Separation>,
-    /// Where repairs may take drones (the geofence between the altitude floor and ceiling).
-    pub bounds: Option<Aabb>,
-    /// Ground level (m). When every drone starts on the ground, the plan takes off in
-    /// staggered groups and lands back on the start layout at the end; parked drones are exempt
-    /// from separation.
-    pub ground_z_m: Option<f64>,
+    /// What the plan keeps: limits, separation, geofence, ceiling and floor (repairs stay
+    /// within [`Envelope::repair_bounds`]), and the ground (when every drone starts on it,
+    /// the plan takes off in staggered groups and lands back on the start layout at the end).
+    pub envelope: Envelope,
+    /// Certify and repair each transition against the envelope. Off only to time the bare
+    /// assignment and timing (benchmarks); a plan for flight always checks.
+    pub check_transitions: bool,
     /// What each transition's assignment minimises. Repairs always use the sum of squares,
     /// whose optimum CAPT's separation guarantee is about.
     pub objective: Objective,
@@ -83,7 +82,7 @@ pub struct Phase {
     /// Synchronised straight legs the transition flies (1 unless repaired).
     pub legs: usize,
     /// The repair applied, when the direct transition was not certified.
-    pub repair: Option<String>,
+    pub repair: Option<Repair>,
     /// Whether the transition alone is certified (`None` when no separation was given).
     pub transition_certified: Option<bool>,
     /// Index of the show formation this phase flies to; `None` for takeoff and landing.
@@ -207,7 +206,7 @@ fn leg_segments(legs: &[Leg], t0: f64) -> Vec<Vec<Quintic>> {
     out
 }
 
-fn legs_certified(legs: &[Leg], t0: f64, limits: &CertifyLimits, proof: Option<&LegProof>) -> bool {
+fn legs_certified(legs: &[Leg], t0: f64, limits: &Envelope, proof: Option<&LegProof>) -> bool {
     let segments = leg_segments(legs, t0);
     let end = t0 + legs.iter().map(|l| l.duration_s).sum::<f64>();
     let mini = Plan {
@@ -534,10 +533,11 @@ fn vertical_phase(
         peak_speed_vertical_mps: ph_v,
         peak_accel_mps2: ph_a,
         legs: legs.len(),
-        repair: Some(format!(
-            "staggered vertical {name} in {} groups",
-            legs.len()
-        )),
+        repair: Some(if name == "takeoff" {
+            Repair::StaggeredTakeoff { groups: legs.len() }
+        } else {
+            Repair::StaggeredLanding { groups: legs.len() }
+        }),
         transition_certified: None,
         formation: None,
     }
@@ -564,7 +564,7 @@ pub fn plan_with_progress(
 ) -> Result<(Plan, Stats), PlanError> {
     let started = Instant::now();
     let mut stats = Stats::default();
-    let l = input.limits;
+    let l = input.envelope.plan_limits();
     for (name, v) in [
         ("max_speed_horizontal", l.max_speed_horizontal_mps),
         ("max_speed_vertical", l.max_speed_vertical_mps),
@@ -575,15 +575,11 @@ pub fn plan_with_progress(
         }
     }
     let n = input.start.len();
-    let check = input.separation.map(|sep| CertifyLimits {
-        separation: sep,
-        max_speed_horizontal_mps: l.max_speed_horizontal_mps,
-        max_speed_vertical_mps: l.max_speed_vertical_mps,
-        max_accel_mps2: l.max_accel_mps2,
-        geofence: None,
-        altitude_ceiling_m: f64::INFINITY,
-        ground_z_m: input.ground_z_m,
-    });
+    let separation = input.check_transitions.then_some(input.envelope.separation);
+    let bounds = input.envelope.repair_bounds();
+    let check = input
+        .check_transitions
+        .then(|| input.envelope.certified_part());
     let mut pos = input.start.clone();
     let mut segments: Vec<Vec<Quintic>> = vec![Vec::new(); n];
     let mut phases = Vec::new();
@@ -596,14 +592,14 @@ pub fn plan_with_progress(
     // groups are CAPT-far apart too, and the layered fleet can fly to any formation.
     let mut all_phases: Vec<PhaseInput> = input.phases.clone();
     let mut landing: Option<(Vec<usize>, usize, f64)> = None;
-    if let (Some(g), Some(sep)) = (input.ground_z_m, input.separation)
+    if let (Some(g), Some(sep)) = (input.envelope.ground_z_m, separation)
         && n > 0
         && input.start.iter().all(|p| p.z <= g + 1e-6)
     {
         let (group, m) = takeoff_groups(&input.start, &sep, need);
         let g_min = scaled_spacing(&input.start, &sep).min(need);
         let gap = (need * need - g_min * g_min).max(0.0).sqrt() * sep.vertical_m * 1.02 + 1e-3;
-        let base = input.bounds.map_or(g + 2.0 * sep.vertical_m, |b| {
+        let base = bounds.map_or(g + 2.0 * sep.vertical_m, |b| {
             b.min.z.max(g + sep.vertical_m)
         });
         let layer = move |k: usize| base + (m - 1 - k) as f64 * gap.max(0.0);
@@ -653,7 +649,7 @@ pub fn plan_with_progress(
                 Some(slots_for(
                     from,
                     &all_phases[k].targets,
-                    input.separation,
+                    separation,
                     input.objective,
                 ))
             })
@@ -691,7 +687,7 @@ pub fn plan_with_progress(
             }
             None => {
                 let clock = Instant::now();
-                let (slots, a) = slots_for(&pos, &ph.targets, input.separation, input.objective)
+                let (slots, a) = slots_for(&pos, &ph.targets, separation, input.objective)
                     .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                 stats.assign_s += clock.elapsed().as_secs_f64();
                 (slots, a, (0..n).collect())
@@ -708,7 +704,7 @@ pub fn plan_with_progress(
         }];
         // The assignment's potentials prove the direct leg CAPT-ordered (square problems only:
         // with spare slots the solver's roles are swapped).
-        let direct_proof = match (&a.duals, input.separation) {
+        let direct_proof = match (&a.duals, separation) {
             (Some(duals), Some(sep)) if ph.targets.len() == n => Some(leg_proof(
                 duals,
                 |d| drone_of[d],
@@ -722,7 +718,7 @@ pub fn plan_with_progress(
         let mut proof = direct_proof.clone();
         let mut repair = None;
         let mut certified = None;
-        if let (Some(lim), Some(sep)) = (&check, input.separation) {
+        if let (Some(lim), Some(sep)) = (&check, separation) {
             let clock = Instant::now();
             let ok = legs_certified(&legs, t, lim, direct_proof.as_ref());
             stats.check_s += clock.elapsed().as_secs_f64();
@@ -732,8 +728,8 @@ pub fn plan_with_progress(
                 let ka = (need / scaled_spacing(&pos, &sep)).max(1.0);
                 let kb = (need / scaled_spacing(&ph.targets, &sep)).max(1.0);
                 if ka.is_finite() && kb.is_finite() {
-                    let (a2, ka3, ca) = expanded(&pos, ka, input.bounds.as_ref());
-                    let (b2_slots, kb3, cb) = expanded(&ph.targets, kb, input.bounds.as_ref());
+                    let (a2, ka3, ca) = expanded(&pos, ka, bounds.as_ref());
+                    let (b2_slots, kb3, cb) = expanded(&ph.targets, kb, bounds.as_ref());
                     // Scaling both formations alike keeps the direct assignment optimal (the
                     // metric's z factor applies to both, so the test is unchanged by it).
                     let reused = input.objective == Objective::SumSquared
@@ -743,7 +739,7 @@ pub fn plan_with_progress(
                     } else {
                         let clock = Instant::now();
                         let (slots, a2nd) =
-                            slots_for(&a2, &b2_slots, input.separation, Objective::SumSquared)
+                            slots_for(&a2, &b2_slots, separation, Objective::SumSquared)
                                 .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                         stats.assign_s += clock.elapsed().as_secs_f64();
                         (slots, Some(a2nd))
@@ -805,14 +801,11 @@ pub fn plan_with_progress(
                     let clock = Instant::now();
                     let ok2 = by_theorem || legs_certified(&rl, t, lim, proof.as_ref());
                     stats.check_s += clock.elapsed().as_secs_f64();
-                    repair = Some(format!(
-                        "expand-capt-contract: expand start ×{ka:.3}, target ×{kb:.3}; {}",
-                        if ok2 {
-                            "certified"
-                        } else {
-                            "still not certified"
-                        }
-                    ));
+                    repair = Some(Repair::ExpandCaptContract {
+                        expand_start: ka,
+                        expand_target: kb,
+                        certified: ok2,
+                    });
                     certified = Some(ok2);
                     legs = rl;
                     slot_of_drone = slots;
@@ -950,10 +943,8 @@ mod tests {
                 transition_s: None,
                 hold_s: 2.0,
             }],
-            limits: limits(),
-            separation: None,
-            bounds: None,
-            ground_z_m: None,
+            envelope: Envelope::new(Separation::sphere(1.0), limits()),
+            check_transitions: false,
             objective: Objective::SumSquared,
         })
         .unwrap();
@@ -1066,17 +1057,18 @@ mod tests {
                     phase("sphere", sphere.clone()),
                     phase("grid", grid(100, 1.55, 20.0, 2.0)),
                 ],
-                limits: limits(),
-                separation: Some(sep),
-                bounds,
-                ground_z_m: None,
+                envelope: Envelope {
+                    geofence: bounds,
+                    ..Envelope::new(sep, limits())
+                },
+                check_transitions: true,
                 objective: Objective::SumSquared,
             };
             let p = plan(&input).unwrap();
-            let repairs: Vec<_> = p.phases.iter().map(|ph| ph.repair.clone()).collect();
+            let repairs: Vec<_> = p.phases.iter().map(|ph| ph.repair).collect();
             assert!(repairs.iter().all(Option::is_some), "{repairs:?}");
             assert_eq!(p.proofs.len(), 2, "one proven leg per transition");
-            let l = CertifyLimits {
+            let l = Envelope {
                 separation: sep,
                 max_speed_horizontal_mps: 10.0,
                 max_speed_vertical_mps: 2.0,
@@ -1084,6 +1076,7 @@ mod tests {
                 geofence: None,
                 altitude_ceiling_m: f64::INFINITY,
                 ground_z_m: None,
+                altitude_floor_m: None,
             };
             let fast = certify(&p, &l);
             let swept = crate::certify::certify_with(&p, &l, false);
@@ -1110,10 +1103,8 @@ mod tests {
                 transition_s: Some(1.0),
                 hold_s: 0.0,
             }],
-            limits: limits(),
-            separation: None,
-            bounds: None,
-            ground_z_m: None,
+            envelope: Envelope::new(Separation::sphere(1.0), limits()),
+            check_transitions: false,
             objective: Objective::SumSquared,
         })
         .unwrap_err();

@@ -3,8 +3,9 @@
 //! throws random and adversarial files at it and holds every "certified" against an
 //! independent dense sampler with exact refinement that evaluates the file's own coefficients.
 
+use aeroswarm_plan::Envelope;
 use aeroswarm_plan::certify;
-use aeroswarm_plan::certify::{CertifyLimits, Separation, Violation};
+use aeroswarm_plan::certify::{Separation, Violation};
 use aeroswarm_plan::file::{DroneFile, FORMAT, FileError, SegmentFile, TrajectoriesFile, VERSION};
 use proptest::prelude::*;
 
@@ -27,8 +28,8 @@ fn seg(t0: f64, duration_s: f64, p0: [f64; 3], p1: [f64; 3]) -> SegmentFile {
     }
 }
 
-fn limits(sep: f64, ground: Option<f64>) -> CertifyLimits {
-    CertifyLimits {
+fn limits(sep: f64, ground: Option<f64>) -> Envelope {
+    Envelope {
         separation: Separation::sphere(sep),
         max_speed_horizontal_mps: 1000.0,
         max_speed_vertical_mps: 1000.0,
@@ -36,10 +37,11 @@ fn limits(sep: f64, ground: Option<f64>) -> CertifyLimits {
         geofence: None,
         altitude_ceiling_m: 100_000.0,
         ground_z_m: ground,
+        altitude_floor_m: None,
     }
 }
 
-fn file(drones: Vec<Vec<SegmentFile>>, limits: CertifyLimits) -> TrajectoriesFile {
+fn file(drones: Vec<Vec<SegmentFile>>, limits: Envelope) -> TrajectoriesFile {
     let duration_s = drones
         .iter()
         .flatten()

@@ -22,7 +22,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use aeroswarm_plan::{PhaseInput, Plan, PlanInput, PlanLimits, Separation};
+use aeroswarm_plan::{Envelope, PhaseInput, Plan, PlanInput, PlanLimits, Separation};
 use aeroswarm_types::{Aabb, Vec3};
 
 pub use crate::bus::Ros2Error;
@@ -47,10 +47,10 @@ pub struct ControlConfig {
     pub rate_hz: f64,
     /// DDS domain (`ROS_DOMAIN_ID`).
     pub domain_id: u16,
-    /// Separation the transition is certified against (m).
-    pub separation_m: f64,
-    /// Speed and acceleration limits.
-    pub limits: PlanLimits,
+    /// What every command is planned within and certified against: separation (sphere or
+    /// downwash ellipsoid), speed and acceleration limits, geofence and ceiling. No command
+    /// may place or move a drone outside the geofence.
+    pub envelope: Envelope,
     /// Position gain of the tracking (1/s).
     pub gain: f64,
     /// Velocity look-ahead (s): the planned velocity this far ahead is sent, to make up for
@@ -58,8 +58,6 @@ pub struct ControlConfig {
     pub lead_s: f64,
     /// Stop after this long (s); `None` runs until killed (or, with a show, until it ends).
     pub run_for_s: Option<f64>,
-    /// No command may place or move a drone outside this box (m, ENU).
-    pub geofence: Option<Aabb>,
     /// No formation slot below this height (m); `cmd_vel` never descends below it.
     pub altitude_floor_m: f64,
     /// Commands closer together than this are refused (s).
@@ -93,19 +91,23 @@ impl Default for ControlConfig {
             drones: 4,
             rate_hz: 10.0,
             domain_id: 0,
-            separation_m: 1.5,
-            limits: PlanLimits {
-                max_speed_horizontal_mps: 3.0,
-                max_speed_vertical_mps: 2.0,
-                max_accel_mps2: 2.0,
+            envelope: Envelope {
+                geofence: Some(Aabb {
+                    min: Vec3::new(-100.0, -100.0, 0.0),
+                    max: Vec3::new(100.0, 100.0, 60.0),
+                }),
+                ..Envelope::new(
+                    Separation::sphere(1.5),
+                    PlanLimits {
+                        max_speed_horizontal_mps: 3.0,
+                        max_speed_vertical_mps: 2.0,
+                        max_accel_mps2: 2.0,
+                    },
+                )
             },
             gain: 1.5,
             lead_s: 0.25,
             run_for_s: None,
-            geofence: Some(Aabb {
-                min: Vec3::new(-100.0, -100.0, 0.0),
-                max: Vec3::new(100.0, 100.0, 60.0),
-            }),
             altitude_floor_m: 1.0,
             min_command_interval_s: 1.0,
             pose_timeout_s: 1.5,
@@ -213,18 +215,23 @@ pub fn plan_command(
     let assets = aeroswarm_show::assets::FileAssets::new(".");
     let f = aeroswarm_patterns::formation(&cmd.pattern, start.len(), &assets)
         .map_err(|e| e.to_string())?;
-    if start.len() > 1 && f.min_spacing_m < cfg.separation_m {
+    let sep = cfg.envelope.separation;
+    let scaled: Vec<Vec3> = f.points.iter().map(|p| sep.scale(p)).collect();
+    if let Some(c) = aeroswarm_types::spatial::closest_pair(&scaled)
+        && c.distance_m < 1.0
+    {
+        let (a, b) = (f.points[c.a], f.points[c.b]);
         return Err(format!(
-            "the formation's spacing is {:.2} m, below the separation {} m: scale it up by at least {:.2}×",
-            f.min_spacing_m,
-            cfg.separation_m,
-            cfg.separation_m / f.min_spacing_m.max(1e-9)
+            "two slots are {:.2} m apart, inside the separation ({}): scale the formation up by at least {:.2}×",
+            (a - b).norm(),
+            sep,
+            1.0 / c.distance_m.max(1e-9)
         ));
     }
     let centroid = start.iter().sum::<Vec3>() / start.len() as f64;
     let pc = f.points.iter().sum::<Vec3>() / f.points.len().max(1) as f64;
     let at = cmd.center.unwrap_or(centroid);
-    if let Some(b) = &cfg.geofence
+    if let Some(b) = &cfg.envelope.geofence
         && !b.contains(&at)
     {
         return Err(format!(
@@ -236,7 +243,7 @@ pub fn plan_command(
         ));
     }
     let targets: Vec<Vec3> = f.points.iter().map(|p| p - pc + at).collect();
-    if let Some(b) = &cfg.geofence
+    if let Some(b) = &cfg.envelope.geofence
         && let Some(p) = targets.iter().find(|p| !b.contains(p))
     {
         return Err(format!(
@@ -253,7 +260,6 @@ pub fn plan_command(
             p.z, cfg.altitude_floor_m
         ));
     }
-    let sep = Separation::sphere(cfg.separation_m);
     let input = PlanInput {
         start: start.to_vec(),
         phases: vec![PhaseInput {
@@ -262,23 +268,12 @@ pub fn plan_command(
             transition_s: cmd.transition_s,
             hold_s: 0.0,
         }],
-        limits: cfg.limits,
-        separation: Some(sep),
-        bounds: cfg.geofence,
-        ground_z_m: None,
+        envelope: cfg.envelope.clone(),
+        check_transitions: true,
         objective: aeroswarm_plan::Objective::SumSquared,
     };
     let plan = aeroswarm_plan::plan(&input).map_err(|e| e.to_string())?;
-    let limits = aeroswarm_plan::CertifyLimits {
-        separation: sep,
-        max_speed_horizontal_mps: cfg.limits.max_speed_horizontal_mps,
-        max_speed_vertical_mps: cfg.limits.max_speed_vertical_mps,
-        max_accel_mps2: cfg.limits.max_accel_mps2,
-        geofence: cfg.geofence,
-        altitude_ceiling_m: f64::INFINITY,
-        ground_z_m: None,
-    };
-    let cert = aeroswarm_plan::certify(&plan, &limits);
+    let cert = aeroswarm_plan::certify(&plan, &cfg.envelope);
     Ok((plan, cert))
 }
 
@@ -791,7 +786,7 @@ pub fn run(
             let v = fence_velocity(
                 here,
                 v,
-                cfg.geofence.as_ref(),
+                cfg.envelope.geofence.as_ref(),
                 cfg.altitude_floor_m.min(here.z),
                 1.0,
             );
@@ -910,8 +905,8 @@ fn handle_command(
     let (plan, cert) = plan_command(&cmd, &start, cfg)?;
     if !cert.certified {
         return Err(format!(
-            "the transition is not certified (closest {:.2} m for {} m)",
-            cert.min_separation_m, cfg.separation_m
+            "the transition is not certified (closest {:.2} m for {})",
+            cert.min_separation_m, cfg.envelope.separation
         ));
     }
     Ok((cmd, plan, cert, ids))
@@ -978,7 +973,7 @@ mod tests {
             ),
             (
                 r#"{"pattern_type": "circle", "scale": 0.5, "center": [0, 0, 10]}"#,
-                "below the separation",
+                "inside the separation",
             ),
         ];
         for (text, want) in cases {

@@ -12,7 +12,7 @@ use crate::comm::{CommCounter, CommGraph};
 use crate::dynamics::{Body, DynamicsKind, Inputs, Model};
 use crate::faults::{FailureMode, Faults};
 use crate::lanes;
-use crate::metrics::{Closest, FailureEvent, MetricRow, Report, column_stats};
+use crate::metrics::{Closest, FailureEvent, GapFillOutcome, MetricRow, Report, column_stats};
 use crate::noise;
 use crate::routes::Routes;
 use aeroswarm_control::formation::leader_follower::{LeaderFollower, LeaderState, offsets};
@@ -21,8 +21,8 @@ use aeroswarm_control::pid::{PidGains, pid_step};
 use aeroswarm_control::safety::{Neighbour, PairReach, SafetyParams, filter, sensing_radius};
 use aeroswarm_control::track::{Track, TrackGains};
 use aeroswarm_control::{Controller, Measured, Reference};
-use aeroswarm_plan::Plan;
 use aeroswarm_plan::gapfill::{ReplanInput, replan};
+use aeroswarm_plan::{Envelope, Plan};
 use aeroswarm_types::Vec3;
 use aeroswarm_types::spatial::Grid;
 use rayon::prelude::*;
@@ -70,13 +70,6 @@ pub enum Strategy {
     Behaviour(aeroswarm_control::formation::behaviour::Weights),
 }
 
-/// How to replan when a drone fails (the planner's gap-fill).
-#[derive(Debug, Clone, PartialEq)]
-pub struct GapFill {
-    /// The replan's settings; `lost` and `at_s` are filled in at the failure.
-    pub template: ReplanInput,
-}
-
 /// A run's settings.
 #[derive(Debug, Clone)]
 pub struct SimConfig {
@@ -92,16 +85,18 @@ pub struct SimConfig {
     pub faults: Faults,
     /// Seed of every random draw.
     pub seed: u64,
-    /// Gap-fill on failures, when wanted.
-    pub gapfill: Option<GapFill>,
+    /// Gap-fill on failures (the rest of the show replanned within `envelope` and certified
+    /// against it), when wanted.
+    pub gapfill: bool,
     /// Steps between metric rows.
     pub metrics_every: u64,
     /// Steps between state snapshots.
     pub states_every: u64,
     /// Simulated time (s); the plan's end plus 2 s when `None`.
     pub duration_s: Option<f64>,
-    /// The separation the show asks for (m), for the report.
-    pub separation_m: f64,
+    /// The show's safety envelope: the separation the report measures against, and what a
+    /// gap-fill replans within and certifies against (the geofence and ceiling included).
+    pub envelope: Envelope,
     /// Formation strategy.
     pub strategy: Strategy,
     /// With [`Strategy::Plan`], the filter keeps this fraction of its distance. A certified
@@ -114,25 +109,25 @@ pub struct SimConfig {
 }
 
 impl SimConfig {
-    /// Defaults: 100 Hz, quadrotor, tracking, safety filter at `separation_m`, metrics at
-    /// 10 Hz, states at 10 Hz.
-    pub fn new(separation_m: f64) -> Self {
+    /// Defaults: 100 Hz, quadrotor, tracking, the safety filter keeping the envelope's
+    /// separation, metrics at 10 Hz, states at 10 Hz.
+    pub fn new(envelope: Envelope) -> Self {
         SimConfig {
             dt_s: 0.01,
             dynamics: DynamicsKind::quadrotor(),
             controller: ControllerKind::Track(TrackGains::default()),
             safety: Some(SafetyParams {
-                distance_m: separation_m,
+                separation: envelope.separation,
                 ..SafetyParams::default()
             }),
             filter_fraction_on_plan: 0.9,
             faults: Faults::default(),
             seed: 0,
-            gapfill: None,
+            gapfill: false,
             metrics_every: 10,
             states_every: 10,
             duration_s: None,
-            separation_m,
+            envelope,
             strategy: Strategy::Plan,
         }
     }
@@ -854,6 +849,7 @@ impl Sim {
             rows: Vec::new(),
             closest: Closest {
                 distance_m: f64::INFINITY,
+                clearance: f64::INFINITY,
                 t_s: 0.0,
                 drones: [0, 0],
             },
@@ -1207,11 +1203,11 @@ impl Sim {
                 debug_assert_eq!(steps, 1, "the filter couples drones: one step at a time");
                 let sp = SafetyParams {
                     accel_max: sp.accel_max.min(self.cfg.dynamics.accel_capability()),
-                    distance_m: match self.cfg.strategy {
+                    separation: match self.cfg.strategy {
                         Strategy::Plan | Strategy::VirtualStructure { .. } => {
-                            sp.distance_m * self.cfg.filter_fraction_on_plan
+                            sp.separation.scaled_by(self.cfg.filter_fraction_on_plan)
                         }
-                        Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.distance_m,
+                        Strategy::LeaderFollower { .. } | Strategy::Behaviour(_) => sp.separation,
                     },
                     ..sp
                 };
@@ -1238,7 +1234,7 @@ impl Sim {
                     }
                 };
                 let v_close = 2.0 * top_speed;
-                let radius = sensing_radius(&sp, v_close).min(4.0 * sp.distance_m + 20.0);
+                let radius = sensing_radius(&sp, v_close).min(4.0 * sp.separation.max_m() + 20.0);
                 let verlet = verlet_lists(
                     &mut self.verlet,
                     &positions,
@@ -1313,7 +1309,9 @@ impl Sim {
                                                 position: positions_ref[j],
                                                 velocity: velocities_ref[j],
                                                 accel_max: sp.accel_max,
-                                                keep_m: sp.distance_m,
+                                                keep_m: sp
+                                                    .separation
+                                                    .along(&(b.position - positions_ref[j])),
                                             });
                                         }
                                     }
@@ -1594,43 +1592,28 @@ impl Sim {
         }
     }
 
-    /// Replans the rest of the show without `drone`; returns what happened.
-    fn gap_fill(&mut self, drone: usize, t: f64) -> String {
-        let Some(g) = &self.cfg.gapfill else {
-            let mut f = self
-                .flight
-                .write()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            f.index[drone] = None;
-            f.relayout();
-            return "off".into();
-        };
+    /// Replans the rest of the show without `drone` within the envelope; returns what happened.
+    fn gap_fill(&mut self, drone: usize, t: f64) -> GapFillOutcome {
         let mut f = self
             .flight
             .write()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if !self.cfg.gapfill {
+            f.index[drone] = None;
+            f.relayout();
+            return GapFillOutcome::Off;
+        }
         let Some(lost) = f.index[drone] else {
-            return "not in the plan".into();
+            return GapFillOutcome::NotInPlan;
         };
         let input = ReplanInput {
             lost,
             at_s: t,
-            ..g.template.clone()
+            envelope: self.cfg.envelope.clone(),
         };
         match replan(&f.plan, &input) {
             Ok(r) => {
-                let cert = aeroswarm_plan::certify(
-                    &r.plan,
-                    &aeroswarm_plan::CertifyLimits {
-                        separation: input.separation,
-                        max_speed_horizontal_mps: input.limits.max_speed_horizontal_mps,
-                        max_speed_vertical_mps: input.limits.max_speed_vertical_mps,
-                        max_accel_mps2: input.limits.max_accel_mps2,
-                        geofence: None,
-                        altitude_ceiling_m: f64::INFINITY,
-                        ground_z_m: input.ground_z_m,
-                    },
-                );
+                let cert = aeroswarm_plan::certify(&r.plan, &self.cfg.envelope);
                 // New plan index of each old plan drone.
                 let mut new_of_old = vec![None; f.plan.segments.len()];
                 for (new, &old) in r.original_ids.iter().enumerate() {
@@ -1643,20 +1626,58 @@ impl Sim {
                     .collect();
                 f.plan = Arc::new(r.plan);
                 f.relayout();
-                if cert.certified {
-                    format!("replanned from {:.2} s, certified", r.from_s)
-                } else {
-                    format!(
-                        "replanned from {:.2} s, NOT certified ({} violations)",
-                        r.from_s, cert.violation_count
-                    )
+                GapFillOutcome::Replanned {
+                    from_s: r.from_s,
+                    certified: cert.certified,
+                    violations: cert.violation_count,
                 }
             }
             Err(e) => {
                 f.index[drone] = None;
                 f.relayout();
-                format!("no replan: {e}")
+                GapFillOutcome::Failed {
+                    reason: e.to_string(),
+                }
             }
+        }
+    }
+
+    /// The flying pair with the smallest clearance in the envelope's separation: its centre
+    /// distance and drones, and the clearance. For a sphere that is the closest pair (read off
+    /// the filter's lists when they hold it); for a downwash ellipsoid it is the closest pair
+    /// with heights scaled by `horizontal / vertical`, where the ellipsoid is a sphere.
+    fn closest_by_clearance(
+        &self,
+        positions: &[Vec3],
+        flying: &[bool],
+        ids: &[usize],
+        written: Option<Written>,
+    ) -> (Option<(f64, usize, usize)>, f64) {
+        let sep = self.cfg.envelope.separation;
+        if sep.is_sphere() {
+            let closest = self.closest_flying(positions, flying, written).or_else(|| {
+                let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
+                aeroswarm_types::spatial::closest_pair(&pts)
+                    .map(|c| (c.distance_m, ids[c.a], ids[c.b]))
+            });
+            let clearance = closest.map_or(f64::INFINITY, |c| c.0 / sep.horizontal_m);
+            return (closest, clearance);
+        }
+        let k = sep.vertical_scale();
+        let pts: Vec<Vec3> = ids
+            .iter()
+            .map(|&d| {
+                let p = positions[d];
+                Vec3::new(p.x, p.y, p.z * k)
+            })
+            .collect();
+        match aeroswarm_types::spatial::closest_pair(&pts) {
+            Some(c) => {
+                let (a, b) = (ids[c.a], ids[c.b]);
+                let d = positions[a] - positions[b];
+                (Some((d.norm(), a, b)), sep.clearance(&d))
+            }
+            None => (None, f64::INFINITY),
         }
     }
 
@@ -1740,19 +1761,14 @@ impl Sim {
         } else {
             self.bodies.par_iter().map(|b| b.position).collect()
         };
-        let closest = self
-            .closest_flying(&positions, &flying, written)
-            .or_else(|| {
-                let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
-                aeroswarm_types::spatial::closest_pair(&pts)
-                    .map(|c| (c.distance_m, ids[c.a], ids[c.b]))
-            });
+        let (closest, clearance) = self.closest_by_clearance(&positions, &flying, &ids, written);
         let min_d = closest.map_or(f64::INFINITY, |c| c.0);
         if let Some((distance_m, a, b)) = closest
-            && distance_m < self.closest.distance_m
+            && clearance < self.closest.clearance
         {
             self.closest = Closest {
                 distance_m,
+                clearance,
                 t_s: t,
                 drones: [a, b],
             };
@@ -1859,13 +1875,13 @@ impl Sim {
                 "safety_filter": self.cfg.safety,
                 "faults": self.cfg.faults,
                 "seed": self.cfg.seed,
-                "gapfill": self.cfg.gapfill.is_some(),
+                "gapfill": self.cfg.gapfill,
                 "strategy": self.cfg.strategy,
                 "frame": "ENU (x east, y north, z up), metres, seconds, radians",
             }),
-            separation_m: self.cfg.separation_m,
+            separation: self.cfg.envelope.separation,
             closest: self.closest,
-            separation_kept: self.closest.distance_m >= self.cfg.separation_m,
+            separation_kept: self.closest.clearance >= 1.0,
             metrics: column_stats(&self.rows),
             final_error_max_m: last.formation_error_max_m,
             failures: self.failures.clone(),

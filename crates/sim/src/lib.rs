@@ -30,4 +30,4 @@ pub use airframe::Airframe;
 pub use dynamics::DynamicsKind;
 pub use engine::{ControllerKind, Sim, SimConfig, SimError, Snapshot, Strategy};
 pub use faults::Faults;
-pub use metrics::{MetricRow, Report};
+pub use metrics::{GapFillOutcome, MetricRow, Report};

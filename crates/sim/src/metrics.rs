@@ -87,7 +87,7 @@ impl MetricRow {
 }
 
 /// Mean, standard deviation, minimum and maximum of a series.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Stats {
     /// Mean.
     pub mean: f64,
@@ -119,7 +119,7 @@ impl Stats {
 }
 
 /// What happened when a drone failed.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct FailureEvent {
     /// The drone.
     pub drone: usize,
@@ -127,15 +127,67 @@ pub struct FailureEvent {
     pub at_s: f64,
     /// `fall` or `land`.
     pub mode: String,
-    /// The gap-fill replan's outcome: `certified`, `not certified`, or why it was not made.
-    pub gapfill: String,
+    /// What the gap-fill did.
+    pub gapfill: GapFillOutcome,
+}
+
+/// What the gap-fill did when a drone failed.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum GapFillOutcome {
+    /// Gap-fill is off: the drone's slot stays empty.
+    Off,
+    /// The drone was not in the plan any more (an earlier replan had dropped it).
+    NotInPlan,
+    /// The rest of the show was replanned from `from_s` and certified against the envelope
+    /// (geofence and ceiling included); `certified` false with the count when it is not.
+    Replanned {
+        /// When the new plan takes over (s).
+        from_s: f64,
+        /// Whether the new plan is certified.
+        certified: bool,
+        /// Its violations (0 when certified).
+        violations: usize,
+    },
+    /// No replan could be made; the slot stays empty.
+    Failed {
+        /// Why.
+        reason: String,
+    },
+}
+
+impl std::fmt::Display for GapFillOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GapFillOutcome::Off => write!(f, "gap-fill off"),
+            GapFillOutcome::NotInPlan => write!(f, "not in the plan"),
+            GapFillOutcome::Replanned {
+                from_s,
+                certified: true,
+                ..
+            } => write!(f, "replanned from {from_s:.2} s, certified"),
+            GapFillOutcome::Replanned {
+                from_s, violations, ..
+            } => write!(
+                f,
+                "replanned from {from_s:.2} s, NOT certified ({violations} violations)"
+            ),
+            GapFillOutcome::Failed { reason } => write!(f, "no replan: {reason}"),
+        }
+    }
 }
 
 /// The closest approach of the run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Closest {
-    /// Distance (m).
+    /// Centre distance of the pair with the smallest clearance (m); for a sphere the smallest
+    /// distance. Infinite (written `null`) when fewer than two drones flew.
+    #[serde(deserialize_with = "null_is_infinite")]
     pub distance_m: f64,
+    /// Their clearance in the show's separation (≥ 1 kept; a pair one above the other inside
+    /// a downwash ellipsoid is below 1 even when farther apart than `horizontal_m`).
+    #[serde(deserialize_with = "null_is_infinite")]
+    pub clearance: f64,
     /// When (s).
     pub t_s: f64,
     /// The pair.
@@ -143,7 +195,7 @@ pub struct Closest {
 }
 
 /// `report.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Report {
     /// Fleet size.
     pub drones: usize,
@@ -159,11 +211,11 @@ pub struct Report {
     pub drone_steps_per_s: f64,
     /// Model, controller, filter, seed.
     pub setup: serde_json::Value,
-    /// The separation the show asks for (m).
-    pub separation_m: f64,
+    /// The separation the show asks for (sphere or downwash ellipsoid).
+    pub separation: aeroswarm_types::Separation,
     /// Closest approach between flying drones.
     pub closest: Closest,
-    /// Whether the flying drones always kept the separation.
+    /// Whether the flying drones always kept the separation (clearance ≥ 1).
     pub separation_kept: bool,
     /// Statistics of every metric column (the seed's performance monitor).
     pub metrics: std::collections::BTreeMap<String, Stats>,
@@ -199,4 +251,9 @@ pub fn column_stats(rows: &[MetricRow]) -> std::collections::BTreeMap<String, St
     cols.iter()
         .filter_map(|(name, f)| Stats::of(rows.iter().map(f)).map(|s| (name.to_string(), s)))
         .collect()
+}
+
+/// JSON writes an infinite number as `null`; read back, `null` is `+∞`.
+fn null_is_infinite<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }

@@ -55,7 +55,14 @@ pub fn hold_grid(n: usize) -> Plan {
 
 /// The run's settings for `steps` steps of 0.01 s.
 pub fn config(setting: Setting, steps: u64) -> SimConfig {
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(aeroswarm_plan::Envelope::new(
+        aeroswarm_types::Separation::sphere(1.5),
+        aeroswarm_plan::PlanLimits {
+            max_speed_horizontal_mps: 10.0,
+            max_speed_vertical_mps: 5.0,
+            max_accel_mps2: 6.0,
+        },
+    ));
     cfg.dt_s = 0.01;
     cfg.duration_s = Some(steps as f64 * cfg.dt_s);
     cfg.states_every = u64::MAX / 2;

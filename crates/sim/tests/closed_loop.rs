@@ -2,13 +2,11 @@
 //! each model, the safety filter in a crowd crossing, and failures absorbed by gap-fill.
 
 use aeroswarm_control::safety::SafetyParams;
-use aeroswarm_plan::gapfill::ReplanInput;
 use aeroswarm_plan::{
-    Objective, PhaseInput, Plan, PlanInput, PlanLimits, Quintic, Separation, plan,
+    Envelope, Objective, PhaseInput, Plan, PlanInput, PlanLimits, Quintic, Separation, plan,
 };
-use aeroswarm_sim::engine::GapFill;
 use aeroswarm_sim::faults::{Failure, FailureMode, Faults, Wind};
-use aeroswarm_sim::{ControllerKind, DynamicsKind, Report, Sim, SimConfig};
+use aeroswarm_sim::{ControllerKind, DynamicsKind, GapFillOutcome, Report, Sim, SimConfig};
 use aeroswarm_types::Vec3;
 
 const LIMITS: PlanLimits = PlanLimits {
@@ -16,6 +14,11 @@ const LIMITS: PlanLimits = PlanLimits {
     max_speed_vertical_mps: 2.5,
     max_accel_mps2: 3.0,
 };
+
+/// The tests' envelope: 1.5 m spheres within [`LIMITS`], nothing else bounded.
+fn envelope() -> Envelope {
+    Envelope::new(Separation::sphere(1.5), LIMITS)
+}
 
 /// `n` drones hovering on a 3 m grid at 10 m fly to a ring and then to a sphere, certified.
 fn show(n: usize) -> Plan {
@@ -56,16 +59,14 @@ fn show(n: usize) -> Plan {
                 hold_s: 3.0,
             },
         ],
-        limits: LIMITS,
-        separation: Some(Separation::sphere(1.5)),
-        bounds: None,
-        ground_z_m: None,
+        envelope: Envelope::new(Separation::sphere(1.5), LIMITS),
+        check_transitions: true,
         objective: Objective::SumSquared,
     })
     .expect("plan");
     let cert = aeroswarm_plan::certify(
         &p,
-        &aeroswarm_plan::CertifyLimits {
+        &aeroswarm_plan::Envelope {
             separation: Separation::sphere(1.5),
             max_speed_horizontal_mps: LIMITS.max_speed_horizontal_mps,
             max_speed_vertical_mps: LIMITS.max_speed_vertical_mps,
@@ -73,6 +74,7 @@ fn show(n: usize) -> Plan {
             geofence: None,
             altitude_ceiling_m: f64::INFINITY,
             ground_z_m: None,
+            altitude_floor_m: None,
         },
     );
     assert!(
@@ -121,7 +123,7 @@ fn windy() -> Faults {
 fn results_do_not_depend_on_the_thread_count() {
     let p = show(40);
     let cfg = || {
-        let mut c = SimConfig::new(1.5);
+        let mut c = SimConfig::new(envelope());
         c.faults = windy();
         c.seed = 11;
         c
@@ -152,7 +154,7 @@ fn results_do_not_depend_on_the_thread_count() {
         DynamicsKind::Ideal,
     ] {
         let plain = || {
-            let mut c = SimConfig::new(1.5);
+            let mut c = SimConfig::new(envelope());
             c.safety = None;
             c.dynamics = dynamics;
             c.controller = ControllerKind::Pid(Default::default());
@@ -184,7 +186,7 @@ fn each_model_tracks_the_plan_within_its_bound() {
         (DynamicsKind::point_mass(), 0.15),
         (DynamicsKind::quadrotor(), 0.35),
     ] {
-        let mut cfg = SimConfig::new(1.5);
+        let mut cfg = SimConfig::new(envelope());
         cfg.dynamics = kind;
         let (r, _) = run(p.clone(), cfg);
         let worst = r.metrics["formation_error_max_m"].max;
@@ -200,7 +202,7 @@ fn each_model_tracks_the_plan_within_its_bound() {
         );
     }
     // In wind and GPS noise the quadrotor still keeps the separation.
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.faults = windy();
     let (r, _) = run(p.clone(), cfg);
     assert!(r.separation_kept, "windy: {:?}", r.closest);
@@ -214,7 +216,7 @@ fn mpc_and_pid_fly_the_plan_too() {
         (ControllerKind::Mpc(Default::default()), 0.6),
         (ControllerKind::Pid(Default::default()), 3.0),
     ] {
-        let mut cfg = SimConfig::new(1.5);
+        let mut cfg = SimConfig::new(envelope());
         cfg.dynamics = DynamicsKind::point_mass();
         cfg.controller = ctl;
         let (r, _) = run(p.clone(), cfg);
@@ -264,7 +266,7 @@ fn crossing() -> Plan {
 #[test]
 fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
     for kind in [DynamicsKind::point_mass(), DynamicsKind::quadrotor()] {
-        let mut plain = SimConfig::new(1.5);
+        let mut plain = SimConfig::new(envelope());
         plain.dynamics = kind;
         plain.safety = None;
         let (r, _) = run(crossing(), plain);
@@ -273,12 +275,12 @@ fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
             "{kind:?}: plain controller collides: {:?}",
             r.closest
         );
-        let mut safe = SimConfig::new(1.5);
+        let mut safe = SimConfig::new(envelope());
         // Not a certified plan: the filter alone keeps the separation.
         safe.filter_fraction_on_plan = 1.0;
         safe.dynamics = kind;
         safe.safety = Some(SafetyParams {
-            distance_m: 1.5,
+            separation: Separation::sphere(1.5),
             ..SafetyParams::default()
         });
         safe.faults.wind = Wind {
@@ -303,7 +305,7 @@ fn the_safety_filter_keeps_separation_where_the_plain_controller_collides() {
 fn failures_mid_show_are_absorbed_by_gap_fill_with_separation_kept() {
     let p = show(60);
     let hold_start = p.phases[0].start_s + p.phases[0].transition_s + 1.0;
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.faults.failures = vec![
         Failure {
             drone: 3,
@@ -321,21 +323,19 @@ fn failures_mid_show_are_absorbed_by_gap_fill_with_separation_kept() {
             mode: FailureMode::Land,
         },
     ];
-    cfg.gapfill = Some(GapFill {
-        template: ReplanInput {
-            lost: 0,
-            at_s: 0.0,
-            limits: LIMITS,
-            separation: Separation::sphere(1.5),
-            bounds: None,
-            ground_z_m: None,
-        },
-    });
+    cfg.gapfill = true;
     let (r, _) = run(p, cfg);
     assert_eq!(r.failures.len(), 3);
     for f in &r.failures {
         assert!(
-            f.gapfill.contains("certified") && !f.gapfill.contains("NOT"),
+            matches!(
+                f.gapfill,
+                GapFillOutcome::Replanned {
+                    certified: true,
+                    violations: 0,
+                    ..
+                }
+            ),
             "{f:?}"
         );
     }
@@ -390,7 +390,7 @@ fn obstacles_are_avoided_in_closed_loop() {
         .fold(f64::INFINITY, f64::min);
     assert!(through < -1.0, "the plan goes through the ball: {through}");
     for kind in [DynamicsKind::point_mass(), DynamicsKind::quadrotor()] {
-        let mut cfg = SimConfig::new(1.5);
+        let mut cfg = SimConfig::new(envelope());
         cfg.dynamics = kind;
         cfg.filter_fraction_on_plan = 1.0;
         cfg.faults.obstacles = vec![ball];
@@ -459,7 +459,7 @@ fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
         pattern: "triangle".into(),
         spacing_m: 3.0,
     };
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.strategy = lf.clone();
     cfg.faults.comm.range_m = 60.0;
     cfg.faults.comm.loss = 0.2;
@@ -481,7 +481,7 @@ fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
     assert!(r.promotions.is_empty());
 
     // The leader lands at 25 s: follower 1 takes over its route and the rest re-form on it.
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.strategy = lf;
     cfg.faults.comm.range_m = 60.0;
     cfg.faults.failures = vec![Failure {
@@ -504,7 +504,7 @@ fn leader_follower_keeps_the_triangle_through_loss_latency_and_a_lost_leader() {
 fn behaviour_based_formation_settles_on_its_slots_over_the_mesh() {
     use aeroswarm_control::formation::behaviour::Weights;
     use aeroswarm_sim::Strategy;
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.dynamics = DynamicsKind::point_mass();
     cfg.strategy = Strategy::Behaviour(Weights {
         min_distance: 2.0,
@@ -527,7 +527,7 @@ fn behaviour_based_formation_settles_on_its_slots_over_the_mesh() {
 fn a_spinning_virtual_structure_keeps_the_plans_distances() {
     use aeroswarm_sim::Strategy;
     let p = show(30);
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.dynamics = DynamicsKind::point_mass();
     cfg.strategy = Strategy::VirtualStructure {
         yaw_rate_rad_s: 0.05,
@@ -559,7 +559,7 @@ fn the_minimum_distance_metric_is_the_true_closest_pair_at_every_row() {
     // With the filter on, the metric reads the closest pair off its neighbour lists when
     // they hold it; every row must equal a brute-force search over the flying drones.
     for (plan, fraction) in [(crossing(), 1.0), (show(40), 0.9)] {
-        let mut cfg = SimConfig::new(1.5);
+        let mut cfg = SimConfig::new(envelope());
         cfg.filter_fraction_on_plan = fraction;
         cfg.faults = windy();
         cfg.faults.failures = vec![Failure {
@@ -597,7 +597,7 @@ fn the_minimum_distance_metric_is_the_true_closest_pair_at_every_row() {
 /// The mean tracking error of 16 drones holding a grid under GPS noise alone (0.3 m per
 /// fix at `rate_hz`), stepped at `dt`, from 4 s to 24 s.
 fn gps_error(rate_hz: f64, dt: f64) -> f64 {
-    let mut cfg = SimConfig::new(1.5);
+    let mut cfg = SimConfig::new(envelope());
     cfg.dynamics = DynamicsKind::point_mass();
     cfg.controller = ControllerKind::Pid(Default::default());
     cfg.safety = None;

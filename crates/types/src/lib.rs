@@ -13,14 +13,17 @@
 //! - [`lanes`]: arithmetic written once for one drone (`f64`) or four side by side
 //!   (`WideF64x4`), for the simulator's inner loops.
 //! - [`limits`]: the limits table, every size a user can type bounded in one place.
+//! - [`Separation`]: the sphere or downwash ellipsoid each drone keeps around it.
 
 pub mod aabb;
 pub mod fixed;
 pub mod lanes;
 pub mod limits;
+pub mod separation;
 pub mod spatial;
 
 pub use aabb::Aabb;
+pub use separation::Separation;
 
 /// A vector in the ENU world frame, metres (or m/s, m/s² where the name says so).
 pub type Vec3 = nalgebra::Vector3<f64>;

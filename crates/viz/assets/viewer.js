@@ -198,8 +198,17 @@
 
   // ---- state ------------------------------------------------------------------------------
   let t = 0, playing = false, speed = 1, selected = null, lastPhase = -2, frames = 0;
+  // The selected pair's clearance at the picked time (< 1: inside the separation, drawn red).
+  let selectedClearance = Infinity;
+  const violating = () => selected !== null && selectedClearance < 1;
   const duration = D.duration;
   const curve = D.curve;
+  const H = D.separation.horizontal_m, V = D.separation.vertical_m, sphere = H === V;
+  // What the curve plots: the centre distance for a sphere; for a downwash ellipsoid the
+  // distance with heights scaled by H/V (clearance × H), which the horizontal limit H measures,
+  // so a pair one above the other inside the ellipsoid falls below the line.
+  const plotted = curve.c.map((c, i) => (Number.isFinite(c) ? (sphere ? curve.d[i] : c * H) : null));
+  const separationText = sphere ? `${H} m` : `${H} m horizontal, ${V} m vertical`;
 
   const draw = () => {
     const dpr = window.devicePixelRatio || 1;
@@ -237,14 +246,16 @@
     gl.useProgram(points);
     gl.uniformMatrix4fv(gl.getUniformLocation(points, "u_mvp"), false, m);
     // A dot about half the separation across, in pixels at unit depth.
-    const px = (canvas.height / 2) / Math.tan(fov / 2) * 0.5 * D.separation_m;
+    const px = (canvas.height / 2) / Math.tan(fov / 2) * 0.5 * H;
     gl.uniform1f(gl.getUniformLocation(points, "u_size"), px);
     gl.bindVertexArray(drones.vao);
     gl.drawArrays(gl.POINTS, 0, N);
     if (selected) {
       const [a, b] = selected;
       const p = new Float32Array([...pos.subarray(3 * a, 3 * a + 3), ...pos.subarray(3 * b, 3 * b + 3)]);
-      pair.set(p, new Uint8Array([255, 210, 60, 255, 210, 60]));
+      // Yellow for a pair that keeps the separation, red for one inside it.
+      const rgb = violating() ? [255, 40, 40] : [255, 210, 60];
+      pair.set(p, new Uint8Array([...rgb, ...rgb]));
       gl.disable(gl.DEPTH_TEST);
       gl.uniform1f(gl.getUniformLocation(points, "u_size"), px * 2);
       gl.bindVertexArray(pair.vao);
@@ -277,31 +288,31 @@
   });
 
   const sep = $("sep"), sg = sep.getContext("2d");
-  const finite = curve.d.filter(Number.isFinite);
-  const dmax = Math.max(D.separation_m * 1.5, ...finite) * 1.05;
+  const finite = plotted.filter(Number.isFinite);
+  const dmax = Math.max(H * 1.5, ...finite) * 1.05;
   let lowest = -1;
-  curve.d.forEach((d, i) => { if (Number.isFinite(d) && (lowest < 0 || d < curve.d[lowest])) lowest = i; });
+  curve.c.forEach((c, i) => { if (Number.isFinite(c) && (lowest < 0 || c < curve.c[lowest])) lowest = i; });
   const box = { l: 40, r: 10, t: 22, b: 24 };
   const cx = (tt) => box.l + ((sep.width - box.l - box.r) * tt) / duration;
   const cy = (d) => sep.height - box.b - ((sep.height - box.t - box.b) * d) / dmax;
   const drawCurve = () => {
     sg.fillStyle = "#12151f"; sg.fillRect(0, 0, sep.width, sep.height);
     sg.fillStyle = "#a9aec2"; sg.font = "11px system-ui, sans-serif";
-    sg.fillText("minimum separation (m)", box.l, 14);
+    sg.fillText(sphere ? "minimum separation (m)" : `minimum separation (m, heights ×${(H / V).toFixed(2)} for downwash)`, box.l, 14);
     sg.strokeStyle = "#343a4f"; sg.beginPath();
     sg.moveTo(box.l, box.t); sg.lineTo(box.l, sep.height - box.b); sg.lineTo(sep.width - box.r, sep.height - box.b);
     sg.stroke();
-    for (const v of [0, D.separation_m, dmax / 1.05]) {
+    for (const v of [0, H, dmax / 1.05]) {
       sg.fillText(v.toFixed(1), 4, cy(v) + 4);
     }
     sg.fillText(`${duration.toFixed(0)} s`, sep.width - box.r - 28, sep.height - 8);
     sg.strokeStyle = "#dc1e28"; sg.setLineDash([6, 4]); sg.beginPath();
-    sg.moveTo(box.l, cy(D.separation_m)); sg.lineTo(sep.width - box.r, cy(D.separation_m)); sg.stroke();
+    sg.moveTo(box.l, cy(H)); sg.lineTo(sep.width - box.r, cy(H)); sg.stroke();
     sg.setLineDash([]);
     sg.strokeStyle = "#e6e6ee"; sg.beginPath();
     let pen = false;
     curve.t.forEach((tt, i) => {
-      const d = curve.d[i];
+      const d = plotted[i];
       if (!Number.isFinite(d)) { pen = false; return; }
       if (pen) sg.lineTo(cx(tt), cy(d)); else sg.moveTo(cx(tt), cy(d));
       pen = true;
@@ -309,27 +320,30 @@
     sg.stroke();
     if (lowest >= 0) {
       sg.fillStyle = "#ff5060"; sg.beginPath();
-      sg.arc(cx(curve.t[lowest]), cy(curve.d[lowest]), 4, 0, 2 * Math.PI); sg.fill();
+      sg.arc(cx(curve.t[lowest]), cy(plotted[lowest]), 4, 0, 2 * Math.PI); sg.fill();
     }
     sg.strokeStyle = "#ffcf5a"; sg.beginPath(); sg.moveTo(cx(t), box.t); sg.lineTo(cx(t), sep.height - box.b); sg.stroke();
   };
   // Canvas pixels of curve point i, in page coordinates (for clicks and the test hook).
   const curveXY = (i) => {
     const r = sep.getBoundingClientRect();
-    return [r.left + (cx(curve.t[i]) * r.width) / sep.width, r.top + (cy(curve.d[i]) * r.height) / sep.height];
+    return [r.left + (cx(curve.t[i]) * r.width) / sep.width, r.top + (cy(plotted[i]) * r.height) / sep.height];
   };
   const choose = (i) => {
     seek(curve.t[i]);
     selected = [curve.a[i], curve.b[i]];
+    selectedClearance = curve.c[i];
     $("pick").textContent = `closest pair: drones ${curve.a[i]} and ${curve.b[i]}, ` +
-      `${curve.d[i].toFixed(3)} m at t = ${curve.t[i].toFixed(2)} s (limit ${D.separation_m} m)`;
+      `${curve.d[i].toFixed(3)} m at t = ${curve.t[i].toFixed(2)} s, clearance ${curve.c[i].toFixed(3)} ` +
+      `(separation ${separationText})` + (violating() ? ": INSIDE THE SEPARATION" : "");
+    $("pick").style.color = violating() ? "#ff5060" : "";
     draw();
   };
   sep.addEventListener("click", (ev) => {
     // The nearest drawn point to the click; the lowest point wins within 10 px.
     let best = -1, bd = Infinity;
     curve.t.forEach((_, i) => {
-      if (!Number.isFinite(curve.d[i])) return;
+      if (!Number.isFinite(plotted[i])) return;
       const [x, y] = curveXY(i);
       const dd = Math.hypot(x - ev.clientX, y - ev.clientY) - (i === lowest ? 10 : 0);
       if (dd < bd) { bd = dd; best = i; }
@@ -391,6 +405,8 @@
     seek: (v) => { seek(v); draw(); },
     positions: () => Array.from(pos),
     selected: () => selected,
+    violating,
+    pairColor: () => (violating() ? "red" : "yellow"),
     lowest: () => lowest,
     curveXY,
     frames: () => frames,

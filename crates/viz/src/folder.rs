@@ -1,13 +1,14 @@
-//! Reading a plan or simulation folder: the polynomial plan (`trajectories.json`), the
-//! formations and their colours (`plan.json`), the certificate's closest approach
-//! (`certificate.json`) and, when the folder holds a flight, where `states.csv` and
-//! `metrics.csv` are.
+//! Reading a plan or simulation folder (through `aeroswarm-mission`'s types): the polynomial
+//! plan (`trajectories.json`), the formations and their colours (`plan.json`), the
+//! certificate's closest approach (`certificate.json`) and, when the folder holds a flight,
+//! where `states.csv` and `metrics.csv` are. Pictures show a folder as it is, so nothing here
+//! is certified again; what flies or exports goes through `PlanFolder::verify`.
 
 use std::path::{Path, PathBuf};
 
-use aeroswarm_plan::{CertifyLimits, Plan};
+use aeroswarm_mission::PlanFolder;
+use aeroswarm_plan::{Envelope, Plan};
 use aeroswarm_types::Vec3;
-use serde::Deserialize;
 
 use crate::VizError;
 
@@ -29,8 +30,10 @@ pub struct PhaseInfo {
 /// The closest approach the certificate found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Closest {
-    /// Distance (m).
+    /// Centre distance (m) of the pair with the smallest clearance.
     pub distance_m: f64,
+    /// Its clearance (≥ 1 keeps the separation).
+    pub clearance: f64,
     /// When (s).
     pub time_s: f64,
     /// Which drones.
@@ -47,7 +50,7 @@ pub struct ShowFolder {
     /// The plan, evaluable at any time.
     pub plan: Plan,
     /// The limits it was certified against.
-    pub limits: CertifyLimits,
+    pub limits: Envelope,
     /// Formations in order.
     pub phases: Vec<PhaseInfo>,
     /// The certificate's closest approach, when the folder has a certificate.
@@ -58,45 +61,6 @@ pub struct ShowFolder {
     pub metrics: Option<PathBuf>,
     /// How long the flight lasted (`report.json`), when the folder holds one.
     pub flight_s: Option<f64>,
-}
-
-#[derive(Deserialize)]
-struct PlanJson {
-    #[serde(default)]
-    show: String,
-    phases: Vec<PhaseJson>,
-}
-
-#[derive(Deserialize)]
-struct PhaseJson {
-    name: String,
-    start_s: f64,
-    transition_s: f64,
-    hold_s: f64,
-    #[serde(default)]
-    colors: Option<Vec<String>>,
-}
-
-#[derive(Deserialize)]
-struct ReportJson {
-    duration_s: f64,
-}
-
-#[derive(Deserialize)]
-struct CertJson {
-    min_separation_m: Option<f64>,
-    closest_time_s: Option<f64>,
-    closest_pair: Option<(usize, usize)>,
-}
-
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, VizError> {
-    let text = aeroswarm_show::io::read_text(path).map_err(|e| VizError::read(path, e))?;
-    serde_json::from_str(&text).map_err(|e| VizError::Parse {
-        path: path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })
 }
 
 /// Parses `#rrggbb`.
@@ -116,32 +80,30 @@ impl ShowFolder {
         if !dir.is_dir() {
             return Err(VizError::NotAFolder(dir.to_path_buf()));
         }
-        let traj_path = dir.join("trajectories.json");
-        if !traj_path.is_file() {
-            return Err(VizError::Missing {
-                dir: dir.to_path_buf(),
-                file: "trajectories.json",
-                hint: "write one with `aeroswarm plan SHOW --out DIR` or `aeroswarm sim`",
-            });
+        let folder = PlanFolder::new(dir);
+        for (file, hint) in [
+            (
+                "trajectories.json",
+                "write one with `aeroswarm plan SHOW --out DIR` or `aeroswarm sim`",
+            ),
+            ("plan.json", "the formations and colours come from it"),
+        ] {
+            if !folder.path(file).is_file() {
+                return Err(VizError::Missing {
+                    dir: dir.to_path_buf(),
+                    file,
+                    hint,
+                });
+            }
         }
-        let traj: aeroswarm_plan::file::TrajectoriesFile = read_json(&traj_path)?;
-        let (plan, limits) = traj.to_plan().map_err(|e| VizError::Invalid {
-            path: traj_path.clone(),
-            message: e.to_string(),
-        })?;
-        let plan_path = dir.join("plan.json");
-        if !plan_path.is_file() {
-            return Err(VizError::Missing {
-                dir: dir.to_path_buf(),
-                file: "plan.json",
-                hint: "the formations and colours come from it",
-            });
-        }
-        let pj: PlanJson = read_json(&plan_path)?;
+        let (plan, limits) = folder.read_trajectories().map_err(VizError::from)?;
+        let summary = folder.read_summary().map_err(VizError::from)?;
+        let plan_path = folder.path("plan.json");
         let drones = plan.segments.len();
-        let mut phases = Vec::with_capacity(pj.phases.len());
-        for (k, p) in pj.phases.into_iter().enumerate() {
-            let colors = match p.colors {
+        let mut phases = Vec::with_capacity(summary.phases.len());
+        for (k, p) in summary.phases.into_iter().enumerate() {
+            let list = p.details.and_then(|d| d.colors);
+            let colors = match list {
                 None => None,
                 Some(list) => {
                     if list.len() != drones {
@@ -171,28 +133,24 @@ impl ShowFolder {
                 colors,
             });
         }
-        let cert_path = dir.join("certificate.json");
-        let closest = if cert_path.is_file() {
-            let c: CertJson = read_json(&cert_path)?;
-            match (c.min_separation_m, c.closest_time_s, c.closest_pair) {
-                (Some(d), Some(t), Some(pair)) => Some(Closest {
-                    distance_m: d,
-                    time_s: t,
-                    pair,
-                }),
-                _ => None,
-            }
-        } else {
-            None
-        };
+        let closest = folder
+            .read_certificate()
+            .map_err(VizError::from)?
+            .map(|c| Closest {
+                distance_m: c.certificate.min_separation_m,
+                clearance: c.certificate.min_clearance,
+                time_s: c.certificate.closest_time_s,
+                pair: (c.certificate.closest_pair[0], c.certificate.closest_pair[1]),
+            })
+            .filter(|c| c.distance_m.is_finite());
+        let flight_s = folder
+            .read_report()
+            .map_err(VizError::from)?
+            .map(|r| r.duration_s);
         let existing = |f: &str| Some(dir.join(f)).filter(|p| p.is_file());
-        let flight_s = match existing("report.json") {
-            Some(p) => Some(read_json::<ReportJson>(&p)?.duration_s),
-            None => None,
-        };
         Ok(ShowFolder {
             dir: dir.to_path_buf(),
-            name: pj.show,
+            name: summary.show,
             plan,
             limits,
             phases,

@@ -91,6 +91,9 @@ pub enum VizError {
         /// What is wrong.
         message: String,
     },
+    /// A plan folder's file is unusable (read through `aeroswarm-mission`: says where and what).
+    #[error("{0}")]
+    Folder(#[from] aeroswarm_mission::MissionError),
     /// A bad option.
     #[error("{0}")]
     Option(String),

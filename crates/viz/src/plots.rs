@@ -100,7 +100,8 @@ pub fn plan_metrics(folder: &ShowFolder, rate: f64) -> Metrics {
             let n = folder.drones();
             let samples: Vec<_> = (0..n).map(|d| folder.plan.sample(d, t)).collect();
             let pos: Vec<_> = samples.iter().map(|s| s.position).collect();
-            let d = closest_flying(&pos, ground).map_or(f64::INFINITY, |c| c.distance_m);
+            let d = closest_flying(&pos, ground, &folder.limits.separation)
+                .map_or(f64::INFINITY, |c| c.distance_m);
             let speed = samples.iter().map(|s| s.velocity.norm()).sum::<f64>() / n.max(1) as f64;
             (d, speed)
         })
@@ -322,7 +323,7 @@ fn draw_figure<DB: DrawingBackend>(
                     SAFETY.stroke_width(2),
                 ))
                 .map_err(draw_err)?
-                .label(format!("separation {sep} m"))
+                .label(format!("separation {}", folder.limits.separation))
                 .legend(|(x, y)| {
                     PathElement::new(vec![(x, y), (x + 16, y)], SAFETY.stroke_width(2))
                 });

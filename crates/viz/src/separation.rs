@@ -1,10 +1,13 @@
-//! The minimum-separation curve: at each sample time, the closest pair of flying drones and
-//! their distance, exact at the sample (spatial-grid closest pair, not a sampled subset of
-//! pairs). The plan's curve also carries the certificate's exact closest approach, which falls
+//! The minimum-separation curve: at each sample time, the pair of flying drones with the
+//! smallest clearance in the show's separation, exact at the sample (spatial-grid closest pair,
+//! not a sampled subset of pairs). For a downwash ellipsoid that pair is the closest one with
+//! heights scaled by `horizontal / vertical` (where the ellipsoid is a sphere), so a pair one
+//! above the other inside the ellipsoid is found even when a pair side by side is nearer in
+//! metres. The plan's curve also carries the certificate's exact closest approach, which falls
 //! between samples in general.
 
-use aeroswarm_types::Vec3;
 use aeroswarm_types::spatial::closest_pair;
+use aeroswarm_types::{Separation, Vec3};
 use rayon::prelude::*;
 
 use crate::VizError;
@@ -16,15 +19,21 @@ use crate::frames::{FrameStream, Source};
 pub struct SeparationPoint {
     /// Time (s).
     pub t: f64,
-    /// Distance of the closest pair (m); infinite with fewer than two flying drones.
+    /// Centre distance of the pair (m); infinite with fewer than two flying drones.
     pub distance_m: f64,
+    /// Its clearance (≥ 1 keeps the separation; `distance_m / horizontal_m` for a sphere).
+    pub clearance: f64,
     /// The pair (smaller index first).
     pub pair: (usize, usize),
 }
 
-/// The closest pair among drones that fly: with a ground level, drones resting on it (within
-/// 5 cm) are parked and exempt, as in the certificate.
-pub fn closest_flying(positions: &[Vec3], ground_z_m: Option<f64>) -> Option<SeparationPoint> {
+/// The pair with the smallest clearance among drones that fly: with a ground level, drones
+/// resting on it (within 5 cm) are parked and exempt, as in the certificate.
+pub fn closest_flying(
+    positions: &[Vec3],
+    ground_z_m: Option<f64>,
+    sep: &Separation,
+) -> Option<SeparationPoint> {
     let (pts, ids): (Vec<Vec3>, Vec<usize>) = match ground_z_m {
         None => (positions.to_vec(), (0..positions.len()).collect()),
         Some(g) => positions
@@ -34,11 +43,23 @@ pub fn closest_flying(positions: &[Vec3], ground_z_m: Option<f64>) -> Option<Sep
             .map(|(i, p)| (*p, i))
             .unzip(),
     };
-    let c = closest_pair(&pts)?;
+    let k = sep.vertical_scale();
+    let scaled: Vec<Vec3> = if sep.is_sphere() {
+        pts.clone()
+    } else {
+        pts.iter().map(|p| Vec3::new(p.x, p.y, p.z * k)).collect()
+    };
+    let c = closest_pair(&scaled)?;
     let (a, b) = (ids[c.a], ids[c.b]);
+    let d = pts[c.a] - pts[c.b];
     Some(SeparationPoint {
         t: 0.0,
-        distance_m: c.distance_m,
+        distance_m: if sep.is_sphere() {
+            c.distance_m
+        } else {
+            d.norm()
+        },
+        clearance: sep.clearance(&d),
         pair: (a.min(b), a.max(b)),
     })
 }
@@ -53,12 +74,13 @@ pub fn curve(
     let duration = folder.end_s(source);
     let times = crate::frames::even_times(0.0, duration, samples.max(2));
     let ground = folder.limits.ground_z_m;
+    let sep = folder.limits.separation;
     let mut out: Vec<SeparationPoint> = match source {
         Source::Plan => times
             .par_iter()
             .map(|&t| {
                 let p = folder.planned(t);
-                closest_flying(&p, ground).map(|c| SeparationPoint { t, ..c })
+                closest_flying(&p, ground, &sep).map(|c| SeparationPoint { t, ..c })
             })
             .flatten()
             .collect(),
@@ -69,7 +91,7 @@ pub fn curve(
                 if out.last().is_some_and(|l| l.t == f.t) {
                     continue;
                 }
-                if let Some(c) = closest_flying(&f.positions, ground) {
+                if let Some(c) = closest_flying(&f.positions, ground, &sep) {
                     out.push(SeparationPoint { t: f.t, ..c });
                 }
             }
@@ -86,6 +108,7 @@ pub fn curve(
             SeparationPoint {
                 t: c.time_s,
                 distance_m: c.distance_m,
+                clearance: c.clearance,
                 pair: (a.min(b), a.max(b)),
             },
         );
@@ -93,10 +116,10 @@ pub fn curve(
     Ok(out)
 }
 
-/// The lowest point of a curve (the first of equals).
+/// The lowest point of a curve, by clearance (the first of equals).
 pub fn lowest(curve: &[SeparationPoint]) -> Option<SeparationPoint> {
     curve
         .iter()
         .copied()
-        .reduce(|a, b| if b.distance_m < a.distance_m { b } else { a })
+        .reduce(|a, b| if b.clearance < a.clearance { b } else { a })
 }

@@ -153,7 +153,7 @@ pub fn viewer_data(
         "drones": n,
         "duration": folder.end_s(opts.source),
         "bounds": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
-        "separation_m": folder.limits.separation.horizontal_m,
+        "separation": folder.limits.separation,
         "ground_z_m": folder.limits.ground_z_m,
         "phases": phases,
         "colors": b64(&colors),
@@ -161,6 +161,7 @@ pub fn viewer_data(
         "curve": {
             "t": curve.iter().map(|c| c.t).collect::<Vec<_>>(),
             "d": curve.iter().map(|c| c.distance_m).collect::<Vec<_>>(),
+            "c": curve.iter().map(|c| c.clearance).collect::<Vec<_>>(),
             "a": curve.iter().map(|c| c.pair.0).collect::<Vec<_>>(),
             "b": curve.iter().map(|c| c.pair.1).collect::<Vec<_>>(),
         },

@@ -15,7 +15,8 @@ use serde_json::json;
 const SEP: f64 = 1.5;
 
 /// A three-drone show: red, green and blue drones hold for 2 s, then fly 6 m east in 4 s and
-/// hold 2 s; the certificate's closest approach is drones 0 and 1 at t = 3 s.
+/// hold 2 s. Planned files written through `aeroswarm-mission` (a real certificate, bound to
+/// the trajectories); every pair keeps its distance, drones 0 and 1 the closest (√61 m).
 fn folder(dir: &Path) {
     let starts = [[-6.0, 0.0, 5.0], [0.0, 0.0, 10.0], [6.0, 4.0, 15.0]];
     let drones: Vec<_> = starts
@@ -39,19 +40,79 @@ fn folder(dir: &Path) {
         },
         "drones": drones,
     });
-    let plan = json!({
-        "show": "Three", "phases": [
-            { "name": "hold", "start_s": 0.0, "transition_s": 0.0, "hold_s": 2.0,
-              "colors": ["#ff0000", "#00ff00", "#0000ff"] },
-            { "name": "east", "start_s": 2.0, "transition_s": 4.0, "hold_s": 2.0 },
-        ]
-    });
-    let cert = json!({
-        "certified": true, "min_separation_m": 5.5, "closest_time_s": 3.0, "closest_pair": [1, 0]
-    });
-    std::fs::write(dir.join("trajectories.json"), traj.to_string()).unwrap();
-    std::fs::write(dir.join("plan.json"), plan.to_string()).unwrap();
-    std::fs::write(dir.join("certificate.json"), cert.to_string()).unwrap();
+    let file: aeroswarm_plan::file::TrajectoriesFile = serde_json::from_value(traj).unwrap();
+    let (mut plan, envelope) = file.to_plan().unwrap();
+    let phase = |name: &str, start_s: f64, transition_s: f64| aeroswarm_plan::Phase {
+        name: name.into(),
+        start_s,
+        transition_s,
+        hold_s: 2.0,
+        slot_of_drone: vec![0, 1, 2],
+        objective: aeroswarm_plan::Objective::SumSquared,
+        assignment_optimal: true,
+        cost_sum_sq_m2: 0.0,
+        longest_flight_m: 6.0,
+        peak_speed_horizontal_mps: 0.0,
+        peak_speed_vertical_mps: 0.0,
+        peak_accel_mps2: 0.0,
+        legs: 1,
+        repair: None,
+        transition_certified: Some(true),
+        formation: None,
+    };
+    plan.phases = vec![phase("hold", 0.0, 0.0), phase("east", 2.0, 4.0)];
+    let certificate = aeroswarm_plan::certify(&plan, &envelope);
+    assert!(certificate.certified);
+    let summary = aeroswarm_mission::PlanSummary {
+        format: aeroswarm_mission::PlanSummary::FORMAT.into(),
+        version: aeroswarm_mission::PlanSummary::VERSION,
+        show: "Three".into(),
+        source: "three.toml".into(),
+        frame: "ENU".into(),
+        drones: 3,
+        formations: 2,
+        duration_s: 8.0,
+        rate_hz: 10.0,
+        samples_per_drone: 81,
+        planner: "by hand".into(),
+        certified: true,
+        limits: (&envelope).into(),
+        repair_bounds: None,
+        ground_z_m: None,
+        phases: plan
+            .phases
+            .iter()
+            .enumerate()
+            .map(|(k, ph)| aeroswarm_mission::PhaseSummary {
+                name: ph.name.clone(),
+                start_s: ph.start_s,
+                transition_s: ph.transition_s,
+                hold_s: ph.hold_s,
+                legs: 1,
+                repair: None,
+                transition_certified: Some(true),
+                formation: Some(k),
+                details: (k == 0).then(|| aeroswarm_mission::PhaseDetails {
+                    min_spacing_m: Some(61f64.sqrt()),
+                    parked_drones: Some(Vec::new()),
+                    colors: Some(vec!["#ff0000".into(), "#00ff00".into(), "#0000ff".into()]),
+                    assignment: aeroswarm_plan::Objective::SumSquared,
+                    assignment_optimal: true,
+                    cost_sum_sq_m2: 0.0,
+                    longest_flight_m: 0.0,
+                    peak_speed_horizontal_mps: 0.0,
+                    peak_speed_vertical_mps: 0.0,
+                    peak_accel_mps2: 0.0,
+                    limit_violations: Vec::new(),
+                }),
+            })
+            .collect(),
+        original_ids: None,
+        lost: None,
+    };
+    aeroswarm_mission::PlanFolder::new(dir)
+        .write_plan(&plan, &envelope, &certificate, &summary, 10.0)
+        .unwrap();
 }
 
 fn opened() -> (tempfile::TempDir, ShowFolder) {
@@ -238,9 +299,12 @@ fn viewer_page_is_self_contained_and_carries_the_plan() {
     let s = &floats[(2 * 3 + 1) * 8..(2 * 3 + 2) * 8];
     assert_eq!(s[0] as f64, q.t0);
     assert_eq!(s[5] as f64, q.p1.x);
-    // The certificate's closest approach is on the curve and is its lowest point.
+    // The certificate's closest approach is on the curve, no higher than its lowest point.
     let low = report.lowest.unwrap();
-    assert_eq!((low.t, low.pair), (3.0, (0, 1)));
+    let cert = f.closest.unwrap();
+    assert_eq!(low.pair, (0, 1));
+    assert!((cert.distance_m - 61f64.sqrt()).abs() < 1e-9, "{cert:?}");
+    assert!(cert.distance_m <= low.distance_m + 1e-9, "{cert:?} {low:?}");
 }
 
 #[test]
@@ -289,6 +353,8 @@ fn bad_folders_say_what_is_wrong_and_where() {
     let e = ShowFolder::open(p).unwrap_err().to_string();
     assert!(e.contains("no trajectories.json"), "{e}");
     folder(p);
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("plan.json")).unwrap()).unwrap();
     std::fs::write(p.join("plan.json"), "{\n  \"phases\": [1,\n").unwrap();
     let e = ShowFolder::open(p).unwrap_err().to_string();
     assert!(e.contains("plan.json:2:"), "{e}");
@@ -297,13 +363,21 @@ fn bad_folders_say_what_is_wrong_and_where() {
         (json!(["#ff0000", "red", "#000000"]), "colors[1]: `red`"),
     ];
     for (colors, want) in bad_colors {
-        let plan = json!({ "phases": [
-            { "name": "a", "start_s": 0.0, "transition_s": 1.0, "hold_s": 1.0, "colors": colors }
-        ]});
+        let mut plan = good.clone();
+        plan["phases"][0]["colors"] = colors;
         std::fs::write(p.join("plan.json"), plan.to_string()).unwrap();
         let e = ShowFolder::open(p).unwrap_err().to_string();
         assert!(e.contains(want), "{e}");
     }
+    // A plan.json of another format or version is refused by name.
+    let mut other = good.clone();
+    other["version"] = json!(7);
+    std::fs::write(p.join("plan.json"), other.to_string()).unwrap();
+    let e = ShowFolder::open(p).unwrap_err().to_string();
+    assert!(
+        e.contains("not an `aeroswarm-plan` file of version 1"),
+        "{e}"
+    );
 }
 
 #[test]

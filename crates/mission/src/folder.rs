@@ -1,0 +1,675 @@
+//! The plan folder and the types of its files, read and written only here.
+//!
+//! | file | type | written by |
+//! |---|---|---|
+//! | `trajectories.json` | [`aeroswarm_plan::file::TrajectoriesFile`] | [`PlanFolder::write_plan`] |
+//! | `trajectories.csv` | rows `drone,t,x,y,z,vx,vy,vz` | [`PlanFolder::write_plan`] |
+//! | `plan.json` | [`PlanSummary`] | [`PlanFolder::write_plan`] |
+//! | `certificate.json` | [`CertificateFile`] | [`PlanFolder::write_plan`], [`PlanFolder::rebind`] |
+//! | `states.csv`, `metrics.csv`, `report.json` | [`aeroswarm_sim::Report`] and rows | [`crate::flight`] |
+//!
+//! **A folder that cannot lie.** `certificate.json` records the SHA-256 of the
+//! `trajectories.json` it certified. A plan is written with the old certificate (and any
+//! flight of the old plan) removed first and the new certificate written last, each file
+//! through a temporary file renamed into place: whatever fails in between, the folder never
+//! holds a certificate beside trajectories it did not check. [`PlanFolder::verify`], which
+//! every consumer that flies or exports calls, re-certifies the trajectories, compares their
+//! limits with `plan.json`, the show it names and `certificate.json`, and checks the binding.
+//!
+//! JSON objects are written with their keys in sorted order (through `serde_json::Value`), so
+//! files are byte-identical to the ones this format had before it had types.
+
+use crate::MissionError;
+use aeroswarm_plan::file::TrajectoriesFile;
+use aeroswarm_plan::{Certificate, Envelope, LimitDifference, Objective, Plan, Repair, Separation};
+use aeroswarm_show::io::{read_bounded, read_text, write_atomic};
+use aeroswarm_types::Aabb;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The show's limits as `plan.json` records them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordedLimits {
+    /// Horizontal separation (m).
+    pub min_separation_m: f64,
+    /// Vertical separation (m).
+    pub min_separation_vertical_m: f64,
+    /// Largest horizontal speed (m/s).
+    pub max_speed_horizontal_mps: f64,
+    /// Largest vertical speed (m/s).
+    pub max_speed_vertical_mps: f64,
+    /// Largest acceleration (m/s²).
+    pub max_accel_mps2: f64,
+    /// Lowest altitude a repair may route through (m).
+    pub altitude_floor_m: Option<f64>,
+    /// Highest altitude (m).
+    pub altitude_ceiling_m: f64,
+    /// Box nothing may leave.
+    pub geofence: Option<Aabb>,
+}
+
+impl From<&Envelope> for RecordedLimits {
+    fn from(e: &Envelope) -> Self {
+        RecordedLimits {
+            min_separation_m: e.separation.horizontal_m,
+            min_separation_vertical_m: e.separation.vertical_m,
+            max_speed_horizontal_mps: e.max_speed_horizontal_mps,
+            max_speed_vertical_mps: e.max_speed_vertical_mps,
+            max_accel_mps2: e.max_accel_mps2,
+            altitude_floor_m: e.altitude_floor_m,
+            altitude_ceiling_m: e.altitude_ceiling_m,
+            geofence: e.geofence,
+        }
+    }
+}
+
+impl RecordedLimits {
+    /// The envelope these limits describe, on the ground `ground_z_m`.
+    pub fn envelope(&self, ground_z_m: Option<f64>) -> Envelope {
+        Envelope {
+            separation: Separation {
+                horizontal_m: self.min_separation_m,
+                vertical_m: self.min_separation_vertical_m,
+            },
+            max_speed_horizontal_mps: self.max_speed_horizontal_mps,
+            max_speed_vertical_mps: self.max_speed_vertical_mps,
+            max_accel_mps2: self.max_accel_mps2,
+            geofence: self.geofence,
+            altitude_ceiling_m: self.altitude_ceiling_m,
+            ground_z_m,
+            altitude_floor_m: self.altitude_floor_m,
+        }
+    }
+}
+
+/// What the planner did for a show formation (absent for replanned phases, which carry only
+/// their timing).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhaseDetails {
+    /// The formation's smallest point spacing (m); `None` for takeoff and landing.
+    pub min_spacing_m: Option<f64>,
+    /// Drones parked (not in the pattern) during this formation.
+    pub parked_drones: Option<Vec<usize>>,
+    /// Each drone's colour (`#rrggbb`), when the show gives colours.
+    pub colors: Option<Vec<String>>,
+    /// What the assignment minimised.
+    pub assignment: Objective,
+    /// Whether the assignment is proven optimal.
+    pub assignment_optimal: bool,
+    /// Sum of squared flight distances (m²).
+    pub cost_sum_sq_m2: f64,
+    /// Longest flight (m).
+    pub longest_flight_m: f64,
+    /// Peak horizontal speed (m/s).
+    pub peak_speed_horizontal_mps: f64,
+    /// Peak vertical speed (m/s).
+    pub peak_speed_vertical_mps: f64,
+    /// Peak acceleration (m/s²).
+    pub peak_accel_mps2: f64,
+    /// Peaks above the limits, as sentences.
+    pub limit_violations: Vec<String>,
+}
+
+/// One phase of `plan.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhaseSummary {
+    /// Display name (`takeoff` and `landing` for the ground phases).
+    pub name: String,
+    /// Transition start (s).
+    pub start_s: f64,
+    /// Transition duration (s).
+    pub transition_s: f64,
+    /// Hold after arriving (s).
+    pub hold_s: f64,
+    /// Synchronised straight legs flown.
+    pub legs: usize,
+    /// The repair applied, if any.
+    pub repair: Option<Repair>,
+    /// Whether the transition alone certified.
+    pub transition_certified: Option<bool>,
+    /// Index of the show formation; `None` for takeoff and landing.
+    pub formation: Option<usize>,
+    /// Assignment, peaks and colours (only for a planned show's phases).
+    #[serde(flatten)]
+    pub details: Option<PhaseDetails>,
+}
+
+/// A drone lost and the plan replanned without it (`plan.json` of a replanned folder).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Lost {
+    /// The drone (index in the original plan).
+    pub drone: usize,
+    /// When it was lost (s).
+    pub at_s: f64,
+    /// When the new plan takes over (s).
+    pub replanned_from_s: f64,
+}
+
+/// `plan.json`: what was planned, from which show, within which limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
+    /// Always [`PlanSummary::FORMAT`].
+    pub format: String,
+    /// [`PlanSummary::VERSION`].
+    pub version: u32,
+    /// The show's title.
+    pub show: String,
+    /// The show file planned.
+    pub source: String,
+    /// The frame and units.
+    pub frame: String,
+    /// Fleet size.
+    pub drones: usize,
+    /// Show formations.
+    pub formations: usize,
+    /// End of the show (s).
+    pub duration_s: f64,
+    /// Sample rate of `trajectories.csv` (Hz).
+    pub rate_hz: f64,
+    /// Rows per drone in `trajectories.csv`.
+    pub samples_per_drone: usize,
+    /// How it was planned.
+    pub planner: String,
+    /// Whether the plan certified when it was made (a claim; consumers certify again).
+    pub certified: bool,
+    /// The show's limits.
+    pub limits: RecordedLimits,
+    /// Where repairs could go.
+    pub repair_bounds: Option<Aabb>,
+    /// Ground level of a show that takes off and lands.
+    pub ground_z_m: Option<f64>,
+    /// The phases in order.
+    pub phases: Vec<PhaseSummary>,
+    /// For a replanned folder: the original index of each drone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub original_ids: Option<Vec<usize>>,
+    /// For a replanned folder: the loss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost: Option<Lost>,
+}
+
+impl PlanSummary {
+    /// `format` of every `plan.json`.
+    pub const FORMAT: &'static str = "aeroswarm-plan";
+    /// The version this crate writes and reads.
+    pub const VERSION: u32 = 1;
+
+    /// The envelope `plan.json` describes.
+    pub fn envelope(&self) -> Envelope {
+        self.limits.envelope(self.ground_z_m)
+    }
+}
+
+/// A repair as `certificate.json` lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RepairRecord {
+    /// The formation repaired.
+    pub formation: String,
+    /// What was done.
+    pub repair: Repair,
+}
+
+/// `certificate.json`: the certificate, bound to the trajectories it certified.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CertificateFile {
+    /// The certificate.
+    #[serde(flatten)]
+    pub certificate: Certificate,
+    /// SHA-256 (lower-case hex) of the `trajectories.json` certified; `None` in files older
+    /// than the binding, which no consumer accepts.
+    #[serde(default)]
+    pub trajectories_sha256: Option<String>,
+    /// The repairs the planner made.
+    #[serde(default)]
+    pub repairs: Vec<RepairRecord>,
+}
+
+/// How a folder's `certificate.json` relates to its `trajectories.json`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Binding {
+    /// It records their SHA-256.
+    Bound,
+    /// It records another hash (`none` when it records none): made for other trajectories.
+    Other(String),
+    /// There is none.
+    Missing,
+}
+
+/// Limits that another description of the plan gives differently from those certified against.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disagreement {
+    /// Where the other description is (`plan.json`, the show, `certificate.json`).
+    pub source: String,
+    /// What differs.
+    pub differences: Vec<LimitDifference>,
+}
+
+/// A plan re-checked from its trajectories alone.
+#[derive(Debug, Clone)]
+pub struct Rechecked {
+    /// The trajectories as a plan (no phases).
+    pub plan: Plan,
+    /// The limits `trajectories.json` carries, checked against.
+    pub envelope: Envelope,
+    /// The new certificate.
+    pub certificate: Certificate,
+    /// Every other description of the plan that disagrees with the limits.
+    pub disagreements: Vec<Disagreement>,
+    /// SHA-256 of the `trajectories.json` checked.
+    pub sha256: String,
+    /// Whether the folder's certificate is the one of these trajectories.
+    pub binding: Binding,
+    /// The folder.
+    pub folder: PlanFolder,
+}
+
+/// A plan folder read back for gap-fill: the plan with its phases, its envelope (floor and
+/// ground from `plan.json`) and `plan.json` itself.
+#[derive(Debug, Clone)]
+pub struct Replannable {
+    /// The plan, phases included (timing and formation index).
+    pub plan: Plan,
+    /// The envelope to replan within and certify against.
+    pub envelope: Envelope,
+    /// `plan.json`.
+    pub summary: PlanSummary,
+}
+
+/// Files a flight writes into a plan folder; removed when a new plan is written there.
+pub const FLIGHT_FILES: [&str; 3] = ["states.csv", "metrics.csv", "report.json"];
+
+/// Bytes a `trajectories.csv` row takes at most, near enough: `drone,t,x,y,z,vx,vy,vz` with
+/// four decimals.
+pub const TRAJECTORY_ROW_BYTES: u64 = 80;
+
+/// A folder holding a plan (and maybe its flight).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlanFolder {
+    dir: PathBuf,
+}
+
+/// Lower-case hexadecimal SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Parses JSON `bytes` read from `path`; errors say `file:line:column`.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<T, MissionError> {
+    serde_json::from_slice(bytes).map_err(|e| {
+        MissionError::Invalid(format!(
+            "{}:{}:{}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })
+}
+
+/// Reads and parses a JSON file within the input size limit.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, MissionError> {
+    let text = read_text(path)
+        .map_err(|e| MissionError::Invalid(format!("cannot read `{}`: {e}", path.display())))?;
+    parse_json(path, text.as_bytes())
+}
+
+/// Writes `v` as pretty JSON with sorted keys and a final newline, atomically.
+fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), MissionError> {
+    let value = serde_json::to_value(v).map_err(|e| MissionError::write(path, e.into()))?;
+    write_atomic(path, |w| {
+        serde_json::to_writer_pretty(&mut *w, &value)?;
+        w.write_all(b"\n")
+    })
+    .map_err(|e| MissionError::write(path, e))
+}
+
+/// The estimated size of `trajectories.csv` for `plan` sampled at `rate` Hz.
+pub fn trajectories_csv_bytes(plan: &Plan, rate: f64) -> u64 {
+    let samples = (plan.duration_s * rate).ceil() as u64 + 1;
+    samples
+        .saturating_mul(plan.segments.len() as u64)
+        .saturating_mul(TRAJECTORY_ROW_BYTES)
+}
+
+impl PlanFolder {
+    /// The folder at `dir` (nothing is read or created yet).
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        PlanFolder { dir: dir.into() }
+    }
+
+    /// The folder's path.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The path of `file` in the folder.
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.dir.join(file)
+    }
+
+    /// Writes a plan: `trajectories.csv` (sampled at `rate` Hz), `trajectories.json`,
+    /// `plan.json` and `certificate.json` bound to the trajectories' bytes. The old
+    /// certificate and any flight of an old plan are removed first, the certificate written
+    /// last. Returns the trajectories' SHA-256.
+    pub fn write_plan(
+        &self,
+        plan: &Plan,
+        envelope: &Envelope,
+        certificate: &Certificate,
+        summary: &PlanSummary,
+        rate: f64,
+    ) -> Result<String, MissionError> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| MissionError::write(&self.dir, e))?;
+        let cert_path = self.path("certificate.json");
+        for stale in std::iter::once("certificate.json").chain(FLIGHT_FILES) {
+            let p = self.path(stale);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(MissionError::write(&p, e));
+                }
+                _ => {}
+            }
+        }
+        self.write_trajectories_csv(plan, rate)?;
+        let traj_path = self.path("trajectories.json");
+        let traj = TrajectoriesFile::from_plan(plan, envelope);
+        let mut traj_bytes =
+            serde_json::to_vec(&traj).map_err(|e| MissionError::write(&traj_path, e.into()))?;
+        traj_bytes.push(b'\n');
+        write_atomic(&traj_path, |w| w.write_all(&traj_bytes))
+            .map_err(|e| MissionError::write(&traj_path, e))?;
+        let sha256 = sha256_hex(&traj_bytes);
+        write_json(&self.path("plan.json"), summary)?;
+        let file = CertificateFile {
+            certificate: certificate.clone(),
+            trajectories_sha256: Some(sha256.clone()),
+            repairs: plan
+                .phases
+                .iter()
+                .filter_map(|ph| {
+                    ph.repair.map(|repair| RepairRecord {
+                        formation: ph.name.clone(),
+                        repair,
+                    })
+                })
+                .collect(),
+        };
+        write_json(&cert_path, &file)?;
+        Ok(sha256)
+    }
+
+    /// `trajectories.csv`: rows formatted in parallel, a block of drones at a time, written in
+    /// order; a block holds at most about 64 MB of text, so memory stays bounded at any rate.
+    fn write_trajectories_csv(&self, plan: &Plan, rate: f64) -> Result<(), MissionError> {
+        use aeroswarm_types::fixed;
+        use rayon::prelude::*;
+        let times = plan.sample_times(rate);
+        let path = self.path("trajectories.csv");
+        write_atomic(&path, |w| {
+            w.write_all(b"drone,t,x,y,z,vx,vy,vz\n")?;
+            let n = plan.segments.len();
+            let per_drone = (times.len() as u64 * TRAJECTORY_ROW_BYTES).max(1);
+            let block_len = ((64u64 << 20) / per_drone).clamp(1, 1024) as usize;
+            for block in (0..n).collect::<Vec<_>>().chunks(block_len) {
+                let texts: Vec<Vec<u8>> = block
+                    .par_iter()
+                    .map(|&d| {
+                        let mut b = Vec::with_capacity(times.len() * 64);
+                        for &t in &times {
+                            let q = plan.sample(d, t);
+                            fixed::push_u64(&mut b, d as u64);
+                            for v in [
+                                t,
+                                q.position.x,
+                                q.position.y,
+                                q.position.z,
+                                q.velocity.x,
+                                q.velocity.y,
+                                q.velocity.z,
+                            ] {
+                                b.push(b',');
+                                fixed::push(&mut b, v, 4);
+                            }
+                            b.push(b'\n');
+                        }
+                        b
+                    })
+                    .collect();
+                for t in texts {
+                    w.write_all(&t)?;
+                }
+            }
+            Ok(())
+        })
+        .map_err(|e| MissionError::write(&path, e))
+    }
+
+    /// `plan.json`, checked for its format and version.
+    pub fn read_summary(&self) -> Result<PlanSummary, MissionError> {
+        let path = self.path("plan.json");
+        let s: PlanSummary = read_json(&path)?;
+        if s.format != PlanSummary::FORMAT || s.version != PlanSummary::VERSION {
+            return Err(MissionError::Invalid(format!(
+                "{}: `format` = {:?}, `version` = {}: this is not an `{}` file of version {}",
+                path.display(),
+                s.format,
+                s.version,
+                PlanSummary::FORMAT,
+                PlanSummary::VERSION
+            )));
+        }
+        Ok(s)
+    }
+
+    /// `certificate.json`, when there is one.
+    pub fn read_certificate(&self) -> Result<Option<CertificateFile>, MissionError> {
+        let path = self.path("certificate.json");
+        if !path.exists() {
+            return Ok(None);
+        }
+        read_json(&path).map(Some)
+    }
+
+    /// `report.json` of a flight, when the folder holds one.
+    pub fn read_report(&self) -> Result<Option<aeroswarm_sim::Report>, MissionError> {
+        let path = self.path("report.json");
+        if !path.is_file() {
+            return Ok(None);
+        }
+        read_json(&path).map(Some)
+    }
+
+    /// The trajectories as a plan with the limits they carry, checked as a file
+    /// ([`TrajectoriesFile::to_plan`]) but not certified: for pictures, never for flight.
+    pub fn read_trajectories(&self) -> Result<(Plan, Envelope), MissionError> {
+        let path = self.path("trajectories.json");
+        let bytes = read_bounded(&path, aeroswarm_types::limits::MAX_FILE_BYTES)
+            .map_err(|e| MissionError::Invalid(format!("cannot read `{}`: {e}", path.display())))?;
+        aeroswarm_plan::file::precheck(&bytes)
+            .map_err(|e| MissionError::Invalid(format!("{}: {e}", path.display())))?;
+        let file: TrajectoriesFile = parse_json(&path, &bytes)?;
+        file.to_plan()
+            .map_err(|e| MissionError::Invalid(format!("{}: {e}", path.display())))
+    }
+
+    /// Compares the limits certified against with every other description of the plan in the
+    /// folder: `plan.json` (and the show it names, when that file is still there) and the
+    /// limits `certificate.json` says it used.
+    pub fn disagreements(&self, limits: &Envelope) -> Result<Vec<Disagreement>, MissionError> {
+        let mut out = Vec::new();
+        let mut add = |source: String, other: &Envelope| {
+            let differences = limits.differences(other);
+            if !differences.is_empty() {
+                out.push(Disagreement {
+                    source,
+                    differences,
+                });
+            }
+        };
+        if self.path("plan.json").exists() {
+            let summary = self.read_summary()?;
+            add("plan.json".into(), &summary.envelope());
+            // The show as written is enough for its limits (its formations need not be built).
+            let show = Path::new(&summary.source);
+            if show.is_file()
+                && let Ok(raw) = aeroswarm_show::parse_file(show)
+            {
+                add(
+                    format!("the show `{}`", show.display()),
+                    &crate::envelope_of(&raw),
+                );
+            }
+        }
+        if let Some(c) = self.read_certificate()? {
+            add("certificate.json".into(), &c.certificate.limits);
+        }
+        Ok(out)
+    }
+
+    /// Writes a `certificate.json` for the trajectories `r` re-checked (after `aeroswarm
+    /// certify` found the folder's certificate missing or for other trajectories).
+    pub fn rebind(&self, r: &Rechecked) -> Result<PathBuf, MissionError> {
+        let path = self.path("certificate.json");
+        let repairs = match self.read_certificate() {
+            Ok(Some(old)) => old.repairs,
+            _ => Vec::new(),
+        };
+        write_json(
+            &path,
+            &CertificateFile {
+                certificate: r.certificate.clone(),
+                trajectories_sha256: Some(r.sha256.clone()),
+                repairs,
+            },
+        )?;
+        Ok(path)
+    }
+
+    /// For anything that flies or exports the plan: the trajectories certified again here (a
+    /// `certified: true` on file is a claim, not a proof), against limits that agree with
+    /// `plan.json`, the show and `certificate.json`, and `certificate.json` bound to them.
+    pub fn verify(&self) -> Result<Rechecked, MissionError> {
+        let r = recheck(&self.dir)?;
+        let dir = self.dir.display();
+        if !r.certificate.certified {
+            return Err(MissionError::Uncertified(format!(
+                "{dir}: the trajectories are not certified ({} violation(s)); they must not be \
+                 flown or exported (run `aeroswarm certify {dir}` for the list)",
+                r.certificate.violation_count
+            )));
+        }
+        if let Some(d) = r.disagreements.first() {
+            let x = &d.differences[0];
+            return Err(MissionError::Uncertified(format!(
+                "{dir}: trajectories.json was certified with `{}` = {} but {} says {}; run \
+                 `aeroswarm certify {dir}`",
+                x.field, x.checked, d.source, x.other
+            )));
+        }
+        if r.binding != Binding::Bound {
+            let found = match &r.binding {
+                Binding::Other(h) => format!("one for other trajectories (sha256 {h})"),
+                _ => "none".into(),
+            };
+            return Err(MissionError::Uncertified(format!(
+                "{dir}: certificate.json is not the certificate of this trajectories.json \
+                 (sha256 {}; found {found}); run `aeroswarm certify {dir}`",
+                r.sha256
+            )));
+        }
+        Ok(r)
+    }
+
+    /// The folder read for gap-fill (during `fly`, `ros2 control --plan` and `replan`):
+    /// verified first, then the phases and envelope read from `plan.json`.
+    pub fn replannable(&self) -> Result<Replannable, MissionError> {
+        self.replannable_from(self.verify()?)
+    }
+
+    /// [`PlanFolder::replannable`] for a folder [`PlanFolder::verify`] has just returned `r` for.
+    pub fn replannable_from(&self, r: Rechecked) -> Result<Replannable, MissionError> {
+        let summary = self.read_summary()?;
+        let mut plan = r.plan;
+        plan.phases = summary
+            .phases
+            .iter()
+            .map(|ph| aeroswarm_plan::Phase {
+                name: ph.name.clone(),
+                start_s: ph.start_s,
+                transition_s: ph.transition_s,
+                hold_s: ph.hold_s,
+                slot_of_drone: Vec::new(),
+                objective: Objective::SumSquared,
+                assignment_optimal: true,
+                cost_sum_sq_m2: 0.0,
+                longest_flight_m: 0.0,
+                peak_speed_horizontal_mps: 0.0,
+                peak_speed_vertical_mps: 0.0,
+                peak_accel_mps2: 0.0,
+                legs: ph.legs,
+                repair: ph.repair,
+                transition_certified: ph.transition_certified,
+                formation: ph.formation,
+            })
+            .collect();
+        // The certified limits with what only plan.json records: the floor repairs respect.
+        let envelope = Envelope {
+            altitude_floor_m: summary.limits.altitude_floor_m,
+            ..r.envelope
+        };
+        Ok(Replannable {
+            plan,
+            envelope,
+            summary,
+        })
+    }
+}
+
+/// Re-checks a plan folder (or a loose `trajectories.json`) from its trajectories: the
+/// certificate, how the limits it used compare with the folder's other files, and whether the
+/// folder's certificate is bound to them.
+pub fn recheck(path: &Path) -> Result<Rechecked, MissionError> {
+    let file_path = if path.is_dir() {
+        path.join("trajectories.json")
+    } else {
+        path.to_path_buf()
+    };
+    let bytes = read_bounded(&file_path, aeroswarm_types::limits::MAX_FILE_BYTES).map_err(|e| {
+        MissionError::Invalid(format!("cannot read `{}`: {e}", file_path.display()))
+    })?;
+    let sha256 = sha256_hex(&bytes);
+    let at =
+        |e: &dyn std::fmt::Display| MissionError::Invalid(format!("{}: {e}", file_path.display()));
+    aeroswarm_plan::file::precheck(&bytes).map_err(|e| at(&e))?;
+    let file: TrajectoriesFile = parse_json(&file_path, &bytes)?;
+    let (plan, envelope) = file.to_plan().map_err(|e| at(&e))?;
+    let certificate = aeroswarm_plan::certify(&plan, &envelope);
+    let folder = PlanFolder::new(match file_path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    });
+    let disagreements = folder.disagreements(&envelope)?;
+    let binding = match folder.read_certificate()? {
+        None => Binding::Missing,
+        Some(c) => match c.trajectories_sha256 {
+            Some(h) if h == sha256 => Binding::Bound,
+            Some(h) => Binding::Other(h),
+            None => Binding::Other("none".into()),
+        },
+    };
+    Ok(Rechecked {
+        plan,
+        envelope,
+        certificate,
+        disagreements,
+        sha256,
+        binding,
+        folder,
+    })
+}

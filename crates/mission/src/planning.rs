@@ -1,0 +1,214 @@
+//! A loaded show planned and certified: the show's envelope, the planner's input, the plan,
+//! its certificate and the typed summary `plan.json` holds.
+
+use crate::MissionError;
+use crate::folder::{PhaseDetails, PhaseSummary, PlanSummary, RecordedLimits};
+use aeroswarm_plan::{Certificate, Envelope, PhaseInput, Plan, PlanInput, Separation, Stats};
+use aeroswarm_show::model::{ObjectiveSpec, StartSpec};
+use aeroswarm_show::{Duration, Loaded, ShowFile};
+use aeroswarm_types::{Aabb, Vec3};
+use std::path::Path;
+use std::time::Instant;
+
+/// The safety envelope of a show, from the file as written (a loaded show's limits are these
+/// values, checked): the one place an envelope is built from a show, for planning, for the
+/// certificate and for comparing a plan folder with the show it names.
+pub fn envelope_of(raw: &ShowFile) -> Envelope {
+    let lim = &raw.limits;
+    Envelope {
+        separation: Separation {
+            horizontal_m: lim.min_separation,
+            vertical_m: lim.min_separation_vertical.unwrap_or(lim.min_separation),
+        },
+        max_speed_horizontal_mps: lim.max_speed_horizontal,
+        max_speed_vertical_mps: lim.max_speed_vertical,
+        max_accel_mps2: lim.max_acceleration,
+        geofence: lim.geofence.as_ref().map(|g| Aabb {
+            min: Vec3::from(g.min),
+            max: Vec3::from(g.max),
+        }),
+        altitude_ceiling_m: lim.altitude_ceiling,
+        ground_z_m: ground_of(raw),
+        altitude_floor_m: Some(lim.altitude_floor),
+    }
+}
+
+/// Ground level of a show that starts on a grid (it takes off and lands there), else none.
+fn ground_of(raw: &ShowFile) -> Option<f64> {
+    match &raw.start {
+        StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
+        _ => None,
+    }
+}
+
+/// What the planner gets for a loaded show: its start, formations, envelope and objective.
+pub fn plan_input(l: &Loaded) -> PlanInput {
+    PlanInput {
+        start: l.show.start.clone(),
+        phases: l
+            .show
+            .formations
+            .iter()
+            .map(|f| PhaseInput {
+                name: f.name.clone(),
+                targets: f.points.clone(),
+                transition_s: match f.transition {
+                    Duration::Secs(v) => Some(v),
+                    Duration::Auto => None,
+                },
+                hold_s: f.hold_s,
+            })
+            .collect(),
+        envelope: envelope_of(&l.raw),
+        check_transitions: true,
+        objective: match l.raw.planner.objective {
+            ObjectiveSpec::SumSquared => aeroswarm_plan::Objective::SumSquared,
+            ObjectiveSpec::SumDistance => aeroswarm_plan::Objective::SumDistance,
+            ObjectiveSpec::Bottleneck => aeroswarm_plan::Objective::Bottleneck,
+        },
+    }
+}
+
+/// A show planned and certified, not yet written.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// The plan.
+    pub plan: Plan,
+    /// The envelope it was planned within and certified against.
+    pub envelope: Envelope,
+    /// The certificate of the whole plan over continuous time.
+    pub certificate: Certificate,
+    /// What `plan.json` says.
+    pub summary: PlanSummary,
+    /// Where the planner's time went.
+    pub stats: Stats,
+    /// Seconds the certificate took.
+    pub certify_s: f64,
+}
+
+/// What a planned show's `plan.json` calls its planner.
+const PLANNER: &str = "exact assignment + synchronised straight quintics, certified per transition, repaired by expand-capt-contract";
+
+/// Plans and certifies `l` (read from `source`, which `plan.json` names); `rate` is the
+/// sample rate `trajectories.csv` will be written at. `progress(name, done, total)` is called
+/// as formations are planned.
+pub fn plan_show(
+    l: &Loaded,
+    source: &Path,
+    rate: f64,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Planned, MissionError> {
+    let input = plan_input(l);
+    let (plan, stats) = aeroswarm_plan::plan_with_progress(&input, progress)
+        .map_err(|e| MissionError::Invalid(e.to_string()))?;
+    let envelope = input.envelope;
+    let clock = Instant::now();
+    let certificate = aeroswarm_plan::certify(&plan, &envelope);
+    let certify_s = clock.elapsed().as_secs_f64();
+    let s = &l.show;
+    let summary = PlanSummary {
+        format: PlanSummary::FORMAT.into(),
+        version: PlanSummary::VERSION,
+        show: s.name.clone(),
+        source: source.display().to_string(),
+        frame: "ENU (x east, y north, z up), metres, seconds".into(),
+        drones: s.drones,
+        formations: s.formations.len(),
+        duration_s: plan.duration_s,
+        rate_hz: rate,
+        samples_per_drone: plan.sample_times(rate).len(),
+        planner: PLANNER.into(),
+        certified: certificate.certified,
+        limits: RecordedLimits::from(&envelope),
+        repair_bounds: envelope.repair_bounds(),
+        ground_z_m: envelope.ground_z_m,
+        phases: plan
+            .phases
+            .iter()
+            .map(|ph| phase_summary(l, ph, &envelope))
+            .collect(),
+        original_ids: None,
+        lost: None,
+    };
+    Ok(Planned {
+        plan,
+        envelope,
+        certificate,
+        summary,
+        stats,
+        certify_s,
+    })
+}
+
+/// One phase as `plan.json` lists it: timing, assignment, peaks against the limits, the
+/// parked drones and each drone's colour.
+fn phase_summary(l: &Loaded, ph: &aeroswarm_plan::Phase, env: &Envelope) -> PhaseSummary {
+    let formation = ph.formation.map(|i| &l.show.formations[i]);
+    let parked = formation.map(|f| {
+        (0..ph.slot_of_drone.len())
+            .filter(|&d| ph.slot_of_drone[d] >= f.flying)
+            .collect()
+    });
+    // Each drone's colour in this formation (`#rrggbb`), through the assignment; parked drones
+    // are off (black). Absent when the show gives no colours.
+    let colors = formation.and_then(|f| {
+        f.colors.as_ref().map(|c| {
+            ph.slot_of_drone
+                .iter()
+                .map(|&slot| {
+                    let [r, g, b] = c.get(slot).copied().unwrap_or([0, 0, 0]);
+                    format!("#{r:02x}{g:02x}{b:02x}")
+                })
+                .collect()
+        })
+    });
+    PhaseSummary {
+        name: ph.name.clone(),
+        start_s: ph.start_s,
+        transition_s: ph.transition_s,
+        hold_s: ph.hold_s,
+        legs: ph.legs,
+        repair: ph.repair,
+        transition_certified: ph.transition_certified,
+        formation: ph.formation,
+        details: Some(PhaseDetails {
+            min_spacing_m: formation.map(|f| f.min_spacing_m),
+            parked_drones: parked,
+            colors,
+            assignment: ph.objective,
+            assignment_optimal: ph.assignment_optimal,
+            cost_sum_sq_m2: ph.cost_sum_sq_m2,
+            longest_flight_m: ph.longest_flight_m,
+            peak_speed_horizontal_mps: ph.peak_speed_horizontal_mps,
+            peak_speed_vertical_mps: ph.peak_speed_vertical_mps,
+            peak_accel_mps2: ph.peak_accel_mps2,
+            limit_violations: limit_violations(ph, env),
+        }),
+    }
+}
+
+/// The phase's peaks above the envelope's limits, as sentences (durations the show fixed can
+/// be too short for its limits; `auto` ones never are).
+fn limit_violations(ph: &aeroswarm_plan::Phase, env: &Envelope) -> Vec<String> {
+    let mut v = Vec::new();
+    let over = |peak: f64, limit: f64| peak > limit * (1.0 + 1e-9);
+    if over(ph.peak_speed_horizontal_mps, env.max_speed_horizontal_mps) {
+        v.push(format!(
+            "horizontal speed {:.2} m/s > {}",
+            ph.peak_speed_horizontal_mps, env.max_speed_horizontal_mps
+        ));
+    }
+    if over(ph.peak_speed_vertical_mps, env.max_speed_vertical_mps) {
+        v.push(format!(
+            "vertical speed {:.2} m/s > {}",
+            ph.peak_speed_vertical_mps, env.max_speed_vertical_mps
+        ));
+    }
+    if over(ph.peak_accel_mps2, env.max_accel_mps2) {
+        v.push(format!(
+            "acceleration {:.2} m/s² > {}",
+            ph.peak_accel_mps2, env.max_accel_mps2
+        ));
+    }
+    v
+}

@@ -1,0 +1,86 @@
+//! Gap-fill of a plan folder: the rest of the show replanned without a lost drone, within the
+//! folder's envelope, certified against it, with the `plan.json` of the result.
+
+use crate::MissionError;
+use crate::folder::{Lost, PlanFolder, PlanSummary};
+use aeroswarm_plan::gapfill::ReplanInput;
+use aeroswarm_plan::{Certificate, Envelope, Plan};
+
+/// A replanned show, not yet written.
+#[derive(Debug, Clone)]
+pub struct Replanned {
+    /// The new plan over the whole show (unchanged before `from_s`).
+    pub plan: Plan,
+    /// The envelope it keeps.
+    pub envelope: Envelope,
+    /// Its certificate.
+    pub certificate: Certificate,
+    /// Its `plan.json`.
+    pub summary: PlanSummary,
+    /// Original drone id of each drone in `plan`.
+    pub original_ids: Vec<usize>,
+    /// When the replanned part starts (s).
+    pub from_s: f64,
+}
+
+/// Replans the verified plan in `folder` after losing drone `lost` at `at_s`; `rate` is the
+/// sample rate the result will be written at.
+pub fn replan_folder(
+    folder: &PlanFolder,
+    lost: usize,
+    at_s: f64,
+    rate: f64,
+) -> Result<Replanned, MissionError> {
+    let base = folder.replannable()?;
+    let input = ReplanInput {
+        lost,
+        at_s,
+        envelope: base.envelope.clone(),
+    };
+    let r = aeroswarm_plan::gapfill::replan(&base.plan, &input)
+        .map_err(|e| MissionError::Invalid(e.to_string()))?;
+    let certificate = aeroswarm_plan::certify(&r.plan, &base.envelope);
+    // Ids in the original fleet, through any earlier replan.
+    let original_ids: Vec<usize> = match &base.summary.original_ids {
+        Some(before) => r.original_ids.iter().map(|&k| before[k]).collect(),
+        None => r.original_ids.clone(),
+    };
+    let summary = PlanSummary {
+        drones: r.original_ids.len(),
+        duration_s: r.plan.duration_s,
+        samples_per_drone: r.plan.sample_times(rate).len(),
+        rate_hz: rate,
+        certified: certificate.certified,
+        phases: r
+            .plan
+            .phases
+            .iter()
+            .map(|ph| crate::folder::PhaseSummary {
+                name: ph.name.clone(),
+                start_s: ph.start_s,
+                transition_s: ph.transition_s,
+                hold_s: ph.hold_s,
+                legs: ph.legs,
+                repair: ph.repair,
+                transition_certified: ph.transition_certified,
+                formation: ph.formation,
+                details: None,
+            })
+            .collect(),
+        original_ids: Some(original_ids.clone()),
+        lost: Some(Lost {
+            drone: lost,
+            at_s,
+            replanned_from_s: r.from_s,
+        }),
+        ..base.summary
+    };
+    Ok(Replanned {
+        plan: r.plan,
+        envelope: base.envelope,
+        certificate,
+        summary,
+        original_ids,
+        from_s: r.from_s,
+    })
+}
