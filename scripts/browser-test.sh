@@ -30,3 +30,21 @@ for src in plan flown; do
   "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
     "$work/spares/viewer-$src.html" "$work/spares" "$src" "$art"
 done
+# Downwash: the flight rewritten so that drone 1 hangs 2 m above drone 0 for a second, inside
+# the 3 m ellipsoid though farther than 1.5 m: the closest pair by clearance, drawn red.
+"$bin" sim examples/downwash.toml --out "$work/downwash" >/dev/null
+"$venv/bin/python" - "$work/downwash/states.csv" <<'PY'
+import sys
+path = sys.argv[1]
+lines = open(path).read().splitlines()
+rows = [l.split(",") for l in lines[1:]]
+zero = {r[1]: r for r in rows if r[0] == "0"}
+for r in rows:
+    if r[0] == "1" and 24.8 <= float(r[1]) < 25.8:
+        z = zero[r[1]]
+        r[2], r[3], r[4] = z[2], z[3], f"{float(z[4]) + 2.0:.4f}"
+open(path, "w").write("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
+PY
+"$bin" view "$work/downwash" --source flown --out "$work/downwash/viewer.html" >/dev/null
+"$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
+  "$work/downwash/viewer.html" "$work/downwash" flown "$art"

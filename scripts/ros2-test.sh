@@ -103,9 +103,25 @@ victim=$(grep -Eo 'started agent_3 \(pid [0-9]+' "$work/launch.log" | grep -Eo '
 echo "killing agent_3 (pid $victim) 10 s into the show"
 kill -9 "$victim"
 wait "$launch"
-"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 6 1.5 \
+"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 6 1.5,2.5 \
   | tee "$work/gapfill.log"
 count "$work/gapfill.log"
+# The same plan folder with its trajectories written out again (other bytes): the controller
+# refuses it (exit 4, certificate not bound) before it creates a DDS participant.
+cp -r "$work/six" "$work/six-tampered"
+"$venv/bin/python" -c 'import json, sys; p = sys.argv[1]; json.dump(json.load(open(p)), open(p, "w"), indent=1)' \
+  "$work/six-tampered/trajectories.json"
+set +e
+inns env ROS_DOMAIN_ID=23 $B ros2 control --plan "$work/six-tampered" --run-for 5 > "$work/tampered.log" 2>&1
+rc=$?
+set -e
+if [ "$rc" -eq 4 ] && grep -q "certificate.json is not the certificate of this trajectories.json" "$work/tampered.log"; then
+  echo "ok: ros2 control --plan refuses a folder whose certificate is of other trajectories (exit 4)"
+  echo "ros2 tampered plan: 1 checks passed" > "$work/tampered.count"
+  count "$work/tampered.count"
+else
+  echo "FAIL: ros2 control --plan on a tampered folder: exit $rc"; cat "$work/tampered.log"; exit 1
+fi
 
 echo "== 4. the domain bridge"
 ip netns exec "$ns" $B ros2 bridge --from 21 --to 22 --topics /chatter:std_msgs/msg/String --run-for 90 \

@@ -11,6 +11,10 @@ trap 'rm -rf "$out" "$log" "$log.browser"' EXIT
 echo "== cargo test (workspace, unit + integration + doc tests)"
 cargo test --workspace --locked 2>&1 | tee "$log"
 
+echo "== the core without the adapters (features viz, mavlink, ros2 off)"
+cargo build -p aeroswarm --no-default-features --locked 2>&1 | tail -1
+cargo test -p aeroswarm-vehicles --no-default-features --locked 2>&1 | tee -a "$log" | grep -E '^test result' || true
+
 echo "== end-to-end: the README's main command"
 cargo run --release --locked -q -- demo --out "$out/demo" >/dev/null
 for f in trajectories.csv plan.json certificate.json states.csv metrics.csv report.json; do

@@ -500,7 +500,9 @@ pub fn limits() -> Result<()> {
     Ok(())
 }
 
-/// Reads and parses a JSON input file within the size limit, errors with `file:line:column`.
+/// Reads and parses a JSON input file within the size limit, errors with `file:line:column`
+/// (fleet files for `fly`).
+#[cfg(feature = "mavlink")]
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     aeroswarm_mission::folder::read_json(path).map_err(mission)
 }

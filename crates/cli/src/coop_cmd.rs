@@ -47,6 +47,7 @@ fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<()> {
     .map_err(|e| io_fail(path, e))
 }
 
+#[cfg(feature = "viz")]
 fn picture(r: Result<(), aeroswarm_viz::VizError>) -> Result<()> {
     r.map_err(|e| crate::cmd::Failure::Io(format!("error: {e}")).into())
 }
@@ -83,6 +84,7 @@ pub fn coop(kind: Kind, scenario: &Path, out: &Path) -> Result<()> {
                 Ok(())
             })
             .map_err(|e| io_fail(&csv, e))?;
+            #[cfg(feature = "viz")]
             picture(aeroswarm_viz::coop::localization_png(
                 &o,
                 s.robots,
@@ -110,6 +112,7 @@ pub fn coop(kind: Kind, scenario: &Path, out: &Path) -> Result<()> {
             let s: aeroswarm_coop::scenarios::MapScenario = read(scenario)?;
             let o = s.run().map_err(|e| bad(&e))?;
             write_json(&out.join("report.json"), &o.report)?;
+            #[cfg(feature = "viz")]
             picture(aeroswarm_viz::coop::map_png(&o, &out.join("map.png")))?;
             let est = o.report.estimates.iter().map(|e| {
                 format!(
@@ -130,6 +133,7 @@ pub fn coop(kind: Kind, scenario: &Path, out: &Path) -> Result<()> {
             let s: aeroswarm_coop::scenarios::AllocateScenario = read(scenario)?;
             let r = s.run().map_err(|e| bad(&e))?;
             write_json(&out.join("report.json"), &r)?;
+            #[cfg(feature = "viz")]
             picture(aeroswarm_viz::coop::allocation_png(
                 &r,
                 &out.join("allocation.png"),

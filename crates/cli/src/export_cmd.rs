@@ -97,11 +97,13 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
     }
     // Exports go to vehicles and their tools: only trajectories certified here are exported.
     let verified = crate::cmd::verify_folder(dir)?;
-    let folder =
-        aeroswarm_viz::ShowFolder::open(dir).map_err(|e| invalid(format!("error: {e}")))?;
-    // The trajectories exported are the ones just certified (names and colours from the rest).
+    // The trajectories exported are the ones just certified; names and colours from plan.json.
+    let summary = verified
+        .folder
+        .read_summary()
+        .map_err(crate::cmd::mission)?;
     let plan = &verified.plan;
-    let n = folder.drones();
+    let n = plan.segments.len();
     let mut wrote = Vec::new();
     if let Some(cf) = &o.crazyflie {
         // Check every drone first, so a refusal writes nothing.
@@ -127,12 +129,8 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
     }
     if let Some(dir_csv) = &o.csv {
         std::fs::create_dir_all(dir_csv).map_err(|e| io_fail(dir_csv, e))?;
-        let color = |d: usize, t: f64| -> [u8; 3] {
-            folder
-                .phase_at(t)
-                .and_then(|k| folder.phases[k].colors.as_ref().map(|c| c[d]))
-                .unwrap_or([255, 255, 255])
-        };
+        let color =
+            |d: usize, t: f64| -> [u8; 3] { summary.color_at(d, t).unwrap_or([255, 255, 255]) };
         for d in 0..n {
             write(
                 &dir_csv.join(format!("drone_{d}.csv")),
@@ -145,10 +143,10 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
         && (o.kml.is_some() || o.geojson.is_some())
     {
         let paths = export::geodetic_paths(plan, origin, o.rate);
-        let name = if folder.name.is_empty() {
+        let name = if summary.show.is_empty() {
             "aeroswarm show"
         } else {
-            &folder.name
+            &summary.show
         };
         if let Some(k) = &o.kml {
             write(k, &export::kml(name, &paths))?;

@@ -1,5 +1,7 @@
-//! `aeroswarm`: the command line. Glue only — parsing flags, calling the library crates, writing
-//! files atomically, and turning errors into exit codes:
+//! `aeroswarm`: the command line. Glue only — parsing flags, calling the mission layer
+//! (`aeroswarm-mission`) and the adapters, printing, and turning errors into exit codes. The
+//! adapters are cargo features, all on by default: `viz` (`render`, `view`, the coordination
+//! figures), `mavlink` (`fly`) and `ros2` (`ros2`, `launch`).
 //!
 //! | code | meaning |
 //! |------|---------|
@@ -12,9 +14,12 @@
 mod cmd;
 mod coop_cmd;
 mod export_cmd;
+#[cfg(feature = "mavlink")]
 mod fly_cmd;
+#[cfg(feature = "ros2")]
 mod ros2_cmd;
 mod sim_cmd;
+#[cfg(feature = "viz")]
 mod viz_cmd;
 
 use clap::{Parser, Subcommand};
@@ -100,7 +105,8 @@ enum Command {
     },
     /// Plan a show and fly it in the simulator: states.csv, metrics.csv, report.json in DIR.
     Sim {
-        /// The show file.
+        /// The show file, or a plan folder (from `aeroswarm plan`) to fly as planned: it is
+        /// verified first (re-certified, its certificate bound to its trajectories).
         show: PathBuf,
         /// Output folder (the plan's files are written there too).
         #[arg(long)]
@@ -120,6 +126,7 @@ enum Command {
         seed: Option<u64>,
     },
     /// Draw a plan or simulation folder: DIR/swarm.gif (3D animation) and DIR/metrics.png.
+    #[cfg(feature = "viz")]
     Render {
         /// The folder (from `aeroswarm plan`, `sim` or `demo`).
         dir: PathBuf,
@@ -127,6 +134,7 @@ enum Command {
         opts: viz_cmd::RenderOpts,
     },
     /// Write DIR/viewer.html: the show in 3D in any browser, offline, with the separation curve.
+    #[cfg(feature = "viz")]
     View {
         /// The folder (from `aeroswarm plan`, `sim` or `demo`).
         dir: PathBuf,
@@ -153,6 +161,7 @@ enum Command {
         out: PathBuf,
     },
     /// Fly a certified plan with real vehicles over MAVLink (PX4 offboard / ArduPilot guided).
+    #[cfg(feature = "mavlink")]
     Fly {
         /// The plan folder.
         dir: PathBuf,
@@ -160,12 +169,14 @@ enum Command {
         opts: fly_cmd::FlyOpts,
     },
     /// Run a ROS 2 node over DDS (`ROS_DOMAIN_ID` selects the domain).
+    #[cfg(feature = "ros2")]
     Ros2 {
         #[command(subcommand)]
         node: ros2_cmd::Ros2Cmd,
     },
     /// Start a swarm of ROS 2 nodes from a launch file (TOML), supervise them, stop them all on
     /// Ctrl-C.
+    #[cfg(feature = "ros2")]
     Launch {
         /// The launch file.
         file: PathBuf,
@@ -219,10 +230,15 @@ fn main() -> ExitCode {
             out,
         } => coop_cmd::coop(kind, &scenario, &out),
         Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
+        #[cfg(feature = "mavlink")]
         Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
+        #[cfg(feature = "ros2")]
         Command::Ros2 { node } => ros2_cmd::ros2(&node),
+        #[cfg(feature = "ros2")]
         Command::Launch { file, grace } => ros2_cmd::launch(&file, grace),
+        #[cfg(feature = "viz")]
         Command::Render { dir, opts } => viz_cmd::render(&dir, &opts),
+        #[cfg(feature = "viz")]
         Command::View {
             dir,
             source,

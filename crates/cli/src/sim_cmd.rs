@@ -148,6 +148,9 @@ impl SimOpts {
 pub fn sim(show: &Path, out: &Path, o: &SimOpts) -> Result<()> {
     let clock = std::time::Instant::now();
     o.check()?;
+    if show.is_dir() {
+        return sim_plan_folder(show, out, o);
+    }
     let l = load(show)?;
     let faults = match &o.faults {
         Some(f) => Some(read_faults(f, l.show.drones)?),
@@ -163,12 +166,40 @@ pub fn sim(show: &Path, out: &Path, o: &SimOpts) -> Result<()> {
         )
     };
     let planned = plan_loaded(&l, show, out, o.rate, false, clock, &budget)?;
-    fly(&l, planned, out, o, faults)
+    fly(planned, out, o, faults)
+}
+
+/// `aeroswarm sim PLAN_DIR --out DIR`: the folder's plan flown as it is, once verified.
+fn sim_plan_folder(dir: &Path, out: &Path, o: &SimOpts) -> Result<()> {
+    let folder = aeroswarm_mission::PlanFolder::new(dir);
+    let base = folder.replannable().map_err(crate::cmd::mission)?;
+    let faults = match &o.faults {
+        Some(f) => Some(read_faults(f, base.plan.segments.len())?),
+        None => None,
+    };
+    crate::cmd::output_budget(&[o.states_bytes(&base.plan)], o.force)?;
+    let to = aeroswarm_mission::PlanFolder::new(out);
+    folder.copy_plan_to(&to).map_err(crate::cmd::mission)?;
+    println!(
+        "flying the verified plan of {} ({} drones, {:.1} s)",
+        dir.display(),
+        base.plan.segments.len(),
+        base.plan.duration_s
+    );
+    let cfg = sim_config(base.envelope, o, faults);
+    let report =
+        aeroswarm_mission::flight::fly_in_sim(&to, base.plan, cfg).map_err(crate::cmd::mission)?;
+    print_report(&report);
+    println!(
+        "wrote states.csv, metrics.csv and report.json to {}",
+        out.display()
+    );
+    Ok(())
 }
 
 /// `aeroswarm demo --out DIR`: the seed's §7 demo, end to end.
 pub fn demo(out: &Path, seed: Option<u64>) -> Result<()> {
-    let mut text = include_str!("../../../examples/seed-demo.toml").to_string();
+    let mut text = include_str!("../assets/seed-demo.toml").to_string();
     if let Some(n) = seed {
         // Another random start: the show's own start seed replaced.
         let mut doc: toml::Table =
@@ -210,16 +241,10 @@ pub fn demo(out: &Path, seed: Option<u64>) -> Result<()> {
         spin: 0.05,
         force: false,
     };
-    fly(&l, planned, out, &o, None)
+    fly(planned, out, &o, None)
 }
 
-fn fly(
-    l: &aeroswarm_show::Loaded,
-    planned: Planned,
-    out: &Path,
-    o: &SimOpts,
-    faults: Option<Faults>,
-) -> Result<()> {
+fn fly(planned: Planned, out: &Path, o: &SimOpts, faults: Option<Faults>) -> Result<()> {
     if !planned.certificate.certified {
         return Err(crate::cmd::Failure::Uncertified(format!(
             "error: the plan is not certified ({} violation(s)); it is written to {} for inspection but will not be flown",
@@ -229,7 +254,7 @@ fn fly(
         .into());
     }
     o.check()?;
-    let cfg = sim_config(l, planned.envelope.clone(), o, faults);
+    let cfg = sim_config(planned.envelope.clone(), o, faults);
     let report = aeroswarm_mission::flight::fly_in_sim(
         &aeroswarm_mission::PlanFolder::new(out),
         planned.plan,
@@ -246,12 +271,11 @@ fn fly(
 
 /// The simulator's settings from the flags, within the show's envelope (gap-fill on).
 fn sim_config(
-    l: &aeroswarm_show::Loaded,
     envelope: aeroswarm_plan::Envelope,
     o: &SimOpts,
     faults: Option<Faults>,
 ) -> SimConfig {
-    let spacing = l.show.limits.min_separation_m;
+    let spacing = envelope.separation.horizontal_m;
     let mut cfg = SimConfig::new(envelope);
     cfg.dt_s = o.dt;
     cfg.seed = o.seed;

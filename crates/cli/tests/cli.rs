@@ -1281,3 +1281,65 @@ fn an_unwritable_output_says_error_once() {
         "{err}"
     );
 }
+
+#[test]
+fn a_downwash_show_keeps_the_ellipsoid_from_the_plan_to_the_viewer() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dw");
+    let o = run(&[
+        "sim",
+        "examples/downwash.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("limit 1.5 m horizontal, 3 m vertical"),
+        "{stdout}"
+    );
+    let ellipsoid = serde_json::json!({"horizontal_m": 1.5, "vertical_m": 3.0});
+    let cert = json(&out.join("certificate.json"));
+    assert_eq!(cert["certified"], true);
+    assert_eq!(cert["separation"], ellipsoid);
+    let report = json(&out.join("report.json"));
+    assert_eq!(report["separation"], ellipsoid, "{report}");
+    assert_eq!(report["setup"]["safety_filter"]["separation"], ellipsoid);
+    let c = report["closest"]["clearance"].as_f64().unwrap();
+    assert!(c >= 1.0 && report["separation_kept"] == true, "{report}");
+    // The flight rewritten so that drone 1 hangs 2 m above drone 0 for a second of the wide
+    // ring's hold (its neighbours 3 m away): inside the
+    // 3 m of downwash, though farther apart than 1.5 m. The viewer's curve finds that pair.
+    let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
+    let mut rows: Vec<Vec<String>> = states
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let mut zero: std::collections::HashMap<String, [f64; 3]> = Default::default();
+    for r in &rows {
+        if r[0] == "0" {
+            let p = |k: usize| r[k].parse::<f64>().unwrap();
+            zero.insert(r[1].clone(), [p(2), p(3), p(4)]);
+        }
+    }
+    for r in rows.iter_mut() {
+        let t: f64 = r[1].parse().unwrap();
+        if r[0] == "1" && (24.8..25.8).contains(&t) {
+            let p = zero[&r[1]];
+            r[2] = format!("{:.4}", p[0]);
+            r[3] = format!("{:.4}", p[1]);
+            r[4] = format!("{:.4}", p[2] + 2.0);
+        }
+    }
+    let body: String = rows.iter().map(|r| r.join(",") + "\n").collect();
+    let header = states.lines().next().unwrap();
+    std::fs::write(out.join("states.csv"), format!("{header}\n{body}")).unwrap();
+    let o = run(&["view", out.to_str().unwrap(), "--source", "flown"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let said = text(&o.stdout);
+    assert!(
+        said.contains("drones 0 and 1") && said.contains("clearance 0.667"),
+        "the viewer's closest pair is the stacked one: {said}"
+    );
+}

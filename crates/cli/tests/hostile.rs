@@ -493,12 +493,34 @@ fn a_certificate_of_other_trajectories_is_refused_until_certify_rebinds_it() {
         &[refusal],
         "fly",
     );
+    expect(
+        &limited(dir, &["sim", "a", "--out", "s"]),
+        4,
+        &[refusal],
+        "sim of a plan folder",
+    );
+    assert!(!dir.join("s/states.csv").exists());
     // certify checks these trajectories and binds a new certificate to them.
     let o = limited(dir, &["certify", "a"]);
     assert!(o.status.success(), "{o:?}");
     assert!(String::from_utf8_lossy(&o.stdout).contains("wrote a/certificate.json"));
     let o = limited(dir, &["export", "a", "--csv", "x.csv"]);
     assert!(o.status.success(), "{o:?}");
+    // Flown as planned in the simulator: the plan copied byte for byte (still bound), the
+    // flight beside it.
+    let o = limited(dir, &["sim", "a", "--out", "s", "--dynamics", "point-mass"]);
+    assert!(o.status.success(), "{o:?}");
+    for f in ["trajectories.json", "certificate.json", "plan.json"] {
+        assert_eq!(
+            std::fs::read(dir.join("a").join(f)).unwrap(),
+            std::fs::read(dir.join("s").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s/report.json")).unwrap()).unwrap();
+    assert_eq!(report["separation_kept"], true, "{report}");
+    assert!(limited(dir, &["certify", "s"]).status.success());
     // Another plan's certificate copied in is refused the same way.
     std::fs::copy(
         dir.join("b/certificate.json"),

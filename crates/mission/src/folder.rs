@@ -198,6 +198,20 @@ impl PlanSummary {
     pub fn envelope(&self) -> Envelope {
         self.limits.envelope(self.ground_z_m)
     }
+
+    /// Index of the phase flown to or held at `t` (the last one started).
+    pub fn phase_at(&self, t: f64) -> Option<usize> {
+        let k = self.phases.partition_point(|p| p.start_s <= t + 1e-9);
+        k.checked_sub(1)
+    }
+
+    /// Drone `d`'s colour at `t`: the one of the phase under way, when the show gives colours
+    /// (and `#rrggbb` parses).
+    pub fn color_at(&self, d: usize, t: f64) -> Option<[u8; 3]> {
+        let ph = &self.phases[self.phase_at(t)?];
+        let c = ph.details.as_ref()?.colors.as_ref()?.get(d)?;
+        parse_hex(c)
+    }
 }
 
 /// A repair as `certificate.json` lists it.
@@ -275,6 +289,14 @@ pub struct Replannable {
     pub summary: PlanSummary,
 }
 
+/// A plan's files, in the order they are written (the certificate last).
+pub const PLAN_FILES: [&str; 4] = [
+    "trajectories.csv",
+    "trajectories.json",
+    "plan.json",
+    "certificate.json",
+];
+
 /// Files a flight writes into a plan folder; removed when a new plan is written there.
 pub const FLIGHT_FILES: [&str; 3] = ["states.csv", "metrics.csv", "report.json"];
 
@@ -286,6 +308,16 @@ pub const TRAJECTORY_ROW_BYTES: u64 = 80;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PlanFolder {
     dir: PathBuf,
+}
+
+/// Parses `#rrggbb`.
+pub fn parse_hex(c: &str) -> Option<[u8; 3]> {
+    let h = c.strip_prefix('#')?;
+    if h.len() != 6 || !h.is_ascii() {
+        return None;
+    }
+    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
+    Some([byte(0)?, byte(2)?, byte(4)?])
 }
 
 /// Lower-case hexadecimal SHA-256 of `bytes`.
@@ -402,6 +434,42 @@ impl PlanFolder {
         };
         write_json(&cert_path, &file)?;
         Ok(sha256)
+    }
+
+    /// Copies this folder's plan (its four files, byte for byte, so the certificate's binding
+    /// holds) into `to`, with `to`'s old certificate and flight removed first and the
+    /// certificate copied last. Nothing is done when both are the same folder.
+    pub fn copy_plan_to(&self, to: &PlanFolder) -> Result<(), MissionError> {
+        let same = match (self.dir.canonicalize(), to.dir.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        if same {
+            return Ok(());
+        }
+        std::fs::create_dir_all(&to.dir).map_err(|e| MissionError::write(&to.dir, e))?;
+        for stale in std::iter::once("certificate.json").chain(FLIGHT_FILES) {
+            let p = to.path(stale);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(MissionError::write(&p, e));
+                }
+                _ => {}
+            }
+        }
+        for file in PLAN_FILES {
+            let bytes = read_bounded(&self.path(file), aeroswarm_types::limits::MAX_FILE_BYTES)
+                .map_err(|e| {
+                    MissionError::Invalid(format!(
+                        "cannot read `{}`: {e}",
+                        self.path(file).display()
+                    ))
+                })?;
+            let dest = to.path(file);
+            write_atomic(&dest, |w| w.write_all(&bytes))
+                .map_err(|e| MissionError::write(&dest, e))?;
+        }
+        Ok(())
     }
 
     /// `trajectories.csv`: rows formatted in parallel, a block of drones at a time, written in

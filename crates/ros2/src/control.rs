@@ -464,6 +464,7 @@ pub fn run(
     let started_wall = wall.elapsed().as_secs_f64();
     say(
         serde_json::json!({"event": "ready", "drones": cfg.drones,
+            "separation": cfg.envelope.separation,
             "mode": if pending_show.is_some() { "show" } else { "commands" }}),
         log,
     );

@@ -547,7 +547,7 @@ mod tests {
 
     #[test]
     fn the_swarm_arrays_match_their_msg_files_and_round_trip_in_cdr() {
-        let file = include_str!("../../../msg/TwistArray.msg");
+        let file = include_str!("../msg/TwistArray.msg");
         let fields: String = file
             .lines()
             .filter(|l| !l.starts_with('#') && !l.trim().is_empty())

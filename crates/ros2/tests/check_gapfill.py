@@ -3,7 +3,10 @@ killed mid-show: the controller dropped it, the planner's gap-fill replanned the
 (certified), they finished the show without it, and separation was kept throughout — the last
 judged independently from the poses the controller received, read back from its MCAP recording.
 
-usage: check_gapfill.py LAUNCH_LOG CONTROL_MCAP KILLED_ID DRONES SEPARATION
+usage: check_gapfill.py LAUNCH_LOG CONTROL_MCAP KILLED_ID DRONES HORIZONTAL[,VERTICAL]
+
+The separation is a downwash ellipsoid when VERTICAL differs (HORIZONTAL across, VERTICAL
+above and below): a pair keeps it when (dx² + dy²)/H² + dz²/V² ≥ 1.
 """
 import collections
 import json
@@ -14,12 +17,17 @@ from ros_types import check, passed  # noqa: E402
 
 
 def main():
-    log, mcap, killed, n, sep = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
+    log, mcap, killed, n = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+    sep = [float(x) for x in sys.argv[5].split(",")]
+    h, v = sep[0], sep[-1]
     events = []
     for line in open(log):
         if line.startswith("[control] {"):
             events.append(json.loads(line[len("[control] "):]))
     kinds = [e["event"] for e in events]
+    ready = [e for e in events if e["event"] == "ready"]
+    check(len(ready) == 1 and ready[0]["separation"] == {"horizontal_m": h, "vertical_m": v},
+          f"the controller took the plan's separation, {h} m across and {v} m vertically ({ready})")
     check("show_started" in kinds, "the show started once every agent was up")
     dropped = [e for e in events if e["event"] == "dropped"]
     check([e["drone"] for e in dropped] == [killed], f"the killed agent (drone {killed}) and only it was dropped ({dropped})")
@@ -44,15 +52,20 @@ def main():
     check(len(last_seen) == n, f"poses of all {n} drones were recorded")
     end = max(last_seen.values())
     check(end - last_seen[killed] > 250, f"the killed drone went silent {0.02 * (end - last_seen[killed]):.1f} s before the end")
+    def clearance(a, b):
+        dx, dy, dz = (a[k] - b[k] for k in range(3))
+        return math.sqrt((dx * dx + dy * dy) / (h * h) + dz * dz / (v * v))
+
     closest = (math.inf, None)
     for b, pts in bins.items():
         live = [p for d, p in pts.items() if d != killed or b <= last_seen[killed]]
         for i in range(len(live)):
             for j in range(i + 1, len(live)):
-                c = math.dist(live[i], live[j])
+                c = clearance(live[i], live[j])
                 if c < closest[0]:
                     closest = (c, b)
-    check(closest[0] >= sep, f"separation kept among the live drones throughout: closest {closest[0]:.3f} m (limit {sep} m)")
+    check(closest[0] >= 1.0, f"separation kept among the live drones throughout: smallest clearance {closest[0]:.3f} "
+          f"({h} m across, {v} m vertically)")
     print(f"ros2 gap-fill: {passed()} checks passed", flush=True)
 
 

@@ -106,7 +106,7 @@ def main():
         ("{not json", "not JSON"),
         ('{"pattern_type": "no_such_shape"}', "no_such_shape"),
         (json.dumps({"pattern_type": "circle", "scale": float("nan")}), "not JSON"),
-        ('{"pattern_type": "circle", "scale": 0.4, "center": [4.5, 0, 8]}', "below the separation"),
+        ('{"pattern_type": "circle", "scale": 0.4, "center": [4.5, 0, 8]}', "inside the separation"),
         ('{"pattern_type": "circle", "scale": 5, "center": [500, 0, 8]}', "outside the geofence"),
         ('{"pattern_type": "circle", "scale": 150, "center": [0, 0, 8]}', "does not fit the geofence"),
         ('{"pattern_type": "circle", "scale": 5, "center": [4.5, 0, 0.2]}', "below the altitude floor"),

@@ -449,9 +449,9 @@ enum Reach {
 }
 
 /// `each(a, reach)` for each point `(xs[a], ys[a], zs[a])`: whether the box of edge `cell`
-/// at `corner` is wholly beyond `√never` of it, wholly within `√sure`, or neither. (Four
-/// points at a time on the lanes measured slower here: the branch on the answer follows
-/// anyway.)
+/// at `corner` is wholly beyond `√never` of it, wholly within `√sure`, or neither. (One point
+/// at a time, not four on the lanes: the branch on the answer follows anyway, so lanes only
+/// add the packing.)
 #[inline(always)]
 fn box_reach(
     (xs, ys, zs): (&[f64], &[f64], &[f64]),

@@ -103,8 +103,8 @@ pub struct SimConfig {
     /// plan keeps the separation itself, and the filter is the last line against wind, noise
     /// and failures: at the full distance its braking barrier acts on pairs the plan brings
     /// close on purpose, pushes them off their certified paths and starts conflicts in dense
-    /// formations (measured on the 500-drone example: closest 1.33 m with 1.0, 1.51 m with
-    /// 0.9, for a 1.5 m separation). Set 1.0 for plans that are not certified.
+    /// formations (docs/simulation.md has the 500-drone example's figures). Set 1.0 for plans
+    /// that are not certified.
     pub filter_fraction_on_plan: f64,
 }
 
@@ -885,7 +885,7 @@ impl Sim {
     /// The loop runs on a thread of rayon's pool (the callbacks with it, hence `Send`): each
     /// step's parallel pass then starts by pushing work onto that thread's own queue, where a
     /// loop on another thread would hand every step to the pool and sleep until it is done
-    /// (measured: a third of a 1,000-drone step, `bench/compare_sim.sh`).
+    /// (`bench/compare_sim.sh` shows the difference).
     pub fn run(
         &mut self,
         states: &mut (dyn FnMut(&Snapshot<'_>) + Send),
@@ -1106,7 +1106,7 @@ impl Sim {
                         // A block pays one hand-off for all its steps, so a small fleet is
                         // split too; each task then works on its own copy of its drones, or
                         // the chunks' borders would share cache lines written at every step
-                        // (measured: 100 drones in two chunks in place ran slower than one).
+                        // (false sharing, which undoes the split for small fleets).
                         BLOCK_PAR_MIN.max(per_thread)
                     } else {
                         PAR_MIN.max(per_thread)

@@ -633,3 +633,52 @@ fn gps_noise_held_between_fixes_weighs_the_same_at_any_step() {
     let (coarse, fine) = (gps_error(1e6, 0.01), gps_error(1e6, 0.0025));
     assert!(coarse / fine > 1.4, "per-step noise: {coarse} vs {fine}");
 }
+
+/// Two drones hovering 2 m apart, one above the other, for `separation`: the report measures
+/// the pair against the show's ellipsoid, not against its horizontal distance alone.
+fn stacked_pair(separation: Separation) -> Report {
+    let hold = |p: Vec3| {
+        vec![Quintic {
+            t0: 0.0,
+            duration_s: 5.0,
+            p0: p,
+            p1: p,
+        }]
+    };
+    let p = Plan {
+        segments: vec![
+            hold(Vec3::new(0.0, 0.0, 10.0)),
+            hold(Vec3::new(0.0, 0.0, 12.0)),
+            hold(Vec3::new(4.0, 0.0, 10.0)),
+        ],
+        phases: Vec::new(),
+        duration_s: 5.0,
+        proofs: Vec::new(),
+    };
+    let mut cfg = SimConfig::new(Envelope::new(separation, LIMITS));
+    cfg.dynamics = DynamicsKind::Ideal;
+    cfg.safety = None;
+    run(p, cfg).0
+}
+
+#[test]
+fn a_pair_inside_the_downwash_ellipsoid_is_a_violation_in_the_report() {
+    let sphere = stacked_pair(Separation::sphere(1.5));
+    assert!(sphere.separation_kept, "{:?}", sphere.closest);
+    assert!((sphere.closest.distance_m - 2.0).abs() < 1e-9);
+    let downwash = stacked_pair(Separation {
+        horizontal_m: 1.5,
+        vertical_m: 3.0,
+    });
+    assert!(!downwash.separation_kept, "{:?}", downwash.closest);
+    assert_eq!(downwash.closest.drones, [0, 1]);
+    assert!((downwash.closest.distance_m - 2.0).abs() < 1e-9);
+    assert!((downwash.closest.clearance - 2.0 / 3.0).abs() < 1e-9);
+    assert_eq!(downwash.separation.vertical_m, 3.0);
+    // The pair side by side (4 m) is farther in clearance than the one above (2 m of 3).
+    let flat = stacked_pair(Separation {
+        horizontal_m: 4.5,
+        vertical_m: 1.0,
+    });
+    assert_eq!(flat.closest.drones, [0, 2], "{:?}", flat.closest);
+}

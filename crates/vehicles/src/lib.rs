@@ -7,7 +7,8 @@
 //!   within the Crazyflie's piece limit;
 //! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map;
 //! - [`offboard`]: MAVLink offboard streaming to PX4 or ArduPilot with telemetry checks and a
-//!   hold/land policy, and mission upload;
+//!   hold/land policy, and mission upload (this and the next two behind the `mavlink` feature,
+//!   on by default);
 //! - [`telemetry`]: what vehicles report back (local and GPS positions, arm state, mode) in the
 //!   show's frame;
 //! - [`status`]: the live per-drone status table.
@@ -16,6 +17,9 @@ pub mod crazyflie;
 pub mod export;
 pub mod frames;
 pub mod geodetic;
+#[cfg(feature = "mavlink")]
 pub mod offboard;
+#[cfg(feature = "mavlink")]
 pub mod status;
+#[cfg(feature = "mavlink")]
 pub mod telemetry;

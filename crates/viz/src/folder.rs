@@ -63,15 +63,7 @@ pub struct ShowFolder {
     pub flight_s: Option<f64>,
 }
 
-/// Parses `#rrggbb`.
-pub fn parse_hex(c: &str) -> Option<[u8; 3]> {
-    let h = c.strip_prefix('#')?;
-    if h.len() != 6 || !h.is_ascii() {
-        return None;
-    }
-    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
-    Some([byte(0)?, byte(2)?, byte(4)?])
-}
+pub use aeroswarm_mission::folder::parse_hex;
 
 impl ShowFolder {
     /// Reads `dir`. It needs `trajectories.json` and `plan.json`; `certificate.json`,

@@ -81,15 +81,23 @@ def flown_positions(times, frames, t):
     ]
 
 
-def closest(points, ground):
-    best = (math.inf, None)
+def clearance(a, b, sep):
+    """The pair's clearance in the show's separation (an ellipsoid H across, V tall)."""
+    h, v = sep["horizontal_m"], sep["vertical_m"]
+    dx, dy, dz = (a[k] - b[k] for k in range(3))
+    return math.sqrt((dx * dx + dy * dy) / (h * h) + dz * dz / (v * v))
+
+
+def closest(points, ground, sep):
+    """(clearance, pair, centre distance) of the pair with the smallest clearance."""
+    best = (math.inf, None, math.inf)
     for i in range(len(points)):
         for j in range(i + 1, len(points)):
             if ground is not None and (points[i][2] <= ground + 0.05 or points[j][2] <= ground + 0.05):
                 continue
-            d = math.dist(points[i], points[j])
-            if d < best[0]:
-                best = (d, (i, j))
+            c = clearance(points[i], points[j], sep)
+            if c < best[0]:
+                best = (c, (i, j), math.dist(points[i], points[j]))
     return best
 
 
@@ -102,6 +110,7 @@ def main():
         plan = json.load(f)
     n = len(traj["drones"])
     ground = plan.get("ground_z_m")
+    sep = traj["limits"]["separation"]
     if source == "flown":
         times, frames = read_states(os.path.join(folder, "states.csv"), n)
         expect = lambda t: flown_positions(times, frames, t)  # noqa: E731
@@ -148,18 +157,19 @@ def main():
 
         # Click the lowest point of the separation curve: it must select the closest pair.
         if source == "flown":
-            best = (math.inf, None, None)
+            best = (math.inf, None, None, None)
             for tt, fr in zip(times, frames):
-                d, pair = closest(fr, ground)
-                if d < best[0] - 1e-12:
-                    best = (d, pair, tt)
-            want_d, want_pair, want_t = best
+                c, pair, d = closest(fr, ground, sep)
+                if c < best[0] - 1e-12:
+                    best = (c, pair, tt, d)
+            want_c, want_pair, want_t, want_d = best
         else:
             with open(os.path.join(folder, "certificate.json")) as f:
                 cert = json.load(f)
             want_pair = tuple(sorted(cert["closest_pair"]))
             want_t = cert["closest_time_s"]
             want_d = cert["min_separation_m"]
+            want_c = cert["min_clearance"]
         i = page.evaluate("window.__aeroswarm.lowest()")
         x, y = page.evaluate(f"window.__aeroswarm.curveXY({i})")
         page.mouse.click(x, y)
@@ -169,6 +179,11 @@ def main():
         check(abs(got_t - want_t) < 0.051, f"and jumps to t = {want_t:.2f} s (got {got_t:.2f})")
         pick = page.locator("#pick").inner_text()
         check(f"{want_d:.3f}" in pick, f"the panel names the distance: {pick!r}")
+        color = page.evaluate("window.__aeroswarm.pairColor()")
+        inside = want_c < 1.0
+        check(color == ("red" if inside else "yellow"),
+              f"the pair is drawn {color}: clearance {want_c:.3f} is {'inside' if inside else 'outside'} the separation")
+        check(("INSIDE THE SEPARATION" in pick) == inside, f"the panel says whether it is inside: {pick!r}")
         page.screenshot(path=os.path.join(artefacts, f"viewer-{source}-closest.png"))
 
         # Play advances time; pause stops it.

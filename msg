@@ -1,0 +1,1 @@
+crates/ros2/msg
