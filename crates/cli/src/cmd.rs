@@ -515,6 +515,7 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 /// is written.
 pub fn certify(dir: &Path, json: bool) -> Result<()> {
     let r: Rechecked = aeroswarm_mission::folder::recheck(dir).map_err(mission)?;
+    notes(&r);
     report(&r.certificate, json, &r.disagreements)?;
     // Only a plan folder gets a certificate: a loose file is checked, nothing is written.
     if dir.is_dir() && r.binding != Binding::Bound {
@@ -533,14 +534,24 @@ pub fn certify(dir: &Path, json: bool) -> Result<()> {
 /// For commands that fly or export a plan: the folder verified by the mission layer
 /// (re-certified, limits compared, certificate bound), else exit 4 with the reason.
 pub fn verify_folder(dir: &Path) -> Result<Rechecked> {
-    PlanFolder::new(dir).verify().map_err(mission)
+    let r = PlanFolder::new(dir).verify().map_err(mission)?;
+    notes(&r);
+    Ok(r)
+}
+
+/// What a re-check could not compare, on stderr.
+pub fn notes(r: &Rechecked) {
+    for n in &r.notes {
+        eprintln!("note: {n}");
+    }
 }
 
 /// `aeroswarm replan DIR --lost D --at T --out DIR2`.
-pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64) -> Result<()> {
+pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64, force: bool) -> Result<()> {
     check_rate(rate)?;
     let r = aeroswarm_mission::replan::replan_folder(&PlanFolder::new(dir), lost, at, rate)
         .map_err(mission)?;
+    output_budget(&[trajectories_csv_bytes(&r.plan, rate)], force)?;
     PlanFolder::new(out)
         .write_plan(&r.plan, &r.envelope, &r.certificate, &r.summary, rate)
         .map_err(mission)?;

@@ -102,6 +102,9 @@ enum Command {
         /// Sample rate of trajectories.csv (Hz).
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
+        /// Write outputs even when their estimated size passes the limit (MAX_OUTPUT_BYTES).
+        #[arg(long)]
+        force: bool,
     },
     /// Plan a show and fly it in the simulator: states.csv, metrics.csv, report.json in DIR.
     Sim {
@@ -253,7 +256,8 @@ fn main() -> ExitCode {
             at,
             out,
             rate,
-        } => cmd::replan(&dir, lost, at, &out, rate),
+            force,
+        } => cmd::replan(&dir, lost, at, &out, rate, force),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

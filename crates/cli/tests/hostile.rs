@@ -534,3 +534,186 @@ fn a_certificate_of_other_trajectories_is_refused_until_certify_rebinds_it() {
         "a copied certificate",
     );
 }
+
+/// Reads a JSON file of a test folder.
+fn read_value(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Writes a JSON value into a test folder.
+fn write_value(path: &Path, v: &serde_json::Value) {
+    std::fs::write(path, serde_json::to_string(v).unwrap()).unwrap();
+}
+
+/// Copies plan folder `from` to `to` (the four plan files).
+fn copy_plan(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for f in [
+        "trajectories.csv",
+        "trajectories.json",
+        "plan.json",
+        "certificate.json",
+    ] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap();
+    }
+}
+
+#[test]
+fn tampered_plan_json_limits_and_phases_are_caught() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let show = repo().join("examples/downwash.toml");
+    let o = limited(dir, &["plan", show.to_str().unwrap(), "--out", "a"]);
+    assert!(o.status.success(), "{o:?}");
+    let a = dir.join("a");
+    // No ceiling (`null`, read as +∞) never agrees with the show's 40 m, even rebound.
+    copy_plan(&a, &dir.join("c"));
+    let mut t = read_value(&a.join("trajectories.json"));
+    t["limits"]["altitude_ceiling_m"] = serde_json::Value::Null;
+    write_value(&dir.join("c/trajectories.json"), &t);
+    let o = limited(dir, &["certify", "c"]);
+    expect(&o, 4, &["limits that differ"], "a null ceiling");
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("`altitude_ceiling_m` is inf"), "{said}");
+    // The floor is not part of trajectories.json.
+    let mut t = read_value(&a.join("trajectories.json"));
+    t["limits"]["altitude_floor_m"] = 2.0.into();
+    write_value(&dir.join("c/trajectories.json"), &t);
+    expect(
+        &limited(dir, &["certify", "c"]),
+        1,
+        &["limits.altitude_floor_m", "plan.json records it"],
+        "a floor in trajectories.json",
+    );
+    // plan.json is not covered by the certificate: its floor must be the show's, its phases
+    // must be the trajectories' own, its original_ids a permutation.
+    let cases: [(&str, serde_json::Value, i32, &str); 5] = [
+        (
+            "/limits/altitude_floor_m",
+            (-90000.0).into(),
+            4,
+            "altitude_floor_m",
+        ),
+        ("/phases", serde_json::json!([]), 1, "`phases` is empty"),
+        ("/phases/1/start_s", 7.0.into(), 1, "phases[1].start_s"),
+        (
+            "/phases/2/transition_s",
+            1.0.into(),
+            1,
+            "is not where every drone's segment ends",
+        ),
+        (
+            "/original_ids",
+            serde_json::json!([]),
+            1,
+            "`original_ids` must name 12 distinct",
+        ),
+    ];
+    for (pointer, value, code, says) in cases {
+        copy_plan(&a, &dir.join("p"));
+        let mut p = read_value(&a.join("plan.json"));
+        match p.pointer_mut(pointer) {
+            Some(v) => *v = value,
+            None => {
+                p["original_ids"] = value;
+            }
+        }
+        write_value(&dir.join("p/plan.json"), &p);
+        expect(
+            &limited(
+                dir,
+                &["replan", "p", "--lost", "1", "--at", "20", "--out", "q"],
+            ),
+            code,
+            &[says],
+            pointer,
+        );
+        assert!(!dir.join("q").exists(), "{pointer}: nothing written");
+    }
+    // A replan of a replan still knows the takeoff, and still lands.
+    let o = limited(
+        dir,
+        &["replan", "a", "--lost", "1", "--at", "20", "--out", "r1"],
+    );
+    assert!(o.status.success(), "{o:?}");
+    expect(
+        &limited(
+            dir,
+            &["replan", "r1", "--lost", "2", "--at", "2", "--out", "r2"],
+        ),
+        1,
+        &["during the takeoff"],
+        "a loss during the takeoff of a replanned plan",
+    );
+    let o = limited(
+        dir,
+        &["replan", "r1", "--lost", "2", "--at", "25", "--out", "r2"],
+    );
+    assert!(o.status.success(), "{o:?}");
+    let summary = read_value(&dir.join("r2/plan.json"));
+    let phases = summary["phases"].as_array().unwrap();
+    assert_eq!(phases.first().unwrap()["name"], "takeoff", "{summary}");
+    assert_eq!(phases.last().unwrap()["name"], "landing", "{summary}");
+    let ids: Vec<u64> = summary["original_ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 10);
+    assert!(!ids.contains(&1) && !ids.contains(&3), "{ids:?}");
+    let t = read_value(&dir.join("r2/trajectories.json"));
+    for drone in t["drones"].as_array().unwrap() {
+        let last = drone["segments"].as_array().unwrap().last().unwrap();
+        assert!(
+            last["p1"][2].as_f64().unwrap().abs() < 1e-9,
+            "every drone ends on the ground: {last}"
+        );
+    }
+}
+
+#[test]
+fn a_new_plan_clears_what_described_the_old_one() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let o = limited(dir, &["demo", "--out", "x"]);
+    assert!(o.status.success(), "{o:?}");
+    let x = dir.join("x");
+    for f in ["fly.json", "swarm.gif", "viewer.html"] {
+        std::fs::write(x.join(f), "old").unwrap();
+    }
+    // A report that claims an absurd flight is refused by the pictures.
+    let mut r = read_value(&x.join("report.json"));
+    r["duration_s"] = 1e300.into();
+    write_value(&x.join("report.json"), &r);
+    expect(
+        &limited(dir, &["render", "x"]),
+        1,
+        &["report.json", "duration_s"],
+        "a report of 1e300 s",
+    );
+    let show = repo().join("examples/spares.toml");
+    let o = limited(dir, &["plan", show.to_str().unwrap(), "--out", "x"]);
+    assert!(o.status.success(), "{o:?}");
+    for f in [
+        "states.csv",
+        "metrics.csv",
+        "report.json",
+        "fly.json",
+        "swarm.gif",
+        "viewer.html",
+    ] {
+        assert!(!x.join(f).exists(), "{f} of the old plan is still there");
+    }
+    // A plan whose show has moved away is still checked, with a note that says so.
+    std::fs::create_dir_all(dir.join("elsewhere")).unwrap();
+    let mut p = read_value(&x.join("plan.json"));
+    p["source"] = "gone.toml".into();
+    write_value(&x.join("plan.json"), &p);
+    let o = limited(dir, &["certify", "x"]);
+    assert!(o.status.success(), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("note: the show `gone.toml`"),
+        "{o:?}"
+    );
+}

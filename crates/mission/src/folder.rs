@@ -137,7 +137,8 @@ pub struct PhaseSummary {
 /// A drone lost and the plan replanned without it (`plan.json` of a replanned folder).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Lost {
-    /// The drone (index in the original plan).
+    /// The drone (index in the plan that was replanned; `original_ids` maps the result back
+    /// to the first plan's drones).
     pub drone: usize,
     /// When it was lost (s).
     pub at_s: f64,
@@ -273,6 +274,9 @@ pub struct Rechecked {
     pub sha256: String,
     /// Whether the folder's certificate is the one of these trajectories.
     pub binding: Binding,
+    /// What could not be compared (the show `plan.json` names is gone or does not parse):
+    /// worth saying, not a refusal, since plan folders travel without their shows.
+    pub notes: Vec<String>,
     /// The folder.
     pub folder: PlanFolder,
 }
@@ -297,8 +301,20 @@ pub const PLAN_FILES: [&str; 4] = [
     "certificate.json",
 ];
 
-/// Files a flight writes into a plan folder; removed when a new plan is written there.
-pub const FLIGHT_FILES: [&str; 3] = ["states.csv", "metrics.csv", "report.json"];
+/// What a folder holds about its plan besides the plan itself: flights (`sim`, `fly`) and
+/// pictures. All of it describes the plan it was made from, so it is removed when a new plan
+/// is written there.
+pub const STALE_FILES: [&str; 9] = [
+    "states.csv",
+    "metrics.csv",
+    "report.json",
+    "fly.json",
+    "fly-replanned.json",
+    "swarm.gif",
+    "metrics.png",
+    "metrics.svg",
+    "viewer.html",
+];
 
 /// Bytes a `trajectories.csv` row takes at most, near enough: `drone,t,x,y,z,vx,vy,vz` with
 /// four decimals.
@@ -399,7 +415,7 @@ impl PlanFolder {
     ) -> Result<String, MissionError> {
         std::fs::create_dir_all(&self.dir).map_err(|e| MissionError::write(&self.dir, e))?;
         let cert_path = self.path("certificate.json");
-        for stale in std::iter::once("certificate.json").chain(FLIGHT_FILES) {
+        for stale in std::iter::once("certificate.json").chain(STALE_FILES) {
             let p = self.path(stale);
             match std::fs::remove_file(&p) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -448,7 +464,7 @@ impl PlanFolder {
             return Ok(());
         }
         std::fs::create_dir_all(&to.dir).map_err(|e| MissionError::write(&to.dir, e))?;
-        for stale in std::iter::once("certificate.json").chain(FLIGHT_FILES) {
+        for stale in std::iter::once("certificate.json").chain(STALE_FILES) {
             let p = to.path(stale);
             match std::fs::remove_file(&p) {
                 Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -550,7 +566,24 @@ impl PlanFolder {
         if !path.is_file() {
             return Ok(None);
         }
-        read_json(&path).map(Some)
+        let r: aeroswarm_sim::Report = read_json(&path)?;
+        let max = aeroswarm_types::limits::MAX_DURATION_S;
+        if !(r.duration_s.is_finite() && (0.0..=max).contains(&r.duration_s)) {
+            return Err(MissionError::Invalid(format!(
+                "{}: `duration_s` must be within [0, {max}] s (MAX_DURATION_S), got {}",
+                path.display(),
+                r.duration_s
+            )));
+        }
+        if r.closest.drones.iter().any(|&d| d >= r.drones.max(1)) {
+            return Err(MissionError::Invalid(format!(
+                "{}: `closest.drones` {:?} are not drones of a {}-drone flight",
+                path.display(),
+                r.closest.drones,
+                r.drones
+            )));
+        }
+        Ok(Some(r))
     }
 
     /// The trajectories as a plan with the limits they carry, checked as a file
@@ -569,8 +602,13 @@ impl PlanFolder {
     /// Compares the limits certified against with every other description of the plan in the
     /// folder: `plan.json` (and the show it names, when that file is still there) and the
     /// limits `certificate.json` says it used.
-    pub fn disagreements(&self, limits: &Envelope) -> Result<Vec<Disagreement>, MissionError> {
+    pub fn disagreements(
+        &self,
+        limits: &Envelope,
+    ) -> Result<(Vec<Disagreement>, Vec<String>), MissionError> {
         let mut out = Vec::new();
+        let mut notes = Vec::new();
+        let mut floors = Vec::new();
         let mut add = |source: String, other: &Envelope| {
             let differences = limits.differences(other);
             if !differences.is_empty() {
@@ -582,22 +620,51 @@ impl PlanFolder {
         };
         if self.path("plan.json").exists() {
             let summary = self.read_summary()?;
-            add("plan.json".into(), &summary.envelope());
+            let recorded = summary.envelope();
+            add("plan.json".into(), &recorded);
             // The show as written is enough for its limits (its formations need not be built).
+            // A relative `source` is as the plan was made: from the folder it was run in.
             let show = Path::new(&summary.source);
-            if show.is_file()
-                && let Ok(raw) = aeroswarm_show::parse_file(show)
-            {
-                add(
-                    format!("the show `{}`", show.display()),
-                    &crate::envelope_of(&raw),
-                );
+            if !show.is_file() {
+                notes.push(format!(
+                    "the show `{}` that plan.json names is not there (from {}): its limits \
+                     were not compared",
+                    show.display(),
+                    std::env::current_dir()
+                        .map_or_else(|_| ".".into(), |d| d.display().to_string())
+                ));
+            } else {
+                match aeroswarm_show::parse_file(show) {
+                    Ok(raw) => {
+                        let from_show = crate::envelope_of(&raw);
+                        add(format!("the show `{}`", show.display()), &from_show);
+                        // The floor is no certified limit, but repairs and gap-fill use the
+                        // one plan.json records: it must be the show's.
+                        if recorded.altitude_floor_m != from_show.altitude_floor_m {
+                            let text = |v: Option<f64>| v.map_or("none".into(), |v| format!("{v}"));
+                            floors.push(Disagreement {
+                                source: format!("the show `{}`", show.display()),
+                                differences: vec![LimitDifference {
+                                    field: "altitude_floor_m",
+                                    checked: text(recorded.altitude_floor_m),
+                                    other: text(from_show.altitude_floor_m),
+                                }],
+                            });
+                        }
+                    }
+                    Err(e) => notes.push(format!(
+                        "the show `{}` that plan.json names does not parse ({e}): its limits \
+                         were not compared",
+                        show.display()
+                    )),
+                }
             }
         }
         if let Some(c) = self.read_certificate()? {
             add("certificate.json".into(), &c.certificate.limits);
         }
-        Ok(out)
+        out.extend(floors);
+        Ok((out, notes))
     }
 
     /// Writes a `certificate.json` for the trajectories `r` re-checked (after `aeroswarm
@@ -663,6 +730,10 @@ impl PlanFolder {
     /// [`PlanFolder::replannable`] for a folder [`PlanFolder::verify`] has just returned `r` for.
     pub fn replannable_from(&self, r: Rechecked) -> Result<Replannable, MissionError> {
         let summary = self.read_summary()?;
+        let at = |e: &dyn std::fmt::Display| {
+            MissionError::Invalid(format!("{}: {e}", self.path("plan.json").display()))
+        };
+        check_phases(&summary, &r.plan).map_err(|e| at(&e))?;
         let mut plan = r.plan;
         plan.phases = summary
             .phases
@@ -691,12 +762,70 @@ impl PlanFolder {
             altitude_floor_m: summary.limits.altitude_floor_m,
             ..r.envelope
         };
+        envelope.check().map_err(|e| at(&e))?;
         Ok(Replannable {
             plan,
             envelope,
             summary,
         })
     }
+}
+
+/// Phases of `plan.json` that the trajectories bear out: in order, contiguous from 0 to the
+/// plan's end, finite, and every phase's start and transition end a segment boundary of every
+/// drone (each phase is flown by the whole fleet at once). Gap-fill replans from these phases,
+/// so they are checked rather than trusted: `plan.json` is not covered by the certificate.
+fn check_phases(summary: &PlanSummary, plan: &Plan) -> Result<(), String> {
+    let ph = &summary.phases;
+    if ph.is_empty() {
+        return Err("`phases` is empty; a plan has at least one".into());
+    }
+    let longest = plan.segments.iter().map(Vec::len).max().unwrap_or(0);
+    if ph.len() > longest.max(1) {
+        return Err(format!(
+            "`phases` lists {} phases, more than the {longest} segments of any drone",
+            ph.len()
+        ));
+    }
+    let tol = 1e-6 * (1.0 + plan.duration_s);
+    let boundary = |t: f64| {
+        plan.segments.iter().all(|segs| {
+            segs.iter()
+                .any(|q| (q.t0 - t).abs() <= tol || (q.t1() - t).abs() <= tol)
+                || (t - plan.duration_s).abs() <= tol
+        })
+    };
+    let mut end = 0.0;
+    for (k, p) in ph.iter().enumerate() {
+        let finite = [p.start_s, p.transition_s, p.hold_s];
+        if finite.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err(format!(
+                "`phases[{k}]`: times must be finite and not negative"
+            ));
+        }
+        if (p.start_s - end).abs() > tol {
+            return Err(format!(
+                "`phases[{k}].start_s` = {} but the phase before it ends at {end}",
+                p.start_s
+            ));
+        }
+        for t in [p.start_s, p.start_s + p.transition_s] {
+            if !boundary(t) {
+                return Err(format!(
+                    "`phases[{k}]`: t = {t} s is not where every drone's segment ends in \
+                     trajectories.json"
+                ));
+            }
+        }
+        end = p.start_s + p.transition_s + p.hold_s;
+    }
+    if (end - plan.duration_s).abs() > tol {
+        return Err(format!(
+            "`phases` end at {end} s but the trajectories at {} s",
+            plan.duration_s
+        ));
+    }
+    Ok(())
 }
 
 /// Re-checks a plan folder (or a loose `trajectories.json`) from its trajectories: the
@@ -722,7 +851,7 @@ pub fn recheck(path: &Path) -> Result<Rechecked, MissionError> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     });
-    let disagreements = folder.disagreements(&envelope)?;
+    let (disagreements, notes) = folder.disagreements(&envelope)?;
     let binding = match folder.read_certificate()? {
         None => Binding::Missing,
         Some(c) => match c.trajectories_sha256 {
@@ -738,6 +867,7 @@ pub fn recheck(path: &Path) -> Result<Rechecked, MissionError> {
         disagreements,
         sha256,
         binding,
+        notes,
         folder,
     })
 }

@@ -42,7 +42,19 @@ pub fn replan_folder(
     let certificate = aeroswarm_plan::certify(&r.plan, &base.envelope);
     // Ids in the original fleet, through any earlier replan.
     let original_ids: Vec<usize> = match &base.summary.original_ids {
-        Some(before) => r.original_ids.iter().map(|&k| before[k]).collect(),
+        Some(before) => {
+            let n = base.plan.segments.len();
+            let mut seen = before.clone();
+            seen.sort_unstable();
+            seen.dedup();
+            if before.len() != n || seen.len() != n {
+                return Err(MissionError::Invalid(format!(
+                    "{}: `original_ids` must name {n} distinct drones, one per trajectory",
+                    folder.path("plan.json").display()
+                )));
+            }
+            r.original_ids.iter().map(|&k| before[k]).collect()
+        }
         None => r.original_ids.clone(),
     };
     let summary = PlanSummary {

@@ -193,7 +193,14 @@ impl Envelope {
     /// `certificate.json` says it used) differs from these, to 1e-9 relative: a certificate
     /// says nothing about limits it was not checked against.
     pub fn differences(&self, other: &Envelope) -> Vec<LimitDifference> {
-        let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
+        // Equal, or both finite and within the tolerance: an infinite ceiling (`null`) never
+        // agrees with a finite one.
+        let same = |a: f64, b: f64| {
+            a == b
+                || (a.is_finite()
+                    && b.is_finite()
+                    && (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0))
+        };
         let text = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v}"));
         let mut out = Vec::new();
         let mut num = |field, a: f64, b: f64| {

@@ -196,6 +196,14 @@ impl TrajectoriesFile {
         }
         self.limits.check()?;
         let field = |field, message| Err(FileError::Field { field, message });
+        if self.limits.altitude_floor_m.is_some() {
+            return field(
+                "limits.altitude_floor_m",
+                "is not part of trajectories.json (the certificate does not check it; plan.json \
+                 records it)"
+                    .into(),
+            );
+        }
         if self.drones.len() > MAX_DRONES {
             return field(
                 "drones",

@@ -9,7 +9,7 @@
 
 use crate::envelope::Envelope;
 use crate::quintic::Quintic;
-use crate::timeline::{PhaseInput, Plan, PlanError, PlanInput, plan};
+use crate::timeline::{Phase, PhaseInput, Plan, PlanError, PlanInput, plan};
 use aeroswarm_types::Vec3;
 
 /// What a replan needs besides the original plan.
@@ -51,6 +51,28 @@ pub enum ReplanError {
     /// Planning the rest failed.
     #[error(transparent)]
     Plan(#[from] PlanError),
+}
+
+/// The landing added after the replanned formations: `groups` layers straight down.
+fn landing_phase(start_s: f64, transition_s: f64, groups: usize, n: usize) -> Phase {
+    Phase {
+        name: "landing".into(),
+        start_s,
+        transition_s,
+        hold_s: 0.0,
+        slot_of_drone: (0..n).collect(),
+        objective: crate::assign::Objective::SumSquared,
+        assignment_optimal: true,
+        cost_sum_sq_m2: 0.0,
+        longest_flight_m: 0.0,
+        peak_speed_horizontal_mps: 0.0,
+        peak_speed_vertical_mps: 0.0,
+        peak_accel_mps2: 0.0,
+        legs: groups,
+        repair: Some(crate::repair::Repair::StaggeredLanding { groups }),
+        transition_certified: None,
+        formation: None,
+    }
 }
 
 /// Replans `original` after losing `input.lost` at `input.at_s`. Phases of the original plan
@@ -95,20 +117,30 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         .collect();
 
     // What is left to fly: formations whose transition ends after `from_s`, then the landing.
+    // What was flown (phases whose transition ended by `from_s`) stays in the plan as it was,
+    // holds cut at `from_s`, so a replan of this replan still knows the takeoff.
+    let mut flown: Vec<Phase> = Vec::new();
+    let mut formations: Vec<Option<usize>> = Vec::new();
     let mut phases = Vec::new();
     let mut lands = false;
     for ph in &original.phases {
         let end = ph.start_s + ph.transition_s;
-        if ph.name == "takeoff" {
-            continue;
-        }
         if ph.name == "landing" {
             lands = ph.start_s + 1e-9 >= from_s || end > from_s;
+            continue;
+        }
+        if end <= from_s + 1e-9 {
+            let mut kept = ph.clone();
+            kept.hold_s = kept.hold_s.min(from_s - end).max(0.0);
+            flown.push(kept);
+        }
+        if ph.name == "takeoff" {
             continue;
         }
         if end <= from_s + 1e-9 && end + ph.hold_s <= from_s + 1e-9 {
             continue;
         }
+        formations.push(ph.formation);
         let targets: Vec<Vec3> = (0..n).map(|d| original.sample(d, end).position).collect();
         let hold = if end <= from_s + 1e-9 {
             (end + ph.hold_s - from_s).max(0.0)
@@ -133,6 +165,7 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         check_transitions: true,
         objective: crate::assign::Objective::SumSquared,
     })?;
+    let mut landing: Option<Phase> = None;
     if lands && let Some(g) = input.envelope.ground_z_m {
         // Descend from the layered slots above the ground grid, lowest layer first, each drone
         // straight down (the layering keeps the descents apart, as at takeoff).
@@ -153,6 +186,7 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         layers.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
         let mut t = end;
         let mut cur = pos;
+        let groups = layers.len();
         for z in layers {
             let next: Vec<Vec3> = cur
                 .iter()
@@ -188,6 +222,7 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
             t += dur;
             cur = next;
         }
+        landing = Some(landing_phase(end, t - end, groups, keep.len()));
         rest.duration_s = t;
     }
     for (d, segs) in rest.segments.into_iter().enumerate() {
@@ -201,9 +236,16 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
         .flatten()
         .map(|q| q.t1())
         .fold(0.0, f64::max);
-    let mut phases = rest.phases;
-    for p in &mut phases {
+    // The replanned phases fly the original formations: their indices, not the replan's.
+    let mut phases = flown;
+    for (mut p, formation) in rest.phases.into_iter().zip(formations) {
         p.start_s += from_s;
+        p.formation = formation;
+        phases.push(p);
+    }
+    if let Some(mut l) = landing {
+        l.start_s += from_s;
+        phases.push(l);
     }
     let mut proofs = rest.proofs;
     for p in &mut proofs {

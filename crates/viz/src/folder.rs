@@ -135,6 +135,17 @@ impl ShowFolder {
                 pair: (c.certificate.closest_pair[0], c.certificate.closest_pair[1]),
             })
             .filter(|c| c.distance_m.is_finite());
+        if let Some(c) = &closest
+            && (c.pair.0 >= drones || c.pair.1 >= drones || !c.time_s.is_finite())
+        {
+            return Err(VizError::Invalid {
+                path: folder.path("certificate.json"),
+                message: format!(
+                    "`closest_pair` {:?} at t = {} s is not a pair of this {drones}-drone plan",
+                    c.pair, c.time_s
+                ),
+            });
+        }
         let flight_s = folder
             .read_report()
             .map_err(VizError::from)?

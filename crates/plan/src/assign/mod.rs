@@ -201,17 +201,15 @@ pub fn bottleneck(drones: &[Vec3], slots: &[Vec3], k: usize) -> f64 {
         .enumerate()
         .map(|(i, &d)| (drones[d] - slots[i]).norm())
         .fold(0.0, f64::max);
-    // Lower bound: every slot needs its nearest drone.
-    let mut tree: kiddo::KdTree<f64, 3> = kiddo::KdTree::with_capacity(drones.len());
-    for (j, d) in drones.iter().enumerate() {
-        tree.add(&[d.x, d.y, d.z], j as u64);
-    }
+    // Lower bound: every slot needs its nearest drone (all weights 0: a plain k-d tree).
+    let tree = power::PowerTree::new(drones);
+    let mut best = Vec::with_capacity(1);
     let mut lo = slots
         .iter()
         .map(|s| {
-            tree.nearest_one::<kiddo::SquaredEuclidean>(&[s.x, s.y, s.z])
-                .distance
-                .sqrt()
+            best.clear();
+            tree.k_best(s, 1, &mut best);
+            best.first().map_or(f64::INFINITY, |b| b.0.max(0.0).sqrt())
         })
         .fold(0.0, f64::max);
     if feasible(drones, slots, &tree, lo) {
@@ -229,16 +227,14 @@ pub fn bottleneck(drones: &[Vec3], slots: &[Vec3], k: usize) -> f64 {
 }
 
 /// Whether every slot can get a distinct drone within `limit` metres (Hopcroft–Karp).
-fn feasible(drones: &[Vec3], slots: &[Vec3], tree: &kiddo::KdTree<f64, 3>, limit: f64) -> bool {
-    let r2 = limit * limit * (1.0 + 1e-12);
+fn feasible(drones: &[Vec3], slots: &[Vec3], tree: &power::PowerTree, limit: f64) -> bool {
+    // Strictly below a hair more than `limit²`: a drone at exactly `limit` counts.
+    let r2 = limit * limit * (1.0 + 1e-12) + f64::MIN_POSITIVE;
     let adj: Vec<Vec<u32>> = slots
         .iter()
         .map(|s| {
-            let mut v: Vec<u32> = tree
-                .within_unsorted::<kiddo::SquaredEuclidean>(&[s.x, s.y, s.z], r2)
-                .into_iter()
-                .map(|nb| nb.item as u32)
-                .collect();
+            let mut v = Vec::new();
+            tree.all_below(s, r2, &mut v);
             v.sort_unstable();
             v
         })

@@ -10,8 +10,9 @@
 //! the weights' best quadratic fit moved into the query point (see [`PowerTree`]), so a node
 //! is skipped as soon as its bound cannot beat the threshold or the current `k`-th value.
 //! Hand-written because the bound needs the per-node weight maximum, which no k-d tree crate
-//! keeps; on the 20,000-drone show's six transitions it took the assignment from 27.2 to about
-//! 22 s of CPU against kiddo's lifted and plain trees.
+//! keeps (the commit that introduced it has the figures against kiddo's lifted and plain
+//! trees). With zero weights it is a plain k-d tree: the bottleneck assignment's nearest and
+//! radius queries use it too, so the planner has one k-d tree.
 
 use aeroswarm_types::Vec3;
 
@@ -134,6 +135,35 @@ impl PowerTree {
             self.push_children(&q, node, &mut stack);
         }
         false
+    }
+
+    /// Every point `j` with `|g − s_j|² − v_j < t`, appended to `out` (original indices, in no
+    /// particular order). With all weights 0 this is the points strictly within `√t` of `g`.
+    pub fn all_below(&self, g: &Vec3, t: f64, out: &mut Vec<u32>) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let (q, k) = self.moved(g);
+        let t = t + k;
+        let mut stack: Vec<(f64, u32)> = Vec::with_capacity(64);
+        stack.push((f64::NEG_INFINITY, 0));
+        while let Some((bound, n)) = stack.pop() {
+            if bound >= t {
+                continue;
+            }
+            let node = &self.nodes[n as usize];
+            if node.left == 0 {
+                for k in node.start as usize..node.end as usize {
+                    let p = &self.xyz[k];
+                    let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+                    if self.beta * (dx * dx + dy * dy + dz * dz) - self.w[k] < t {
+                        out.push(self.perm[k]);
+                    }
+                }
+                continue;
+            }
+            self.push_children(&q, node, &mut stack);
+        }
     }
 }
 
@@ -393,6 +423,16 @@ mod tests {
                 for t in [best + off, best + 2.0 * slack, best - 2.0 * slack] {
                     prop_assert_eq!(tree.any_below(&g, t), best < t, "t = {}, best = {}", t, best);
                 }
+                // Every point below a threshold, none missed and none extra (away from ties).
+                let t = best + 10.0 * off.abs() + 1.0;
+                let mut below = Vec::new();
+                tree.all_below(&g, t, &mut below);
+                below.sort_unstable();
+                let want: Vec<u32> = (0..points.len() as u32)
+                    .filter(|&j| value(j as usize) < t - slack)
+                    .collect();
+                prop_assert!(want.iter().all(|j| below.binary_search(j).is_ok()), "missed some of {:?}", want);
+                prop_assert!(below.iter().all(|&j| value(j as usize) < t + slack), "{:?}", below);
                 for k in [1usize, 5, 48, 300] {
                     tree.k_best(&g, k, &mut out);
                     let k = k.min(points.len());
