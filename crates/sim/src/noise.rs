@@ -55,114 +55,18 @@ pub fn at(seed: u64, stream: u64, counter: u64) -> Draws {
     Draws { state: h }
 }
 
-/// A standard normal from `rng`: Marsaglia and Tsang's ziggurat ("The Ziggurat Method for
-/// Generating Random Variables", J. Stat. Softw. 5(8), 2000) with 128 layers. Written here
-/// rather than taken from `rand_distr::StandardNormal` (also a ziggurat) because the
-/// simulator draws six normals per drone and step with wind and GPS noise, and this one
-/// takes a third fewer instructions (callgrind, 2,000 quadrotors × 200 steps: 58 → 38 per
-/// draw, the generator included): one 64-bit word gives both the layer (low 7 bits) and the
-/// signed abscissa (high 32 bits), so 97 % of draws are a table lookup, a compare and a
-/// multiply. Exact in distribution
-/// (the wedges and the tail are sampled by rejection); a test checks moments, tails and
-/// the Kolmogorov–Smirnov distance.
+/// A standard normal from `rng`, by `rand_distr`'s ziggurat. (A hand-written 128-layer
+/// ziggurat that took a third fewer instructions per draw was measured end to end once the
+/// noises were held between draws: within the noise of the machine, so the crate's.)
 #[inline]
 pub fn normal(rng: &mut Draws) -> f64 {
-    normal_from(rng, zig())
+    rand_distr::Distribution::sample(&rand_distr::StandardNormal, rng)
 }
 
-/// Three standard normals from `rng` (the tables looked up once). Always inlined: called,
-/// it returns the three through memory and the caller's packed reads of them stall on the
-/// three separate stores (perf: a quarter of the noisy command's samples).
-#[inline(always)]
+/// Three standard normals from `rng`, in order.
+#[inline]
 pub fn normal3(rng: &mut Draws) -> [f64; 3] {
-    let z = zig();
-    [
-        normal_from(rng, z),
-        normal_from(rng, z),
-        normal_from(rng, z),
-    ]
-}
-
-#[inline(always)]
-fn normal_from(rng: &mut Draws, z: &Zig) -> f64 {
-    let u = rng.next_u64();
-    let (i, h) = ((u & 127) as usize, (u >> 32) as u32 as i32);
-    if h.unsigned_abs() < z.k[i] {
-        return f64::from(h) * z.w[i];
-    }
-    normal_slow(rng, z, i, h)
-}
-
-/// The rejection part of [`normal`]: the base layer's tail and the layers' wedges.
-#[cold]
-fn normal_slow(rng: &mut Draws, z: &Zig, mut i: usize, mut h: i32) -> f64 {
-    loop {
-        let x = f64::from(h) * z.w[i];
-        if i == 0 {
-            // The tail beyond R, by Marsaglia's exponential method.
-            loop {
-                let x = -open01(rng).ln() / ZIG_R;
-                let y = -open01(rng).ln();
-                if y + y >= x * x {
-                    return if h > 0 { ZIG_R + x } else { -ZIG_R - x };
-                }
-            }
-        }
-        if z.f[i] + uniform(rng) * (z.f[i - 1] - z.f[i]) < (-0.5 * x * x).exp() {
-            return x;
-        }
-        let u = rng.next_u64();
-        (i, h) = ((u & 127) as usize, (u >> 32) as u32 as i32);
-        if h.unsigned_abs() < z.k[i] {
-            return f64::from(h) * z.w[i];
-        }
-    }
-}
-
-/// Where the 128-layer ziggurat's base layer meets its tail, and each layer's area.
-const ZIG_R: f64 = 3.442_619_855_899;
-const ZIG_V: f64 = 9.912_563_035_262_17e-3;
-
-/// The ziggurat's tables: per layer, the acceptance threshold on `|h|`, the scale from `h`
-/// to `x`, and the density at the layer's edge.
-struct Zig {
-    k: [u32; 128],
-    w: [f64; 128],
-    f: [f64; 128],
-}
-
-fn zig() -> &'static Zig {
-    static TABLES: std::sync::LazyLock<Zig> = std::sync::LazyLock::new(|| {
-        // Marsaglia and Tsang's `zigset`, for 32-bit signed abscissae.
-        let m = 2_147_483_648.0;
-        let (mut d, mut t) = (ZIG_R, ZIG_R);
-        let q = ZIG_V / (-0.5 * d * d).exp();
-        let mut z = Zig {
-            k: [0; 128],
-            w: [0.0; 128],
-            f: [0.0; 128],
-        };
-        z.k[0] = (d / q * m) as u32;
-        z.k[1] = 0;
-        z.w[0] = q / m;
-        z.w[127] = d / m;
-        z.f[0] = 1.0;
-        z.f[127] = (-0.5 * d * d).exp();
-        for i in (1..=126).rev() {
-            d = (-2.0 * (ZIG_V / d + (-0.5 * d * d).exp()).ln()).sqrt();
-            z.k[i + 1] = (d / t * m) as u32;
-            t = d;
-            z.f[i] = (-0.5 * d * d).exp();
-            z.w[i] = d / m;
-        }
-        z
-    });
-    &TABLES
-}
-
-/// A uniform number in `(0, 1]` (never 0, for logarithms).
-fn open01(rng: &mut Draws) -> f64 {
-    ((rng.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
+    [normal(rng), normal(rng), normal(rng)]
 }
 
 /// A uniform number in `[0, 1)` from `rng`.
@@ -227,7 +131,8 @@ mod tests {
         assert!(mean.abs() < 0.008, "mean {mean}");
         assert!((var - 1.0).abs() < 0.011, "variance {var}");
         assert!((kurt - 3.0).abs() < 0.04, "kurtosis {kurt}");
-        // Both tails, including the part beyond the base layer (R ≈ 3.44).
+        // Both tails, including the far one (a ziggurat samples beyond its base layer,
+        // R ≈ 3.44 for 128 layers, by a separate method).
         let beyond = |r: f64| xs.iter().filter(|x| x.abs() > r).count() as f64 / n as f64;
         let want3 = 2.0 * (1.0 - phi(3.0));
         assert!(
@@ -235,11 +140,12 @@ mod tests {
             "P(|x| > 3) = {}",
             beyond(3.0)
         );
-        let want = 2.0 * (1.0 - phi(ZIG_R));
+        let far = 3.442_619_855_899;
+        let want = 2.0 * (1.0 - phi(far));
         assert!(
-            (beyond(ZIG_R) - want).abs() < 0.25 * want,
+            (beyond(far) - want).abs() < 0.25 * want,
             "tail {}",
-            beyond(ZIG_R)
+            beyond(far)
         );
         assert!(xs.iter().all(|x| x.is_finite()));
         // Kolmogorov–Smirnov: the 0.1 % critical value is 1.95 / √n ≈ 0.0031.
