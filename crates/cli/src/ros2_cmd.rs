@@ -98,6 +98,9 @@ pub enum Ros2Cmd {
         /// all drones, instead of per-drone topics.
         #[arg(long, conflicts_with = "ground")]
         swarm_topics: bool,
+        /// What flies the drones' velocity loop: the simulator's point mass or quadrotor.
+        #[arg(long, value_enum, default_value_t = VehicleDynamics::PointMass)]
+        dynamics: VehicleDynamics,
         #[command(flatten)]
         common: Common,
     },
@@ -120,6 +123,9 @@ pub enum Ros2Cmd {
         /// Pose messages per second.
         #[arg(long, default_value_t = 50.0)]
         pose_rate: f64,
+        /// What flies the drone's velocity loop: the simulator's point mass or quadrotor.
+        #[arg(long, value_enum, default_value_t = VehicleDynamics::PointMass)]
+        dynamics: VehicleDynamics,
         #[command(flatten)]
         common: Common,
     },
@@ -213,6 +219,29 @@ fn within(what: &str, x: f64, lo: f64, hi: f64) -> Result<()> {
         Err(invalid(format!(
             "error: {what} must be within {from}, {hi}], got {x}"
         )))
+    }
+}
+
+/// The simulator's model under the ROS 2 vehicles' velocity loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum VehicleDynamics {
+    /// A point mass within the vehicle's speed and acceleration limits.
+    PointMass,
+    /// The 1.5 kg quadrotor of `aeroswarm sim` (attitude and thrust lags, drag).
+    Quadrotor,
+}
+
+impl VehicleDynamics {
+    /// The vehicle model with this backend.
+    fn model(self) -> aeroswarm_ros2::vehicle::DroneModel {
+        let m = aeroswarm_ros2::vehicle::DroneModel::default();
+        match self {
+            VehicleDynamics::PointMass => m,
+            VehicleDynamics::Quadrotor => aeroswarm_ros2::vehicle::DroneModel {
+                dynamics: aeroswarm_sim::DynamicsKind::quadrotor(),
+                ..m
+            },
+        }
     }
 }
 
@@ -320,14 +349,13 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 drones: *drones,
                 rate_hz: *rate,
                 domain_id,
-                envelope: aeroswarm_plan::Envelope {
-                    separation,
-                    geofence: Some(aeroswarm_types::Aabb {
+                envelope: ControlConfig::default()
+                    .envelope
+                    .with_separation(separation)
+                    .within(aeroswarm_types::Aabb {
                         min: Vec3::new(-fence, -fence, 0.0),
                         max: Vec3::new(*fence, *fence, *ceiling),
                     }),
-                    ..ControlConfig::default().envelope
-                },
                 run_for_s: common.run_for,
                 altitude_floor_m: *floor,
                 pose_timeout_s: *pose_timeout,
@@ -372,11 +400,12 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     "commands_sent": report.commands_sent})
             ));
             print_line(&format!(
-                "control: {} planned, {} rejected, dropped {:?}, closest observed {:.3} m{}",
+                "control: {} planned, {} rejected, dropped {:?}, closest observed {:.3} m (clearance {:.3}){}",
                 report.planned,
                 report.rejected,
                 report.dropped,
                 report.observed_closest_m,
+                report.observed_min_clearance,
                 if report.show_finished {
                     format!(
                         ", show finished (end error {:.3} m)",
@@ -401,9 +430,11 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             out,
             ground,
             swarm_topics,
+            dynamics,
             common,
         } => {
             within("--speed", *speed, 1e-3, 1000.0)?;
+            let model = dynamics.model();
             within(
                 "--pose-rate",
                 *pose_rate,
@@ -443,10 +474,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                             w: 0.0,
                         }
                     } else {
-                        Vehicle::Drone {
-                            position: *p,
-                            velocity: Vec3::zeros(),
-                        }
+                        Vehicle::drone(*p, &model.dynamics)
                     }
                 })
                 .collect();
@@ -460,6 +488,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 stop: Some(stop),
                 record: common.record.clone(),
                 swarm_topics: *swarm_topics,
+                model,
                 ..SimConfig::new(vehicles)
             };
             run_sim(&cfg, out.as_deref())
@@ -469,6 +498,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
             plan,
             start,
             pose_rate,
+            dynamics,
             common,
         } => {
             within(
@@ -477,6 +507,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 1e-3,
                 aeroswarm_types::limits::MAX_RATE_HZ,
             )?;
+            let model = dynamics.model();
             let at = match (plan, start.as_slice()) {
                 (Some(dir), _) => *plan_starts(dir)?.get(*id).ok_or_else(|| {
                     invalid(format!(
@@ -500,10 +531,8 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 stop: Some(stop),
                 record: common.record.clone(),
                 node_name: format!("drone_{id}_agent"),
-                ..SimConfig::new(vec![Vehicle::Drone {
-                    position: at,
-                    velocity: Vec3::zeros(),
-                }])
+                model,
+                ..SimConfig::new(vec![Vehicle::drone(at, &model.dynamics)])
             };
             run_sim(&cfg, None)
         }

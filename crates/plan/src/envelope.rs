@@ -58,6 +58,19 @@ impl Envelope {
         }
     }
 
+    /// These limits inside `geofence` (replacing any other; the ceiling is left as it is).
+    pub fn within(self, geofence: Aabb) -> Self {
+        Envelope {
+            geofence: Some(geofence),
+            ..self
+        }
+    }
+
+    /// These limits with another separation.
+    pub fn with_separation(self, separation: Separation) -> Self {
+        Envelope { separation, ..self }
+    }
+
     /// The speed and acceleration limits, as the quintic timing takes them.
     pub fn plan_limits(&self) -> PlanLimits {
         PlanLimits {

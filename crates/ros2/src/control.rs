@@ -91,20 +91,18 @@ impl Default for ControlConfig {
             drones: 4,
             rate_hz: 10.0,
             domain_id: 0,
-            envelope: Envelope {
-                geofence: Some(Aabb {
-                    min: Vec3::new(-100.0, -100.0, 0.0),
-                    max: Vec3::new(100.0, 100.0, 60.0),
-                }),
-                ..Envelope::new(
-                    Separation::sphere(1.5),
-                    PlanLimits {
-                        max_speed_horizontal_mps: 3.0,
-                        max_speed_vertical_mps: 2.0,
-                        max_accel_mps2: 2.0,
-                    },
-                )
-            },
+            envelope: Envelope::new(
+                Separation::sphere(1.5),
+                PlanLimits {
+                    max_speed_horizontal_mps: 3.0,
+                    max_speed_vertical_mps: 2.0,
+                    max_accel_mps2: 2.0,
+                },
+            )
+            .within(Aabb {
+                min: Vec3::new(-100.0, -100.0, 0.0),
+                max: Vec3::new(100.0, 100.0, 60.0),
+            }),
             gain: 1.5,
             lead_s: 0.25,
             run_for_s: None,
@@ -363,6 +361,9 @@ pub struct ControlReport {
     pub dropped: Vec<usize>,
     /// Closest distance between live drones seen in their poses (m).
     pub observed_closest_m: f64,
+    /// Smallest clearance between live drones seen in their poses, in the envelope's
+    /// separation (≥ 1 kept; a downwash ellipsoid's pair one above the other counts).
+    pub observed_min_clearance: f64,
     /// Whether the show ran to its end (show mode).
     pub show_finished: bool,
     /// Largest distance of a live drone from its planned end at the end of the show (m).
@@ -377,10 +378,558 @@ pub struct ControlReport {
     pub recorded: std::collections::BTreeMap<String, u64>,
 }
 
+/// The node's DDS endpoints.
+struct Topics {
+    commands: Sub<StringMsg>,
+    status: Pub<StringMsg>,
+    vehicles: Sub<StringMsg>,
+    poses: Vec<Sub<PoseStamped>>,
+    cmd_vel: Vec<CmdVel>,
+    paths: Vec<Pub<Path>>,
+    /// Swarm-wide topics instead of per-drone ones.
+    swarm: Option<(Sub<PoseArray>, Pub<TwistArray>)>,
+}
+
+impl Topics {
+    /// Every topic the node reads and writes, per drone or swarm-wide.
+    fn open(bus: &mut Bus, cfg: &ControlConfig) -> Result<Topics, Ros2Error> {
+        let reliable = qos::ros_default();
+        let swarm = if cfg.swarm_topics {
+            Some((
+                bus.subscription("/swarm/poses", qos::sensor_data())?,
+                bus.publisher("/swarm/cmd_vel", reliable.clone())?,
+            ))
+        } else {
+            None
+        };
+        let mut t = Topics {
+            commands: bus.subscription("/formation_command", reliable.clone())?,
+            status: bus.publisher("/swarm/status", reliable.clone())?,
+            vehicles: bus.subscription("/swarm/vehicles", reliable.clone())?,
+            poses: Vec::new(),
+            cmd_vel: Vec::new(),
+            paths: Vec::new(),
+            swarm,
+        };
+        for i in (0..cfg.drones).filter(|_| t.swarm.is_none()) {
+            let ns = format!("/drone_{i}");
+            // Streams read best effort (the sensor-data profile): a late pose is worth nothing,
+            // and a reliable reader makes the writer hold and repair old samples.
+            t.poses
+                .push(bus.subscription(&format!("{ns}/pose"), qos::sensor_data())?);
+            t.cmd_vel.push(if cfg.stamped {
+                CmdVel::Stamped(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
+            } else {
+                CmdVel::Plain(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
+            });
+            t.paths
+                .push(bus.publisher(&format!("{ns}/planned_path"), reliable.clone())?);
+        }
+        Ok(t)
+    }
+}
+
+/// What the node knows and does, carried from one tick to the next. A tick goes through the
+/// named steps of [`Node::tick`] in order.
+struct Node<'a, 'r> {
+    cfg: &'a ControlConfig,
+    topics: Topics,
+    replan: Option<&'a mut Replan<'r>>,
+    /// Latest pose, its stamp and when it arrived (node time), per drone.
+    latest: Vec<Option<(Vec3, Time, f64)>>,
+    alive: Vec<bool>,
+    /// Where each drone holds when no plan moves it.
+    hold: Vec<Option<Vec3>>,
+    /// Wall time each drone was last reported receiving commands.
+    confirmed: Vec<Option<Instant>>,
+    all_heard: bool,
+    active: Option<Active>,
+    /// A show waiting for every drone to be ready.
+    pending_show: Option<Plan>,
+    last_command: f64,
+    last_wait_note: f64,
+    ready_since: Option<f64>,
+    report: ControlReport,
+}
+
 // The drone index runs over several parallel per-drone arrays (poses, slots, holds, writers).
 #[allow(clippy::needless_range_loop)]
+impl<'a, 'r> Node<'a, 'r> {
+    fn new(
+        cfg: &'a ControlConfig,
+        topics: Topics,
+        show: Option<Plan>,
+        replan: Option<&'a mut Replan<'r>>,
+    ) -> Self {
+        Node {
+            cfg,
+            topics,
+            replan,
+            latest: vec![None; cfg.drones],
+            alive: vec![true; cfg.drones],
+            hold: vec![None; cfg.drones],
+            confirmed: vec![None; cfg.drones],
+            all_heard: false,
+            active: None,
+            pending_show: show,
+            last_command: f64::NEG_INFINITY,
+            last_wait_note: f64::NEG_INFINITY,
+            ready_since: None,
+            report: ControlReport {
+                observed_closest_m: f64::INFINITY,
+                observed_min_clearance: f64::INFINITY,
+                poses: vec![0; cfg.drones],
+                pose_span_s: vec![None; cfg.drones],
+                ..ControlReport::default()
+            },
+        }
+    }
+
+    /// Logs an event and publishes it on `/swarm/status`.
+    fn say(&self, v: serde_json::Value, log: &mut dyn FnMut(&str)) {
+        let text = v.to_string();
+        log(&text);
+        if !self.topics.status.publish(StringMsg { data: text }) {
+            log("status publish failed");
+        }
+    }
+
+    /// One control period; true when the node is done (a show flown to its end).
+    fn tick(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) -> bool {
+        self.take_poses(now, log);
+        let dropped = self.drop_silent(now, log);
+        self.observe_separation();
+        self.gap_fill(&dropped, now, log);
+        self.start_show_when_ready(bus, now, log);
+        self.take_commands(now, log);
+        let finished = self.track(now);
+        self.send_commands(now);
+        finished && self.finish(now, log)
+    }
+
+    /// Poses that arrived (one array for the fleet, or one topic per drone) and the vehicles'
+    /// reports of which drones receive their commands.
+    fn take_poses(&mut self, now: f64, log: &mut dyn FnMut(&str)) {
+        let drones = self.cfg.drones;
+        let mut arrived: Vec<(usize, Point, Time)> = Vec::new();
+        if let Some((sub, _)) = &self.topics.swarm {
+            while let Some(m) = sub.take() {
+                let stamp = m.header.stamp;
+                arrived.extend(
+                    m.poses
+                        .into_iter()
+                        .take(drones)
+                        .enumerate()
+                        .map(|(i, p)| (i, p.position, stamp)),
+                );
+            }
+        }
+        for (i, sub) in self.topics.poses.iter().enumerate() {
+            while let Some(p) = sub.take() {
+                arrived.push((i, p.pose.position, p.header.stamp));
+            }
+        }
+        for (i, q, stamp) in arrived {
+            let v = Vec3::new(q.x, q.y, q.z);
+            if v.iter().all(|x| x.is_finite()) {
+                self.latest[i] = Some((v, stamp, now));
+                self.report.poses[i] += 1;
+                self.report.pose_span_s[i].get_or_insert((now, now)).1 = now;
+            }
+        }
+        while let Some(m) = self.topics.vehicles.take() {
+            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&m.data)
+                && let Some(ids) = v["commanded"].as_array()
+            {
+                for id in ids.iter().filter_map(|i| i.as_u64()) {
+                    if let Some(c) = self.confirmed.get_mut(id as usize) {
+                        *c = Some(Instant::now());
+                    }
+                }
+            }
+        }
+        if !self.all_heard && self.latest.iter().all(Option::is_some) {
+            self.all_heard = true;
+            self.say(
+                serde_json::json!({"event": "all_heard", "drones": drones, "at_s": now}),
+                log,
+            );
+        }
+    }
+
+    /// Drones gone silent (only once they had reported) are dropped; returns them.
+    fn drop_silent(&mut self, now: f64, log: &mut dyn FnMut(&str)) -> Vec<usize> {
+        let mut dropped = Vec::new();
+        for d in 0..self.cfg.drones {
+            if self.alive[d]
+                && let Some((_, _, at)) = self.latest[d]
+                && now - at > self.cfg.pose_timeout_s
+            {
+                self.alive[d] = false;
+                dropped.push(d);
+                self.report.dropped.push(d);
+                self.say(
+                    serde_json::json!({"event": "dropped", "drone": d,
+                        "reason": format!("no pose for {:.1} s", now - at)}),
+                    log,
+                );
+            }
+        }
+        dropped
+    }
+
+    /// The closest pair of live drones in their poses, in metres and in clearance of the
+    /// envelope's separation (heights scaled for a downwash ellipsoid).
+    fn observe_separation(&mut self) {
+        let live: Vec<Vec3> = (0..self.cfg.drones)
+            .filter(|&d| self.alive[d])
+            .filter_map(|d| self.latest[d].map(|l| l.0))
+            .collect();
+        if live.len() < 2 {
+            return;
+        }
+        if let Some(cp) = aeroswarm_types::spatial::closest_pair(&live) {
+            self.report.observed_closest_m = self.report.observed_closest_m.min(cp.distance_m);
+        }
+        let sep = self.cfg.envelope.separation;
+        let scaled: Vec<Vec3> = live.iter().map(|p| sep.scale(p)).collect();
+        if let Some(cp) = aeroswarm_types::spatial::closest_pair(&scaled) {
+            self.report.observed_min_clearance =
+                self.report.observed_min_clearance.min(cp.distance_m);
+        }
+    }
+
+    /// A show's gap-fill for the drones dropped this tick: a certified replan of the rest,
+    /// or the others fly on as planned.
+    fn gap_fill(&mut self, dropped: &[usize], now: f64, log: &mut dyn FnMut(&str)) {
+        for &d in dropped {
+            let Some(a) = self.active.as_mut() else {
+                continue;
+            };
+            let Some(k) = a.slot[d] else { continue };
+            a.slot[d] = None;
+            if !a.show {
+                continue;
+            }
+            let t = now - a.t0;
+            let event = match self.replan.as_mut().and_then(|r| r(&a.plan, k, t)) {
+                Some((next, ids)) => {
+                    for s in a.slot.iter_mut() {
+                        *s = s.and_then(|old| ids.iter().position(|&i| i == old));
+                    }
+                    a.plan = next;
+                    a.last_path = f64::NEG_INFINITY;
+                    serde_json::json!({"event": "replanned", "certified": true,
+                        "lost": d, "fly_on": ids.len(), "at_s": t})
+                }
+                None => serde_json::json!({"event": "replan_failed", "lost": d, "at_s": t,
+                    "reason": "no certified gap-fill; the others fly the plan"}),
+            };
+            self.say(event, log);
+        }
+    }
+
+    /// Why the pending show cannot start yet, or `None` when every drone is at its start
+    /// and receives its commands.
+    fn show_blocker(&self, bus: &Bus, plan: &Plan) -> Option<String> {
+        let cfg = self.cfg;
+        for d in 0..cfg.drones {
+            let want = plan.sample(d, 0.0).position;
+            match self.latest[d] {
+                None => return Some(format!("no pose from /drone_{d} yet")),
+                Some((p, _, _)) if (p - want).norm() > 1.0 => {
+                    return Some(format!(
+                        "drone {d} is {:.1} m from its start",
+                        (p - want).norm()
+                    ));
+                }
+                _ => {}
+            }
+        }
+        // A vehicle that reports receiving its commands (the handshake) is proof enough that
+        // they arrive: RustDDS now and then never updates a writer's matched readers although
+        // the reader gets every sample.
+        let receives = |d: usize| {
+            cfg.handshake && self.confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3))
+        };
+        if let Some((_, p)) = &self.topics.swarm
+            && bus.subscribers(p) == 0
+            && !(0..cfg.drones).all(receives)
+        {
+            return Some("nobody subscribes /swarm/cmd_vel yet".into());
+        }
+        if let Some(d) = (0..self.topics.cmd_vel.len()).find(|&d| {
+            !receives(d)
+                && match &self.topics.cmd_vel[d] {
+                    CmdVel::Plain(p) => bus.subscribers(p) == 0,
+                    CmdVel::Stamped(p) => bus.subscribers(p) == 0,
+                }
+        }) {
+            return Some(format!("nobody subscribes /drone_{d}/cmd_vel yet"));
+        }
+        if cfg.handshake
+            && let Some(d) = (0..cfg.drones)
+                .find(|&d| self.confirmed[d].is_none_or(|c| c.elapsed() >= Duration::from_secs(3)))
+        {
+            return Some(format!(
+                "drone {d} does not report receiving cmd_vel yet (/swarm/vehicles)"
+            ));
+        }
+        None
+    }
+
+    /// Starts the pending show once nothing blocks it for the settling time; says why it
+    /// waits every 2 s until then.
+    fn start_show_when_ready(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
+        let Some(plan) = &self.pending_show else {
+            return;
+        };
+        let mut far = self.show_blocker(bus, plan);
+        match &far {
+            None => {
+                self.ready_since.get_or_insert(now);
+            }
+            Some(_) => self.ready_since = None,
+        }
+        if far.is_none()
+            && self
+                .ready_since
+                .is_some_and(|t| now - t < self.cfg.start_settle_s)
+        {
+            far = Some("settling: every drone is ready".into());
+        }
+        match far {
+            Some(why) => {
+                if now - self.last_wait_note >= 2.0 {
+                    self.last_wait_note = now;
+                    self.say(serde_json::json!({"event": "waiting", "reason": why}), log);
+                }
+            }
+            None => {
+                if let Some(plan) = self.pending_show.take() {
+                    self.say(
+                        serde_json::json!({"event": "show_started", "duration_s": plan.duration_s, "at_s": now}),
+                        log,
+                    );
+                    self.active = Some(Active {
+                        slot: (0..self.cfg.drones).map(Some).collect(),
+                        plan,
+                        t0: now,
+                        show: true,
+                        command: None,
+                        formed_for: self.cfg.drones,
+                        last_path: f64::NEG_INFINITY,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Formation commands that arrived: each planned and certified, or rejected with the
+    /// reason.
+    fn take_commands(&mut self, now: f64, log: &mut dyn FnMut(&str)) {
+        while let Some(m) = self.topics.commands.take() {
+            let in_show =
+                self.active.as_ref().is_some_and(|a| a.show) || self.pending_show.is_some();
+            let reply = handle_command(
+                &m.data,
+                now,
+                &mut self.last_command,
+                &self.latest,
+                &self.alive,
+                in_show,
+                self.cfg,
+            );
+            match reply {
+                Err(reason) => {
+                    self.report.rejected += 1;
+                    self.say(
+                        serde_json::json!({"event": "rejected", "reason": reason, "command": m.data}),
+                        log,
+                    );
+                }
+                Ok((cmd, plan, cert, ids)) => {
+                    self.report.planned += 1;
+                    self.say(
+                        serde_json::json!({"event": "planned", "duration_s": plan.duration_s,
+                            "min_separation_m": cert.min_separation_m, "certified": true,
+                            "drones": ids.len()}),
+                        log,
+                    );
+                    self.active = Some(Active::command(plan, now, &ids, self.cfg.drones, cmd));
+                }
+            }
+        }
+    }
+
+    /// The plan under way: its paths once a second (late subscribers get them too) and every
+    /// drone's planned position; true once it has ended and settled.
+    fn track(&mut self, now: f64) -> bool {
+        let Some(a) = self.active.as_mut() else {
+            return false;
+        };
+        let t = now - a.t0;
+        if now - a.last_path >= 1.0 {
+            a.last_path = now;
+            let times = a.plan.sample_times(4.0);
+            for (d, publ) in self.topics.paths.iter().enumerate() {
+                let Some(k) = a.slot[d] else { continue };
+                let poses = times
+                    .iter()
+                    .copied()
+                    .map(|s| PoseStamped {
+                        header: stamp(a.t0 + s),
+                        pose: Pose {
+                            position: point(a.plan.sample(k, s).position),
+                            ..Pose::default()
+                        },
+                    })
+                    .collect();
+                publ.publish(Path {
+                    header: stamp(now),
+                    poses,
+                });
+            }
+        }
+        for d in 0..self.cfg.drones {
+            let Some(k) = a.slot[d] else { continue };
+            let s = a.plan.sample(k, t.min(a.plan.duration_s));
+            self.hold[d] = Some(s.position);
+        }
+        let settle = if a.show { 2.0 } else { 5.0 };
+        t > a.plan.duration_s + settle
+    }
+
+    /// `cmd_vel` for every live drone heard: along the plan, or holding the last formation,
+    /// kept inside the geofence and above the floor. In the swarm-topic mode one array
+    /// carries them all (a drone not heard, or dropped, gets zero velocity).
+    fn send_commands(&mut self, now: f64) {
+        let cfg = self.cfg;
+        let mut array: Option<TwistArray> = self.topics.swarm.as_ref().map(|_| TwistArray {
+            header: Header {
+                stamp: self
+                    .latest
+                    .iter()
+                    .flatten()
+                    .map(|l| l.1)
+                    .max_by(|a, b| a.secs().total_cmp(&b.secs()))
+                    .unwrap_or_default(),
+                frame_id: "map".into(),
+            },
+            twists: vec![Twist::default(); cfg.drones],
+        });
+        for d in 0..cfg.drones {
+            if !self.alive[d] {
+                continue;
+            }
+            let Some((here, pose_stamp, _)) = self.latest[d] else {
+                continue;
+            };
+            let target = self.hold[d].get_or_insert(here);
+            let (p, v_ff) = match self.active.as_ref().and_then(|a| a.slot[d].map(|k| (a, k))) {
+                Some((a, k)) => {
+                    let t = now - a.t0;
+                    let s = a.plan.sample(k, t.min(a.plan.duration_s));
+                    let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
+                    (s.position, ahead.velocity)
+                }
+                None => (*target, Vec3::zeros()),
+            };
+            let v = v_ff + (p - here) * cfg.gain;
+            let v = fence_velocity(
+                here,
+                v,
+                cfg.envelope.geofence.as_ref(),
+                cfg.altitude_floor_m.min(here.z),
+                1.0,
+            );
+            let tw = Twist {
+                linear: point(v),
+                angular: Point::default(),
+            };
+            self.report.commands_sent += 1;
+            if let Some(a) = array.as_mut() {
+                a.twists[d] = tw;
+                continue;
+            }
+            match &self.topics.cmd_vel[d] {
+                CmdVel::Plain(p) => {
+                    p.publish(tw);
+                }
+                CmdVel::Stamped(p) => {
+                    p.publish(TwistStamped {
+                        header: Header {
+                            stamp: pose_stamp,
+                            frame_id: "map".into(),
+                        },
+                        twist: tw,
+                    });
+                }
+            }
+        }
+        if let (Some(a), Some((_, p))) = (array, &self.topics.swarm)
+            && self.latest.iter().any(Option::is_some)
+        {
+            p.publish(a);
+        }
+    }
+
+    /// The plan under way has ended: reported, and a command re-formed without drones dropped
+    /// on the way. True when the node is done (a show, with no `run_for_s`).
+    fn finish(&mut self, now: f64, log: &mut dyn FnMut(&str)) -> bool {
+        let Some(a) = self.active.take() else {
+            return false;
+        };
+        let cfg = self.cfg;
+        let mut worst: f64 = 0.0;
+        for d in 0..cfg.drones {
+            if let (Some(k), Some((p, _, _))) = (a.slot[d], self.latest[d]) {
+                worst = worst.max((a.plan.sample(k, a.plan.duration_s).position - p).norm());
+            }
+        }
+        let live = a.slot.iter().flatten().count();
+        self.say(
+            serde_json::json!({"event": if a.show { "show_finished" } else { "arrived" },
+                "drones": live, "max_error_m": worst,
+                "observed_closest_m": self.report.observed_closest_m}),
+            log,
+        );
+        if a.show {
+            self.report.show_finished = true;
+            self.report.show_end_error_m = worst;
+            return cfg.run_for_s.is_none();
+        }
+        if let Some(cmd) = a.command
+            && a.formed_for > self.alive.iter().filter(|x| **x).count()
+        {
+            // A drone was dropped during the transition: re-form without it.
+            let ids: Vec<usize> = (0..cfg.drones)
+                .filter(|&d| self.alive[d] && self.latest[d].is_some())
+                .collect();
+            let start: Vec<Vec3> = ids
+                .iter()
+                .filter_map(|&d| self.latest[d].map(|l| l.0))
+                .collect();
+            let event = match plan_command(&cmd, &start, cfg) {
+                Ok((plan, cert)) if cert.certified => {
+                    let e = serde_json::json!({"event": "replanned", "certified": true,
+                        "fly_on": ids.len(), "min_separation_m": cert.min_separation_m});
+                    self.active = Some(Active::command(plan, now, &ids, cfg.drones, cmd));
+                    e
+                }
+                Ok(_) => serde_json::json!({"event": "replan_failed", "reason": "not certified"}),
+                Err(e) => serde_json::json!({"event": "replan_failed", "reason": e}),
+            };
+            self.say(event, log);
+        }
+        false
+    }
+}
+
 /// Runs the node; with `show`, flies that plan (gap-filled by `replan` when a drone drops) and
-/// returns when it is done. `log` gets one line per event.
+/// returns when it is done. `log` gets one line per event. Each control period is one
+/// [`Node::tick`]: poses in, silent drones dropped (and a show gap-filled), the show started
+/// when every drone is ready, commands planned, the plan tracked, `cmd_vel` out.
 pub fn run(
     cfg: &ControlConfig,
     show: Option<(Plan, &mut Replan<'_>)>,
@@ -391,7 +940,7 @@ pub fn run(
             "rate within (0, 100] Hz and at least one drone".into(),
         ));
     }
-    let (show_plan, mut replan) = match show {
+    let (show_plan, replan) = match show {
         Some((p, r)) => (Some(p), Some(r)),
         None => (None, None),
     };
@@ -405,67 +954,17 @@ pub fn run(
         )));
     }
     let mut bus = Bus::new("swarm_control", cfg.domain_id, cfg.record.as_deref())?;
-    let reliable = qos::ros_default();
-    let commands: Sub<StringMsg> = bus.subscription("/formation_command", reliable.clone())?;
-    let status: Pub<StringMsg> = bus.publisher("/swarm/status", reliable.clone())?;
-    let vehicles: Sub<StringMsg> = bus.subscription("/swarm/vehicles", reliable.clone())?;
-    // Wall time each drone was last reported receiving commands.
-    let mut confirmed: Vec<Option<Instant>> = vec![None; cfg.drones];
-    let mut poses: Vec<Sub<PoseStamped>> = Vec::new();
-    let mut cmd_vel = Vec::new();
-    let mut paths: Vec<Pub<Path>> = Vec::new();
-    let swarm: Option<(Sub<PoseArray>, Pub<TwistArray>)> = if cfg.swarm_topics {
-        Some((
-            bus.subscription("/swarm/poses", qos::sensor_data())?,
-            bus.publisher("/swarm/cmd_vel", reliable.clone())?,
-        ))
-    } else {
-        None
-    };
-    for i in (0..cfg.drones).filter(|_| swarm.is_none()) {
-        let ns = format!("/drone_{i}");
-        // Streams read best effort (the sensor-data profile): a late pose is worth nothing,
-        // and a reliable reader makes the writer hold and repair old samples.
-        poses.push(bus.subscription(&format!("{ns}/pose"), qos::sensor_data())?);
-        cmd_vel.push(if cfg.stamped {
-            CmdVel::Stamped(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
-        } else {
-            CmdVel::Plain(bus.publisher(&format!("{ns}/cmd_vel"), reliable.clone())?)
-        });
-        paths.push(bus.publisher(&format!("{ns}/planned_path"), reliable.clone())?);
-    }
+    let topics = Topics::open(&mut bus, cfg)?;
     let mut clock = NodeClock::new(&mut bus, cfg.use_sim_time)?;
     bus.spin()?;
-    let say = |v: serde_json::Value, log: &mut dyn FnMut(&str)| {
-        let text = v.to_string();
-        log(&text);
-        if !status.publish(StringMsg { data: text }) {
-            log("status publish failed");
-        }
-    };
+    let mut node = Node::new(cfg, topics, show_plan, replan);
     let wall = Instant::now();
     let period = 1.0 / cfg.rate_hz;
-    // Latest pose, its stamp and when it arrived (node time), per drone.
-    let mut latest: Vec<Option<(Vec3, Time, f64)>> = vec![None; cfg.drones];
-    let mut alive = vec![true; cfg.drones];
-    let mut hold: Vec<Option<Vec3>> = vec![None; cfg.drones];
-    let mut active: Option<Active> = None;
-    let mut pending_show = show_plan;
-    let mut last_command = f64::NEG_INFINITY;
-    let mut last_wait_note = f64::NEG_INFINITY;
-    let mut ready_since: Option<f64> = None;
-    let mut all_heard = false;
-    let mut report = ControlReport {
-        observed_closest_m: f64::INFINITY,
-        poses: vec![0; cfg.drones],
-        pose_span_s: vec![None; cfg.drones],
-        ..ControlReport::default()
-    };
     let started_wall = wall.elapsed().as_secs_f64();
-    say(
+    node.say(
         serde_json::json!({"event": "ready", "drones": cfg.drones,
             "separation": cfg.envelope.separation,
-            "mode": if pending_show.is_some() { "show" } else { "commands" }}),
+            "mode": if node.pending_show.is_some() { "show" } else { "commands" }}),
         log,
     );
     let mut next_tick: Option<f64> = None;
@@ -493,384 +992,13 @@ pub fn run(
             continue;
         }
         next_tick = Some(due + period * ((now - due) / period).floor().max(0.0) + period);
-        // Poses that arrived (drone, position, stamp): one array for the fleet, or one topic
-        // per drone.
-        let mut arrived: Vec<(usize, Point, Time)> = Vec::new();
-        if let Some((sub, _)) = &swarm {
-            while let Some(m) = sub.take() {
-                let stamp = m.header.stamp;
-                arrived.extend(
-                    m.poses
-                        .into_iter()
-                        .take(cfg.drones)
-                        .enumerate()
-                        .map(|(i, p)| (i, p.position, stamp)),
-                );
-            }
-        }
-        for (i, sub) in poses.iter().enumerate() {
-            while let Some(p) = sub.take() {
-                arrived.push((i, p.pose.position, p.header.stamp));
-            }
-        }
-        for (i, q, stamp) in arrived {
-            let v = Vec3::new(q.x, q.y, q.z);
-            if v.iter().all(|x| x.is_finite()) {
-                latest[i] = Some((v, stamp, now));
-                report.poses[i] += 1;
-                report.pose_span_s[i].get_or_insert((now, now)).1 = now;
-            }
-        }
-        while let Some(m) = vehicles.take() {
-            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&m.data)
-                && let Some(ids) = v["commanded"].as_array()
-            {
-                for id in ids.iter().filter_map(|i| i.as_u64()) {
-                    if let Some(c) = confirmed.get_mut(id as usize) {
-                        *c = Some(Instant::now());
-                    }
-                }
-            }
-        }
-        if !all_heard && latest.iter().all(Option::is_some) {
-            all_heard = true;
-            say(
-                serde_json::json!({"event": "all_heard", "drones": cfg.drones, "at_s": now}),
-                log,
-            );
-        }
-        // Drop drones gone silent (only once they had reported).
-        let mut dropped_now = Vec::new();
-        for d in 0..cfg.drones {
-            if alive[d]
-                && let Some((_, _, at)) = latest[d]
-                && now - at > cfg.pose_timeout_s
-            {
-                alive[d] = false;
-                dropped_now.push(d);
-                report.dropped.push(d);
-                say(
-                    serde_json::json!({"event": "dropped", "drone": d,
-                        "reason": format!("no pose for {:.1} s", now - at)}),
-                    log,
-                );
-            }
-        }
-        // Observed separation between live drones.
-        let live_pts: Vec<Vec3> = (0..cfg.drones)
-            .filter(|&d| alive[d])
-            .filter_map(|d| latest[d].map(|l| l.0))
-            .collect();
-        if live_pts.len() > 1
-            && let Some(cp) = aeroswarm_types::spatial::closest_pair(&live_pts)
-        {
-            report.observed_closest_m = report.observed_closest_m.min(cp.distance_m);
-        }
-        // Gap-fill for dropped drones.
-        for d in dropped_now {
-            let Some(a) = active.as_mut() else { continue };
-            let Some(k) = a.slot[d] else { continue };
-            a.slot[d] = None;
-            if a.show {
-                let t = now - a.t0;
-                match replan.as_mut().and_then(|r| r(&a.plan, k, t)) {
-                    Some((next, ids)) => {
-                        for s in a.slot.iter_mut() {
-                            *s = s.and_then(|old| ids.iter().position(|&i| i == old));
-                        }
-                        a.plan = next;
-                        a.last_path = f64::NEG_INFINITY;
-                        say(
-                            serde_json::json!({"event": "replanned", "certified": true,
-                                "lost": d, "fly_on": ids.len(), "at_s": t}),
-                            log,
-                        );
-                    }
-                    None => say(
-                        serde_json::json!({"event": "replan_failed", "lost": d, "at_s": t,
-                            "reason": "no certified gap-fill; the others fly the plan"}),
-                        log,
-                    ),
-                }
-            }
-        }
-        // Start the show once every drone reports at its start.
-        if let Some(plan) = &pending_show {
-            let mut far = None;
-            for d in 0..cfg.drones {
-                let want = plan.sample(d, 0.0).position;
-                match latest[d] {
-                    None => {
-                        far = Some(format!("no pose from /drone_{d} yet"));
-                        break;
-                    }
-                    Some((p, _, _)) if (p - want).norm() > 1.0 => {
-                        far = Some(format!(
-                            "drone {d} is {:.1} m from its start",
-                            (p - want).norm()
-                        ));
-                        break;
-                    }
-                    _ => {}
-                }
-            }
-            // A vehicle that reports receiving its commands (the handshake) is proof enough
-            // that they arrive: RustDDS now and then never updates a writer's matched
-            // readers although the reader gets every sample.
-            let receives = |d: usize| {
-                cfg.handshake && confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3))
-            };
-            if far.is_none()
-                && let Some((_, p)) = &swarm
-                && bus.subscribers(p) == 0
-                && !(0..cfg.drones).all(receives)
-            {
-                far = Some("nobody subscribes /swarm/cmd_vel yet".into());
-            }
-            if far.is_none()
-                && let Some(d) = (0..cmd_vel.len()).find(|&d| {
-                    !receives(d)
-                        && match &cmd_vel[d] {
-                            CmdVel::Plain(p) => bus.subscribers(p) == 0,
-                            CmdVel::Stamped(p) => bus.subscribers(p) == 0,
-                        }
-                })
-            {
-                far = Some(format!("nobody subscribes /drone_{d}/cmd_vel yet"));
-            }
-            if far.is_none()
-                && cfg.handshake
-                && let Some(d) = (0..cfg.drones)
-                    .find(|&d| confirmed[d].is_none_or(|c| c.elapsed() >= Duration::from_secs(3)))
-            {
-                far = Some(format!(
-                    "drone {d} does not report receiving cmd_vel yet (/swarm/vehicles)"
-                ));
-            }
-            match &far {
-                None => {
-                    ready_since.get_or_insert(now);
-                }
-                Some(_) => ready_since = None,
-            }
-            if far.is_none() && ready_since.is_some_and(|t| now - t < cfg.start_settle_s) {
-                far = Some("settling: every drone is ready".into());
-            }
-            match far {
-                Some(why) => {
-                    if now - last_wait_note >= 2.0 {
-                        last_wait_note = now;
-                        say(serde_json::json!({"event": "waiting", "reason": why}), log);
-                    }
-                }
-                None => {
-                    if let Some(plan) = pending_show.take() {
-                        say(
-                            serde_json::json!({"event": "show_started", "duration_s": plan.duration_s, "at_s": now}),
-                            log,
-                        );
-                        active = Some(Active {
-                            slot: (0..cfg.drones).map(Some).collect(),
-                            plan,
-                            t0: now,
-                            show: true,
-                            command: None,
-                            formed_for: cfg.drones,
-                            last_path: f64::NEG_INFINITY,
-                        });
-                    }
-                }
-            }
-        }
-        while let Some(m) = commands.take() {
-            let reply = handle_command(
-                &m.data,
-                now,
-                &mut last_command,
-                &latest,
-                &alive,
-                active.as_ref().is_some_and(|a| a.show) || pending_show.is_some(),
-                cfg,
-            );
-            match reply {
-                Err(reason) => {
-                    report.rejected += 1;
-                    say(
-                        serde_json::json!({"event": "rejected", "reason": reason, "command": m.data}),
-                        log,
-                    );
-                }
-                Ok((cmd, plan, cert, ids)) => {
-                    report.planned += 1;
-                    say(
-                        serde_json::json!({"event": "planned", "duration_s": plan.duration_s,
-                            "min_separation_m": cert.min_separation_m, "certified": true,
-                            "drones": ids.len()}),
-                        log,
-                    );
-                    active = Some(Active::command(plan, now, &ids, cfg.drones, cmd));
-                }
-            }
-        }
-        // Track.
-        let mut finished = false;
-        if let Some(a) = active.as_mut() {
-            let t = now - a.t0;
-            // Paths once a second (late subscribers get them too).
-            if now - a.last_path >= 1.0 {
-                a.last_path = now;
-                let times = a.plan.sample_times(4.0);
-                for (d, publ) in paths.iter().enumerate() {
-                    let Some(k) = a.slot[d] else { continue };
-                    let poses = times
-                        .iter()
-                        .copied()
-                        .map(|s| PoseStamped {
-                            header: stamp(a.t0 + s),
-                            pose: Pose {
-                                position: point(a.plan.sample(k, s).position),
-                                ..Pose::default()
-                            },
-                        })
-                        .collect();
-                    publ.publish(Path {
-                        header: stamp(now),
-                        poses,
-                    });
-                }
-            }
-            for d in 0..cfg.drones {
-                let Some(k) = a.slot[d] else { continue };
-                let s = a.plan.sample(k, t.min(a.plan.duration_s));
-                hold[d] = Some(s.position);
-            }
-            let settle = if a.show { 2.0 } else { 5.0 };
-            if t > a.plan.duration_s + settle {
-                finished = true;
-            }
-        }
-        // Commands: along the plan, or holding the last formation. In the swarm-topic mode one
-        // array carries them all (a drone not heard, or dropped, gets zero velocity).
-        let mut array: Option<TwistArray> = swarm.as_ref().map(|_| TwistArray {
-            header: Header {
-                stamp: latest
-                    .iter()
-                    .flatten()
-                    .map(|l| l.1)
-                    .max_by(|a, b| a.secs().total_cmp(&b.secs()))
-                    .unwrap_or_default(),
-                frame_id: "map".into(),
-            },
-            twists: vec![Twist::default(); cfg.drones],
-        });
-        for d in 0..cfg.drones {
-            if !alive[d] {
-                continue;
-            }
-            let Some((here, pose_stamp, _)) = latest[d] else {
-                continue;
-            };
-            let target = hold[d].get_or_insert(here);
-            let (p, v_ff) = match &active {
-                Some(a) => match a.slot[d] {
-                    Some(k) => {
-                        let t = now - a.t0;
-                        let s = a.plan.sample(k, t.min(a.plan.duration_s));
-                        let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
-                        (s.position, ahead.velocity)
-                    }
-                    None => (*target, Vec3::zeros()),
-                },
-                None => (*target, Vec3::zeros()),
-            };
-            let v = v_ff + (p - here) * cfg.gain;
-            let v = fence_velocity(
-                here,
-                v,
-                cfg.envelope.geofence.as_ref(),
-                cfg.altitude_floor_m.min(here.z),
-                1.0,
-            );
-            let tw = Twist {
-                linear: point(v),
-                angular: Point::default(),
-            };
-            report.commands_sent += 1;
-            if let Some(a) = array.as_mut() {
-                a.twists[d] = tw;
-                continue;
-            }
-            match &cmd_vel[d] {
-                CmdVel::Plain(p) => {
-                    p.publish(tw);
-                }
-                CmdVel::Stamped(p) => {
-                    p.publish(TwistStamped {
-                        header: Header {
-                            stamp: pose_stamp,
-                            frame_id: "map".into(),
-                        },
-                        twist: tw,
-                    });
-                }
-            }
-        }
-        if let (Some(a), Some((_, p))) = (array, &swarm)
-            && latest.iter().any(Option::is_some)
-        {
-            p.publish(a);
-        }
-        if finished && let Some(a) = active.take() {
-            let mut worst: f64 = 0.0;
-            for d in 0..cfg.drones {
-                if let (Some(k), Some((p, _, _))) = (a.slot[d], latest[d]) {
-                    worst = worst.max((a.plan.sample(k, a.plan.duration_s).position - p).norm());
-                }
-            }
-            let live = a.slot.iter().flatten().count();
-            say(
-                serde_json::json!({"event": if a.show { "show_finished" } else { "arrived" },
-                    "drones": live, "max_error_m": worst,
-                    "observed_closest_m": report.observed_closest_m}),
-                log,
-            );
-            if a.show {
-                report.show_finished = true;
-                report.show_end_error_m = worst;
-                if cfg.run_for_s.is_none() {
-                    break;
-                }
-            } else if let Some(cmd) = a.command
-                && a.formed_for > alive.iter().filter(|x| **x).count()
-            {
-                // A drone was dropped during the transition: re-form without it.
-                let ids: Vec<usize> = (0..cfg.drones)
-                    .filter(|&d| alive[d] && latest[d].is_some())
-                    .collect();
-                let start: Vec<Vec3> = ids.iter().filter_map(|&d| latest[d].map(|l| l.0)).collect();
-                match plan_command(&cmd, &start, cfg) {
-                    Ok((plan, cert)) if cert.certified => {
-                        say(
-                            serde_json::json!({"event": "replanned", "certified": true,
-                                "fly_on": ids.len(), "min_separation_m": cert.min_separation_m}),
-                            log,
-                        );
-                        active = Some(Active::command(plan, now, &ids, cfg.drones, cmd));
-                    }
-                    Ok(_) => say(
-                        serde_json::json!({"event": "replan_failed", "reason": "not certified"}),
-                        log,
-                    ),
-                    Err(e) => say(
-                        serde_json::json!({"event": "replan_failed", "reason": e}),
-                        log,
-                    ),
-                }
-            }
+        if node.tick(&bus, now, log) {
+            break;
         }
     }
-    say(serde_json::json!({"event": "stopped"}), log);
-    drop(status);
+    node.say(serde_json::json!({"event": "stopped"}), log);
+    let mut report = std::mem::take(&mut node.report);
+    drop(node);
     report.recorded = bus.finish()?;
     Ok(report)
 }

@@ -3,8 +3,17 @@
 //! flight controller in velocity mode does, and a unicycle ground robot (`linear.x`,
 //! `angular.z`). A command older than the timeout is dropped and the vehicle brakes to a hover
 //! (PX4 leaves offboard the same way when set-points stop).
+//!
+//! The drone's physics are the simulator crate's own ([`aeroswarm_sim::dynamics`]): the velocity
+//! loop turns `cmd_vel` into an acceleration command, and the point mass (the default) or the
+//! quadrotor (attitude and thrust lags, drag) flies it, as in `aeroswarm sim`. One vehicle model,
+//! swappable backends, so a flight over DDS and an in-process simulation fly the same physics.
 
+use aeroswarm_control::Reference;
 use aeroswarm_control::formation::virtual_structure::unicycle;
+use aeroswarm_sim::DynamicsKind;
+use aeroswarm_sim::dynamics::{Body, Inputs};
+
 use aeroswarm_types::Vec3;
 
 /// Limits and response of the simulated drone (SI).
@@ -20,16 +29,24 @@ pub struct DroneModel {
     pub max_speed_vertical_mps: f64,
     /// A command older than this is dropped (s).
     pub cmd_timeout_s: f64,
+    /// What flies the velocity loop's acceleration: the simulator's point mass or quadrotor.
+    pub dynamics: DynamicsKind,
 }
 
 impl Default for DroneModel {
     fn default() -> Self {
+        let (h, v, a) = (12.0, 4.0, 6.0);
         DroneModel {
             tau_s: 0.2,
-            max_accel_mps2: 6.0,
-            max_speed_horizontal_mps: 12.0,
-            max_speed_vertical_mps: 4.0,
+            max_accel_mps2: a,
+            max_speed_horizontal_mps: h,
+            max_speed_vertical_mps: v,
             cmd_timeout_s: 0.5,
+            // The speed limit of the point mass is a norm: the fastest command it may get.
+            dynamics: DynamicsKind::PointMass {
+                v_max: f64::hypot(h, v),
+                a_max: a,
+            },
         }
     }
 }
@@ -37,12 +54,11 @@ impl Default for DroneModel {
 /// One simulated vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Vehicle {
-    /// A drone (position, velocity; m, m/s, ENU).
+    /// A drone: the simulator's body (position, velocity, attitude, thrust; m, m/s, rad, N,
+    /// ENU).
     Drone {
-        /// Position.
-        position: Vec3,
-        /// Velocity.
-        velocity: Vec3,
+        /// Its state.
+        body: Body,
     },
     /// A ground robot.
     Ground {
@@ -67,17 +83,24 @@ pub struct Command {
 }
 
 impl Vehicle {
+    /// A drone hovering at `position` under `dynamics` (the model it will be stepped with).
+    pub fn drone(position: Vec3, dynamics: &DynamicsKind) -> Vehicle {
+        Vehicle::Drone {
+            body: dynamics.hovering(position),
+        }
+    }
+
     /// Where it is (m).
     pub fn position(&self) -> Vec3 {
         match self {
-            Vehicle::Drone { position, .. } => *position,
+            Vehicle::Drone { body } => body.position,
             Vehicle::Ground { pose, .. } => Vec3::new(pose.x, pose.y, 0.0),
         }
     }
     /// World-frame velocity (m/s).
     pub fn velocity(&self) -> Vec3 {
         match self {
-            Vehicle::Drone { velocity, .. } => *velocity,
+            Vehicle::Drone { body } => body.velocity,
             Vehicle::Ground { pose, v, .. } => {
                 Vec3::new(v * pose.theta.cos(), v * pose.theta.sin(), 0.0)
             }
@@ -86,7 +109,7 @@ impl Vehicle {
     /// Heading (rad; drones point east).
     pub fn yaw(&self) -> f64 {
         match self {
-            Vehicle::Drone { .. } => 0.0,
+            Vehicle::Drone { body } => body.attitude.z,
             Vehicle::Ground { pose, .. } => pose.theta,
         }
     }
@@ -95,7 +118,7 @@ impl Vehicle {
     pub fn step(&mut self, cmd: Option<&Command>, now: f64, dt: f64, m: &DroneModel) {
         let live = cmd.filter(|c| now - c.at_s <= m.cmd_timeout_s);
         match self {
-            Vehicle::Drone { position, velocity } => {
+            Vehicle::Drone { body } => {
                 let mut want = live.map_or(Vec3::zeros(), |c| c.linear);
                 if !want.iter().all(|x| x.is_finite()) {
                     want = Vec3::zeros();
@@ -109,14 +132,24 @@ impl Vehicle {
                 want.z = want
                     .z
                     .clamp(-m.max_speed_vertical_mps, m.max_speed_vertical_mps);
-                let mut a = (want - *velocity) / m.tau_s;
+                let mut a = (want - body.velocity) / m.tau_s;
                 let an = a.norm();
                 if an > m.max_accel_mps2 {
                     a *= m.max_accel_mps2 / an;
                 }
-                // Semi-implicit Euler: velocity first, then position with the new velocity.
-                *velocity += a * dt;
-                *position += *velocity * dt;
+                let hover = Reference {
+                    position: body.position,
+                    velocity: Vec3::zeros(),
+                    acceleration: Vec3::zeros(),
+                };
+                let inputs = Inputs {
+                    accel: a,
+                    yaw: 0.0,
+                    wind: Vec3::zeros(),
+                    reference: &hover,
+                    motors_off: false,
+                };
+                aeroswarm_sim::dynamics::step(&m.dynamics, body, &inputs, dt);
             }
             Vehicle::Ground { pose, v, w } => {
                 let (cv, cw) = live.map_or((0.0, 0.0), |c| (c.linear.x, c.angular.z));
@@ -143,10 +176,7 @@ mod tests {
     #[test]
     fn a_drone_reaches_its_commanded_velocity_and_hovers_when_commands_stop() {
         let m = DroneModel::default();
-        let mut d = Vehicle::Drone {
-            position: Vec3::zeros(),
-            velocity: Vec3::zeros(),
-        };
+        let mut d = Vehicle::drone(Vec3::new(0.0, 0.0, 100.0), &m.dynamics);
         let c = Command {
             linear: Vec3::new(2.0, 0.0, 1.0),
             at_s: 0.0,
@@ -177,12 +207,43 @@ mod tests {
     }
 
     #[test]
+    fn the_quadrotor_backend_tracks_cmd_vel_and_holds_its_height() {
+        let m = DroneModel {
+            dynamics: DynamicsKind::quadrotor(),
+            ..DroneModel::default()
+        };
+        let mut d = Vehicle::drone(Vec3::new(0.0, 0.0, 10.0), &m.dynamics);
+        let dt = 0.01;
+        // Hovering with no command: the thrust starts at the weight, so it stays put.
+        for k in 0..100 {
+            d.step(None, k as f64 * dt, dt, &m);
+        }
+        assert!(
+            (d.position() - Vec3::new(0.0, 0.0, 10.0)).norm() < 0.05,
+            "{:?}",
+            d.position()
+        );
+        for k in 100..600 {
+            let c = Command {
+                linear: Vec3::new(2.0, -1.0, 0.5),
+                at_s: k as f64 * dt,
+                ..Command::default()
+            };
+            d.step(Some(&c), k as f64 * dt, dt, &m);
+        }
+        assert!(
+            (d.velocity() - Vec3::new(2.0, -1.0, 0.5)).norm() < 0.15,
+            "{:?}",
+            d.velocity()
+        );
+        // It flew tilted (the point mass has no attitude).
+        assert!(d.position().x > 5.0);
+    }
+
+    #[test]
     fn commands_beyond_the_limits_are_clipped() {
         let m = DroneModel::default();
-        let mut d = Vehicle::Drone {
-            position: Vec3::zeros(),
-            velocity: Vec3::zeros(),
-        };
+        let mut d = Vehicle::drone(Vec3::new(0.0, 0.0, 100.0), &m.dynamics);
         let c = Command {
             linear: Vec3::new(100.0, 0.0, -50.0),
             ..Command::default()

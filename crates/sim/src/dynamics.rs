@@ -57,6 +57,22 @@ impl DynamicsKind {
     }
 }
 
+impl DynamicsKind {
+    /// A drone hovering at `position` under this model: at rest, the quadrotor's thrust
+    /// holding its weight.
+    pub fn hovering(&self, position: Vec3) -> Body {
+        let thrust_n = match self {
+            DynamicsKind::Quadrotor(a) => a.mass_kg * aeroswarm_control::cascade::GRAVITY,
+            _ => 0.0,
+        };
+        Body {
+            position,
+            thrust_n,
+            ..Body::default()
+        }
+    }
+}
+
 /// One drone's physical state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Body {

@@ -211,16 +211,8 @@ impl Sim {
             return Err(SimError::Config("output periods must be ≥ 1 step".into()));
         }
         cfg.faults.check(n).map_err(SimError::Config)?;
-        let hover = match cfg.dynamics {
-            DynamicsKind::Quadrotor(a) => a.mass_kg * aeroswarm_control::cascade::GRAVITY,
-            _ => 0.0,
-        };
         let bodies: Vec<Body> = (0..n)
-            .map(|d| Body {
-                position: plan.sample(d, 0.0).position,
-                thrust_n: hover,
-                ..Body::default()
-            })
+            .map(|d| cfg.dynamics.hovering(plan.sample(d, 0.0).position))
             .collect();
         let flight = Arc::new(RwLock::new(Flight::new(
             Arc::new(plan),
