@@ -3,11 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use aeroswarm_show::io::write_atomic;
 use aeroswarm_vehicles::offboard::{self, Autopilot, Fleet, FlyConfig, Policy};
 use anyhow::Result;
 
-use crate::cmd::{invalid, io_fail};
+use crate::cmd::invalid;
 
 /// Firmware.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -213,28 +212,26 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     for e in &events {
         println!("{e}");
     }
-    let mut out = serde_json::json!({
-        "frame": "NED (MAVLink LOCAL_NED)",
-        "drones": reports,
-        "events": events,
-    });
+    let folder = aeroswarm_mission::PlanFolder::new(dir);
+    let mut log = offboard::FlightLog {
+        frame: "NED (MAVLink LOCAL_NED)".into(),
+        drones: reports.clone(),
+        events,
+        replanned: None,
+    };
     if let Some((plan, ids)) = &replanned {
         // The plan the fleet finished on, for inspection and for the tests.
-        let path = dir.join("fly-replanned.json");
-        let file = aeroswarm_plan::file::TrajectoriesFile::from_plan(plan, &base.envelope);
-        write_atomic(&path, |w| {
-            serde_json::to_writer(&mut *w, &file)?;
-            w.write_all(b"\n")
-        })
-        .map_err(|e| io_fail(&path, e))?;
-        out["replanned"] = serde_json::json!({ "file": "fly-replanned.json", "original_ids": ids });
+        folder
+            .write_trajectories_as("fly-replanned.json", plan, &base.envelope)
+            .map_err(crate::cmd::mission)?;
+        log.replanned = Some(offboard::ReplannedLog {
+            file: "fly-replanned.json".into(),
+            original_ids: ids.clone(),
+        });
     }
-    let path = dir.join("fly.json");
-    write_atomic(&path, |w| {
-        serde_json::to_writer_pretty(&mut *w, &out)?;
-        w.write_all(b"\n")
-    })
-    .map_err(|e| io_fail(&path, e))?;
+    folder
+        .write_record("fly.json", &log)
+        .map_err(crate::cmd::mission)?;
     for r in &reports {
         if let offboard::DroneState::Handled {
             reason,
@@ -255,7 +252,7 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     println!(
         "flew {n} drones over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
         reports.iter().map(|r| r.setpoints).sum::<usize>(),
-        path.display()
+        folder.path("fly.json").display()
     );
     Ok(())
 }

@@ -560,6 +560,33 @@ impl PlanFolder {
         read_json(&path).map(Some)
     }
 
+    /// Writes `file` (a record of this folder's plan, such as a flight's `fly.json`) as JSON
+    /// with sorted keys, atomically.
+    pub fn write_record<T: Serialize>(&self, file: &str, v: &T) -> Result<(), MissionError> {
+        write_json(&self.path(file), v)
+    }
+
+    /// Writes `plan` as a trajectories file named `file` (not the folder's
+    /// `trajectories.json`: a derived plan, such as the gap-fill a flight finished on).
+    pub fn write_trajectories_as(
+        &self,
+        file: &str,
+        plan: &Plan,
+        envelope: &Envelope,
+    ) -> Result<(), MissionError> {
+        if PLAN_FILES.contains(&file) {
+            return Err(MissionError::Invalid(format!(
+                "`{file}` is the folder's own plan file; a derived plan takes another name"
+            )));
+        }
+        let path = self.path(file);
+        let traj = TrajectoriesFile::from_plan(plan, envelope);
+        let mut bytes =
+            serde_json::to_vec(&traj).map_err(|e| MissionError::write(&path, e.into()))?;
+        bytes.push(b'\n');
+        write_atomic(&path, |w| w.write_all(&bytes)).map_err(|e| MissionError::write(&path, e))
+    }
+
     /// `report.json` of a flight, when the folder holds one.
     pub fn read_report(&self) -> Result<Option<aeroswarm_sim::Report>, MissionError> {
         let path = self.path("report.json");

@@ -29,7 +29,8 @@ pub struct DroneModel {
     pub max_speed_vertical_mps: f64,
     /// A command older than this is dropped (s).
     pub cmd_timeout_s: f64,
-    /// What flies the velocity loop's acceleration: the simulator's point mass or quadrotor.
+    /// What flies the velocity loop's acceleration: the simulator's point mass (whose limits
+    /// are taken from the fields above when stepped, so the two cannot disagree) or quadrotor.
     pub dynamics: DynamicsKind,
 }
 
@@ -149,7 +150,15 @@ impl Vehicle {
                     reference: &hover,
                     motors_off: false,
                 };
-                aeroswarm_sim::dynamics::step(&m.dynamics, body, &inputs, dt);
+                let dynamics = match m.dynamics {
+                    // The fastest command the loop can give, and its acceleration bound.
+                    DynamicsKind::PointMass { .. } => DynamicsKind::PointMass {
+                        v_max: f64::hypot(m.max_speed_horizontal_mps, m.max_speed_vertical_mps),
+                        a_max: m.max_accel_mps2,
+                    },
+                    other => other,
+                };
+                aeroswarm_sim::dynamics::step(&dynamics, body, &inputs, dt);
             }
             Vehicle::Ground { pose, v, w } => {
                 let (cv, cw) = live.map_or((0.0, 0.0), |c| (c.linear.x, c.angular.z));

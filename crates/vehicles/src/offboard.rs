@@ -196,6 +196,31 @@ pub enum DroneState {
     },
 }
 
+/// `fly.json`: what a MAVLink flight did, per drone, with its events and, when a gap-fill
+/// took over, the plan the fleet finished on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FlightLog {
+    /// The frame of the positions in `drones` (MAVLink's `LOCAL_NED`).
+    pub frame: String,
+    /// Per drone.
+    pub drones: Vec<DroneReport>,
+    /// What happened, in order.
+    pub events: Vec<String>,
+    /// The gap-filled plan flown to the end, when there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replanned: Option<ReplannedLog>,
+}
+
+/// Where `fly.json` keeps the gap-filled plan, and which original drone each of its
+/// trajectories is.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ReplannedLog {
+    /// The trajectories file beside `fly.json`.
+    pub file: String,
+    /// Original drone of each trajectory.
+    pub original_ids: Vec<usize>,
+}
+
 /// What a flight did (or is doing), per drone.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DroneReport {
