@@ -189,6 +189,23 @@ pub struct PlanSummary {
     pub lost: Option<Lost>,
 }
 
+impl PhaseSummary {
+    /// A plan's phase by its timing, repair and formation (no details).
+    pub fn timing(ph: &aeroswarm_plan::Phase) -> PhaseSummary {
+        PhaseSummary {
+            name: ph.name.clone(),
+            start_s: ph.start_s,
+            transition_s: ph.transition_s,
+            hold_s: ph.hold_s,
+            legs: ph.legs,
+            repair: ph.repair,
+            transition_certified: ph.transition_certified,
+            formation: ph.formation,
+            details: None,
+        }
+    }
+}
+
 impl PlanSummary {
     /// `format` of every `plan.json`.
     pub const FORMAT: &'static str = "aeroswarm-plan";
@@ -762,26 +779,16 @@ impl PlanFolder {
         };
         check_phases(&summary, &r.plan).map_err(|e| at(&e))?;
         let mut plan = r.plan;
+        let n = plan.segments.len();
         plan.phases = summary
             .phases
             .iter()
             .map(|ph| aeroswarm_plan::Phase {
-                name: ph.name.clone(),
-                start_s: ph.start_s,
-                transition_s: ph.transition_s,
-                hold_s: ph.hold_s,
-                slot_of_drone: Vec::new(),
-                objective: Objective::SumSquared,
-                assignment_optimal: true,
-                cost_sum_sq_m2: 0.0,
-                longest_flight_m: 0.0,
-                peak_speed_horizontal_mps: 0.0,
-                peak_speed_vertical_mps: 0.0,
-                peak_accel_mps2: 0.0,
                 legs: ph.legs,
                 repair: ph.repair,
                 transition_certified: ph.transition_certified,
                 formation: ph.formation,
+                ..aeroswarm_plan::Phase::timed(&ph.name, ph.start_s, ph.transition_s, ph.hold_s, n)
             })
             .collect();
         // The certified limits with what only plan.json records: the floor repairs respect.

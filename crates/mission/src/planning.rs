@@ -163,14 +163,6 @@ fn phase_summary(l: &Loaded, ph: &aeroswarm_plan::Phase, env: &Envelope) -> Phas
         })
     });
     PhaseSummary {
-        name: ph.name.clone(),
-        start_s: ph.start_s,
-        transition_s: ph.transition_s,
-        hold_s: ph.hold_s,
-        legs: ph.legs,
-        repair: ph.repair,
-        transition_certified: ph.transition_certified,
-        formation: ph.formation,
         details: Some(PhaseDetails {
             min_spacing_m: formation.map(|f| f.min_spacing_m),
             parked_drones: parked,
@@ -184,6 +176,7 @@ fn phase_summary(l: &Loaded, ph: &aeroswarm_plan::Phase, env: &Envelope) -> Phas
             peak_accel_mps2: ph.peak_accel_mps2,
             limit_violations: limit_violations(ph, env),
         }),
+        ..PhaseSummary::timing(ph)
     }
 }
 

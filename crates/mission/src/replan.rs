@@ -67,17 +67,7 @@ pub fn replan_folder(
             .plan
             .phases
             .iter()
-            .map(|ph| crate::folder::PhaseSummary {
-                name: ph.name.clone(),
-                start_s: ph.start_s,
-                transition_s: ph.transition_s,
-                hold_s: ph.hold_s,
-                legs: ph.legs,
-                repair: ph.repair,
-                transition_certified: ph.transition_certified,
-                formation: ph.formation,
-                details: None,
-            })
+            .map(crate::folder::PhaseSummary::timing)
             .collect(),
         original_ids: Some(original_ids.clone()),
         lost: Some(Lost {

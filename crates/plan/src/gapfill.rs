@@ -56,22 +56,9 @@ pub enum ReplanError {
 /// The landing added after the replanned formations: `groups` layers straight down.
 fn landing_phase(start_s: f64, transition_s: f64, groups: usize, n: usize) -> Phase {
     Phase {
-        name: "landing".into(),
-        start_s,
-        transition_s,
-        hold_s: 0.0,
-        slot_of_drone: (0..n).collect(),
-        objective: crate::assign::Objective::SumSquared,
-        assignment_optimal: true,
-        cost_sum_sq_m2: 0.0,
-        longest_flight_m: 0.0,
-        peak_speed_horizontal_mps: 0.0,
-        peak_speed_vertical_mps: 0.0,
-        peak_accel_mps2: 0.0,
         legs: groups,
         repair: Some(crate::repair::Repair::StaggeredLanding { groups }),
-        transition_certified: None,
-        formation: None,
+        ..Phase::timed("landing", start_s, transition_s, 0.0, n)
     }
 }
 

@@ -89,6 +89,37 @@ pub struct Phase {
     pub formation: Option<usize>,
 }
 
+impl Phase {
+    /// A phase known by its timing alone (read back from `plan.json`, or added by gap-fill):
+    /// every drone keeps its index as its slot, one leg, no assignment figures, no repair.
+    pub fn timed(
+        name: impl Into<String>,
+        start_s: f64,
+        transition_s: f64,
+        hold_s: f64,
+        drones: usize,
+    ) -> Phase {
+        Phase {
+            name: name.into(),
+            start_s,
+            transition_s,
+            hold_s,
+            slot_of_drone: (0..drones).collect(),
+            objective: Objective::SumSquared,
+            assignment_optimal: true,
+            cost_sum_sq_m2: 0.0,
+            longest_flight_m: 0.0,
+            peak_speed_horizontal_mps: 0.0,
+            peak_speed_vertical_mps: 0.0,
+            peak_accel_mps2: 0.0,
+            legs: 1,
+            repair: None,
+            transition_certified: None,
+            formation: None,
+        }
+    }
+}
+
 /// A planned show: per drone, its segments in time order, covering `[0, duration_s]`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Plan {

@@ -43,22 +43,8 @@ fn folder(dir: &Path) {
     let file: aeroswarm_plan::file::TrajectoriesFile = serde_json::from_value(traj).unwrap();
     let (mut plan, envelope) = file.to_plan().unwrap();
     let phase = |name: &str, start_s: f64, transition_s: f64| aeroswarm_plan::Phase {
-        name: name.into(),
-        start_s,
-        transition_s,
-        hold_s: 2.0,
-        slot_of_drone: vec![0, 1, 2],
-        objective: aeroswarm_plan::Objective::SumSquared,
-        assignment_optimal: true,
-        cost_sum_sq_m2: 0.0,
-        longest_flight_m: 6.0,
-        peak_speed_horizontal_mps: 0.0,
-        peak_speed_vertical_mps: 0.0,
-        peak_accel_mps2: 0.0,
-        legs: 1,
-        repair: None,
         transition_certified: Some(true),
-        formation: None,
+        ..aeroswarm_plan::Phase::timed(name, start_s, transition_s, 2.0, 3)
     };
     plan.phases = vec![phase("hold", 0.0, 0.0), phase("east", 2.0, 4.0)];
     let certificate = aeroswarm_plan::certify(&plan, &envelope);

@@ -109,37 +109,26 @@ impl PowerTree {
 
     /// Whether some point `j` has `|g − s_j|² − v_j < t`.
     pub fn any_below(&self, g: &Vec3, t: f64) -> bool {
-        if self.nodes.is_empty() {
-            return false;
-        }
-        let (q, k) = self.moved(g);
-        let t = t + k;
-        let mut stack: Vec<(f64, u32)> = Vec::with_capacity(64);
-        stack.push((f64::NEG_INFINITY, 0));
-        while let Some((bound, n)) = stack.pop() {
-            if bound >= t {
-                continue;
-            }
-            let node = &self.nodes[n as usize];
-            if node.left == 0 {
-                for k in node.start as usize..node.end as usize {
-                    let p = &self.xyz[k];
-                    let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
-                    if self.beta * (dx * dx + dy * dy + dz * dz) - self.w[k] < t {
-                        return true;
-                    }
-                }
-                continue;
-            }
-            // Nearer child last, so it is searched first.
-            self.push_children(&q, node, &mut stack);
-        }
-        false
+        let mut found = false;
+        self.visit_below(g, t, &mut |_| {
+            found = true;
+            false
+        });
+        found
     }
 
     /// Every point `j` with `|g − s_j|² − v_j < t`, appended to `out` (original indices, in no
     /// particular order). With all weights 0 this is the points strictly within `√t` of `g`.
     pub fn all_below(&self, g: &Vec3, t: f64, out: &mut Vec<u32>) {
+        self.visit_below(g, t, &mut |j| {
+            out.push(j);
+            true
+        });
+    }
+
+    /// Calls `each(j)` for the points `j` with `|g − s_j|² − v_j < t`, nearest subtrees first,
+    /// until it returns false.
+    fn visit_below(&self, g: &Vec3, t: f64, each: &mut dyn FnMut(u32) -> bool) {
         if self.nodes.is_empty() {
             return;
         }
@@ -156,12 +145,15 @@ impl PowerTree {
                 for k in node.start as usize..node.end as usize {
                     let p = &self.xyz[k];
                     let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
-                    if self.beta * (dx * dx + dy * dy + dz * dz) - self.w[k] < t {
-                        out.push(self.perm[k]);
+                    if self.beta * (dx * dx + dy * dy + dz * dz) - self.w[k] < t
+                        && !each(self.perm[k])
+                    {
+                        return;
                     }
                 }
                 continue;
             }
+            // Nearer child last, so it is searched first.
             self.push_children(&q, node, &mut stack);
         }
     }
