@@ -18,12 +18,17 @@ pub enum Failure {
     Io(String),
     /// The plan was written, but is not certified.
     Uncertified(String),
+    /// A flight ran, but not every vehicle flew the show to its end.
+    Incomplete(String),
 }
 
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Failure::Invalid(m) | Failure::Io(m) | Failure::Uncertified(m) => f.write_str(m),
+            Failure::Invalid(m)
+            | Failure::Io(m)
+            | Failure::Uncertified(m)
+            | Failure::Incomplete(m) => f.write_str(m),
         }
     }
 }
@@ -35,6 +40,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     match e.downcast_ref::<Failure>() {
         Some(Failure::Io(_)) => crate::EXIT_IO,
         Some(Failure::Uncertified(_)) => crate::EXIT_UNCERTIFIED,
+        Some(Failure::Incomplete(_)) => crate::EXIT_INCOMPLETE,
         _ => crate::EXIT_INVALID,
     }
 }

@@ -249,10 +249,29 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         .iter()
         .map(|r| r.max_deviation_m)
         .fold(0.0, f64::max);
+    let handled: Vec<String> = reports
+        .iter()
+        .filter_map(|r| match &r.state {
+            offboard::DroneState::Handled { reason, at_s, .. } => {
+                Some(format!("drone {} at t = {at_s:.1} s ({reason})", r.drone))
+            }
+            offboard::DroneState::Flying => None,
+        })
+        .collect();
     println!(
-        "flew {n} drones over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
+        "flew {} of {n} drones to the end over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
+        n - handled.len(),
         reports.iter().map(|r| r.setpoints).sum::<usize>(),
         folder.path("fly.json").display()
     );
+    if !handled.is_empty() {
+        // An operator must not read a flight that lost vehicles as a success.
+        return Err(crate::cmd::Failure::Incomplete(format!(
+            "error: {} of {n} vehicles did not fly the show to its end: {}",
+            handled.len(),
+            handled.join("; ")
+        ))
+        .into());
+    }
     Ok(())
 }

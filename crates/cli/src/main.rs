@@ -10,6 +10,7 @@
 //! | 2 | usage error (clap) |
 //! | 3 | an output could not be written |
 //! | 4 | not certified: a plan written for inspection only, or trajectories that `certify`, `fly` and `export` refuse |
+//! | 5 | `fly`: the flight ran, but a vehicle was lost or handled by the policy (listed) |
 
 mod cmd;
 mod coop_cmd;
@@ -32,6 +33,8 @@ pub const EXIT_INVALID: u8 = 1;
 pub const EXIT_IO: u8 = 3;
 /// Exit code when a plan was written but could not be certified.
 pub const EXIT_UNCERTIFIED: u8 = 4;
+/// Exit code when a flight ran but not every vehicle flew the show to its end.
+pub const EXIT_INCOMPLETE: u8 = 5;
 
 #[derive(Parser)]
 #[command(name = "aeroswarm", version, about = "Design, validate and plan drone-swarm shows.", long_about = None)]
@@ -267,6 +270,7 @@ fn main() -> ExitCode {
                 Some(
                     cmd::Failure::Invalid(msg)
                     | cmd::Failure::Uncertified(msg)
+                    | cmd::Failure::Incomplete(msg)
                     | cmd::Failure::Io(msg),
                 ) => {
                     eprintln!("{msg}")

@@ -102,7 +102,12 @@ def main():
                      ["--speedup", str(SPEEDUP), "--policy", "land", "--silence", "1.0", "--max-deviation", "5",
                       "--origin", origin, "--status", "table"],
                      silent="7:3.0", fake_extra=["--global", ",".join(map(str, gps)), "--origin", origin])
-    check(run.returncode == 0, f"aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
+    # Drone 7 went silent and was handled by the policy: the flight ran, but not every vehicle
+    # flew the show, so the exit code says so (5) and the summary names the vehicle.
+    check(run.returncode == 5, f"aeroswarm fly exits 5 when a vehicle was lost (got {run.returncode}: {run.stderr[-300:]})")
+    check("1 of 20 vehicles did not fly the show to its end: drone 7" in run.stderr,
+          f"the summary names the lost vehicle ({run.stderr[-300:]})")
+    check("flew 19 of 20 drones to the end" in run.stdout, f"the last line counts the drones that flew ({run.stdout[-200:]})")
     fly = json.load(open(os.path.join(plan_dir, "fly.json")))
     report = fly["drones"]
     # The live table: printed every second; its last drawing lists drone 7 first, landed.
