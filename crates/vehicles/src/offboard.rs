@@ -465,6 +465,12 @@ pub fn fly(
         Autopilot::ArduPilot => common::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
     };
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    // A ground station's HEARTBEAT names no target: one per link reaches every vehicle on it
+    // (MAVLink heartbeat protocol), so it goes once per link, by the link's first vehicle, not
+    // once per vehicle down a shared link.
+    let beat_by: Vec<usize> = (0..n)
+        .filter(|&d| (0..d).all(|e| fleet.vehicles[e].link != fleet.vehicles[d].link))
+        .collect();
     let mut seq: u8 = 0;
     // The plan being flown (replaced by gap-fill) and each drone's trajectory in it.
     let mut current = plan.clone();
@@ -475,9 +481,11 @@ pub fn fly(
     let lead = Instant::now();
     let mut switched = false;
     while lead.elapsed().as_secs_f64() < cfg.lead_in_s.max(0.5) {
+        for &d in &beat_by {
+            send(d, &heartbeat(), seq);
+        }
         for (d, frame) in frames.iter().enumerate() {
             let sys = fleet.vehicles[d].system_id;
-            send(d, &heartbeat(), seq);
             send(d, &setpoint(plan, d, 0.0, frame, sys, boot_ms(&clock)), seq);
             if !switched && lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
                 send(
@@ -551,7 +559,7 @@ pub fn fly(
                     cfg.autopilot
                 ));
             }
-            if beat {
+            if beat && beat_by.contains(&d) {
                 send(d, &heartbeat(), seq);
             }
             if let DroneState::Handled { policy, .. } = reports[d].state {

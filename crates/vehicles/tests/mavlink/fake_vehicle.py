@@ -142,6 +142,7 @@ def main():
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
     start = time.time()
     first_sp = None
+    station_beats = {}
     last_tick = 0.0
     last_beat = 0.0
     print("ready", flush=True)
@@ -152,7 +153,10 @@ def main():
             msg = conn.recv_match(blocking=False)
             while msg is not None:
                 busy = True
-                # Messages for a vehicle name it as their target; the station's heartbeats do not.
+                # Messages for a vehicle name it as their target; the station's heartbeats do not
+                # (one reaches every vehicle on the link): counted per link.
+                if msg.get_type() == "HEARTBEAT":
+                    station_beats[port] = station_beats.get(port, 0) + 1
                 v = by_target.get((port, getattr(msg, "target_system", None)))
                 if v is not None:
                     v.handle(msg, now)
@@ -194,7 +198,8 @@ def main():
         if not busy:
             time.sleep(0.002)
     with open(a.log, "w") as f:
-        json.dump([v.log() for v in fleet], f)
+        json.dump([dict(v.log(), station_heartbeats=station_beats.get(v.port, 0), run_s=time.time() - start)
+                   for v in fleet], f)
 
 
 if __name__ == "__main__":

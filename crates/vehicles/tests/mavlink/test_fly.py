@@ -204,6 +204,11 @@ def main():
     check(run.returncode == 0, f"fleet file: aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
     check([(v["port"], v["system_id"]) for v in log] == [(14700 + d // per, d % per + 1) for d in range(n)],
           "fleet file: 20 vehicles on 2 links, system ids 1-10 on each")
+    # One ground-station HEARTBEAT per link and second (plus the lead-in's), not one per vehicle.
+    beats = {v["port"]: v["station_heartbeats"] for v in log}
+    run_s = max(v["run_s"] for v in log)
+    check(all(0 < b <= 1.5 * run_s + 40 for b in beats.values()) and len(beats) == 2,
+          f"fleet file: station heartbeats per link {beats} in {run_s:.0f} s, not {per} per second")
     fly = json.load(open(os.path.join(plan_dir, "fly.json")))
     plain = [[plan_ned(d, k * duration / 2000) for k in range(2001)] for d in drones]
     worst_sp = 0.0
