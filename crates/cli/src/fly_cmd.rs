@@ -83,6 +83,15 @@ pub struct FlyOpts {
     pub status_rows: usize,
 }
 
+/// Set on Ctrl-C or SIGTERM: the flight then applies its policy to every vehicle.
+fn abort_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed))
+        .map_err(|e| invalid(format!("error: cannot catch Ctrl-C: {e}")))?;
+    Ok(flag)
+}
+
 /// `aeroswarm fly DIR ...`.
 pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     for (what, v, max) in [
@@ -144,6 +153,7 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         speedup: o.speedup,
         lead_in_s: 1.0,
         origin: o.origin,
+        abort: Some(abort_flag()?),
     };
     // Gap-fill from the plan folder: the planner replans the others around a lost drone and
     // the result is flown only when certified.

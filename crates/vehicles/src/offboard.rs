@@ -121,7 +121,7 @@ impl Fleet {
 }
 
 /// Settings of a flight.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct FlyConfig {
     /// Set-point rate (Hz); PX4 leaves offboard below 2 Hz.
     pub rate_hz: f64,
@@ -141,7 +141,14 @@ pub struct FlyConfig {
     /// and `GLOBAL_POSITION_INT` fixes are placed with it. `None`: the show frame is ENU and
     /// GPS-only vehicles cannot be placed.
     pub origin: Option<Origin>,
+    /// Set (by Ctrl-C or SIGTERM at the command line) to abort: every vehicle still flying
+    /// gets the policy at once, repeated for [`ABORT_LINGER_S`], then the flight ends.
+    pub abort: Option<Arc<std::sync::atomic::AtomicBool>>,
 }
+
+/// Wall seconds an aborted flight keeps sending its policy (land commands again, hold
+/// set-points so PX4 stays in offboard) before it returns.
+pub const ABORT_LINGER_S: f64 = 2.0;
 
 impl Default for FlyConfig {
     fn default() -> Self {
@@ -154,6 +161,7 @@ impl Default for FlyConfig {
             speedup: 1.0,
             lead_in_s: 1.0,
             origin: None,
+            abort: None,
         }
     }
 }
@@ -517,11 +525,57 @@ pub fn fly(
     let start = Instant::now();
     let mut last_status = 0.0;
     let mut last_heartbeat = 0.0;
+    // When the operator aborted (wall s), and when the policy was last sent again.
+    let mut aborted_at: Option<f64> = None;
+    let mut last_abort_send = f64::NEG_INFINITY;
     loop {
         let wall = start.elapsed().as_secs_f64();
         let t = wall * cfg.speedup;
         if t > current.duration_s.max(plan.duration_s) + 1e-9 {
             break;
+        }
+        let abort_now = cfg
+            .abort
+            .as_ref()
+            .is_some_and(|a| a.load(std::sync::atomic::Ordering::Relaxed));
+        if abort_now && aborted_at.is_none() {
+            aborted_at = Some(wall);
+            for r in reports.iter_mut() {
+                if r.state == DroneState::Flying {
+                    r.state = DroneState::Handled {
+                        reason: "aborted by the operator".into(),
+                        at_s: t,
+                        policy: cfg.policy,
+                    };
+                }
+            }
+            events.push(format!(
+                "t = {t:.1} s: aborted by the operator; every vehicle still flying told to {}",
+                match cfg.policy {
+                    Policy::Land => "land",
+                    Policy::Hold => "hold",
+                }
+            ));
+        }
+        if let Some(at) = aborted_at {
+            if wall - at > ABORT_LINGER_S {
+                break;
+            }
+            // Land commands again once a second (no acknowledgement is awaited yet).
+            if cfg.policy == Policy::Land && wall - last_abort_send >= 1.0 {
+                last_abort_send = wall;
+                for d in 0..n {
+                    send(
+                        d,
+                        &command(
+                            fleet.vehicles[d].system_id,
+                            common::MavCmd::MAV_CMD_NAV_LAND,
+                            [0.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, f32::NAN],
+                        ),
+                        seq,
+                    );
+                }
+            }
         }
         let snapshot: Vec<Telemetry> = match tele.lock() {
             Ok(g) => g.clone(),

@@ -11,6 +11,7 @@ checks the items against the plan. Prints one line per check; exits 1 on the fir
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -250,6 +251,30 @@ def main():
             if not (abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01):
                 bad.append((it, (lat, lon, e[2])))
         check(not bad, f"drone {i}: every mission item matches the plan ({bad[:1]})")
+    # Ctrl-C mid-show: every vehicle still flying is told to land (the policy), the flight ends
+    # within the linger, exits 5 and says it was aborted.
+    log_path = os.path.join(work, "fake-abort.json")
+    fake = subprocess.Popen([sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", "14800-14819",
+                             "--log", log_path], stdout=subprocess.PIPE, text=True)
+    fake.stdout.readline()
+    links = ",".join(f"udpout:127.0.0.1:{p}" for p in range(14800, 14820))
+    proc = subprocess.Popen([bin_, "fly", plan_dir, "--mavlink", links, "--policy", "land", "--status", "off"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    asked = time.time()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    took = time.time() - asked
+    time.sleep(0.3)
+    fake.terminate()
+    fake.wait(timeout=10)
+    log = json.load(open(log_path))
+    check(proc.returncode == 5, f"Ctrl-C: aeroswarm fly exits 5 (got {proc.returncode}: {err[-300:]})")
+    check("aborted by the operator" in err and "20 of 20 vehicles did not fly the show" in err,
+          f"Ctrl-C: the summary says every vehicle was aborted ({err[-200:]})")
+    check(took < 10.0, f"Ctrl-C: the flight ended {took:.1f} s after the signal")
+    check(all(v["landing"] for v in log), f"Ctrl-C: every vehicle was told to land "
+                                          f"({sum(v['landing'] for v in log)} of {len(log)})")
     print(f"mavlink: {checks} checks passed")
 
 
