@@ -514,6 +514,29 @@ pub fn fly(
                     ),
                     seq,
                 );
+                // ArduCopter in GUIDED takes position targets only once armed and taken off
+                // (ardupilot.org/dev/docs/copter-commands-in-guided-mode.html): a takeoff to
+                // the height of the first set-point above the vehicle's own origin.
+                if cfg.autopilot == Autopilot::ArduPilot {
+                    let first = frame.position_to_ned(plan.sample(d, 0.0).position);
+                    send(
+                        d,
+                        &command(
+                            sys,
+                            common::MavCmd::MAV_CMD_NAV_TAKEOFF,
+                            [
+                                0.0,
+                                0.0,
+                                0.0,
+                                f32::NAN,
+                                f32::NAN,
+                                f32::NAN,
+                                (-first.z) as f32,
+                            ],
+                        ),
+                        seq,
+                    );
+                }
             }
         }
         if lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {

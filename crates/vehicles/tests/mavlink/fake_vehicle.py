@@ -7,8 +7,15 @@ integrated between set-points), lands on MAV_CMD_NAV_LAND, reports LOCAL_POSITIO
 autopilot) and HEARTBEAT at 1 Hz (PX4 custom mode, armed flag), and takes missions with the
 mission protocol (count, request, item, ack).
 
+With --autopilot ardupilot the vehicles are ArduCopters: HEARTBEAT names ArduPilot with the
+Copter mode number (GUIDED = 4) as custom mode, and, as ArduCopter documents for GUIDED
+(ardupilot.org/dev/docs/copter-commands-in-guided-mode.html: "the vehicle must be armed and
+taken off ... before it will accept position targets"), position targets are ignored until an
+armed vehicle in GUIDED has taken off with MAV_CMD_NAV_TAKEOFF, which is refused
+(MAV_RESULT_FAILED) unless armed in GUIDED.
+
 Usage: fake_vehicle.py --ports 14600-14619 --log LOG.json [--silent DRONE:SECONDS] [--duration S]
-       [--global 3,12 --origin LAT,LON,ALT] [--per-port K]
+       [--global 3,12 --origin LAT,LON,ALT] [--per-port K] [--autopilot px4|ardupilot]
 With --per-port K every port carries K vehicles, system ids 1..K (a fleet file's link); vehicles
 are numbered port by port.
 Runs until --duration or SIGTERM, then writes the log: per vehicle, the set-points, commands and
@@ -55,7 +62,10 @@ def ned_to_geodetic(ned, lat0, lon0, alt0):
 
 
 class Vehicle:
-    def __init__(self, conn, port, sysid):
+    def __init__(self, conn, port, sysid, ardupilot=False):
+        self.ardupilot = ardupilot
+        self.taken_off = False
+        self.ignored_setpoints = 0
         self.port = port
         self.sysid = sysid
         self.conn = conn
@@ -80,6 +90,9 @@ class Vehicle:
         t = msg.get_type()
         m = self.mav()
         if t == "SET_POSITION_TARGET_LOCAL_NED":
+            if self.ardupilot and not (self.mode == 4 and self.armed and self.taken_off):
+                self.ignored_setpoints += 1
+                return
             if not msg.type_mask & POS_IGNORE:
                 self.pos = [msg.x, msg.y, msg.z]
             self.vel = [0.0, 0.0, 0.0] if msg.type_mask & VEL_IGNORE else [msg.vx, msg.vy, msg.vz]
@@ -88,13 +101,19 @@ class Vehicle:
                                    "type_mask": msg.type_mask, "frame": msg.coordinate_frame})
         elif t == "COMMAND_LONG":
             self.commands.append({"wall": now, "command": msg.command,
-                                  "params": [msg.param1, msg.param2, msg.param3]})
+                                  "params": [msg.param1, msg.param2, msg.param3], "param7": msg.param7})
             if msg.command == mavutil.mavlink.MAV_CMD_DO_SET_MODE:
                 self.mode = int(msg.param2)
             elif msg.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
                 self.armed = msg.param1 > 0.5
             elif msg.command == mavutil.mavlink.MAV_CMD_NAV_LAND:
                 self.landing = True
+            elif msg.command == mavutil.mavlink.MAV_CMD_NAV_TAKEOFF and self.ardupilot:
+                if not (self.mode == 4 and self.armed):
+                    m.command_ack_send(msg.command, mavutil.mavlink.MAV_RESULT_FAILED)
+                    return
+                self.taken_off = True
+                self.pos = [self.pos[0], self.pos[1], -msg.param7]
             m.command_ack_send(msg.command, mavutil.mavlink.MAV_RESULT_ACCEPTED)
         elif t == "MISSION_COUNT":
             self.mission_count = msg.count
@@ -113,6 +132,7 @@ class Vehicle:
 
     def log(self):
         return {"port": self.port, "system_id": self.sysid, "mode": self.mode, "armed": self.armed, "landing": self.landing,
+                "taken_off": self.taken_off, "ignored_setpoints": self.ignored_setpoints,
                 "setpoints": self.setpoints, "commands": self.commands, "reported": self.reported,
                 "mission": self.mission, "mission_acked": self.mission_acked}
 
@@ -126,13 +146,15 @@ def main():
     ap.add_argument("--global", dest="gps", default="", help="vehicles that report GLOBAL_POSITION_INT only")
     ap.add_argument("--origin", default=None, help="LAT,LON,ALT of the show's origin (for --global)")
     ap.add_argument("--per-port", type=int, default=1, help="vehicles per port (system ids 1..K)")
+    ap.add_argument("--autopilot", default="px4", choices=["px4", "ardupilot"])
     a = ap.parse_args()
     gps = {int(x) for x in a.gps.split(",") if x}
     origin = [float(x) for x in a.origin.split(",")] if a.origin else None
     lo, hi = (int(x) for x in a.ports.split("-"))
     conns = {p: mavutil.mavlink_connection(f"udpin:127.0.0.1:{p}", source_system=1, source_component=1)
              for p in range(lo, hi + 1)}
-    fleet = [Vehicle(conns[p], p, s) for p in range(lo, hi + 1) for s in range(1, a.per_port + 1)]
+    ardu = a.autopilot == "ardupilot"
+    fleet = [Vehicle(conns[p], p, s, ardu) for p in range(lo, hi + 1) for s in range(1, a.per_port + 1)]
     by_target = {(v.port, v.sysid): v for v in fleet}
     silent = None
     if a.silent:
@@ -192,9 +214,14 @@ def main():
                     flags = mavutil.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
                     if v.armed:
                         flags |= mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-                    # PX4 puts its main mode in bits 16-23 of custom_mode.
-                    v.mav().heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
-                                              mavutil.mavlink.MAV_AUTOPILOT_PX4, flags, v.mode << 16, 4)
+                    # PX4 puts its main mode in bits 16-23 of custom_mode; ArduCopter sends its
+                    # mode number as it is.
+                    if v.ardupilot:
+                        v.mav().heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                                               mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, flags, v.mode, 4)
+                    else:
+                        v.mav().heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR,
+                                               mavutil.mavlink.MAV_AUTOPILOT_PX4, flags, v.mode << 16, 4)
         if not busy:
             time.sleep(0.002)
     with open(a.log, "w") as f:

@@ -251,6 +251,23 @@ def main():
             if not (abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01):
                 bad.append((it, (lat, lon, e[2])))
         check(not bad, f"drone {i}: every mission item matches the plan ({bad[:1]})")
+    # ArduCopter: GUIDED, armed, then MAV_CMD_NAV_TAKEOFF to the first altitude, or it ignores
+    # every position target (the fake follows ArduCopter's rule).
+    run, log = fleet(bin_, plan_dir, work, n, 14850, ["--autopilot", "ardupilot", "--speedup", str(SPEEDUP),
+                                                      "--status", "off"],
+                     fake_extra=["--autopilot", "ardupilot"])
+    check(run.returncode == 0, f"ArduPilot: aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
+    for i, v in enumerate(log):
+        takeoffs = [c for c in v["commands"] if c["command"] == 22]
+        want = -plan_ned(drones[i], 0.0)[2]
+        check(v["mode"] == 4 and v["armed"] and v["taken_off"], f"ArduPilot drone {i}: GUIDED, armed, taken off")
+        check(len(takeoffs) == 1 and abs(takeoffs[0]["param7"] - want) < 1e-3,
+              f"ArduPilot drone {i}: one takeoff to its first altitude {want:.2f} m "
+              f"({[round(c['param7'], 2) for c in takeoffs]})")
+    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
+    check(all(r["state"] == "Flying" for r in fly["drones"]), "ArduPilot: every drone flew the whole show")
+    print(f"ardupilot: {sum(v['ignored_setpoints'] for v in log)} set-points before the takeoff ignored, as ArduCopter does")
+
     # Ctrl-C mid-show: every vehicle still flying is told to land (the policy), the flight ends
     # within the linger, exits 5 and says it was aborted.
     log_path = os.path.join(work, "fake-abort.json")
