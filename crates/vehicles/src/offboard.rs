@@ -146,6 +146,9 @@ pub struct FlyConfig {
     pub abort: Option<Arc<std::sync::atomic::AtomicBool>>,
 }
 
+/// Wall seconds of set-point stream before the switch to offboard (PX4 wants more than one).
+pub const OFFBOARD_STREAM_S: f64 = 1.2;
+
 /// Wall seconds an aborted flight keeps sending its policy (land commands again, hold
 /// set-points so PX4 stays in offboard) before it returns.
 pub const ABORT_LINGER_S: f64 = 2.0;
@@ -488,14 +491,20 @@ pub fn fly(
     // start time for everyone.
     let lead = Instant::now();
     let mut switched = false;
-    while lead.elapsed().as_secs_f64() < cfg.lead_in_s.max(0.5) {
+    // PX4 enters offboard (and arms in it) only once the set-point stream has run for more than
+    // a second (docs.px4.io, Offboard Mode: "must be streamed for more than one second before
+    // arming or switching"): the switch waits OFFBOARD_STREAM_S, the lead-in lasts at least
+    // twice that.
+    let lead_s = cfg.lead_in_s.max(2.0 * OFFBOARD_STREAM_S);
+    let switch_s = (lead_s / 2.0).max(OFFBOARD_STREAM_S);
+    while lead.elapsed().as_secs_f64() < lead_s {
         for &d in &beat_by {
             send(d, &heartbeat(), seq);
         }
         for (d, frame) in frames.iter().enumerate() {
             let sys = fleet.vehicles[d].system_id;
             send(d, &setpoint(plan, d, 0.0, frame, sys, boot_ms(&clock)), seq);
-            if !switched && lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
+            if !switched && lead.elapsed().as_secs_f64() > switch_s {
                 send(
                     d,
                     &command(
@@ -539,7 +548,7 @@ pub fn fly(
                 }
             }
         }
-        if lead.elapsed().as_secs_f64() > cfg.lead_in_s.max(0.5) / 2.0 {
+        if lead.elapsed().as_secs_f64() > switch_s {
             switched = true;
         }
         seq = seq.wrapping_add(1);

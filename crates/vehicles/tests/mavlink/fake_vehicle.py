@@ -64,6 +64,8 @@ def ned_to_geodetic(ned, lat0, lon0, alt0):
 class Vehicle:
     def __init__(self, conn, port, sysid, ardupilot=False):
         self.ardupilot = ardupilot
+        self.first_setpoint = None
+        self.refused_modes = 0
         self.taken_off = False
         self.ignored_setpoints = 0
         self.port = port
@@ -93,6 +95,8 @@ class Vehicle:
             if self.ardupilot and not (self.mode == 4 and self.armed and self.taken_off):
                 self.ignored_setpoints += 1
                 return
+            if self.first_setpoint is None:
+                self.first_setpoint = now
             if not msg.type_mask & POS_IGNORE:
                 self.pos = [msg.x, msg.y, msg.z]
             self.vel = [0.0, 0.0, 0.0] if msg.type_mask & VEL_IGNORE else [msg.vx, msg.vy, msg.vz]
@@ -103,6 +107,13 @@ class Vehicle:
             self.commands.append({"wall": now, "command": msg.command,
                                   "params": [msg.param1, msg.param2, msg.param3], "param7": msg.param7})
             if msg.command == mavutil.mavlink.MAV_CMD_DO_SET_MODE:
+                # PX4 enters offboard (main mode 6) only after set-points have streamed for more
+                # than a second (docs.px4.io, Offboard Mode); a switch before is refused.
+                streamed = self.first_setpoint is not None and now - self.first_setpoint > 1.0
+                if not self.ardupilot and int(msg.param2) == 6 and not streamed:
+                    self.refused_modes += 1
+                    m.command_ack_send(msg.command, mavutil.mavlink.MAV_RESULT_DENIED)
+                    return
                 self.mode = int(msg.param2)
             elif msg.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
                 self.armed = msg.param1 > 0.5
@@ -133,6 +144,7 @@ class Vehicle:
     def log(self):
         return {"port": self.port, "system_id": self.sysid, "mode": self.mode, "armed": self.armed, "landing": self.landing,
                 "taken_off": self.taken_off, "ignored_setpoints": self.ignored_setpoints,
+                "refused_modes": self.refused_modes,
                 "setpoints": self.setpoints, "commands": self.commands, "reported": self.reported,
                 "mission": self.mission, "mission_acked": self.mission_acked}
 

@@ -131,6 +131,8 @@ def main():
               f"drone {i} (GLOBAL_POSITION_INT only): {r['global_positions']} fixes placed, flew the whole show")
     check(all(report[i]["armed"] is True and report[i]["mode"] == "offboard" for i in range(n) if i != 7),
           "fly.json: every vehicle's heartbeat reported armed and offboard")
+    check(all(v["refused_modes"] == 0 for v in log),
+          "no offboard switch was refused: each came after more than a second of set-points (PX4's rule)")
     check(not any("heartbeat names" in e or "GLOBAL_POSITION_INT only" in e for e in fly["events"]),
           "no firmware or placement warnings")
     # After the silent drone is taken out, the others fly the certified gap-fill: a set-point
