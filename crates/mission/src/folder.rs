@@ -432,15 +432,7 @@ impl PlanFolder {
     ) -> Result<String, MissionError> {
         std::fs::create_dir_all(&self.dir).map_err(|e| MissionError::write(&self.dir, e))?;
         let cert_path = self.path("certificate.json");
-        for stale in std::iter::once("certificate.json").chain(STALE_FILES) {
-            let p = self.path(stale);
-            match std::fs::remove_file(&p) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(MissionError::write(&p, e));
-                }
-                _ => {}
-            }
-        }
+        self.clear_for_new_plan()?;
         self.write_trajectories_csv(plan, rate)?;
         let traj_path = self.path("trajectories.json");
         let traj = TrajectoriesFile::from_plan(plan, envelope);
@@ -469,6 +461,22 @@ impl PlanFolder {
         Ok(sha256)
     }
 
+    /// Removes the certificate and whatever describes the plan the folder held
+    /// ([`STALE_FILES`]) before a new plan is written, so no later failure leaves a certificate
+    /// or a flight beside a plan it is not of.
+    fn clear_for_new_plan(&self) -> Result<(), MissionError> {
+        for stale in std::iter::once("certificate.json").chain(STALE_FILES) {
+            let p = self.path(stale);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(MissionError::write(&p, e));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
     /// Copies this folder's plan (its four files, byte for byte, so the certificate's binding
     /// holds) into `to`, with `to`'s old certificate and flight removed first and the
     /// certificate copied last. Nothing is done when both are the same folder.
@@ -481,15 +489,7 @@ impl PlanFolder {
             return Ok(());
         }
         std::fs::create_dir_all(&to.dir).map_err(|e| MissionError::write(&to.dir, e))?;
-        for stale in std::iter::once("certificate.json").chain(STALE_FILES) {
-            let p = to.path(stale);
-            match std::fs::remove_file(&p) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(MissionError::write(&p, e));
-                }
-                _ => {}
-            }
-        }
+        to.clear_for_new_plan()?;
         for file in PLAN_FILES {
             let bytes = read_bounded(&self.path(file), aeroswarm_types::limits::MAX_FILE_BYTES)
                 .map_err(|e| {

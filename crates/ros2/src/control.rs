@@ -214,16 +214,14 @@ pub fn plan_command(
     let f = aeroswarm_patterns::formation(&cmd.pattern, start.len(), &assets)
         .map_err(|e| e.to_string())?;
     let sep = cfg.envelope.separation;
-    let scaled: Vec<Vec3> = f.points.iter().map(|p| sep.scale(p)).collect();
-    if let Some(c) = aeroswarm_types::spatial::closest_pair(&scaled)
-        && c.distance_m < 1.0
+    if let Some(c) = sep.closest_pair(&f.points)
+        && c.clearance < 1.0
     {
-        let (a, b) = (f.points[c.a], f.points[c.b]);
         return Err(format!(
             "two slots are {:.2} m apart, inside the separation ({}): scale the formation up by at least {:.2}×",
-            (a - b).norm(),
+            c.distance_m,
             sep,
-            1.0 / c.distance_m.max(1e-9)
+            1.0 / c.clearance.max(1e-9)
         ));
     }
     let centroid = start.iter().sum::<Vec3>() / start.len() as f64;
@@ -591,11 +589,9 @@ impl<'a, 'r> Node<'a, 'r> {
         if let Some(cp) = aeroswarm_types::spatial::closest_pair(&live) {
             self.report.observed_closest_m = self.report.observed_closest_m.min(cp.distance_m);
         }
-        let sep = self.cfg.envelope.separation;
-        let scaled: Vec<Vec3> = live.iter().map(|p| sep.scale(p)).collect();
-        if let Some(cp) = aeroswarm_types::spatial::closest_pair(&scaled) {
+        if let Some(c) = self.cfg.envelope.separation.closest_pair(&live) {
             self.report.observed_min_clearance =
-                self.report.observed_min_clearance.min(cp.distance_m);
+                self.report.observed_min_clearance.min(c.clearance);
         }
     }
 

@@ -23,7 +23,7 @@ pub mod separation;
 pub mod spatial;
 
 pub use aabb::Aabb;
-pub use separation::Separation;
+pub use separation::{ClosestByClearance, Separation};
 
 /// A vector in the ENU world frame, metres (or m/s, m/s² where the name says so).
 pub type Vec3 = nalgebra::Vector3<f64>;

@@ -83,6 +83,49 @@ impl Separation {
     }
 }
 
+/// The pair of points with the smallest clearance in a separation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClosestByClearance {
+    /// The smaller index of the pair.
+    pub a: usize,
+    /// The larger index.
+    pub b: usize,
+    /// Their centre distance (m).
+    pub distance_m: f64,
+    /// Their clearance (≥ 1 keeps the separation).
+    pub clearance: f64,
+}
+
+impl Separation {
+    /// The pair of `points` with the smallest clearance, exactly (the spatial grid's closest
+    /// pair with heights scaled by `horizontal / vertical`, where the ellipsoid is a sphere);
+    /// `None` with fewer than two points. For a sphere the distance is the closest pair's own.
+    pub fn closest_pair(&self, points: &[Vec3]) -> Option<ClosestByClearance> {
+        if self.is_sphere() {
+            let c = crate::spatial::closest_pair(points)?;
+            return Some(ClosestByClearance {
+                a: c.a,
+                b: c.b,
+                distance_m: c.distance_m,
+                clearance: c.distance_m / self.horizontal_m,
+            });
+        }
+        let k = self.vertical_scale();
+        let scaled: Vec<Vec3> = points
+            .iter()
+            .map(|p| Vec3::new(p.x, p.y, p.z * k))
+            .collect();
+        let c = crate::spatial::closest_pair(&scaled)?;
+        let d = points[c.a] - points[c.b];
+        Some(ClosestByClearance {
+            a: c.a,
+            b: c.b,
+            distance_m: d.norm(),
+            clearance: self.clearance(&d),
+        })
+    }
+}
+
 /// `1.5 m`, or `1.5 m horizontal, 3 m vertical` for a downwash ellipsoid.
 impl std::fmt::Display for Separation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -124,6 +167,18 @@ mod tests {
             (s.clearance(&(diagonal * (s.along(&diagonal) / diagonal.norm()))) - 1.0).abs() < 1e-12
         );
         assert_eq!(s.to_string(), "1.5 m horizontal, 3 m vertical");
+        // Side by side 2 m, stacked 2.5 m: the stacked pair is the one inside the ellipsoid.
+        let pts = [
+            Vec3::new(0.0, 0.0, 10.0),
+            Vec3::new(2.0, 0.0, 10.0),
+            Vec3::new(0.0, 0.0, 12.5),
+        ];
+        let c = s.closest_pair(&pts).unwrap();
+        assert_eq!((c.a, c.b), (0, 2));
+        assert!((c.distance_m - 2.5).abs() < 1e-12 && (c.clearance - 2.5 / 3.0).abs() < 1e-12);
+        let c = Separation::sphere(1.5).closest_pair(&pts).unwrap();
+        assert_eq!((c.a, c.b, c.distance_m), (0, 1, 2.0));
+        assert!(s.closest_pair(&pts[..1]).is_none());
         assert_eq!(Separation::sphere(2.0).to_string(), "2 m");
         assert_eq!(
             Separation::sphere(2.0).along(&Vec3::new(0.0, 0.0, 1.0)),

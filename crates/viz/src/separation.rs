@@ -6,7 +6,6 @@
 //! metres. The plan's curve also carries the certificate's exact closest approach, which falls
 //! between samples in general.
 
-use aeroswarm_types::spatial::closest_pair;
 use aeroswarm_types::{Separation, Vec3};
 use rayon::prelude::*;
 
@@ -43,23 +42,12 @@ pub fn closest_flying(
             .map(|(i, p)| (*p, i))
             .unzip(),
     };
-    let k = sep.vertical_scale();
-    let scaled: Vec<Vec3> = if sep.is_sphere() {
-        pts.clone()
-    } else {
-        pts.iter().map(|p| Vec3::new(p.x, p.y, p.z * k)).collect()
-    };
-    let c = closest_pair(&scaled)?;
+    let c = sep.closest_pair(&pts)?;
     let (a, b) = (ids[c.a], ids[c.b]);
-    let d = pts[c.a] - pts[c.b];
     Some(SeparationPoint {
         t: 0.0,
-        distance_m: if sep.is_sphere() {
-            c.distance_m
-        } else {
-            d.norm()
-        },
-        clearance: sep.clearance(&d),
+        distance_m: c.distance_m,
+        clearance: c.clearance,
         pair: (a.min(b), a.max(b)),
     })
 }

@@ -25,20 +25,9 @@ impl Sim {
             let clearance = closest.map_or(f64::INFINITY, |c| c.0 / sep.horizontal_m);
             return (closest, clearance);
         }
-        let k = sep.vertical_scale();
-        let pts: Vec<Vec3> = ids
-            .iter()
-            .map(|&d| {
-                let p = positions[d];
-                Vec3::new(p.x, p.y, p.z * k)
-            })
-            .collect();
-        match aeroswarm_types::spatial::closest_pair(&pts) {
-            Some(c) => {
-                let (a, b) = (ids[c.a], ids[c.b]);
-                let d = positions[a] - positions[b];
-                (Some((d.norm(), a, b)), sep.clearance(&d))
-            }
+        let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
+        match sep.closest_pair(&pts) {
+            Some(c) => (Some((c.distance_m, ids[c.a], ids[c.b])), c.clearance),
             None => (None, f64::INFINITY),
         }
     }
