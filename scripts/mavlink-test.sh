@@ -11,5 +11,4 @@ if ! "$venv/bin/python" -c "import pymavlink" 2>/dev/null; then
   "$venv/bin/pip" install -q "pymavlink==2.4.50"
 fi
 bin=target/release/aeroswarm
-"$bin" plan examples/seed-demo.toml --out "$work/mavlink-plan" >/dev/null
-"$venv/bin/python" crates/vehicles/tests/mavlink/test_fly.py "$bin" "$work/mavlink-plan" "$work/mavlink"
+"$venv/bin/python" crates/vehicles/tests/mavlink/test_fly.py "$bin" "$work/mavlink"

@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use aeroswarm_vehicles::offboard::{self, Autopilot, Fleet, FlyConfig, Policy};
+use aeroswarm_vehicles::offboard::{
+    self, AbortPolicy, Autopilot, Fleet, FlyConfig, Policy, Progress, Replanner,
+};
 use anyhow::Result;
 
 use crate::cmd::invalid;
@@ -24,6 +26,21 @@ pub enum PolicyArg {
     Hold,
     /// Land where it is.
     Land,
+    /// Return to launch.
+    Rtl,
+}
+
+/// What every vehicle does when the operator aborts (Ctrl-C, SIGTERM).
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum AbortArg {
+    /// The firmware's hold (PX4 hold, ArduCopter loiter), confirmed by the mode.
+    Hold,
+    /// Land in place, confirmed by disarming.
+    Land,
+    /// A certified plan back to the ground grid, then land (in place if none certifies).
+    Return,
+    /// The firmware's return to launch, confirmed by the mode.
+    Rtl,
 }
 
 /// How `aeroswarm fly` shows the fleet while it flies (on stderr).
@@ -58,6 +75,41 @@ pub struct FlyOpts {
     /// What to do with a drone that strays or goes silent.
     #[arg(long, value_enum, default_value_t = PolicyArg::Hold)]
     pub policy: PolicyArg,
+    /// What every vehicle still flying does on Ctrl-C or SIGTERM.
+    #[arg(long, value_enum, default_value_t = AbortArg::Land)]
+    pub abort: AbortArg,
+    /// Fly only if every vehicle passes preflight and confirms its arming (otherwise the others
+    /// fly a certified plan without the ones that did not).
+    #[arg(long)]
+    pub require_all: bool,
+    /// Lowest GPS fix type before arming (3: 3D fix; 0: no GPS needed, e.g. motion capture).
+    #[arg(long, default_value_t = 3)]
+    pub min_gps_fix: u8,
+    /// Fewest GPS satellites before arming.
+    #[arg(long, default_value_t = 8)]
+    pub min_satellites: u8,
+    /// Least battery before arming (%; 0: not checked).
+    #[arg(long, default_value_t = 60.0)]
+    pub min_battery: f64,
+    /// Farthest a vehicle may stand from its start, or its home and estimator origin from
+    /// where the show puts them (m).
+    #[arg(long, default_value_t = 1.5)]
+    pub max_start_offset: f64,
+    /// Longest wait for preflight telemetry (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub preflight_timeout: f64,
+    /// Longest a mode change, arming or takeoff may take to be confirmed (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub arm_timeout: f64,
+    /// Longest a landing may take to be confirmed by disarming (s).
+    #[arg(long, default_value_t = 90.0)]
+    pub land_timeout: f64,
+    /// Wait for a COMMAND_ACK before sending a command again (s).
+    #[arg(long, default_value_t = 0.5)]
+    pub ack_timeout: f64,
+    /// Sends of a command in all before it counts as unanswered.
+    #[arg(long, default_value_t = 5)]
+    pub ack_tries: u8,
     /// Largest distance from the plan before the policy applies (m).
     #[arg(long, default_value_t = 2.0)]
     pub max_deviation: f64,
@@ -92,12 +144,45 @@ fn abort_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
     Ok(flag)
 }
 
-/// `aeroswarm fly DIR ...`.
-pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
+/// The certified planning a flight needs, from the mission layer.
+struct Planner(aeroswarm_mission::flight::FlightPlanner);
+
+impl Replanner for Planner {
+    fn lost(
+        &mut self,
+        current: &aeroswarm_plan::Plan,
+        lost: usize,
+        at_s: f64,
+    ) -> Option<(aeroswarm_plan::Plan, Vec<usize>)> {
+        self.0.lost(current, lost, at_s)
+    }
+    fn excluded(
+        &mut self,
+        plan: &aeroswarm_plan::Plan,
+        excluded: &[usize],
+    ) -> Option<(aeroswarm_plan::Plan, Vec<usize>)> {
+        self.0.excluded(plan, excluded)
+    }
+    fn return_to_ground(
+        &mut self,
+        current: &aeroswarm_plan::Plan,
+        at_s: f64,
+    ) -> Option<aeroswarm_plan::Plan> {
+        self.0.return_to_ground(current, at_s)
+    }
+}
+
+/// Checks the flags a user types against their documented ranges.
+fn check_opts(o: &FlyOpts) -> Result<()> {
     for (what, v, max) in [
         ("--max-deviation", o.max_deviation, 1000.0),
         ("--silence", o.silence, 3600.0),
         ("--speedup", o.speedup, 100.0),
+        ("--max-start-offset", o.max_start_offset, 1000.0),
+        ("--preflight-timeout", o.preflight_timeout, 600.0),
+        ("--arm-timeout", o.arm_timeout, 600.0),
+        ("--land-timeout", o.land_timeout, 3600.0),
+        ("--ack-timeout", o.ack_timeout, 60.0),
     ] {
         if !(v.is_finite() && v > 0.0 && v <= max) {
             return Err(invalid(format!(
@@ -105,6 +190,64 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
             )));
         }
     }
+    if !(o.min_battery.is_finite() && (0.0..=100.0).contains(&o.min_battery)) {
+        return Err(invalid(format!(
+            "error: --min-battery must be within [0, 100], got {}",
+            o.min_battery
+        )));
+    }
+    if o.min_gps_fix > 8 || o.ack_tries == 0 || o.ack_tries > 20 {
+        return Err(invalid(
+            "error: --min-gps-fix is 0 to 8 and --ack-tries 1 to 20",
+        ));
+    }
+    Ok(())
+}
+
+/// The flight's settings from the flags.
+fn config(o: &FlyOpts) -> Result<FlyConfig> {
+    Ok(FlyConfig {
+        rate_hz: o.rate,
+        autopilot: match o.autopilot {
+            AutopilotArg::Px4 => Autopilot::Px4,
+            AutopilotArg::Ardupilot => Autopilot::ArduPilot,
+        },
+        policy: match o.policy {
+            PolicyArg::Hold => Policy::Hold,
+            PolicyArg::Land => Policy::Land,
+            PolicyArg::Rtl => Policy::Rtl,
+        },
+        abort_policy: match o.abort {
+            AbortArg::Hold => AbortPolicy::Hold,
+            AbortArg::Land => AbortPolicy::Land,
+            AbortArg::Return => AbortPolicy::Return,
+            AbortArg::Rtl => AbortPolicy::Rtl,
+        },
+        max_deviation_m: o.max_deviation,
+        silence_s: o.silence,
+        speedup: o.speedup,
+        origin: o.origin,
+        require_all: o.require_all,
+        preflight: offboard::preflight::Thresholds {
+            min_fix_type: o.min_gps_fix,
+            min_satellites: o.min_satellites,
+            min_battery_pct: o.min_battery,
+            max_offset_m: o.max_start_offset,
+        },
+        preflight_s: o.preflight_timeout,
+        commands: offboard::command::Protocol {
+            timeout: std::time::Duration::from_secs_f64(o.ack_timeout),
+            tries: o.ack_tries,
+        },
+        arm_timeout_s: o.arm_timeout,
+        land_timeout_s: o.land_timeout,
+        abort: Some(abort_flag()?),
+    })
+}
+
+/// `aeroswarm fly DIR ...`.
+pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
+    check_opts(o)?;
     // Never flown on the folder's word: the trajectories are certified again here, and the
     // plan flown is the one certified (with its phases from plan.json, for gap-fill).
     let base = aeroswarm_mission::PlanFolder::new(dir)
@@ -138,45 +281,18 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         );
         return Ok(());
     }
-    let cfg = FlyConfig {
-        rate_hz: o.rate,
-        autopilot: match o.autopilot {
-            AutopilotArg::Px4 => Autopilot::Px4,
-            AutopilotArg::Ardupilot => Autopilot::ArduPilot,
-        },
-        policy: match o.policy {
-            PolicyArg::Hold => Policy::Hold,
-            PolicyArg::Land => Policy::Land,
-        },
-        max_deviation_m: o.max_deviation,
-        silence_s: o.silence,
-        speedup: o.speedup,
-        lead_in_s: 1.0,
-        origin: o.origin,
-        abort: Some(abort_flag()?),
-    };
-    // Gap-fill from the plan folder: the planner replans the others around a lost drone and
-    // the result is flown only when certified.
-    // The last certified gap-fill and, per trajectory of it, the original drone.
-    let mut replanned: Option<(aeroswarm_plan::Plan, Vec<usize>)> = None;
-    let mut orig_of: Vec<usize> = (0..n).collect();
-    let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
-        let input = aeroswarm_plan::gapfill::ReplanInput {
-            lost,
-            at_s: at,
-            envelope: base.envelope.clone(),
-        };
-        let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
-        let cert = aeroswarm_plan::certify(&r.plan, &base.envelope);
-        if !cert.certified {
-            return None;
-        }
-        orig_of = r.original_ids.iter().map(|&i| orig_of[i]).collect();
-        replanned = Some((r.plan.clone(), orig_of.clone()));
-        Some((r.plan, r.original_ids))
-    };
-    // The plan read back with its phases (gap-fill needs them); the same trajectories.
-    let flown = &base.plan;
+    let cfg = config(o)?;
+    let mut planner = Planner(aeroswarm_mission::flight::FlightPlanner::new(
+        base.envelope.clone(),
+    ));
+    let mut show = status_printer(o);
+    let flight = offboard::fly(&base.plan, &fleet, &cfg, &mut planner, &mut show)
+        .map_err(|e| invalid(format!("error: {e}")))?;
+    report(dir, &base.envelope, n, flight)
+}
+
+/// Prints the preflight table and the live status on stderr, as `--status` asks.
+fn status_printer(o: &FlyOpts) -> impl FnMut(Progress<'_>) + use<> {
     let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let table = match o.status {
         StatusArg::Auto => terminal.then_some(true),
@@ -184,55 +300,66 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         StatusArg::Lines => Some(false),
         StatusArg::Off => None,
     };
+    let rows = o.status_rows;
     // Lines of the table last drawn, to redraw it in place on a terminal.
     let mut drawn = 0usize;
-    let (reports, events) = offboard::fly(
-        flown,
-        &fleet,
-        &cfg,
-        &mut |t, r| match table {
-            Some(true) => {
-                let text = aeroswarm_vehicles::status::table(t, r, o.status_rows);
-                if terminal && drawn > 0 {
-                    // Up to the table's first line, clear to the end of the screen.
-                    eprint!("\x1b[{drawn}F\x1b[J");
-                }
-                drawn = text.lines().count();
-                eprint!("{text}");
-                if !terminal {
-                    eprintln!();
-                }
+    move |p| match (p, table) {
+        (Progress::Preflight(checks), _) => {
+            eprint!("{}", offboard::preflight::table(checks, rows));
+            drawn = 0;
+        }
+        (Progress::Status(t, r), Some(true)) => {
+            let text = aeroswarm_vehicles::status::table(t, r, rows);
+            if terminal && drawn > 0 {
+                // Up to the table's first line, clear to the end of the screen.
+                eprint!("\x1b[{drawn}F\x1b[J");
             }
-            Some(false) => {
-                let handled = r
-                    .iter()
-                    .filter(|d| d.state != offboard::DroneState::Flying)
-                    .count();
-                let worst = r.iter().map(|d| d.max_deviation_m).fold(0.0, f64::max);
-                eprintln!(
-                    "t = {t:6.1} s: {} flying, {handled} handled by policy, worst deviation {worst:.2} m",
-                    r.len() - handled
-                );
+            drawn = text.lines().count();
+            eprint!("{text}");
+            if !terminal {
+                eprintln!();
             }
-            None => {}
-        },
-        &mut replan,
-    )
-    .map_err(|e| invalid(format!("error: {e}")))?;
-    for e in &events {
+        }
+        (Progress::Status(t, r), Some(false)) => {
+            let flying = r
+                .iter()
+                .filter(|d| d.state == offboard::DroneState::Flying)
+                .count();
+            let worst = r.iter().map(|d| d.max_deviation_m).fold(0.0, f64::max);
+            eprintln!(
+                "t = {t:6.1} s: {flying} flying, {} handled or excluded, worst deviation {worst:.2} m",
+                r.len() - flying
+            );
+        }
+        (Progress::Status(..), None) => {}
+    }
+}
+
+/// Writes `fly.json` (and the plan flown when it changed), prints the summary, and fails with
+/// exit 5 unless every vehicle flew the show to a confirmed end.
+fn report(
+    dir: &Path,
+    envelope: &aeroswarm_plan::Envelope,
+    n: usize,
+    flight: offboard::Flight,
+) -> Result<()> {
+    for e in &flight.events {
         println!("{e}");
     }
     let folder = aeroswarm_mission::PlanFolder::new(dir);
     let mut log = offboard::FlightLog {
         frame: "NED (MAVLink LOCAL_NED)".into(),
-        drones: reports.clone(),
-        events,
+        drones: flight.reports.clone(),
+        events: flight.events.clone(),
+        preflight: flight.preflight.clone(),
+        timing: flight.timing.clone(),
+        refused: flight.refused.clone(),
         replanned: None,
     };
-    if let Some((plan, ids)) = &replanned {
+    if let Some((plan, ids)) = &flight.replanned {
         // The plan the fleet finished on, for inspection and for the tests.
         folder
-            .write_trajectories_as("fly-replanned.json", plan, &base.envelope)
+            .write_trajectories_as("fly-replanned.json", plan, envelope)
             .map_err(crate::cmd::mission)?;
         log.replanned = Some(offboard::ReplannedLog {
             file: "fly-replanned.json".into(),
@@ -242,44 +369,45 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
     folder
         .write_record("fly.json", &log)
         .map_err(crate::cmd::mission)?;
-    for r in &reports {
-        if let offboard::DroneState::Handled {
-            reason,
-            at_s,
-            policy,
-        } = &r.state
-        {
-            println!(
-                "drone {}: {policy:?} at t = {at_s:.1} s ({reason})",
-                r.drone
-            );
-        }
+    let tm = &flight.timing;
+    println!(
+        "timing: preflight {:.1} s, arming {:.1} s (slowest vehicle {:.1} s), takeoff {}, landing {:.1} s",
+        tm.preflight_s,
+        tm.arming_s,
+        tm.slowest_arming_s,
+        tm.takeoff_s
+            .map_or_else(|| "-".to_string(), |t| format!("{t:.1} s")),
+        tm.finish_s
+    );
+    if let Some(why) = &flight.refused {
+        return Err(crate::cmd::Failure::Incomplete(format!(
+            "error: the flight was refused: {why}; wrote {}",
+            folder.path("fly.json").display()
+        ))
+        .into());
     }
-    let worst = reports
+    let incomplete = flight.incomplete();
+    let worst = flight
+        .reports
         .iter()
         .map(|r| r.max_deviation_m)
         .fold(0.0, f64::max);
-    let handled: Vec<String> = reports
-        .iter()
-        .filter_map(|r| match &r.state {
-            offboard::DroneState::Handled { reason, at_s, .. } => {
-                Some(format!("drone {} at t = {at_s:.1} s ({reason})", r.drone))
-            }
-            offboard::DroneState::Flying => None,
-        })
-        .collect();
     println!(
-        "flew {} of {n} drones to the end over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
-        n - handled.len(),
-        reports.iter().map(|r| r.setpoints).sum::<usize>(),
+        "flew {} of {n} drones to a confirmed end over MAVLink: {} set-points sent, worst deviation {worst:.3} m; wrote {}",
+        n - incomplete.len(),
+        flight.reports.iter().map(|r| r.setpoints).sum::<usize>(),
         folder.path("fly.json").display()
     );
-    if !handled.is_empty() {
+    if !incomplete.is_empty() {
         // An operator must not read a flight that lost vehicles as a success.
+        let list: Vec<String> = incomplete
+            .iter()
+            .map(|(d, why)| format!("drone {d}: {why}"))
+            .collect();
         return Err(crate::cmd::Failure::Incomplete(format!(
-            "error: {} of {n} vehicles did not fly the show to its end: {}",
-            handled.len(),
-            handled.join("; ")
+            "error: {} of {n} vehicles did not fly the show to a confirmed end: {}",
+            incomplete.len(),
+            list.join("; ")
         ))
         .into());
     }

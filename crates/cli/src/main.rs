@@ -10,7 +10,7 @@
 //! | 2 | usage error (clap) |
 //! | 3 | an output could not be written |
 //! | 4 | not certified: a plan written for inspection only, or trajectories that `certify`, `fly` and `export` refuse |
-//! | 5 | `fly`: the flight ran, but a vehicle was lost or handled by the policy (listed) |
+//! | 5 | `fly`: not every vehicle flew the show to a confirmed landing (listed), or the start was refused |
 
 mod cmd;
 mod coop_cmd;

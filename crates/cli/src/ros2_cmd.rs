@@ -378,11 +378,11 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     cfg.altitude_floor_m =
                         base.envelope.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
                     let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
-                        let input = aeroswarm_plan::gapfill::ReplanInput {
+                        let input = aeroswarm_plan::gapfill::ReplanInput::new(
                             lost,
-                            at_s: at,
-                            envelope: base.envelope.clone(),
-                        };
+                            at,
+                            base.envelope.clone(),
+                        );
                         let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
                         aeroswarm_plan::certify(&r.plan, &base.envelope)
                             .certified

@@ -80,3 +80,204 @@ fn state_rows(s: &aeroswarm_sim::Snapshot<'_>) -> Vec<u8> {
     }
     row
 }
+
+/// The planning a flight on real vehicles needs on the way, every plan certified before it is
+/// handed out: a gap-fill after a loss, a plan without the vehicles excluded before takeoff
+/// (who stay parked on their pads, and are certified against as parked for the rest of the
+/// flight), and a return to the ground grid after an abort.
+#[derive(Debug, Clone)]
+pub struct FlightPlanner {
+    envelope: aeroswarm_plan::Envelope,
+    /// Where excluded drones stand, for the whole flight.
+    parked: Vec<aeroswarm_types::Vec3>,
+}
+
+impl FlightPlanner {
+    /// Plans within `envelope` (the plan folder's).
+    pub fn new(envelope: aeroswarm_plan::Envelope) -> FlightPlanner {
+        FlightPlanner {
+            envelope,
+            parked: Vec::new(),
+        }
+    }
+
+    /// `plan` with the parked drones added as trajectories that stand still, certified. The
+    /// pairwise proofs are left out: they speak of the plan's own drones only, so every pair
+    /// with a parked drone is checked exactly.
+    pub fn certified(&self, plan: &Plan) -> bool {
+        if self.parked.is_empty() {
+            return aeroswarm_plan::certify(plan, &self.envelope).certified;
+        }
+        let mut with = plan.clone();
+        with.proofs.clear();
+        let duration_s = plan.duration_s.max(1e-3);
+        for &p in &self.parked {
+            with.segments.push(vec![aeroswarm_plan::Quintic {
+                t0: 0.0,
+                duration_s,
+                p0: p,
+                p1: p,
+            }]);
+        }
+        aeroswarm_plan::certify(&with, &self.envelope).certified
+    }
+
+    /// The others' plan after drone `lost` of `current` is taken out at `at_s`, and which
+    /// trajectory of `current` each of its trajectories is; `None` unless it certifies.
+    pub fn lost(&self, current: &Plan, lost: usize, at_s: f64) -> Option<(Plan, Vec<usize>)> {
+        let input = aeroswarm_plan::gapfill::ReplanInput {
+            parked: self.parked.clone(),
+            ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.envelope.clone())
+        };
+        let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
+        self.certified(&r.plan).then_some((r.plan, r.original_ids))
+    }
+
+    /// `plan` without the `excluded` drones, who stay parked where it starts them, and which
+    /// drone of `plan` each trajectory is: the others' gap-fill from the end of the takeoff
+    /// (or the start when there is none) when it certifies with them parked, else the others'
+    /// own trajectories when those do (a gap-fill may land a drone on a parked one's pad).
+    /// `None` when neither certifies.
+    pub fn excluded(&mut self, plan: &Plan, excluded: &[usize]) -> Option<(Plan, Vec<usize>)> {
+        let n = plan.segments.len();
+        if excluded.iter().any(|&d| d >= n) {
+            return None;
+        }
+        let before = self.parked.clone();
+        let filled = self.gap_filled(plan, excluded);
+        self.parked
+            .extend(excluded.iter().map(|&d| plan.sample(d, 0.0).position));
+        let kept: Vec<usize> = (0..n).filter(|d| !excluded.contains(d)).collect();
+        let subset = Plan {
+            segments: kept.iter().map(|&d| plan.segments[d].clone()).collect(),
+            phases: plan.phases.clone(),
+            duration_s: plan.duration_s,
+            proofs: Vec::new(),
+        };
+        let found = filled
+            .filter(|(p, _)| self.certified(p))
+            .or_else(|| self.certified(&subset).then_some((subset, kept)));
+        if found.is_none() {
+            self.parked = before;
+        }
+        found
+    }
+
+    /// The others' gap-fill after the takeoff, one excluded drone at a time, each replan
+    /// keeping clear of the drones parked so far.
+    fn gap_filled(&self, plan: &Plan, excluded: &[usize]) -> Option<(Plan, Vec<usize>)> {
+        let mut parked = self.parked.clone();
+        let at = plan
+            .phases
+            .iter()
+            .find(|p| p.name == "takeoff")
+            .map_or(0.0, |p| p.start_s + p.transition_s);
+        let mut current = plan.clone();
+        let mut ids: Vec<usize> = (0..plan.segments.len()).collect();
+        for &d in excluded {
+            let k = ids.iter().position(|&i| i == d)?;
+            parked.push(plan.sample(d, 0.0).position);
+            let input = aeroswarm_plan::gapfill::ReplanInput {
+                parked: parked.clone(),
+                ..aeroswarm_plan::gapfill::ReplanInput::new(k, at, self.envelope.clone())
+            };
+            let r = aeroswarm_plan::gapfill::replan(&current, &input).ok()?;
+            ids = r.original_ids.iter().map(|&i| ids[i]).collect();
+            current = r.plan;
+        }
+        Some((current, ids))
+    }
+
+    /// From `at_s` of `current` back to the ground grid and down; `None` unless it certifies.
+    pub fn return_to_ground(&self, current: &Plan, at_s: f64) -> Option<Plan> {
+        let r =
+            aeroswarm_plan::gapfill::return_to_ground(current, at_s, &self.envelope, &self.parked)
+                .ok()?;
+        self.certified(&r.plan).then_some(r.plan)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::plan_show;
+
+    fn grid_show(n: usize) -> aeroswarm_show::Loaded {
+        let text = format!(
+            r#"version = 1
+drones = {n}
+[start]
+kind = "grid"
+spacing = 3.0
+[limits]
+min_separation = 2.0
+max_speed_horizontal = 6.0
+max_speed_vertical = 2.5
+max_acceleration = 3.0
+altitude_floor = 4.0
+altitude_ceiling = 40.0
+geofence = {{ min = [-60.0, -60.0, 0.0], max = [60.0, 60.0, 40.0] }}
+[[formations]]
+name = "ring"
+pattern = {{ kind = "circle", radius = 10.0 }}
+placement = {{ centre = [0.0, 0.0, 16.0], pitch_deg = 90.0 }}
+transition = "auto"
+hold = 2.0
+[[formations]]
+name = "line"
+pattern = {{ kind = "line", length = 30.0 }}
+placement = {{ centre = [0.0, 0.0, 10.0] }}
+transition = "auto"
+hold = 2.0
+"#
+        );
+        let path = std::path::Path::new("t.toml");
+        aeroswarm_show::load_str(&text, path, &aeroswarm_show::FileAssets::new("."))
+            .expect("show loads")
+    }
+
+    #[test]
+    fn excluded_drones_stay_parked_and_everything_after_is_certified_against_them() {
+        let show = grid_show(12);
+        let planned = plan_show(
+            &show,
+            std::path::Path::new("t.toml"),
+            10.0,
+            &mut |_, _, _| {},
+        )
+        .expect("plans");
+        let plan = planned.plan;
+        let mut fp = FlightPlanner::new(planned.envelope.clone());
+        let (without, ids) = fp
+            .excluded(&plan, &[3, 7])
+            .expect("a certified plan without 3 and 7");
+        assert_eq!(ids.len(), 10);
+        assert!(!ids.contains(&3) && !ids.contains(&7));
+        // Nobody flies through the parked drones' pads: certified with them standing there.
+        assert!(fp.certified(&without));
+        let pad3 = plan.sample(3, 0.0).position;
+        for k in 0..without.segments.len() {
+            for i in 0..=200 {
+                let t = without.duration_s * i as f64 / 200.0;
+                let p = without.sample(k, t).position;
+                assert!(
+                    planned.envelope.separation.clearance(&(p - pad3)) >= 1.0 - 1e-9,
+                    "trajectory {k} at t = {t} comes near drone 3's pad"
+                );
+            }
+        }
+        // A later loss is gap-filled and certified with the parked drones still there.
+        let at = without.duration_s * 0.5;
+        let (after, ids2) = fp.lost(&without, 0, at).expect("a certified gap-fill");
+        assert_eq!(ids2.len(), 9);
+        assert!(fp.certified(&after));
+        // And the abort's way home ends on the ground, certified.
+        let home = fp
+            .return_to_ground(&after, at + 1.0)
+            .expect("a certified return");
+        for k in 0..home.segments.len() {
+            let end = home.sample(k, home.duration_s).position;
+            assert!(end.z.abs() < 1e-6, "trajectory {k} ends at {end:?}");
+        }
+    }
+}

@@ -32,11 +32,7 @@ pub fn replan_folder(
     rate: f64,
 ) -> Result<Replanned, MissionError> {
     let base = folder.replannable()?;
-    let input = ReplanInput {
-        lost,
-        at_s,
-        envelope: base.envelope.clone(),
-    };
+    let input = ReplanInput::new(lost, at_s, base.envelope.clone());
     let r = aeroswarm_plan::gapfill::replan(&base.plan, &input)
         .map_err(|e| MissionError::Invalid(e.to_string()))?;
     let certificate = aeroswarm_plan::certify(&r.plan, &base.envelope);

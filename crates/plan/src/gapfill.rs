@@ -22,6 +22,21 @@ pub struct ReplanInput {
     /// The original show's envelope: the rest is planned within it (repairs within its
     /// bounds, the landing on its ground) and certified against it.
     pub envelope: Envelope,
+    /// Drones standing still outside the plan (excluded before takeoff, on their pads): no
+    /// formation slot within their separation is used, and no drone lands on top of them.
+    pub parked: Vec<Vec3>,
+}
+
+impl ReplanInput {
+    /// Losing `lost` at `at_s` within `envelope`, nobody parked.
+    pub fn new(lost: usize, at_s: f64, envelope: Envelope) -> ReplanInput {
+        ReplanInput {
+            lost,
+            at_s,
+            envelope,
+            parked: Vec::new(),
+        }
+    }
 }
 
 /// The replanned show: the remaining drones' trajectories (index `k` is original drone
@@ -62,6 +77,40 @@ fn landing_phase(start_s: f64, transition_s: f64, groups: usize, n: usize) -> Ph
     }
 }
 
+/// Drops the formation slots a parked drone would be too close to, as long as enough slots
+/// are left for the `flying` drones; before a landing (straight down from the last slots) also
+/// the slots above a parked drone.
+fn avoid_parked(
+    phases: &mut [PhaseInput],
+    parked: &[Vec3],
+    envelope: &Envelope,
+    flying: usize,
+    lands: bool,
+) {
+    if parked.is_empty() {
+        return;
+    }
+    let sep = &envelope.separation;
+    let last = phases.len().saturating_sub(1);
+    for (i, ph) in phases.iter_mut().enumerate() {
+        let descends = lands && i == last;
+        let free: Vec<Vec3> = ph
+            .targets
+            .iter()
+            .copied()
+            .filter(|t| {
+                parked.iter().all(|p| {
+                    let d = t - p;
+                    sep.kept(&d) && (!descends || d.xy().norm() >= sep.horizontal_m)
+                })
+            })
+            .collect();
+        if free.len() >= flying {
+            ph.targets = free;
+        }
+    }
+}
+
 /// Replans `original` after losing `input.lost` at `input.at_s`. Phases of the original plan
 /// name what remains: every phase with a `formation` index is flown again; a final `landing`
 /// returns the fleet to the ground.
@@ -70,6 +119,45 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     if input.lost >= n {
         return Err(ReplanError::NoSuchDrone(input.lost, n));
     }
+    continue_show(original, input, Some(input.lost), Rest::Show)
+}
+
+/// An aborted show brought home from `at_s`: every drone finishes the leg it is flying, then
+/// flies back above the ground grid (where the takeoff ended, or to the show's start when it
+/// has no takeoff), the assignment choosing who goes to which pad, then lands straight down
+/// layer by layer when the show has a ground. Certify the result like any plan.
+pub fn return_to_ground(
+    original: &Plan,
+    at_s: f64,
+    envelope: &Envelope,
+    parked: &[Vec3],
+) -> Result<Replanned, ReplanError> {
+    let input = ReplanInput {
+        parked: parked.to_vec(),
+        ..ReplanInput::new(usize::MAX, at_s, envelope.clone())
+    };
+    continue_show(original, &input, None, Rest::Home)
+}
+
+/// What is flown after the leg in progress.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rest {
+    /// The show's remaining formations, then its landing.
+    Show,
+    /// Back above the ground grid, then down.
+    Home,
+}
+
+/// The show from `at_s` on without `lost`: the leg in progress finished as planned, then
+/// `rest`, planned and repaired within `envelope`.
+fn continue_show(
+    original: &Plan,
+    input: &ReplanInput,
+    lost: Option<usize>,
+    rest_kind: Rest,
+) -> Result<Replanned, ReplanError> {
+    let n = original.segments.len();
+    let lost = lost.unwrap_or(usize::MAX);
     if !(input.at_s >= 0.0 && input.at_s <= original.duration_s) {
         return Err(ReplanError::BadTime(input.at_s, original.duration_s));
     }
@@ -80,7 +168,7 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     }) {
         return Err(ReplanError::GroundPhase(input.at_s, ph.name.clone()));
     }
-    let keep: Vec<usize> = (0..n).filter(|&d| d != input.lost).collect();
+    let keep: Vec<usize> = (0..n).filter(|&d| d != lost).collect();
     // Every leg is shared by the whole fleet: the one flying at `at_s` ends at the same time for all.
     let probe = keep.first().copied().unwrap_or(0);
     let segs = &original.segments[probe];
@@ -111,6 +199,15 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     let mut phases = Vec::new();
     let mut lands = false;
     for ph in &original.phases {
+        if rest_kind == Rest::Home {
+            let end = ph.start_s + ph.transition_s;
+            if end <= from_s + 1e-9 {
+                let mut kept = ph.clone();
+                kept.hold_s = kept.hold_s.min(from_s - end).max(0.0);
+                flown.push(kept);
+            }
+            continue;
+        }
         let end = ph.start_s + ph.transition_s;
         if ph.name == "landing" {
             lands = ph.start_s + 1e-9 >= from_s || end > from_s;
@@ -141,6 +238,29 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
             hold_s: hold,
         });
     }
+    if rest_kind == Rest::Home {
+        // Above the pads: where the takeoff ended, or the show's start without one.
+        let above = original
+            .phases
+            .iter()
+            .find(|p| p.name == "takeoff")
+            .map_or(0.0, |p| p.start_s + p.transition_s);
+        formations.push(None);
+        phases.push(PhaseInput {
+            name: "return".into(),
+            targets: (0..n).map(|d| original.sample(d, above).position).collect(),
+            transition_s: None,
+            hold_s: 0.0,
+        });
+        lands = true;
+    }
+    avoid_parked(
+        &mut phases,
+        &input.parked,
+        &input.envelope,
+        keep.len(),
+        lands,
+    );
     let mut rest = plan(&PlanInput {
         start: start.clone(),
         phases,

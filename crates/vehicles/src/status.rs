@@ -38,7 +38,11 @@ fn opt<T>(v: Option<T>, f: impl Fn(T) -> String) -> String {
 pub fn table(t: f64, reports: &[DroneReport], max_rows: usize) -> String {
     let handled = reports
         .iter()
-        .filter(|r| r.state != DroneState::Flying)
+        .filter(|r| matches!(r.state, DroneState::Handled { .. }))
+        .count();
+    let excluded = reports
+        .iter()
+        .filter(|r| matches!(r.state, DroneState::Excluded { .. }))
         .count();
     let late = reports.iter().filter(|r| late(r)).count();
     let worst = reports
@@ -48,9 +52,9 @@ pub fn table(t: f64, reports: &[DroneReport], max_rows: usize) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "t = {t:7.1} s | {} drones: {} flying, {handled} handled by policy, {late} late | worst deviation {worst:.2} m",
+        "t = {t:7.1} s | {} drones: {} flying, {handled} handled by policy, {late} late, {excluded} excluded | worst deviation {worst:.2} m",
         reports.len(),
-        reports.len() - handled
+        reports.len() - handled - excluded
     );
     let _ = writeln!(
         out,
@@ -66,7 +70,18 @@ pub fn table(t: f64, reports: &[DroneReport], max_rows: usize) -> String {
     });
     for r in order.iter().take(max_rows) {
         let (state, note) = match &r.state {
-            DroneState::Flying => ("flying".to_string(), String::new()),
+            DroneState::Flying => (
+                "flying".to_string(),
+                match &r.finish {
+                    Some(f) => f.to_string(),
+                    None => r.last_text.clone().unwrap_or_default(),
+                },
+            ),
+            DroneState::Excluded { reason } => ("excluded".to_string(), reason.clone()),
+            DroneState::Aborted { at_s, policy } => (
+                "aborted".to_string(),
+                format!("at {at_s:.1} s: {policy:?}").to_lowercase(),
+            ),
             DroneState::Handled {
                 reason,
                 at_s,
@@ -128,7 +143,10 @@ mod tests {
             mode: Some("offboard".into()),
             deviation_m: Some(0.01 * drone as f64),
             max_deviation_m: 0.02 * drone as f64,
+            armed_after_s: Some(2.0),
             state: DroneState::Flying,
+            finish: None,
+            last_text: None,
         }
     }
 

@@ -89,6 +89,98 @@ pub struct Telemetry {
     pub custom_mode: Option<u32>,
     /// The firmware the last heartbeat named.
     pub autopilot: Option<common::MavAutopilot>,
+    /// The last GPS fix (`GLOBAL_POSITION_INT`) placed in the show's frame, whatever the
+    /// position source: preflight compares it with the local position and the pad.
+    pub global_position: Option<(Vec3, Instant)>,
+    /// `GPS_RAW_INT`: fix type (0 no GPS … 3 3D … 6 RTK fixed) and satellites visible.
+    pub gps: Option<GpsFix>,
+    /// Battery left (%), from `SYS_STATUS` or, when that says unknown, `BATTERY_STATUS`.
+    pub battery_pct: Option<f64>,
+    /// `SYS_STATUS` sensor bits: present, enabled, healthy.
+    pub sensors: Option<Sensors>,
+    /// `ESTIMATOR_STATUS` flags (PX4 sends it; ArduPilot reports its EKF's health in
+    /// `SYS_STATUS`'s AHRS bit instead, see [`Sensors`]).
+    pub estimator: Option<common::EstimatorStatusFlags>,
+    /// `HOME_POSITION`, where the vehicle will return to.
+    pub home: Option<Geodetic>,
+    /// `GPS_GLOBAL_ORIGIN`, the geographic place of its `LOCAL_NED` origin.
+    pub ekf_origin: Option<Geodetic>,
+    /// `EXTENDED_SYS_STATE`'s landed state.
+    pub landed: Option<common::MavLandedState>,
+    /// `COMMAND_ACK`s, oldest first (the last [`KEEP_ACKS`]).
+    pub acks: Vec<Ack>,
+    /// `STATUSTEXT`s, oldest first (the last [`KEEP_TEXTS`]).
+    pub texts: Vec<StatusText>,
+}
+
+/// `COMMAND_ACK`s kept per vehicle (commands are matched by id and time, so a few suffice).
+pub const KEEP_ACKS: usize = 32;
+/// `STATUSTEXT`s kept per vehicle.
+pub const KEEP_TEXTS: usize = 16;
+
+/// A GPS receiver's state (`GPS_RAW_INT`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct GpsFix {
+    /// `GPS_FIX_TYPE` (3: 3D fix).
+    pub fix_type: u8,
+    /// Satellites visible.
+    pub satellites: u8,
+}
+
+/// `SYS_STATUS`'s sensor bit fields.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensors {
+    /// Present.
+    pub present: common::MavSysStatusSensor,
+    /// Enabled.
+    pub enabled: common::MavSysStatusSensor,
+    /// Healthy.
+    pub health: common::MavSysStatusSensor,
+}
+
+impl Sensors {
+    /// Whether `bit` is present and enabled but not healthy (a sensor not present is not
+    /// unhealthy: a vehicle without GPS does not report GPS trouble).
+    pub fn failing(&self, bit: common::MavSysStatusSensor) -> bool {
+        self.present.contains(bit) && self.enabled.contains(bit) && !self.health.contains(bit)
+    }
+}
+
+/// A `COMMAND_ACK` as received.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ack {
+    /// The command answered.
+    pub command: common::MavCmd,
+    /// Its result.
+    pub result: common::MavResult,
+    /// When it arrived.
+    pub at: Instant,
+}
+
+/// A `STATUSTEXT` as received.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StatusText {
+    /// Severity (0 emergency … 7 debug).
+    pub severity: common::MavSeverity,
+    /// The text.
+    pub text: String,
+    /// When it arrived.
+    pub at: Instant,
+}
+
+fn keep_last<T>(v: &mut Vec<T>, item: T, n: usize) {
+    if v.len() >= n {
+        v.remove(0);
+    }
+    v.push(item);
+}
+
+fn geodetic(lat: i32, lon: i32, alt_mm: i32) -> Geodetic {
+    Geodetic {
+        lat_deg: lat as f64 * 1e-7,
+        lon_deg: lon as f64 * 1e-7,
+        alt_m: alt_mm as f64 * 1e-3,
+    }
 }
 
 impl Telemetry {
@@ -117,10 +209,12 @@ impl Telemetry {
                     self.unplaced_global += 1;
                     return;
                 };
+                let p = global_to_show(g, origin);
+                self.global_position = Some((p, now));
                 if self.local_positions > 0 {
                     return;
                 }
-                self.position = Some((global_to_show(g, origin), now));
+                self.position = Some((p, now));
                 self.source = Some(PositionSource::Global);
             }
             MavMessage::HEARTBEAT(h) => {
@@ -132,6 +226,67 @@ impl Telemetry {
                 self.custom_mode = Some(h.custom_mode);
                 self.autopilot = Some(h.autopilot);
             }
+            _ => self.update_status(msg, now),
+        }
+    }
+
+    /// The messages about the vehicle's health, home and commands.
+    fn update_status(&mut self, msg: &MavMessage, now: Instant) {
+        match msg {
+            MavMessage::GPS_RAW_INT(g) => {
+                self.gps = Some(GpsFix {
+                    fix_type: g.fix_type as u8,
+                    satellites: g.satellites_visible,
+                });
+            }
+            MavMessage::SYS_STATUS(s) => {
+                self.sensors = Some(Sensors {
+                    present: s.onboard_control_sensors_present,
+                    enabled: s.onboard_control_sensors_enabled,
+                    health: s.onboard_control_sensors_health,
+                });
+                // -1: the autopilot does not estimate it.
+                if s.battery_remaining >= 0 {
+                    self.battery_pct = Some(s.battery_remaining as f64);
+                }
+            }
+            // The first battery (id 0) wins over SYS_STATUS's estimate.
+            MavMessage::BATTERY_STATUS(b)
+                if b.battery_remaining >= 0 && (self.battery_pct.is_none() || b.id == 0) =>
+            {
+                self.battery_pct = Some(b.battery_remaining as f64);
+            }
+            MavMessage::ESTIMATOR_STATUS(e) => self.estimator = Some(e.flags),
+            MavMessage::HOME_POSITION(h) => {
+                self.home = Some(geodetic(h.latitude, h.longitude, h.altitude));
+            }
+            MavMessage::GPS_GLOBAL_ORIGIN(o) => {
+                self.ekf_origin = Some(geodetic(o.latitude, o.longitude, o.altitude));
+            }
+            MavMessage::EXTENDED_SYS_STATE(x) => self.landed = Some(x.landed_state),
+            MavMessage::COMMAND_ACK(a) => keep_last(
+                &mut self.acks,
+                Ack {
+                    command: a.command,
+                    result: a.result,
+                    at: now,
+                },
+                KEEP_ACKS,
+            ),
+            MavMessage::STATUSTEXT(t) => keep_last(
+                &mut self.texts,
+                StatusText {
+                    severity: t.severity,
+                    text: t
+                        .text
+                        .to_str()
+                        .unwrap_or("(not UTF-8)")
+                        .trim_end_matches('\0')
+                        .to_string(),
+                    at: now,
+                },
+                KEEP_TEXTS,
+            ),
             _ => {}
         }
     }
@@ -153,11 +308,19 @@ pub fn mode_name(autopilot: Option<common::MavAutopilot>, custom_mode: u32) -> S
     match autopilot {
         Some(common::MavAutopilot::MAV_AUTOPILOT_PX4) => {
             let main = (custom_mode >> 16) & 0xff;
+            let sub = (custom_mode >> 24) & 0xff;
             match main {
                 1 => "manual",
                 2 => "altctl",
                 3 => "posctl",
-                4 => "auto",
+                4 => match sub {
+                    2 => "takeoff",
+                    3 => "hold",
+                    4 => "mission",
+                    5 => "rtl",
+                    6 => "land",
+                    _ => "auto",
+                },
                 5 => "acro",
                 6 => "offboard",
                 7 => "stabilized",

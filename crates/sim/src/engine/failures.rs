@@ -51,11 +51,7 @@ impl Sim {
         let Some(lost) = f.index[drone] else {
             return GapFillOutcome::NotInPlan;
         };
-        let input = ReplanInput {
-            lost,
-            at_s: t,
-            envelope: self.cfg.envelope.clone(),
-        };
+        let input = ReplanInput::new(lost, t, self.cfg.envelope.clone());
         match replan(&f.plan, &input) {
             Ok(r) => {
                 let cert = aeroswarm_plan::certify(&r.plan, &self.cfg.envelope);

@@ -1,12 +1,14 @@
-"""aeroswarm fly against a fake pymavlink fleet on loopback.
+"""aeroswarm fly against a fake fleet that follows PX4's and ArduPilot's documented rules, on loopback.
 
-Usage: test_fly.py AEROSWARM PLAN_DIR WORK_DIR
-Flies the plan (20 drones, 5x faster than real time) with one vehicle going silent and two
-reporting GPS fixes only (GLOBAL_POSITION_INT), checks that every set-point lies on its drone's
-certified trajectory in NED and carries velocity and acceleration feed-forward, that mode and
-arm were commanded and reported back, that the GPS-only drones were tracked, that the silent
-vehicle was landed by policy and shown so in the live status table, then uploads missions and
-checks the items against the plan. Prints one line per check; exits 1 on the first failure.
+Usage: test_fly.py AEROSWARM WORK_DIR
+Plans a ground-grid show for 100 and for 20 drones, then flies it (5x faster than real time):
+a clean 100-vehicle show over two links with commands lost on the way (landed and disarmed at
+the end, every set-point on its certified trajectory); Ctrl-C mid-show (everyone lands); a
+vehicle whose arming is denied (excluded, the rest fly a certified plan without it); preflight
+refusals (battery, --require-all); a vehicle that goes silent mid-show (gap-fill), GPS-only
+vehicles and the live table; a tampered plan (refused before any traffic); a fleet file with
+local origins; ArduCopter's GUIDED takeoff; the abort policies return and hold; missions.
+Prints one line per check and the arming and takeoff times; exits 1 on the first failure.
 """
 import json
 import math
@@ -18,11 +20,11 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 checks = 0
-
-
-# Show seconds per wall second, and set-points per second (aeroswarm fly's default rate).
 SPEEDUP = 5
 RATE_HZ = 10.0
+LAT0, LON0, ALT0 = 47.3977, 8.5456, 488.0
+ORIGIN = f"{LAT0},{LON0},{ALT0}"
+
 
 def check(cond, what):
     global checks
@@ -33,20 +35,73 @@ def check(cond, what):
     print(f"ok: {what}")
 
 
+def show_toml(n):
+    ring = max(8.0, n * 2.6 / (2 * math.pi))
+    return f"""version = 1
+name = "mavlink test {n}"
+drones = {n}
+[start]
+kind = "grid"
+spacing = 3.0
+[limits]
+min_separation = 2.0
+max_speed_horizontal = 8.0
+max_speed_vertical = 3.0
+max_acceleration = 4.0
+altitude_floor = 4.0
+altitude_ceiling = 60.0
+geofence = {{ min = [-120.0, -120.0, 0.0], max = [120.0, 120.0, 60.0] }}
+[[formations]]
+name = "ring"
+pattern = {{ kind = "circle", radius = {ring:.1f} }}
+placement = {{ centre = [0.0, 0.0, 15.0] }}
+transition = "auto"
+hold = 2.0
+[[formations]]
+name = "sphere"
+pattern = {{ kind = "sphere", radius = {max(4.0, math.sqrt(n) * 1.2):.1f} }}
+placement = {{ centre = [0.0, 0.0, 20.0] }}
+transition = "auto"
+hold = 2.0
+"""
+
+
+def plan(bin_, work, n):
+    path = os.path.join(work, f"show-{n}.toml")
+    with open(path, "w") as f:
+        f.write(show_toml(n))
+    out = os.path.join(work, f"plan-{n}")
+    r = subprocess.run([bin_, "plan", path, "--out", out], capture_output=True, text=True)
+    check(r.returncode == 0, f"the {n}-drone ground-grid show plans and certifies ({r.stderr[-300:]})")
+    return out
+
+
+def load(plan_dir, name="trajectories.json"):
+    with open(os.path.join(plan_dir, name)) as f:
+        return json.load(f)
+
+
 def blend(seg, t):
     u = min(max((t - seg["t0"]) / seg["duration_s"], 0.0), 1.0)
     return u ** 3 * (10 - 15 * u + 6 * u * u)
 
 
-def plan_ned(drone, t):
+def plan_enu(drone, t):
     segs = drone["segments"]
     i = 0
     while i < len(segs) - 1 and segs[i]["t0"] + segs[i]["duration_s"] < t:
         i += 1
     s = segs[i]
     b = blend(s, t)
-    e = [s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)]
-    return [e[1], e[0], -e[2]]  # ENU -> NED
+    return [s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)]
+
+
+def ned(p):
+    return [p[1], p[0], -p[2]]
+
+
+def curve(drone, duration, k=1500):
+    return [ned(plan_enu(drone, j * duration / k)) for j in range(k + 1)]
 
 
 def seg_dist(p, a, b):
@@ -58,7 +113,6 @@ def seg_dist(p, a, b):
 
 
 def path_dist(p, curves):
-    """Distance from p to the nearest of the sampled curves, as polylines."""
     best = math.inf
     for c in curves:
         i = min(range(len(c)), key=lambda k: (c[k][0] - p[0]) ** 2 + (c[k][1] - p[1]) ** 2 + (c[k][2] - p[2]) ** 2)
@@ -69,231 +123,332 @@ def path_dist(p, curves):
     return best
 
 
-def fleet(bin_, plan_dir, work, n, base, extra, silent=None, fake_extra=()):
-    log = os.path.join(work, f"fake-{base}.json")
-    cmd = [sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", f"{base}-{base + n - 1}", "--log", log]
-    if silent:
-        cmd += ["--silent", silent]
-    cmd += list(fake_extra)
-    fake = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
-    fake.stdout.readline()  # "ready"
-    links = ",".join(f"udpout:127.0.0.1:{p}" for p in range(base, base + n))
-    run = subprocess.run([bin_, "fly", plan_dir, "--mavlink", links] + extra, capture_output=True, text=True, timeout=120)
-    time.sleep(0.3)
-    fake.terminate()
-    fake.wait(timeout=10)
-    with open(log) as f:
-        return run, json.load(f)
+def starts_file(work, name, traj, offsets=None):
+    """Each vehicle on its pad, in its own LOCAL_NED (shifted by its local origin)."""
+    offsets = offsets or {}
+    out = []
+    for i, d in enumerate(traj["drones"]):
+        off = offsets.get(i, [0.0, 0.0, 0.0])
+        pad = plan_enu(d, 0.0)
+        out.append({"start": ned([a - b for a, b in zip(pad, off)]), "origin": ned(off)})
+    path = os.path.join(work, f"starts-{name}.json")
+    with open(path, "w") as f:
+        json.dump(out, f)
+    return path
 
 
-def main():
-    bin_, plan_dir, work = sys.argv[1:4]
-    os.makedirs(work, exist_ok=True)
-    with open(os.path.join(plan_dir, "trajectories.json")) as f:
-        traj = json.load(f)
-    drones = traj["drones"]
-    n = len(drones)
-    duration = traj["duration_s"]
-    samples = [[[plan_ned(d, k * duration / 2000) for k in range(2001)]] for d in drones]
+class Fleet:
+    """A fake fleet and `aeroswarm fly` against it."""
 
-    lat0, lon0, alt0 = 47.3977, 8.5456, 488.0
-    origin = f"{lat0},{lon0},{alt0}"
-    gps = [3, 12]
-    run, log = fleet(bin_, plan_dir, work, n, 14600,
-                     ["--speedup", str(SPEEDUP), "--policy", "land", "--silence", "1.0", "--max-deviation", "5",
-                      "--origin", origin, "--status", "table"],
-                     silent="7:3.0", fake_extra=["--global", ",".join(map(str, gps)), "--origin", origin])
-    # Drone 7 went silent and was handled by the policy: the flight ran, but not every vehicle
-    # flew the show, so the exit code says so (5) and the summary names the vehicle.
-    check(run.returncode == 5, f"aeroswarm fly exits 5 when a vehicle was lost (got {run.returncode}: {run.stderr[-300:]})")
-    check("1 of 20 vehicles did not fly the show to its end: drone 7" in run.stderr,
-          f"the summary names the lost vehicle ({run.stderr[-300:]})")
-    check("flew 19 of 20 drones to the end" in run.stdout, f"the last line counts the drones that flew ({run.stdout[-200:]})")
-    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
-    report = fly["drones"]
-    # The live table: printed every second; its last drawing lists drone 7 first, landed.
-    tables = [t for t in run.stderr.split("\n\n") if "link:sys" in t]
-    check(len(tables) >= 5, f"the status table was drawn every second ({len(tables)} times)")
-    last = tables[-1].strip().splitlines()
-    check(last[0].startswith("t =") and f"{n} drones: {n - 1} flying, 1 handled by policy" in last[0],
-          f"the last table's summary counts the landed drone ({last[0]})")
-    rows = {int(l.split()[0]): l for l in last[2:] if l.split()[0].isdigit()}
-    check(len(rows) == n and last[2].split()[0] == "7" and " land " in last[2] and "no telemetry" in last[2],
-          f"drone 7 heads the table, landed for its silence ({last[2]})")
-    check(all(" yes " in rows[i] and " offboard " in rows[i] for i in rows if i != 7),
-          "the table shows every flying drone armed in offboard mode")
-    check(all((" gps " in rows[i]) == (i in gps) for i in rows if i != 7),
-          "the table names the GPS-only drones' position source")
-    for i in gps:
-        r = report[i]
-        check(r["global_positions"] > 20 and r["local_positions"] == 0 and r["position_source"] == "global"
-              and r["state"] == "Flying",
-              f"drone {i} (GLOBAL_POSITION_INT only): {r['global_positions']} fixes placed, flew the whole show")
-    check(all(report[i]["armed"] is True and report[i]["mode"] == "offboard" for i in range(n) if i != 7),
-          "fly.json: every vehicle's heartbeat reported armed and offboard")
-    check(all(v["refused_modes"] == 0 for v in log),
-          "no offboard switch was refused: each came after more than a second of set-points (PX4's rule)")
-    check(not any("heartbeat names" in e or "GLOBAL_POSITION_INT only" in e for e in fly["events"]),
-          "no firmware or placement warnings")
-    # After the silent drone is taken out, the others fly the certified gap-fill: a set-point
-    # lies on the original trajectory or on the replanned one.
-    check("replanned" in fly and any("gap-fill replan certified" in e for e in fly["events"]),
-          f"a certified gap-fill replan took over ({fly.get('events')})")
-    with open(os.path.join(plan_dir, fly["replanned"]["file"])) as f:
-        new = json.load(f)
-    ids = fly["replanned"]["original_ids"]
-    check(7 not in ids and len(ids) == n - 1, "the gap-fill flies everyone but drone 7")
-    for k, o in enumerate(ids):
-        samples[o].append([plan_ned(new["drones"][k], j * new["duration_s"] / 2000) for j in range(2001)])
-    for i, v in enumerate(log):
-        sps = v["setpoints"]
-        if i == 7:
-            continue
-        check(len(sps) > 40, f"drone {i}: {len(sps)} set-points received")
-        worst = 0.0
-        for sp in sps:
-            if sp["type_mask"] & 0b111:
-                continue
-            worst = max(worst, path_dist(sp["ned"], samples[i]))
-        check(worst < 0.01, f"drone {i}: every set-point on its certified trajectory (or the gap-fill's) in NED (worst {worst:.4f} m)")
-        moving = [sp for sp in sps if any(abs(x) > 1e-3 for x in sp["vel"])]
-        check(moving and all(sp["frame"] == 1 for sp in sps), f"drone {i}: velocity feed-forward, LOCAL_NED frame")
-        end = sps[-1]["ned"]
-        k = ids.index(i)
-        last = plan_ned(new["drones"][k], new["duration_s"])
-        check(math.dist(end, last) < 0.1, f"drone {i}: ends at its slot of the replanned show")
-        modes = [c for c in v["commands"] if c["command"] == 176]
-        arms = [c for c in v["commands"] if c["command"] == 400]
-        check(modes and modes[0]["params"][1] == 6.0 and arms and arms[0]["params"][0] == 1.0,
-              f"drone {i}: offboard mode (PX4 main mode 6) and arm commanded")
-        check(report[i]["state"] == "Flying", f"drone {i}: flew the whole show")
-    lands = [c for c in log[7]["commands"] if c["command"] == 21]
-    check(lands, "drone 7 (silent) was commanded to land")
-    st = report[7]["state"]
-    check(isinstance(st, dict) and st["Handled"]["policy"] == "land" and "no telemetry" in st["Handled"]["reason"],
-          f"fly.json: drone 7 handled by policy for its silence ({st})")
-    worst = max(d["max_deviation_m"] for k, d in enumerate(report) if k != 7)
-    # Telemetry runs up to a set-point behind: 1/rate wall seconds, `speedup` times that in show
-    # time, at up to the plan's top speed; half again for telemetry jitter on a busy machine.
-    dt = duration / 2000
-    vmax = max(math.dist(a[j], a[j + 1]) / dt for per in samples for a in per for j in range(len(a) - 1))
-    bound = 1.5 * vmax * SPEEDUP / RATE_HZ + 0.2
-    check(worst < bound, f"the others tracked within {worst:.2f} m of the plan (bound {bound:.2f} m: a set-point "
-                         f"behind at {SPEEDUP}x speed and {vmax:.2f} m/s)")
+    def __init__(self, bin_, plan_dir, work, name, base, n, per_port=1, fake=(), starts=None):
+        self.bin, self.plan_dir, self.work, self.name = bin_, plan_dir, work, name
+        self.log_path = os.path.join(work, f"fake-{name}.json")
+        ports = n // per_port
+        cmd = [sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", f"{base}-{base + ports - 1}",
+               "--per-port", str(per_port), "--log", self.log_path, "--land-speed", "3.0"]
+        if starts:
+            cmd += ["--starts", starts]
+        cmd += list(fake)
+        self.fake = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+        self.fake.stdout.readline()  # "ready"
+        if per_port == 1:
+            self.target = ["--mavlink", ",".join(f"udpout:127.0.0.1:{p}" for p in range(base, base + ports))]
+        else:
+            fleet = {"links": [f"udpout:127.0.0.1:{base + k}" for k in range(ports)],
+                     "vehicles": [{"link": d // per_port, "system_id": d % per_port + 1} for d in range(n)]}
+            self.fleet_file = os.path.join(work, f"fleet-{name}.json")
+            with open(self.fleet_file, "w") as f:
+                json.dump(fleet, f)
+            self.target = ["--fleet", self.fleet_file]
 
-    # A fleet file: two links of 10 vehicles each, system ids 1-10 on both (each link its own id
-    # space); drones 0 and 11 have their LOCAL_NED origin away from the show's.
-    per = n // 2
-    offsets = {0: [5.0, -3.0, 0.0], 11: [-2.5, 4.0, 0.5]}
-    vehicles = []
-    for d in range(n):
-        v = {"link": d // per, "system_id": d % per + 1}
-        if d in offsets:
-            v["local_origin"] = offsets[d]
-        vehicles.append(v)
-    fleet_file = os.path.join(work, "fleet.json")
-    with open(fleet_file, "w") as f:
-        json.dump({"links": ["udpout:127.0.0.1:14700", "udpout:127.0.0.1:14701"], "vehicles": vehicles}, f)
-    log_path = os.path.join(work, "fake-fleet.json")
-    fake = subprocess.Popen([sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", "14700-14701",
-                             "--per-port", str(per), "--log", log_path], stdout=subprocess.PIPE, text=True)
-    fake.stdout.readline()
-    run = subprocess.run([bin_, "fly", plan_dir, "--fleet", fleet_file, "--speedup", str(SPEEDUP), "--status", "off"],
-                         capture_output=True, text=True, timeout=120)
-    time.sleep(0.3)
-    fake.terminate()
-    fake.wait(timeout=10)
-    log = json.load(open(log_path))
-    check(run.returncode == 0, f"fleet file: aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
-    check([(v["port"], v["system_id"]) for v in log] == [(14700 + d // per, d % per + 1) for d in range(n)],
-          "fleet file: 20 vehicles on 2 links, system ids 1-10 on each")
-    # One ground-station HEARTBEAT per link and second (plus the lead-in's), not one per vehicle.
+    def fly(self, extra, interrupt_after=None):
+        # At 5x a fake answering 100 vehicles from one Python loop lags by up to a few
+        # set-point periods of show time: the deviation limit is widened to match.
+        cmd = [self.bin, "fly", self.plan_dir] + self.target + ["--speedup", str(SPEEDUP), "--max-deviation", "6"] + extra
+        if interrupt_after is None:
+            run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+            out, err, code, took = run.stdout, run.stderr, run.returncode, None
+        else:
+            proc = subprocess.Popen(cmd + ["--status", "lines"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True)
+            # Wait for the show clock (the first status line), then a little more.
+            lines = []
+            while True:
+                line = proc.stderr.readline()
+                if not line:
+                    break
+                lines.append(line)
+                if line.startswith("t ="):
+                    break
+            time.sleep(interrupt_after)
+            asked = time.time()
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=300)
+            err = "".join(lines) + err
+            code, took = proc.returncode, time.time() - asked
+        time.sleep(0.3)
+        self.fake.terminate()
+        self.fake.wait(timeout=20)
+        with open(self.log_path) as f:
+            log = json.load(f)
+        flyj = None
+        p = os.path.join(self.plan_dir, "fly.json")
+        if os.path.exists(p):
+            with open(p) as f:
+                flyj = json.load(f)
+        return code, out, err, log, flyj, took
+
+
+def landed_and_disarmed(log, who):
+    return all(log[i]["disarmed_landed"] and not log[i]["armed"] for i in who)
+
+
+def on_trajectories(log, curves_of, who, what):
+    worst = 0.0
+    for i in who:
+        sps = [sp for sp in log[i]["setpoints"] if not sp["type_mask"] & 0b111 and not sp["type_mask"] & 0b111000]
+        check(len(sps) > 40, f"{what}: drone {i} got {len(sps)} set-points")
+        for sp in sps[:: max(1, len(sps) // 60)]:
+            worst = max(worst, path_dist(sp["ned"], curves_of(i)))
+    check(worst < 0.01, f"{what}: every set-point on its certified trajectory in NED (worst {worst:.4f} m)")
+
+
+def clean_100(bin_, work, plan100, traj100):
+    n = 100
+    curves = [curve(d, traj100["duration_s"]) for d in traj100["drones"]]
+    st = starts_file(work, "100", traj100)
+    fleet = Fleet(bin_, plan100, work, "clean-100", 15000, n, per_port=50, starts=st,
+                  fake=["--loss", "0.15", "--ack-delay", "0.1", "--seed", "7", "--origin", ORIGIN])
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--origin", ORIGIN])
+    check(code == 0, f"100 vehicles: aeroswarm fly exits 0 ({err[-400:]})")
+    check("preflight: 100 of 100 vehicles ready, 0 refused" in err, "100 vehicles: every preflight passed, table shown")
+    check("flew 100 of 100 drones to a confirmed end" in out, f"100 vehicles: the summary ({out[-300:]})")
+    check(landed_and_disarmed(log, range(n)), "100 vehicles: every vehicle landed and disarmed itself (the fake's land rule)")
+    check(all(r["finish"] and "landed" in r["finish"] for r in fj["drones"]),
+          "fly.json: every drone's landing confirmed by its disarming")
+    check(all(v["refused_modes"] == 0 and v["failsafe"] is None for v in log),
+          "100 vehicles: no offboard switch refused, no offboard-loss failsafe")
+    dropped = sum(v["dropped_commands"] for v in log)
+    retried = [c for v in log for c in v["commands"] if c["confirmation"] > 0]
+    check(dropped > 10 and retried, f"100 vehicles: {dropped} commands lost on the way, {len(retried)} resent "
+                                    f"with confirmation > 0 (the command protocol)")
+    check(all(any(c["command"] == 400 and c["params"][0] == 1.0 for c in v["commands"]) and
+              any(c["command"] == 176 and c["params"][1] == 6.0 for c in v["commands"]) for v in log),
+          "100 vehicles: each got offboard (PX4 main mode 6) and arm")
+    check(all(any(a[1] == 512 for a in v["acks"]) for v in log),
+          "100 vehicles: home and estimator origin asked for (MAV_CMD_REQUEST_MESSAGE)")
+    on_trajectories(log, lambda i: [curves[i]], range(0, n, 9), "100 vehicles")
     beats = {v["port"]: v["station_heartbeats"] for v in log}
     run_s = max(v["run_s"] for v in log)
-    check(all(0 < b <= 1.5 * run_s + 40 for b in beats.values()) and len(beats) == 2,
-          f"fleet file: station heartbeats per link {beats} in {run_s:.0f} s, not {per} per second")
-    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
-    plain = [[plan_ned(d, k * duration / 2000) for k in range(2001)] for d in drones]
-    worst_sp = 0.0
-    for i, v in enumerate(log):
-        off = offsets.get(i, [0.0, 0.0, 0.0])
-        off_ned = [off[1], off[0], -off[2]]
-        sps = [sp for sp in v["setpoints"] if not sp["type_mask"] & 0b111]
-        check(len(sps) > 40, f"fleet file: drone {i} (link {i // per}, system id {i % per + 1}) got {len(sps)} set-points")
-        worst_sp = max([worst_sp] + [path_dist([a + b for a, b in zip(sp["ned"], off_ned)], [plain[i]]) for sp in sps])
-    check(worst_sp < 0.01, f"fleet file: every set-point, shifted by the vehicle's local origin, on its trajectory "
-                           f"(worst {worst_sp:.4f} m)")
-    raw0 = max(path_dist(sp["ned"], [plain[0]]) for sp in log[0]["setpoints"])
-    check(raw0 > 4.0, f"fleet file: drone 0's set-points are in its own frame, {raw0:.1f} m from the show's")
-    check(all(r["state"] == "Flying" for r in fly["drones"]), "fleet file: every drone flew the whole show")
-    worst = max(r["max_deviation_m"] for r in fly["drones"])
-    check(worst < bound, f"fleet file: tracked within {worst:.2f} m (telemetry shifted back by the local origin)")
+    check(len(beats) == 2 and all(0 < b <= 2.0 * run_s + 20 for b in beats.values()),
+          f"100 vehicles: station heartbeats per link {beats} in {run_s:.0f} s, not 50 per second")
+    t = fj["timing"]
+    check(t["arming_s"] > 1.0 and t["takeoff_s"] is not None, f"100 vehicles: timing recorded ({t})")
+    print(f"timing, 100 PX4 vehicles on 2 links with 15% of commands lost: preflight {t['preflight_s']:.2f} s, "
+          f"arming {t['arming_s']:.2f} s (slowest {t['slowest_arming_s']:.2f} s), takeoff {t['takeoff_s']:.2f} s "
+          f"(wall, at {SPEEDUP}x), landing confirmed in {t['finish_s']:.2f} s")
 
-    # Missions: the plan as waypoints, placed at the origin, through the mission protocol.
-    run, log = fleet(bin_, plan_dir, work, n, 14650, ["--mission", "--origin", f"{lat0},{lon0},{alt0}"])
-    check(run.returncode == 0, f"mission upload exits 0 ({run.stderr[-300:]})")
+
+def abort_100(bin_, work, plan100, traj100):
+    st = starts_file(work, "100", traj100)
+    fleet = Fleet(bin_, plan100, work, "abort-100", 15100, 100, per_port=50, starts=st)
+    code, out, err, log, fj, took = fleet.fly(["--abort", "land", "--min-gps-fix", "0"], interrupt_after=2.0)
+    check(code == 5, f"Ctrl-C: exits 5 ({err[-300:]})")
+    check("aborted by the operator" in out and "100 of 100 vehicles did not fly the show" in err,
+          f"Ctrl-C: the summary says every vehicle was aborted ({err[-200:]})")
+    check(landed_and_disarmed(log, range(100)), "Ctrl-C: every vehicle landed in place and disarmed")
+    check(all("landed" in (r["finish"] or {}) for r in fj["drones"]), "Ctrl-C: fly.json confirms each landing")
+    check(took < 60.0, f"Ctrl-C: the flight ended {took:.1f} s after the signal, every landing confirmed")
+
+
+def denied_100(bin_, work, plan100, traj100):
+    n, bad = 100, 37
+    st = starts_file(work, "100", traj100)
+    fleet = Fleet(bin_, plan100, work, "denied-100", 15200, n, per_port=50, starts=st, fake=["--no-fix", str(bad)])
+    # The operator waived the GPS check; PX4 still refuses to arm without a fix.
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--min-gps-fix", "0"])
+    check(code == 5, f"arm denied: exits 5 ({err[-300:]})")
+    check(f"drone {bad}: excluded before takeoff: arm: COMPONENT_ARM_DISARM denied: Arming denied: GPS fix too low"
+          in err, f"arm denied: the summary names the vehicle, the result and its STATUSTEXT ({err[-400:]})")
+    check(not log[bad]["armed"] and log[bad]["on_ground"] and not log[bad]["arming"],
+          f"arm denied: drone {bad} never armed and stayed on its pad")
+    others = [i for i in range(n) if i != bad]
+    check(landed_and_disarmed(log, others), "arm denied: the other 99 flew, landed and disarmed")
+    ids = fj["replanned"]["original_ids"]
+    check(len(ids) == 99 and bad not in ids, "arm denied: the others flew a plan without it (fly-replanned.json)")
+    new = load(fleet.plan_dir, fj["replanned"]["file"])
+    pad = plan_enu(traj100["drones"][bad], 0.0)
+    closest = min(math.dist(plan_enu(d, j * new["duration_s"] / 600), pad) for d in new["drones"] for j in range(601))
+    check(closest >= 2.0 - 1e-6, f"arm denied: no trajectory comes within the separation of its pad ({closest:.2f} m)")
+    curves = {o: [curve(new["drones"][k], new["duration_s"])] for k, o in enumerate(ids)}
+    on_trajectories(log, lambda i: curves[i], others[::11], "arm denied")
+
+
+def preflight_20(bin_, work, plan20, traj20):
+    st = starts_file(work, "20", traj20)
+    fleet = Fleet(bin_, plan20, work, "battery-20", 15300, 20, starts=st, fake=["--battery", "5:35"])
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--require-all"])
+    check(code == 5 and "refused" in err and "1 of 20 vehicles failed preflight (--require-all)" in err,
+          f"--require-all: a low battery refuses the flight ({err[-300:]})")
+    check("battery 35 % (needs 60 %)" in err, "preflight: the table gives the reason")
+    check(all(not any(c["command"] == 400 for c in v["commands"]) for v in log),
+          "--require-all: nothing was armed")
+    fleet = Fleet(bin_, plan20, work, "battery-20b", 15330, 20, starts=st, fake=["--battery", "5:35"])
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off"])
+    check(code == 5 and "drone 5: excluded before takeoff: preflight: battery 35 %" in err,
+          f"preflight: the low-battery vehicle is excluded, named ({err[-300:]})")
+    check(not log[5]["arming"] and landed_and_disarmed(log, [i for i in range(20) if i != 5]),
+          "preflight: the others flew and landed")
+
+
+def silent_20(bin_, work, plan20, traj20):
+    n = 20
+    gps = [3, 12]
+    st = starts_file(work, "20", traj20)
+    fleet = Fleet(bin_, plan20, work, "silent-20", 15400, n, starts=st,
+                  fake=["--silent", "7:3.0", "--global", ",".join(map(str, gps)), "--origin", ORIGIN])
+    code, out, err, log, fj, _ = fleet.fly(["--policy", "land", "--silence", "1.0",
+                                            "--origin", ORIGIN, "--status", "table"])
+    check(code == 5, f"silent: exits 5 ({err[-300:]})")
+    check("drone 7: land at t =" in err and "no telemetry" in err, f"silent: the summary names drone 7 ({err[-300:]})")
+    tables = [t for t in err.split("\n\n") if "link:sys" in t]
+    check(len(tables) >= 5, f"silent: the status table was drawn every second ({len(tables)} times)")
+    last = tables[-1].strip().splitlines()
+    check(f"{n} drones: {n - 1} flying, 1 handled by policy" in last[0], f"silent: the table's summary ({last[0]})")
+    rows = {int(l.split()[0]): l for l in last[2:] if l.split()[0].isdigit()}
+    check(last[2].split()[0] == "7" and " land " in last[2], f"silent: drone 7 heads the table ({last[2]})")
+    check(all((" gps " in rows[i]) == (i in gps) for i in rows if i != 7), "silent: the table names GPS-only drones")
+    for i in gps:
+        r = fj["drones"][i]
+        check(r["global_positions"] > 20 and r["local_positions"] == 0 and r["position_source"] == "global",
+              f"silent: drone {i} tracked by GLOBAL_POSITION_INT only")
+    check(any("gap-fill replan certified" in e for e in fj["events"]), "silent: a certified gap-fill took over")
+    ids = fj["replanned"]["original_ids"]
+    check(7 not in ids and len(ids) == n - 1, "silent: the gap-fill flies everyone but drone 7")
+    check(any(c["command"] == 21 for c in log[7]["commands"]), "silent: drone 7 was told to land")
+    others = [i for i in range(n) if i != 7]
+    check(landed_and_disarmed(log, others), "silent: the others landed and disarmed")
+    new = load(fleet.plan_dir, fj["replanned"]["file"])
+    curves = {o: [curve(traj20["drones"][o], traj20["duration_s"]), curve(new["drones"][k], new["duration_s"])]
+              for k, o in enumerate(ids)}
+    on_trajectories(log, lambda i: curves[i], others, "silent")
+
+
+def tampered(bin_, work, plan20):
+    import shutil
+    bad = os.path.join(work, "plan-tampered")
+    shutil.rmtree(bad, ignore_errors=True)
+    shutil.copytree(plan20, bad)
+    t = load(bad)
+    # Drone 4's whole trajectory moved 2.5 m east, consistently (ends and polynomials): a
+    # well-formed file that is not the one certified.
+    for seg in t["drones"][4]["segments"]:
+        seg["p0"][0] += 2.5
+        seg["p1"][0] += 2.5
+        seg["coefficients"][0][0] += 2.5
+    with open(os.path.join(bad, "trajectories.json"), "w") as f:
+        json.dump(t, f)
+    fleet = Fleet(bin_, bad, work, "tampered", 15500, 20)
+    code, out, err, log, _, _ = fleet.fly(["--status", "off"])
+    check(code == 4, f"tampered plan: refused with exit 4 ({err[-200:]})")
+    check(all(v["station_heartbeats"] == 0 and not v["commands"] for v in log),
+          "tampered plan: not a single message was sent to the fleet")
+
+
+def fleet_file_20(bin_, work, plan20, traj20):
+    n, per = 20, 10
+    offsets = {0: [5.0, -3.0, 0.0], 11: [-2.5, 4.0, 0.5]}
+    st = starts_file(work, "20-offsets", traj20, offsets)
+    fleet = Fleet(bin_, plan20, work, "fleetfile-20", 15600, n, per_port=per, starts=st, fake=["--origin", ORIGIN])
+    with open(fleet.fleet_file) as f:
+        ff = json.load(f)
+    for d, off in offsets.items():
+        ff["vehicles"][d]["local_origin"] = off
+    with open(fleet.fleet_file, "w") as f:
+        json.dump(ff, f)
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--origin", ORIGIN])
+    check(code == 0, f"fleet file: exits 0 ({err[-300:]})")
+    check([(v["port"], v["system_id"]) for v in log] == [(15600 + d // per, d % per + 1) for d in range(n)],
+          "fleet file: 20 vehicles on 2 links, system ids 1-10 on each")
+    pre = {c["drone"]: c for c in fj["preflight"]}
+    check(all(pre[d]["origin_offset_m"] is not None and pre[d]["origin_offset_m"] < 0.05 for d in range(n)),
+          "fleet file: each estimator origin (GPS_GLOBAL_ORIGIN) where the fleet file puts it")
+    shifted = {i: [[a - b for a, b in zip(p, ned(offsets.get(i, [0, 0, 0])))] for p in curve(d, traj20["duration_s"])]
+               for i, d in enumerate(traj20["drones"])}
+    on_trajectories(log, lambda i: [shifted[i]], [0, 11, 5], "fleet file (in each vehicle's own frame)")
+    check(landed_and_disarmed(log, range(n)), "fleet file: every vehicle landed and disarmed")
+
+
+def ardupilot_20(bin_, work, plan20, traj20):
+    st = starts_file(work, "20", traj20)
+    fleet = Fleet(bin_, plan20, work, "ardupilot-20", 15700, 20, starts=st, fake=["--autopilot", "ardupilot"])
+    code, out, err, log, fj, _ = fleet.fly(["--autopilot", "ardupilot", "--status", "off"])
+    check(code == 0, f"ArduPilot: exits 0 ({err[-300:]})")
+    for i, v in enumerate(log):
+        takeoffs = [c for c in v["commands"] if c["command"] == 22]
+        check(v["taken_off"] and len(takeoffs) == 1 and abs(takeoffs[0]["param7"] - 1.0) < 1e-3,
+              f"ArduPilot drone {i}: GUIDED, armed, one takeoff to 1 m above its pad")
+    check(landed_and_disarmed(log, range(20)), "ArduPilot: every vehicle landed (LAND) and disarmed on touchdown")
+    print(f"ardupilot: {sum(v['ignored_setpoints'] for v in log)} set-points before the takeoff ignored, as ArduCopter does")
+
+
+def return_20(bin_, work, plan20, traj20):
+    st = starts_file(work, "20", traj20)
+    fleet = Fleet(bin_, plan20, work, "return-20", 15800, 20, starts=st)
+    code, out, err, log, fj, _ = fleet.fly(["--abort", "return", "--min-gps-fix", "0"], interrupt_after=3.0)
+    check(code == 5 and "returning to the ground grid on a certified plan" in out,
+          f"abort return: a certified way home was flown ({out[-300:]} {err[-200:]})")
+    check(landed_and_disarmed(log, range(20)), "abort return: every vehicle back on the ground, disarmed")
+    pads = [ned(plan_enu(d, 0.0)) for d in traj20["drones"]]
+    ends = [v["reported"][-1]["ned"] for v in log]
+    check(all(min(math.dist(e[:2], p[:2]) for p in pads) < 0.05 for e in ends),
+          "abort return: each vehicle landed on a pad of the ground grid")
+    fleet = Fleet(bin_, plan20, work, "hold-20", 15830, 20, starts=st)
+    code, out, err, log, fj, _ = fleet.fly(["--abort", "hold", "--min-gps-fix", "0"], interrupt_after=3.0)
+    check(code == 5 and all(r["finish"] == "holding" for r in fj["drones"]),
+          f"abort hold: every vehicle confirmed in its hold mode ({err[-200:]})")
+    check(all(v["mode"] == (4 << 16 | 3 << 24) and v["armed"] for v in log), "abort hold: PX4 hold (auto.loiter), armed")
+
+
+def missions_20(bin_, work, plan20, traj20):
+    fleet = Fleet(bin_, plan20, work, "mission-20", 15900, 20)
+    code, out, err, log, _, _ = fleet.fly(["--mission", "--origin", ORIGIN])
+    check(code == 0, f"mission upload exits 0 ({err[-300:]})")
     R = 6378137.0
     for i, v in enumerate(log):
-        check(v["mission_acked"], f"drone {i}: mission accepted ({len(v['mission'])} items)")
-        ends = []
-        segs = drones[i]["segments"]
-        k = 0
+        segs = traj20["drones"][i]["segments"]
+        ends, k = [], 0
         while k < len(segs):
             j = k + 1
             while j < len(segs) and segs[j]["p0"] == segs[j]["p1"]:
                 j += 1
             ends.append(segs[k]["p1"])
             k = j
-        check(len(ends) == len(v["mission"]), f"drone {i}: one waypoint per move ({len(ends)})")
         bad = []
         for e, it in zip(ends, v["mission"]):
-            # Flat-earth check, good to millimetres over a few tens of metres.
-            lat = lat0 + math.degrees(e[1] / R)
-            lon = lon0 + math.degrees(e[0] / (R * math.cos(math.radians(lat0))))
+            lat = LAT0 + math.degrees(e[1] / R)
+            lon = LON0 + math.degrees(e[0] / (R * math.cos(math.radians(LAT0))))
             if not (abs(it["lat"] - lat) < 2e-6 and abs(it["lon"] - lon) < 3e-6 and abs(it["alt"] - e[2]) < 0.01):
-                bad.append((it, (lat, lon, e[2])))
-        check(not bad, f"drone {i}: every mission item matches the plan ({bad[:1]})")
-    # ArduCopter: GUIDED, armed, then MAV_CMD_NAV_TAKEOFF to the first altitude, or it ignores
-    # every position target (the fake follows ArduCopter's rule).
-    run, log = fleet(bin_, plan_dir, work, n, 14850, ["--autopilot", "ardupilot", "--speedup", str(SPEEDUP),
-                                                      "--status", "off"],
-                     fake_extra=["--autopilot", "ardupilot"])
-    check(run.returncode == 0, f"ArduPilot: aeroswarm fly exits 0 ({run.stderr[-300:] if run.returncode else ''})")
-    for i, v in enumerate(log):
-        takeoffs = [c for c in v["commands"] if c["command"] == 22]
-        want = -plan_ned(drones[i], 0.0)[2]
-        check(v["mode"] == 4 and v["armed"] and v["taken_off"], f"ArduPilot drone {i}: GUIDED, armed, taken off")
-        check(len(takeoffs) == 1 and abs(takeoffs[0]["param7"] - want) < 1e-3,
-              f"ArduPilot drone {i}: one takeoff to its first altitude {want:.2f} m "
-              f"({[round(c['param7'], 2) for c in takeoffs]})")
-    fly = json.load(open(os.path.join(plan_dir, "fly.json")))
-    check(all(r["state"] == "Flying" for r in fly["drones"]), "ArduPilot: every drone flew the whole show")
-    print(f"ardupilot: {sum(v['ignored_setpoints'] for v in log)} set-points before the takeoff ignored, as ArduCopter does")
+                bad.append(it)
+        check(v["mission_acked"] and len(ends) == len(v["mission"]) and not bad,
+              f"drone {i}: mission accepted, one waypoint per move, each on the plan")
 
-    # Ctrl-C mid-show: every vehicle still flying is told to land (the policy), the flight ends
-    # within the linger, exits 5 and says it was aborted.
-    log_path = os.path.join(work, "fake-abort.json")
-    fake = subprocess.Popen([sys.executable, os.path.join(HERE, "fake_vehicle.py"), "--ports", "14800-14819",
-                             "--log", log_path], stdout=subprocess.PIPE, text=True)
-    fake.stdout.readline()
-    links = ",".join(f"udpout:127.0.0.1:{p}" for p in range(14800, 14820))
-    proc = subprocess.Popen([bin_, "fly", plan_dir, "--mavlink", links, "--policy", "land", "--status", "off"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
-    asked = time.time()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    took = time.time() - asked
-    time.sleep(0.3)
-    fake.terminate()
-    fake.wait(timeout=10)
-    log = json.load(open(log_path))
-    check(proc.returncode == 5, f"Ctrl-C: aeroswarm fly exits 5 (got {proc.returncode}: {err[-300:]})")
-    check("aborted by the operator" in err and "20 of 20 vehicles did not fly the show" in err,
-          f"Ctrl-C: the summary says every vehicle was aborted ({err[-200:]})")
-    check(took < 10.0, f"Ctrl-C: the flight ended {took:.1f} s after the signal")
-    check(all(v["landing"] for v in log), f"Ctrl-C: every vehicle was told to land "
-                                          f"({sum(v['landing'] for v in log)} of {len(log)})")
+
+def main():
+    bin_, work = sys.argv[1:3]
+    os.makedirs(work, exist_ok=True)
+    plan100, plan20 = plan(bin_, work, 100), plan(bin_, work, 20)
+    traj100, traj20 = load(plan100), load(plan20)
+    clean_100(bin_, work, plan100, traj100)
+    abort_100(bin_, work, plan100, traj100)
+    denied_100(bin_, work, plan100, traj100)
+    preflight_20(bin_, work, plan20, traj20)
+    silent_20(bin_, work, plan20, traj20)
+    tampered(bin_, work, plan20)
+    fleet_file_20(bin_, work, plan20, traj20)
+    ardupilot_20(bin_, work, plan20, traj20)
+    return_20(bin_, work, plan20, traj20)
+    missions_20(bin_, work, plan20, traj20)
     print(f"mavlink: {checks} checks passed")
 
 

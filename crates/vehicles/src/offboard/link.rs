@@ -1,0 +1,144 @@
+//! The links of a flight: the MAVLink connections, which vehicle is where on them, one
+//! receiver thread per link filing what each vehicle says into its [`Telemetry`], and sending
+//! to one vehicle or, for the ground station's heartbeat, once per link.
+
+use std::cell::Cell;
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use mavlink::common::{self, MavMessage};
+use mavlink::{MavConnection, MavHeader, MavlinkVersion};
+
+use super::{Fleet, OffboardError};
+use crate::geodetic::Origin;
+use crate::telemetry::{Telemetry, VehicleFrame};
+
+/// The ground station's identity: system 255, component 190 (MAV_COMP_ID_MISSIONPLANNER).
+pub(crate) fn header(seq: u8) -> MavHeader {
+    MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: seq,
+    }
+}
+
+pub(crate) type Link = Arc<mavlink::Connection<MavMessage>>;
+
+/// Opens every link; MAVLink 2 is sent, MAVLink 1 accepted (pymavlink sends it by default).
+pub(crate) fn open(links: &[String]) -> Result<Vec<Link>, OffboardError> {
+    links
+        .iter()
+        .map(|a| {
+            let mut c =
+                mavlink::connect::<MavMessage>(a).map_err(|e| OffboardError::Link(a.clone(), e))?;
+            c.set_protocol_version(MavlinkVersion::V2);
+            c.set_allow_recv_any_version(true);
+            Ok(Arc::new(c))
+        })
+        .collect()
+}
+
+/// The ground station's `HEARTBEAT`.
+fn heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(common::HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: common::MavType::MAV_TYPE_GCS,
+        autopilot: common::MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: common::MavModeFlag::empty(),
+        system_status: common::MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+/// A fleet's open links and what its vehicles report.
+pub(crate) struct Links {
+    links: Vec<Link>,
+    /// Per drone: its link and system id.
+    route: Vec<(usize, u8)>,
+    telemetry: Arc<Mutex<Vec<Telemetry>>>,
+    seq: Cell<u8>,
+    clock: Instant,
+}
+
+impl Links {
+    /// Opens the fleet's links and starts a receiver per link; `frames[d]` places drone `d`'s
+    /// `LOCAL_NED` in the show, `origin` its GPS fixes.
+    pub(crate) fn open(
+        fleet: &Fleet,
+        frames: &[VehicleFrame],
+        origin: Option<Origin>,
+    ) -> Result<Links, OffboardError> {
+        let links = open(&fleet.links)?;
+        let n = fleet.vehicles.len();
+        let telemetry = Arc::new(Mutex::new(vec![Telemetry::default(); n]));
+        for (li, link) in links.iter().enumerate() {
+            let link = Arc::clone(link);
+            let tele = Arc::clone(&telemetry);
+            let frames = frames.to_vec();
+            let index: Vec<(u8, usize)> = fleet
+                .vehicles
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.link == li)
+                .map(|(d, v)| (v.system_id, d))
+                .collect();
+            std::thread::spawn(move || {
+                while let Ok((h, msg)) = link.recv() {
+                    let Some(&(_, d)) = index.iter().find(|(s, _)| *s == h.system_id) else {
+                        continue;
+                    };
+                    let Ok(mut t) = tele.lock() else { return };
+                    t[d].update(&msg, Instant::now(), &frames[d], origin.as_ref());
+                }
+            });
+        }
+        Ok(Links {
+            links,
+            route: fleet
+                .vehicles
+                .iter()
+                .map(|v| (v.link, v.system_id))
+                .collect(),
+            telemetry,
+            seq: Cell::new(0),
+            clock: Instant::now(),
+        })
+    }
+
+    /// Drone `d`'s system id.
+    pub(crate) fn system(&self, d: usize) -> u8 {
+        self.route[d].1
+    }
+
+    /// Sends to drone `d`. A send error (a link down) shows up as silence; the flight carries
+    /// on for the others.
+    pub(crate) fn send(&self, d: usize, msg: &MavMessage) {
+        let seq = self.seq.get();
+        self.seq.set(seq.wrapping_add(1));
+        let _ = self.links[self.route[d].0].send(&header(seq), msg);
+    }
+
+    /// One ground-station `HEARTBEAT` per link: it names no target, so one reaches every
+    /// vehicle on the link (MAVLink heartbeat protocol), not one per vehicle down a shared link.
+    pub(crate) fn heartbeat(&self) {
+        let beat = heartbeat();
+        for link in &self.links {
+            let seq = self.seq.get();
+            self.seq.set(seq.wrapping_add(1));
+            let _ = link.send(&header(seq), &beat);
+        }
+    }
+
+    /// Every vehicle's telemetry now.
+    pub(crate) fn snapshot(&self) -> Vec<Telemetry> {
+        match self.telemetry.lock() {
+            Ok(g) => g.clone(),
+            Err(_) => vec![Telemetry::default(); self.route.len()],
+        }
+    }
+
+    /// Milliseconds since the links were opened (`time_boot_ms` of set-points).
+    pub(crate) fn boot_ms(&self) -> u32 {
+        self.clock.elapsed().as_millis() as u32
+    }
+}

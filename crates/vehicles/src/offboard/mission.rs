@@ -1,0 +1,128 @@
+//! The plan as MAVLink missions, for autopilots that fly on their own: a waypoint per move,
+//! uploaded with the mission protocol (count, the vehicle requests each item, item, ack).
+
+use std::time::{Duration, Instant};
+
+use aeroswarm_plan::Plan;
+use mavlink::MavConnection;
+use mavlink::common::{self, MavMessage};
+
+use super::link::{header, open};
+use super::{Fleet, OffboardError};
+use crate::geodetic::Origin;
+
+/// The plan as mission items: a waypoint at every segment end (global, relative altitude,
+/// placed with `origin`), holding for the segment's hold time.
+pub fn mission_items(
+    plan: &Plan,
+    d: usize,
+    origin: &Origin,
+    system: u8,
+) -> Vec<common::MISSION_ITEM_INT_DATA> {
+    let mut items = Vec::new();
+    let segs = &plan.segments[d];
+    let mut k = 0;
+    while k < segs.len() {
+        let q = &segs[k];
+        // A move followed by holds at its end: one waypoint with the hold time.
+        let mut hold = 0.0;
+        let mut j = k + 1;
+        while j < segs.len() && (segs[j].p1 - segs[j].p0).norm() < 1e-9 {
+            hold += segs[j].duration_s;
+            j += 1;
+        }
+        let g = origin.to_geodetic(q.p1);
+        items.push(common::MISSION_ITEM_INT_DATA {
+            param1: hold as f32,
+            param2: 0.5,
+            param3: 0.0,
+            param4: f32::NAN,
+            x: (g.lat_deg * 1e7).round() as i32,
+            y: (g.lon_deg * 1e7).round() as i32,
+            z: (g.alt_m - origin.at.alt_m) as f32,
+            seq: items.len() as u16,
+            command: common::MavCmd::MAV_CMD_NAV_WAYPOINT,
+            target_system: system,
+            target_component: 1,
+            frame: common::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            current: u8::from(items.is_empty()),
+            autocontinue: 1,
+        });
+        k = j;
+    }
+    items
+}
+
+/// Uploads every drone's mission with the MAVLink mission protocol (count → the vehicle
+/// requests each item → item → … → ack), waiting up to `timeout` for each reply and resending
+/// the count or item when it does not come. Returns the items sent per drone.
+pub fn upload_mission(
+    plan: &Plan,
+    fleet: &Fleet,
+    origin: &Origin,
+    timeout: Duration,
+) -> Result<Vec<usize>, OffboardError> {
+    let n = plan.segments.len();
+    fleet.check(n)?;
+    let links = open(&fleet.links)?;
+    let mut sent = Vec::with_capacity(n);
+    for d in 0..n {
+        let v = &fleet.vehicles[d];
+        let link = &links[v.link];
+        let items = mission_items(plan, d, origin, v.system_id);
+        let count = MavMessage::MISSION_COUNT(common::MISSION_COUNT_DATA {
+            count: items.len() as u16,
+            target_system: v.system_id,
+            target_component: 1,
+        });
+        let fail = |m: String| OffboardError::Mission {
+            drone: d,
+            message: m,
+        };
+        let _ = link.send(&header(0), &count);
+        let mut last_sent = Instant::now();
+        let deadline = Instant::now() + timeout * (items.len() as u32 + 2);
+        loop {
+            if Instant::now() > deadline {
+                return Err(fail("the vehicle stopped answering".into()));
+            }
+            match link.try_recv() {
+                Ok((h, msg)) if h.system_id == v.system_id => match msg {
+                    MavMessage::MISSION_REQUEST_INT(r) => {
+                        let item = items.get(r.seq as usize).ok_or_else(|| {
+                            fail(format!("asked for item {} of {}", r.seq, items.len()))
+                        })?;
+                        let _ = link.send(&header(0), &MavMessage::MISSION_ITEM_INT(item.clone()));
+                        last_sent = Instant::now();
+                    }
+                    // pymavlink and older firmware still ask with the deprecated request.
+                    #[allow(deprecated)]
+                    MavMessage::MISSION_REQUEST(r) => {
+                        let item = items.get(r.seq as usize).ok_or_else(|| {
+                            fail(format!("asked for item {} of {}", r.seq, items.len()))
+                        })?;
+                        let _ = link.send(&header(0), &MavMessage::MISSION_ITEM_INT(item.clone()));
+                        last_sent = Instant::now();
+                    }
+                    MavMessage::MISSION_ACK(a) => {
+                        if a.mavtype == common::MavMissionResult::MAV_MISSION_ACCEPTED {
+                            break;
+                        }
+                        return Err(fail(format!("rejected: {:?}", a.mavtype)));
+                    }
+                    _ => {}
+                },
+                Ok(_) => {}
+                Err(_) => {
+                    if last_sent.elapsed() > timeout {
+                        let _ = link.send(&header(0), &count);
+                        last_sent = Instant::now();
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+            }
+        }
+        sent.push(items.len());
+    }
+    Ok(sent)
+}
