@@ -20,6 +20,10 @@ pub struct ExportOpts {
     /// Largest distance (m) a refitted Crazyflie piece may stray from the plan.
     #[arg(long, default_value_t = 0.05)]
     pub tolerance: f64,
+    /// Fraction by which a refitted Crazyflie piece's speed and acceleration may exceed the
+    /// plan's limits (0 to 1; the separation is certified without a margin).
+    #[arg(long, default_value_t = 0.25)]
+    pub refit_margin: f64,
     /// Write per-drone CSV (`drone_N.csv`: t,x,y,z,r,g,b) into this folder.
     #[arg(long, value_name = "DIR")]
     pub csv: Option<PathBuf>,
@@ -89,6 +93,12 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
             "error: --kml and --geojson need --origin LAT,LON,ALT[,HEADING]",
         ));
     }
+    if !(o.refit_margin.is_finite() && (0.0..=1.0).contains(&o.refit_margin)) {
+        return Err(invalid(format!(
+            "error: --refit-margin must be within [0, 1], got {}",
+            o.refit_margin
+        )));
+    }
     if !(o.tolerance.is_finite() && o.tolerance > 0.0) {
         return Err(invalid(format!(
             "error: --tolerance must be positive, got {}",
@@ -106,24 +116,35 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
     let n = plan.segments.len();
     let mut wrote = Vec::new();
     if let Some(cf) = &o.crazyflie {
-        // Check every drone first, so a refusal writes nothing.
+        // Every drone fitted and the pieces certified first, so a refusal writes nothing.
+        let fit = crazyflie::Fit {
+            tolerance_m: o.tolerance,
+            limit_margin: o.refit_margin,
+        };
         let mut all = Vec::with_capacity(n);
         let mut worst = 0.0f64;
         for d in 0..n {
-            let (p, err) = crazyflie::pieces(plan, d, o.tolerance)
+            let (p, err) = crazyflie::pieces(plan, d, &fit, &verified.envelope)
                 .map_err(|e| invalid(format!("error: {e}")))?;
             worst = worst.max(err);
             all.push(p);
         }
+        let cert = crazyflie::certify_pieces(plan, &all, &verified.envelope, &fit)
+            .map_err(|e| crate::cmd::Failure::Uncertified(format!("error: {e}")))?;
         std::fs::create_dir_all(cf).map_err(|e| io_fail(cf, e))?;
         for (d, p) in all.iter().enumerate() {
             write(&cf.join(format!("drone_{d}.csv")), &crazyflie::csv(p))?;
         }
         let most = all.iter().map(Vec::len).max().unwrap_or(0);
         wrote.push(format!(
-            "{n} Crazyswarm2 trajectories (at most {most} of {} pieces; worst refit {:.3} m) to {}",
+            "{n} Crazyswarm2 trajectories (at most {most} of {} pieces; worst refit {:.3} m at 1 kHz, {:.4} m over continuous time, certified against {:.4}x the separation; refits peak at {:.2}/{:.2} m/s, {:.2} m/s²) to {}",
             crazyflie::MAX_PIECES,
             worst,
+            cert.deviation_m,
+            cert.separation_scale,
+            cert.refit_peaks.speed_horizontal_mps,
+            cert.refit_peaks.speed_vertical_mps,
+            cert.refit_peaks.accel_mps2,
             cf.display()
         ));
     }

@@ -1173,6 +1173,56 @@ fn export_writes_crazyflie_csv_kml_and_geojson_and_names_bad_input() {
 }
 
 #[test]
+fn export_certifies_refitted_crazyflie_pieces_before_writing_them() {
+    // Seventeen formations: 34 pieces a drone, more than the Crazyflie's 31, so pieces are
+    // refitted, and the refit is certified again (the plan against the separation enlarged
+    // by how far the refit may stray) before anything is written.
+    let dir = tempfile::tempdir().unwrap();
+    let mut show = String::from(
+        "version = 1\ndrones = 3\n[start]\nkind = \"grid\"\nspacing = 4.0\n[limits]\nmin_separation = 1.0\n",
+    );
+    for k in 0..17 {
+        let r = if k % 2 == 0 { 4.0 } else { 4.6 };
+        show.push_str(&format!(
+            "[[formations]]\nname = \"f{k}\"\npattern = {{ kind = \"circle\", radius = {r} }}\nplacement = {{ centre = [0.0, 0.0, 10.0] }}\ntransition = \"auto\"\nhold = 0.5\n"
+        ));
+    }
+    let path = dir.path().join("many.toml");
+    std::fs::write(&path, show).unwrap();
+    let plan_dir = dir.path().join("plan");
+    plan_ok(path.to_str().unwrap(), &plan_dir, "10");
+    let cf = dir.path().join("cf");
+    let o = run(&[
+        "export",
+        plan_dir.to_str().unwrap(),
+        "--crazyflie",
+        cf.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("at most 31 of 31 pieces"), "{out}");
+    assert!(
+        out.contains("over continuous time, certified against 1.0"),
+        "{out}"
+    );
+    let refit: f64 = out
+        .split("worst refit ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap();
+    assert!(refit > 0.0 && refit <= 0.05, "{out}");
+    for d in 0..3 {
+        let rows = std::fs::read_to_string(cf.join(format!("drone_{d}.csv"))).unwrap();
+        assert!(
+            rows.lines().count() <= 32,
+            "drone {d}: {} rows",
+            rows.lines().count()
+        );
+    }
+}
+
+#[test]
 fn fly_refuses_uncertified_plans_and_bad_fleets_before_sending() {
     let dir = tempfile::tempdir().unwrap();
     let plan_dir = dir.path().join("plan");

@@ -8,10 +8,20 @@
 //! still has too many, adjacent pieces are refitted as one, keeping position, velocity and
 //! acceleration exact at both ends (`p₀ + Δ s(u) + u³(1−u)³(α + βu)` per axis, `α, β` by least
 //! squares), cheapest first, each accepted only if it stays within the tolerance of the plan at
-//! 1 kHz. Yaw is 0 (the plan has none).
+//! 1 kHz. Yaw is 0 (the plan has none). A span where the drone stands on the ground is never
+//! merged, so a parked drone stays exactly parked.
+//!
+//! Refitted pieces are not the certified trajectories, so they are certified again before they
+//! are written ([`certify_pieces`]): a bound on how far each piece can be from the plan over
+//! continuous time — the worst error at 1 kHz samples plus `M h²/8` between them, `M` bounding
+//! the error's second derivative (the piece's, from its coefficients, plus the plan's certified
+//! acceleration) — then the plan certified with its separation scaled by `1 + 2ε/min(h, v)` and
+//! its geofence and ceiling moved in by `ε`: two drones each within `ε` of a plan that keeps
+//! that larger ellipsoid keep the real one. The pieces' own speed and acceleration, bounded the
+//! same way, are checked against the limits.
 
-use aeroswarm_plan::Plan;
 use aeroswarm_plan::quintic::Quintic;
+use aeroswarm_plan::{Certificate, Envelope, Plan};
 use aeroswarm_types::Vec3;
 use nalgebra::{Matrix2, Vector2};
 
@@ -27,6 +37,8 @@ pub struct Piece {
     pub duration: f64,
     /// `[x, y, z, yaw]` coefficients.
     pub coef: [[f64; 8]; 4],
+    /// Fitted over several planned segments (not one of them exactly).
+    pub refitted: bool,
 }
 
 impl Piece {
@@ -40,9 +52,40 @@ impl Piece {
 /// Why a trajectory cannot be exported.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExportError {
+    /// The refitted pieces, as written, break a limit the plan keeps.
+    #[error(
+        "drone {drone}: the Crazyflie pieces reach {what} {value:.3}, above {limit:.3} (the limit with its refit margin)"
+    )]
+    RefitLimit {
+        /// The drone.
+        drone: usize,
+        /// Which limit ("horizontal speed (m/s)", …).
+        what: &'static str,
+        /// The bound reached.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// The refitted pieces could not be certified: the plan does not keep the separation
+    /// enlarged by how far they may stray.
+    #[error(
+        "the Crazyflie pieces stray up to {deviation_m:.4} m from the plan, and the plan does not keep the separation enlarged by that (clearance {clearance:.4} against {scale:.4}× the separation, drones {pair:?} at t = {time_s:.2} s); lower --tolerance"
+    )]
+    RefitNotCertified {
+        /// The continuous-time bound on the pieces' distance from the plan (m).
+        deviation_m: f64,
+        /// The separation scale the plan was checked against.
+        scale: f64,
+        /// The plan's smallest clearance against that scaled separation.
+        clearance: f64,
+        /// The closest pair.
+        pair: [usize; 2],
+        /// When.
+        time_s: f64,
+    },
     /// Even refitted, the drone needs more pieces than a Crazyflie holds.
     #[error(
-        "drone {drone}: {pieces} pieces after merging, more than the Crazyflie's {max}; no further refit stays within {tolerance_m} m"
+        "drone {drone}: {pieces} pieces after merging, more than the Crazyflie's {max}; no further refit stays within {tolerance_m} m and the plan's speed and acceleration limits"
     )]
     TooManyPieces {
         /// The drone.
@@ -71,7 +114,11 @@ fn from_u(duration: f64, u_coef: [[f64; 8]; 3]) -> Piece {
             coef[a][k] = u_coef[a][k] / duration.powi(k as i32);
         }
     }
-    Piece { duration, coef }
+    Piece {
+        duration,
+        coef,
+        refitted: false,
+    }
 }
 
 /// A planned segment as one exact piece.
@@ -122,7 +169,10 @@ fn refit(plan: &Plan, d: usize, t0: f64, duration: f64) -> (Piece, f64) {
         }
         u[a][0] += p0[a];
     }
-    let piece = from_u(duration, u);
+    let piece = Piece {
+        refitted: true,
+        ..from_u(duration, u)
+    };
     let steps = (duration * 1000.0).ceil() as usize;
     let err = (0..=steps)
         .map(|k| {
@@ -134,8 +184,17 @@ fn refit(plan: &Plan, d: usize, t0: f64, duration: f64) -> (Piece, f64) {
 }
 
 /// Drone `d`'s pieces: exact per segment, holds merged, refitted down to [`MAX_PIECES`] within
-/// `tolerance_m`. Returns the pieces and the worst refit error (0 when all are exact).
-pub fn pieces(plan: &Plan, d: usize, tolerance_m: f64) -> Result<(Vec<Piece>, f64), ExportError> {
+/// `tolerance_m` and within `envelope`'s speed and acceleration limits, never merging a hold on
+/// its ground (a parked drone stays exactly parked). Returns the pieces and the worst refit
+/// error at 1 kHz (0 when all are exact).
+pub fn pieces(
+    plan: &Plan,
+    d: usize,
+    fit: &Fit,
+    envelope: &Envelope,
+) -> Result<(Vec<Piece>, f64), ExportError> {
+    let tolerance_m = fit.tolerance_m;
+    let ground_z = envelope.ground_z_m;
     let mut spans: Vec<Span> = Vec::new();
     for q in &plan.segments[d] {
         let hold = (q.p1 - q.p0).norm() < 1e-9;
@@ -164,11 +223,18 @@ pub fn pieces(plan: &Plan, d: usize, tolerance_m: f64) -> Result<(Vec<Piece>, f6
     let mut worst = 0.0f64;
     while spans.len() > MAX_PIECES {
         // The adjacent pair whose one-piece refit strays least.
+        let parked = |s: &Span| {
+            (s.p1 - s.p0).norm() < 1e-9 && ground_z.is_some_and(|g| (s.p0.z - g).abs() < 1e-9)
+        };
         let best = (0..spans.len() - 1)
-            .map(|i| {
+            .filter(|&i| !parked(&spans[i]) && !parked(&spans[i + 1]))
+            .filter_map(|i| {
                 let (a, b) = (&spans[i], &spans[i + 1]);
                 let (piece, err) = refit(plan, d, a.t0, a.duration + b.duration);
-                (err, i, piece)
+                let pb = piece_bounds(plan, d, a.t0, &piece, envelope.max_accel_mps2);
+                within_limits(&pb, envelope, fit.limit_margin)
+                    .is_none()
+                    .then_some((err, i, piece))
             })
             .min_by(|x, y| x.0.total_cmp(&y.0));
         match best {
@@ -191,6 +257,209 @@ pub fn pieces(plan: &Plan, d: usize, tolerance_m: f64) -> Result<(Vec<Piece>, f6
         }
     }
     Ok((spans.into_iter().map(|s| s.piece).collect(), worst))
+}
+
+/// The `n`-th derivative of the polynomial `c` at `t`.
+fn derivative(c: &[f64; 8], n: u32, t: f64) -> f64 {
+    (n as usize..8).rev().fold(0.0, |acc, k| {
+        let f: f64 = (0..n).map(|j| (k as u32 - j) as f64).product();
+        acc * t + f * c[k]
+    })
+}
+
+/// A bound on the `n`-th derivative's size over the piece: per axis `Σ k!/(k−n)! |c_k| T^(k−n)`,
+/// combined over the three axes as a Euclidean norm.
+fn derivative_bound(p: &Piece, n: u32) -> f64 {
+    p.coef[..3]
+        .iter()
+        .map(|c| {
+            (n as usize..8)
+                .map(|k| {
+                    let f: f64 = (0..n).map(|j| (k as u32 - j) as f64).product();
+                    f * c[k].abs() * p.duration.powi(k as i32 - n as i32)
+                })
+                .sum::<f64>()
+        })
+        .map(|b| b * b)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// How drone `d`'s pieces fly, bounded over continuous time.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PieceBounds {
+    /// Largest distance from the plan (m).
+    pub deviation_m: f64,
+    /// Largest horizontal speed (m/s).
+    pub speed_horizontal_mps: f64,
+    /// Largest vertical speed (m/s).
+    pub speed_vertical_mps: f64,
+    /// Largest acceleration (m/s²).
+    pub accel_mps2: f64,
+}
+
+/// Bounds for one piece of drone `d` starting at show time `t0`, against `plan`, whose
+/// acceleration is at most `plan_accel_mps2`: sampled at 1 kHz, then widened by what the next
+/// derivative allows between samples (`M h²/8` for the distance, `M h/2` for speed and
+/// acceleration).
+fn piece_bounds(plan: &Plan, d: usize, t0: f64, p: &Piece, plan_accel_mps2: f64) -> PieceBounds {
+    let steps = ((p.duration * 1000.0).ceil() as usize).max(1);
+    let h = p.duration / steps as f64;
+    let (acc, jerk) = (derivative_bound(p, 2), derivative_bound(p, 3));
+    let mut s = PieceBounds::default();
+    for k in 0..=steps {
+        let t = h * k as f64;
+        let at = |n| {
+            Vec3::new(
+                derivative(&p.coef[0], n, t),
+                derivative(&p.coef[1], n, t),
+                derivative(&p.coef[2], n, t),
+            )
+        };
+        s.deviation_m = s
+            .deviation_m
+            .max((p.eval(t) - plan.sample(d, t0 + t).position).norm());
+        let v = at(1);
+        s.speed_horizontal_mps = s.speed_horizontal_mps.max(v.xy().norm());
+        s.speed_vertical_mps = s.speed_vertical_mps.max(v.z.abs());
+        s.accel_mps2 = s.accel_mps2.max(at(2).norm());
+    }
+    PieceBounds {
+        deviation_m: s.deviation_m + (acc + plan_accel_mps2) * h * h / 8.0,
+        speed_horizontal_mps: s.speed_horizontal_mps + acc * h / 2.0,
+        speed_vertical_mps: s.speed_vertical_mps + acc * h / 2.0,
+        accel_mps2: s.accel_mps2 + jerk * h / 2.0,
+    }
+}
+
+/// The bounds of drone `d`'s refitted pieces (exact pieces are the plan's own polynomials and
+/// add nothing; their limits are the plan's, already certified).
+pub fn bounds(plan: &Plan, d: usize, pieces: &[Piece], plan_accel_mps2: f64) -> PieceBounds {
+    let mut b = PieceBounds::default();
+    let mut t0 = plan.segments[d].first().map_or(0.0, |q| q.t0);
+    for p in pieces {
+        if p.refitted {
+            let pb = piece_bounds(plan, d, t0, p, plan_accel_mps2);
+            b.deviation_m = b.deviation_m.max(pb.deviation_m);
+            b.speed_horizontal_mps = b.speed_horizontal_mps.max(pb.speed_horizontal_mps);
+            b.speed_vertical_mps = b.speed_vertical_mps.max(pb.speed_vertical_mps);
+            b.accel_mps2 = b.accel_mps2.max(pb.accel_mps2);
+        }
+        t0 += p.duration;
+    }
+    b
+}
+
+/// How pieces are fitted: how far a refit may stray from the plan, and by what fraction its
+/// speed and acceleration may exceed the plan's limits (a transition timed by the planner runs
+/// at its limit, and a piece fitted over it and the hold after overshoots a little; the
+/// separation is certified with no such margin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fit {
+    /// Largest distance of a refit from the plan at 1 kHz (m).
+    pub tolerance_m: f64,
+    /// Fraction by which a refit's speed and acceleration may exceed the limits.
+    pub limit_margin: f64,
+}
+
+impl Default for Fit {
+    fn default() -> Self {
+        Fit {
+            tolerance_m: 0.05,
+            limit_margin: 0.25,
+        }
+    }
+}
+
+/// The first limit of `envelope`, widened by `margin`, that `b` breaks: which, the bound, the
+/// limit (within a micrometre's rounding, as the planner's own certificate allows).
+fn within_limits(
+    b: &PieceBounds,
+    envelope: &Envelope,
+    margin: f64,
+) -> Option<(&'static str, f64, f64)> {
+    [
+        (
+            "horizontal speed (m/s)",
+            b.speed_horizontal_mps,
+            envelope.max_speed_horizontal_mps,
+        ),
+        (
+            "vertical speed (m/s)",
+            b.speed_vertical_mps,
+            envelope.max_speed_vertical_mps,
+        ),
+        ("acceleration (m/s²)", b.accel_mps2, envelope.max_accel_mps2),
+    ]
+    .into_iter()
+    .map(|(what, value, limit)| (what, value, limit * (1.0 + margin)))
+    .find(|&(_, value, limit)| value > limit * (1.0 + 1e-6))
+}
+
+/// The certificate of every drone's pieces (`pieces[d]`) against `envelope`, the plan's.
+#[derive(Debug, Clone)]
+pub struct PiecesCertificate {
+    /// The worst continuous-time distance of any piece from the plan (m).
+    pub deviation_m: f64,
+    /// The separation scale the plan was certified against.
+    pub separation_scale: f64,
+    /// The refitted pieces' peaks (zero when none is refitted).
+    pub refit_peaks: PieceBounds,
+    /// The plan's certificate against the enlarged separation and the narrowed fence.
+    pub certificate: Certificate,
+}
+
+/// Certifies the pieces: every refitted piece's speed and acceleration within the limits, and
+/// the plan certified against the separation enlarged, and the fence and ceiling narrowed, by
+/// how far those pieces may stray (see the module documentation). Exact pieces are the
+/// certified polynomials themselves, written to the last bit, and count as not straying.
+pub fn certify_pieces(
+    plan: &Plan,
+    pieces: &[Vec<Piece>],
+    envelope: &Envelope,
+    fit: &Fit,
+) -> Result<PiecesCertificate, ExportError> {
+    let mut eps = 0.0f64;
+    let mut peaks = PieceBounds::default();
+    for (d, ps) in pieces.iter().enumerate() {
+        let b = bounds(plan, d, ps, envelope.max_accel_mps2);
+        peaks.speed_horizontal_mps = peaks.speed_horizontal_mps.max(b.speed_horizontal_mps);
+        peaks.speed_vertical_mps = peaks.speed_vertical_mps.max(b.speed_vertical_mps);
+        peaks.accel_mps2 = peaks.accel_mps2.max(b.accel_mps2);
+        if let Some((what, value, limit)) = within_limits(&b, envelope, fit.limit_margin) {
+            return Err(ExportError::RefitLimit {
+                drone: d,
+                what,
+                value,
+                limit,
+            });
+        }
+        eps = eps.max(b.deviation_m);
+    }
+    let sep = envelope.separation;
+    let scale = 1.0 + 2.0 * eps / sep.horizontal_m.min(sep.vertical_m);
+    let mut narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
+    if let Some(f) = narrowed.geofence.as_mut() {
+        f.min += Vec3::repeat(eps);
+        f.max -= Vec3::repeat(eps);
+    }
+    narrowed.altitude_ceiling_m -= eps;
+    let certificate = aeroswarm_plan::certify(plan, &narrowed);
+    if !certificate.certified {
+        return Err(ExportError::RefitNotCertified {
+            deviation_m: eps,
+            scale,
+            clearance: certificate.min_clearance,
+            pair: certificate.closest_pair,
+            time_s: certificate.closest_time_s,
+        });
+    }
+    Ok(PiecesCertificate {
+        deviation_m: eps,
+        separation_scale: scale,
+        refit_peaks: peaks,
+        certificate,
+    })
 }
 
 /// The CSV text of `pieces`, as Crazyswarm2 reads it.

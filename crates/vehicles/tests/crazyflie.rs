@@ -4,7 +4,7 @@
 
 use aeroswarm_plan::{Plan, Quintic};
 use aeroswarm_types::Vec3;
-use aeroswarm_vehicles::crazyflie::{MAX_PIECES, csv, pieces};
+use aeroswarm_vehicles::crazyflie::{Fit, MAX_PIECES, bounds, certify_pieces, csv, pieces};
 
 /// Reads the CSV as Crazyswarm2's `uav_trajectory.py` does: a header, then rows of a duration
 /// and 32 coefficients; evaluates by plain powers (not Horner), independently of the writer.
@@ -93,7 +93,7 @@ fn worst(p: &Plan, rows: &[(f64, Vec<f64>)]) -> f64 {
 #[test]
 fn exact_pieces_match_the_plan_at_1khz() {
     let p = plan(5, 1.0, 4.0);
-    let (pcs, refit) = pieces(&p, 0, 0.05).unwrap();
+    let (pcs, refit) = pieces(&p, 0, &fit(0.05), &envelope(1.0)).unwrap();
     assert_eq!(pcs.len(), 10, "5 legs and 5 merged holds");
     assert_eq!(refit, 0.0);
     let rows = read(&csv(&pcs));
@@ -106,7 +106,7 @@ fn too_many_pieces_are_refitted_within_tolerance_or_refused() {
     // 20 small hops (0.3 m, a light-show shimmer): 40 pieces, over the Crazyflie's 31; a short
     // hold refits into its hop within centimetres.
     let p = plan(20, 0.25, 0.3);
-    let (pcs, refit) = pieces(&p, 0, 0.05).unwrap();
+    let (pcs, refit) = pieces(&p, 0, &fit(0.05), &envelope(1.0)).unwrap();
     assert!(pcs.len() <= MAX_PIECES, "{}", pcs.len());
     assert!(refit > 0.0 && refit <= 0.05, "{refit}");
     let e = worst(&p, &read(&csv(&pcs)));
@@ -114,6 +114,140 @@ fn too_many_pieces_are_refitted_within_tolerance_or_refused() {
     // Continuity is kept exactly: the refit holds position, velocity, acceleration at its ends.
     assert!((eval(&read(&csv(&pcs)), 0.0) - p.sample(0, 0.0).position).norm() < 1e-9);
     // A millimetre tolerance cannot be met: refused with the numbers.
-    let e = pieces(&p, 0, 1e-3).unwrap_err().to_string();
+    let e = pieces(&p, 0, &fit(1e-3), &envelope(1.0))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("more than the Crazyflie's 31"), "{e}");
+}
+
+/// The hopping drone beside a second one parked `gap` metres to the side of its path.
+fn pair(gap: f64) -> Plan {
+    let mut p = plan(20, 0.25, 0.3);
+    let beside = Vec3::new(gap, 0.0, 1.0);
+    p.segments.push(vec![Quintic {
+        t0: 0.0,
+        duration_s: p.duration_s,
+        p0: beside,
+        p1: beside,
+    }]);
+    p
+}
+
+fn fit(tolerance_m: f64) -> Fit {
+    Fit {
+        tolerance_m,
+        limit_margin: 0.0,
+    }
+}
+
+fn envelope(sep: f64) -> aeroswarm_plan::Envelope {
+    aeroswarm_plan::Envelope::new(
+        aeroswarm_types::Separation::sphere(sep),
+        aeroswarm_plan::PlanLimits {
+            max_speed_horizontal_mps: 10.0,
+            max_speed_vertical_mps: 10.0,
+            max_accel_mps2: 10.0,
+        },
+    )
+}
+
+#[test]
+fn the_continuous_time_bound_holds_between_the_samples() {
+    let p = plan(20, 0.25, 0.3);
+    let (pcs, refit) = pieces(&p, 0, &fit(0.05), &envelope(1.0)).unwrap();
+    let b = bounds(&p, 0, &pcs, 10.0);
+    // Sampled ten times finer than the bound's own samples, the refit never exceeds it.
+    let rows = read(&csv(&pcs));
+    let steps = (p.duration_s * 10_000.0) as usize;
+    let fine = (0..=steps)
+        .map(|k| {
+            (eval(&rows, k as f64 / 10_000.0) - p.sample(0, k as f64 / 10_000.0).position).norm()
+        })
+        .fold(0.0, f64::max);
+    assert!(fine <= b.deviation_m + 1e-9, "{fine} > {}", b.deviation_m);
+    assert!(
+        b.deviation_m >= refit && b.deviation_m < refit + 1e-3,
+        "{refit} {}",
+        b.deviation_m
+    );
+    assert!(b.speed_horizontal_mps > 0.0 && b.accel_mps2 > 0.0);
+}
+
+#[test]
+fn refitted_pieces_are_certified_against_the_separation_enlarged_by_their_bound() {
+    // A neighbour placed so that the plan keeps 2.002 m from it: certified against 2 m, but
+    // not once the refitted drone may stray a few millimetres towards it.
+    let sep = 2.0;
+    let closest = |g: f64| aeroswarm_plan::certify(&pair(g), &envelope(sep)).min_separation_m;
+    let mut tight = 2.35;
+    for _ in 0..3 {
+        tight -= closest(tight) - 2.002;
+    }
+    assert!((closest(tight) - 2.002).abs() < 1e-4, "{}", closest(tight));
+    for (gap, ok) in [(tight, false), (2.6, true)] {
+        let p = pair(gap);
+        let env = envelope(sep);
+        assert!(
+            aeroswarm_plan::certify(&p, &env).certified,
+            "the plan itself certifies at {gap}"
+        );
+        let pcs: Vec<_> = (0..2)
+            .map(|d| pieces(&p, d, &fit(0.05), &env).unwrap().0)
+            .collect();
+        let refitted: Vec<bool> = pcs.iter().map(|ps| ps.iter().any(|q| q.refitted)).collect();
+        assert_eq!(refitted, [true, false]);
+        let r = certify_pieces(&p, &pcs, &env, &fit(0.05));
+        match (ok, r) {
+            (true, Ok(c)) => assert!(c.separation_scale > 1.0 && c.deviation_m > 0.0),
+            (false, Err(e)) => assert!(e.to_string().contains("lower --tolerance"), "{e}"),
+            (ok, r) => panic!("gap {gap}: expected ok = {ok}, got {r:?}"),
+        }
+    }
+    // A limit the pieces break is named.
+    let p = pair(5.0);
+    let mut env = envelope(sep);
+    env.max_accel_mps2 = 0.3;
+    let pcs: Vec<_> = (0..2)
+        .map(|d| pieces(&p, d, &fit(0.05), &envelope(sep)).unwrap().0)
+        .collect();
+    let e = certify_pieces(&p, &pcs, &env, &fit(0.05))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("drone 0: the Crazyflie pieces reach acceleration"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_drone_parked_on_the_ground_is_never_refitted() {
+    // Ground holds at z = 1 (the plan's start) between the hops: with the ground there, no
+    // refit may merge them, and the fit needs more pieces (or fails) rather than move a
+    // parked drone.
+    let p = plan(20, 0.25, 0.3);
+    let (free, _) = pieces(&p, 0, &fit(0.05), &envelope(1.0)).unwrap();
+    let grounded = aeroswarm_plan::Envelope {
+        ground_z_m: Some(1.0),
+        ..envelope(1.0)
+    };
+    match pieces(&p, 0, &fit(0.05), &grounded) {
+        Ok((pinned, _)) => {
+            let rows = read(&csv(&pinned));
+            // Every ground hold is flown exactly.
+            for q in p.segments[0]
+                .iter()
+                .filter(|q| q.p0 == q.p1 && (q.p0.z - 1.0).abs() < 1e-12)
+            {
+                for k in 0..=10 {
+                    let t = q.t0 + q.duration_s * k as f64 / 10.0;
+                    assert!((eval(&rows, t) - q.p0).norm() < 1e-9, "moved at {t}");
+                }
+            }
+            assert!(pinned.len() >= free.len());
+        }
+        Err(e) => assert!(
+            e.to_string().contains("more than the Crazyflie's 31"),
+            "{e}"
+        ),
+    }
 }
