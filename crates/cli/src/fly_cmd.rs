@@ -69,13 +69,17 @@ pub struct FlyOpts {
     /// Set-point rate (Hz, 2–100).
     #[arg(long, default_value_t = 10.0)]
     pub rate: f64,
+    /// Seconds the start set-point streams before the switch to offboard (1.2–60; PX4 wants
+    /// more than one).
+    #[arg(long, default_value_t = aeroswarm_vehicles::offboard::OFFBOARD_STREAM_S)]
+    pub lead_in: f64,
     /// Firmware of the vehicles.
     #[arg(long, value_enum, default_value_t = AutopilotArg::Px4)]
     pub autopilot: AutopilotArg,
     /// What to do with a drone that strays or goes silent.
     #[arg(long, value_enum, default_value_t = PolicyArg::Hold)]
     pub policy: PolicyArg,
-    /// What every vehicle still flying does on Ctrl-C or SIGTERM.
+    /// What every vehicle still flying does on Ctrl-C, SIGTERM, or `abort` typed on stdin.
     #[arg(long, value_enum, default_value_t = AbortArg::Land)]
     pub abort: AbortArg,
     /// Fly only if every vehicle passes preflight and confirms its arming (otherwise the others
@@ -135,12 +139,24 @@ pub struct FlyOpts {
     pub status_rows: usize,
 }
 
-/// Set on Ctrl-C or SIGTERM: the flight then applies its policy to every vehicle.
+/// Set on Ctrl-C, SIGTERM or the operator's `abort` (a line on stdin: `abort`, `a` or `q`):
+/// the flight then applies its abort policy to every vehicle.
 fn abort_flag() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use std::sync::atomic::Ordering;
     let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let f = flag.clone();
-    ctrlc::set_handler(move || f.store(true, std::sync::atomic::Ordering::Relaxed))
+    ctrlc::set_handler(move || f.store(true, Ordering::Relaxed))
         .map_err(|e| invalid(format!("error: cannot catch Ctrl-C: {e}")))?;
+    let f = flag.clone();
+    // A reader that ends with stdin (closed or /dev/null) and never holds the flight up.
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            let Ok(line) = line else { return };
+            if matches!(line.trim(), "abort" | "a" | "q") {
+                f.store(true, Ordering::Relaxed);
+            }
+        }
+    });
     Ok(flag)
 }
 
@@ -183,6 +199,7 @@ fn check_opts(o: &FlyOpts) -> Result<()> {
         ("--arm-timeout", o.arm_timeout, 600.0),
         ("--land-timeout", o.land_timeout, 3600.0),
         ("--ack-timeout", o.ack_timeout, 60.0),
+        ("--lead-in", o.lead_in, 60.0),
     ] {
         if !(v.is_finite() && v > 0.0 && v <= max) {
             return Err(invalid(format!(
@@ -226,6 +243,7 @@ fn config(o: &FlyOpts) -> Result<FlyConfig> {
         max_deviation_m: o.max_deviation,
         silence_s: o.silence,
         speedup: o.speedup,
+        lead_in_s: o.lead_in,
         origin: o.origin,
         require_all: o.require_all,
         preflight: offboard::preflight::Thresholds {

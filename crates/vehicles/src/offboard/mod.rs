@@ -225,6 +225,9 @@ pub struct FlyConfig {
     pub silence_s: f64,
     /// Show seconds per wall second (1 for real flights; faster for tests).
     pub speedup: f64,
+    /// Wall seconds the start set-point streams before the switch to offboard (at least
+    /// [`OFFBOARD_STREAM_S`]).
+    pub lead_in_s: f64,
     /// The show's place on the Earth: its heading turns the show frame into ENU (and so NED),
     /// and `GLOBAL_POSITION_INT` fixes are placed with it. `None`: the show frame is ENU and
     /// GPS-only vehicles cannot be placed.
@@ -266,6 +269,7 @@ impl Default for FlyConfig {
             max_deviation_m: 2.0,
             silence_s: 2.0,
             speedup: 1.0,
+            lead_in_s: OFFBOARD_STREAM_S,
             origin: None,
             require_all: false,
             preflight: Thresholds::default(),
@@ -284,6 +288,16 @@ impl FlyConfig {
             return Err(OffboardError::Config(format!(
                 "rate {} Hz: PX4 leaves offboard below 2 Hz; at most 100 Hz",
                 self.rate_hz
+            )));
+        }
+        if !(self.lead_in_s.is_finite()
+            && self.lead_in_s >= OFFBOARD_STREAM_S
+            && self.lead_in_s <= 60.0)
+        {
+            return Err(OffboardError::Config(format!(
+                "lead-in {} s: PX4 wants more than a second of set-points before offboard \
+                 ({OFFBOARD_STREAM_S} to 60 s)",
+                self.lead_in_s
             )));
         }
         let positive = [

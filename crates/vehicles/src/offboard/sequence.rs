@@ -86,7 +86,8 @@ pub(crate) fn arm_steps(cfg: &FlyConfig, takeoff_up_m: f64, start: Vec3) -> Vec<
                 t,
             );
             offboard.stream = true;
-            offboard.not_before = Duration::from_secs_f64(super::OFFBOARD_STREAM_S);
+            offboard.not_before =
+                Duration::from_secs_f64(cfg.lead_in_s.max(super::OFFBOARD_STREAM_S));
             let mut arm = Step::new("arm", Some(Command::arm(true)), Confirm::Armed(true), t);
             arm.stream = true;
             vec![offboard, arm]

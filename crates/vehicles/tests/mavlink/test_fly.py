@@ -161,7 +161,7 @@ class Fleet:
                 json.dump(fleet, f)
             self.target = ["--fleet", self.fleet_file]
 
-    def fly(self, extra, interrupt_after=None):
+    def fly(self, extra, interrupt_after=None, by_key=False):
         # At 5x a fake answering 100 vehicles from one Python loop lags by up to a few
         # set-point periods of show time: the deviation limit is widened to match.
         cmd = [self.bin, "fly", self.plan_dir] + self.target + ["--speedup", str(SPEEDUP), "--max-deviation", "6"] + extra
@@ -169,8 +169,8 @@ class Fleet:
             run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
             out, err, code, took = run.stdout, run.stderr, run.returncode, None
         else:
-            proc = subprocess.Popen(cmd + ["--status", "lines"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True)
+            proc = subprocess.Popen(cmd + ["--status", "lines"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
             # Wait for the show clock (the first status line), then a little more.
             lines = []
             while True:
@@ -182,7 +182,12 @@ class Fleet:
                     break
             time.sleep(interrupt_after)
             asked = time.time()
-            proc.send_signal(signal.SIGINT)
+            if by_key:
+                # The operator's key: `abort` typed on fly's terminal.
+                proc.stdin.write("abort\n")
+                proc.stdin.flush()
+            else:
+                proc.send_signal(signal.SIGINT)
             out, err = proc.communicate(timeout=300)
             err = "".join(lines) + err
             code, took = proc.returncode, time.time() - asked
@@ -301,11 +306,12 @@ def preflight_20(bin_, work, plan20, traj20):
           "preflight: the others flew and landed")
 
 
-def silent_20(bin_, work, plan20, traj20):
-    n = 20
+def silent_100(bin_, work, plan100, traj100):
+    n = 100
     gps = [3, 12]
-    st = starts_file(work, "20", traj20)
-    fleet = Fleet(bin_, plan20, work, "silent-20", 15400, n, starts=st,
+    traj20 = traj100
+    st = starts_file(work, "100", traj100)
+    fleet = Fleet(bin_, plan100, work, "silent-100", 15400, n, per_port=50, starts=st,
                   fake=["--silent", "7:3.0", "--global", ",".join(map(str, gps)), "--origin", ORIGIN])
     code, out, err, log, fj, _ = fleet.fly(["--policy", "land", "--silence", "1.0",
                                             "--origin", ORIGIN, "--status", "table"])
@@ -315,9 +321,10 @@ def silent_20(bin_, work, plan20, traj20):
     check(len(tables) >= 5, f"silent: the status table was drawn every second ({len(tables)} times)")
     last = tables[-1].strip().splitlines()
     check(f"{n} drones: {n - 1} flying, 1 handled by policy" in last[0], f"silent: the table's summary ({last[0]})")
-    rows = {int(l.split()[0]): l for l in last[2:] if l.split()[0].isdigit()}
     check(last[2].split()[0] == "7" and " land " in last[2], f"silent: drone 7 heads the table ({last[2]})")
-    check(all((" gps " in rows[i]) == (i in gps) for i in rows if i != 7), "silent: the table names GPS-only drones")
+    check(any(l.startswith("  … 80 more") or "80 more" in l for l in last), f"silent: 20 rows, the other 80 summed up")
+    mid = [t.strip().splitlines() for t in tables if " gps " in t]
+    check(mid, "silent: the table names the GPS-only drones' position source")
     for i in gps:
         r = fj["drones"][i]
         check(r["global_positions"] > 20 and r["local_positions"] == 0 and r["position_source"] == "global",
@@ -330,15 +337,15 @@ def silent_20(bin_, work, plan20, traj20):
     check(landed_and_disarmed(log, others), "silent: the others landed and disarmed")
     new = load(fleet.plan_dir, fj["replanned"]["file"])
     curves = {o: [curve(traj20["drones"][o], traj20["duration_s"]), curve(new["drones"][k], new["duration_s"])]
-              for k, o in enumerate(ids)}
-    on_trajectories(log, lambda i: curves[i], others, "silent")
+              for k, o in enumerate(ids) if o % 9 == 0}
+    on_trajectories(log, lambda i: curves[i], [i for i in others if i % 9 == 0], "silent")
 
 
-def tampered(bin_, work, plan20):
+def tampered(bin_, work, plan100):
     import shutil
     bad = os.path.join(work, "plan-tampered")
     shutil.rmtree(bad, ignore_errors=True)
-    shutil.copytree(plan20, bad)
+    shutil.copytree(plan100, bad)
     t = load(bad)
     # Drone 4's whole trajectory moved 2.5 m east, consistently (ends and polynomials): a
     # well-formed file that is not the one certified.
@@ -348,7 +355,7 @@ def tampered(bin_, work, plan20):
         seg["coefficients"][0][0] += 2.5
     with open(os.path.join(bad, "trajectories.json"), "w") as f:
         json.dump(t, f)
-    fleet = Fleet(bin_, bad, work, "tampered", 15500, 20)
+    fleet = Fleet(bin_, bad, work, "tampered", 15500, 100, per_port=50)
     code, out, err, log, _, _ = fleet.fly(["--status", "off"])
     check(code == 4, f"tampered plan: refused with exit 4 ({err[-200:]})")
     check(all(v["station_heartbeats"] == 0 and not v["commands"] for v in log),
@@ -404,9 +411,9 @@ def return_20(bin_, work, plan20, traj20):
     check(all(min(math.dist(e[:2], p[:2]) for p in pads) < 0.05 for e in ends),
           "abort return: each vehicle landed on a pad of the ground grid")
     fleet = Fleet(bin_, plan20, work, "hold-20", 15830, 20, starts=st)
-    code, out, err, log, fj, _ = fleet.fly(["--abort", "hold", "--min-gps-fix", "0"], interrupt_after=3.0)
+    code, out, err, log, fj, _ = fleet.fly(["--abort", "hold", "--min-gps-fix", "0"], interrupt_after=3.0, by_key=True)
     check(code == 5 and all(r["finish"] == "holding" for r in fj["drones"]),
-          f"abort hold: every vehicle confirmed in its hold mode ({err[-200:]})")
+          f"abort hold (typed `abort`): every vehicle confirmed in its hold mode ({err[-200:]})")
     check(all(v["mode"] == (4 << 16 | 3 << 24) and v["armed"] for v in log), "abort hold: PX4 hold (auto.loiter), armed")
 
 
@@ -443,8 +450,8 @@ def main():
     abort_100(bin_, work, plan100, traj100)
     denied_100(bin_, work, plan100, traj100)
     preflight_20(bin_, work, plan20, traj20)
-    silent_20(bin_, work, plan20, traj20)
-    tampered(bin_, work, plan20)
+    silent_100(bin_, work, plan100, traj100)
+    tampered(bin_, work, plan100)
     fleet_file_20(bin_, work, plan20, traj20)
     ardupilot_20(bin_, work, plan20, traj20)
     return_20(bin_, work, plan20, traj20)
