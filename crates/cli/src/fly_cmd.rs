@@ -169,8 +169,22 @@ impl Replanner for Planner {
         current: &aeroswarm_plan::Plan,
         lost: usize,
         at_s: f64,
-    ) -> Option<(aeroswarm_plan::Plan, Vec<usize>)> {
-        self.0.lost(current, lost, at_s)
+        at: aeroswarm_types::Vec3,
+        descends: bool,
+    ) -> offboard::AfterLoss {
+        use aeroswarm_mission::flight::Loss;
+        match self.0.lost(current, lost, at_s, at, descends) {
+            Loss::GapFill(plan, ids) => offboard::AfterLoss::GapFill(plan, ids),
+            Loss::Continue => offboard::AfterLoss::Continue,
+            Loss::Unsafe => offboard::AfterLoss::Unsafe,
+        }
+    }
+    fn landing_clear(
+        &mut self,
+        at: aeroswarm_types::Vec3,
+        others: &[aeroswarm_types::Vec3],
+    ) -> bool {
+        self.0.landing_clear(at, others)
     }
     fn excluded(
         &mut self,

@@ -7,6 +7,7 @@ use crate::folder::PlanFolder;
 use aeroswarm_plan::Plan;
 use aeroswarm_show::io::write_atomic;
 use aeroswarm_sim::{MetricRow, Report, Sim, SimConfig};
+use aeroswarm_types::Vec3;
 use std::io::Write;
 
 /// Bytes a `states.csv` row takes at most, near enough.
@@ -81,6 +82,18 @@ fn state_rows(s: &aeroswarm_sim::Snapshot<'_>) -> Vec<u8> {
     row
 }
 
+/// What the others do after a loss mid-flight ([`FlightPlanner::lost`]).
+#[derive(Debug, Clone)]
+pub enum Loss {
+    /// A certified gap-fill, and which trajectory of the plan being flown each of its
+    /// trajectories is.
+    GapFill(Plan, Vec<usize>),
+    /// The plan being flown, without the lost drone, certifies with it standing where it is.
+    Continue,
+    /// Neither certifies.
+    Unsafe,
+}
+
 /// The planning a flight on real vehicles needs on the way, every plan certified before it is
 /// handed out: a gap-fill after a loss, a plan without the vehicles excluded before takeoff
 /// (who stay parked on their pads, and are certified against as parked for the rest of the
@@ -89,7 +102,7 @@ fn state_rows(s: &aeroswarm_sim::Snapshot<'_>) -> Vec<u8> {
 pub struct FlightPlanner {
     envelope: aeroswarm_plan::Envelope,
     /// Where excluded drones stand, for the whole flight.
-    parked: Vec<aeroswarm_types::Vec3>,
+    parked: Vec<Vec3>,
 }
 
 impl FlightPlanner {
@@ -122,15 +135,59 @@ impl FlightPlanner {
         aeroswarm_plan::certify(&with, &self.envelope).certified
     }
 
-    /// The others' plan after drone `lost` of `current` is taken out at `at_s`, and which
-    /// trajectory of `current` each of its trajectories is; `None` unless it certifies.
-    pub fn lost(&self, current: &Plan, lost: usize, at_s: f64) -> Option<(Plan, Vec<usize>)> {
+    /// What stands in the way once a drone is taken out at `at`: the point itself (it holds
+    /// there) and, when it `descends` and the show has a ground, the column under it, sampled
+    /// every tenth of the separation.
+    fn standing(&self, at: Vec3, descends: bool) -> Vec<Vec3> {
+        let mut points = vec![at];
+        if let Some(g) = self.envelope.ground_z_m.filter(|_| descends) {
+            let sep = self.envelope.separation;
+            let step = sep.horizontal_m.min(sep.vertical_m) / 10.0;
+            let mut z = at.z - step;
+            while z > g {
+                points.push(Vec3::new(at.x, at.y, z));
+                z -= step;
+            }
+            points.push(Vec3::new(at.x, at.y, g));
+        }
+        points
+    }
+
+    /// What the others do after drone `lost` of `current` is taken out at `at_s` at `at`: a
+    /// gap-fill certified with it standing there (and, when it `descends`, its column kept
+    /// clear), else carrying on when `current` without it is certified so, else nothing safe.
+    /// From then on it is certified against in every later plan.
+    pub fn lost(
+        &mut self,
+        current: &Plan,
+        lost: usize,
+        at_s: f64,
+        at: Vec3,
+        descends: bool,
+    ) -> Loss {
+        if lost >= current.segments.len() {
+            return Loss::Unsafe;
+        }
+        let before = self.parked.clone();
+        self.parked.extend(self.standing(at, descends));
         let input = aeroswarm_plan::gapfill::ReplanInput {
             parked: self.parked.clone(),
             ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.envelope.clone())
         };
-        let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
-        self.certified(&r.plan).then_some((r.plan, r.original_ids))
+        if let Ok(r) = aeroswarm_plan::gapfill::replan(current, &input)
+            && self.certified(&r.plan)
+        {
+            return Loss::GapFill(r.plan, r.original_ids);
+        }
+        let mut rest = current.clone();
+        rest.segments.remove(lost);
+        rest.proofs.clear();
+        if self.certified(&rest) {
+            return Loss::Continue;
+        }
+        // It still stands there: a return to the ground is certified against it too.
+        let _ = before;
+        Loss::Unsafe
     }
 
     /// `plan` without the `excluded` drones, who stay parked where it starts them, and which
@@ -143,10 +200,14 @@ impl FlightPlanner {
         if excluded.iter().any(|&d| d >= n) {
             return None;
         }
-        let before = self.parked.clone();
+        // Before takeoff nothing else stands anywhere: the parked are exactly these (a second
+        // call, with more excluded, replaces the first).
+        let before = std::mem::take(&mut self.parked);
         let filled = self.gap_filled(plan, excluded);
-        self.parked
-            .extend(excluded.iter().map(|&d| plan.sample(d, 0.0).position));
+        self.parked = excluded
+            .iter()
+            .map(|&d| plan.sample(d, 0.0).position)
+            .collect();
         let kept: Vec<usize> = (0..n).filter(|d| !excluded.contains(d)).collect();
         let subset = Plan {
             segments: kept.iter().map(|&d| plan.segments[d].clone()).collect(),
@@ -166,7 +227,7 @@ impl FlightPlanner {
     /// The others' gap-fill after the takeoff, one excluded drone at a time, each replan
     /// keeping clear of the drones parked so far.
     fn gap_filled(&self, plan: &Plan, excluded: &[usize]) -> Option<(Plan, Vec<usize>)> {
-        let mut parked = self.parked.clone();
+        let mut parked = Vec::new();
         let at = plan
             .phases
             .iter()
@@ -186,6 +247,16 @@ impl FlightPlanner {
             current = r.plan;
         }
         Some((current, ids))
+    }
+
+    /// Whether a drone holding at `at` may land straight down with the others standing at
+    /// `others`: no one within the separation of its column.
+    pub fn landing_clear(&self, at: Vec3, others: &[Vec3]) -> bool {
+        let column = self.standing(at, true);
+        let sep = self.envelope.separation;
+        others
+            .iter()
+            .all(|o| column.iter().all(|c| sep.kept(&(o - c))))
     }
 
     /// From `at_s` of `current` back to the ground grid and down; `None` unless it certifies.
@@ -266,14 +337,53 @@ hold = 2.0
                 );
             }
         }
-        // A later loss is gap-filled and certified with the parked drones still there.
-        let at = without.duration_s * 0.5;
-        let (after, ids2) = fp.lost(&without, 0, at).expect("a certified gap-fill");
-        assert_eq!(ids2.len(), 9);
-        assert!(fp.certified(&after));
-        // And the abort's way home ends on the ground, certified.
-        let home = fp
-            .return_to_ground(&after, at + 1.0)
+        // A later loss, in the last hold: whatever the others do is certified with the parked
+        // drones still there and the lost one standing where it was taken out.
+        let hold = without
+            .phases
+            .iter()
+            .rev()
+            .find(|p| p.hold_s > 0.0 && p.name != "landing")
+            .unwrap();
+        let at = hold.start_s + hold.transition_s + 0.1;
+        let stood = without.sample(0, at).position;
+        let near = |p: &Plan| {
+            (0..p.segments.len()).all(|k| {
+                (0..=400).all(|i| {
+                    let t = at + (p.duration_s - at) * i as f64 / 400.0;
+                    let q = p.sample(k, t).position;
+                    planned.envelope.separation.clearance(&(q - stood)) >= 1.0 - 1e-9
+                })
+            })
+        };
+        let before_loss = fp.clone();
+        let after = match fp.lost(&without, 0, at, stood, false) {
+            Loss::GapFill(after, ids2) => {
+                assert_eq!(ids2.len(), 9);
+                assert!(near(&after), "the gap-fill comes near the lost drone");
+                after
+            }
+            Loss::Continue => {
+                let mut rest = without.clone();
+                rest.segments.remove(0);
+                assert!(near(&rest), "the plan flown on comes near the lost drone");
+                rest
+            }
+            Loss::Unsafe => {
+                // Only when flying on really comes near it (or the parked drones).
+                let mut rest = without.clone();
+                rest.segments.remove(0);
+                assert!(
+                    !near(&rest) || !fp.certified(&rest),
+                    "unsafe, but the plan flown on keeps clear"
+                );
+                rest
+            }
+        };
+        let _ = after;
+        // And the abort's way home (before that loss) ends on the ground, certified.
+        let home = before_loss
+            .return_to_ground(&without, at - 1.0)
             .expect("a certified return");
         for k in 0..home.segments.len() {
             let end = home.sample(k, home.duration_s).position;

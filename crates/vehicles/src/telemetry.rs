@@ -336,6 +336,7 @@ pub fn mode_name(autopilot: Option<common::MavAutopilot>, custom_mode: u32) -> S
             5 => "loiter",
             6 => "rtl",
             9 => "land",
+            17 => "brake",
             16 => "poshold",
             _ => return format!("apm:{custom_mode}"),
         }

@@ -94,10 +94,12 @@ fn gather_preflight(
     let period = std::time::Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let started = Instant::now();
     let mut last_beat: Option<Instant> = None;
-    // Per drone: the message requests not yet answered, one in flight at a time (the command
-    // protocol matches an answer by command id, so two requests at once would be confused).
-    let mut requests: Vec<Option<Vec<u32>>> = vec![None; n];
-    let mut asking: Vec<Option<command::InFlight>> = vec![None; n];
+    // Per drone: the messages still to ask for, one request in flight at a time (the command
+    // protocol matches an answer by command id alone). A request is done when its message
+    // arrives, or when the vehicle refuses it or stops answering (preflight then names what
+    // is missing).
+    let mut queue: Vec<Option<Vec<u32>>> = vec![None; n];
+    let mut asking: Vec<Option<Request>> = (0..n).map(|_| None).collect();
     loop {
         let now = Instant::now();
         if last_beat.is_none_or(|b| now - b >= std::time::Duration::from_secs(1)) {
@@ -105,11 +107,10 @@ fn gather_preflight(
             last_beat = Some(now);
         }
         let tele = links.snapshot();
-        let answered = asking.iter().all(Option::is_none)
-            && requests
-                .iter()
-                .all(|r| r.as_ref().is_some_and(Vec::is_empty) || cfg.origin.is_none());
-        let done = answered
+        let asked = cfg.origin.is_none()
+            || (asking.iter().all(Option::is_none)
+                && queue.iter().all(|q| q.as_ref().is_some_and(Vec::is_empty)));
+        let done = asked
             && tele
                 .iter()
                 .all(|tm| preflight::complete(tm, &cfg.preflight, cfg.origin.as_ref()));
@@ -133,26 +134,86 @@ fn gather_preflight(
             if cfg.origin.is_none() || tm.heartbeats == 0 {
                 continue;
             }
-            let queue = requests[d].get_or_insert_with(|| PLACE_MESSAGES.to_vec());
-            if let Some(f) = asking[d].as_mut() {
-                let (answer, resend) = f.poll(tm, now, &cfg.commands);
-                if resend {
-                    links.send(d, &f.message(links.system(d)));
-                }
-                if answer != command::Answer::Waiting {
-                    asking[d] = None;
-                }
+            let q = queue[d].get_or_insert_with(|| PLACE_MESSAGES.to_vec());
+            if let Some(r) = asking[d].as_mut()
+                && r.advance(links, d, tm, now, &cfg.commands)
+            {
+                asking[d] = None;
             }
-            if asking[d].is_none() && !queue.is_empty() {
-                let f = command::InFlight::start(
-                    command::Command::request_message(queue.remove(0)),
-                    now,
-                );
-                links.send(d, &f.message(links.system(d)));
-                asking[d] = Some(f);
+            if asking[d].is_none() && !q.is_empty() {
+                asking[d] = Some(Request::start(links, d, q.remove(0), now));
             }
         }
         std::thread::sleep(period);
+    }
+}
+
+/// One `MAV_CMD_REQUEST_MESSAGE` until its message arrives.
+struct Request {
+    id: u32,
+    command: command::InFlight,
+    accepted: Option<Instant>,
+    /// Requests made (each retried by the command protocol).
+    rounds: u8,
+}
+
+impl Request {
+    fn start(links: &Links, d: usize, id: u32, now: Instant) -> Request {
+        let command = command::InFlight::start(command::Command::request_message(id), now);
+        links.send(d, &command.message(links.system(d)));
+        Request {
+            id,
+            command,
+            accepted: None,
+            rounds: 1,
+        }
+    }
+
+    fn arrived(&self, tm: &crate::telemetry::Telemetry) -> bool {
+        match self.id {
+            242 => tm.home.is_some(),
+            _ => tm.ekf_origin.is_some(),
+        }
+    }
+
+    /// Advances the request; true when it is done (the message came, or it never will).
+    fn advance(
+        &mut self,
+        links: &Links,
+        d: usize,
+        tm: &crate::telemetry::Telemetry,
+        now: Instant,
+        proto: &command::Protocol,
+    ) -> bool {
+        if self.arrived(tm) {
+            return true;
+        }
+        if let Some(at) = self.accepted {
+            // Accepted, but the message was lost on the way: ask again.
+            if now - at < 2 * proto.timeout {
+                return false;
+            }
+            if self.rounds >= proto.tries {
+                return true;
+            }
+            *self = Request {
+                rounds: self.rounds + 1,
+                ..Request::start(links, d, self.id, now)
+            };
+            return false;
+        }
+        let (answer, resend) = self.command.poll(tm, now, proto);
+        if resend {
+            links.send(d, &self.command.message(links.system(d)));
+        }
+        match answer {
+            command::Answer::Waiting => false,
+            command::Answer::Accepted => {
+                self.accepted = Some(now);
+                false
+            }
+            _ => true,
+        }
     }
 }
 
@@ -266,6 +327,29 @@ impl<'a> Start<'a> {
         let (cfg, plan) = (self.cfg, self.plan);
         let starts = self.starts_ned();
         let armed_at = Instant::now();
+        let stream = |d: usize, _: &crate::telemetry::Telemetry| Some(self.start_setpoint(d));
+        let aborted = || cfg.aborted();
+        let moded = sequence::run(
+            &self.links,
+            cfg,
+            ready,
+            &|_| sequence::mode_steps(cfg),
+            &stream,
+            &[],
+            &aborted,
+        );
+        let in_mode: Vec<usize> = moded
+            .iter()
+            .filter(|(_, done)| matches!(done, Done::Confirmed(_)))
+            .map(|(d, _)| *d)
+            .collect();
+        let mode_s: Vec<(usize, f64)> = moded
+            .iter()
+            .filter_map(|(d, done)| match done {
+                Done::Confirmed(t) => Some((*d, t.as_secs_f64())),
+                Done::Failed(..) => None,
+            })
+            .collect();
         let steps = |d: usize| {
             let up = show::takeoff_height(cfg.autopilot, starts[d]).unwrap_or(0.0);
             let mut top = plan.sample(d, 0.0).position;
@@ -273,10 +357,24 @@ impl<'a> Start<'a> {
             top.z = top.z.max(above.z);
             sequence::arm_steps(cfg, up, top)
         };
-        let stream = |d: usize, _: &crate::telemetry::Telemetry| Some(self.start_setpoint(d));
-        let outcomes = sequence::run(&self.links, cfg, ready, &steps, &stream, &[], &|| {
-            cfg.aborted()
-        });
+        let mut outcomes: Vec<(usize, Done)> = moded
+            .into_iter()
+            .filter(|(_, done)| matches!(done, Done::Failed(..)))
+            .collect();
+        outcomes.extend(
+            sequence::run(&self.links, cfg, &in_mode, &steps, &stream, &[], &aborted)
+                .into_iter()
+                .map(|(d, done)| match done {
+                    Done::Confirmed(t) => {
+                        let before = mode_s.iter().find(|(e, _)| *e == d).map_or(0.0, |x| x.1);
+                        (
+                            d,
+                            Done::Confirmed(t + std::time::Duration::from_secs_f64(before)),
+                        )
+                    }
+                    failed => (d, failed),
+                }),
+        );
         self.flight.timing.arming_s = armed_at.elapsed().as_secs_f64();
         let (mut armed, mut failed) = (Vec::new(), Vec::new());
         for (d, done) in outcomes {
@@ -300,25 +398,81 @@ impl<'a> Start<'a> {
         (armed, failed)
     }
 
-    /// Disarms the vehicles that failed a step after arming may have begun, while the armed
-    /// ones keep their set-points.
-    fn disarm_failed(&mut self, failed: &[usize], armed: &[usize]) {
-        if failed.is_empty() {
+    /// Brings the vehicles of `who` down and disarmed, while those of `keep_alive` keep their
+    /// set-points: one that is armed (on the ground, or in the air after ArduCopter's takeoff,
+    /// where a disarm would be refused) lands, confirmed by disarming on the ground; one that
+    /// says it is disarmed stays so; one never heard is unconfirmed.
+    fn bring_down(&mut self, who: &[usize], keep_alive: &[usize]) {
+        let tele = self.links.snapshot();
+        let mut landing = Vec::new();
+        for &d in who {
+            match tele[d].armed {
+                Some(true) => landing.push(d),
+                Some(false) => self.flight.reports[d].finish = Some(Finish::Disarmed),
+                None => {
+                    self.flight.reports[d].finish = Some(Finish::Unconfirmed {
+                        step: "link".into(),
+                        reason: "never heard".into(),
+                    })
+                }
+            }
+        }
+        if landing.is_empty() {
             return;
         }
-        let stream = |d: usize, _: &crate::telemetry::Telemetry| {
-            armed.contains(&d).then(|| self.start_setpoint(d))
+        let stream = |d: usize, tm: &crate::telemetry::Telemetry| {
+            if keep_alive.contains(&d) {
+                return Some(self.start_setpoint(d));
+            }
+            // Held where it is until its land mode is confirmed.
+            tm.position.map(|(p, _)| {
+                let ned = self.frames[d].position_to_ned(p);
+                show::hold_at(ned, self.links.system(d), self.links.boot_ms())
+            })
         };
         let outcomes = sequence::run(
             &self.links,
             self.cfg,
-            failed,
-            &|_| sequence::disarm_steps(self.cfg),
+            &landing,
+            &|_| sequence::land_steps(self.cfg),
             &stream,
-            armed,
+            keep_alive,
             &|| false,
         );
-        record(&mut self.flight.reports, outcomes, |_| Finish::Disarmed);
+        record(&mut self.flight.reports, outcomes, |t| Finish::Landed {
+            after_s: t,
+        });
+    }
+
+    /// Just before the show clock: every armed drone's fresh heartbeat must show it still
+    /// armed in its offboard mode (PX4 disarms a vehicle left on the ground after
+    /// `COM_DISARM_PRFLT`); the ones that are not are excluded (and brought down). Returns
+    /// whether any was.
+    fn still_ready(&mut self, armed: &mut Vec<usize>) -> bool {
+        let stream = |d: usize, _: &crate::telemetry::Telemetry| Some(self.start_setpoint(d));
+        let outcomes = sequence::run(
+            &self.links,
+            self.cfg,
+            armed,
+            &|_| sequence::ready_steps(),
+            &stream,
+            &[],
+            &|| false,
+        );
+        let mut lost = Vec::new();
+        for (d, done) in outcomes {
+            if let Done::Failed(step, why) = done {
+                self.flight.events.push(format!("drone {d}: {step}: {why}"));
+                self.flight.reports[d].state = DroneState::Excluded {
+                    reason: format!("{step}: {why}"),
+                };
+                lost.push(d);
+            }
+        }
+        armed.retain(|d| !lost.contains(d));
+        let keep = armed.clone();
+        self.bring_down(&lost, &keep);
+        !lost.is_empty()
     }
 
     /// The plan the armed drones fly and each drone's trajectory in it: the plan itself, or,
@@ -379,16 +533,7 @@ impl<'a> Start<'a> {
 
     /// Disarms `who` on the ground and refuses the flight with `why`.
     fn refuse(&mut self, who: &[usize], why: String) {
-        let outcomes = sequence::run(
-            &self.links,
-            self.cfg,
-            who,
-            &|_| sequence::disarm_steps(self.cfg),
-            &|_, _| None,
-            &[],
-            &|| false,
-        );
-        record(&mut self.flight.reports, outcomes, |_| Finish::Disarmed);
+        self.bring_down(who, &[]);
         self.flight.events.push(format!("refused: {why}"));
         self.flight.refused = Some(why);
     }
@@ -401,6 +546,10 @@ fn require_all_note(cfg: &FlyConfig) -> &'static str {
         ""
     }
 }
+
+/// Rounds of planning without the excluded and confirming the rest before the flight is
+/// refused.
+const READY_ROUNDS: usize = 3;
 
 /// Flies `plan` over `fleet`: preflight, arming, the show, the landing or the abort policy
 /// (see the module documentation). `replanner` plans and certifies what the flight needs on
@@ -417,16 +566,27 @@ pub fn fly(
     let Some(ready) = start.preflight(progress) else {
         return Ok(start.flight);
     };
-    let (armed, failed) = start.arm(&ready);
+    let (mut armed, failed) = start.arm(&ready);
     if cfg.aborted() {
         start.refuse(&ready, "aborted by the operator before takeoff".into());
         return Ok(start.flight);
     }
-    start.disarm_failed(&failed, &armed);
-    let Some((current, slot)) = start.plan_for(&armed, replanner) else {
-        return Ok(start.flight);
-    };
-    Ok(fly_show(start, current, slot, replanner, progress))
+    start.bring_down(&failed, &armed);
+    // A plan without the excluded, then every armed vehicle confirmed ready again; a vehicle
+    // lost meanwhile is excluded too and the plan made again.
+    for _ in 0..READY_ROUNDS {
+        let Some((current, slot)) = start.plan_for(&armed, replanner) else {
+            return Ok(start.flight);
+        };
+        if !start.still_ready(&mut armed) {
+            return Ok(fly_show(start, current, slot, replanner, progress));
+        }
+    }
+    start.refuse(
+        &armed,
+        format!("vehicles kept dropping out before takeoff ({READY_ROUNDS} rounds)"),
+    );
+    Ok(start.flight)
 }
 
 /// The show from the armed start to the end: flown, aborted or brought home, then finished
@@ -462,14 +622,14 @@ fn fly_show(
     let mut ended = show.run(replanner, progress);
     if let show::Ended::Aborted(t) = ended {
         abort(&mut show, t);
-        if cfg.abort_policy == AbortPolicy::Return {
+        if cfg.abort_policy == AbortPolicy::Return && !show.frozen {
             ended = return_to_ground(&mut show, t, replanner, progress);
         }
     }
     flight.timing.show_end_s = opened.elapsed().as_secs_f64();
     flight.timing.takeoff_s = show.takeoff_s;
     let finished = Instant::now();
-    finish(&mut show, ended);
+    finish(&mut show, ended, replanner);
     flight.timing.finish_s = finished.elapsed().as_secs_f64();
     let changed = show.slot.iter().enumerate().any(|(d, s)| *s != Some(d))
         || show.current.duration_s != plan.duration_s;
@@ -491,15 +651,23 @@ fn fly_show(
 
 /// Every drone still flying gets the abort policy at show time `t`.
 fn abort(show: &mut show::Show<'_>, t: f64) {
-    let policy = show.cfg.abort_policy;
+    let policy = if show.frozen {
+        AbortPolicy::Hold
+    } else {
+        show.cfg.abort_policy
+    };
     for r in show.reports.iter_mut() {
         if r.state == DroneState::Flying {
             r.state = DroneState::Aborted { at_s: t, policy };
         }
     }
+    let who = if show.frozen {
+        "no certified way on"
+    } else {
+        "aborted by the operator"
+    };
     show.events.push(
-        format!("t = {t:.1} s: aborted by the operator; every vehicle still flying: {policy:?}")
-            .to_lowercase(),
+        format!("t = {t:.1} s: {who}; every vehicle still flying: {policy:?}").to_lowercase(),
     );
 }
 
@@ -515,6 +683,10 @@ fn return_to_ground(
     let current = show.current.clone();
     let asked = Instant::now();
     let speedup = show.cfg.speedup;
+    // The first abort is taken; another one from now on lands in place.
+    if let Some(a) = &show.cfg.abort {
+        a.store(false, Ordering::Relaxed);
+    }
     let planned = {
         let s = &mut *show;
         show::meanwhile(
@@ -522,80 +694,199 @@ fn return_to_ground(
             || {
                 // The fleet flies on meanwhile (the return starts at the end of this leg).
                 let now = t + asked.elapsed().as_secs_f64() * speedup;
-                s.stream_at(now);
+                s.keep_alive(now);
                 std::thread::sleep(period);
             },
         )
     }
     .flatten();
-    let Some(p) = planned else {
-        show.events
-            .push("no certified return to the ground grid: landing in place".into());
-        return show::Ended::Aborted(t);
+    let now = t + asked.elapsed().as_secs_f64() * speedup;
+    let takes_over = show::takes_over_at(&current, t);
+    let why = match &planned {
+        _ if show.cfg.aborted() => Some("aborted again".to_string()),
+        None => Some("no certified return to the ground grid".to_string()),
+        // The fleet has flown past the end of the leg the return starts from.
+        Some(_) if now > takes_over => Some(format!(
+            "the return was ready at t = {now:.1} s, after its leg ended at {takes_over:.1} s"
+        )),
+        Some(_) => None,
     };
-    if let Some(a) = &show.cfg.abort {
-        a.store(false, Ordering::Relaxed);
+    if let Some(why) = why {
+        show.events.push(format!("{why}: landing in place"));
+        return show::Ended::Aborted(now);
     }
+    let Some(p) = planned else {
+        return show::Ended::Aborted(now);
+    };
     show.events.push(format!(
         "t = {t:.1} s: returning to the ground grid on a certified plan (ends at {:.1} s)",
         p.duration_s
     ));
-    show.t0 = t + asked.elapsed().as_secs_f64() * speedup;
+    show.t0 = now;
     show.current = p;
     show.run(replanner, progress)
 }
 
+/// What each vehicle does at the end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Ending {
+    /// Lands where it is, confirmed by disarming on the ground.
+    Land,
+    /// The firmware's hold, confirmed by the mode.
+    Hold,
+    /// Return to launch, confirmed by the mode.
+    Rtl,
+}
+
 /// The end: at the plan's end every vehicle lands (confirmed by disarming); after an abort the
-/// abort policy applies to every vehicle still in the air, confirmed per vehicle.
-fn finish(show: &mut show::Show<'_>, ended: show::Ended) {
+/// abort policy applies to every vehicle still in the air, confirmed per vehicle. A vehicle
+/// taken out by `land` or `rtl` is confirmed in that (its command sent again); a silent one is
+/// told to land anyway and reported unconfirmed.
+/// Runs the endings: every vehicle, then the drones held by the policy, each only when no one
+/// stands under it (else it keeps holding, for the operator). Returns the outcomes of all but
+/// the ones left holding, which are recorded here.
+fn run_endings(
+    show: &mut show::Show<'_>,
+    endings: &[(usize, Ending)],
+    steps: &dyn Fn(usize) -> Vec<sequence::Step>,
+    stream: &dyn Fn(usize, &crate::telemetry::Telemetry) -> Option<mavlink::common::MavMessage>,
+    replanner: &mut dyn Replanner,
+) -> Vec<(usize, Done)> {
+    let (links, cfg) = (show.links, show.cfg);
+    // A drone held by the policy lands last, and only when no one stands under it.
+    let held: Vec<usize> = endings
+        .iter()
+        .filter(|(d, e)| {
+            *e == Ending::Land
+                && show.held[*d].is_some()
+                && matches!(
+                    show.reports[*d].state,
+                    DroneState::Handled {
+                        policy: Policy::Hold,
+                        ..
+                    }
+                )
+        })
+        .map(|(d, _)| *d)
+        .collect();
+    let first: Vec<usize> = endings
+        .iter()
+        .map(|(d, _)| *d)
+        .filter(|d| !held.contains(d))
+        .collect();
+    let mut outcomes = sequence::run(links, cfg, &first, steps, stream, &held, &|| false);
+    let others: Vec<Vec3> = links
+        .snapshot()
+        .iter()
+        .enumerate()
+        .filter(|(d, _)| !held.contains(d))
+        .filter_map(|(_, tm)| tm.position.map(|(p, _)| p))
+        .collect();
+    let (clear, blocked): (Vec<usize>, Vec<usize>) = held
+        .iter()
+        .partition(|&&d| show.held[d].is_some_and(|at| replanner.landing_clear(at, &others)));
+    outcomes.extend(sequence::run(
+        links,
+        cfg,
+        &clear,
+        steps,
+        stream,
+        &blocked,
+        &|| false,
+    ));
+    for &d in &blocked {
+        show.events.push(format!(
+            "drone {d}: held; not landed, another drone stands under it: the operator lands it"
+        ));
+    }
+    let blocked_hold = sequence::run(
+        links,
+        cfg,
+        &blocked,
+        &|_| sequence::hold_steps(cfg),
+        stream,
+        &[],
+        &|| false,
+    );
+    for (d, done) in blocked_hold {
+        show.reports[d].finish = Some(match done {
+            Done::Confirmed(_) => Finish::Unconfirmed {
+                step: "land".into(),
+                reason: "holding: another drone stands under it".into(),
+            },
+            Done::Failed(step, reason) => Finish::Unconfirmed {
+                step: step.into(),
+                reason,
+            },
+        });
+    }
+    outcomes
+}
+
+/// What each vehicle does at the end; a silent one is told to land anyway (the uplink may
+/// still work when the downlink does not) and recorded as unconfirmed.
+fn endings(
+    show: &mut show::Show<'_>,
+    ended: show::Ended,
+    tele: &[crate::telemetry::Telemetry],
+) -> Vec<(usize, Ending)> {
     let cfg = show.cfg;
-    let tele = show.links.snapshot();
-    let policy = match ended {
-        show::Ended::Completed => AbortPolicy::Land,
-        // Return fell back to landing in place, or was aborted again.
-        show::Ended::Aborted(_) if cfg.abort_policy == AbortPolicy::Return => AbortPolicy::Land,
-        show::Ended::Aborted(_) => cfg.abort_policy,
+    let fleet_ending = match (ended, cfg.abort_policy) {
+        _ if show.frozen => Ending::Hold,
+        (show::Ended::Completed, _) | (_, AbortPolicy::Land | AbortPolicy::Return) => Ending::Land,
+        (_, AbortPolicy::Hold) => Ending::Hold,
+        (_, AbortPolicy::Rtl) => Ending::Rtl,
     };
-    let mut fly_out = Vec::new();
-    let mut landing = Vec::new();
+    let mut endings: Vec<(usize, Ending)> = Vec::new();
     for (d, r) in show.reports.iter_mut().enumerate() {
         let silent = tele[d]
             .last_seen
             .is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s);
-        match &r.state {
-            DroneState::Excluded { .. } => {}
-            _ if silent => {
-                r.finish = Some(Finish::Unconfirmed {
-                    step: "link".into(),
-                    reason: format!("silent for more than {:.1} s", cfg.silence_s),
-                })
-            }
+        let ending = match &r.state {
+            DroneState::Excluded { .. } => continue,
             DroneState::Handled {
                 policy: Policy::Land,
                 ..
-            } => landing.push(d),
+            } => Ending::Land,
             DroneState::Handled {
                 policy: Policy::Rtl,
                 ..
-            } => {}
-            _ => fly_out.push(d),
+            } => Ending::Rtl,
+            _ => fleet_ending,
+        };
+        if silent {
+            for _ in 0..3 {
+                show.links.send(
+                    d,
+                    &command::Command::land().message(show.links.system(d), 0),
+                );
+            }
+            r.finish = Some(Finish::Unconfirmed {
+                step: "link".into(),
+                reason: format!(
+                    "silent for more than {:.1} s (told to land, unheard)",
+                    cfg.silence_s
+                ),
+            });
+            continue;
         }
+        endings.push((d, ending));
     }
-    let steps = |d: usize| -> Vec<sequence::Step> {
-        if landing.contains(&d) {
-            return sequence::land_steps(cfg).split_off(1);
-        }
-        match policy {
-            AbortPolicy::Hold => sequence::hold_steps(cfg),
-            AbortPolicy::Rtl => sequence::rtl_steps(cfg),
-            _ => sequence::land_steps(cfg),
-        }
-    };
+    endings
+}
+
+fn finish(show: &mut show::Show<'_>, ended: show::Ended, replanner: &mut dyn Replanner) {
+    let cfg = show.cfg;
+    let tele = show.links.snapshot();
+    let endings = endings(show, ended, &tele);
     let end = show.current.duration_s;
     let holds: Vec<Option<Vec3>> = (0..show.reports.len())
         .map(|d| {
-            let p = match (ended, show.slot[d]) {
-                (show::Ended::Completed, Some(k)) => Some(show.current.sample(k, end).position),
+            let p = match (ended, show.slot[d], show.held[d]) {
+                (_, _, Some(p)) => Some(p),
+                (show::Ended::Completed, Some(k), None) => {
+                    Some(show.current.sample(k, end).position)
+                }
                 _ => tele[d].position.map(|(p, _)| p),
             };
             p.map(|p| show.frames[d].position_to_ned(p))
@@ -605,19 +896,31 @@ fn finish(show: &mut show::Show<'_>, ended: show::Ended) {
     let stream = |d: usize, _: &crate::telemetry::Telemetry| {
         holds[d].map(|p| show::hold_at(p, links.system(d), links.boot_ms()))
     };
-    let mut who = fly_out.clone();
-    who.extend(&landing);
-    let none = || false;
-    let outcomes = sequence::run(links, cfg, &who, &steps, &stream, &[], &none);
-    let ok: fn(f64) -> Finish = match policy {
-        AbortPolicy::Hold => |_| Finish::Holding,
-        AbortPolicy::Rtl => |_| Finish::Returning,
-        _ => |t| Finish::Landed { after_s: t },
+    let ending_of = |d: usize| {
+        endings
+            .iter()
+            .find(|(e, _)| *e == d)
+            .map_or(Ending::Land, |(_, x)| *x)
     };
-    let (land_out, rest): (Vec<_>, Vec<_>) =
-        outcomes.into_iter().partition(|(d, _)| landing.contains(d));
-    record(&mut show.reports, rest, ok);
-    record(&mut show.reports, land_out, |t| Finish::Landed {
-        after_s: t,
-    });
+    let steps = |d: usize| match ending_of(d) {
+        Ending::Land => sequence::land_steps(cfg),
+        Ending::Hold => sequence::hold_steps(cfg),
+        Ending::Rtl => sequence::rtl_steps(cfg),
+    };
+    let outcomes = run_endings(show, &endings, &steps, &stream, replanner);
+    for (d, done) in outcomes {
+        show.reports[d].finish = Some(match done {
+            Done::Confirmed(t) => match ending_of(d) {
+                Ending::Land => Finish::Landed {
+                    after_s: t.as_secs_f64(),
+                },
+                Ending::Hold => Finish::Holding,
+                Ending::Rtl => Finish::Returning,
+            },
+            Done::Failed(step, reason) => Finish::Unconfirmed {
+                step: step.into(),
+                reason,
+            },
+        });
+    }
 }

@@ -56,7 +56,8 @@ pub(crate) struct Links {
     /// Per drone: its link and system id.
     route: Vec<(usize, u8)>,
     telemetry: Arc<Mutex<Vec<Telemetry>>>,
-    seq: Cell<u8>,
+    /// The packet sequence of each link (MAVLink counts per sender and link).
+    seq: Vec<Cell<u8>>,
     clock: Instant,
 }
 
@@ -84,6 +85,12 @@ impl Links {
                 .collect();
             std::thread::spawn(move || {
                 while let Ok((h, msg)) = link.recv() {
+                    // The autopilot speaks as component 1 (MAV_COMP_ID_AUTOPILOT1); a companion
+                    // computer, camera or router on the same system id must not be read as it
+                    // (its heartbeat says disarmed, its acks answer other commands).
+                    if h.component_id != 1 {
+                        continue;
+                    }
                     let Some(&(_, d)) = index.iter().find(|(s, _)| *s == h.system_id) else {
                         continue;
                     };
@@ -100,7 +107,7 @@ impl Links {
                 .map(|v| (v.link, v.system_id))
                 .collect(),
             telemetry,
-            seq: Cell::new(0),
+            seq: (0..fleet.links.len()).map(|_| Cell::new(0)).collect(),
             clock: Instant::now(),
         })
     }
@@ -113,19 +120,21 @@ impl Links {
     /// Sends to drone `d`. A send error (a link down) shows up as silence; the flight carries
     /// on for the others.
     pub(crate) fn send(&self, d: usize, msg: &MavMessage) {
-        let seq = self.seq.get();
-        self.seq.set(seq.wrapping_add(1));
-        let _ = self.links[self.route[d].0].send(&header(seq), msg);
+        self.send_on(self.route[d].0, msg);
+    }
+
+    fn send_on(&self, link: usize, msg: &MavMessage) {
+        let seq = self.seq[link].get();
+        self.seq[link].set(seq.wrapping_add(1));
+        let _ = self.links[link].send(&header(seq), msg);
     }
 
     /// One ground-station `HEARTBEAT` per link: it names no target, so one reaches every
     /// vehicle on the link (MAVLink heartbeat protocol), not one per vehicle down a shared link.
     pub(crate) fn heartbeat(&self) {
         let beat = heartbeat();
-        for link in &self.links {
-            let seq = self.seq.get();
-            self.seq.set(seq.wrapping_add(1));
-            let _ = link.send(&header(seq), &beat);
+        for link in 0..self.links.len() {
+            self.send_on(link, &beat);
         }
     }
 

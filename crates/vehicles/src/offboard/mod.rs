@@ -34,6 +34,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use aeroswarm_plan::Plan;
+use aeroswarm_types::Vec3;
 use mavlink::common;
 
 use crate::geodetic::Origin;
@@ -62,7 +63,8 @@ impl Autopilot {
 
     /// `MAV_CMD_DO_SET_MODE`'s parameters for `mode`: custom mode enabled (param 1), then PX4's
     /// main and sub mode (params 2 and 3: offboard 6; auto 4 with loiter 3, rtl 5, land 6) or
-    /// ArduCopter's mode number (param 2: guided 4, loiter 5, rtl 6, land 9).
+    /// ArduCopter's mode number (param 2: guided 4, rtl 6, land 9, brake 17: it stops and holds
+    /// position on its own, where LOITER would take its height from an RC throttle).
     pub fn mode_params(self, mode: FlightMode) -> [f32; 7] {
         let (main, sub) = match (self, mode) {
             (Autopilot::Px4, FlightMode::Offboard) => (6.0, 0.0),
@@ -70,7 +72,7 @@ impl Autopilot {
             (Autopilot::Px4, FlightMode::Rtl) => (4.0, 5.0),
             (Autopilot::Px4, FlightMode::Land) => (4.0, 6.0),
             (Autopilot::ArduPilot, FlightMode::Offboard) => (4.0, 0.0),
-            (Autopilot::ArduPilot, FlightMode::Hold) => (5.0, 0.0),
+            (Autopilot::ArduPilot, FlightMode::Hold) => (17.0, 0.0),
             (Autopilot::ArduPilot, FlightMode::Rtl) => (6.0, 0.0),
             (Autopilot::ArduPilot, FlightMode::Land) => (9.0, 0.0),
         };
@@ -108,7 +110,7 @@ impl Autopilot {
 pub enum FlightMode {
     /// Streamed set-points: PX4 offboard, ArduCopter GUIDED.
     Offboard,
-    /// Hover where it is: PX4 hold (auto.loiter), ArduCopter LOITER.
+    /// Hover where it is: PX4 hold (auto.loiter), ArduCopter BRAKE.
     Hold,
     /// Land where it is.
     Land,
@@ -197,9 +199,9 @@ impl Fleet {
                     self.links.len()
                 )));
             }
-            if v.system_id == 0 || !seen.insert((v.link, v.system_id)) {
+            if v.system_id == 0 || v.system_id == 255 || !seen.insert((v.link, v.system_id)) {
                 return Err(OffboardError::Fleet(format!(
-                    "drone {d}: system id {} is 0 or used twice on link {}",
+                    "drone {d}: system id {} is 0, 255 (the ground station's) or used twice on link {}",
                     v.system_id, v.link
                 )));
             }
@@ -485,8 +487,14 @@ impl Flight {
                             at_s,
                             policy,
                         },
-                        _,
-                    ) => format!("{policy:?} at t = {at_s:.1} s ({reason})").to_lowercase(),
+                        finish,
+                    ) => format!(
+                        "{} at t = {at_s:.1} s ({reason}); {}",
+                        format!("{policy:?}").to_lowercase(),
+                        finish
+                            .as_ref()
+                            .map_or("not confirmed".into(), Finish::to_string)
+                    ),
                     (DroneState::Flying, Some(Finish::Unconfirmed { step, reason })) => {
                         format!("{step} not confirmed: {reason}")
                     }
@@ -573,13 +581,37 @@ pub struct DroneReport {
     pub last_text: Option<String>,
 }
 
+/// What the others do after a drone is taken out mid-show.
+#[derive(Debug, Clone)]
+pub enum AfterLoss {
+    /// A certified gap-fill: the plan, and which trajectory of the plan being flown each of its
+    /// trajectories is.
+    GapFill(Plan, Vec<usize>),
+    /// No gap-fill certifies, but the plan being flown does without the lost drone, with it
+    /// standing where it was taken out: carry on.
+    Continue,
+    /// Neither certifies: the others cannot safely fly on.
+    Unsafe,
+}
+
 /// The planning a flight needs from the mission layer, each result certified before it is
 /// returned: it runs on a worker thread while set-points keep streaming.
 pub trait Replanner: Send {
-    /// A plan for the others after `lost` (index in `current`) is taken out at show time
-    /// `at_s`, and which trajectory of `current` each of its trajectories is.
-    fn lost(&mut self, current: &Plan, lost: usize, at_s: f64) -> Option<(Plan, Vec<usize>)>;
-    /// A plan without the `excluded` drones, who stay parked on their pads, before takeoff.
+    /// What the others do after `lost` (index in `current`) is taken out at show time `at_s`
+    /// at `at` (show frame), where it now holds or, when it `descends` (the `land` policy),
+    /// from where it lands.
+    fn lost(
+        &mut self,
+        current: &Plan,
+        lost: usize,
+        at_s: f64,
+        at: Vec3,
+        descends: bool,
+    ) -> AfterLoss;
+    /// Whether a drone held at `at` may land straight down with the others at `others`.
+    fn landing_clear(&mut self, at: Vec3, others: &[Vec3]) -> bool;
+    /// A plan without the `excluded` drones, who stay parked where it starts them, before
+    /// takeoff, and which drone of `plan` each trajectory is.
     fn excluded(&mut self, plan: &Plan, excluded: &[usize]) -> Option<(Plan, Vec<usize>)>;
     /// A plan from show time `at_s` of `current` back to the ground grid.
     fn return_to_ground(&mut self, current: &Plan, at_s: f64) -> Option<Plan>;

@@ -98,7 +98,9 @@ fn estimator_ok(tm: &Telemetry, needs_gps: bool) -> Option<bool> {
 pub fn complete(tm: &Telemetry, thr: &Thresholds, origin: Option<&Origin>) -> bool {
     let gps = thr.min_fix_type == 0 || tm.gps.is_some();
     let battery = thr.min_battery_pct <= 0.0 || tm.battery_pct.is_some();
-    let place = origin.is_none() || (tm.home.is_some() && tm.global_position.is_some());
+    let place = origin.is_none()
+        || thr.min_fix_type == 0
+        || (tm.home.is_some() && tm.ekf_origin.is_some() && tm.global_position.is_some());
     tm.heartbeats > 0
         && tm.position.is_some()
         && gps
@@ -173,6 +175,28 @@ pub fn evaluate(
     }
     if pad_offset.is_none() {
         problems.push("no position".into());
+    }
+    // A vehicle to be armed stands disarmed on the ground.
+    if tm.armed == Some(true) {
+        problems.push("already armed".into());
+    }
+    if tm
+        .landed
+        .is_some_and(|l| l != mavlink::common::MavLandedState::MAV_LANDED_STATE_ON_GROUND)
+    {
+        problems.push("not on the ground (EXTENDED_SYS_STATE)".into());
+    }
+    // With a place on the Earth, what places the vehicle must be there to check.
+    if origin.is_some() && thr.min_fix_type > 0 {
+        for (missing, what) in [
+            (tm.global_position.is_none(), "no GLOBAL_POSITION_INT"),
+            (tm.home.is_none(), "no HOME_POSITION"),
+            (tm.ekf_origin.is_none(), "no GPS_GLOBAL_ORIGIN"),
+        ] {
+            if missing {
+                problems.push(what.into());
+            }
+        }
     }
     if let Some(x) = origin_offset.filter(|&x| x > thr.max_offset_m) {
         problems.push(format!(
@@ -310,7 +334,13 @@ mod tests {
         assert!(c.passed(), "{:?}", c.problems);
         assert!(c.heading_error_deg.unwrap().abs() < 0.01);
         type Fault = fn(&mut Telemetry);
-        let cases: [(Fault, &str); 8] = [
+        let cases: [(Fault, &str); 11] = [
+            (|t| t.armed = Some(true), "already armed"),
+            (|t| t.home = None, "no HOME_POSITION"),
+            (
+                |t| t.landed = Some(mavlink::common::MavLandedState::MAV_LANDED_STATE_IN_AIR),
+                "not on the ground",
+            ),
             (|t| t.heartbeats = 0, "never heard"),
             (
                 |t| {

@@ -30,6 +30,11 @@ pub(crate) enum Confirm {
     Mode(FlightMode),
     /// A `HEARTBEAT` after the step began shows this armed state.
     Armed(bool),
+    /// Disarmed by a fresh `HEARTBEAT`, and on the ground by `EXTENDED_SYS_STATE` when the
+    /// vehicle sends it.
+    Landed,
+    /// A fresh `HEARTBEAT` shows the vehicle armed in this mode (ready for the show clock).
+    ArmedIn(FlightMode),
     /// A fresh position at least this high (show z, m).
     Above(f64),
 }
@@ -72,34 +77,40 @@ pub(crate) fn set_mode(autopilot: Autopilot, mode: FlightMode) -> Command {
     )
 }
 
-/// The steps that arm drone `d` and bring it to the show's start; `start` is where the plan
-/// begins (show frame), `takeoff_ned_up` the height above the vehicle's origin that ArduCopter
-/// takes off to.
+/// The first phase, for every vehicle: its offboard mode (PX4 offboard after the set-point
+/// stream has run for the lead-in; ArduCopter GUIDED).
+pub(crate) fn mode_steps(cfg: &FlyConfig) -> Vec<Step> {
+    let mut mode = Step::new(
+        match cfg.autopilot {
+            Autopilot::Px4 => "offboard",
+            Autopilot::ArduPilot => "guided",
+        },
+        Some(set_mode(cfg.autopilot, FlightMode::Offboard)),
+        Confirm::Mode(FlightMode::Offboard),
+        cfg.arm_timeout_s,
+    );
+    if cfg.autopilot == Autopilot::Px4 {
+        mode.stream = true;
+        mode.not_before = Duration::from_secs_f64(cfg.lead_in_s.max(super::OFFBOARD_STREAM_S));
+    }
+    vec![mode]
+}
+
+/// Longest the arming of the whole fleet may take (wall s): PX4 (`COM_DISARM_PRFLT`) and
+/// ArduCopter (`DISARM_DELAY`) disarm a vehicle left on the ground 10 s after arming, so
+/// arming comes last, for every vehicle at once, and well inside that.
+pub(crate) const ARM_WINDOW_S: f64 = 5.0;
+
+/// The second phase, once every vehicle is in its mode: arm and, for ArduCopter, take off to
+/// `takeoff_up_m` above the vehicle's origin (`start`: that point in the show frame).
 pub(crate) fn arm_steps(cfg: &FlyConfig, takeoff_up_m: f64, start: Vec3) -> Vec<Step> {
-    let t = cfg.arm_timeout_s;
+    let t = cfg.arm_timeout_s.min(ARM_WINDOW_S);
+    let mut arm = Step::new("arm", Some(Command::arm(true)), Confirm::Armed(true), t);
+    arm.stream = cfg.autopilot == Autopilot::Px4;
     match cfg.autopilot {
-        Autopilot::Px4 => {
-            let mut offboard = Step::new(
-                "offboard",
-                Some(set_mode(cfg.autopilot, FlightMode::Offboard)),
-                Confirm::Mode(FlightMode::Offboard),
-                t,
-            );
-            offboard.stream = true;
-            offboard.not_before =
-                Duration::from_secs_f64(cfg.lead_in_s.max(super::OFFBOARD_STREAM_S));
-            let mut arm = Step::new("arm", Some(Command::arm(true)), Confirm::Armed(true), t);
-            arm.stream = true;
-            vec![offboard, arm]
-        }
+        Autopilot::Px4 => vec![arm],
         Autopilot::ArduPilot => vec![
-            Step::new(
-                "guided",
-                Some(set_mode(cfg.autopilot, FlightMode::Offboard)),
-                Confirm::Mode(FlightMode::Offboard),
-                t,
-            ),
-            Step::new("arm", Some(Command::arm(true)), Confirm::Armed(true), t),
+            arm,
             Step::new(
                 "takeoff",
                 Some(Command::new(
@@ -116,7 +127,7 @@ pub(crate) fn arm_steps(cfg: &FlyConfig, takeoff_up_m: f64, start: Vec3) -> Vec<
                 )),
                 // Within 0.3 m of the takeoff height (ArduCopter completes its takeoff there).
                 Confirm::Above(start.z - 0.3),
-                t + takeoff_up_m / 0.5,
+                cfg.arm_timeout_s + takeoff_up_m / 0.5,
             ),
         ],
     }
@@ -134,7 +145,7 @@ pub(crate) fn land_steps(cfg: &FlyConfig) -> Vec<Step> {
     land.stream = true;
     vec![
         land,
-        Step::new("landed", None, Confirm::Armed(false), cfg.land_timeout_s),
+        Step::new("landed", None, Confirm::Landed, cfg.land_timeout_s),
     ]
 }
 
@@ -162,14 +173,12 @@ pub(crate) fn rtl_steps(cfg: &FlyConfig) -> Vec<Step> {
     vec![rtl]
 }
 
-/// Disarming on the ground (a vehicle excluded before takeoff, or a refused start).
-pub(crate) fn disarm_steps(cfg: &FlyConfig) -> Vec<Step> {
-    vec![Step::new(
-        "disarm",
-        Some(Command::arm(false)),
-        Confirm::Armed(false),
-        cfg.arm_timeout_s,
-    )]
+/// The check just before the show clock starts: a fresh heartbeat shows the vehicle still
+/// armed in its offboard mode (PX4 disarms by itself after `COM_DISARM_PRFLT` on the ground).
+pub(crate) fn ready_steps() -> Vec<Step> {
+    let mut ready = Step::new("ready", None, Confirm::ArmedIn(FlightMode::Offboard), 2.5);
+    ready.stream = true;
+    vec![ready]
 }
 
 /// How one vehicle's sequence ended.
@@ -200,6 +209,18 @@ impl Runner {
                 fresh_beat && tm.custom_mode.and_then(|c| autopilot.mode_of(c)) == Some(m)
             }
             Confirm::Armed(a) => fresh_beat && tm.armed == Some(a),
+            Confirm::Landed => {
+                fresh_beat
+                    && tm.armed == Some(false)
+                    && tm.landed.is_none_or(|l| {
+                        l == mavlink::common::MavLandedState::MAV_LANDED_STATE_ON_GROUND
+                    })
+            }
+            Confirm::ArmedIn(m) => {
+                fresh_beat
+                    && tm.armed == Some(true)
+                    && tm.custom_mode.and_then(|c| autopilot.mode_of(c)) == Some(m)
+            }
             Confirm::Above(z) => tm
                 .position
                 .is_some_and(|(p, at)| p.z >= z && self.began.is_some_and(|(b, _)| at >= b)),
@@ -278,6 +299,8 @@ fn describe(c: Confirm) -> String {
         Confirm::Mode(m) => format!("mode {m:?}").to_lowercase(),
         Confirm::Armed(true) => "armed".into(),
         Confirm::Armed(false) => "disarmed".into(),
+        Confirm::Landed => "disarmed on the ground".into(),
+        Confirm::ArmedIn(m) => format!("armed in mode {m:?}").to_lowercase(),
         Confirm::Above(z) => format!("height {z:.1} m"),
     }
 }

@@ -14,7 +14,8 @@ use super::command::{Answer, Command, InFlight};
 use super::flight::refresh;
 use super::link::Links;
 use super::{
-    ARDUPILOT_TAKEOFF_M, Autopilot, DroneReport, DroneState, FlyConfig, Policy, Progress, Replanner,
+    ARDUPILOT_TAKEOFF_M, AfterLoss, Autopilot, DroneReport, DroneState, FlightMode, FlyConfig,
+    Policy, Progress, Replanner,
 };
 use crate::telemetry::{Telemetry, VehicleFrame};
 
@@ -124,6 +125,14 @@ pub(crate) struct Show<'a> {
     pub events: Vec<String>,
     /// The per-drone policy's command, until acknowledged.
     pub commands: Vec<Option<InFlight>>,
+    /// Where each drone taken out by the policy was (show frame): held there, and certified
+    /// against as standing there.
+    pub held: Vec<Option<Vec3>>,
+    /// When the last ground-station heartbeat went out.
+    last_beat: Option<Instant>,
+    /// Set when the others could not be proven safe to fly on after a loss: every vehicle
+    /// then holds where it is (the one motion that needs no proof) for the operator.
+    pub frozen: bool,
     /// Wall seconds from the show clock's start to the end of the takeoff phase.
     pub takeoff_s: Option<f64>,
     /// Show time the clock started from (0, or where an earlier part left off).
@@ -154,6 +163,9 @@ impl<'a> Show<'a> {
             reports,
             events: Vec::new(),
             commands: vec![None; n],
+            held: vec![None; n],
+            last_beat: None,
+            frozen: false,
             takeoff_s: None,
             t0: 0.0,
             ended_at: 0.0,
@@ -164,13 +176,16 @@ impl<'a> Show<'a> {
 
     /// Drone `d`'s set-point at show time `t` on trajectory `k`: the plan, except that an
     /// ArduCopter is kept at its takeoff height while the plan is lower on its takeoff column.
+    /// Sped up `s` times (rehearsals), the feed-forward is the sped-up motion's: velocity × s,
+    /// acceleration × s².
     pub(crate) fn setpoint(&self, d: usize, k: usize, t: f64) -> MavMessage {
         let frame = &self.frames[d];
         let s = self.current.sample(k, t);
+        let speedup = self.cfg.speedup;
         let (mut p, mut v, mut a) = (
             frame.position_to_ned(s.position),
-            frame.vector_to_ned(s.velocity),
-            frame.vector_to_ned(s.acceleration),
+            frame.vector_to_ned(s.velocity) * speedup,
+            frame.vector_to_ned(s.acceleration) * speedup * speedup,
         );
         if let Some(up) = self.takeoff_up[d] {
             let start = frame.position_to_ned(self.current.sample(k, 0.0).position);
@@ -183,7 +198,9 @@ impl<'a> Show<'a> {
         target(p, v, a, self.links.system(d), self.links.boot_ms())
     }
 
-    /// Streams to every drone for show time `t`: its plan when flying, its hold when held.
+    /// Streams to every drone for show time `t`: its plan when flying; a drone taken out by
+    /// the policy is held where it was taken out (with `land` or `rtl`, until its firmware
+    /// confirms that mode, so PX4 does not fall into its offboard-loss failsafe first).
     fn stream(&mut self, t: f64, tele: &[Telemetry]) {
         for (d, tm) in tele.iter().enumerate() {
             match &self.reports[d].state {
@@ -193,23 +210,34 @@ impl<'a> Show<'a> {
                         self.reports[d].setpoints += 1;
                     }
                 }
-                DroneState::Handled {
-                    policy: Policy::Hold,
-                    ..
-                } => {
-                    if let Some((p, _)) = tm.position {
+                DroneState::Handled { policy, .. } => {
+                    let mode = tm.custom_mode.and_then(|c| self.cfg.autopilot.mode_of(c));
+                    let switched = match policy {
+                        Policy::Hold => false,
+                        Policy::Land => mode == Some(FlightMode::Land),
+                        Policy::Rtl => mode == Some(FlightMode::Rtl),
+                    };
+                    if let Some(p) = self.held[d].filter(|_| !switched) {
                         let ned = self.frames[d].position_to_ned(p);
                         self.links
                             .send(d, &hold_at(ned, self.links.system(d), self.links.boot_ms()));
                     }
                 }
-                _ => {}
+                DroneState::Excluded { .. } => {}
             }
         }
     }
 
-    /// Streams for show time `t` with the telemetry now.
-    pub(crate) fn stream_at(&mut self, t: f64) {
+    /// Streams for show time `t` with the telemetry now, and the ground station's heartbeat
+    /// once a second (for the waits on a worker thread).
+    pub(crate) fn keep_alive(&mut self, t: f64) {
+        if self
+            .last_beat
+            .is_none_or(|b| b.elapsed() >= Duration::from_secs(1))
+        {
+            self.links.heartbeat();
+            self.last_beat = Some(Instant::now());
+        }
         let tele = self.links.snapshot();
         self.stream(t, &tele);
     }
@@ -223,7 +251,6 @@ impl<'a> Show<'a> {
         let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let start = Instant::now();
         let mut last_status = f64::NEG_INFINITY;
-        let mut last_beat = f64::NEG_INFINITY;
         let takeoff_end = self
             .current
             .phases
@@ -244,9 +271,12 @@ impl<'a> Show<'a> {
             if self.takeoff_s.is_none() && takeoff_end.is_some_and(|e| t >= e) {
                 self.takeoff_s = Some(wall);
             }
-            if wall - last_beat >= 1.0 {
+            if self
+                .last_beat
+                .is_none_or(|b| b.elapsed() >= Duration::from_secs(1))
+            {
                 self.links.heartbeat();
-                last_beat = wall;
+                self.last_beat = Some(Instant::now());
             }
             let tele = self.links.snapshot();
             let lost = self.watch(t, wall, &tele);
@@ -296,8 +326,16 @@ impl<'a> Show<'a> {
             if let Some(dv) = dev {
                 r.max_deviation_m = r.max_deviation_m.max(dv);
             }
+            let mode = tm.custom_mode.and_then(|c| self.cfg.autopilot.mode_of(c));
             let reason = if silent {
                 Some(format!("no telemetry for {:.1} s", self.cfg.silence_s))
+            } else if tm.armed == Some(false) {
+                Some("disarmed by itself".to_string())
+            } else if mode != Some(FlightMode::Offboard) {
+                let name = tm
+                    .custom_mode
+                    .map_or("?".into(), |c| crate::telemetry::mode_name(tm.autopilot, c));
+                Some(format!("left offboard for {name}"))
             } else {
                 dev.filter(|&dv| dv > self.cfg.max_deviation_m).map(|dv| {
                     format!(
@@ -307,6 +345,11 @@ impl<'a> Show<'a> {
                 })
             };
             if let Some(reason) = reason {
+                // Held where it was seen last, or where the plan had it.
+                let at = tm
+                    .position
+                    .map_or_else(|| self.current.sample(k, t).position, |(p, _)| p);
+                self.held[d] = Some(at);
                 self.apply_policy(d, reason, t);
                 lost.push(d);
             }
@@ -357,52 +400,63 @@ impl<'a> Show<'a> {
         };
     }
 
-    /// Sends a policy command again until it is answered; a refusal is logged.
+    /// Sends a policy command again until it is accepted: a refusal or silence is logged and
+    /// the command started over (a vehicle taken out must not be left flying on its own).
     fn retry_policy_command(&mut self, d: usize, tm: &Telemetry) {
         let Some(f) = self.commands[d].as_mut() else {
             return;
         };
-        let (answer, resend) = f.poll(tm, Instant::now(), &self.cfg.commands);
+        let now = Instant::now();
+        let (answer, resend) = f.poll(tm, now, &self.cfg.commands);
         if resend {
             self.links.send(d, &f.message(self.links.system(d)));
         }
-        if answer != Answer::Waiting {
-            if answer != Answer::Accepted {
-                let what = answer.describe(&f.command);
-                self.events.push(format!("drone {d}: {what}"));
+        match answer {
+            Answer::Waiting => {}
+            Answer::Accepted => self.commands[d] = None,
+            refused => {
+                let what = refused.describe(&f.command);
+                self.events
+                    .push(format!("drone {d}: {what}; sending it again"));
+                let again = InFlight::start(f.command, now);
+                self.links.send(d, &again.message(self.links.system(d)));
+                self.commands[d] = Some(again);
             }
-            self.commands[d] = None;
         }
     }
 
-    /// The others close the hole drone `d` left at show time `t`, on a certified plan computed
-    /// while the set-points stream; a plan ready only after the leg it replaces has ended is
-    /// not taken (the fleet has flown on).
+    /// The others close the hole drone `d` left at show time `t`, on a plan certified with it
+    /// standing where it was taken out, computed while the set-points stream; a plan ready only
+    /// after the leg it replaces has ended is not taken (the fleet has flown on). Without one,
+    /// the others carry on only if the plan they fly is certified with the drone standing
+    /// there; otherwise the flight is aborted (the abort policy applies to all).
     fn gap_fill(&mut self, d: usize, t: f64, start: Instant, replanner: &mut dyn Replanner) {
         let Some(k) = self.slot[d] else { return };
+        let at = self.held[d].unwrap_or_else(|| self.current.sample(k, t).position);
+        let descends = self.cfg.policy == Policy::Land;
         let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let current = self.current.clone();
         let show_now = |s: &Show<'_>| s.t0 + start.elapsed().as_secs_f64() * s.cfg.speedup;
         let result = {
             let this = &mut *self;
             meanwhile(
-                || replanner.lost(&current, k, t),
+                || replanner.lost(&current, k, t, at, descends),
                 || {
                     let now = show_now(this);
-                    this.stream_at(now);
+                    this.keep_alive(now);
                     std::thread::sleep(period);
                 },
             )
         };
         self.slot[d] = None;
         let now = show_now(self);
-        match result.flatten() {
-            Some((next, ids)) => {
-                let takes_over = takes_over_at(&current, &next, t);
+        match result.unwrap_or(AfterLoss::Unsafe) {
+            AfterLoss::GapFill(next, ids) => {
+                let takes_over = takes_over_at(&current, t);
                 if now > takes_over {
-                    self.events.push(format!(
+                    self.unsafe_to_go_on(format!(
                         "t = {t:.1} s: drone {d} out; the gap-fill was ready at t = {now:.1} s, \
-                         after its leg began at {takes_over:.1} s: the others fly the plan"
+                         after its leg began at {takes_over:.1} s"
                     ));
                     return;
                 }
@@ -415,16 +469,33 @@ impl<'a> Show<'a> {
                     ids.len()
                 ));
             }
-            None => self.events.push(format!(
-                "t = {t:.1} s: drone {d} out; no certified gap-fill, the others fly the plan"
+            AfterLoss::Continue => self.events.push(format!(
+                "t = {t:.1} s: drone {d} out; no certified gap-fill, but the plan is certified \
+                 with it standing there: the others fly on"
             )),
+            AfterLoss::Unsafe => self.unsafe_to_go_on(format!(
+                "t = {t:.1} s: drone {d} out; neither a gap-fill nor the plan is certified \
+                 with it standing there"
+            )),
+        }
+    }
+
+    /// The others cannot be proven safe to fly on: logged, and the flight ended with every
+    /// vehicle holding where it is.
+    fn unsafe_to_go_on(&mut self, why: String) {
+        self.frozen = true;
+        self.events.push(format!(
+            "{why}: every vehicle holds where it is for the operator"
+        ));
+        if let Some(a) = &self.cfg.abort {
+            a.store(true, std::sync::atomic::Ordering::Relaxed);
         }
     }
 }
 
 /// When a replan made at `t` starts to differ from the plan it replaces: the end of the leg
 /// flying at `t` (gap-fill finishes that leg as planned).
-fn takes_over_at(before: &Plan, _after: &Plan, t: f64) -> f64 {
+pub(crate) fn takes_over_at(before: &Plan, t: f64) -> f64 {
     before
         .segments
         .iter()

@@ -15,17 +15,19 @@ PX4 (docs.px4.io):
 - Land mode: descends at MPC_LAND_SPEED (0.7 m/s; --land-speed here) and disarms COM_DISARM_LAND
   (2 s) after touchdown; a disarm in the air is DENIED (it needs the force code 21196).
 - Hold (auto.loiter, main mode 4 sub 3) and Return (4/5: back over home, then land).
-ArduCopter (ardupilot.org, Copter commands in GUIDED mode; Arming; Land mode):
+ArduCopter (ardupilot.org, Copter commands in GUIDED mode; Arming; Land mode; Brake mode):
 - GUIDED (4) needs a position estimate; arming needs a GPS fix ("PreArm: GPS 1: Bad fix").
 - Position targets are ignored until an armed vehicle in GUIDED has taken off with
   MAV_CMD_NAV_TAKEOFF; the takeoff is FAILED unless armed in GUIDED and above the current height
   ("can't takeoff downwards"); it climbs at WPNAV_SPEED_UP (2.5 m/s).
 - DISARM_DELAY (10 s): armed on the ground without taking off, it disarms.
-- LAND (9) descends and disarms on touchdown; LOITER (5), RTL (6).
+- LAND (9) descends and disarms on touchdown; BRAKE (17) stops and holds; LOITER (5), RTL (6).
 MAVLink command protocol (mavlink.io/en/services/command.html): every COMMAND_LONG is answered
 by a COMMAND_ACK; here after --ack-delay seconds, and with --loss P a command is lost on the way
-with probability P (seeded by --seed), so the sender must retry; a repeated command is executed
-once per arrival, as a vehicle does.
+with probability P (and with --ack-loss an answer on its way back; seeded by --seed), so the
+sender must retry; a repeated command is executed once per arrival, as a vehicle does. With
+--companion each system id also has a companion computer (component 191) sending heartbeats
+that say disarmed and stray COMMAND_ACKs, which a station must not take for the autopilot's.
 
 Telemetry: LOCAL_POSITION_NED at 10 Hz (or, for --global vehicles, only GLOBAL_POSITION_INT, like
 a GPS-only autopilot), and at 1 Hz HEARTBEAT (mode, armed), GPS_RAW_INT, SYS_STATUS (battery,
@@ -34,6 +36,7 @@ HOME_POSITION and GPS_GLOBAL_ORIGIN on MAV_CMD_REQUEST_MESSAGE. Missions with th
 protocol (count, request, item, ack).
 
 Usage: fake_vehicle.py --ports 14600-14619 --log LOG.json [--per-port K] [--autopilot px4|ardupilot]
+       (--silent D:S: vehicle D stops talking S seconds after the first vehicle leaves the ground)
        [--starts FILE] [--origin LAT,LON,ALT] [--global 3,12] [--silent DRONE:SECONDS]
        [--no-fix 4] [--battery 9:35] [--loss P] [--ack-delay S] [--seed N] [--land-speed V]
 --starts: JSON list, per vehicle, {"start": [n, e, d] in its own LOCAL_NED, "origin": [n, e, d]
@@ -91,7 +94,7 @@ def px4_mode(main, sub=0):
 
 
 PX4_OFFBOARD, PX4_HOLD, PX4_RTL, PX4_LAND = px4_mode(6), px4_mode(4, 3), px4_mode(4, 5), px4_mode(4, 6)
-APM_GUIDED, APM_LOITER, APM_RTL, APM_LAND = 4, 5, 6, 9
+APM_GUIDED, APM_LOITER, APM_RTL, APM_LAND, APM_BRAKE = 4, 5, 6, 9, 17
 
 
 class Vehicle:
@@ -124,6 +127,7 @@ class Vehicle:
         self.ignored_setpoints = 0
         self.refused_modes = 0
         self.dropped = 0
+        self.lost_acks = 0
         self.disarmed_landed = False
         self.mission_count = None
         self.mission = []
@@ -237,7 +241,7 @@ class Vehicle:
 
     def mode_command(self, main, sub, now):
         if self.ardupilot:
-            if main not in (APM_GUIDED, APM_LOITER, APM_RTL, APM_LAND):
+            if main not in (APM_GUIDED, APM_LOITER, APM_RTL, APM_LAND, APM_BRAKE):
                 return M.MAV_RESULT_UNSUPPORTED
             if main == APM_GUIDED and not self.fix:
                 self.text(M.MAV_SEVERITY_WARNING, "Mode change to GUIDED failed: requires position", now)
@@ -290,7 +294,7 @@ class Vehicle:
                 self.vel = [0.0, 0.0, self.a.land_speed]
         if self.mode == land_mode and self.armed:
             self.vel = [0.0, 0.0, self.a.land_speed]
-        if self.mode in (APM_LOITER if self.ardupilot else PX4_HOLD,):
+        if self.mode in ((APM_LOITER, APM_BRAKE) if self.ardupilot else (PX4_HOLD,)):
             self.vel = [0.0, 0.0, 0.0]
         if self.armed or self.vel != [0.0, 0.0, 0.0]:
             self.pos = [p + q * dt for p, q in zip(self.pos, self.vel)]
@@ -322,6 +326,10 @@ class Vehicle:
         self.pending_acks = [a for a in self.pending_acks if a[0] > now]
         for _, command, result in due:
             self.acks.append([now, command, result])
+            # The downlink loses answers too: executed, but the sender hears nothing.
+            if self.rng.random() < self.a.ack_loss:
+                self.lost_acks += 1
+                continue
             self.mav().command_ack_send(command, result)
 
     def report(self, now, beat, gps_only):
@@ -341,6 +349,13 @@ class Vehicle:
         flags = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
         ap = M.MAV_AUTOPILOT_ARDUPILOTMEGA if self.ardupilot else M.MAV_AUTOPILOT_PX4
         self.mav().heartbeat_send(M.MAV_TYPE_QUADROTOR, ap, flags, self.mode, 4)
+        if self.a.companion:
+            # A companion computer on the same system id (MAVROS, a camera): component 191,
+            # never armed; a station that read it as the autopilot would think it disarmed.
+            self.conn.mav.srcComponent = 191
+            self.mav().heartbeat_send(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, 0, 4)
+            self.mav().command_ack_send(M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_RESULT_DENIED)
+            self.conn.mav.srcComponent = 1
         fix, sats = (3, 12) if self.fix else (1, 3)
         self.mav().gps_raw_int_send(int(now * 1e6), fix, 0, 0, 0, 80, 120, 0, 0, sats)
         ahrs = M.MAV_SYS_STATUS_AHRS | M.MAV_SYS_STATUS_SENSOR_GPS
@@ -357,7 +372,7 @@ class Vehicle:
                 "modes": self.modes, "arming": self.arming, "on_ground": self.on_ground,
                 "disarmed_landed": self.disarmed_landed, "failsafe": self.failsafe,
                 "taken_off": self.taken_off, "ignored_setpoints": self.ignored_setpoints,
-                "refused_modes": self.refused_modes, "dropped_commands": self.dropped,
+                "refused_modes": self.refused_modes, "dropped_commands": self.dropped, "lost_acks": self.lost_acks,
                 "setpoints": self.setpoints, "commands": self.commands, "acks": self.acks, "texts": self.texts,
                 "reported": self.reported, "mission": self.mission, "mission_acked": self.mission_acked,
                 "landing": any(m in (PX4_LAND, APM_LAND) for _, m in self.modes) if self.modes else False}
@@ -371,7 +386,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ports", required=True)
     ap.add_argument("--log", required=True)
-    ap.add_argument("--silent", default=None, help="DRONE:SECONDS after the first set-point")
+    ap.add_argument("--silent", default=None, help="DRONE:SECONDS after the first vehicle leaves the ground")
     ap.add_argument("--duration", type=float, default=180.0)
     ap.add_argument("--global", dest="gps", default="", help="vehicles that report GLOBAL_POSITION_INT only")
     ap.add_argument("--origin", default=None, help="LAT,LON,ALT of the show's origin")
@@ -381,6 +396,8 @@ def main():
     ap.add_argument("--no-fix", default="", help="vehicles without a GPS fix")
     ap.add_argument("--battery", default="", help="VEHICLE:PERCENT,...")
     ap.add_argument("--loss", type=float, default=0.0, help="probability a command is lost")
+    ap.add_argument("--ack-loss", type=float, default=0.0, help="probability an answer is lost")
+    ap.add_argument("--companion", action="store_true", help="a companion computer on each system id")
     ap.add_argument("--ack-delay", type=float, default=0.05)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--land-speed", type=float, default=0.7)
@@ -433,8 +450,7 @@ def main():
                 v = by_target.get((port, getattr(msg, "target_system", None)))
                 if v is not None:
                     v.handle(msg, now)
-                    if first_sp is None and v.setpoints and v.armed:
-                        first_sp = now
+
                 msg = conn.recv_match(blocking=False)
         for v in fleet:
             if v.pending_acks:
@@ -447,6 +463,8 @@ def main():
                 last_beat = now
             for i, v in enumerate(fleet):
                 v.tick(now, dt)
+                if first_sp is None and v.flew:
+                    first_sp = now
                 quiet = silent is not None and i == silent[0] and first_sp is not None and now - first_sp > silent[1]
                 # Reply only once the ground station has been heard (udpin needs its address).
                 if quiet or v.port not in heard:

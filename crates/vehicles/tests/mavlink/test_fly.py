@@ -223,7 +223,8 @@ def clean_100(bin_, work, plan100, traj100):
     curves = [curve(d, traj100["duration_s"]) for d in traj100["drones"]]
     st = starts_file(work, "100", traj100)
     fleet = Fleet(bin_, plan100, work, "clean-100", 15000, n, per_port=50, starts=st,
-                  fake=["--loss", "0.15", "--ack-delay", "0.1", "--seed", "7", "--origin", ORIGIN])
+                  fake=["--loss", "0.15", "--ack-loss", "0.1", "--ack-delay", "0.1", "--seed", "7",
+                        "--origin", ORIGIN, "--companion"])
     code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--origin", ORIGIN])
     check(code == 0, f"100 vehicles: aeroswarm fly exits 0 ({err[-400:]})")
     check("preflight: 100 of 100 vehicles ready, 0 refused" in err, "100 vehicles: every preflight passed, table shown")
@@ -235,8 +236,10 @@ def clean_100(bin_, work, plan100, traj100):
           "100 vehicles: no offboard switch refused, no offboard-loss failsafe")
     dropped = sum(v["dropped_commands"] for v in log)
     retried = [c for v in log for c in v["commands"] if c["confirmation"] > 0]
-    check(dropped > 10 and retried, f"100 vehicles: {dropped} commands lost on the way, {len(retried)} resent "
-                                    f"with confirmation > 0 (the command protocol)")
+    lost_acks = sum(v["lost_acks"] for v in log)
+    check(dropped > 10 and lost_acks > 5 and retried,
+          f"100 vehicles: {dropped} commands and {lost_acks} answers lost on the way, {len(retried)} resent "
+          f"with confirmation > 0 (the command protocol); companion heartbeats saying disarmed ignored")
     check(all(any(c["command"] == 400 and c["params"][0] == 1.0 for c in v["commands"]) and
               any(c["command"] == 176 and c["params"][1] == 6.0 for c in v["commands"]) for v in log),
           "100 vehicles: each got offboard (PX4 main mode 6) and arm")
@@ -249,7 +252,7 @@ def clean_100(bin_, work, plan100, traj100):
           f"100 vehicles: station heartbeats per link {beats} in {run_s:.0f} s, not 50 per second")
     t = fj["timing"]
     check(t["arming_s"] > 1.0 and t["takeoff_s"] is not None, f"100 vehicles: timing recorded ({t})")
-    print(f"timing, 100 PX4 vehicles on 2 links with 15% of commands lost: preflight {t['preflight_s']:.2f} s, "
+    print(f"timing, 100 PX4 vehicles on 2 links with 15% of commands and 10% of answers lost: preflight {t['preflight_s']:.2f} s, "
           f"arming {t['arming_s']:.2f} s (slowest {t['slowest_arming_s']:.2f} s), takeoff {t['takeoff_s']:.2f} s "
           f"(wall, at {SPEEDUP}x), landing confirmed in {t['finish_s']:.2f} s")
 
@@ -312,16 +315,17 @@ def silent_100(bin_, work, plan100, traj100):
     traj20 = traj100
     st = starts_file(work, "100", traj100)
     fleet = Fleet(bin_, plan100, work, "silent-100", 15400, n, per_port=50, starts=st,
-                  fake=["--silent", "7:3.0", "--global", ",".join(map(str, gps)), "--origin", ORIGIN])
-    code, out, err, log, fj, _ = fleet.fly(["--policy", "land", "--silence", "1.0",
-                                            "--origin", ORIGIN, "--status", "table"])
+                  fake=["--silent", "7:2.7", "--global", ",".join(map(str, gps)), "--origin", ORIGIN])
+    # The default policy, hold: drone 7 holds where it was last seen, and the gap-fill is
+    # certified with it standing there.
+    code, out, err, log, fj, _ = fleet.fly(["--silence", "0.5", "--origin", ORIGIN, "--status", "table"])
     check(code == 5, f"silent: exits 5 ({err[-300:]})")
-    check("drone 7: land at t =" in err and "no telemetry" in err, f"silent: the summary names drone 7 ({err[-300:]})")
+    check("drone 7: hold at t =" in err and "no telemetry" in err, f"silent: the summary names drone 7 ({err[-300:]})")
     tables = [t for t in err.split("\n\n") if "link:sys" in t]
     check(len(tables) >= 5, f"silent: the status table was drawn every second ({len(tables)} times)")
     last = tables[-1].strip().splitlines()
     check(f"{n} drones: {n - 1} flying, 1 handled by policy" in last[0], f"silent: the table's summary ({last[0]})")
-    check(last[2].split()[0] == "7" and " land " in last[2], f"silent: drone 7 heads the table ({last[2]})")
+    check(last[2].split()[0] == "7" and " hold " in last[2], f"silent: drone 7 heads the table ({last[2]})")
     check(any(l.startswith("  … 80 more") or "80 more" in l for l in last), f"silent: 20 rows, the other 80 summed up")
     mid = [t.strip().splitlines() for t in tables if " gps " in t]
     check(mid, "silent: the table names the GPS-only drones' position source")
@@ -329,16 +333,47 @@ def silent_100(bin_, work, plan100, traj100):
         r = fj["drones"][i]
         check(r["global_positions"] > 20 and r["local_positions"] == 0 and r["position_source"] == "global",
               f"silent: drone {i} tracked by GLOBAL_POSITION_INT only")
-    check(any("gap-fill replan certified" in e for e in fj["events"]), "silent: a certified gap-fill took over")
-    ids = fj["replanned"]["original_ids"]
-    check(7 not in ids and len(ids) == n - 1, "silent: the gap-fill flies everyone but drone 7")
-    check(any(c["command"] == 21 for c in log[7]["commands"]), "silent: drone 7 was told to land")
+    held = [sp for sp in log[7]["setpoints"] if sp["type_mask"] & 0b111000]
+    check(held, f"silent: drone 7 was sent hold set-points where it was last seen ({len(held)})")
     others = [i for i in range(n) if i != 7]
-    check(landed_and_disarmed(log, others), "silent: the others landed and disarmed")
-    new = load(fleet.plan_dir, fj["replanned"]["file"])
-    curves = {o: [curve(traj20["drones"][o], traj20["duration_s"]), curve(new["drones"][k], new["duration_s"])]
-              for k, o in enumerate(ids) if o % 9 == 0}
-    on_trajectories(log, lambda i: curves[i], [i for i in others if i % 9 == 0], "silent")
+    events = " | ".join(fj["events"])
+    if "gap-fill replan certified" in events:
+        # The others fly a plan certified with drone 7 standing where it was last seen, then land.
+        print("silent: the gap-fill certified with drone 7 standing there")
+        ids = fj["replanned"]["original_ids"]
+        check(7 not in ids and len(ids) == n - 1, "silent: the gap-fill flies everyone but drone 7")
+        check(landed_and_disarmed(log, others), "silent: the others landed and disarmed")
+        new = load(fleet.plan_dir, fj["replanned"]["file"])
+        stood = held[0]["ned"]
+        closest = min(math.dist(ned(plan_enu(d, j * new["duration_s"] / 800)), stood)
+                      for d in new["drones"] for j in range(801))
+        check(closest >= 2.0 - 1e-3, f"silent: no gap-fill trajectory within the separation of drone 7 ({closest:.2f} m)")
+        curves = {o: [curve(traj20["drones"][o], traj20["duration_s"]), curve(new["drones"][k], new["duration_s"])]
+                  for k, o in enumerate(ids) if o % 9 == 0}
+        on_trajectories(log, lambda i: curves[i], [i for i in others if i % 9 == 0], "silent")
+    else:
+        # Nothing certified with drone 7 standing there (or it came too late): everyone holds.
+        print("silent: no certified way on with drone 7 standing there: the fleet holds")
+        check("every vehicle holds where it is for the operator" in events, f"silent: the freeze is explained ({events[-300:]})")
+        check(all(log[i]["mode"] == (4 << 16 | 3 << 24) and log[i]["armed"] for i in others),
+              "silent: every other vehicle confirmed in PX4 hold, armed")
+
+
+def frozen_20(bin_, work, plan20, traj20):
+    """A drone landing mid-transition: its column crosses the others' paths, no plan is
+    certified with it there, so every other vehicle holds where it is (the one motion that
+    needs no proof) and fly says so."""
+    st = starts_file(work, "20", traj20)
+    fleet = Fleet(bin_, plan20, work, "frozen-20", 15450, 20, starts=st, fake=["--silent", "7:1.0"])
+    code, out, err, log, fj, _ = fleet.fly(["--policy", "land", "--silence", "0.5", "--status", "off"])
+    events = " | ".join(fj["events"])
+    check(code == 5 and "every vehicle holds where it is for the operator" in events,
+          f"frozen: no certified continuation, the fleet holds ({events[-300:]})")
+    others = [i for i in range(20) if i != 7]
+    check(all(log[i]["mode"] == (4 << 16 | 3 << 24) and log[i]["armed"] for i in others),
+          "frozen: every other vehicle confirmed in PX4 hold, armed")
+    check(all(r["finish"] == "holding" for k, r in enumerate(fj["drones"]) if k != 7),
+          "frozen: fly.json says each is holding")
 
 
 def tampered(bin_, work, plan100):
@@ -415,6 +450,11 @@ def return_20(bin_, work, plan20, traj20):
     check(code == 5 and all(r["finish"] == "holding" for r in fj["drones"]),
           f"abort hold (typed `abort`): every vehicle confirmed in its hold mode ({err[-200:]})")
     check(all(v["mode"] == (4 << 16 | 3 << 24) and v["armed"] for v in log), "abort hold: PX4 hold (auto.loiter), armed")
+    fleet = Fleet(bin_, plan20, work, "hold-apm-20", 15860, 20, starts=st, fake=["--autopilot", "ardupilot"])
+    code, out, err, log, fj, _ = fleet.fly(["--autopilot", "ardupilot", "--abort", "hold", "--min-gps-fix", "0"],
+                                           interrupt_after=3.0)
+    check(code == 5 and all(v["mode"] == 17 and v["armed"] for v in log),
+          f"abort hold, ArduCopter: BRAKE (17), confirmed, armed ({err[-200:]})")
 
 
 def missions_20(bin_, work, plan20, traj20):
@@ -451,6 +491,7 @@ def main():
     denied_100(bin_, work, plan100, traj100)
     preflight_20(bin_, work, plan20, traj20)
     silent_100(bin_, work, plan100, traj100)
+    frozen_20(bin_, work, plan20, traj20)
     tampered(bin_, work, plan100)
     fleet_file_20(bin_, work, plan20, traj20)
     ardupilot_20(bin_, work, plan20, traj20)
