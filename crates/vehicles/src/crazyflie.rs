@@ -18,7 +18,9 @@
 //! acceleration) — then the plan certified with its separation scaled by `1 + 2ε/min(h, v)` and
 //! its geofence and ceiling moved in by `ε`: two drones each within `ε` of a plan that keeps
 //! that larger ellipsoid keep the real one. The pieces' own speed and acceleration, bounded the
-//! same way, are checked against the limits.
+//! same way, are checked against the limits. The bound is for the pieces as written (f64);
+//! the Crazyflie evaluates them in f32, which adds rounding of the order of 10⁻⁵ m not counted
+//! here.
 
 use aeroswarm_plan::quintic::Quintic;
 use aeroswarm_plan::{Certificate, Envelope, Plan};
@@ -223,9 +225,9 @@ pub fn pieces(
     let mut worst = 0.0f64;
     while spans.len() > MAX_PIECES {
         // The adjacent pair whose one-piece refit strays least.
-        let parked = |s: &Span| {
-            (s.p1 - s.p0).norm() < 1e-9 && ground_z.is_some_and(|g| (s.p0.z - g).abs() < 1e-9)
-        };
+        // Parked as the certificate counts it: at rest, within a micrometre of the ground.
+        let parked =
+            |s: &Span| (s.p1 - s.p0).norm() < 1e-9 && ground_z.is_some_and(|g| s.p0.z <= g + 1e-6);
         let best = (0..spans.len() - 1)
             .filter(|&i| !parked(&spans[i]) && !parked(&spans[i + 1]))
             .filter_map(|i| {

@@ -10,7 +10,7 @@ use aeroswarm_types::Vec3;
 
 use super::link::Links;
 use super::sequence::{self, Done};
-use super::show::{self, setpoint};
+use super::show;
 use super::{
     ARDUPILOT_TAKEOFF_M, AbortPolicy, Autopilot, DroneReport, DroneState, Finish, Fleet, Flight,
     FlyConfig, OffboardError, Policy, Progress, Replanner, Timing, command, preflight,
@@ -275,14 +275,15 @@ impl<'a> Start<'a> {
 
     /// Drone `d`'s set-point at the plan's start (the stream that precedes and keeps offboard).
     fn start_setpoint(&self, d: usize) -> mavlink::common::MavMessage {
-        setpoint(
-            self.plan,
-            d,
-            0.0,
-            &self.frames[d],
-            self.links.system(d),
-            self.links.boot_ms(),
-        )
+        let frame = &self.frames[d];
+        let mut p = frame.position_to_ned(self.plan.sample(d, 0.0).position);
+        // An ArduCopter taken off to its takeoff height stays there, not sent back to its pad.
+        if let Some(up) =
+            show::takeoff_height(self.cfg.autopilot, p).filter(|_| -p.z < ARDUPILOT_TAKEOFF_M)
+        {
+            p.z = -up;
+        }
+        show::hold_at(p, self.links.system(d), self.links.boot_ms())
     }
 
     /// Each drone's start in its vehicle's NED.
@@ -404,20 +405,18 @@ impl<'a> Start<'a> {
     /// says it is disarmed stays so; one never heard is unconfirmed.
     fn bring_down(&mut self, who: &[usize], keep_alive: &[usize]) {
         let tele = self.links.snapshot();
-        let mut landing = Vec::new();
-        for &d in who {
-            match tele[d].armed {
-                Some(true) => landing.push(d),
-                Some(false) => self.flight.reports[d].finish = Some(Finish::Disarmed),
-                None => {
-                    self.flight.reports[d].finish = Some(Finish::Unconfirmed {
-                        step: "link".into(),
-                        reason: "never heard".into(),
-                    })
-                }
-            }
+        let heard: Vec<usize> = who
+            .iter()
+            .copied()
+            .filter(|&d| tele[d].armed.is_some())
+            .collect();
+        for &d in who.iter().filter(|d| !heard.contains(d)) {
+            self.flight.reports[d].finish = Some(Finish::Unconfirmed {
+                step: "link".into(),
+                reason: "never heard".into(),
+            });
         }
-        if landing.is_empty() {
+        if heard.is_empty() {
             return;
         }
         let stream = |d: usize, tm: &crate::telemetry::Telemetry| {
@@ -430,15 +429,57 @@ impl<'a> Start<'a> {
                 show::hold_at(ned, self.links.system(d), self.links.boot_ms())
             })
         };
+        // Disarmed by a heartbeat newer than now (an older one may predate an arm whose answer
+        // was lost); any other lands, which works on the ground and in the air.
         let outcomes = sequence::run(
             &self.links,
             self.cfg,
-            &landing,
+            &heard,
+            &|d| {
+                if tele[d].armed == Some(false) {
+                    sequence::disarmed_steps()
+                } else {
+                    sequence::land_steps(self.cfg)
+                }
+            },
+            &stream,
+            keep_alive,
+            &|| false,
+        );
+        let mut finishes: Vec<(usize, Finish)> = Vec::new();
+        let mut unsure = Vec::new();
+        for (d, done) in outcomes {
+            let said_disarmed = tele[d].armed == Some(false);
+            match done {
+                Done::Confirmed(_) if said_disarmed => finishes.push((d, Finish::Disarmed)),
+                Done::Confirmed(t) => finishes.push((
+                    d,
+                    Finish::Landed {
+                        after_s: t.as_secs_f64(),
+                    },
+                )),
+                Done::Failed(..) if said_disarmed => unsure.push(d),
+                Done::Failed(step, reason) => finishes.push((
+                    d,
+                    Finish::Unconfirmed {
+                        step: step.into(),
+                        reason,
+                    },
+                )),
+            }
+        }
+        let outcomes = sequence::run(
+            &self.links,
+            self.cfg,
+            &unsure,
             &|_| sequence::land_steps(self.cfg),
             &stream,
             keep_alive,
             &|| false,
         );
+        for (d, f) in finishes {
+            self.flight.reports[d].finish = Some(f);
+        }
         record(&mut self.flight.reports, outcomes, |t| Finish::Landed {
             after_s: t,
         });
@@ -501,11 +542,19 @@ impl<'a> Start<'a> {
         }
         let period = std::time::Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let plan = self.plan;
+        let last_beat = std::cell::Cell::new(None::<Instant>);
         let planned = {
             let this = &*self;
             show::meanwhile(
                 || replanner.excluded(plan, &excluded),
                 || {
+                    if last_beat
+                        .get()
+                        .is_none_or(|b| b.elapsed() >= std::time::Duration::from_secs(1))
+                    {
+                        this.links.heartbeat();
+                        last_beat.set(Some(Instant::now()));
+                    }
                     for &d in armed {
                         this.links.send(d, &this.start_setpoint(d));
                     }
@@ -573,14 +622,23 @@ pub fn fly(
     }
     start.bring_down(&failed, &armed);
     // A plan without the excluded, then every armed vehicle confirmed ready again; a vehicle
-    // lost meanwhile is excluded too and the plan made again.
+    // lost meanwhile is excluded too and the plan made again. An abort before the show clock
+    // refuses the flight (nothing has taken off: the fleet is brought down).
     for _ in 0..READY_ROUNDS {
+        if cfg.aborted() {
+            start.refuse(&armed, "aborted by the operator before takeoff".into());
+            return Ok(start.flight);
+        }
         let Some((current, slot)) = start.plan_for(&armed, replanner) else {
             return Ok(start.flight);
         };
-        if !start.still_ready(&mut armed) {
+        if !start.still_ready(&mut armed) && !cfg.aborted() {
             return Ok(fly_show(start, current, slot, replanner, progress));
         }
+    }
+    if cfg.aborted() {
+        start.refuse(&armed, "aborted by the operator before takeoff".into());
+        return Ok(start.flight);
     }
     start.refuse(
         &armed,
@@ -782,13 +840,37 @@ fn run_endings(
         .filter(|(d, _)| !held.contains(d))
         .filter_map(|(_, tm)| tm.position.map(|(p, _)| p))
         .collect();
-    let (clear, blocked): (Vec<usize>, Vec<usize>) = held
-        .iter()
-        .partition(|&&d| show.held[d].is_some_and(|at| replanner.landing_clear(at, &others)));
+    let tele = links.snapshot();
+    let silent = |d: usize| {
+        tele[d]
+            .last_seen
+            .is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s)
+    };
+    // Each held drone's column is checked against everyone else, the other held drones included
+    // (two held in one column both wait for the operator).
+    let (clear, blocked): (Vec<usize>, Vec<usize>) = held.iter().partition(|&&d| {
+        let mut around = others.clone();
+        around.extend(
+            held.iter()
+                .filter(|&&e| e != d)
+                .filter_map(|&e| show.held[e]),
+        );
+        show.held[d].is_some_and(|at| replanner.landing_clear(at, &around))
+    });
+    let (blind, heard): (Vec<usize>, Vec<usize>) = clear.iter().partition(|&&d| silent(d));
+    for &d in &blind {
+        for _ in 0..3 {
+            links.send(d, &command::Command::land().message(links.system(d), 0));
+        }
+        show.reports[d].finish = Some(Finish::Unconfirmed {
+            step: "link".into(),
+            reason: "silent; told to land after the others, its column clear, unheard".into(),
+        });
+    }
     outcomes.extend(sequence::run(
         links,
         cfg,
-        &clear,
+        &heard,
         steps,
         stream,
         &blocked,
@@ -798,6 +880,13 @@ fn run_endings(
         show.events.push(format!(
             "drone {d}: held; not landed, another drone stands under it: the operator lands it"
         ));
+    }
+    let (blocked, unheard): (Vec<usize>, Vec<usize>) = blocked.iter().partition(|&&d| !silent(d));
+    for &d in &unheard {
+        show.reports[d].finish = Some(Finish::Unconfirmed {
+            step: "link".into(),
+            reason: "silent, held where it went silent: another drone stands under it".into(),
+        });
     }
     let blocked_hold = sequence::run(
         links,
@@ -854,6 +943,18 @@ fn endings(
             } => Ending::Rtl,
             _ => fleet_ending,
         };
+        let held = matches!(
+            r.state,
+            DroneState::Handled {
+                policy: Policy::Hold,
+                ..
+            }
+        );
+        if silent && held && ending == Ending::Land {
+            // Held where it went silent: it is told to land last, only if no one is under it.
+            endings.push((d, Ending::Land));
+            continue;
+        }
         if silent {
             for _ in 0..3 {
                 show.links.send(

@@ -181,6 +181,11 @@ pub(crate) fn ready_steps() -> Vec<Step> {
     vec![ready]
 }
 
+/// A vehicle that says it is disarmed, confirmed by a heartbeat newer than the step.
+pub(crate) fn disarmed_steps() -> Vec<Step> {
+    vec![Step::new("disarmed", None, Confirm::Armed(false), 3.5)]
+}
+
 /// How one vehicle's sequence ended.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum Done {

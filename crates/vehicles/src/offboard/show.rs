@@ -125,11 +125,17 @@ pub(crate) struct Show<'a> {
     pub events: Vec<String>,
     /// The per-drone policy's command, until acknowledged.
     pub commands: Vec<Option<InFlight>>,
+    /// A refused or unanswered policy command, and when to start it over.
+    retry_after: Vec<Option<(Command, Instant)>>,
     /// Where each drone taken out by the policy was (show frame): held there, and certified
     /// against as standing there.
     pub held: Vec<Option<Vec3>>,
     /// When the last ground-station heartbeat went out.
     last_beat: Option<Instant>,
+    /// Per drone taken out: whether it is taken to come down from where it was (it lands by
+    /// policy, disarmed, or left its offboard mode for the firmware's own), so its column is
+    /// kept clear.
+    pub descending: Vec<bool>,
     /// Set when the others could not be proven safe to fly on after a loss: every vehicle
     /// then holds where it is (the one motion that needs no proof) for the operator.
     pub frozen: bool,
@@ -163,8 +169,10 @@ impl<'a> Show<'a> {
             reports,
             events: Vec::new(),
             commands: vec![None; n],
+            retry_after: vec![None; n],
             held: vec![None; n],
             last_beat: None,
+            descending: vec![false; n],
             frozen: false,
             takeoff_s: None,
             t0: 0.0,
@@ -264,7 +272,7 @@ impl<'a> Show<'a> {
                 self.ended_at = self.current.duration_s;
                 return Ended::Completed;
             }
-            if self.cfg.aborted() {
+            if self.cfg.aborted() || self.frozen {
                 self.ended_at = t;
                 return Ended::Aborted(t);
             }
@@ -330,8 +338,10 @@ impl<'a> Show<'a> {
             let reason = if silent {
                 Some(format!("no telemetry for {:.1} s", self.cfg.silence_s))
             } else if tm.armed == Some(false) {
+                self.descending[d] = true;
                 Some("disarmed by itself".to_string())
             } else if mode != Some(FlightMode::Offboard) {
+                self.descending[d] = true;
                 let name = tm
                     .custom_mode
                     .map_or("?".into(), |c| crate::telemetry::mode_name(tm.autopilot, c));
@@ -403,10 +413,30 @@ impl<'a> Show<'a> {
     /// Sends a policy command again until it is accepted: a refusal or silence is logged and
     /// the command started over (a vehicle taken out must not be left flying on its own).
     fn retry_policy_command(&mut self, d: usize, tm: &Telemetry) {
+        let now = Instant::now();
+        if self.commands[d].is_none()
+            && let Some((c, _)) = self.retry_after[d].filter(|(_, at)| now >= *at)
+        {
+            let again = InFlight::start(c, now);
+            self.links.send(d, &again.message(self.links.system(d)));
+            self.commands[d] = Some(again);
+            self.retry_after[d] = None;
+        }
         let Some(f) = self.commands[d].as_mut() else {
             return;
         };
-        let now = Instant::now();
+        // The mode itself, seen in a heartbeat, is the answer that matters.
+        let mode = tm.custom_mode.and_then(|c| self.cfg.autopilot.mode_of(c));
+        let wanted = match self.cfg.policy {
+            Policy::Land => Some(FlightMode::Land),
+            Policy::Rtl => Some(FlightMode::Rtl),
+            Policy::Hold => None,
+        };
+        if mode.is_some() && mode == wanted {
+            self.commands[d] = None;
+            self.retry_after[d] = None;
+            return;
+        }
         let (answer, resend) = f.poll(tm, now, &self.cfg.commands);
         if resend {
             self.links.send(d, &f.message(self.links.system(d)));
@@ -433,17 +463,20 @@ impl<'a> Show<'a> {
     fn gap_fill(&mut self, d: usize, t: f64, start: Instant, replanner: &mut dyn Replanner) {
         let Some(k) = self.slot[d] else { return };
         let at = self.held[d].unwrap_or_else(|| self.current.sample(k, t).position);
-        let descends = self.cfg.policy == Policy::Land;
+        let descends = self.descending[d] || self.cfg.policy == Policy::Land;
         let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let current = self.current.clone();
         let show_now = |s: &Show<'_>| s.t0 + start.elapsed().as_secs_f64() * s.cfg.speedup;
+        // If the answer has not come by the end of the leg in flight, everyone holds where that
+        // leg ends (at rest, as planned) rather than fly on past it unproven.
+        let leg_end = takes_over_at(&current, t);
         let result = {
             let this = &mut *self;
             meanwhile(
                 || replanner.lost(&current, k, t, at, descends),
                 || {
                     let now = show_now(this);
-                    this.keep_alive(now);
+                    this.keep_alive(now.min(leg_end));
                     std::thread::sleep(period);
                 },
             )

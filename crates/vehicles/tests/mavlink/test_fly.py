@@ -344,8 +344,11 @@ def silent_100(bin_, work, plan100, traj100):
         check(7 not in ids and len(ids) == n - 1, "silent: the gap-fill flies everyone but drone 7")
         check(landed_and_disarmed(log, others), "silent: the others landed and disarmed")
         new = load(fleet.plan_dir, fj["replanned"]["file"])
-        stood = held[0]["ned"]
-        closest = min(math.dist(ned(plan_enu(d, j * new["duration_s"] / 800)), stood)
+        # Where it was held (the hold set-points after it was taken out; the first ones are the
+        # start's), from the loss on.
+        stood = held[-1]["ned"]
+        lost_at = float(next(e for e in fj["events"] if "drone 7 out" in e).split()[2])
+        closest = min(math.dist(ned(plan_enu(d, lost_at + j * (new["duration_s"] - lost_at) / 800)), stood)
                       for d in new["drones"] for j in range(801))
         check(closest >= 2.0 - 1e-3, f"silent: no gap-fill trajectory within the separation of drone 7 ({closest:.2f} m)")
         curves = {o: [curve(traj20["drones"][o], traj20["duration_s"]), curve(new["drones"][k], new["duration_s"])]
