@@ -93,7 +93,6 @@ fn gather_preflight(
     let n = plan.segments.len();
     let period = std::time::Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let started = Instant::now();
-    let mut last_beat: Option<Instant> = None;
     // Per drone: the messages still to ask for, one request in flight at a time (the command
     // protocol matches an answer by command id alone). A request is done when its message
     // arrives, or when the vehicle refuses it or stops answering (preflight then names what
@@ -102,10 +101,7 @@ fn gather_preflight(
     let mut asking: Vec<Option<Request>> = (0..n).map(|_| None).collect();
     loop {
         let now = Instant::now();
-        if last_beat.is_none_or(|b| now - b >= std::time::Duration::from_secs(1)) {
-            links.heartbeat();
-            last_beat = Some(now);
-        }
+        links.heartbeat_if_due();
         let tele = links.snapshot();
         let asked = cfg.origin.is_none()
             || (asking.iter().all(Option::is_none)
@@ -542,19 +538,12 @@ impl<'a> Start<'a> {
         }
         let period = std::time::Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
         let plan = self.plan;
-        let last_beat = std::cell::Cell::new(None::<Instant>);
         let planned = {
             let this = &*self;
             show::meanwhile(
                 || replanner.excluded(plan, &excluded),
                 || {
-                    if last_beat
-                        .get()
-                        .is_none_or(|b| b.elapsed() >= std::time::Duration::from_secs(1))
-                    {
-                        this.links.heartbeat();
-                        last_beat.set(Some(Instant::now()));
-                    }
+                    this.links.heartbeat_if_due();
                     for &d in armed {
                         this.links.send(d, &this.start_setpoint(d));
                     }

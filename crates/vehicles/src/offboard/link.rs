@@ -59,6 +59,8 @@ pub(crate) struct Links {
     /// The packet sequence of each link (MAVLink counts per sender and link).
     seq: Vec<Cell<u8>>,
     clock: Instant,
+    /// When the last ground-station heartbeat went out.
+    last_beat: Cell<Option<Instant>>,
 }
 
 impl Links {
@@ -109,6 +111,7 @@ impl Links {
             telemetry,
             seq: (0..fleet.links.len()).map(|_| Cell::new(0)).collect(),
             clock: Instant::now(),
+            last_beat: Cell::new(None),
         })
     }
 
@@ -131,10 +134,23 @@ impl Links {
 
     /// One ground-station `HEARTBEAT` per link: it names no target, so one reaches every
     /// vehicle on the link (MAVLink heartbeat protocol), not one per vehicle down a shared link.
-    pub(crate) fn heartbeat(&self) {
+    fn heartbeat(&self) {
         let beat = heartbeat();
         for link in 0..self.links.len() {
             self.send_on(link, &beat);
+        }
+    }
+
+    /// The ground station's heartbeat when a second has passed since the last one (MAVLink's
+    /// 1 Hz), whatever stage the flight is in.
+    pub(crate) fn heartbeat_if_due(&self) {
+        if self
+            .last_beat
+            .get()
+            .is_none_or(|b| b.elapsed() >= std::time::Duration::from_secs(1))
+        {
+            self.heartbeat();
+            self.last_beat.set(Some(Instant::now()));
         }
     }
 

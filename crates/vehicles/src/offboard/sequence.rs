@@ -337,13 +337,9 @@ pub(crate) fn run(
         .collect();
     let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
     let started = Instant::now();
-    let mut last_beat: Option<Instant> = None;
     while runners.iter().any(|r| r.done.is_none()) {
         let now = Instant::now();
-        if last_beat.is_none_or(|b| now - b >= Duration::from_secs(1)) {
-            links.heartbeat();
-            last_beat = Some(now);
-        }
+        links.heartbeat_if_due();
         let tele = links.snapshot();
         let stop = interrupted();
         for &d in keep_alive {

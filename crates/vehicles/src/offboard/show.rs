@@ -130,8 +130,6 @@ pub(crate) struct Show<'a> {
     /// Where each drone taken out by the policy was (show frame): held there, and certified
     /// against as standing there.
     pub held: Vec<Option<Vec3>>,
-    /// When the last ground-station heartbeat went out.
-    last_beat: Option<Instant>,
     /// Per drone taken out: whether it is taken to come down from where it was (it lands by
     /// policy, disarmed, or left its offboard mode for the firmware's own), so its column is
     /// kept clear.
@@ -171,7 +169,6 @@ impl<'a> Show<'a> {
             commands: vec![None; n],
             retry_after: vec![None; n],
             held: vec![None; n],
-            last_beat: None,
             descending: vec![false; n],
             frozen: false,
             takeoff_s: None,
@@ -239,13 +236,7 @@ impl<'a> Show<'a> {
     /// Streams for show time `t` with the telemetry now, and the ground station's heartbeat
     /// once a second (for the waits on a worker thread).
     pub(crate) fn keep_alive(&mut self, t: f64) {
-        if self
-            .last_beat
-            .is_none_or(|b| b.elapsed() >= Duration::from_secs(1))
-        {
-            self.links.heartbeat();
-            self.last_beat = Some(Instant::now());
-        }
+        self.links.heartbeat_if_due();
         let tele = self.links.snapshot();
         self.stream(t, &tele);
     }
@@ -279,13 +270,7 @@ impl<'a> Show<'a> {
             if self.takeoff_s.is_none() && takeoff_end.is_some_and(|e| t >= e) {
                 self.takeoff_s = Some(wall);
             }
-            if self
-                .last_beat
-                .is_none_or(|b| b.elapsed() >= Duration::from_secs(1))
-            {
-                self.links.heartbeat();
-                self.last_beat = Some(Instant::now());
-            }
+            self.links.heartbeat_if_due();
             let tele = self.links.snapshot();
             let lost = self.watch(t, wall, &tele);
             self.stream(t, &tele);
