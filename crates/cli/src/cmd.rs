@@ -324,6 +324,9 @@ pub fn plan_loaded(
     })
     .map_err(mission)?;
     bar.finish_and_clear();
+    for w in &p.retimed {
+        eprintln!("warning: {w}; `planner.timing = \"strict\"` makes this an error");
+    }
     // Everything is checked before the first file is written.
     budget(&p.plan)?;
     let write_clock = std::time::Instant::now();

@@ -1173,6 +1173,64 @@ fn export_writes_crazyflie_csv_kml_and_geojson_and_names_bad_input() {
 }
 
 #[test]
+fn a_fixed_transition_planned_otherwise_warns_or_with_strict_timing_fails() {
+    // Twelve drones from a tight ring (2.05 m between neighbours, against 2 m) to a tight
+    // line: the transitions are repaired, so they are not flown for the durations asked.
+    let dir = tempfile::tempdir().unwrap();
+    let show = |timing: &str| {
+        format!(
+            "version = 1\ndrones = 12\n[start]\nkind = \"grid\"\nspacing = 3.0\n[limits]\nmin_separation = 2.0\n{timing}\
+             [[formations]]\nname = \"ring\"\npattern = {{ kind = \"circle\", radius = 3.95 }}\nplacement = {{ centre = [0.0, 0.0, 12.0] }}\ntransition = 20.0\nhold = 1.0\n\
+             [[formations]]\nname = \"line\"\npattern = {{ kind = \"line\", spacing = 2.05 }}\nplacement = {{ centre = [0.0, 0.0, 12.0] }}\ntransition = 3.0\nhold = 1.0\n"
+        )
+    };
+    let loose = dir.path().join("loose.toml");
+    std::fs::write(&loose, show("")).unwrap();
+    let out = dir.path().join("loose");
+    let o = plan_ok(loose.to_str().unwrap(), &out, "10");
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("warning: formation `line`: transition 3 s requested,")
+            && err.contains("`planner.timing = \"strict\"` makes this an error"),
+        "{err}"
+    );
+    let summary = json(&out.join("plan.json"));
+    let line = summary["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "line")
+        .unwrap();
+    let (requested, planned) = (
+        line["requested_transition_s"].as_f64().unwrap(),
+        line["transition_s"].as_f64().unwrap(),
+    );
+    assert_eq!(requested, 3.0);
+    assert!(planned > requested, "{planned}");
+    assert!(
+        err.contains(&format!("3 s requested, {planned:.2} s planned")),
+        "{err}"
+    );
+    let strict = dir.path().join("strict.toml");
+    std::fs::write(&strict, show("[planner]\ntiming = \"strict\"\n")).unwrap();
+    let out = dir.path().join("strict");
+    let o = run(&[
+        "plan",
+        strict.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("`planner.timing = \"strict\"`")
+            && err.contains("formation `line`: transition 3 s requested"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is written");
+}
+
+#[test]
 fn export_certifies_refitted_crazyflie_pieces_before_writing_them() {
     // Seventeen formations: 34 pieces a drone, more than the Crazyflie's 31, so pieces are
     // refitted, and the refit is certified again (the plan against the separation enlarged

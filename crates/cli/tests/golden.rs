@@ -89,10 +89,12 @@ const GOLDEN: &[(&str, &str, &str)] = &[
         "trajectories.json",
         "7b41ffbaefa5bf746ef1ae4131d54720f5cbb47cdcb9bcb6fafb6ff70d6c7f97",
     ),
+    // plan.json now records each fixed transition's requested duration
+    // (`requested_transition_s`); every trajectory file is unchanged.
     (
         "demo",
         "plan.json",
-        "15c993676a5f2808972561859b135ffcd2e5ca7471167ad10694ea4688014537",
+        "1e21eee1f586935a90688c112456662821abfd471ba97d80b0c4b134ce5d0d5f",
     ),
     (
         "demo",

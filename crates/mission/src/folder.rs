@@ -88,6 +88,11 @@ impl RecordedLimits {
 pub struct PhaseDetails {
     /// The formation's smallest point spacing (m); `None` for takeoff and landing.
     pub min_spacing_m: Option<f64>,
+    /// The transition duration the show asked for (s); absent for `auto` and the ground
+    /// phases. `transition_s` is what was planned: longer when the limits and the separation
+    /// needed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub requested_transition_s: Option<f64>,
     /// Drones parked (not in the pattern) during this formation.
     pub parked_drones: Option<Vec<usize>>,
     /// Each drone's colour (`#rrggbb`), when the show gives colours.

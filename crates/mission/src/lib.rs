@@ -26,4 +26,4 @@ pub use folder::{
     CertificateFile, PhaseDetails, PhaseSummary, PlanFolder, PlanSummary, RecordedLimits,
     RepairRecord,
 };
-pub use planning::{Planned, envelope_of, plan_input, plan_show};
+pub use planning::{Planned, Retimed, envelope_of, plan_input, plan_show};

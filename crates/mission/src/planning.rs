@@ -4,7 +4,7 @@
 use crate::MissionError;
 use crate::folder::{PhaseDetails, PhaseSummary, PlanSummary, RecordedLimits};
 use aeroswarm_plan::{Certificate, Envelope, PhaseInput, Plan, PlanInput, Separation, Stats};
-use aeroswarm_show::model::{ObjectiveSpec, StartSpec};
+use aeroswarm_show::model::{ObjectiveSpec, StartSpec, TimingSpec};
 use aeroswarm_show::{Duration, Loaded, ShowFile};
 use aeroswarm_types::{Aabb, Vec3};
 use std::path::Path;
@@ -69,9 +69,34 @@ pub fn plan_input(l: &Loaded) -> PlanInput {
     }
 }
 
+/// A fixed transition planned for another duration than the show asked: longer where the
+/// limits and the separation needed it, or re-timed by a repair.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Retimed {
+    /// The formation.
+    pub formation: String,
+    /// What the show asked for (s).
+    pub requested_s: f64,
+    /// What the planner flies, within the limits and the separation (s).
+    pub planned_s: f64,
+}
+
+impl std::fmt::Display for Retimed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "formation `{}`: transition {} s requested, {:.2} s planned (what the planner found safe within the limits and the separation)",
+            self.formation, self.requested_s, self.planned_s
+        )
+    }
+}
+
 /// A show planned and certified, not yet written.
 #[derive(Debug, Clone)]
 pub struct Planned {
+    /// Fixed transitions planned for another duration than asked (warnings; an error with
+    /// `timing = "strict"`).
+    pub retimed: Vec<Retimed>,
     /// The plan.
     pub plan: Plan,
     /// The envelope it was planned within and certified against.
@@ -130,7 +155,17 @@ pub fn plan_show(
         original_ids: None,
         lost: None,
     };
+    let retimed = retimed(l, &plan);
+    if l.raw.planner.timing == TimingSpec::Strict && !retimed.is_empty() {
+        let list: Vec<String> = retimed.iter().map(ToString::to_string).collect();
+        return Err(MissionError::Invalid(format!(
+            "{}: `planner.timing = \"strict\"`: {}",
+            source.display(),
+            list.join("; ")
+        )));
+    }
     Ok(Planned {
+        retimed,
         plan,
         envelope,
         certificate,
@@ -138,6 +173,25 @@ pub fn plan_show(
         stats,
         certify_s,
     })
+}
+
+/// The formations whose fixed transition was planned for another duration than asked (beyond
+/// a microsecond's rounding).
+fn retimed(l: &Loaded, plan: &Plan) -> Vec<Retimed> {
+    plan.phases
+        .iter()
+        .filter_map(|ph| {
+            let f = &l.show.formations[ph.formation?];
+            match f.transition {
+                Duration::Secs(r) if (ph.transition_s - r).abs() > 1e-6 => Some(Retimed {
+                    formation: f.name.clone(),
+                    requested_s: r,
+                    planned_s: ph.transition_s,
+                }),
+                _ => None,
+            }
+        })
+        .collect()
 }
 
 /// One phase as `plan.json` lists it: timing, assignment, peaks against the limits, the
@@ -165,6 +219,10 @@ fn phase_summary(l: &Loaded, ph: &aeroswarm_plan::Phase, env: &Envelope) -> Phas
     PhaseSummary {
         details: Some(PhaseDetails {
             min_spacing_m: formation.map(|f| f.min_spacing_m),
+            requested_transition_s: formation.and_then(|f| match f.transition {
+                Duration::Secs(v) => Some(v),
+                Duration::Auto => None,
+            }),
             parked_drones: parked,
             colors,
             assignment: ph.objective,

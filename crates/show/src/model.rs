@@ -39,6 +39,20 @@ pub struct PlannerSpec {
     /// What each transition's assignment minimises; default `sum_squared`.
     #[serde(default)]
     pub objective: ObjectiveSpec,
+    /// What a fixed transition duration that cannot be met safely does; default `stretch`.
+    #[serde(default)]
+    pub timing: TimingSpec,
+}
+
+/// A fixed `transition` the planner cannot fly as asked within the limits and the separation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimingSpec {
+    /// Planned as it can be, with a warning that gives the requested and the planned duration.
+    #[default]
+    Stretch,
+    /// An error naming the formation, the requested and the planned duration.
+    Strict,
 }
 
 /// Assignment objective (see the planner's `Objective`).
