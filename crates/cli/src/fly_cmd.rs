@@ -19,7 +19,7 @@ pub enum AutopilotArg {
     Ardupilot,
 }
 
-/// What to do with a drone that strays or goes silent.
+/// What to do with a drone that strays, goes silent, disarms or leaves offboard.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum PolicyArg {
     /// Hold where last seen.
@@ -33,7 +33,7 @@ pub enum PolicyArg {
 /// What every vehicle does when the operator aborts (Ctrl-C, SIGTERM).
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum AbortArg {
-    /// The firmware's hold (PX4 hold, ArduCopter loiter), confirmed by the mode.
+    /// The firmware's hold (PX4 hold, ArduCopter brake), confirmed by the mode.
     Hold,
     /// Land in place, confirmed by disarming.
     Land,
@@ -76,7 +76,7 @@ pub struct FlyOpts {
     /// Firmware of the vehicles.
     #[arg(long, value_enum, default_value_t = AutopilotArg::Px4)]
     pub autopilot: AutopilotArg,
-    /// What to do with a drone that strays or goes silent.
+    /// What to do with a drone that strays, goes silent, disarms or leaves offboard.
     #[arg(long, value_enum, default_value_t = PolicyArg::Hold)]
     pub policy: PolicyArg,
     /// What every vehicle still flying does on Ctrl-C, SIGTERM, or `abort` typed on stdin.

@@ -5,7 +5,7 @@
 //! or does not confirm is excluded and the rest fly a certified plan without it (or, with
 //! `require_all`, nothing flies). During the show each drone's trajectory is streamed as
 //! `SET_POSITION_TARGET_LOCAL_NED` (position, velocity and acceleration feed-forward, NED) and
-//! its telemetry compared with the plan ([`show`]); a drone that strays or goes silent gets
+//! its telemetry compared with the plan ([`show`]); a drone that strays, goes silent, disarms or leaves offboard gets
 //! the per-drone policy and the others a certified gap-fill. At the end every vehicle lands
 //! and its disarming is confirmed; an operator's abort applies the abort policy (hold, land,
 //! a certified return to the ground grid, or RTL) to all, confirmed per vehicle. Every tick
@@ -118,7 +118,7 @@ pub enum FlightMode {
     Rtl,
 }
 
-/// What to do with a drone that strays or goes silent.
+/// What to do with a drone that strays, goes silent, disarms or leaves offboard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Policy {
@@ -217,7 +217,7 @@ pub struct FlyConfig {
     pub rate_hz: f64,
     /// Firmware.
     pub autopilot: Autopilot,
-    /// What to do with a drone that strays or goes silent.
+    /// What to do with a drone that strays, goes silent, disarms or leaves offboard.
     pub policy: Policy,
     /// What every vehicle does when the operator aborts.
     pub abort_policy: AbortPolicy,
