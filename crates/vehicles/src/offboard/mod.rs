@@ -5,8 +5,9 @@
 //! or does not confirm is excluded and the rest fly a certified plan without it (or, with
 //! `require_all`, nothing flies). During the show each drone's trajectory is streamed as
 //! `SET_POSITION_TARGET_LOCAL_NED` (position, velocity and acceleration feed-forward, NED) and
-//! its telemetry compared with the plan ([`show`]); a drone that strays, goes silent, disarms or leaves offboard gets
-//! the per-drone policy and the others a certified gap-fill. At the end every vehicle lands
+//! its telemetry compared with the plan ([`show`]); a drone that strays, goes silent, disarms
+//! or leaves offboard gets the per-drone policy, and the others a gap-fill certified with it
+//! standing there (or, when none is, a hold where they are). At the end every vehicle lands
 //! and its disarming is confirmed; an operator's abort applies the abort policy (hold, land,
 //! a certified return to the ground grid, or RTL) to all, confirmed per vehicle. Every tick
 //! hands a [`DroneReport`] per drone to the caller, which [`crate::status`] draws as a table.
