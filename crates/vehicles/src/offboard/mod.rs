@@ -15,7 +15,7 @@
 //! ([`upload_mission`]).
 //!
 //! Links are `mavlink` connection strings (`udpout:HOST:PORT`, `udpin:…`, `tcpout:…`); each link
-//! carries up to 255 vehicles by system id, so a fleet of thousands is several links, each with
+//! carries up to 254 vehicles by system id, so a fleet of thousands is several links, each with
 //! its own id space ([`Fleet`]). MAVLink 2 is sent; MAVLink 1 is accepted (pymavlink sends it by
 //! default). Positions are the show's frame (ENU, REP 103) inside aeroswarm and NED on the wire.
 
