@@ -88,7 +88,8 @@ pub enum Ros2Cmd {
         /// State messages per simulated second.
         #[arg(long, default_value_t = 50.0)]
         pose_rate: f64,
-        /// Write states.csv and report.json here.
+        /// Write states.csv and ros2-report.json (this simulator's summary: not the schema of
+        /// `aeroswarm sim`'s report.json, so not under its name) here.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Ground robots (unicycles on /robot_i/...) instead of drones.
@@ -674,7 +675,7 @@ fn run_sim(cfg: &SimConfig, out: Option<&Path>) -> Result<()> {
             Ok(())
         })
         .map_err(|e| io_fail(&states, e))?;
-        let rp = dir.join("report.json");
+        let rp = dir.join("ros2-report.json");
         write_atomic(&rp, |w| {
             serde_json::to_writer_pretty(&mut *w, &summary)?;
             writeln!(w)
