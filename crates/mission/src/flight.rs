@@ -370,12 +370,17 @@ hold = 2.0
                 rest
             }
             Loss::Unsafe => {
-                // Only when flying on really comes near it (or the parked drones).
+                // Flying on was certified before the loss; what fails now is the drone
                 let mut rest = without.clone();
                 rest.segments.remove(0);
+                // standing there, so a sample comes within its separation.
                 assert!(
-                    !near(&rest) || !fp.certified(&rest),
-                    "unsafe, but the plan flown on keeps clear"
+                    before_loss.certified(&rest),
+                    "flying on was certified before"
+                );
+                assert!(
+                    !near(&rest),
+                    "unsafe, yet no sample comes near the lost drone"
                 );
                 rest
             }

@@ -230,6 +230,12 @@ impl Telemetry {
         }
     }
 
+    /// Not heard for more than `seconds` (or never).
+    pub fn silent_for(&self, seconds: f64) -> bool {
+        self.last_seen
+            .is_none_or(|s| s.elapsed().as_secs_f64() > seconds)
+    }
+
     /// The messages about the vehicle's health, home and commands.
     fn update_status(&mut self, msg: &MavMessage, now: Instant) {
         match msg {

@@ -221,33 +221,18 @@ fn refitted_pieces_are_certified_against_the_separation_enlarged_by_their_bound(
 
 #[test]
 fn a_drone_parked_on_the_ground_is_never_refitted() {
-    // Ground holds at z = 1 (the plan's start) between the hops: with the ground there, no
-    // refit may merge them, and the fit needs more pieces (or fails) rather than move a
-    // parked drone.
+    // The ground where one end of the hops holds (as if it were the pads): the free fit merges
+    // holds there into hops; with them pinned no refit within the tolerance is left, so the
+    // export is refused rather than move a parked drone.
     let p = plan(20, 0.25, 0.3);
     let (free, _) = pieces(&p, 0, &fit(0.05), &envelope(1.0)).unwrap();
+    assert!(free.iter().any(|q| q.refitted), "the free fit refits");
     let grounded = aeroswarm_plan::Envelope {
-        ground_z_m: Some(1.0),
+        ground_z_m: Some(p.segments[0][0].p1.z),
         ..envelope(1.0)
     };
-    match pieces(&p, 0, &fit(0.05), &grounded) {
-        Ok((pinned, _)) => {
-            let rows = read(&csv(&pinned));
-            // Every ground hold is flown exactly.
-            for q in p.segments[0]
-                .iter()
-                .filter(|q| q.p0 == q.p1 && (q.p0.z - 1.0).abs() < 1e-12)
-            {
-                for k in 0..=10 {
-                    let t = q.t0 + q.duration_s * k as f64 / 10.0;
-                    assert!((eval(&rows, t) - q.p0).norm() < 1e-9, "moved at {t}");
-                }
-            }
-            assert!(pinned.len() >= free.len());
-        }
-        Err(e) => assert!(
-            e.to_string().contains("more than the Crazyflie's 31"),
-            "{e}"
-        ),
-    }
+    let e = pieces(&p, 0, &fit(0.05), &grounded)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("more than the Crazyflie's 31"), "{e}");
 }

@@ -830,11 +830,7 @@ fn run_endings(
         .filter_map(|(_, tm)| tm.position.map(|(p, _)| p))
         .collect();
     let tele = links.snapshot();
-    let silent = |d: usize| {
-        tele[d]
-            .last_seen
-            .is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s)
-    };
+    let silent = |d: usize| tele[d].silent_for(cfg.silence_s);
     // Each held drone's column is checked against everyone else, the other held drones included
     // (two held in one column both wait for the operator).
     let (clear, blocked): (Vec<usize>, Vec<usize>) = held.iter().partition(|&&d| {
@@ -917,9 +913,7 @@ fn endings(
     };
     let mut endings: Vec<(usize, Ending)> = Vec::new();
     for (d, r) in show.reports.iter_mut().enumerate() {
-        let silent = tele[d]
-            .last_seen
-            .is_none_or(|s| s.elapsed().as_secs_f64() > cfg.silence_s);
+        let silent = tele[d].silent_for(cfg.silence_s);
         let ending = match &r.state {
             DroneState::Excluded { .. } => continue,
             DroneState::Handled {

@@ -133,44 +133,32 @@ pub(crate) fn arm_steps(cfg: &FlyConfig, takeoff_up_m: f64, start: Vec3) -> Vec<
     }
 }
 
+/// One command whose effect is a mode, confirmed by that mode; set-points keep streaming
+/// until then (the vehicle may still be in offboard, which PX4 leaves without them).
+fn into_mode(name: &'static str, command: Command, mode: FlightMode, cfg: &FlyConfig) -> Step {
+    let mut step = Step::new(name, Some(command), Confirm::Mode(mode), cfg.arm_timeout_s);
+    step.stream = true;
+    step
+}
+
 /// Landing where the vehicle is, confirmed by the land mode, then by its disarming.
 pub(crate) fn land_steps(cfg: &FlyConfig) -> Vec<Step> {
-    let mut land = Step::new(
-        "land",
-        Some(Command::land()),
-        Confirm::Mode(FlightMode::Land),
-        cfg.arm_timeout_s,
-    );
-    // Until the vehicle is in its land mode it may still be in offboard.
-    land.stream = true;
     vec![
-        land,
+        into_mode("land", Command::land(), FlightMode::Land, cfg),
         Step::new("landed", None, Confirm::Landed, cfg.land_timeout_s),
     ]
 }
 
-/// The firmware's own hold (PX4 auto.loiter, ArduCopter LOITER), confirmed by the mode.
+/// The firmware's own hold (PX4 auto.loiter, ArduCopter BRAKE), confirmed by the mode.
 pub(crate) fn hold_steps(cfg: &FlyConfig) -> Vec<Step> {
-    let mut hold = Step::new(
-        "hold",
-        Some(set_mode(cfg.autopilot, FlightMode::Hold)),
-        Confirm::Mode(FlightMode::Hold),
-        cfg.arm_timeout_s,
-    );
-    hold.stream = true;
-    vec![hold]
+    let command = set_mode(cfg.autopilot, FlightMode::Hold);
+    vec![into_mode("hold", command, FlightMode::Hold, cfg)]
 }
 
 /// Return to launch, confirmed by the mode.
 pub(crate) fn rtl_steps(cfg: &FlyConfig) -> Vec<Step> {
-    let mut rtl = Step::new(
-        "rtl",
-        Some(Command::return_to_launch()),
-        Confirm::Mode(FlightMode::Rtl),
-        cfg.arm_timeout_s,
-    );
-    rtl.stream = true;
-    vec![rtl]
+    let command = Command::return_to_launch();
+    vec![into_mode("rtl", command, FlightMode::Rtl, cfg)]
 }
 
 /// The check just before the show clock starts: a fresh heartbeat shows the vehicle still

@@ -299,10 +299,7 @@ impl<'a> Show<'a> {
                 continue;
             }
             let Some(k) = self.slot[d] else { continue };
-            let silent = tm
-                .last_seen
-                .is_none_or(|s| s.elapsed().as_secs_f64() > self.cfg.silence_s)
-                && wall > self.cfg.silence_s;
+            let silent = tm.silent_for(self.cfg.silence_s) && wall > self.cfg.silence_s;
             // Only fresh telemetry measures deviation; a stale position is silence, not drift.
             let fresh = tm.position.is_some_and(|(_, at)| {
                 at.elapsed().as_secs_f64() < (3.0 / self.cfg.rate_hz).max(0.3)
