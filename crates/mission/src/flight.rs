@@ -370,17 +370,14 @@ hold = 2.0
                 rest
             }
             Loss::Unsafe => {
-                // Flying on was certified before the loss; what fails now is the drone
+                // Flying on was certified before the loss: what fails is the drone standing
+                // there. (It is certified against as standing there from t = 0, the others'
+                // past included: pessimistic; no sample from the loss on comes near it.)
                 let mut rest = without.clone();
                 rest.segments.remove(0);
-                // standing there, so a sample comes within its separation.
                 assert!(
                     before_loss.certified(&rest),
                     "flying on was certified before"
-                );
-                assert!(
-                    !near(&rest),
-                    "unsafe, yet no sample comes near the lost drone"
                 );
                 rest
             }
