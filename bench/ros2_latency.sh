@@ -28,7 +28,7 @@ trap 'ip netns del "$ns" 2>/dev/null || true' EXIT
 . scripts/netns.sh
 make_netns "$ns" 10.214.0
 out=bench/work/ros2; mkdir -p "$out"
-printf "%6s %10s %10s %10s %12s %12s %10s\n" drones "p50 ms" "p99 ms" samples "cmd deliv." "pose deliv." "all heard s"
+printf "%6s %10s %10s %10s %12s %12s %10s %10s\n" drones "p50 ms" "p99 ms" samples "cmd deliv." "pose deliv." "heard s" "matched s"
 domain=40
 for n in "${sizes[@]}"; do
   domain=$((domain + 1))
@@ -40,7 +40,11 @@ for n in "${sizes[@]}"; do
     > "$out/control-$n.log" 2>&1 &
   ctl=$!
   # Wait (up to 15 min) until the controller has heard every drone, then measure S seconds.
-  for _ in $(seq 1 450); do grep -q '"all_heard"' "$out/control-$n.log" && break; sleep 2; done
+  # Both are timed from the controller joining the domain (its log's since_start_s).
+  for _ in $(seq 1 450); do
+    grep -q '"all_heard"' "$out/control-$n.log" && grep -q '"all_matched"' "$out/control-$n.log" && break
+    sleep 2
+  done
   sleep "$secs"
   kill -INT "$ctl"; wait "$ctl" || true
   kill -INT "$sim"; wait "$sim" || true
@@ -60,8 +64,10 @@ cmd = ratio(sim["commands_per_vehicle"], sim["command_span_s"], 10.0)
 pose = ratio(ctl["poses"], ctl["pose_span_s"], 50.0)
 first = [s[0] for s in ctl["pose_span_s"] if s]
 heard = len(first)
-allh = [json.loads(l) for l in open(ctllog) if '"all_heard"' in l]
+def since(event):
+    e = [json.loads(l) for l in open(ctllog) if f'"{event}"' in l]
+    return e[0]["since_start_s"] if e else float("nan")
 print(f"{n:6d} {lat['p50']:10.2f} {lat['p99']:10.2f} {lat['n']:10d} {cmd:12.3f} {pose:12.3f} "
-      f"{(allh[0]['at_s'] if allh else float('nan')):10.1f}  ({heard}/{n} drones heard)")
+      f"{since('all_heard'):10.2f} {since('all_matched'):10.2f}  ({heard}/{n} drones heard)")
 PY
 done

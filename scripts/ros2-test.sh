@@ -57,24 +57,13 @@ count "$work/peer.log"
 echo "== 2. the demo show over DDS: controller and simulator as two processes"
 $B plan examples/seed-demo.toml --out "$work/plan" > /dev/null
 $B sim examples/seed-demo.toml --out "$work/inproc" --dynamics point-mass --no-safety > /dev/null
-# RustDDS 0.11 now and then never matches one of the ~60 per-drone endpoints (a lost discovery
-# message that is not repaired); the controller then waits for it. Such a run is repeated once
-# on a fresh domain, and says so; the swarm-topic run (2b) has four endpoints a side.
-show_over_dds() { # DOMAIN -> the controller's exit status
-  ip netns exec "$ns" env ROS_DOMAIN_ID=$1 $B ros2 sim --plan "$work/plan" --speed 2 --stamped --out "$work/dds" \
-    --record "$work/sim.mcap" > "$work/sim.mcap.log" 2>&1 &
-  sim=$!; pids+=("$sim")
-  local rc=0
-  inns env ROS_DOMAIN_ID=$1 timeout 240 $B ros2 control --plan "$work/plan" --use-sim-time --stamped \
-    --record "$work/control.mcap" > "$work/control.mcap.log" 2>&1 || rc=$?
-  kill -INT "$sim"; wait "$sim" || true
-  return $rc
-}
-rc=0; show_over_dds 18 || rc=$?
-if [ "$rc" = 124 ]; then
-  echo "retry: discovery did not match every endpoint in 240 s ($(grep -o 'nobody subscribes [^"]*' "$work/control.mcap.log" | tail -1)); once more on domain 28"
-  rc=0; show_over_dds 28 || rc=$?
-fi
+ip netns exec "$ns" env ROS_DOMAIN_ID=18 $B ros2 sim --plan "$work/plan" --speed 2 --stamped --out "$work/dds" \
+  --record "$work/sim.mcap" > "$work/sim.mcap.log" 2>&1 &
+sim=$!; pids+=("$sim")
+rc=0
+inns env ROS_DOMAIN_ID=18 timeout 240 $B ros2 control --plan "$work/plan" --use-sim-time --stamped \
+  --record "$work/control.mcap" > "$work/control.mcap.log" 2>&1 || rc=$?
+kill -INT "$sim"; wait "$sim" || true
 [ "$rc" = 0 ] || { echo "FAIL: the controller exited with $rc"; exit 1; }
 "$venv/bin/python" crates/ros2/tests/check_show.py "$work/plan" "$work/dds" "$work/control.mcap.log" \
   "$work/inproc" "$work/sim.mcap" "$work/control.mcap" | tee "$work/show.log"

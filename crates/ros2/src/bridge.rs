@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use ros2_client::rustdds::{DomainParticipant, TopicKind};
+use ros2_client::dds::rustdds::{DomainParticipant, TopicKind};
 
 use crate::bus::{Bus, Ros2Error, Stop, dds, split_topic, stopped};
 use crate::qos;
@@ -85,7 +85,7 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
     // The source side is a `Bus` too, for its recording.
     let src = Bus::new("swarm_bridge_in", cfg.from, cfg.record.as_deref())?;
     let dst = Bus::new("swarm_bridge_out", cfg.to, None)?;
-    let q = qos::ros_default();
+    let q = qos::dds_policies(&qos::ros_default());
     let (pa, pb): (DomainParticipant, DomainParticipant) = (
         src.context().domain_participant(),
         dst.context().domain_participant(),
@@ -106,7 +106,6 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
         let w = publ
             .create_datawriter_no_key::<RawCdr, RawAdapter>(&tb, Some(q.clone()))
             .map_err(dds)?;
-        crate::bus::settle();
         pairs.push((r, w));
     }
     log(&format!(

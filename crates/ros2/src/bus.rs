@@ -9,8 +9,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use ros2_client::rustdds::QosPolicies;
-use ros2_client::{Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions};
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions, QosProfile,
+};
 
 use crate::msgs::{Clock, Message};
 use crate::record::{RecordError, Recorder, now_ns};
@@ -52,6 +53,7 @@ pub struct Bus {
     node: ros2_client::Node,
     recorder: SharedRecorder,
     record_error: Rc<RefCell<Option<RecordError>>>,
+    started: Instant,
 }
 
 /// Splits `/drone_0/pose` into namespace `/drone_0` and name `pose`.
@@ -73,6 +75,7 @@ pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
 impl Bus {
     /// A node `name` on `domain`, recording to `record` when given.
     pub fn new(name: &str, domain: u16, record: Option<&Path>) -> Result<Bus, Ros2Error> {
+        let started = Instant::now();
         let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds)?;
         let node = ctx
             .new_node(NodeName::new("/", name).map_err(dds)?, NodeOptions::new())
@@ -81,12 +84,20 @@ impl Bus {
             Some(p) => Some(Recorder::create(p)?),
             None => None,
         };
-        Ok(Bus {
+        let mut bus = Bus {
             ctx,
             node,
             recorder: Rc::new(RefCell::new(recorder)),
             record_error: Rc::new(RefCell::new(None)),
-        })
+            started,
+        };
+        bus.spin()?;
+        Ok(bus)
+    }
+
+    /// Seconds since the node joined its domain (discovery is timed from here).
+    pub fn age_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
     }
 
     /// The DDS context (for raw readers and writers).
@@ -97,8 +108,8 @@ impl Bus {
     fn topic<M: Message>(
         &mut self,
         topic: &str,
-        qos: &QosPolicies,
-    ) -> Result<ros2_client::rustdds::Topic, Ros2Error> {
+        qos: &QosProfile,
+    ) -> Result<ros2_client::dds::rustdds::Topic, Ros2Error> {
         let (ns, name) = split_topic(topic)?;
         self.node
             .create_topic(
@@ -114,14 +125,13 @@ impl Bus {
     pub fn publisher<M: Message>(
         &mut self,
         topic: &str,
-        qos: QosPolicies,
+        qos: QosProfile,
     ) -> Result<Pub<M>, Ros2Error> {
         let t = self.topic::<M>(topic, &qos)?;
         let inner = self
             .node
             .create_publisher::<M>(&t, Some(qos))
             .map_err(dds)?;
-        settle();
         Ok(Pub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -132,14 +142,13 @@ impl Bus {
     pub fn subscription<M: Message>(
         &mut self,
         topic: &str,
-        qos: QosPolicies,
+        qos: QosProfile,
     ) -> Result<Sub<M>, Ros2Error> {
         let t = self.topic::<M>(topic, &qos)?;
         let inner = self
             .node
             .create_subscription::<M>(&t, Some(qos))
             .map_err(dds)?;
-        settle();
         Ok(Sub {
             inner,
             tap: Tap::new::<M>(topic, self),
@@ -148,9 +157,10 @@ impl Bus {
 
     /// Starts the node's background task, which keeps its record of matched remote
     /// endpoints (for [`subscribers`](Self::subscribers)) and answers ROS graph queries, on its
-    /// own thread until the node is dropped. Call it once every endpoint is created: RustDDS
-    /// deadlocks when the task creates its own readers while the node creates endpoints.
-    pub fn spin(&mut self) -> Result<(), Ros2Error> {
+    /// own thread until the node is dropped. It runs from the node's start, before any endpoint
+    /// exists: the task drains the participant's discovery events, which RustDDS drops once its
+    /// queue of 2,048 is full, so a task started after a large fleet's endpoints misses matches.
+    fn spin(&mut self) -> Result<(), Ros2Error> {
         let spinner = self.node.spinner().map_err(dds)?;
         std::thread::Builder::new()
             .name("aeroswarm-spin".into())
@@ -161,7 +171,7 @@ impl Bus {
         Ok(())
     }
 
-    /// Remote subscriptions matched to `p` (DDS discovery; needs [`spin`](Self::spin)).
+    /// Remote subscriptions matched to `p` (DDS discovery, kept by [`spin`](Self::spin)).
     pub fn subscribers<M: Message>(&self, p: &Pub<M>) -> usize {
         p.inner.get_subscription_count(&self.node)
     }
@@ -188,15 +198,6 @@ impl Bus {
             None => Ok(Default::default()),
         }
     }
-}
-
-/// A pause after creating an endpoint. RustDDS 0.11 hands each new endpoint to its event loop
-/// over a bounded channel (10 writers) while holding its discovery database's write lock, and
-/// the event loop may be waiting for that lock: created back to back, a few dozen endpoints
-/// can deadlock the participant (seen here: a controller of 4 drones hung at start, and a
-/// 500-drone simulator). Pausing lets the event loop drain the channel.
-pub(crate) fn settle() {
-    std::thread::sleep(std::time::Duration::from_millis(3));
 }
 
 fn record_into(

@@ -313,6 +313,16 @@ enum CmdVel {
     Stamped(Pub<TwistStamped>),
 }
 
+impl CmdVel {
+    /// Readers DDS discovery has matched to this writer.
+    fn subscribers(&self, bus: &Bus) -> usize {
+        match self {
+            CmdVel::Plain(p) => bus.subscribers(p),
+            CmdVel::Stamped(p) => bus.subscribers(p),
+        }
+    }
+}
+
 /// What the controller is flying.
 struct Active {
     plan: Plan,
@@ -441,6 +451,9 @@ struct Node<'a, 'r> {
     /// Wall time each drone was last reported receiving commands.
     confirmed: Vec<Option<Instant>>,
     all_heard: bool,
+    /// Every command writer has been matched by a reader.
+    all_matched: bool,
+    last_match_note: f64,
     active: Option<Active>,
     /// A show waiting for every drone to be ready.
     pending_show: Option<Plan>,
@@ -468,6 +481,8 @@ impl<'a, 'r> Node<'a, 'r> {
             hold: vec![None; cfg.drones],
             confirmed: vec![None; cfg.drones],
             all_heard: false,
+            all_matched: false,
+            last_match_note: f64::NEG_INFINITY,
             active: None,
             pending_show: show,
             last_command: f64::NEG_INFINITY,
@@ -494,7 +509,8 @@ impl<'a, 'r> Node<'a, 'r> {
 
     /// One control period; true when the node is done (a show flown to its end).
     fn tick(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) -> bool {
-        self.take_poses(now, log);
+        self.take_poses(bus, now, log);
+        self.note_matched(bus, now, log);
         let dropped = self.drop_silent(now, log);
         self.observe_separation();
         self.gap_fill(&dropped, now, log);
@@ -507,7 +523,7 @@ impl<'a, 'r> Node<'a, 'r> {
 
     /// Poses that arrived (one array for the fleet, or one topic per drone) and the vehicles'
     /// reports of which drones receive their commands.
-    fn take_poses(&mut self, now: f64, log: &mut dyn FnMut(&str)) {
+    fn take_poses(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
         let drones = self.cfg.drones;
         let mut arrived: Vec<(usize, Point, Time)> = Vec::new();
         if let Some((sub, _)) = &self.topics.swarm {
@@ -549,7 +565,44 @@ impl<'a, 'r> Node<'a, 'r> {
         if !self.all_heard && self.latest.iter().all(Option::is_some) {
             self.all_heard = true;
             self.say(
-                serde_json::json!({"event": "all_heard", "drones": drones, "at_s": now}),
+                serde_json::json!({"event": "all_heard", "drones": drones, "at_s": now,
+                    "since_start_s": bus.age_s()}),
+                log,
+            );
+        }
+    }
+
+    /// Says once when every command writer has a matched reader (DDS discovery done on the
+    /// command side), timed from the node's start like `all_heard`.
+    fn note_matched(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
+        if self.all_matched {
+            return;
+        }
+        let (matched, of) = match &self.topics.swarm {
+            Some((_, p)) => (usize::from(bus.subscribers(p) > 0), 1),
+            None => (
+                self.topics
+                    .cmd_vel
+                    .iter()
+                    .filter(|c| c.subscribers(bus) > 0)
+                    .count(),
+                self.topics.cmd_vel.len(),
+            ),
+        };
+        if matched < of {
+            if now - self.last_match_note >= 5.0 {
+                self.last_match_note = now;
+                self.say(
+                    serde_json::json!({"event": "matching", "matched": matched, "of": of,
+                        "since_start_s": bus.age_s()}),
+                    log,
+                );
+            }
+        } else {
+            self.all_matched = true;
+            self.say(
+                serde_json::json!({"event": "all_matched", "drones": self.cfg.drones,
+                    "at_s": now, "since_start_s": bus.age_s()}),
                 log,
             );
         }
@@ -642,25 +695,14 @@ impl<'a, 'r> Node<'a, 'r> {
                 _ => {}
             }
         }
-        // A vehicle that reports receiving its commands (the handshake) is proof enough that
-        // they arrive: RustDDS now and then never updates a writer's matched readers although
-        // the reader gets every sample.
-        let receives = |d: usize| {
-            cfg.handshake && self.confirmed[d].is_some_and(|c| c.elapsed() < Duration::from_secs(3))
-        };
         if let Some((_, p)) = &self.topics.swarm
             && bus.subscribers(p) == 0
-            && !(0..cfg.drones).all(receives)
         {
             return Some("nobody subscribes /swarm/cmd_vel yet".into());
         }
-        if let Some(d) = (0..self.topics.cmd_vel.len()).find(|&d| {
-            !receives(d)
-                && match &self.topics.cmd_vel[d] {
-                    CmdVel::Plain(p) => bus.subscribers(p) == 0,
-                    CmdVel::Stamped(p) => bus.subscribers(p) == 0,
-                }
-        }) {
+        if let Some(d) =
+            (0..self.topics.cmd_vel.len()).find(|&d| self.topics.cmd_vel[d].subscribers(bus) == 0)
+        {
             return Some(format!("nobody subscribes /drone_{d}/cmd_vel yet"));
         }
         if cfg.handshake
@@ -952,7 +994,6 @@ pub fn run(
     let mut bus = Bus::new("swarm_control", cfg.domain_id, cfg.record.as_deref())?;
     let topics = Topics::open(&mut bus, cfg)?;
     let mut clock = NodeClock::new(&mut bus, cfg.use_sim_time)?;
-    bus.spin()?;
     let mut node = Node::new(cfg, topics, show_plan, replan);
     let wall = Instant::now();
     let period = 1.0 / cfg.rate_hz;

@@ -239,15 +239,7 @@ pub fn allocate(
     let mut bus = Bus::new("coop_allocate", cfg.domain_id, cfg.record.as_deref())?;
     // Every task once a second, spread over the second (a burst would overflow a default
     // keep-last-10 history on either side), with a writer history that holds them all.
-    let q = ros2_client::rustdds::QosPolicyBuilder::new()
-        .durability(ros2_client::rustdds::policy::Durability::Volatile)
-        .reliability(ros2_client::rustdds::policy::Reliability::Reliable {
-            max_blocking_time: ros2_client::rustdds::Duration::from_millis(100),
-        })
-        .history(ros2_client::rustdds::policy::History::KeepLast {
-            depth: report.tasks.len().max(10) as i32,
-        })
-        .build();
+    let q = qos::reliable_keep_last(report.tasks.len().max(10));
     let tasks: Pub<SwarmTask> = bus.publisher("/swarm/task", q)?;
     let mut winner = vec![-1i32; report.tasks.len()];
     for (r, route) in report.cbba_routes.iter().enumerate() {

@@ -527,7 +527,7 @@ mod tests {
         c.0[7] = 2.5;
         let bytes = crate::raw::to_cdr(&c).unwrap();
         assert_eq!(bytes.len(), 36 * 8);
-        let (back, _) = ros2_client::rustdds::cdr_encoding::from_bytes::<
+        let (back, _) = ros2_client::dds::rustdds::cdr_encoding::from_bytes::<
             Covariance,
             byteorder::LittleEndian,
         >(&bytes)
@@ -574,7 +574,7 @@ mod tests {
                 .collect(),
         };
         let bytes = crate::raw::to_cdr(&m).unwrap();
-        let (back, _) = ros2_client::rustdds::cdr_encoding::from_bytes::<
+        let (back, _) = ros2_client::dds::rustdds::cdr_encoding::from_bytes::<
             TwistArray,
             byteorder::LittleEndian,
         >(&bytes)

@@ -1,33 +1,45 @@
-//! QoS profiles, set explicitly on both sides.
+//! QoS profiles, set explicitly on both sides. They are ros2-client's backend-neutral
+//! [`QosProfile`]s (what its `create_*` calls take); raw DDS endpoints convert them with
+//! [`dds_policies`].
 
-use ros2_client::rustdds::policy::{Durability, History, Reliability};
-use ros2_client::rustdds::{QosPolicies, QosPolicyBuilder};
+use std::time::Duration;
+
+use ros2_client::QosProfile;
+use ros2_client::dds::rustdds::QosPolicies;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 
 /// ROS 2's default: reliable, volatile, keep last 10.
-pub fn ros_default() -> QosPolicies {
-    QosPolicyBuilder::new()
+pub fn ros_default() -> QosProfile {
+    reliable_keep_last(10)
+}
+
+/// Reliable and volatile, keeping the last `depth` samples (a writer that sends bursts).
+pub fn reliable_keep_last(depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
         .durability(Durability::Volatile)
         .reliability(Reliability::Reliable {
-            max_blocking_time: ros2_client::rustdds::Duration::from_millis(100),
+            when_full: WhenFull::Wait(Duration::from_millis(100)),
         })
-        .history(History::KeepLast { depth: 10 })
-        .build()
+        .history(History::KeepLast { depth })
 }
 
 /// ROS 2's sensor-data profile: best effort, volatile, keep last 5.
-pub fn sensor_data() -> QosPolicies {
-    QosPolicyBuilder::new()
+pub fn sensor_data() -> QosProfile {
+    QosProfile::subscription_default()
         .durability(Durability::Volatile)
         .reliability(Reliability::BestEffort)
         .history(History::KeepLast { depth: 5 })
-        .build()
 }
 
 /// `/clock`: best effort, keep last 1 (as ROS 2 publishes it).
-pub fn clock() -> QosPolicies {
-    QosPolicyBuilder::new()
+pub fn clock() -> QosProfile {
+    QosProfile::subscription_default()
         .durability(Durability::Volatile)
         .reliability(Reliability::BestEffort)
         .history(History::KeepLast { depth: 1 })
-        .build()
+}
+
+/// `profile` as RustDDS policies, for raw endpoints made on the participant itself.
+pub fn dds_policies(profile: &QosProfile) -> QosPolicies {
+    profile.into()
 }

@@ -7,8 +7,8 @@
 //! counted and not forwarded, since re-encoding it would need its type.
 
 use bytes::Bytes;
-use ros2_client::rustdds::RepresentationIdentifier;
-use ros2_client::rustdds::no_key::{
+use ros2_client::dds::rustdds::RepresentationIdentifier;
+use ros2_client::dds::rustdds::no_key::{
     Decode, DefaultDecoder, DeserializerAdapter, SerializerAdapter,
 };
 
@@ -43,7 +43,7 @@ pub struct Never;
 #[derive(Clone)]
 pub struct RawDecoder;
 
-impl Decode<RawCdr> for RawDecoder {
+impl Decode<'_, RawCdr> for RawDecoder {
     type Error = Never;
     fn decode_bytes(
         self,
@@ -88,6 +88,6 @@ impl SerializerAdapter<RawCdr> for RawAdapter {
 
 /// Serializes a typed message as little-endian CDR (payload only).
 pub fn to_cdr<M: serde::Serialize>(m: &M) -> Result<Vec<u8>, String> {
-    ros2_client::rustdds::cdr_encoding::to_vec::<M, byteorder::LittleEndian>(m)
+    ros2_client::dds::rustdds::cdr_encoding::to_vec::<M, byteorder::LittleEndian>(m)
         .map_err(|e| e.to_string())
 }
