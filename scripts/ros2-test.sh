@@ -9,7 +9,7 @@
 #  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
 #     DDS, compared with its certificate and with the in-process simulation; 2b. the same on
 #     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2;
-#  3. `aeroswarm launch`: six agent processes and the controller; one agent killed mid-show, the
+#  3. `aeroswarm launch`: fifty agent processes and the controller; one killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains;
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
@@ -80,11 +80,11 @@ kill -INT "$sim"; wait "$sim"
   "$work/inproc" "$work/sim-swarm.mcap" "$work/control-swarm.mcap" | tee "$work/show-swarm.log"
 count "$work/show-swarm.log"
 
-echo "== 3. aeroswarm launch: six agent processes and the controller; one agent killed mid-show"
-$B plan examples/ros2/six.toml --out "$work/six" > /dev/null
-sed -e "s|out/six-plan/control.mcap|$work/gapfill.mcap|; s|out/six-plan|$work/six|g; s|domain = 42|domain = 19|" \
-  examples/ros2/show.launch.toml > "$work/show.launch.toml"
-ip netns exec "$ns" $B launch "$work/show.launch.toml" > "$work/launch.log" 2>&1 &
+echo "== 3. aeroswarm launch: fifty agent processes and the controller; one agent killed mid-show"
+$B plan examples/ros2/fifty.toml --out "$work/fifty" > /dev/null
+sed -e "s|out/fifty-plan/control.mcap|$work/gapfill.mcap|; s|out/fifty-plan|$work/fifty|g; s|domain = 43|domain = 19|" \
+  examples/ros2/fifty.launch.toml > "$work/fifty.launch.toml"
+ip netns exec "$ns" $B launch "$work/fifty.launch.toml" > "$work/launch.log" 2>&1 &
 launch=$!; pids+=("$launch")
 for _ in $(seq 1 600); do grep -q '"show_started"' "$work/launch.log" && break; sleep 0.5; done
 sleep 10
@@ -92,16 +92,16 @@ victim=$(grep -Eo 'started agent_3 \(pid [0-9]+' "$work/launch.log" | grep -Eo '
 echo "killing agent_3 (pid $victim) 10 s into the show"
 kill -9 "$victim"
 wait "$launch"
-"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 6 1.5,2.5 \
+"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 50 1.5 \
   | tee "$work/gapfill.log"
 count "$work/gapfill.log"
 # The same plan folder with its trajectories written out again (other bytes): the controller
 # refuses it (exit 4, certificate not bound) before it creates a DDS participant.
-cp -r "$work/six" "$work/six-tampered"
+cp -r "$work/fifty" "$work/fifty-tampered"
 "$venv/bin/python" -c 'import json, sys; p = sys.argv[1]; json.dump(json.load(open(p)), open(p, "w"), indent=1)' \
-  "$work/six-tampered/trajectories.json"
+  "$work/fifty-tampered/trajectories.json"
 set +e
-inns env ROS_DOMAIN_ID=23 $B ros2 control --plan "$work/six-tampered" --run-for 5 > "$work/tampered.log" 2>&1
+inns env ROS_DOMAIN_ID=23 $B ros2 control --plan "$work/fifty-tampered" --run-for 5 > "$work/tampered.log" 2>&1
 rc=$?
 set -e
 if [ "$rc" -eq 4 ] && grep -q "certificate.json is not the certificate of this trajectories.json" "$work/tampered.log"; then
