@@ -19,9 +19,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 venv=target/test-venv
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-if ! "$venv/bin/python" -c "import cyclonedds, mcap_ros2" 2>/dev/null; then
-  echo "installing cyclonedds (Python, with its C library) and mcap-ros2-support into $venv"
-  "$venv/bin/pip" install -q "cyclonedds==11.0.1" "mcap-ros2-support==0.5.5"
+if ! "$venv/bin/python" -c "import cyclonedds, mcap_ros2, rosbags" 2>/dev/null; then
+  echo "installing cyclonedds (Python, with its C library), mcap-ros2-support and rosbags into $venv"
+  "$venv/bin/pip" install -q "cyclonedds==11.0.1" "mcap-ros2-support==0.5.5" "rosbags==0.11.9"
 fi
 B=target/release/aeroswarm
 work=target/ros2-test
@@ -141,6 +141,7 @@ d=25
 for kind in map allocate localize; do
   d=$((d + 1))
   ip netns exec "$ns" env ROS_DOMAIN_ID=$d $B ros2 coop "$kind" "examples/coop/$kind.toml" --run-for 60 \
+    --record "$work/coop-$kind.mcap" \
     > "$work/coop-$kind.log" 2>&1 &
   cnode=$!; pids+=("$cnode")
   sleep 1
@@ -149,4 +150,8 @@ for kind in map allocate localize; do
   kill -INT "$cnode"; wait "$cnode"
   count "$work/coop-$kind-peer.log"
 done
+echo "== 7. the interface package ros/aeroswarm against the recordings (rosbags)"
+"$venv/bin/python" crates/ros2/tests/check_interfaces.py ros/aeroswarm "$work/control-swarm.mcap" \
+  "$work/coop-allocate.mcap" "$work/coop-map.mcap" "$work/control.mcap" | tee "$work/interfaces.log"
+count "$work/interfaces.log"
 echo "ros2 total: $total checks passed"

@@ -13,7 +13,10 @@ use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, NodeName, NodeOptions, QosProfile,
 };
 
+use ros2_client::dds::rustdds::DomainParticipant;
+
 use crate::msgs::{Clock, Message};
+use crate::qos::{Offered, offered_qos_yaml};
 use crate::record::{RecordError, Recorder, now_ns};
 
 /// Why a node could not start or stop cleanly.
@@ -127,6 +130,7 @@ impl Bus {
         topic: &str,
         qos: QosProfile,
     ) -> Result<Pub<M>, Ros2Error> {
+        let offered = Offered::of(&qos);
         let t = self.topic::<M>(topic, &qos)?;
         let inner = self
             .node
@@ -134,7 +138,7 @@ impl Bus {
             .map_err(dds)?;
         Ok(Pub {
             inner,
-            tap: Tap::new::<M>(topic, self),
+            tap: Tap::new::<M>(topic, Offer::Ours(offered), self),
         })
     }
 
@@ -151,7 +155,7 @@ impl Bus {
             .map_err(dds)?;
         Ok(Sub {
             inner,
-            tap: Tap::new::<M>(topic, self),
+            tap: Tap::new::<M>(topic, Offer::Remote(self.ctx.domain_participant()), self),
         })
     }
 
@@ -178,14 +182,13 @@ impl Bus {
 
     /// Records a raw sample seen on `topic` (the bridge).
     pub fn record_raw(&self, topic: &str, type_name: &str, schema: &str, cdr: &[u8]) {
-        record_into(
-            &self.recorder,
-            &self.record_error,
-            topic,
-            type_name,
-            schema,
-            cdr,
-        );
+        let channel = Channel {
+            topic: topic.into(),
+            type_name: type_name.into(),
+            schema: schema.into(),
+            offer: Offer::Remote(self.ctx.domain_participant()),
+        };
+        record_into(&self.recorder, &self.record_error, &channel, cdr);
     }
 
     /// Stops recording (the file moves into place); messages recorded per topic.
@@ -200,12 +203,35 @@ impl Bus {
     }
 }
 
+/// Whose QoS a recorded topic's channel says was offered.
+enum Offer {
+    /// One of this node's writers.
+    Ours(Offered),
+    /// The remote writers that discovery knows on the topic (what this node reads).
+    Remote(DomainParticipant),
+}
+
+/// A recorded topic, as its MCAP channel describes it.
+struct Channel {
+    topic: String,
+    type_name: String,
+    schema: String,
+    offer: Offer,
+}
+
+impl Channel {
+    fn offered_qos(&self) -> String {
+        match &self.offer {
+            Offer::Ours(o) => offered_qos_yaml(&[*o]),
+            Offer::Remote(p) => offered_qos_yaml(&Offered::discovered(p, &self.topic)),
+        }
+    }
+}
+
 fn record_into(
     rec: &SharedRecorder,
     err: &Rc<RefCell<Option<RecordError>>>,
-    topic: &str,
-    type_name: &str,
-    schema: &str,
+    channel: &Channel,
     cdr: &[u8],
 ) {
     let mut r = rec.borrow_mut();
@@ -213,26 +239,34 @@ fn record_into(
     if err.borrow().is_some() {
         return;
     }
-    if let Err(e) = r.record(topic, type_name, schema, cdr, now_ns()) {
+    if let Err(e) = r.record(
+        &channel.topic,
+        &channel.type_name,
+        &channel.schema,
+        &|| channel.offered_qos(),
+        cdr,
+        now_ns(),
+    ) {
         *err.borrow_mut() = Some(e);
     }
 }
 
 /// What a typed endpoint needs to record what passes through it.
 struct Tap {
-    topic: String,
-    type_name: String,
-    schema: String,
+    channel: Channel,
     recorder: SharedRecorder,
     error: Rc<RefCell<Option<RecordError>>>,
 }
 
 impl Tap {
-    fn new<M: Message>(topic: &str, bus: &Bus) -> Tap {
+    fn new<M: Message>(topic: &str, offer: Offer, bus: &Bus) -> Tap {
         Tap {
-            topic: topic.into(),
-            type_name: M::full_name(),
-            schema: M::schema(),
+            channel: Channel {
+                topic: topic.into(),
+                type_name: M::full_name(),
+                schema: M::schema(),
+                offer,
+            },
             recorder: bus.recorder.clone(),
             error: bus.record_error.clone(),
         }
@@ -242,17 +276,10 @@ impl Tap {
             return;
         }
         match crate::raw::to_cdr(m) {
-            Ok(cdr) => record_into(
-                &self.recorder,
-                &self.error,
-                &self.topic,
-                &self.type_name,
-                &self.schema,
-                &cdr,
-            ),
+            Ok(cdr) => record_into(&self.recorder, &self.error, &self.channel, &cdr),
             Err(e) => {
                 *self.error.borrow_mut() = Some(RecordError::Io {
-                    path: self.topic.clone().into(),
+                    path: self.channel.topic.clone().into(),
                     message: e,
                 })
             }
@@ -274,7 +301,7 @@ impl<M: Message> Pub<M> {
     }
     /// The topic.
     pub fn topic(&self) -> &str {
-        &self.tap.topic
+        &self.tap.channel.topic
     }
 }
 
@@ -300,7 +327,7 @@ impl<M: Message> Sub<M> {
     }
     /// The topic.
     pub fn topic(&self) -> &str {
-        &self.tap.topic
+        &self.tap.channel.topic
     }
 }
 

@@ -164,14 +164,13 @@ pub fn map(
     log: &mut dyn FnMut(&str),
 ) -> Result<u64, Ros2Error> {
     let mut bus = Bus::new("coop_map", cfg.domain_id, cfg.record.as_deref())?;
-    let q = qos::ros_default();
     let mut scans: Vec<Pub<LaserScan>> = Vec::new();
     let mut maps: Vec<Pub<OccupancyGrid>> = Vec::new();
     for i in 0..scenario.robots.len() {
         scans.push(bus.publisher(&format!("/robot_{i}/scan"), qos::sensor_data())?);
-        maps.push(bus.publisher(&format!("/robot_{i}/map"), q.clone())?);
+        maps.push(bus.publisher(&format!("/robot_{i}/map"), qos::map())?);
     }
-    let merged: Pub<OccupancyGrid> = bus.publisher("/swarm/map", q)?;
+    let merged: Pub<OccupancyGrid> = bus.publisher("/swarm/map", qos::map())?;
     // The sweeps, as the robots' lidars saw them.
     let mut sweeps: Vec<Vec<LaserScan>> = Vec::new();
     for (i, r) in scenario.robots.iter().enumerate() {

@@ -410,7 +410,7 @@ pub struct OccupancyGrid {
     pub data: Vec<i8>,
 }
 
-/// `aeroswarm/msg/SwarmTask` (`msg/SwarmTask.msg`): one task and who won it.
+/// `aeroswarm/msg/SwarmTask` (`ros/aeroswarm/msg/SwarmTask.msg`): one task and who won it.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SwarmTask {
     /// Header.
@@ -498,7 +498,7 @@ impl Message for PoseArray {
     }
 }
 
-/// `aeroswarm/msg/TwistArray` (`msg/TwistArray.msg`): every drone's velocity command in one
+/// `aeroswarm/msg/TwistArray` (`ros/aeroswarm/msg/TwistArray.msg`): every drone's velocity command in one
 /// message (the swarm-topic mode); the header carries the stamp of the poses it answers.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct TwistArray {
@@ -515,6 +515,31 @@ impl Message for TwistArray {
     fn dependencies() -> Vec<(&'static str, &'static str)> {
         [header_deps(), vec![TWIST, VECTOR3]].concat()
     }
+}
+
+/// One message of aeroswarm's own ROS 2 interface package.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OwnInterface {
+    /// `aeroswarm/msg/Name`.
+    pub full_name: String,
+    /// The type's name (`Name`, the `.msg` file's stem).
+    pub name: &'static str,
+    /// Its fields, as the `.msg` file has them without comments.
+    pub definition: &'static str,
+}
+
+fn own<M: Message>() -> OwnInterface {
+    OwnInterface {
+        full_name: M::full_name(),
+        name: M::NAME,
+        definition: M::DEFINITION,
+    }
+}
+
+/// Every message the nodes send that ROS has no type for: what the interface package
+/// `ros/aeroswarm` must define, no more and no less (its test reads the package against this).
+pub fn own_interfaces() -> Vec<OwnInterface> {
+    vec![own::<SwarmTask>(), own::<TwistArray>()]
 }
 
 #[cfg(test)]
@@ -546,14 +571,7 @@ mod tests {
     }
 
     #[test]
-    fn the_swarm_arrays_match_their_msg_files_and_round_trip_in_cdr() {
-        let file = include_str!("../msg/TwistArray.msg");
-        let fields: String = file
-            .lines()
-            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-            .map(|l| format!("{l}\n"))
-            .collect();
-        assert_eq!(fields, TwistArray::DEFINITION);
+    fn the_swarm_arrays_round_trip_in_cdr() {
         assert_eq!(TwistArray::full_name(), "aeroswarm/msg/TwistArray");
         assert!(TwistArray::schema().contains("MSG: geometry_msgs/Vector3\n"));
         assert_eq!(PoseArray::full_name(), "geometry_msgs/msg/PoseArray");

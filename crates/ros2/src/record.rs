@@ -68,11 +68,14 @@ impl Recorder {
 
     /// Records one message of `topic` (`/drone_0/pose`), type `pkg/msg/Name` with `schema`,
     /// `cdr` the serialized payload (little-endian, without the encapsulation header).
+    /// `offered_qos` gives the topic's `offered_qos_profiles` (rosbag2's YAML) when its channel
+    /// is first written.
     pub fn record(
         &mut self,
         topic: &str,
         type_name: &str,
         schema: &str,
+        offered_qos: &dyn Fn() -> String,
         cdr: &[u8],
         time_ns: u64,
     ) -> Result<(), RecordError> {
@@ -88,9 +91,15 @@ impl Recorder {
                     .writer
                     .add_schema(type_name, "ros2msg", schema.as_bytes())
                     .map_err(|e| io(&e))?;
+                // The two keys Jazzy's rosbag2 writes on a channel; `ros2 bag play` takes the
+                // publisher's reliability and durability from the first.
+                let metadata = BTreeMap::from([
+                    ("offered_qos_profiles".to_string(), offered_qos()),
+                    ("topic_type_hash".to_string(), String::new()),
+                ]);
                 let c = self
                     .writer
-                    .add_channel(s, topic, "cdr", &BTreeMap::new())
+                    .add_channel(s, topic, "cdr", &metadata)
                     .map_err(|e| io(&e))?;
                 self.channels.insert(topic.to_string(), c);
                 c
@@ -155,6 +164,7 @@ mod tests {
             "/swarm/status",
             &StringMsg::full_name(),
             &StringMsg::schema(),
+            &|| crate::qos::offered_qos_yaml(&[crate::qos::Offered::of(&crate::qos::map())]),
             &cdr,
             5,
         )
@@ -175,5 +185,7 @@ mod tests {
         assert_eq!(schema.encoding, "ros2msg");
         assert_eq!(&msgs[0].data[..4], &[0, 1, 0, 0]);
         assert_eq!(&msgs[0].data[4..], &cdr[..]);
+        let qos = &msgs[0].channel.metadata["offered_qos_profiles"];
+        assert!(qos.starts_with("- history: keep_last\n  depth: 1\n  reliability: reliable\n  durability: transient_local\n"), "{qos}");
     }
 }

@@ -33,4 +33,20 @@ for topic, ty in want.items():
     check(types.get(topic) == ty, f"{topic} recorded as {ty} ({types.get(topic)})")
 check(any(s.get("event") == "rejected" for s in status) and any(s.get("event") == "planned" for s in status),
       "the recorded /swarm/status holds the rejected and the planned commands")
+# QoS as `ros2 bag play` reads it (rosbags parses the channels' offered_qos_profiles): the
+# node's own writers with their history, the peer's (discovered) writers without it.
+from pathlib import Path  # noqa: E402
+
+from rosbags.interfaces import QosDurability, QosHistory, QosReliability  # noqa: E402
+from rosbags.rosbag2 import Reader  # noqa: E402
+
+with Reader(Path(path)) as bag:
+    qos = {c.topic: c.ext.offered_qos_profiles for c in bag.connections}
+own = qos.get("/swarm/status", [])
+check(len(own) == 1 and own[0].history == QosHistory.KEEP_LAST and own[0].depth == 10
+      and own[0].reliability == QosReliability.RELIABLE and own[0].durability == QosDurability.VOLATILE,
+      f"/swarm/status offers what the node's writer does: reliable, volatile, keep last 10 ({own})")
+peer = qos.get("/drone_0/pose", [])
+check(len(peer) == 1 and peer[0].history == QosHistory.UNKNOWN and peer[0].reliability == QosReliability.RELIABLE,
+      f"/drone_0/pose offers what the Cyclone peer's writer does: reliable, history unknown to discovery ({peer})")
 print(f"ros2 recording: {passed()} checks passed", flush=True)

@@ -44,12 +44,26 @@ def main():
     dp = DomainParticipant(domain)
     if kind == "map":
         report = json.load(open(sys.argv[4]))
-        readers = {"merged": DataReader(dp, Topic(dp, "rt/swarm/map", OccupancyGrid), qos=qos)}
+        # Maps are latched as map_server and map_merge publish them: a reader asking for
+        # transient local (keep last 1) matches only a transient-local writer (DDS 2.2.3.4).
+        latched = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.Durability.TransientLocal,
+                      Policy.History.KeepLast(1))
+        readers = {"merged": DataReader(dp, Topic(dp, "rt/swarm/map", OccupancyGrid), qos=latched)}
         for i in range(2):
-            readers[f"map{i}"] = DataReader(dp, Topic(dp, f"rt/robot_{i}/map", OccupancyGrid), qos=qos)
+            readers[f"map{i}"] = DataReader(dp, Topic(dp, f"rt/robot_{i}/map", OccupancyGrid), qos=latched)
             readers[f"scan{i}"] = DataReader(dp, Topic(dp, f"rt/robot_{i}/scan", LaserScan), qos=be)
         got = collect(readers, 90, lambda g: all(g.values()))
-        check(all(got.values()), f"/swarm/map, both robots' maps and scans arrived ({ {k: len(v) for k, v in got.items()} })")
+        check(all(got.values()), f"/swarm/map and both robots' maps (read transient local, keep last 1) and scans arrived ({ {k: len(v) for k, v in got.items()} })")
+        # A reader that joins late gets the last map at once (the writer keeps it for late
+        # joiners), not at the next once-a-second publish.
+        t = time.time()
+        late = DataReader(dp, Topic(dp, "rt/swarm/map", OccupancyGrid), qos=latched)
+        first = None
+        while time.time() - t < 5 and first is None:
+            if [m for m in late.take(N=1) if hasattr(m, "header")]:
+                first = time.time() - t
+            time.sleep(0.005)
+        check(first is not None, f"a late /swarm/map reader got the latched map ({first if first is None else round(first, 3)} s after joining)")
         m = got["merged"][-1]
         check(len(m.data) == m.info.width * m.info.height and abs(m.info.resolution - 0.1) < 1e-6,
               f"the merged grid is {m.info.width}×{m.info.height} at {m.info.resolution:.2f} m")

@@ -1,1 +1,0 @@
-crates/ros2/msg
