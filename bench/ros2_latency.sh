@@ -9,26 +9,36 @@
 # per drone, against the publishing rate (discovery time is excluded: it is reported apart).
 # With --swarm-topics both nodes use one /swarm/poses and one /swarm/cmd_vel for the fleet
 # instead of per-drone topics (then latency samples are per message, not per drone).
-# Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics]   (default: 10 100 500, 30 s)
+# Per-drone topics are also run Cyclone DDS against Cyclone (bench/ros2_cyclone.py, the same
+# topics, QoS and rates), printed on the row below ours with the ratios ours/Cyclone.
+# Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics] [--no-cyclone]
+#        (default: 10 100 500 1000, 30 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sizes=(); secs=30; mode=()
+sizes=(); secs=30; mode=(); cyclone=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) secs=$2; shift 2 ;;
-    --swarm-topics) mode=(--swarm-topics); shift ;;
+    --swarm-topics) mode=(--swarm-topics); cyclone=0; shift ;;
+    --no-cyclone) cyclone=0; shift ;;
     *) sizes+=("$1"); shift ;;
   esac
 done
-[ ${#sizes[@]} -gt 0 ] || sizes=(10 100 500)
+[ ${#sizes[@]} -gt 0 ] || sizes=(10 100 500 1000)
 cargo build --release -q
+venv=target/test-venv
+if [ "$cyclone" = 1 ] && ! "$venv/bin/python" -c "import cyclonedds" 2>/dev/null; then
+  [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+  "$venv/bin/pip" install -q "cyclonedds==11.0.1"
+fi
+export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="dds0" multicast="true"/></Interfaces></General></Domain></CycloneDDS>'
 B=target/release/aeroswarm
 ns="aeroswarm-bench-$$"
 trap 'ip netns del "$ns" 2>/dev/null || true' EXIT
 . scripts/netns.sh
 make_netns "$ns" 10.214.0
 out=bench/work/ros2; mkdir -p "$out"
-printf "%6s %10s %10s %10s %12s %12s %10s %10s\n" drones "p50 ms" "p99 ms" samples "cmd deliv." "pose deliv." "heard s" "matched s"
+printf "%-9s %6s %9s %9s %9s %11s %11s %9s %9s\n" dds drones "p50 ms" "p99 ms" samples "cmd deliv." "pose deliv." "heard s" "matched s"
 domain=40
 for n in "${sizes[@]}"; do
   domain=$((domain + 1))
@@ -48,7 +58,7 @@ for n in "${sizes[@]}"; do
   sleep "$secs"
   kill -INT "$ctl"; wait "$ctl" || true
   kill -INT "$sim"; wait "$sim" || true
-  python3 - "$n" "$out/sim-$n.log" "$out/control-$n.log" <<'PY'
+  python3 - "$n" "$out/sim-$n.log" "$out/control-$n.log" <<'PY' > "$out/ours-$n.json"
 import json, sys
 n, simlog, ctllog = int(sys.argv[1]), sys.argv[2], sys.argv[3]
 sim = [json.loads(l[5:]) for l in open(simlog) if l.startswith("sim: {")][-1]
@@ -60,14 +70,40 @@ def ratio(counts, spans, hz):
         if s:
             got += c; exp += (s[1] - s[0]) * hz + 1
     return got / exp if exp else float("nan")
-cmd = ratio(sim["commands_per_vehicle"], sim["command_span_s"], 10.0)
-pose = ratio(ctl["poses"], ctl["pose_span_s"], 50.0)
-first = [s[0] for s in ctl["pose_span_s"] if s]
-heard = len(first)
 def since(event):
     e = [json.loads(l) for l in open(ctllog) if f'"{event}"' in l]
     return e[0]["since_start_s"] if e else float("nan")
-print(f"{n:6d} {lat['p50']:10.2f} {lat['p99']:10.2f} {lat['n']:10d} {cmd:12.3f} {pose:12.3f} "
-      f"{since('all_heard'):10.2f} {since('all_matched'):10.2f}  ({heard}/{n} drones heard)")
+print(json.dumps({"drones": n, "p50_ms": lat["p50"], "p99_ms": lat["p99"], "samples": lat["n"],
+                  "cmd_deliv": ratio(sim["commands_per_vehicle"], sim["command_span_s"], 10.0),
+                  "pose_deliv": ratio(ctl["poses"], ctl["pose_span_s"], 50.0),
+                  "heard_s": since("all_heard"), "matched_s": since("all_matched"),
+                  "heard": sum(1 for s in ctl["pose_span_s"] if s)}))
+PY
+  if [ "$cyclone" = 1 ]; then
+    domain=$((domain + 1))
+    ip netns exec "$ns" env ROS_DOMAIN_ID=$domain "$venv/bin/python" bench/ros2_cyclone.py fleet "$n" \
+      > "$out/cyclone-fleet-$n.log" 2>&1 &
+    fleet=$!
+    ip netns exec "$ns" env ROS_DOMAIN_ID=$domain "$venv/bin/python" bench/ros2_cyclone.py control "$n" "$secs" \
+      > "$out/cyclone-control-$n.log" 2>&1 || true
+    kill -TERM "$fleet"; wait "$fleet" || true
+  fi
+  python3 - "$n" "$out" "$cyclone" <<'PY'
+import json, sys
+n, out, cyc = int(sys.argv[1]), sys.argv[2], sys.argv[3] == "1"
+ours = json.loads(open(f"{out}/ours-{n}.json").read().strip().splitlines()[-1])
+def row(name, r, note=""):
+    f = lambda k, w, p: f"{r[k]:{w}.{p}f}" if r.get(k) is not None else f"{'-':>{w}}"
+    print(f"{name:<9} {n:6d} {f('p50_ms', 9, 2)} {f('p99_ms', 9, 2)} {r.get('samples', 0):9d} "
+          f"{f('cmd_deliv', 11, 3)} {f('pose_deliv', 11, 3)} {f('heard_s', 9, 2)} {f('matched_s', 9, 2)}  {note}")
+row("aeroswarm", ours, f"({ours['heard']}/{n} drones heard)")
+if cyc:
+    fl = [json.loads(l[7:]) for l in open(f"{out}/cyclone-fleet-{n}.log") if l.startswith("fleet: ")]
+    ct = [json.loads(l[9:]) for l in open(f"{out}/cyclone-control-{n}.log") if l.startswith("control: ")]
+    c = {**(fl[-1] if fl else {}), **(ct[-1] if ct else {})}
+    row("cyclone", c, f"(Python; poses kept at {c.get('pose_rate_hz', float('nan')):.1f} Hz of 50)")
+    ratio = lambda k: ours[k] / c[k] if c.get(k) else float("nan")
+    print(f"{'ratio':<9} {n:6d} {'':9} {ratio('p99_ms'):9.2f} {'':9} {'':11} {'':11} "
+          f"{ratio('heard_s'):9.2f} {ratio('matched_s'):9.2f}  (aeroswarm / Cyclone; < 1 is faster)")
 PY
 done

@@ -152,3 +152,9 @@ class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
 class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
     header: Header
     poses: sequence[PoseStamped]
+
+
+@dataclass
+class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
+    header: Header
+    twist: Twist
