@@ -27,7 +27,7 @@ B=target/release/aeroswarm
 work=target/ros2-test
 rm -rf "$work"; mkdir -p "$work"
 ns="aeroswarm-ros2-$$"
-pids=()
+pids=(); team=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   ip netns del "$ns" 2>/dev/null || true
@@ -150,6 +150,22 @@ for kind in map allocate localize; do
   kill -INT "$cnode"; wait "$cnode"
   count "$work/coop-$kind-peer.log"
 done
+echo "== 6b. a stock ros2 launch file: ros/aeroswarm/launch/team.launch.xml, as launch_ros runs it"
+# The nodes get what launch_ros appends: --ros-args with __node, __ns, a parameters file and a
+# remap; a Cyclone peer checks the namespace, the remap and the parameter took effect.
+"$venv/bin/python" crates/ros2/tests/launch_ros_argv.py ros/aeroswarm/launch/team.launch.xml ros/aeroswarm "$work" \
+  > "$work/team.argv"
+cat "$work/team.argv"
+k=0
+while read -r line; do
+  k=$((k + 1))
+  mapfile -t argv < <("$venv/bin/python" -c 'import json, sys; print("\n".join(json.loads(sys.argv[1])))' "$line")
+  ip netns exec "$ns" env ROS_DOMAIN_ID=31 AEROSWARM="$B" "${argv[@]}" > "$work/team-$k.log" 2>&1 &
+  pids+=("$!"); team+=("$!")
+done < "$work/team.argv"
+inns "$venv/bin/python" crates/ros2/tests/rosargs_peer.py 31 "$work/team-2.log" | tee "$work/rosargs.log"
+kill -INT "${team[@]}"; wait "${team[@]}" || true
+count "$work/rosargs.log"
 echo "== 7. the interface package ros/aeroswarm against the recordings (rosbags)"
 "$venv/bin/python" crates/ros2/tests/check_interfaces.py ros/aeroswarm "$work/control-swarm.mcap" \
   "$work/coop-allocate.mcap" "$work/coop-map.mcap" "$work/control.mcap" | tee "$work/interfaces.log"

@@ -210,6 +210,17 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // ROS 2 nodes take `--ros-args ...` as any ROS node does (a stock `ros2 launch` appends
+    // them); they are taken out before the flags are parsed.
+    #[cfg(feature = "ros2")]
+    let (cli, ros_args) = match ros2_cmd::take_ros_args(std::env::args().collect()) {
+        Ok((argv, ros)) => (Cli::parse_from(argv), ros),
+        Err(e) => {
+            eprintln!("{e:#}");
+            return ExitCode::from(cmd::exit_code(&e));
+        }
+    };
+    #[cfg(not(feature = "ros2"))]
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Patterns { kind } => cmd::patterns(kind.as_deref()),
@@ -239,7 +250,7 @@ fn main() -> ExitCode {
         #[cfg(feature = "mavlink")]
         Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
         #[cfg(feature = "ros2")]
-        Command::Ros2 { node } => ros2_cmd::ros2(&node),
+        Command::Ros2 { node } => ros2_cmd::ros2(&node, &ros_args),
         #[cfg(feature = "ros2")]
         Command::Launch { file, grace } => ros2_cmd::launch(&file, grace),
         #[cfg(feature = "viz")]

@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use aeroswarm_ros2::bridge::{self, BridgeConfig, BridgedTopic};
 use aeroswarm_ros2::control::{self, ControlConfig};
+use aeroswarm_ros2::rosargs::{self, NodeNames, Param, ParamValue, RosArgs};
 use aeroswarm_ros2::sim::{self, SimConfig, percentile};
 use aeroswarm_ros2::vehicle::Vehicle;
 use aeroswarm_show::io::write_atomic;
@@ -260,8 +261,8 @@ fn print_line(line: &str) {
     let _ = std::io::stdout().flush();
 }
 
-/// Runs a node.
-pub fn ros2(c: &Ros2Cmd) -> Result<()> {
+/// Runs a node with its ROS arguments (names, namespace, remapping).
+pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
     let domain_id = domain()?;
     let stop = stop_flag()?;
     match c {
@@ -292,6 +293,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                     ))
                 })?;
                 let cfg = aeroswarm_ros2::ground::GroundConfig {
+                    ros_args: ros_args.clone(),
                     robots: *drones,
                     shape,
                     spacing_m: *spacing,
@@ -347,6 +349,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 aeroswarm_types::limits::MAX_COORDINATE_M,
             )?;
             let mut cfg = ControlConfig {
+                ros_args: ros_args.clone(),
                 drones: *drones,
                 rate_hz: *rate,
                 domain_id,
@@ -480,6 +483,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 })
                 .collect();
             let cfg = SimConfig {
+                ros_args: ros_args.clone(),
                 domain_id,
                 speed: *speed,
                 pose_hz: *pose_rate,
@@ -522,6 +526,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 _ => return Err(invalid("error: give --plan DIR or --start x,y,z")),
             };
             let cfg = SimConfig {
+                ros_args: ros_args.clone(),
                 ids: vec![*id],
                 domain_id,
                 pose_hz: *pose_rate,
@@ -553,6 +558,7 @@ pub fn ros2(c: &Ros2Cmd) -> Result<()> {
                 aeroswarm_types::limits::MAX_DURATION_S,
             )?;
             let cfg = aeroswarm_ros2::coop::CoopConfig {
+                ros_args: ros_args.clone(),
                 domain_id,
                 rate: *rate,
                 run_for_s: *run_for,
@@ -722,5 +728,132 @@ pub fn launch(file: &Path, grace_s: f64) -> Result<()> {
             code.map_or("killed by a signal".into(), |c| format!("exit code {c}"))
         ))),
         None => Ok(()),
+    }
+}
+
+/// `argv` with its `--ros-args` blocks taken out and their parameters given as the node's own
+/// flags (`-p rate:=20` is `--rate 20`, `use_sim_time:=true` is `--use-sim-time`), so they pass
+/// the same checks; and the ROS arguments, for the node's names. Only `aeroswarm ros2 NODE`
+/// takes ROS arguments.
+pub fn take_ros_args(argv: Vec<String>) -> Result<(Vec<String>, RosArgs)> {
+    let (mut own, ros) = rosargs::split(argv).map_err(|e| invalid(format!("error: {e}")))?;
+    for w in &ros.warnings {
+        eprintln!("warning: {w}");
+    }
+    if ros.is_empty() {
+        return Ok((own, ros));
+    }
+    let node = match (
+        own.get(1).map(String::as_str),
+        own.get(2).map(String::as_str),
+    ) {
+        (Some("ros2"), Some(n)) if n != "bridge" => n.to_string(),
+        _ => {
+            return Err(invalid(
+                "error: --ros-args is for the ROS 2 nodes (aeroswarm ros2 control|sim|agent|coop)",
+            ));
+        }
+    };
+    let names = NodeNames::new(&default_node_name(&node, &own), &ros);
+    let flags = parameter_flags(
+        &node,
+        &names
+            .parameters(&ros)
+            .map_err(|e| invalid(format!("error: {e}")))?,
+        &own,
+    )?;
+    own.extend(flags);
+    Ok((own, ros))
+}
+
+/// The node's name before `__node`: what `Bus::new` is given for it.
+fn default_node_name(node: &str, argv: &[String]) -> String {
+    let after = |flag: &str| {
+        argv.iter()
+            .position(|a| a == flag)
+            .and_then(|i| argv.get(i + 1))
+            .cloned()
+    };
+    match node {
+        "control" if argv.iter().any(|a| a == "--ground") => {
+            aeroswarm_ros2::ground::NODE_NAME.into()
+        }
+        "control" => control::NODE_NAME.into(),
+        "agent" => format!("drone_{}_agent", after("--id").unwrap_or_default()),
+        "coop" => format!("coop_{}", argv.get(3).cloned().unwrap_or_default()),
+        _ => "swarm_sim".into(),
+    }
+}
+
+/// The command-line flags that stand for `params` on `aeroswarm ros2 NODE`.
+fn parameter_flags(node: &str, params: &[Param], argv: &[String]) -> Result<Vec<String>> {
+    use clap::CommandFactory;
+    let cli = crate::Cli::command();
+    let sub = cli
+        .find_subcommand("ros2")
+        .and_then(|r| r.find_subcommand(node))
+        .ok_or_else(|| invalid(format!("error: no ROS 2 node `{node}`")))?;
+    // The last value of each parameter wins (files first, then -p), as in rclcpp.
+    let mut last: Vec<&Param> = Vec::new();
+    for p in params {
+        last.retain(|q| q.name != p.name);
+        last.push(p);
+    }
+    let mut out = Vec::new();
+    for p in last {
+        let long = p.name.replace('_', "-");
+        let arg = sub
+            .get_arguments()
+            .find(|a| a.get_long() == Some(long.as_str()))
+            .ok_or_else(|| {
+                let known: Vec<String> = sub
+                    .get_arguments()
+                    .filter_map(|a| a.get_long())
+                    .filter(|l| *l != "help")
+                    .map(|l| l.replace('-', "_"))
+                    .collect();
+                invalid(format!(
+                    "error: `ros2 {node}` has no parameter `{}`; its parameters are {}",
+                    p.name,
+                    known.join(", ")
+                ))
+            })?;
+        let flag = format!("--{long}");
+        if argv
+            .iter()
+            .any(|a| *a == flag || a.starts_with(&format!("{flag}=")))
+        {
+            return Err(invalid(format!(
+                "error: parameter `{}` and {flag} are both given: give one",
+                p.name
+            )));
+        }
+        let switch = matches!(arg.get_action(), clap::ArgAction::SetTrue);
+        match (&p.value, switch) {
+            (ParamValue::Bool(true), true) => out.push(flag),
+            (ParamValue::Bool(false), true) => {}
+            (_, true) => {
+                return Err(invalid(format!(
+                    "error: parameter `{}` is a switch: give true or false",
+                    p.name
+                )));
+            }
+            (v, false) => {
+                out.push(flag);
+                out.push(flag_value(v));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A parameter's value as a flag's text (arrays comma-separated, as the flags take them).
+fn flag_value(v: &ParamValue) -> String {
+    match v {
+        ParamValue::Bool(b) => b.to_string(),
+        ParamValue::Int(i) => i.to_string(),
+        ParamValue::Double(d) => d.to_string(),
+        ParamValue::String(s) => s.clone(),
+        ParamValue::Array(a) => a.iter().map(flag_value).collect::<Vec<_>>().join(","),
     }
 }

@@ -143,3 +143,16 @@ fn the_readme_cites_only_files_that_exist() {
         }
     }
 }
+
+#[test]
+fn the_launch_xml_in_the_docs_is_the_tested_launch_file() {
+    // scripts/ros2-test.sh runs ros/aeroswarm/launch/team.launch.xml as launch_ros would; the
+    // docs show its <launch> element, which must be that file's.
+    let file =
+        std::fs::read_to_string(repo().join("ros/aeroswarm/launch/team.launch.xml")).unwrap();
+    let launch = &file[file.find("<launch>").unwrap()..];
+    let doc = std::fs::read_to_string(repo().join("docs/ros2.md")).unwrap();
+    let shown: Vec<(usize, String)> = blocks(&doc, "xml");
+    assert_eq!(shown.len(), 1, "one XML launch example in docs/ros2.md");
+    assert_eq!(shown[0].1.trim(), launch.trim());
+}

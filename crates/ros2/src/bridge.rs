@@ -83,8 +83,9 @@ pub fn run(cfg: &BridgeConfig, log: &mut dyn FnMut(&str)) -> Result<BridgeReport
         )));
     }
     // The source side is a `Bus` too, for its recording.
-    let src = Bus::new("swarm_bridge_in", cfg.from, cfg.record.as_deref())?;
-    let dst = Bus::new("swarm_bridge_out", cfg.to, None)?;
+    let none = crate::rosargs::RosArgs::default();
+    let src = Bus::new("swarm_bridge_in", &none, cfg.from, cfg.record.as_deref())?;
+    let dst = Bus::new("swarm_bridge_out", &none, cfg.to, None)?;
     let q = qos::dds_policies(&qos::ros_default());
     let (pa, pb): (DomainParticipant, DomainParticipant) = (
         src.context().domain_participant(),

@@ -18,6 +18,7 @@ use ros2_client::dds::rustdds::DomainParticipant;
 use crate::msgs::{Clock, Message};
 use crate::qos::{Offered, offered_qos_yaml};
 use crate::record::{RecordError, Recorder, now_ns};
+use crate::rosargs::{NodeNames, RosArgs};
 
 /// Why a node could not start or stop cleanly.
 #[derive(Debug, thiserror::Error)]
@@ -50,8 +51,12 @@ pub fn stopped(stop: &Option<Stop>) -> bool {
 
 type SharedRecorder = Rc<RefCell<Option<Recorder>>>;
 
+/// Topics that stay absolute whatever the node's namespace.
+const GLOBAL_TOPICS: [&str; 1] = ["/clock"];
+
 /// A node and what it records.
 pub struct Bus {
+    names: NodeNames,
     ctx: Context,
     node: ros2_client::Node,
     recorder: SharedRecorder,
@@ -76,18 +81,29 @@ pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
 }
 
 impl Bus {
-    /// A node `name` on `domain`, recording to `record` when given.
-    pub fn new(name: &str, domain: u16, record: Option<&Path>) -> Result<Bus, Ros2Error> {
+    /// A node first called `name`, renamed, moved and remapped by `ros_args`, on `domain`,
+    /// recording to `record` when given.
+    pub fn new(
+        name: &str,
+        ros_args: &RosArgs,
+        domain: u16,
+        record: Option<&Path>,
+    ) -> Result<Bus, Ros2Error> {
         let started = Instant::now();
+        let names = NodeNames::new(name, ros_args);
         let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).map_err(dds)?;
         let node = ctx
-            .new_node(NodeName::new("/", name).map_err(dds)?, NodeOptions::new())
+            .new_node(
+                NodeName::new(&names.namespace, &names.name).map_err(dds)?,
+                NodeOptions::new(),
+            )
             .map_err(dds)?;
         let recorder = match record {
             Some(p) => Some(Recorder::create(p)?),
             None => None,
         };
         let mut bus = Bus {
+            names,
             ctx,
             node,
             recorder: Rc::new(RefCell::new(recorder)),
@@ -108,6 +124,22 @@ impl Bus {
         &self.ctx
     }
 
+    /// The name the node's `topic` has on the bus: the node's topics are relative names in its
+    /// namespace (`/drone_0/pose` in the code is `drone_0/pose`), remapped by its rules;
+    /// `/clock` is absolute, as in ROS.
+    pub fn resolve(&self, topic: &str) -> String {
+        if GLOBAL_TOPICS.contains(&topic) {
+            self.names.resolve(topic)
+        } else {
+            self.names.resolve(topic.trim_start_matches('/'))
+        }
+    }
+
+    /// The node's name and namespace.
+    pub fn names(&self) -> &NodeNames {
+        &self.names
+    }
+
     fn topic<M: Message>(
         &mut self,
         topic: &str,
@@ -124,12 +156,13 @@ impl Bus {
             .map_err(dds)
     }
 
-    /// A publisher of `topic`.
+    /// A publisher of `topic` (as [`resolve`](Self::resolve) names it).
     pub fn publisher<M: Message>(
         &mut self,
         topic: &str,
         qos: QosProfile,
     ) -> Result<Pub<M>, Ros2Error> {
+        let topic = &self.resolve(topic);
         let offered = Offered::of(&qos);
         let t = self.topic::<M>(topic, &qos)?;
         let inner = self
@@ -142,12 +175,13 @@ impl Bus {
         })
     }
 
-    /// A subscription to `topic`.
+    /// A subscription to `topic` (as [`resolve`](Self::resolve) names it).
     pub fn subscription<M: Message>(
         &mut self,
         topic: &str,
         qos: QosProfile,
     ) -> Result<Sub<M>, Ros2Error> {
+        let topic = &self.resolve(topic);
         let t = self.topic::<M>(topic, &qos)?;
         let inner = self
             .node

@@ -83,7 +83,12 @@ pub struct ControlConfig {
     /// commands on one `/swarm/cmd_vel` (`aeroswarm/TwistArray`, stamped with the poses'
     /// stamp) instead of per-drone topics; no per-drone `planned_path`.
     pub swarm_topics: bool,
+    /// The node's `--ros-args`: its name, namespace and remapping rules.
+    pub ros_args: crate::rosargs::RosArgs,
 }
+
+/// The controller's node name (before `__node` remapping).
+pub const NODE_NAME: &str = "swarm_control";
 
 impl Default for ControlConfig {
     fn default() -> Self {
@@ -116,6 +121,7 @@ impl Default for ControlConfig {
             record: None,
             stop: None,
             swarm_topics: false,
+            ros_args: Default::default(),
         }
     }
 }
@@ -991,7 +997,12 @@ pub fn run(
             cfg.drones
         )));
     }
-    let mut bus = Bus::new("swarm_control", cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        NODE_NAME,
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     let topics = Topics::open(&mut bus, cfg)?;
     let mut clock = NodeClock::new(&mut bus, cfg.use_sim_time)?;
     let mut node = Node::new(cfg, topics, show_plan, replan);

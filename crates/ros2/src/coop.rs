@@ -41,6 +41,8 @@ pub struct CoopConfig {
     pub record: Option<PathBuf>,
     /// Set to stop.
     pub stop: Option<Stop>,
+    /// The node's `--ros-args`: its name, namespace and remapping rules.
+    pub ros_args: crate::rosargs::RosArgs,
 }
 
 fn header(t: f64, frame: &str) -> Header {
@@ -101,7 +103,12 @@ pub fn localize(
     out: &Outcome,
     log: &mut dyn FnMut(&str),
 ) -> Result<u64, Ros2Error> {
-    let mut bus = Bus::new("coop_localize", cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        "coop_localize",
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     let q = qos::ros_default();
     let mut odom: Vec<Pub<Odometry>> = Vec::new();
     let mut est: Vec<Pub<PoseWithCovarianceStamped>> = Vec::new();
@@ -163,7 +170,12 @@ pub fn map(
     out: &MapOutput,
     log: &mut dyn FnMut(&str),
 ) -> Result<u64, Ros2Error> {
-    let mut bus = Bus::new("coop_map", cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        "coop_map",
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     let mut scans: Vec<Pub<LaserScan>> = Vec::new();
     let mut maps: Vec<Pub<OccupancyGrid>> = Vec::new();
     for i in 0..scenario.robots.len() {
@@ -235,7 +247,12 @@ pub fn allocate(
     report: &AllocateReport,
     log: &mut dyn FnMut(&str),
 ) -> Result<u64, Ros2Error> {
-    let mut bus = Bus::new("coop_allocate", cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        "coop_allocate",
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     // Every task once a second, spread over the second (a burst would overflow a default
     // keep-last-10 history on either side), with a writer history that holds them all.
     let q = qos::reliable_keep_last(report.tasks.len().max(10));

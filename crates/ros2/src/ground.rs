@@ -40,7 +40,12 @@ pub struct GroundConfig {
     pub record: Option<PathBuf>,
     /// Set to stop.
     pub stop: Option<Stop>,
+    /// The node's `--ros-args`: its name, namespace and remapping rules.
+    pub ros_args: crate::rosargs::RosArgs,
 }
+
+/// The ground controller's node name (before `__node` remapping).
+pub const NODE_NAME: &str = "ground_control";
 
 /// Yaw (rad) of a quaternion (rotation about z).
 pub fn yaw_of(q: &Quaternion) -> f64 {
@@ -101,7 +106,12 @@ pub fn run(cfg: &GroundConfig, log: &mut dyn FnMut(&str)) -> Result<GroundReport
             "at least one robot and a rate within (0, 100] Hz".into(),
         ));
     }
-    let mut bus = Bus::new("ground_control", cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        NODE_NAME,
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     let reliable = qos::ros_default();
     let mut odom: Vec<Sub<Odometry>> = Vec::new();
     let mut cmd: Vec<Pub<Twist>> = Vec::new();

@@ -15,7 +15,8 @@
 //! - [`ground`]: the controller's ground-robot mode (unicycles about a moving centre);
 //! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
 //! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
-//! - [`launch`]: a swarm of nodes from a launch file, supervised.
+//! - [`launch`]: a swarm of nodes from a launch file, supervised;
+//! - [`rosargs`]: `--ros-args` (remapping, namespaces, node names, parameters) by rcl's rules.
 
 pub mod bridge;
 pub mod bus;
@@ -27,5 +28,6 @@ pub mod msgs;
 pub mod qos;
 pub mod raw;
 pub mod record;
+pub mod rosargs;
 pub mod sim;
 pub mod vehicle;

@@ -59,6 +59,8 @@ pub struct SimConfig {
     pub node_name: String,
     /// One `/swarm/poses` and one `/swarm/cmd_vel` for all drones instead of per-drone topics.
     pub swarm_topics: bool,
+    /// The node's `--ros-args`: its name, namespace and remapping rules.
+    pub ros_args: crate::rosargs::RosArgs,
 }
 
 impl SimConfig {
@@ -79,6 +81,7 @@ impl SimConfig {
             record: None,
             node_name: "swarm_sim".into(),
             swarm_topics: false,
+            ros_args: Default::default(),
         }
     }
 }
@@ -173,7 +176,12 @@ pub fn run(
             "swarm topics carry drones only (ground robots keep /robot_i/odom)".into(),
         ));
     }
-    let mut bus = Bus::new(&cfg.node_name, cfg.domain_id, cfg.record.as_deref())?;
+    let mut bus = Bus::new(
+        &cfg.node_name,
+        &cfg.ros_args,
+        cfg.domain_id,
+        cfg.record.as_deref(),
+    )?;
     let reliable = qos::ros_default();
     let mut cmds = Vec::new();
     let mut states = Vec::new();

@@ -174,3 +174,29 @@ fn the_checks_catch_a_changed_field() {
         ["geometry_msgs", "std_msgs"].map(String::from).into()
     );
 }
+
+#[test]
+fn the_package_installs_the_node_wrapper_and_the_launch_files() {
+    let cmake = read("CMakeLists.txt");
+    assert!(
+        cmake.contains("install(PROGRAMS scripts/aeroswarm_node DESTINATION lib/${PROJECT_NAME})")
+    );
+    assert!(cmake.contains("install(DIRECTORY launch DESTINATION share/${PROJECT_NAME})"));
+    let wrapper = package().join("scripts/aeroswarm_node");
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(&wrapper).unwrap().permissions().mode();
+    assert!(mode & 0o111 != 0, "aeroswarm_node is executable");
+    assert!(read("scripts/aeroswarm_node").starts_with("#!/bin/sh\n"));
+    for f in ["launch/team.launch.xml", "launch/team.launch.py"] {
+        let text = read(f);
+        assert!(
+            text.contains("aeroswarm_node") && text.contains("team_a"),
+            "{f}"
+        );
+    }
+    assert!(
+        tags(&read("package.xml"), "exec_depend")
+            .iter()
+            .any(|d| d == "launch_ros")
+    );
+}
