@@ -11,7 +11,8 @@
 #     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2;
 #  3. `aeroswarm launch`: fifty agent processes and the controller; one killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
-#  4. the domain bridge between domains, checked by Cyclone participants in three domains;
+#  4. the domain bridge between domains, checked by Cyclone participants in three domains, then
+#     from a domain_bridge file (QoS from the source, reversed, bidirectional, remapped);
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
 #  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone.
 # Usage: scripts/ros2-test.sh   (prints "ros2 total: N checks passed" at the end)
@@ -124,6 +125,13 @@ probes=$(grep -Eo 'after [0-9]+\)' "$work/bridge-peer.log" | grep -Eo '[0-9]+')
 echo "ok: the bridge reports $fwd forwarded (50 messages and probes)"
 total=$((total + 1))
 count "$work/bridge-peer.log"
+echo "== 4b. the bridge from a domain_bridge file: QoS from the source, reversed, both ways, remapped"
+ip netns exec "$ns" $B ros2 bridge examples/ros2/bridge.yaml --run-for 120 > "$work/bridge-file.log" 2>&1 &
+fbridge=$!; pids+=("$fbridge")
+inns "$venv/bin/python" crates/ros2/tests/bridge_file_peer.py 21 22 "$work/bridge-file.log" | tee "$work/bridge-file-peer.log"
+kill -INT "$fbridge"; wait "$fbridge"
+grep -q "of its own not sent back" "$work/bridge-file.log" || { echo "FAIL: the bridge did not report"; exit 1; }
+count "$work/bridge-file-peer.log"
 echo "== 5. ground robots about a moving centre (simulator, controller, Cyclone peer)"
 ip netns exec "$ns" env ROS_DOMAIN_ID=24 $B ros2 sim --ground --drones 5 --spacing 2 --height 0 \
   > "$work/ground-sim.log" 2>&1 &

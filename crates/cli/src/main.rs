@@ -213,7 +213,7 @@ fn main() -> ExitCode {
     // ROS 2 nodes take `--ros-args ...` as any ROS node does (a stock `ros2 launch` appends
     // them); they are taken out before the flags are parsed.
     #[cfg(feature = "ros2")]
-    let (cli, ros_args) = match ros2_cmd::take_ros_args(std::env::args().collect()) {
+    let (cli, ros_args) = match ros2_cmd::take_ros_args(std::env::args_os().collect()) {
         Ok((argv, ros)) => (Cli::parse_from(argv), ros),
         Err(e) => {
             eprintln!("{e:#}");

@@ -2,6 +2,7 @@
 //! (`ROS_DOMAIN_ID` selects the domain), each stopped cleanly by Ctrl-C (recordings are
 //! finished, not left half written).
 
+use std::ffi::OsString;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -149,16 +150,21 @@ pub enum Ros2Cmd {
         #[arg(long)]
         record: Option<PathBuf>,
     },
-    /// Forward topics from one DDS domain to another (one participant in each).
+    /// Forward topics between two DDS domains (one participant in each): from a ROS 2
+    /// `domain_bridge` file (directions, remaps, QoS per topic), or A to B with --topics.
     Bridge {
-        /// Source domain.
+        /// A `domain_bridge` configuration file (YAML: from_domain, to_domain, topics).
+        #[arg(conflicts_with_all = ["from", "to", "topics"], required_unless_present_all = ["from", "to", "topics"])]
+        file: Option<PathBuf>,
+        /// Domain A.
         #[arg(long)]
-        from: u16,
-        /// Destination domain.
+        from: Option<u16>,
+        /// Domain B.
         #[arg(long)]
-        to: u16,
-        /// Topics as NAME:TYPE (`/chatter:std_msgs/msg/String`), comma-separated.
-        #[arg(long, value_delimiter = ',', required = true)]
+        to: Option<u16>,
+        /// Topics A to B as NAME:TYPE (`/chatter:std_msgs/msg/String`), comma-separated; the
+        /// QoS is the source writers'.
+        #[arg(long, value_delimiter = ',')]
         topics: Vec<String>,
         /// Stop after this many seconds.
         #[arg(long)]
@@ -597,24 +603,39 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             Ok(())
         }
         Ros2Cmd::Bridge {
+            file,
             from,
             to,
             topics,
             run_for,
             record,
         } => {
-            let topics = topics
-                .iter()
-                .map(|t| BridgedTopic::parse(t))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| invalid(format!("error: --topics: {e}")))?;
-            if *from > 232 || *to > 232 {
+            let spec = match (file, from, to) {
+                (Some(f), _, _) => {
+                    bridge::read_bridge_file(f).map_err(|e| invalid(format!("error: {e}")))?
+                }
+                (None, Some(from), Some(to)) => bridge::BridgeFile {
+                    from: *from,
+                    to: *to,
+                    topics: topics
+                        .iter()
+                        .map(|t| BridgedTopic::parse(t))
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(|e| invalid(format!("error: --topics: {e}")))?,
+                },
+                _ => {
+                    return Err(invalid(
+                        "error: give a bridge file, or --from, --to and --topics",
+                    ));
+                }
+            };
+            if spec.from > 232 || spec.to > 232 {
                 return Err(invalid("error: domains are 0–232"));
             }
             let cfg = BridgeConfig {
-                from: *from,
-                to: *to,
-                topics,
+                from: spec.from,
+                to: spec.to,
+                topics: spec.topics,
                 run_for_s: *run_for,
                 stop: Some(stop),
                 record: record.clone(),
@@ -622,8 +643,8 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             let r = bridge::run(&cfg, &mut |l| print_line(l))
                 .map_err(|e| invalid(format!("error: {e}")))?;
             print_line(&format!(
-                "bridge: forwarded {:?} ({} big-endian samples skipped)",
-                r.forwarded, r.skipped
+                "bridge: forwarded {:?} ({} big-endian samples skipped, {} of its own not sent back)",
+                r.forwarded, r.skipped, r.own
             ));
             Ok(())
         }
@@ -732,55 +753,80 @@ pub fn launch(file: &Path, grace_s: f64) -> Result<()> {
 }
 
 /// `argv` with its `--ros-args` blocks taken out and their parameters given as the node's own
-/// flags (`-p rate:=20` is `--rate 20`, `use_sim_time:=true` is `--use-sim-time`), so they pass
+/// flags (`-p rate:=20` is `--rate=20`, `use_sim_time:=true` is `--use-sim-time`), so they pass
 /// the same checks; and the ROS arguments, for the node's names. Only `aeroswarm ros2 NODE`
-/// takes ROS arguments.
-pub fn take_ros_args(argv: Vec<String>) -> Result<(Vec<String>, RosArgs)> {
-    let (mut own, ros) = rosargs::split(argv).map_err(|e| invalid(format!("error: {e}")))?;
-    for w in &ros.warnings {
-        eprintln!("warning: {w}");
-    }
-    if ros.is_empty() {
-        return Ok((own, ros));
-    }
-    let node = match (
-        own.get(1).map(String::as_str),
-        own.get(2).map(String::as_str),
-    ) {
-        (Some("ros2"), Some(n)) if n != "bridge" => n.to_string(),
-        _ => {
+/// takes ROS arguments; any other command's arguments are left to its own parsing.
+pub fn take_ros_args(argv: Vec<OsString>) -> Result<(Vec<OsString>, RosArgs)> {
+    let is_node = argv.get(1).is_some_and(|a| a == "ros2");
+    if !is_node {
+        if argv.iter().any(|a| a == "--ros-args") {
             return Err(invalid(
                 "error: --ros-args is for the ROS 2 nodes (aeroswarm ros2 control|sim|agent|coop)",
             ));
         }
-    };
+        return Ok((argv, RosArgs::default()));
+    }
+    let text: Vec<String> = argv
+        .iter()
+        .map(|a| {
+            a.to_str()
+                .map(String::from)
+                .ok_or_else(|| invalid(format!("error: argument {a:?} is not UTF-8 text")))
+        })
+        .collect::<Result<_>>()?;
+    let (mut own, ros) = rosargs::split(text).map_err(|e| invalid(format!("error: {e}")))?;
+    for w in &ros.warnings {
+        eprintln!("warning: {w}");
+    }
+    if ros.is_empty() {
+        return Ok((own.into_iter().map(OsString::from).collect(), ros));
+    }
+    let node = own.get(2).cloned().unwrap_or_default();
+    if node == "bridge" {
+        return Err(invalid(
+            "error: --ros-args is for the ROS 2 nodes (aeroswarm ros2 control|sim|agent|coop); \
+             the bridge's topics are named in its file or --topics",
+        ));
+    }
     let names = NodeNames::new(&default_node_name(&node, &own), &ros);
-    let flags = parameter_flags(
-        &node,
-        &names
-            .parameters(&ros)
-            .map_err(|e| invalid(format!("error: {e}")))?,
-        &own,
-    )?;
-    own.extend(flags);
-    Ok((own, ros))
+    let params = names
+        .parameters(&ros)
+        .map_err(|e| invalid(format!("error: {e}")))?;
+    let flags = parameter_flags(&node, &params, &own)?;
+    // Before a `--`, after which clap takes everything as positional.
+    let at = own.iter().position(|a| a == "--").unwrap_or(own.len());
+    own.splice(at..at, flags);
+    Ok((own.into_iter().map(OsString::from).collect(), ros))
 }
 
-/// The node's name before `__node`: what `Bus::new` is given for it.
+/// The node's name before `__node`: what `Bus::new` is given for it, read from its own flags
+/// as clap reads them (`--id=3` or `--id 3`, flags in any order).
 fn default_node_name(node: &str, argv: &[String]) -> String {
-    let after = |flag: &str| {
-        argv.iter()
-            .position(|a| a == flag)
-            .and_then(|i| argv.get(i + 1))
-            .cloned()
-    };
+    use clap::CommandFactory;
+    let m = crate::Cli::command()
+        .ignore_errors(true)
+        .try_get_matches_from(argv)
+        .ok();
+    let sub = m
+        .as_ref()
+        .and_then(|m| m.subcommand_matches("ros2"))
+        .and_then(|r| r.subcommand_matches(node));
+    let flag = |id: &str| sub.is_some_and(|s| s.get_flag(id));
     match node {
-        "control" if argv.iter().any(|a| a == "--ground") => {
-            aeroswarm_ros2::ground::NODE_NAME.into()
-        }
+        "control" if flag("ground") => aeroswarm_ros2::ground::NODE_NAME.into(),
         "control" => control::NODE_NAME.into(),
-        "agent" => format!("drone_{}_agent", after("--id").unwrap_or_default()),
-        "coop" => format!("coop_{}", argv.get(3).cloned().unwrap_or_default()),
+        "agent" => format!(
+            "drone_{}_agent",
+            sub.and_then(|s| s.get_one::<usize>("id"))
+                .copied()
+                .unwrap_or_default()
+        ),
+        "coop" => format!(
+            "coop_{}",
+            sub.and_then(|s| s.get_one::<crate::coop_cmd::Kind>("kind"))
+                .map(|k| format!("{k:?}").to_lowercase())
+                .unwrap_or_default()
+        ),
         _ => "swarm_sim".into(),
     }
 }
@@ -838,10 +884,19 @@ fn parameter_flags(node: &str, params: &[Param], argv: &[String]) -> Result<Vec<
                     p.name
                 )));
             }
-            (v, false) => {
+            // A list goes as one token per item where the flag takes several (`--start 1 2 3`),
+            // as one comma-separated token where it splits on commas; a value as
+            // `--flag=value`, so a negative number is not read as a flag.
+            (ParamValue::Array(items), false)
+                if arg.get_num_args().is_some_and(|n| {
+                    n.min_values() > 1
+                        || (n.max_values() > 1 && arg.get_value_delimiter().is_none())
+                }) =>
+            {
                 out.push(flag);
-                out.push(flag_value(v));
+                out.extend(items.iter().map(flag_value));
             }
+            (v, false) => out.push(format!("{flag}={}", flag_value(v))),
         }
     }
     Ok(out)

@@ -1451,3 +1451,113 @@ fn a_downwash_show_keeps_the_ellipsoid_from_the_plan_to_the_viewer() {
         "the viewer's closest pair is the stacked one: {said}"
     );
 }
+
+/// `--ros-args` on the command line, each case stopped before a node joins a domain (a flag
+/// the node refuses, checked after the parameters became flags), so no DDS traffic is sent.
+#[test]
+fn ros_arguments_become_flags_or_clear_errors() {
+    for (args, code, want) in [
+        (
+            vec!["ros2", "control", "--ros-args", "--foo"],
+            1,
+            "found unknown ROS arguments: '--foo'",
+        ),
+        (
+            vec!["ros2", "control", "--ros-args", "-p", "nosuch:=1"],
+            1,
+            "has no parameter `nosuch`; its parameters are plan, drones, rate",
+        ),
+        (
+            vec![
+                "ros2",
+                "control",
+                "--rate",
+                "5",
+                "--ros-args",
+                "-p",
+                "rate:=20",
+            ],
+            1,
+            "parameter `rate` and --rate are both given",
+        ),
+        (
+            vec!["ros2", "control", "--ros-args", "-p", "use_sim_time:=3"],
+            1,
+            "is a switch",
+        ),
+        // The values reached the flags: the refusal is the flag's own.
+        (
+            vec!["ros2", "control", "--ros-args", "-p", "rate:=0x1F4"],
+            1,
+            "--rate within (0, 100] Hz",
+        ),
+        (
+            vec![
+                "ros2",
+                "control",
+                "--drones",
+                "0",
+                "--ros-args",
+                "-p",
+                "floor:=-1.0",
+            ],
+            1,
+            "--drones must be positive",
+        ),
+        (
+            vec![
+                "ros2",
+                "agent",
+                "--id",
+                "0",
+                "--ros-args",
+                "-p",
+                "start:=[1.0,-2.0,3.0]",
+                "-p",
+                "pose_rate:=0",
+            ],
+            1,
+            "--pose-rate must be within",
+        ),
+        (
+            vec![
+                "validate",
+                "examples/seed-demo.toml",
+                "--ros-args",
+                "-r",
+                "a:=b",
+            ],
+            1,
+            "--ros-args is for the ROS 2 nodes",
+        ),
+        (
+            vec![
+                "ros2",
+                "control",
+                "--ros-args",
+                "--params-file",
+                "/dev/zero",
+            ],
+            1,
+            "not a regular file",
+        ),
+    ] {
+        let o = run(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    // Not a ROS node: `:=` in an argument is the command's own, and text that is not UTF-8 is
+    // an ordinary error, not a crash.
+    let o = run(&["validate", "a:=b.toml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o.stderr).contains("cannot read show file `a:=b.toml`"));
+    use std::os::unix::ffi::OsStrExt;
+    let o = bin()
+        .arg("validate")
+        .arg(std::ffi::OsStr::from_bytes(b"\xff.toml"))
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+}

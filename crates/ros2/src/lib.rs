@@ -16,7 +16,8 @@
 //! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
 //! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
 //! - [`launch`]: a swarm of nodes from a launch file, supervised;
-//! - [`rosargs`]: `--ros-args` (remapping, namespaces, node names, parameters) by rcl's rules.
+//! - [`rosargs`]: `--ros-args` (remapping, namespaces, node names, parameters) by rcl's rules;
+//! - [`yaml`]: parameter and bridge files read into a bounded tree.
 
 pub mod bridge;
 pub mod bus;
@@ -31,3 +32,4 @@ pub mod record;
 pub mod rosargs;
 pub mod sim;
 pub mod vehicle;
+pub mod yaml;

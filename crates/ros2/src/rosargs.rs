@@ -10,7 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
-use yaml_rust2::{Yaml, YamlLoader};
+use crate::yaml::Node;
 
 /// Why the ROS arguments cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -126,8 +126,13 @@ pub fn split(
         if !inside {
             if a == "--ros-args" {
                 inside = true;
-            } else if a.contains(":=") && !a.starts_with('-') {
-                ros.remaps.push(parse_remap(&a)?);
+            } else if let Some(r) = (a.contains(":=") && !a.starts_with('-'))
+                .then(|| parse_remap(&a).ok())
+                .flatten()
+            {
+                // rcl still takes a bare rule outside a block; what does not parse as one is
+                // the program's own argument.
+                ros.remaps.push(r);
                 ros.warnings.push(format!(
                     "found remap rule '{a}'. This syntax is deprecated. Use '--ros-args --remap {a}' instead."
                 ));
@@ -172,10 +177,12 @@ fn parse_remap(rule: &str) -> Result<Remap, RosArgsError> {
     };
     let (lhs, to) = rule.split_once(":=").ok_or_else(|| bad("no `:=`"))?;
     let (node, from) = node_prefix(lhs);
-    for url in ["rostopic://", "rosservice://"] {
-        if from.starts_with(url) {
-            return Err(bad("rostopic:// and rosservice:// rules are not supported"));
-        }
+    // A topic rule may say so; the nodes have no services of their own to remap.
+    let from = from.strip_prefix("rostopic://").unwrap_or(from);
+    if from.starts_with("rosservice://") {
+        return Err(bad(
+            "rosservice:// rules: these nodes serve no services to remap",
+        ));
     }
     if from.is_empty() || to.is_empty() {
         return Err(bad("both sides of `:=` must be names"));
@@ -192,7 +199,7 @@ fn parse_remap(rule: &str) -> Result<Remap, RosArgsError> {
             }
         }
         "__ns" => {
-            if !to.starts_with('/') || !valid_name(to) {
+            if !to.starts_with('/') || !(to == "/" || valid_name(to)) {
                 return Err(bad("a namespace is fully qualified: /name[/name...]"));
             }
         }
@@ -234,7 +241,7 @@ fn parse_param(rule: &str) -> Result<Param, RosArgsError> {
 /// Splits `talker:rest` into the node prefix and the rest (`/a:b` is not a prefix).
 fn node_prefix(lhs: &str) -> (Option<String>, &str) {
     match lhs.split_once(':') {
-        Some((n, rest)) if is_token(n) => (Some(n.into()), rest),
+        Some((n, rest)) if is_token(n) && !rest.starts_with("//") => (Some(n.into()), rest),
         _ => (None, lhs),
     }
 }
@@ -245,14 +252,14 @@ fn is_token(s: &str) -> bool {
         && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-/// A ROS topic or namespace name: tokens joined by `/`, optionally absolute or `~`-private.
+/// A ROS topic or namespace name: tokens joined by `/`, relative, absolute (`/a/b`) or private
+/// (`~/a`); `/` alone is a namespace, not a topic.
 fn valid_name(s: &str) -> bool {
     let body = s
         .strip_prefix("~/")
-        .or_else(|| s.strip_prefix('~'))
         .or_else(|| s.strip_prefix('/'))
         .unwrap_or(s);
-    body.is_empty() && (s == "/" || s == "~") || body.split('/').all(is_token)
+    s == "~" || (!body.is_empty() && body.split('/').all(is_token))
 }
 
 /// A `-p` value, typed as rcl types it (`rcl_yaml_param_parser`: quoted → string; YAML 1.1
@@ -317,12 +324,19 @@ fn parse_int(v: &str) -> Option<i64> {
         Some(d) => (true, d),
         None => (false, v.strip_prefix('+').unwrap_or(v)),
     };
+    let all = |d: &str, ok: fn(&char) -> bool| !d.is_empty() && d.chars().all(|c| ok(&c));
     let mag = if let Some(h) = digits
         .strip_prefix("0x")
         .or_else(|| digits.strip_prefix("0X"))
     {
+        if !all(h, char::is_ascii_hexdigit) {
+            return None;
+        }
         i64::from_str_radix(h, 16).ok()?
     } else if digits.len() > 1 && digits.starts_with('0') {
+        if !all(&digits[1..], |c| ('0'..='7').contains(c)) {
+            return None;
+        }
         i64::from_str_radix(&digits[1..], 8).ok()?
     } else if !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()) {
         digits.parse().ok()?
@@ -441,79 +455,84 @@ impl NodeNames {
 
 /// Does a parameters-file key (`/**`, `swarm_control`, `/team_a/*`) select the node `fqn`?
 /// rclcpp turns `/*` into one name and `/**` into any number (`resolve_parameter_overrides`).
+/// Matched by dynamic programming over the two lists of names (no backtracking).
 fn node_key_matches(key: &str, fqn: &str) -> bool {
-    let key = if key.starts_with('/') {
-        key.to_string()
-    } else {
-        format!("/{key}")
-    };
-    let k: Vec<&str> = key.split('/').skip(1).collect();
-    let n: Vec<&str> = fqn.split('/').skip(1).filter(|s| !s.is_empty()).collect();
-    fn go(k: &[&str], n: &[&str]) -> bool {
-        match (k.first(), n.first()) {
-            (None, None) => true,
-            (Some(&"**"), _) => go(&k[1..], n) || (!n.is_empty() && go(k, &n[1..])),
-            (Some(&"*"), Some(_)) => go(&k[1..], &n[1..]),
-            (Some(a), Some(b)) if a == b => go(&k[1..], &n[1..]),
-            _ => false,
+    let key = key.strip_prefix('/').unwrap_or(key);
+    let mut k: Vec<&str> = Vec::new();
+    for seg in key.split('/') {
+        if !(seg == "**" && k.last() == Some(&"**")) {
+            k.push(seg);
         }
     }
-    go(&k, &n)
+    let n: Vec<&str> = fqn.split('/').filter(|s| !s.is_empty()).collect();
+    // ok[j]: the keys so far match the first j names.
+    let mut ok = vec![false; n.len() + 1];
+    ok[0] = true;
+    for seg in k {
+        let mut next = vec![false; n.len() + 1];
+        for j in 0..=n.len() {
+            next[j] = match seg {
+                "**" => ok[j] || (j > 0 && next[j - 1]),
+                "*" => j > 0 && ok[j - 1],
+                s => j > 0 && ok[j - 1] && n[j - 1] == s,
+            };
+        }
+        ok = next;
+    }
+    ok[n.len()]
 }
 
 /// A parameters file: `node_key: {ros__parameters: {name: value, group: {name: value}}}`,
-/// nested keys above `ros__parameters` joined by `/`, nested parameters by `.`.
+/// nested keys above `ros__parameters` joined by `/`, nested parameters by `.`; plain values
+/// typed as `-p` values are (rcl's rules), quoted ones strings.
 pub fn read_params_file(path: &Path) -> Result<Vec<(String, Param)>, RosArgsError> {
     let bad = |why: String| RosArgsError::ParamsFile {
         path: path.display().to_string(),
         why,
     };
-    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
-    if meta.len() > MAX_PARAMS_FILE_BYTES {
-        return Err(bad(format!(
-            "{} bytes; a parameters file is at most {MAX_PARAMS_FILE_BYTES}",
-            meta.len()
-        )));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-    let docs = YamlLoader::load_from_str(&text).map_err(|e| RosArgsError::ParamsFile {
-        path: format!(
-            "{}:{}:{}",
-            path.display(),
-            e.marker().line(),
-            e.marker().col() + 1
-        ),
-        why: e.info().to_string(),
+    let text = read_bounded(path, MAX_PARAMS_FILE_BYTES).map_err(&bad)?;
+    let docs = crate::yaml::parse(&text).map_err(|e| RosArgsError::ParamsFile {
+        path: format!("{}:{}:{}", path.display(), e.line, e.col),
+        why: e.why,
     })?;
     let mut out = Vec::new();
     for doc in &docs {
-        let Yaml::Hash(top) = doc else {
+        let Node::Map(top) = doc else {
             return Err(bad("the top level is a map of node names".into()));
         };
-        for (k, v) in top {
-            node_entries(&key_str(k).map_err(&bad)?, v, &mut out).map_err(&bad)?;
+        for (k, v, _) in top {
+            node_entries(k, v, &mut out).map_err(&bad)?;
         }
     }
     Ok(out)
 }
 
 /// The largest parameters file read (a launch file's are a few hundred bytes).
-pub const MAX_PARAMS_FILE_BYTES: u64 = 1 << 20;
+pub const MAX_PARAMS_FILE_BYTES: u64 = aeroswarm_types::limits::MAX_ROS_FILE_BYTES;
 
-fn key_str(k: &Yaml) -> Result<String, String> {
-    match k {
-        Yaml::String(s) => Ok(s.clone()),
-        Yaml::Integer(i) => Ok(i.to_string()),
-        other => Err(format!("a key must be a name, not {other:?}")),
+/// The text of a regular file of at most `max` bytes (a device or a FIFO is refused, not
+/// read without end).
+pub fn read_bounded(path: &Path, max: u64) -> Result<String, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
     }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(max + 1).read_to_end(&mut bytes))
+        .map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > max {
+        return Err(format!("larger than {max} bytes"));
+    }
+    String::from_utf8(bytes).map_err(|_| "not UTF-8 text".into())
 }
 
-fn node_entries(key: &str, v: &Yaml, out: &mut Vec<(String, Param)>) -> Result<(), String> {
-    let Yaml::Hash(h) = v else {
+fn node_entries(key: &str, v: &Node, out: &mut Vec<(String, Param)>) -> Result<(), String> {
+    let Node::Map(h) = v else {
         return Err(format!("`{key}`: expected a map holding `ros__parameters`"));
     };
-    for (k, v) in h {
-        let k = key_str(k)?;
+    for (k, v, _) in h {
         if k == "ros__parameters" {
             param_entries(key, "", v, out)?;
         } else {
@@ -526,19 +545,20 @@ fn node_entries(key: &str, v: &Yaml, out: &mut Vec<(String, Param)>) -> Result<(
 fn param_entries(
     node: &str,
     prefix: &str,
-    v: &Yaml,
+    v: &Node,
     out: &mut Vec<(String, Param)>,
 ) -> Result<(), String> {
-    let Yaml::Hash(h) = v else {
+    let Node::Map(h) = v else {
         return Err(format!("`{node}`: ros__parameters must be a map"));
     };
-    for (k, v) in h {
-        let name = format!("{prefix}{}", key_str(k)?);
-        if let Yaml::Hash(_) = v {
+    for (k, v, (line, col)) in h {
+        let name = format!("{prefix}{k}");
+        if let Node::Map(_) = v {
             param_entries(node, &format!("{name}."), v, out)?;
             continue;
         }
-        let value = yaml_value(v).map_err(|e| format!("`{node}` parameter `{name}`: {e}"))?;
+        let value =
+            node_value(v).map_err(|e| format!("{line}:{col}: `{node}` parameter `{name}`: {e}"))?;
         out.push((
             node.into(),
             Param {
@@ -551,24 +571,37 @@ fn param_entries(
     Ok(())
 }
 
-fn yaml_value(v: &Yaml) -> Result<ParamValue, String> {
-    Ok(match v {
-        Yaml::Boolean(b) => ParamValue::Bool(*b),
-        Yaml::Integer(i) => ParamValue::Int(*i),
-        Yaml::Real(r) => ParamValue::Double(r.parse().map_err(|_| format!("bad number {r}"))?),
-        Yaml::String(s) => ParamValue::String(s.clone()),
-        Yaml::Array(a) => {
-            let items: Vec<ParamValue> = a.iter().map(yaml_value).collect::<Result<_, _>>()?;
+fn node_value(v: &Node) -> Result<ParamValue, String> {
+    let scalar = |s: &str, plain: bool| {
+        if plain {
+            parse_value(s)
+        } else {
+            Ok(ParamValue::String(s.into()))
+        }
+    };
+    match v {
+        Node::Scalar(s, plain) if *plain && s.starts_with('[') => {
+            Err("a plain value cannot start with `[`".into())
+        }
+        Node::Scalar(s, plain) => scalar(s, *plain),
+        Node::Seq(items) => {
+            let items: Vec<ParamValue> = items
+                .iter()
+                .map(|i| match i {
+                    Node::Scalar(s, plain) => scalar(s, *plain),
+                    _ => Err("a list of lists or maps is not a parameter".into()),
+                })
+                .collect::<Result<_, _>>()?;
             if items
                 .windows(2)
                 .any(|w| std::mem::discriminant(&w[0]) != std::mem::discriminant(&w[1]))
             {
                 return Err("sequence should be of same type".into());
             }
-            ParamValue::Array(items)
+            Ok(ParamValue::Array(items))
         }
-        other => return Err(format!("not a parameter value: {other:?}")),
-    })
+        Node::Map(_) => Err("a map is not a parameter value".into()),
+    }
 }
 
 #[cfg(test)]
@@ -607,6 +640,9 @@ mod tests {
             ("--ros-args -p 9x:=1", "tokens"),
             ("--ros-args -p a:=[1,x]", "same type"),
             ("--ros-args -e /enclave", "not supported"),
+            ("--ros-args -r foo:=/", "not a ROS name"),
+            ("--ros-args -r foo:=~x", "not a ROS name"),
+            ("--ros-args -r rosservice://a:=b", "no services"),
         ] {
             let e = split(args(line)).unwrap_err().to_string();
             assert!(e.contains(want), "{line}: {e}");
@@ -632,6 +668,9 @@ mod tests {
             ("circle", String("circle".into())),
             ("[1, 2]", Array(vec![Int(1), Int(2)])),
             ("[a,b]", Array(vec![String("a".into()), String("b".into())])),
+            ("0x-5", String("0x-5".into())),
+            ("0-7", String("0-7".into())),
+            ("09", Double(9.0)),
         ] {
             assert_eq!(parse_value(v).unwrap(), want, "{v}");
         }
@@ -705,6 +744,40 @@ mod tests {
         assert!(node_key_matches("/*/ctl", "/team_a/ctl"));
         assert!(!node_key_matches("/*", "/team_a/ctl"));
         assert!(node_key_matches("ctl", "/ctl"));
+        assert!(node_key_matches("/**/ctl", "/ctl") && node_key_matches("/**/ctl", "/a/b/ctl"));
+        // No backtracking: a key of many `**` against a deep name is linear work.
+        let deep = format!("/{}", vec!["a"; 300].join("/"));
+        let key = format!("{}/zz", "/**".repeat(300));
+        assert!(!node_key_matches(&key, &deep));
+        let key: String = (0..300).map(|_| "/*/**").collect();
+        assert!(node_key_matches(&key, &deep));
+        // Plain values are typed by rcl's rules (YAML 1.1 booleans, octal), quoted ones are text.
+        std::fs::write(
+            &f,
+            "/**:\n  ros__parameters:\n    a: yes\n    b: 010\n    c: '010'\n    d: .inf\n",
+        )
+        .unwrap();
+        let v: Vec<ParamValue> = read_params_file(&f)
+            .unwrap()
+            .into_iter()
+            .map(|(_, p)| p.value)
+            .collect();
+        assert_eq!(
+            v[..3],
+            [
+                ParamValue::Bool(true),
+                ParamValue::Int(8),
+                ParamValue::String("010".into())
+            ]
+        );
+        assert_eq!(v[3], ParamValue::Double(f64::INFINITY));
+        for (path, want) in [
+            (Path::new("/dev/zero"), "not a regular file"),
+            (dir.path(), "not a regular file"),
+        ] {
+            let e = read_params_file(path).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
         std::fs::write(&f, "a: [1,\n").unwrap();
         let e = read_params_file(&f).unwrap_err().to_string();
         assert!(e.contains("p.yaml:"), "{e}");

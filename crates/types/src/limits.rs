@@ -43,6 +43,10 @@ pub const MAX_IMAGE_PIXELS: u64 = 16_000_000;
 pub const MAX_RATE_HZ: f64 = 1_000.0;
 /// Largest output a command writes without `--force` (bytes, estimated before writing).
 pub const MAX_OUTPUT_BYTES: u64 = 8 << 30;
+/// Largest ROS 2 parameters file (`--ros-args --params-file`) or bridge file (bytes).
+pub const MAX_ROS_FILE_BYTES: u64 = 1 << 20;
+/// Deepest nesting of maps and lists in a ROS 2 parameters or bridge file.
+pub const MAX_YAML_DEPTH: usize = 32;
 
 /// True when `v` is a number within `±max` (NaN is not).
 pub fn within_abs(v: f64, max: f64) -> bool {
@@ -138,6 +142,16 @@ pub fn table() -> Vec<Limit> {
             "MAX_OUTPUT_BYTES",
             MAX_OUTPUT_BYTES.to_string(),
             "estimated output size without --force (bytes)",
+        ),
+        row(
+            "MAX_ROS_FILE_BYTES",
+            MAX_ROS_FILE_BYTES.to_string(),
+            "ROS 2 parameters or bridge file (bytes)",
+        ),
+        row(
+            "MAX_YAML_DEPTH",
+            MAX_YAML_DEPTH.to_string(),
+            "nesting of maps and lists in a ROS 2 parameters or bridge file",
         ),
     ]
 }
