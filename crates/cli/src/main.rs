@@ -113,12 +113,15 @@ enum Command {
     Sim {
         /// The show file, or a plan folder (from `aeroswarm plan`) to fly as planned: it is
         /// verified first (re-certified, its certificate bound to its trajectories).
-        show: PathBuf,
+        #[arg(required_unless_present = "ground", conflicts_with = "ground")]
+        show: Option<PathBuf>,
         /// Output folder (the plan's files are written there too).
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
         opts: sim_cmd::SimOpts,
+        #[command(flatten)]
+        ground: sim_cmd::GroundOpts,
     },
     /// The seed's demo end to end: 20 drones from a random scatter through grid, circle, star,
     /// heart and sphere — planned, certified, flown with the quadrotor model, reported.
@@ -262,7 +265,15 @@ fn main() -> ExitCode {
             open,
             out,
         } => viz_cmd::view(&dir, source, open, out.as_deref()),
-        Command::Sim { show, out, opts } => sim_cmd::sim(&show, &out, &opts),
+        Command::Sim {
+            show,
+            out,
+            opts,
+            ground,
+        } => match show {
+            Some(show) => sim_cmd::sim(&show, &out, &opts),
+            None => sim_cmd::ground(&out, &ground, opts.rate, opts.force),
+        },
         Command::Demo { out, seed } => sim_cmd::demo(&out, seed),
         Command::Replan {
             dir,

@@ -364,3 +364,161 @@ fn print_report(report: &aeroswarm_sim::Report) {
         );
     }
 }
+
+/// The second seed's ground formation, offline (`aeroswarm sim --ground`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct GroundOpts {
+    /// Unicycle robots holding a formation about a moving centre (the second seed's
+    /// `FormationController`), no show: the same controller as `ros2 control --ground`.
+    #[arg(long)]
+    pub ground: bool,
+    /// Robots (with --ground).
+    #[arg(long, default_value_t = 5, requires = "ground")]
+    pub robots: usize,
+    /// Shape: triangle, line or circle (with --ground).
+    #[arg(long, default_value = "triangle", requires = "ground")]
+    pub shape: String,
+    /// Distance between neighbours (m, with --ground).
+    #[arg(long, default_value_t = 2.0, requires = "ground")]
+    pub spacing: f64,
+    /// Radius of the circle the centre drives (m, with --ground).
+    #[arg(long, default_value_t = 15.0, requires = "ground")]
+    pub centre_radius: f64,
+    /// Speed of the centre (m/s, with --ground).
+    #[arg(long, default_value_t = 0.3, requires = "ground")]
+    pub centre_speed: f64,
+    /// Simulated seconds (with --ground).
+    #[arg(long, default_value_t = 90.0, requires = "ground")]
+    pub seconds: f64,
+}
+
+/// Most robots in a ground run.
+pub const MAX_GROUND_ROBOTS: usize = 1_000;
+
+/// `aeroswarm sim --ground --out DIR`: states.csv (10 rows a second per robot), metrics.csv
+/// (once a second), report.json, and formation.png with the `viz` feature.
+pub fn ground(out: &Path, g: &GroundOpts, rate: f64, force: bool) -> Result<()> {
+    use aeroswarm_coop::formation::{Shape, row_starts, run};
+    use aeroswarm_types::limits::{MAX_DURATION_S, MAX_SEPARATION_M, MAX_SPEED_MPS};
+    let shape: Shape =
+        serde_json::from_value(serde_json::Value::String(g.shape.clone())).map_err(|_| {
+            invalid(format!(
+                "error: --shape must be triangle, line or circle, got `{}`",
+                g.shape
+            ))
+        })?;
+    let checks = [
+        (
+            g.robots >= 1 && g.robots <= MAX_GROUND_ROBOTS,
+            format!("--robots within 1–{MAX_GROUND_ROBOTS}"),
+        ),
+        (
+            g.spacing > 0.0 && g.spacing <= MAX_SEPARATION_M,
+            format!("--spacing within (0, {MAX_SEPARATION_M}] m"),
+        ),
+        (
+            g.centre_radius >= 0.1 && g.centre_radius <= 100_000.0,
+            "--centre-radius within [0.1, 100000] m".into(),
+        ),
+        (
+            g.centre_speed >= 0.0 && g.centre_speed <= MAX_SPEED_MPS,
+            format!("--centre-speed within [0, {MAX_SPEED_MPS}] m/s"),
+        ),
+        (
+            g.seconds > 0.0 && g.seconds <= MAX_DURATION_S,
+            format!("--seconds within (0, {MAX_DURATION_S}]"),
+        ),
+    ];
+    if let Some((_, why)) = checks.iter().find(|(ok, _)| !ok) {
+        return Err(invalid(format!("error: {why}")));
+    }
+    check_rate(rate)?;
+    let rows = (g.seconds * rate).ceil() as u64 * g.robots as u64;
+    crate::cmd::output_budget(&[("states.csv", rows.saturating_mul(80))], force)?;
+    let every = ((100.0 / rate).round() as usize).max(1);
+    let mut states = String::from("t,robot,x,y,z,yaw_rad,v_mps,omega_radps\n");
+    let mut metrics = String::from("t,worst_error_m,closest_m,centre_x,centre_y\n");
+    let mut closest_all = f64::INFINITY;
+    let mut worst_late = 0.0f64;
+    let late_from = g.seconds * 2.0 / 3.0;
+    let end = run(
+        shape,
+        &row_starts(g.robots),
+        g.spacing,
+        g.centre_radius,
+        g.centre_speed,
+        g.seconds,
+        &mut |s| {
+            let pts: Vec<aeroswarm_types::Vec3> = s
+                .robots
+                .iter()
+                .map(|(p, _, _)| aeroswarm_types::Vec3::new(p.x, p.y, 0.0))
+                .collect();
+            let closest = aeroswarm_types::spatial::closest_pair(&pts)
+                .map_or(f64::INFINITY, |c| c.distance_m);
+            closest_all = closest_all.min(closest);
+            if s.t >= late_from {
+                worst_late = worst_late.max(s.worst_error_m);
+            }
+            if s.step % every == 0 {
+                for (i, (p, v, om)) in s.robots.iter().enumerate() {
+                    states.push_str(&format!(
+                        "{:.3},{i},{:.4},{:.4},0,{:.4},{:.4},{:.4}\n",
+                        s.t, p.x, p.y, p.theta, v, om
+                    ));
+                }
+            }
+            if s.step % 100 == 0 {
+                metrics.push_str(&format!(
+                    "{:.2},{:.4},{:.4},{:.4},{:.4}\n",
+                    s.t, s.worst_error_m, closest, s.frame.centre.x, s.frame.centre.y
+                ));
+            }
+        },
+    );
+    let report = serde_json::json!({
+        "robots": g.robots, "shape": shape, "spacing_m": g.spacing,
+        "centre": {"radius_m": g.centre_radius, "speed_mps": g.centre_speed},
+        "seconds": g.seconds,
+        "worst_error_last_third_m": worst_late,
+        "closest_m": closest_all,
+        "final": end.iter().map(|p| [p.x, p.y, p.theta]).collect::<Vec<_>>(),
+    });
+    std::fs::create_dir_all(out).map_err(|e| crate::cmd::io_fail(out, e))?;
+    for (name, text) in [
+        ("states.csv", states),
+        ("metrics.csv", metrics),
+        ("report.json", serde_json::to_string_pretty(&report)? + "\n"),
+    ] {
+        let p = out.join(name);
+        aeroswarm_show::io::write_atomic(&p, |w| w.write_all(text.as_bytes()))
+            .map_err(|e| crate::cmd::io_fail(&p, e))?;
+    }
+    #[cfg(feature = "viz")]
+    {
+        let p = out.join("formation.png");
+        aeroswarm_viz::coop::ground_png(&out.join("states.csv"), &out.join("metrics.csv"), &p)
+            .map_err(|e| invalid(format!("error: {e}")))?;
+    }
+    println!(
+        "{} robots in a {:?} {} m apart about a centre on a {} m circle at {} m/s for {} s: worst error over the last third {:.3} m, closest pair {:.3} m",
+        g.robots,
+        shape,
+        g.spacing,
+        g.centre_radius,
+        g.centre_speed,
+        g.seconds,
+        worst_late,
+        closest_all
+    );
+    println!(
+        "wrote states.csv, metrics.csv, report.json{} to {}",
+        if cfg!(feature = "viz") {
+            " and formation.png"
+        } else {
+            ""
+        },
+        out.display()
+    );
+    Ok(())
+}

@@ -1561,3 +1561,66 @@ fn ros_arguments_become_flags_or_clear_errors() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
 }
+
+/// The second seed's ground formation without DDS: the files, and a formation reached and kept.
+#[test]
+fn sim_ground_runs_the_ground_formation_offline() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g");
+    let o = run(&[
+        "sim",
+        "--ground",
+        "--robots",
+        "6",
+        "--shape",
+        "line",
+        "--seconds",
+        "60",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let states = std::fs::read_to_string(out.join("states.csv")).unwrap();
+    assert_eq!(
+        states.lines().count(),
+        1 + 6 * 600,
+        "10 rows a second per robot"
+    );
+    let r = json(&out.join("report.json"));
+    assert!(r["worst_error_last_third_m"].as_f64().unwrap() < 0.1, "{r}");
+    // Held in a line 2 m apart: the last second's closest pair is the spacing.
+    let metrics = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let last: Vec<f64> = metrics
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!((last[2] - 2.0).abs() < 0.05, "closest pair {}", last[2]);
+    assert!(out.join("formation.png").exists());
+    for (args, want) in [
+        (
+            vec!["sim", "--ground", "--shape", "hexagon"],
+            "--shape must be triangle, line or circle",
+        ),
+        (
+            vec!["sim", "--ground", "--robots", "0"],
+            "--robots within 1–1000",
+        ),
+        (vec!["sim", "--ground", "--seconds=-1"], "--seconds within"),
+        (
+            vec!["sim", "examples/seed-demo.toml", "--ground"],
+            "cannot be used with",
+        ),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = run(&a);
+        assert!(
+            !o.status.success() && text(&o.stderr).contains(want),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+}

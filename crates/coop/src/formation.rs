@@ -62,6 +62,24 @@ pub struct Driven {
     pub poses: Vec<Pose>,
 }
 
+/// The formation centre at `t`: along a circle of `radius_m` at `speed_mps` from the origin,
+/// heading east at the start and turning with the circle.
+fn centre_at(radius_m: f64, speed_mps: f64, t: f64) -> Frame {
+    let w = speed_mps / radius_m;
+    Frame {
+        centre: Vec3::new(
+            radius_m * (w * t).sin(),
+            radius_m * (1.0 - (w * t).cos()),
+            0.0,
+        ),
+        velocity: Vec3::new(speed_mps * (w * t).cos(), speed_mps * (w * t).sin(), 0.0),
+        yaw: w * t,
+        yaw_rate: w,
+        scale: 1.0,
+        scale_rate: 0.0,
+    }
+}
+
 /// Drives `starts` into `shape` about a centre moving along a circle of `radius_m` at
 /// `speed_mps` (turning with it), for `seconds`, at 100 Hz.
 pub fn drive(
@@ -72,42 +90,92 @@ pub fn drive(
     speed_mps: f64,
     seconds: f64,
 ) -> Driven {
-    let b = body(shape, starts.len(), spacing);
-    let mut poses = starts.to_vec();
-    let g = Gains::default();
-    let dt = 0.01;
-    let w = speed_mps / radius_m;
-    let steps = (seconds / dt).round() as usize;
     let mut worst = Vec::new();
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        let frame = Frame {
-            centre: Vec3::new(
-                radius_m * (w * t).sin(),
-                radius_m * (1.0 - (w * t).cos()),
-                0.0,
-            ),
-            velocity: Vec3::new(speed_mps * (w * t).cos(), speed_mps * (w * t).sin(), 0.0),
-            yaw: w * t,
-            yaw_rate: w,
-            scale: 1.0,
-            scale_rate: 0.0,
-        };
-        let mut err = 0.0f64;
-        for (p, bp) in poses.iter_mut().zip(&b) {
-            let r = reference(&frame, *bp);
-            err = err.max(((r.position.x - p.x).powi(2) + (r.position.y - p.y).powi(2)).sqrt());
-            let (v, om) = command(p, &r, &g);
-            advance(p, v, om, dt);
-        }
-        if k % 100 == 0 {
-            worst.push(err);
-        }
-    }
+    let poses = run(
+        shape,
+        starts,
+        spacing,
+        radius_m,
+        speed_mps,
+        seconds,
+        &mut |s| {
+            if s.step % 100 == 0 {
+                worst.push(s.worst_error_m);
+            }
+        },
+    );
     Driven {
         worst_error_m: worst,
         poses,
     }
+}
+
+/// One 100 Hz step of a ground run, as [`run`] hands it out.
+#[derive(Debug, Clone, Copy)]
+pub struct Step<'a> {
+    /// Step number (100 a second).
+    pub step: usize,
+    /// Time (s).
+    pub t: f64,
+    /// The formation frame at `t`.
+    pub frame: &'a Frame,
+    /// Every robot's pose at `t`, and the command it then takes (m/s, rad/s).
+    pub robots: &'a [(Pose, f64, f64)],
+    /// Worst distance of any robot from its point (m).
+    pub worst_error_m: f64,
+}
+
+/// Drives `starts` as [`drive`] does, handing every step to `each`; the final poses.
+pub fn run(
+    shape: Shape,
+    starts: &[Pose],
+    spacing: f64,
+    radius_m: f64,
+    speed_mps: f64,
+    seconds: f64,
+    each: &mut dyn FnMut(&Step),
+) -> Vec<Pose> {
+    let b = body(shape, starts.len(), spacing);
+    let mut poses = starts.to_vec();
+    let g = Gains::default();
+    let dt = 0.01;
+    let steps = (seconds / dt).round() as usize;
+    let mut robots = Vec::with_capacity(poses.len());
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let frame = centre_at(radius_m, speed_mps, t);
+        let mut err = 0.0f64;
+        robots.clear();
+        for (p, bp) in poses.iter().zip(&b) {
+            let r = reference(&frame, *bp);
+            err = err.max(((r.position.x - p.x).powi(2) + (r.position.y - p.y).powi(2)).sqrt());
+            let (v, om) = command(p, &r, &g);
+            robots.push((*p, v, om));
+        }
+        each(&Step {
+            step: k,
+            t,
+            frame: &frame,
+            robots: &robots,
+            worst_error_m: err,
+        });
+        for (p, (_, v, om)) in poses.iter_mut().zip(&robots) {
+            advance(p, *v, *om, dt);
+        }
+    }
+    poses
+}
+
+/// Where `n` robots start a ground run: a row 1.5 m apart, 3 m south of the centre's start,
+/// facing east (deterministic, so a run is the same every time).
+pub fn row_starts(n: usize) -> Vec<Pose> {
+    (0..n)
+        .map(|i| Pose {
+            x: -1.5 * (n as f64 - 1.0) / 2.0 + 1.5 * i as f64,
+            y: -3.0,
+            theta: 0.0,
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -284,3 +284,119 @@ pub fn allocation_png(r: &AllocateReport, path: &Path) -> Result<(), VizError> {
         Ok(())
     })
 }
+
+/// `formation.png` of `aeroswarm sim --ground`: every robot's track and the centre's path seen
+/// from above, and the worst formation error and the closest pair over time. Read from the
+/// run's `states.csv` and `metrics.csv`, so the picture is of what was written.
+pub fn ground_png(states: &Path, metrics: &Path, path: &Path) -> Result<(), VizError> {
+    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| VizError::io(p, e));
+    let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+    let mut tracks: Vec<Vec<(f64, f64)>> = Vec::new();
+    for line in read(states)?.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (Some(i), Some(x), Some(y)) = (
+            f.get(1).and_then(|v| v.parse::<usize>().ok()),
+            f.get(2),
+            f.get(3),
+        ) else {
+            continue;
+        };
+        if tracks.len() <= i {
+            tracks.resize(i + 1, Vec::new());
+        }
+        tracks[i].push((num(x), num(y)));
+    }
+    let rows: Vec<Vec<f64>> = read(metrics)?
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(num).collect())
+        .filter(|r: &Vec<f64>| r.len() == 5)
+        .collect();
+    let centre: Vec<(f64, f64)> = rows.iter().map(|r| (r[3], r[4])).collect();
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for &(x, y) in tracks.iter().flatten().chain(&centre) {
+        if x.is_finite() && y.is_finite() {
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+    }
+    if !lo.0.is_finite() {
+        (lo, hi) = ((0.0, 0.0), (1.0, 1.0));
+    }
+    // Equal scales in x and y, so the shape looks like the shape.
+    let half = ((hi.0 - lo.0).max(hi.1 - lo.1) / 2.0 + 2.0).max(1.0);
+    let mid = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    let t_end = rows.last().map_or(1.0, |r| r[0].max(1.0));
+    let e_max = rows
+        .iter()
+        .map(|r| r[1].max(r[2]))
+        .filter(|v| v.is_finite())
+        .fold(0.1, f64::max);
+    render(path, (1200, 600), |root| {
+        let cells = root.split_evenly((1, 2));
+        let mut ch = ChartBuilder::on(&cells[0])
+            .caption("Tracks (centre dashed grey)", ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(mid.0 - half..mid.0 + half, mid.1 - half..mid.1 + half)
+            .map_err(draw_err)?;
+        ch.configure_mesh()
+            .x_desc("x east (m)")
+            .y_desc("y north (m)")
+            .max_light_lines(1)
+            .draw()
+            .map_err(draw_err)?;
+        ch.draw_series(DashedLineSeries::new(
+            centre.clone(),
+            6,
+            4,
+            RGBColor(140, 140, 140).stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+        for (i, t) in tracks.iter().enumerate() {
+            ch.draw_series(std::iter::once(PathElement::new(
+                t.clone(),
+                robot_color(i).stroke_width(2),
+            )))
+            .map_err(draw_err)?;
+            if let Some(&p) = t.last() {
+                ch.draw_series(std::iter::once(Circle::new(p, 4, robot_color(i).filled())))
+                    .map_err(draw_err)?;
+            }
+        }
+        let mut ch = ChartBuilder::on(&cells[1])
+            .caption("Worst formation error and closest pair", ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..t_end, 0.0..e_max * 1.05)
+            .map_err(draw_err)?;
+        ch.configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("m")
+            .draw()
+            .map_err(draw_err)?;
+        for (k, name, col) in [
+            (1, "worst error", RGBColor(200, 40, 40)),
+            (2, "closest pair", RGBColor(40, 90, 200)),
+        ] {
+            ch.draw_series(LineSeries::new(
+                rows.iter().map(|r| (r[0], r[k])),
+                col.stroke_width(2),
+            ))
+            .map_err(draw_err)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
+        }
+        ch.configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(draw_err)?;
+        Ok(())
+    })
+}
