@@ -36,10 +36,17 @@ def main():
                                       and any('"all_heard"' in line for line in open(log))):
         names |= {p.topic_name for p in pubs.take(N=500) if hasattr(p, "topic_name")}
         time.sleep(0.1)
-    names |= {p.topic_name for p in pubs.take(N=500) if hasattr(p, "topic_name")}
     check(any('"all_heard"' in line for line in open(log)),
           "the namespaced controller heard all three namespaced drones (all_heard)")
+    # Discovery's publication records arrive on their own schedule: read them until the
+    # expected ones are in (or 20 s pass), then a little longer for strays.
     want = {"rt/team_a/drone_0/pose", "rt/team_a/drone_2/cmd_vel", "rt/team_a/swarm/status", "rt/clock"}
+    end = time.time() + 20
+    while time.time() < end and not want <= names:
+        names |= {p.topic_name for p in pubs.take(N=500) if hasattr(p, "topic_name")}
+        time.sleep(0.1)
+    time.sleep(1.0)
+    names |= {p.topic_name for p in pubs.take(N=500) if hasattr(p, "topic_name")}
     check(want <= names, f"topics are in /team_a, /clock stays absolute ({sorted(want - names)} missing)")
     stray = sorted(n for n in names if n.startswith("rt/drone_") or n == "rt/swarm/status")
     check(not stray, f"no topic is left at the root ({stray[:3]})")
