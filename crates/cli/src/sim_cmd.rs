@@ -398,7 +398,7 @@ pub const MAX_GROUND_ROBOTS: usize = 1_000;
 /// `aeroswarm sim --ground --out DIR`: states.csv (10 rows a second per robot), metrics.csv
 /// (once a second), report.json, and formation.png with the `viz` feature.
 pub fn ground(out: &Path, g: &GroundOpts, rate: f64, force: bool) -> Result<()> {
-    use aeroswarm_coop::formation::{Shape, row_starts, run};
+    use aeroswarm_coop::formation::{GroundRun, Shape, row_starts, run};
     use aeroswarm_types::limits::{MAX_DURATION_S, MAX_SEPARATION_M, MAX_SPEED_MPS};
     let shape: Shape =
         serde_json::from_value(serde_json::Value::String(g.shape.clone())).map_err(|_| {
@@ -441,41 +441,40 @@ pub fn ground(out: &Path, g: &GroundOpts, rate: f64, force: bool) -> Result<()> 
     let mut closest_all = f64::INFINITY;
     let mut worst_late = 0.0f64;
     let late_from = g.seconds * 2.0 / 3.0;
-    let end = run(
+    let course = GroundRun {
         shape,
-        &row_starts(g.robots),
-        g.spacing,
-        g.centre_radius,
-        g.centre_speed,
-        g.seconds,
-        &mut |s| {
-            let pts: Vec<aeroswarm_types::Vec3> = s
-                .robots
-                .iter()
-                .map(|(p, _, _)| aeroswarm_types::Vec3::new(p.x, p.y, 0.0))
-                .collect();
-            let closest = aeroswarm_types::spatial::closest_pair(&pts)
-                .map_or(f64::INFINITY, |c| c.distance_m);
-            closest_all = closest_all.min(closest);
-            if s.t >= late_from {
-                worst_late = worst_late.max(s.worst_error_m);
-            }
-            if s.step % every == 0 {
-                for (i, (p, v, om)) in s.robots.iter().enumerate() {
-                    states.push_str(&format!(
-                        "{:.3},{i},{:.4},{:.4},0,{:.4},{:.4},{:.4}\n",
-                        s.t, p.x, p.y, p.theta, v, om
-                    ));
-                }
-            }
-            if s.step % 100 == 0 {
-                metrics.push_str(&format!(
-                    "{:.2},{:.4},{:.4},{:.4},{:.4}\n",
-                    s.t, s.worst_error_m, closest, s.frame.centre.x, s.frame.centre.y
+        spacing_m: g.spacing,
+        radius_m: g.centre_radius,
+        speed_mps: g.centre_speed,
+        seconds: g.seconds,
+    };
+    let end = run(&course, &row_starts(g.robots), &mut |s| {
+        let pts: Vec<aeroswarm_types::Vec3> = s
+            .robots
+            .iter()
+            .map(|(p, _, _)| aeroswarm_types::Vec3::new(p.x, p.y, 0.0))
+            .collect();
+        let closest =
+            aeroswarm_types::spatial::closest_pair(&pts).map_or(f64::INFINITY, |c| c.distance_m);
+        closest_all = closest_all.min(closest);
+        if s.t >= late_from {
+            worst_late = worst_late.max(s.worst_error_m);
+        }
+        if s.step % every == 0 {
+            for (i, (p, v, om)) in s.robots.iter().enumerate() {
+                states.push_str(&format!(
+                    "{:.3},{i},{:.4},{:.4},0,{:.4},{:.4},{:.4}\n",
+                    s.t, p.x, p.y, p.theta, v, om
                 ));
             }
-        },
-    );
+        }
+        if s.step % 100 == 0 {
+            metrics.push_str(&format!(
+                "{:.2},{:.4},{:.4},{:.4},{:.4}\n",
+                s.t, s.worst_error_m, closest, s.frame.centre.x, s.frame.centre.y
+            ));
+        }
+    });
     let report = serde_json::json!({
         "robots": g.robots, "shape": shape, "spacing_m": g.spacing,
         "centre": {"radius_m": g.centre_radius, "speed_mps": g.centre_speed},

@@ -80,30 +80,29 @@ fn centre_at(radius_m: f64, speed_mps: f64, t: f64) -> Frame {
     }
 }
 
-/// Drives `starts` into `shape` about a centre moving along a circle of `radius_m` at
-/// `speed_mps` (turning with it), for `seconds`, at 100 Hz.
-pub fn drive(
-    shape: Shape,
-    starts: &[Pose],
-    spacing: f64,
-    radius_m: f64,
-    speed_mps: f64,
-    seconds: f64,
-) -> Driven {
+/// A ground run: the shape held, its spacing, the circle the centre drives and for how long.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundRun {
+    /// The shape.
+    pub shape: Shape,
+    /// Distance between neighbours (m).
+    pub spacing_m: f64,
+    /// Radius of the centre's circle (m).
+    pub radius_m: f64,
+    /// The centre's speed (m/s).
+    pub speed_mps: f64,
+    /// Simulated seconds.
+    pub seconds: f64,
+}
+
+/// Drives `starts` through `course` (the centre turning with its circle) at 100 Hz.
+pub fn drive(course: &GroundRun, starts: &[Pose]) -> Driven {
     let mut worst = Vec::new();
-    let poses = run(
-        shape,
-        starts,
-        spacing,
-        radius_m,
-        speed_mps,
-        seconds,
-        &mut |s| {
-            if s.step % 100 == 0 {
-                worst.push(s.worst_error_m);
-            }
-        },
-    );
+    let poses = run(course, starts, &mut |s| {
+        if s.step % 100 == 0 {
+            worst.push(s.worst_error_m);
+        }
+    });
     Driven {
         worst_error_m: worst,
         poses,
@@ -126,24 +125,16 @@ pub struct Step<'a> {
 }
 
 /// Drives `starts` as [`drive`] does, handing every step to `each`; the final poses.
-pub fn run(
-    shape: Shape,
-    starts: &[Pose],
-    spacing: f64,
-    radius_m: f64,
-    speed_mps: f64,
-    seconds: f64,
-    each: &mut dyn FnMut(&Step),
-) -> Vec<Pose> {
-    let b = body(shape, starts.len(), spacing);
+pub fn run(course: &GroundRun, starts: &[Pose], each: &mut dyn FnMut(&Step)) -> Vec<Pose> {
+    let b = body(course.shape, starts.len(), course.spacing_m);
     let mut poses = starts.to_vec();
     let g = Gains::default();
     let dt = 0.01;
-    let steps = (seconds / dt).round() as usize;
+    let steps = (course.seconds / dt).round() as usize;
     let mut robots = Vec::with_capacity(poses.len());
     for k in 0..steps {
         let t = k as f64 * dt;
-        let frame = centre_at(radius_m, speed_mps, t);
+        let frame = centre_at(course.radius_m, course.speed_mps, t);
         let mut err = 0.0f64;
         robots.clear();
         for (p, bp) in poses.iter().zip(&b) {
@@ -192,7 +183,14 @@ mod tests {
                     theta: 0.4 * i as f64,
                 })
                 .collect();
-            let d = drive(shape, &starts, 2.0, 15.0, 0.3, 90.0);
+            let course = GroundRun {
+                shape,
+                spacing_m: 2.0,
+                radius_m: 15.0,
+                speed_mps: 0.3,
+                seconds: 90.0,
+            };
+            let d = drive(&course, &starts);
             let late = &d.worst_error_m[60..];
             let hold = late.iter().copied().fold(0.0, f64::max);
             assert!(d.worst_error_m[0] > 1.0, "{shape:?} starts off its shape");
