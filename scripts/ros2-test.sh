@@ -14,7 +14,9 @@
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains, then
 #     from a domain_bridge file (QoS from the source, reversed, bidirectional, remapped);
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
-#  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone.
+#  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone;
+#  6b. a stock launch file (ros/aeroswarm/launch/team.launch.xml) run as launch_ros runs it;
+#  7. the interface package ros/aeroswarm against the recordings (rosbags).
 # Usage: scripts/ros2-test.sh   (prints "ros2 total: N checks passed" at the end)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -13,7 +13,7 @@
 //! Swarm topics (`swarm_topics`, drones only): one `/swarm/poses` (`geometry_msgs/PoseArray`,
 //! drone `ids[k]` at index `k`) and one `/swarm/cmd_vel` (`aeroswarm/TwistArray`, stamped) for
 //! the whole fleet instead of two topics per drone — two DDS endpoints instead of `2n`, for
-//! fleets whose per-drone endpoints take DDS discovery minutes to match.
+//! tools that want the fleet in one message.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
