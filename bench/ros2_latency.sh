@@ -11,16 +11,19 @@
 # instead of per-drone topics (then latency samples are per message, not per drone).
 # Per-drone topics are also run Cyclone DDS against Cyclone (bench/ros2_cyclone.py, the same
 # topics, QoS and rates), printed on the row below ours with the ratios ours/Cyclone.
-# Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics] [--no-cyclone]
+# With --agents the fleet is N `ros2 agent` processes, one DDS participant per drone (latency:
+# the median of the agents' p50 and the largest of their p99).
+# Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics] [--agents] [--no-cyclone]
 #        (default: 10 100 500 1000, 30 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-sizes=(); secs=30; mode=(); cyclone=1
+sizes=(); secs=30; mode=(); cyclone=1; agents=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) secs=$2; shift 2 ;;
     --swarm-topics) mode=(--swarm-topics); cyclone=0; shift ;;
     --no-cyclone) cyclone=0; shift ;;
+    --agents) agents=1; cyclone=0; shift ;;
     *) sizes+=("$1"); shift ;;
   esac
 done
@@ -43,9 +46,18 @@ domain=40
 for n in "${sizes[@]}"; do
   domain=$((domain + 1))
   # The controller runs until discovery has matched every drone and S more seconds have passed.
-  ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 sim --drones "$n" --pose-rate 50 --stamped "${mode[@]}" \
-    > "$out/sim-$n.log" 2>&1 &
-  sim=$!
+  fleet=()
+  if [ "$agents" = 1 ]; then
+    for i in $(seq 0 $((n - 1))); do
+      ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 agent --id "$i" --start "$((3 * i)),0,5" \
+        --pose-rate 50 --stamped > "$out/agent-$n-$i.log" 2>&1 &
+      fleet+=("$!")
+    done
+  else
+    ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 sim --drones "$n" --pose-rate 50 --stamped "${mode[@]}" \
+      > "$out/sim-$n.log" 2>&1 &
+    fleet+=("$!")
+  fi
   ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 control --drones "$n" --stamped --fence 1000 "${mode[@]}" \
     > "$out/control-$n.log" 2>&1 &
   ctl=$!
@@ -57,7 +69,24 @@ for n in "${sizes[@]}"; do
   done
   sleep "$secs"
   kill -INT "$ctl"; wait "$ctl" || true
-  kill -INT "$sim"; wait "$sim" || true
+  kill -INT "${fleet[@]}"; wait "${fleet[@]}" || true
+  if [ "$agents" = 1 ]; then
+    # One report for the fleet, in the simulator's shape, from the agents' own.
+    python3 - "$n" "$out" <<'PY' > "$out/sim-$n.log"
+import json, statistics, sys
+n, out = int(sys.argv[1]), sys.argv[2]
+reps = []
+for i in range(n):
+    r = [json.loads(l[5:]) for l in open(f"{out}/agent-{n}-{i}.log") if l.startswith("sim: {")]
+    reps.append(r[-1] if r else {"commands_per_vehicle": [0], "command_span_s": [None], "loop_latency_ms": None})
+lat = [r["loop_latency_ms"] for r in reps if r.get("loop_latency_ms")]
+print("sim: " + json.dumps({
+    "commands_per_vehicle": [c for r in reps for c in r["commands_per_vehicle"]],
+    "command_span_s": [s for r in reps for s in r["command_span_s"]],
+    "loop_latency_ms": {"p50": statistics.median(l["p50"] for l in lat), "p99": max(l["p99"] for l in lat),
+                        "n": sum(l["n"] for l in lat)} if lat else None}))
+PY
+  fi
   python3 - "$n" "$out/sim-$n.log" "$out/control-$n.log" <<'PY' > "$out/ours-$n.json"
 import json, sys
 n, simlog, ctllog = int(sys.argv[1]), sys.argv[2], sys.argv[3]

@@ -116,12 +116,9 @@ pub enum Ros2Cmd {
         #[arg(long, conflicts_with = "start")]
         plan: Option<PathBuf>,
         /// Start here (x,y,z m ENU).
-        #[arg(
-            long,
-            value_delimiter = ',',
-            num_args = 3,
-            allow_negative_numbers = true
-        )]
+        // Three values, checked where they are used: clap counts `num_args` before it splits
+        // on commas, so `num_args = 3` refused the documented `--start 1,2,3`.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
         start: Vec<f64>,
         /// Pose messages per second.
         #[arg(long, default_value_t = 50.0)]

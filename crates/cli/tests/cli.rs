@@ -1519,6 +1519,26 @@ fn ros_arguments_become_flags_or_clear_errors() {
             1,
             "--pose-rate must be within",
         ),
+        // --start as its help says (x,y,z): it used to be refused by clap's count.
+        (
+            vec![
+                "ros2",
+                "agent",
+                "--id",
+                "0",
+                "--start",
+                "1,-2,3",
+                "--pose-rate",
+                "0",
+            ],
+            1,
+            "--pose-rate must be within",
+        ),
+        (
+            vec!["ros2", "agent", "--id", "0", "--start", "1,2"],
+            1,
+            "give --plan DIR or --start x,y,z",
+        ),
         (
             vec![
                 "validate",
