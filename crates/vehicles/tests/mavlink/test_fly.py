@@ -225,7 +225,11 @@ def clean_100(bin_, work, plan100, traj100):
     fleet = Fleet(bin_, plan100, work, "clean-100", 15000, n, per_port=50, starts=st,
                   fake=["--loss", "0.15", "--ack-loss", "0.1", "--ack-delay", "0.1", "--seed", "7",
                         "--origin", ORIGIN, "--companion"])
-    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--origin", ORIGIN])
+    # A try is lost with 1 - 0.85 * 0.9 = 0.235 here, so five tries all fail with 7e-4: over
+    # some 600 acknowledged commands a run loses one about a third of the time (seen: drone 63,
+    # no ACK to DO_SET_MODE after 5 tries). Eight tries (2e-5 a command) are what an operator
+    # would give a link this bad; the resends are still counted below.
+    code, out, err, log, fj, _ = fleet.fly(["--status", "off", "--origin", ORIGIN, "--ack-tries", "8"])
     check(code == 0, f"100 vehicles: aeroswarm fly exits 0 ({err[-400:]})")
     check("preflight: 100 of 100 vehicles ready, 0 refused" in err, "100 vehicles: every preflight passed, table shown")
     check("flew 100 of 100 drones to a confirmed end" in out, f"100 vehicles: the summary ({out[-300:]})")
