@@ -1,7 +1,7 @@
 //! Task allocation against its guarantees: conflict-free, optimal where it should be, CBBA
 //! within `N · D` rounds and at least half the optimum, reallocation after a failure.
 
-use aeroswarm_coop::allocation::cbba::{Cbba, CbbaConfig, diameter, disc_graph};
+use aeroswarm_coop::allocation::cbba::{Cbba, CbbaAgent, CbbaConfig, diameter, disc_graph};
 use aeroswarm_coop::allocation::optimal::one_each;
 use aeroswarm_coop::allocation::{Allocation, Euclidean, P2, Score, Task};
 use proptest::prelude::*;
@@ -217,4 +217,87 @@ fn a_failed_robots_tasks_are_reallocated_and_new_tasks_taken() {
         taken > 0,
         "the failed robot's tasks go to others: {routes:?}"
     );
+}
+
+/// Robots each running their own [`CbbaAgent`], hearing neighbours' messages in a shuffled
+/// order, a random subset at a time (as over a network), until nothing changes for a while.
+fn asynchronous(
+    starts: &[P2],
+    tasks: &[Task],
+    graph: &[Vec<usize>],
+    bundle: usize,
+    seed: u64,
+) -> Vec<CbbaAgent> {
+    use rand_chacha::ChaCha8Rng;
+    use rand_chacha::rand_core::{Rng, SeedableRng};
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut agents: Vec<CbbaAgent> = starts
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| CbbaAgent::new(i, starts.len(), p, DMG, bundle))
+        .collect();
+    for a in &mut agents {
+        for t in tasks {
+            a.add_task(*t);
+        }
+    }
+    let (mut now, mut quiet) = (1u64, 0);
+    while quiet < 4 * starts.len() + 20 && now < 100_000 {
+        now += 1;
+        let mut changed = false;
+        for a in &mut agents {
+            changed |= a.bid(&Euclidean);
+        }
+        let sent: Vec<_> = agents.iter().map(|a| a.consensus(now)).collect();
+        for (i, a) in agents.iter_mut().enumerate() {
+            for &k in &graph[i] {
+                // Each message arrives with probability 1/2 (late ones are simply not heard).
+                if rng.next_u32() % 2 == 0 {
+                    changed |= a.hear(&sent[k]);
+                }
+            }
+        }
+        quiet = if changed { 0 } else { quiet + 1 };
+    }
+    agents
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// With a score of diminishing marginal gain, CBBA's agreed allocation does not depend on
+    /// the order messages are heard in: robots running alone over an unreliable network agree
+    /// on the allocation the synchronous run finds.
+    #[test]
+    fn cbba_agents_over_a_network_agree_on_the_synchronous_allocation(
+        coords in proptest::collection::vec(0.0f64..1.0, 40),
+        robots in 2usize..7,
+        tasks in 1usize..14,
+        bundle in 1usize..4,
+        seed in 0u64..1000,
+    ) {
+        let (starts, tasks) = instance(&coords, robots, tasks);
+        let graph = line_graph(robots);
+        let mut sync = Cbba::new(&starts, &tasks, graph.clone(), DMG, &Euclidean, CbbaConfig {
+            max_bundle: bundle,
+            ..CbbaConfig::default()
+        });
+        let want = sync.run();
+        prop_assert!(want.converged);
+        let agents = asynchronous(&starts, &tasks, &graph, bundle, seed);
+        let routes: Vec<Vec<usize>> = agents.iter().map(|a| a.path().to_vec()).collect();
+        let got = Allocation { routes };
+        prop_assert!(got.conflict_free(tasks.len()));
+        for a in &agents {
+            for j in 0..tasks.len() {
+                let holder = agents.iter().position(|b| b.path().contains(&j));
+                prop_assert_eq!(a.winner(j), holder, "robot {} disagrees on task {}", a.id(), j);
+            }
+        }
+        let total = got.total(&DMG, &starts, &tasks, &Euclidean);
+        prop_assert!((total - want.total).abs() <= 1e-9 * (1.0 + want.total.abs()),
+            "asynchronous {} vs synchronous {}", total, want.total);
+        let bids: f64 = agents.iter().flat_map(|a| a.won()).map(|(_, b)| b).sum();
+        prop_assert!((bids - total).abs() <= 1e-6 * (1.0 + total.abs()), "bids {} vs score {}", bids, total);
+    }
 }

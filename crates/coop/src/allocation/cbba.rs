@@ -58,6 +58,173 @@ struct Agent {
     alive: bool,
 }
 
+/// What a robot's bidding needs to know of the world.
+struct World<'w> {
+    tasks: &'w [Task],
+    score: &'w Score,
+    travel: &'w dyn Travel,
+    max_bundle: usize,
+}
+
+impl Agent {
+    /// The best insertion of task `j` into `path`: (marginal gain, position).
+    fn best_insert(&self, j: usize, w: &World) -> (f64, usize) {
+        let a = self;
+        let base = w.score.route(a.start, &a.path, w.tasks, w.travel);
+        let mut best = (f64::NEG_INFINITY, 0);
+        let mut trial = Vec::with_capacity(a.path.len() + 1);
+        for pos in 0..=a.path.len() {
+            trial.clear();
+            trial.extend_from_slice(&a.path[..pos]);
+            trial.push(j);
+            trial.extend_from_slice(&a.path[pos..]);
+            let gain = w.score.route(a.start, &trial, w.tasks, w.travel) - base;
+            if gain > best.0 {
+                best = (gain, pos);
+            }
+        }
+        best
+    }
+
+    /// Phase 1 for robot `i`: add tasks by marginal gain while it can outbid the known winner.
+    fn build_bundle(&mut self, i: usize, w: &World) {
+        loop {
+            let a = &*self;
+            if !a.alive || a.bundle.len() >= w.max_bundle {
+                return;
+            }
+            let mut pick: Option<(f64, usize, usize)> = None;
+            for j in 0..w.tasks.len().min(a.y.len()) {
+                if a.bundle.contains(&j) {
+                    continue;
+                }
+                let (gain, pos) = a.best_insert(j, w);
+                if gain <= 0.0 || !outbids(gain, i, a.y[j], a.z[j]) {
+                    continue;
+                }
+                if pick.is_none_or(|(g, _, _)| gain > g) {
+                    pick = Some((gain, j, pos));
+                }
+            }
+            let Some((gain, j, pos)) = pick else { return };
+            let a = &mut *self;
+            a.bundle.push(j);
+            a.path.insert(pos, j);
+            a.y[j] = gain;
+            a.z[j] = i;
+        }
+    }
+
+    /// Applies the decision table for every task to receiver `i` from sender `k`'s snapshot.
+    // One branch per row of the paper's Table 1, in its order, so that the code can be checked
+    // against it line by line; merging equal rows would hide that.
+    #[allow(clippy::if_same_then_else)]
+    fn receive(&mut self, i: usize, k: usize, ky: &[f64], kz: &[usize], ks: &[usize]) {
+        let a = self;
+        let newer = |m: usize, a: &Agent| m != NONE && m < ks.len() && ks[m] > a.s[m];
+        for j in 0..ky.len().min(kz.len()).min(a.y.len()) {
+            let (zk, yk) = (kz[j], ky[j]);
+            let (zi, yi) = (a.z[j], a.y[j]);
+            enum Act {
+                Update,
+                Reset,
+                Leave,
+            }
+            let act = if zk == k {
+                if zi == i {
+                    if outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else {
+                        Act::Leave
+                    }
+                } else if zi == k || zi == NONE {
+                    Act::Update
+                } else if newer(zi, a) || outbids(yk, zk, yi, zi) {
+                    Act::Update
+                } else {
+                    Act::Leave
+                }
+            } else if zk == i {
+                if zi == i || zi == NONE {
+                    Act::Leave
+                } else if zi == k {
+                    Act::Reset
+                } else if newer(zi, a) {
+                    Act::Reset
+                } else {
+                    Act::Leave
+                }
+            } else if zk != NONE {
+                let m = zk;
+                if zi == i {
+                    if newer(m, a) && outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else {
+                        Act::Leave
+                    }
+                } else if zi == k {
+                    if newer(m, a) { Act::Update } else { Act::Reset }
+                } else if zi == m {
+                    if newer(m, a) { Act::Update } else { Act::Leave }
+                } else if zi == NONE {
+                    if newer(m, a) { Act::Update } else { Act::Leave }
+                } else {
+                    let n = zi;
+                    if newer(m, a) && newer(n, a) {
+                        Act::Update
+                    } else if newer(m, a) && outbids(yk, zk, yi, zi) {
+                        Act::Update
+                    } else if newer(n, a) && !newer(m, a) {
+                        Act::Reset
+                    } else {
+                        Act::Leave
+                    }
+                }
+            } else if zi == k {
+                Act::Update
+            } else if zi != i && zi != NONE && newer(zi, a) {
+                Act::Update
+            } else {
+                Act::Leave
+            };
+            match act {
+                Act::Update => {
+                    a.y[j] = yk;
+                    a.z[j] = zk;
+                }
+                Act::Reset => {
+                    a.y[j] = 0.0;
+                    a.z[j] = NONE;
+                }
+                Act::Leave => {}
+            }
+        }
+        // Timestamps: direct contact as the sender stamped it (this round offline; its send
+        // time on a network), others as fresh as the sender's.
+        for (m, (mine, &theirs)) in a.s.iter_mut().zip(ks).enumerate() {
+            if m != i {
+                *mine = (*mine).max(theirs);
+            }
+        }
+    }
+
+    /// Drops every task from the first one robot `i` no longer wins; tasks added after it are
+    /// released (their bids depended on it).
+    fn release(&mut self, i: usize) {
+        let a = self;
+        if let Some(cut) = a.bundle.iter().position(|&j| a.z[j] != i) {
+            let dropped: Vec<usize> = a.bundle.drain(cut..).collect();
+            for (n, &j) in dropped.iter().enumerate() {
+                if n > 0 && a.z[j] == i {
+                    a.z[j] = NONE;
+                    a.y[j] = 0.0;
+                }
+            }
+            a.path.retain(|j| !dropped.contains(j));
+        }
+    }
+}
+
 /// What a run did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CbbaReport {
@@ -167,162 +334,6 @@ impl<'a> Cbba<'a> {
         }
     }
 
-    /// The best insertion of task `j` into `path`: (marginal gain, position).
-    fn best_insert(&self, a: &Agent, j: usize) -> (f64, usize) {
-        let base = self.score.route(a.start, &a.path, &self.tasks, self.travel);
-        let mut best = (f64::NEG_INFINITY, 0);
-        let mut trial = Vec::with_capacity(a.path.len() + 1);
-        for pos in 0..=a.path.len() {
-            trial.clear();
-            trial.extend_from_slice(&a.path[..pos]);
-            trial.push(j);
-            trial.extend_from_slice(&a.path[pos..]);
-            let gain = self.score.route(a.start, &trial, &self.tasks, self.travel) - base;
-            if gain > best.0 {
-                best = (gain, pos);
-            }
-        }
-        best
-    }
-
-    /// Phase 1 for robot `i`: add tasks by marginal gain while it can outbid the known winner.
-    fn build_bundle(&mut self, i: usize) {
-        loop {
-            let a = &self.agents[i];
-            if !a.alive || a.bundle.len() >= self.config.max_bundle {
-                return;
-            }
-            let mut pick: Option<(f64, usize, usize)> = None;
-            for j in 0..self.tasks.len() {
-                if a.bundle.contains(&j) {
-                    continue;
-                }
-                let (gain, pos) = self.best_insert(a, j);
-                if gain <= 0.0 || !outbids(gain, i, a.y[j], a.z[j]) {
-                    continue;
-                }
-                if pick.is_none_or(|(g, _, _)| gain > g) {
-                    pick = Some((gain, j, pos));
-                }
-            }
-            let Some((gain, j, pos)) = pick else { return };
-            let a = &mut self.agents[i];
-            a.bundle.push(j);
-            a.path.insert(pos, j);
-            a.y[j] = gain;
-            a.z[j] = i;
-        }
-    }
-
-    /// Applies the decision table for every task to receiver `i` from sender `k`'s snapshot.
-    // One branch per row of the paper's Table 1, in its order, so that the code can be checked
-    // against it line by line; merging equal rows would hide that.
-    #[allow(clippy::if_same_then_else)]
-    fn receive(&mut self, i: usize, k: usize, ky: &[f64], kz: &[usize], ks: &[usize]) {
-        let a = &mut self.agents[i];
-        let newer = |m: usize, a: &Agent| m != NONE && ks[m] > a.s[m];
-        for j in 0..ky.len() {
-            let (zk, yk) = (kz[j], ky[j]);
-            let (zi, yi) = (a.z[j], a.y[j]);
-            enum Act {
-                Update,
-                Reset,
-                Leave,
-            }
-            let act = if zk == k {
-                if zi == i {
-                    if outbids(yk, zk, yi, zi) {
-                        Act::Update
-                    } else {
-                        Act::Leave
-                    }
-                } else if zi == k || zi == NONE {
-                    Act::Update
-                } else if newer(zi, a) || outbids(yk, zk, yi, zi) {
-                    Act::Update
-                } else {
-                    Act::Leave
-                }
-            } else if zk == i {
-                if zi == i || zi == NONE {
-                    Act::Leave
-                } else if zi == k {
-                    Act::Reset
-                } else if newer(zi, a) {
-                    Act::Reset
-                } else {
-                    Act::Leave
-                }
-            } else if zk != NONE {
-                let m = zk;
-                if zi == i {
-                    if newer(m, a) && outbids(yk, zk, yi, zi) {
-                        Act::Update
-                    } else {
-                        Act::Leave
-                    }
-                } else if zi == k {
-                    if newer(m, a) { Act::Update } else { Act::Reset }
-                } else if zi == m {
-                    if newer(m, a) { Act::Update } else { Act::Leave }
-                } else if zi == NONE {
-                    if newer(m, a) { Act::Update } else { Act::Leave }
-                } else {
-                    let n = zi;
-                    if newer(m, a) && newer(n, a) {
-                        Act::Update
-                    } else if newer(m, a) && outbids(yk, zk, yi, zi) {
-                        Act::Update
-                    } else if newer(n, a) && !newer(m, a) {
-                        Act::Reset
-                    } else {
-                        Act::Leave
-                    }
-                }
-            } else if zi == k {
-                Act::Update
-            } else if zi != i && zi != NONE && newer(zi, a) {
-                Act::Update
-            } else {
-                Act::Leave
-            };
-            match act {
-                Act::Update => {
-                    a.y[j] = yk;
-                    a.z[j] = zk;
-                }
-                Act::Reset => {
-                    a.y[j] = 0.0;
-                    a.z[j] = NONE;
-                }
-                Act::Leave => {}
-            }
-        }
-        // Timestamps: direct contact now, others as fresh as the sender's.
-        for (m, (mine, &theirs)) in a.s.iter_mut().zip(ks).enumerate() {
-            if m != i {
-                *mine = (*mine).max(theirs);
-            }
-        }
-        a.s[k] = self.round;
-    }
-
-    /// Drops every task from the first one robot `i` no longer wins; tasks added after it are
-    /// released (their bids depended on it).
-    fn release(&mut self, i: usize) {
-        let a = &mut self.agents[i];
-        if let Some(cut) = a.bundle.iter().position(|&j| a.z[j] != i) {
-            let dropped: Vec<usize> = a.bundle.drain(cut..).collect();
-            for (n, &j) in dropped.iter().enumerate() {
-                if n > 0 && a.z[j] == i {
-                    a.z[j] = NONE;
-                    a.y[j] = 0.0;
-                }
-            }
-            a.path.retain(|j| !dropped.contains(j));
-        }
-    }
-
     fn delivered(&self, from: usize, to: usize) -> bool {
         if self.config.loss <= 0.0 {
             return true;
@@ -343,8 +354,14 @@ impl<'a> Cbba<'a> {
             .iter()
             .map(|a| (a.bundle.clone(), a.z.clone()))
             .collect();
-        for i in 0..self.agents.len() {
-            self.build_bundle(i);
+        let world = World {
+            tasks: &self.tasks,
+            score: &self.score,
+            travel: self.travel,
+            max_bundle: self.config.max_bundle,
+        };
+        for (i, a) in self.agents.iter_mut().enumerate() {
+            a.build_bundle(i, &world);
         }
         let snapshot: Vec<(Vec<f64>, Vec<usize>, Vec<usize>)> = self
             .agents
@@ -371,9 +388,9 @@ impl<'a> Cbba<'a> {
                     continue;
                 }
                 let (ky, kz, ks) = &snapshot[k];
-                self.receive(i, k, ky, kz, ks);
+                self.agents[i].receive(i, k, ky, kz, ks);
             }
-            self.release(i);
+            self.agents[i].release(i);
         }
         self.agents
             .iter()
@@ -448,6 +465,157 @@ impl<'a> Cbba<'a> {
             messages: self.messages,
             lost: self.lost,
         }
+    }
+}
+
+/// One robot's CBBA on its own, for running over a real network (`aeroswarm ros2 coop
+/// allocate`): the same bundle building, decision table and release as [`Cbba`], with the
+/// robot's consensus vectors sent and heard as messages ([`Consensus`]) instead of through a
+/// shared array. Timestamps are the senders' send times (any clock every robot shares, such as
+/// nanoseconds of the wall clock on one host or of synchronised hosts), as in the asynchronous
+/// CBBA of Johnson, Ponda, Choi and How (2010).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CbbaAgent {
+    id: usize,
+    agent: Agent,
+    tasks: Vec<Task>,
+    score: Score,
+    max_bundle: usize,
+}
+
+/// What a robot tells its neighbours: its winning bids, winners and the freshness of what it
+/// knows of every robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Consensus {
+    /// The sender.
+    pub robot: usize,
+    /// Winning bid per task, as the sender believes (`y`).
+    pub y: Vec<f64>,
+    /// Winner per task (`z`; `None`: nobody).
+    pub z: Vec<Option<usize>>,
+    /// Per robot, the time of the sender's latest information from it (`s`); the sender's own
+    /// entry is the send time.
+    pub s: Vec<u64>,
+}
+
+impl CbbaAgent {
+    /// Robot `id` of `robots`, starting at `start`.
+    pub fn new(id: usize, robots: usize, start: P2, score: Score, max_bundle: usize) -> Self {
+        CbbaAgent {
+            id,
+            agent: Agent {
+                start,
+                bundle: Vec::new(),
+                path: Vec::new(),
+                y: Vec::new(),
+                z: Vec::new(),
+                s: vec![0; robots],
+                alive: true,
+            },
+            tasks: Vec::new(),
+            score,
+            max_bundle: max_bundle.max(1),
+        }
+    }
+
+    /// The robot.
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// A new task, numbered in arrival order (every robot must number them alike).
+    pub fn add_task(&mut self, t: Task) {
+        self.tasks.push(t);
+        self.agent.y.push(0.0);
+        self.agent.z.push(NONE);
+    }
+
+    /// The tasks known.
+    pub fn tasks(&self) -> &[Task] {
+        &self.tasks
+    }
+
+    /// Phase 1: adds tasks to the bundle while it can outbid the known winners. Returns
+    /// whether the bundle changed.
+    pub fn bid(&mut self, travel: &dyn Travel) -> bool {
+        let before = self.agent.bundle.clone();
+        let world = World {
+            tasks: &self.tasks,
+            score: &self.score,
+            travel,
+            max_bundle: self.max_bundle,
+        };
+        self.agent.build_bundle(self.id, &world);
+        self.agent.bundle != before
+    }
+
+    /// The message to send at time `now`.
+    pub fn consensus(&self, now: u64) -> Consensus {
+        let mut s: Vec<u64> = self.agent.s.iter().map(|&t| t as u64).collect();
+        s[self.id] = now;
+        Consensus {
+            robot: self.id,
+            y: self.agent.y.clone(),
+            z: self
+                .agent
+                .z
+                .iter()
+                .map(|&w| (w != NONE).then_some(w))
+                .collect(),
+            s,
+        }
+    }
+
+    /// Phase 2: hears a neighbour's message (the decision table, then releases every task
+    /// after the first it lost). Entries for robots or tasks it does not know are ignored.
+    /// Returns whether its winners changed.
+    pub fn hear(&mut self, c: &Consensus) -> bool {
+        let robots = self.agent.s.len();
+        if c.robot == self.id || c.robot >= robots {
+            return false;
+        }
+        let before = self.agent.z.clone();
+        let kz: Vec<usize> =
+            c.z.iter()
+                .map(|w| w.filter(|&r| r < robots).unwrap_or(NONE))
+                .collect();
+        let ks: Vec<usize> = c.s.iter().take(robots).map(|&t| t as usize).collect();
+        if ks.len() < robots {
+            return false;
+        }
+        self.agent.receive(self.id, c.robot, &c.y, &kz, &ks);
+        self.agent.release(self.id);
+        self.agent.z != before
+    }
+
+    /// Robot `r` is gone (silent too long): every bid it held is forgotten, so the tasks are
+    /// bid for again.
+    pub fn forget(&mut self, r: usize) {
+        for j in 0..self.agent.z.len() {
+            if self.agent.z[j] == r {
+                self.agent.z[j] = NONE;
+                self.agent.y[j] = 0.0;
+            }
+        }
+    }
+
+    /// Its tasks in visiting order.
+    pub fn path(&self) -> &[usize] {
+        &self.agent.path
+    }
+
+    /// Its tasks in the order added, with its bid for each (their sum is its route's score).
+    pub fn won(&self) -> Vec<(usize, f64)> {
+        self.agent
+            .bundle
+            .iter()
+            .map(|&j| (j, self.agent.y[j]))
+            .collect()
+    }
+
+    /// Who it believes wins task `j`.
+    pub fn winner(&self, j: usize) -> Option<usize> {
+        self.agent.z.get(j).copied().filter(|&w| w != NONE)
     }
 }
 
