@@ -14,7 +14,9 @@
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains, then
 #     from a domain_bridge file (QoS from the source, reversed, bidirectional, remapped);
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
-#  6. the coordination scenarios (map, allocate, localize) on their topics, read by Cyclone;
+#  6. live coordination: `ros2 play` publishes a scenario's sensor streams, the `ros2 coop`
+#     nodes (localize in two processes, map, allocate with one robot killed) consume them,
+#     and Cyclone compares what they publish with the truth and the offline `aeroswarm coop`;
 #  6b. a stock launch file (ros/aeroswarm/launch/team.launch.xml) run as launch_ros runs it;
 #  7. the interface package ros/aeroswarm against the recordings (rosbags).
 # Usage: scripts/ros2-test.sh   (prints "ros2 total: N checks passed" at the end)
@@ -144,22 +146,67 @@ gctl=$!; pids+=("$gctl")
 inns "$venv/bin/python" crates/ros2/tests/ground_peer.py 24 5 2.0 | tee "$work/ground.log"
 kill -INT "$gsim" "$gctl"; wait "$gsim" "$gctl"
 count "$work/ground.log"
-echo "== 6. coordination scenarios on ROS 2 topics, read by Cyclone"
+echo "== 6. live coordination: the scenario player's topics into the coop nodes, judged by Cyclone"
+# Offline figures first (same seeds); then player -> topics -> coop nodes -> topics -> Cyclone.
+$B coop localize examples/coop/localize.toml --out "$work/coop-localize" > /dev/null
 $B coop map examples/coop/map.toml --out "$work/coop-map" > /dev/null
-$B coop allocate examples/coop/allocate.toml --out "$work/coop-allocate" > /dev/null
-d=25
-for kind in map allocate localize; do
+$B coop allocate examples/coop/allocate-ros2.toml --out "$work/coop-allocate" > /dev/null
+# localize: the ten robots' filters in two nodes of five, talking over /robot_i/swarm_pose.
+ip netns exec "$ns" env ROS_DOMAIN_ID=26 $B ros2 coop localize --robots 10 --host 0-4 --run-for 300 \
+  > "$work/coop-localize-a.log" 2>&1 &
+la=$!; pids+=("$la")
+ip netns exec "$ns" env ROS_DOMAIN_ID=26 $B ros2 coop localize --robots 10 --host 5-9 --run-for 300 \
+  --ros-args -r __node:=coop_localize_b > "$work/coop-localize-b.log" 2>&1 &
+lb=$!; pids+=("$lb")
+inns "$venv/bin/python" crates/ros2/tests/coop_live_peer.py 26 localize "$work/coop-localize/report.json" 10 1200 \
+  > "$work/coop-localize-peer.log" 2>&1 &
+peer=$!; pids+=("$peer")
+sleep 3
+ip netns exec "$ns" env ROS_DOMAIN_ID=26 $B ros2 play localize examples/coop/localize.toml --speed 10 \
+  --run-for 300 --record "$work/play-localize.mcap" > "$work/play-localize.log" 2>&1 &
+pl=$!; pids+=("$pl")
+wait "$peer" || { cat "$work/coop-localize-peer.log"; exit 1; }
+cat "$work/coop-localize-peer.log"
+kill -INT "$la" "$lb" "$pl"; wait "$la" "$lb" "$pl"
+grep -h "steps," "$work/coop-localize-a.log" "$work/coop-localize-b.log"
+count "$work/coop-localize-peer.log"
+# map: both robots' scans into one mapper, merged with the known start poses, then with robot
+# 1's estimated from the maps.
+d=27
+for mode in known estimated; do
   d=$((d + 1))
-  ip netns exec "$ns" env ROS_DOMAIN_ID=$d $B ros2 coop "$kind" "examples/coop/$kind.toml" --run-for 60 \
-    --record "$work/coop-$kind.mcap" \
-    > "$work/coop-$kind.log" 2>&1 &
-  cnode=$!; pids+=("$cnode")
-  sleep 1
-  inns "$venv/bin/python" crates/ros2/tests/coop_peer.py $d "$kind" "$work/coop-$kind.log" \
-    "$work/coop-$kind/report.json" | tee "$work/coop-$kind-peer.log"
-  kill -INT "$cnode"; wait "$cnode"
-  count "$work/coop-$kind-peer.log"
+  if [ "$mode" = known ]; then poses=(--init-pose=-6,-6,0 --init-pose=5,3,0.7); else poses=(--init-pose=-6,-6,0); fi
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$d $B ros2 coop map --robots 2 "${poses[@]}" --run-for 300 \
+    > "$work/coop-map-$mode.log" 2>&1 &
+  cm=$!; pids+=("$cm")
+  inns "$venv/bin/python" crates/ros2/tests/coop_live_peer.py $d map "$work/coop-map/report.json" 2 $mode \
+    > "$work/coop-map-$mode-peer.log" 2>&1 &
+  peer=$!; pids+=("$peer")
+  sleep 2
+  ip netns exec "$ns" env ROS_DOMAIN_ID=$d $B ros2 play map examples/coop/map.toml --speed 4 --run-for 300 \
+    > "$work/play-map-$mode.log" 2>&1 &
+  pm=$!; pids+=("$pm")
+  wait "$peer" || { cat "$work/coop-map-$mode-peer.log"; exit 1; }
+  cat "$work/coop-map-$mode-peer.log"
+  kill -INT "$cm" "$pm"; wait "$cm" "$pm"
+  count "$work/coop-map-$mode-peer.log"
 done
+# allocate: CBBA over DDS, robot 3 in a node of its own that the peer kills (no goodbye) once
+# the first allocation settles; 5 tasks arrive 25 s after the first 60.
+ip netns exec "$ns" env ROS_DOMAIN_ID=30 $B ros2 coop allocate --robots 12 --host 0-2,4-11 --run-for 300 \
+  --record "$work/coop-allocate.mcap" > "$work/coop-allocate-a.log" 2>&1 &
+aa=$!; pids+=("$aa")
+ip netns exec "$ns" env ROS_DOMAIN_ID=30 $B ros2 coop allocate --robots 12 --host 3 --run-for 300 \
+  --ros-args -r __node:=coop_allocate_3 > "$work/coop-allocate-3.log" 2>&1 &
+a3=$!; pids+=("$a3")
+ip netns exec "$ns" env ROS_DOMAIN_ID=30 $B ros2 play allocate examples/coop/allocate-ros2.toml \
+  --arrive-after 25 --run-for 300 > "$work/play-allocate.log" 2>&1 &
+pa=$!; pids+=("$pa")
+inns "$venv/bin/python" crates/ros2/tests/coop_live_peer.py 30 allocate "$work/coop-allocate/report.json" 12 "$a3" 3 \
+  | tee "$work/coop-allocate-peer.log"
+kill -INT "$aa" "$pa"; wait "$aa" "$pa"; wait "$a3" || true
+grep -h "stable for" "$work/coop-allocate-a.log" | tail -1
+count "$work/coop-allocate-peer.log"
 echo "== 6b. a stock ros2 launch file: ros/aeroswarm/launch/team.launch.xml, as launch_ros runs it"
 # The nodes get what launch_ros appends: --ros-args with __node, __ns, a parameters file and a
 # remap; a Cyclone peer checks the namespace, the remap and the parameter took effect.
@@ -178,6 +225,6 @@ kill -INT "${team[@]}"; wait "${team[@]}" || true
 count "$work/rosargs.log"
 echo "== 7. the interface package ros/aeroswarm against the recordings (rosbags)"
 "$venv/bin/python" crates/ros2/tests/check_interfaces.py ros/aeroswarm "$work/control-swarm.mcap" \
-  "$work/coop-allocate.mcap" "$work/coop-map.mcap" "$work/control.mcap" | tee "$work/interfaces.log"
+  "$work/coop-allocate.mcap" "$work/play-localize.mcap" "$work/control.mcap" | tee "$work/interfaces.log"
 count "$work/interfaces.log"
 echo "ros2 total: $total checks passed"

@@ -8,13 +8,14 @@
 <package format="3">
   <name>aeroswarm</name>
   <version>0.1.0</version>
-  <description>The aeroswarm swarm nodes for ROS 2: their messages TwistArray (every drone's cmd_vel in one message, /swarm/cmd_vel) and SwarmTask (CBBA task awards, /swarm/task), the nodes as the executable aeroswarm_node (a wrapper of the aeroswarm binary), and launch files.</description>
+  <description>The aeroswarm swarm nodes for ROS 2: their messages TwistArray (every drone's cmd_vel in one message, /swarm/cmd_vel), SwarmTask (tasks offered on /swarm/tasks and CBBA awards on /swarm/task), CbbaConsensus (CBBA's consensus messages, /swarm/cbba) and RelativeMeasurements (robot-to-robot range and bearing, /robot_i/relative), the nodes as the executable aeroswarm_node (a wrapper of the aeroswarm binary), and launch files.</description>
   <maintainer email="aeroswarm@example.invalid">aeroswarm developers</maintainer>
   <license>MIT OR Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <depend>builtin_interfaces</depend>
   <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>
 

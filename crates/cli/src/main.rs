@@ -19,6 +19,8 @@ mod export_cmd;
 mod fly_cmd;
 #[cfg(feature = "ros2")]
 mod ros2_cmd;
+#[cfg(feature = "ros2")]
+mod ros2_coop_cmd;
 mod sim_cmd;
 #[cfg(feature = "viz")]
 mod viz_cmd;

@@ -129,24 +129,13 @@ pub enum Ros2Cmd {
         #[command(flatten)]
         common: Common,
     },
-    /// Play a coordination scenario (`aeroswarm coop`) on ROS 2 topics: odom and swarm_pose,
-    /// scan, map and /swarm/map, /swarm/task.
-    Coop {
-        /// Which scenario.
-        #[arg(value_enum)]
-        kind: crate::coop_cmd::Kind,
-        /// The scenario file (TOML).
-        scenario: PathBuf,
-        /// Track points (simulated seconds) per wall second (localize).
-        #[arg(long, default_value_t = 10.0)]
-        rate: f64,
-        /// Stop after this many seconds.
-        #[arg(long, default_value_t = 60.0)]
-        run_for: f64,
-        /// Record what is published (MCAP).
-        #[arg(long)]
-        record: Option<PathBuf>,
-    },
+    /// Coordination on live topics: the distributed localization filter (odom, relative
+    /// measurements and fixes in, swarm_pose out), mapping and map merging (scan and pose in,
+    /// map and /swarm/map out), or CBBA over the network (/swarm/tasks in, /swarm/task out).
+    Coop(crate::ros2_coop_cmd::CoopArgs),
+    /// Play a coordination scenario of `aeroswarm coop` as its robots' sensor streams (and
+    /// the ground truth), for the `coop` nodes.
+    Play(crate::ros2_coop_cmd::PlayArgs),
     /// Forward topics between two DDS domains (one participant in each): from a ROS 2
     /// `domain_bridge` file (directions, remaps, QoS per topic), or A to B with --topics.
     Bridge {
@@ -259,7 +248,7 @@ fn plan_starts(dir: &Path) -> Result<Vec<Vec3>> {
         .collect())
 }
 
-fn print_line(line: &str) {
+pub(crate) fn print_line(line: &str) {
     println!("{line}");
     let _ = std::io::stdout().flush();
 }
@@ -545,60 +534,28 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             };
             run_sim(&cfg, None)
         }
-        Ros2Cmd::Coop {
-            kind,
-            scenario,
-            rate,
-            run_for,
-            record,
-        } => {
-            use crate::coop_cmd::Kind;
-            within("--rate", *rate, 1e-3, aeroswarm_types::limits::MAX_RATE_HZ)?;
-            within(
-                "--run-for",
-                *run_for,
-                0.0,
-                aeroswarm_types::limits::MAX_DURATION_S,
-            )?;
-            let cfg = aeroswarm_ros2::coop::CoopConfig {
+        Ros2Cmd::Coop(args) => crate::ros2_coop_cmd::run(
+            args,
+            aeroswarm_ros2::coop::CoopConfig {
                 ros_args: ros_args.clone(),
                 domain_id,
-                rate: *rate,
-                run_for_s: *run_for,
-                record: record.clone(),
+                run_for_s: args.run_for,
+                record: args.record.clone(),
                 stop: Some(stop),
-            };
-            let bad =
-                |e: &dyn std::fmt::Display| invalid(format!("error: {}: {e}", scenario.display()));
-            let mut say = |l: &str| print_line(l);
-            let sent = match kind {
-                Kind::Localize => {
-                    let s: aeroswarm_coop::localization::scenario::Scenario =
-                        crate::coop_cmd::read(scenario)?;
-                    let o = s.run().map_err(|e| bad(&e))?;
-                    aeroswarm_ros2::coop::localize(&cfg, &o, &mut say)
-                }
-                Kind::Map => {
-                    let s: aeroswarm_coop::scenarios::MapScenario =
-                        crate::coop_cmd::read(scenario)?;
-                    let o = s.run().map_err(|e| bad(&e))?;
-                    aeroswarm_ros2::coop::map(&cfg, &s, &o, &mut say)
-                }
-                Kind::Allocate => {
-                    let s: aeroswarm_coop::scenarios::AllocateScenario =
-                        crate::coop_cmd::read(scenario)?;
-                    let r = s.run().map_err(|e| bad(&e))?;
-                    print_line(&format!(
-                        "cbba routes: {}",
-                        serde_json::json!(r.cbba_routes)
-                    ));
-                    aeroswarm_ros2::coop::allocate(&cfg, &r, &mut say)
-                }
-            }
-            .map_err(|e| invalid(format!("error: {e}")))?;
-            print_line(&format!("coop: {sent} messages published"));
-            Ok(())
-        }
+            },
+            &within,
+        ),
+        Ros2Cmd::Play(args) => crate::ros2_coop_cmd::play(
+            args,
+            aeroswarm_ros2::coop::CoopConfig {
+                ros_args: ros_args.clone(),
+                domain_id,
+                run_for_s: args.run_for,
+                record: args.record.clone(),
+                stop: Some(stop),
+            },
+            &within,
+        ),
         Ros2Cmd::Bridge {
             file,
             from,
@@ -818,6 +775,7 @@ fn default_node_name(node: &str, argv: &[String]) -> String {
                 .copied()
                 .unwrap_or_default()
         ),
+        "play" => aeroswarm_ros2::coop::play::NODE_NAME.into(),
         "coop" => format!(
             "coop_{}",
             sub.and_then(|s| s.get_one::<crate::coop_cmd::Kind>("kind"))

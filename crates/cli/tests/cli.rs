@@ -1582,6 +1582,107 @@ fn ros_arguments_become_flags_or_clear_errors() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
 }
 
+/// The live coordination nodes and the player refuse what they cannot run before any node joins
+/// a domain (no DDS traffic): flags of another kind, robots outside the team, sizes beyond the
+/// documented limits, scenarios the ROS 2 nodes cannot play.
+#[test]
+fn ros2_coop_and_play_refuse_bad_settings_clearly() {
+    for (args, want) in [
+        (
+            vec!["ros2", "coop", "map", "--robots", "2", "--gate", "0.9"],
+            "--gate is a flag of `ros2 coop localize`, not of `ros2 coop map`",
+        ),
+        (
+            vec!["ros2", "coop", "localize", "--robots", "4", "--bundle", "3"],
+            "--bundle is a flag of `ros2 coop allocate`",
+        ),
+        (
+            vec!["ros2", "coop", "localize", "--robots", "4", "--host", "2-7"],
+            "robot 4 is not in a team of 4",
+        ),
+        (
+            vec!["ros2", "coop", "allocate", "--robots", "4", "--host", "3-1"],
+            "--host: `3-1` is not a robot number or range",
+        ),
+        (
+            vec!["ros2", "coop", "allocate", "--robots", "0"],
+            "robots must be 1 to 1000, got 0",
+        ),
+        (
+            vec!["ros2", "coop", "localize", "--robots", "1001"],
+            "robots must be 1 to 1000",
+        ),
+        (
+            vec!["ros2", "coop", "map", "--robots", "2", "--host", "1"],
+            "--host is for localize and allocate",
+        ),
+        (
+            vec![
+                "ros2",
+                "coop",
+                "map",
+                "--robots",
+                "3",
+                "--init-pose=1,2,0",
+                "--init-pose=0,0,0",
+            ],
+            "give one initial pose per robot (3), or robot 0's alone",
+        ),
+        (
+            vec!["ros2", "coop", "map", "--robots", "2", "--init-pose=1,2"],
+            "--init-pose `1,2`: give x,y,theta",
+        ),
+        (
+            vec![
+                "ros2",
+                "coop",
+                "map",
+                "--robots",
+                "2",
+                "--map-size",
+                "1000",
+                "--resolution",
+                "0.01",
+            ],
+            "at most 8000 cells a side",
+        ),
+        (
+            vec!["ros2", "coop", "localize", "--robots", "2", "--gate", "1.5"],
+            "--gate must be within (0, 1], got 1.5",
+        ),
+        (
+            vec![
+                "ros2", "coop", "allocate", "--robots", "2", "--period", "20",
+            ],
+            "--period must be within [0.001, 10], got 20",
+        ),
+        (
+            vec!["ros2", "play", "allocate", "examples/coop/allocate.toml"],
+            "a scenario with walls cannot be played",
+        ),
+        (
+            vec![
+                "ros2",
+                "play",
+                "localize",
+                "examples/coop/localize.toml",
+                "--speed",
+                "0",
+            ],
+            "--speed must be within (0, 1000], got 0",
+        ),
+        (
+            vec!["ros2", "play", "map", "examples/coop/nosuch.toml"],
+            "cannot read `examples/coop/nosuch.toml`",
+        ),
+    ] {
+        let o = run(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
 /// The second seed's ground formation without DDS: the files, and a formation reached and kept.
 #[test]
 fn sim_ground_runs_the_ground_formation_offline() {

@@ -425,10 +425,20 @@ fn cbba_json(r: &CbbaReport, tasks: usize) -> serde_json::Value {
     })
 }
 
+/// The robots and tasks of an allocation scenario, drawn from its seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    /// Robot positions (m).
+    pub starts: Vec<P2>,
+    /// The tasks known from the start.
+    pub tasks: Vec<Task>,
+    /// The tasks that arrive after CBBA agrees.
+    pub arriving: Vec<Task>,
+}
+
 impl AllocateScenario {
-    /// Runs it.
-    pub fn run(&self) -> Result<AllocateReport, Invalid> {
-        let clock = std::time::Instant::now();
+    /// Places the robots and tasks (random ones from the seed, in a fixed order of draws).
+    pub fn instance(&self) -> Result<Instance, Invalid> {
         if !(self.arena_m > 0.0 && self.range_m > 0.0 && (0.0..1.0).contains(&self.loss)) {
             return Err(Invalid(
                 "allocate: arena_m and range_m must be positive, loss in [0, 1)".into(),
@@ -464,7 +474,7 @@ impl AllocateScenario {
             position: [coord.sample(rng), coord.sample(rng)],
             reward: reward.sample(rng),
         };
-        let mut tasks: Vec<Task> = if self.task_list.is_empty() {
+        let tasks: Vec<Task> = if self.task_list.is_empty() {
             (0..self.tasks).map(|_| random_task(&mut rng)).collect()
         } else {
             self.task_list.clone()
@@ -478,6 +488,21 @@ impl AllocateScenario {
                 starts.len()
             )));
         }
+        Ok(Instance {
+            starts,
+            tasks,
+            arriving,
+        })
+    }
+
+    /// Runs it.
+    pub fn run(&self) -> Result<AllocateReport, Invalid> {
+        let clock = std::time::Instant::now();
+        let Instance {
+            starts,
+            mut tasks,
+            arriving,
+        } = self.instance()?;
         let all: Vec<Task> = tasks.iter().chain(&arriving).copied().collect();
         let grid_travel;
         let travel: &dyn Travel = if self.walls.is_empty() {

@@ -480,6 +480,86 @@ impl Message for SwarmTask {
     }
 }
 
+/// `aeroswarm/msg/RelativeMeasurement`: one robot's measurement of another.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RelativeMeasurement {
+    /// [`RelativeMeasurement::RANGE_BEARING`] or [`RelativeMeasurement::RELATIVE_POSITION`].
+    pub kind: u8,
+    /// The robot seen (its index: `/robot_<target>`).
+    pub target: i32,
+    /// Range (m) and bearing (rad, counter-clockwise from the observer's forward axis), or
+    /// the target's forward and left offsets in the observer's frame (m).
+    pub z: [f64; 2],
+    /// The noise covariance of `z`, row-major 2 × 2.
+    pub covariance: [f64; 4],
+}
+
+impl RelativeMeasurement {
+    /// `z` is range and bearing.
+    pub const RANGE_BEARING: u8 = 0;
+    /// `z` is the target's position in the observer's frame.
+    pub const RELATIVE_POSITION: u8 = 1;
+}
+
+const RELATIVE_MEASUREMENT: (&str, &str) = (
+    "aeroswarm/RelativeMeasurement",
+    "uint8 RANGE_BEARING=0\nuint8 RELATIVE_POSITION=1\nuint8 kind\nint32 target\nfloat64[2] z\nfloat64[4] covariance\n",
+);
+
+impl Message for RelativeMeasurement {
+    const PACKAGE: &'static str = "aeroswarm";
+    const NAME: &'static str = "RelativeMeasurement";
+    const DEFINITION: &'static str = RELATIVE_MEASUREMENT.1;
+}
+
+/// `aeroswarm/msg/RelativeMeasurements` (`/robot_i/relative`): everything one robot measured
+/// of its neighbours at one instant (sent every step, empty when it saw nobody, so a receiver
+/// knows the step is complete).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RelativeMeasurements {
+    /// Header: the instant, and the observer's frame (`robot_i/base_link`).
+    pub header: Header,
+    /// The measurements.
+    pub measurements: Vec<RelativeMeasurement>,
+}
+
+impl Message for RelativeMeasurements {
+    const PACKAGE: &'static str = "aeroswarm";
+    const NAME: &'static str = "RelativeMeasurements";
+    const DEFINITION: &'static str =
+        "std_msgs/Header header\naeroswarm/RelativeMeasurement[] measurements\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![RELATIVE_MEASUREMENT]].concat()
+    }
+}
+
+/// `aeroswarm/msg/CbbaConsensus` (`/swarm/cbba`): one robot's view of the auction, as CBBA's
+/// consensus phase sends it to the neighbours.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct CbbaConsensus {
+    /// Header: the send time (CBBA's timestamp of direct contact).
+    pub header: Header,
+    /// The sender's index.
+    pub robot: i32,
+    /// Where the sender is (m, map frame): receivers beyond radio range ignore the message.
+    pub position: Point,
+    /// Per task (in `task_id` order), the winning bid as the sender believes.
+    pub winning_bids: Vec<f64>,
+    /// Per task, the winner as the sender believes (−1: nobody).
+    pub winners: Vec<i32>,
+    /// Per robot, the time of the sender's latest information from it.
+    pub timestamps: Vec<Time>,
+}
+
+impl Message for CbbaConsensus {
+    const PACKAGE: &'static str = "aeroswarm";
+    const NAME: &'static str = "CbbaConsensus";
+    const DEFINITION: &'static str = "std_msgs/Header header\nint32 robot\ngeometry_msgs/Point position\nfloat64[] winning_bids\nint32[] winners\nbuiltin_interfaces/Time[] timestamps\n";
+    fn dependencies() -> Vec<(&'static str, &'static str)> {
+        [header_deps(), vec![POINT]].concat()
+    }
+}
+
 /// `geometry_msgs/PoseArray`: every drone's pose in one message (the swarm-topic mode).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PoseArray {
@@ -539,7 +619,13 @@ fn own<M: Message>() -> OwnInterface {
 /// Every message the nodes send that ROS has no type for: what the interface package
 /// `ros/aeroswarm` must define, no more and no less (its test reads the package against this).
 pub fn own_interfaces() -> Vec<OwnInterface> {
-    vec![own::<SwarmTask>(), own::<TwistArray>()]
+    vec![
+        own::<CbbaConsensus>(),
+        own::<RelativeMeasurement>(),
+        own::<RelativeMeasurements>(),
+        own::<SwarmTask>(),
+        own::<TwistArray>(),
+    ]
 }
 
 #[cfg(test)]
@@ -568,6 +654,50 @@ mod tests {
         assert_eq!(s.matches("MSG: geometry_msgs/Pose\n").count(), 1);
         assert!(s.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"));
         assert_eq!(Odometry::full_name(), "nav_msgs/msg/Odometry");
+    }
+
+    #[test]
+    fn the_coordination_messages_round_trip_in_cdr_with_fixed_arrays_unprefixed() {
+        let m = RelativeMeasurements {
+            header: Header {
+                stamp: Time::from_secs(3.25),
+                frame_id: "robot_2/base_link".into(),
+            },
+            measurements: vec![RelativeMeasurement {
+                kind: RelativeMeasurement::RELATIVE_POSITION,
+                target: 7,
+                z: [4.5, -1.25],
+                covariance: [0.01, 0.0, 0.0, 0.02],
+            }],
+        };
+        let bytes = crate::raw::to_cdr(&m).unwrap();
+        // header (8 + 4 + 18 bytes of frame id) + sequence length 4, then kind 1, target 4
+        // after padding to 4, then 6 float64 after padding to 8, with no length for the arrays.
+        let header = 8 + 4 + "robot_2/base_link\0".len();
+        let seq = header.div_ceil(4) * 4 + 4;
+        let target = (seq + 1).div_ceil(4) * 4 + 4;
+        assert_eq!(bytes.len(), target.div_ceil(8) * 8 + 6 * 8);
+        let (back, _) = ros2_client::dds::rustdds::cdr_encoding::from_bytes::<
+            RelativeMeasurements,
+            byteorder::LittleEndian,
+        >(&bytes)
+        .unwrap();
+        assert_eq!(back, m);
+        assert!(RelativeMeasurements::schema().contains("MSG: aeroswarm/RelativeMeasurement\n"));
+        let c = CbbaConsensus {
+            robot: 3,
+            winning_bids: vec![1.5, 0.0],
+            winners: vec![3, -1],
+            timestamps: vec![Time::from_secs(1.0); 4],
+            ..Default::default()
+        };
+        let bytes = crate::raw::to_cdr(&c).unwrap();
+        let (back, _) = ros2_client::dds::rustdds::cdr_encoding::from_bytes::<
+            CbbaConsensus,
+            byteorder::LittleEndian,
+        >(&bytes)
+        .unwrap();
+        assert_eq!(back, c);
     }
 
     #[test]

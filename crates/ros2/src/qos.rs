@@ -43,7 +43,13 @@ pub fn clock() -> QosProfile {
 /// `map_server` and `multirobot_map_merge` publish them, so a subscriber that joins late (RViz,
 /// a planner) still gets the latest map at once. Subscribers must ask for transient local too.
 pub fn map() -> QosProfile {
-    reliable_keep_last(1).durability(Durability::TransientLocal)
+    latched_keep_last(1)
+}
+
+/// Reliable and transient local, keeping the last `depth` samples: a set of messages a late
+/// subscriber must get whole (`/swarm/tasks`, every task offered).
+pub fn latched_keep_last(depth: usize) -> QosProfile {
+    reliable_keep_last(depth).durability(Durability::TransientLocal)
 }
 
 /// `profile` as RustDDS policies, for raw endpoints made on the participant itself.

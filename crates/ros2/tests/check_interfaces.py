@@ -38,6 +38,12 @@ def main():
                 decoded[c.msgtype] = (n + 1, ok and same)
     for ty in sorted(own):
         n, ok = decoded.get(ty, (0, False))
+        # A type only ever sent inside another (RelativeMeasurement) is decoded with it.
+        inside = [c for c in own if c != ty and ty.replace("/msg/", "/") in (pkg / "msg" / f"{c.split('/')[-1]}.msg").read_text()]
+        if n == 0 and inside:
+            n2, ok2 = decoded.get(inside[0], (0, False))
+            check(n2 > 0 and ok2, f"{ty}: decoded inside {n2} recorded {inside[0]} messages, encoding back to the same bytes")
+            continue
         check(n > 0 and ok, f"{ty}: {n} recorded messages decode with the package's .msg and encode back to the same bytes")
     print(f"ros2 interface package: {passed()} checks passed", flush=True)
 

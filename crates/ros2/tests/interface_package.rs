@@ -45,12 +45,14 @@ fn fields(text: &str) -> String {
         .collect()
 }
 
-/// Packages a `.msg` text refers to (`geometry_msgs` of `geometry_msgs/Point position`).
+/// Other packages a `.msg` text refers to (`geometry_msgs` of `geometry_msgs/Point
+/// position`; a type of the package itself, `aeroswarm/RelativeMeasurement`, is no dependency).
 fn referenced_packages(text: &str) -> BTreeSet<String> {
     fields(text)
         .lines()
         .filter_map(|l| l.split_whitespace().next())
         .filter_map(|ty| ty.split_once('/').map(|(p, _)| p.to_string()))
+        .filter(|p| p != SwarmTask::PACKAGE)
         .collect()
 }
 
@@ -75,10 +77,23 @@ fn every_own_message_has_its_msg_file_with_the_same_fields_and_no_other() {
         let (_, text) = files.iter().find(|(s, _)| s == o.name).unwrap();
         assert_eq!(fields(text), o.definition, "msg/{}.msg", o.name);
         assert_eq!(o.full_name, format!("aeroswarm/msg/{}", o.name));
-        // rosidl: a message name is CamelCase, a field name lower snake case.
+        // rosidl: a message name is CamelCase, a field name lower snake case, a constant
+        // (`uint8 NAME=value`) upper snake case.
         assert!(o.name.starts_with(|c: char| c.is_ascii_uppercase()));
         for l in fields(text).lines() {
             let name = l.split_whitespace().nth(1).unwrap();
+            if let Some((constant, value)) = name.split_once('=') {
+                assert!(
+                    constant.starts_with(|c: char| c.is_ascii_uppercase())
+                        && constant
+                            .chars()
+                            .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+                        && !value.is_empty(),
+                    "msg/{}.msg: constant `{name}`",
+                    o.name
+                );
+                continue;
+            }
             assert!(
                 name.starts_with(|c: char| c.is_ascii_lowercase())
                     && name
@@ -170,7 +185,9 @@ fn the_checks_catch_a_changed_field() {
     );
     assert_ne!(fields("int32 a\n"), fields("int32 b\n"));
     assert_eq!(
-        referenced_packages("std_msgs/Header header\ngeometry_msgs/Point[] p\nuint8 k\n"),
+        referenced_packages(
+            "std_msgs/Header header\ngeometry_msgs/Point[] p\naeroswarm/TwistArray t\nuint8 k\n"
+        ),
         ["geometry_msgs", "std_msgs"].map(String::from).into()
     );
 }

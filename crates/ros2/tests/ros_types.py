@@ -4,7 +4,7 @@ import sys
 from dataclasses import dataclass
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint32
+from cyclonedds.idl.types import array, float32, float64, int8, int32, sequence, uint8, uint32
 
 checks = 0
 
@@ -158,3 +158,27 @@ class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
 class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
     header: Header
     twist: Twist
+
+
+@dataclass
+class RelativeMeasurement(IdlStruct, typename="aeroswarm::msg::dds_::RelativeMeasurement_"):
+    kind: uint8
+    target: int32
+    z: array[float64, 2]
+    covariance: array[float64, 4]
+
+
+@dataclass
+class RelativeMeasurements(IdlStruct, typename="aeroswarm::msg::dds_::RelativeMeasurements_"):
+    header: Header
+    measurements: sequence[RelativeMeasurement]
+
+
+@dataclass
+class CbbaConsensus(IdlStruct, typename="aeroswarm::msg::dds_::CbbaConsensus_"):
+    header: Header
+    robot: int32
+    position: Point
+    winning_bids: sequence[float64]
+    winners: sequence[int32]
+    timestamps: sequence[Time]
