@@ -10,8 +10,8 @@
 //! - [`raw`]: topics as undecoded CDR (bridging and recording any type);
 //! - [`control`]: the seed's `SwarmControlNode` done properly: formation commands and shows
 //!   in, certified transitions out (`/drone_i/planned_path`), tracked with `/drone_i/cmd_vel`;
-//! - [`coop`]: the coordination scenarios played out on ROS 2 topics (odom, swarm_pose,
-//!   scan, map, /swarm/map, /swarm/task);
+//! - [`coop`]: the second seed's coordination on live topics — distributed localization,
+//!   mapping and merging, CBBA over the network — and a player of `aeroswarm coop` scenarios;
 //! - [`ground`]: the controller's ground-robot mode (unicycles about a moving centre);
 //! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
 //! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
