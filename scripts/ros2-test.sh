@@ -17,6 +17,7 @@
 #  6. live coordination: `ros2 play` publishes a scenario's sensor streams, the `ros2 coop`
 #     nodes (localize in two processes, map, allocate with one robot killed) consume them,
 #     and Cyclone compares what they publish with the truth and the offline `aeroswarm coop`;
+#     a node's settings read back as ROS 2 parameters (rcl_interfaces services);
 #  6b. a stock launch file (ros/aeroswarm/launch/team.launch.xml) run as launch_ros runs it;
 #  7. the interface package ros/aeroswarm against the recordings (rosbags).
 # Usage: scripts/ros2-test.sh   (prints "ros2 total: N checks passed" at the end)
@@ -167,6 +168,10 @@ ip netns exec "$ns" env ROS_DOMAIN_ID=26 $B ros2 play localize examples/coop/loc
 pl=$!; pids+=("$pl")
 wait "$peer" || { cat "$work/coop-localize-peer.log"; exit 1; }
 cat "$work/coop-localize-peer.log"
+# The node's settings as ROS 2 parameters, through the rcl_interfaces services.
+inns "$venv/bin/python" crates/ros2/tests/params_peer.py 26 coop_localize robots=10 "host=['0-4']" \
+  run_for=300.0 kind="'localize'" | tee "$work/params.log"
+count "$work/params.log"
 kill -INT "$la" "$lb" "$pl"; wait "$la" "$lb" "$pl"
 grep -h "steps," "$work/coop-localize-a.log" "$work/coop-localize-b.log"
 count "$work/coop-localize-peer.log"

@@ -732,7 +732,9 @@ pub fn take_ros_args(argv: Vec<OsString>) -> Result<(Vec<OsString>, RosArgs)> {
     for w in &ros.warnings {
         eprintln!("warning: {w}");
     }
+    let mut ros = ros;
     if ros.is_empty() {
+        ros.settings = node_settings(own.get(2).map_or("", String::as_str), &own);
         return Ok((own.into_iter().map(OsString::from).collect(), ros));
     }
     let node = own.get(2).cloned().unwrap_or_default();
@@ -750,7 +752,66 @@ pub fn take_ros_args(argv: Vec<OsString>) -> Result<(Vec<OsString>, RosArgs)> {
     // Before a `--`, after which clap takes everything as positional.
     let at = own.iter().position(|a| a == "--").unwrap_or(own.len());
     own.splice(at..at, flags);
+    ros.settings = node_settings(&node, &own);
     Ok((own.into_iter().map(OsString::from).collect(), ros))
+}
+
+/// The settings of `aeroswarm ros2 NODE` as `argv` leaves them: every flag and argument, given
+/// or default, under its parameter name (the flag's, `run_for` for `--run-for`), typed as rcl
+/// types a `-p` value; what the node offers read-only through the ROS 2 parameter services.
+/// Empty when `argv` does not parse (clap then reports the error itself).
+fn node_settings(node: &str, argv: &[String]) -> Vec<Param> {
+    use clap::CommandFactory;
+    let cli = crate::Cli::command();
+    let Some(cmd) = cli
+        .find_subcommand("ros2")
+        .and_then(|r| r.find_subcommand(node))
+    else {
+        return Vec::new();
+    };
+    let Ok(m) = crate::Cli::command().try_get_matches_from(argv) else {
+        return Vec::new();
+    };
+    let Some(sub) = m
+        .subcommand_matches("ros2")
+        .and_then(|r| r.subcommand_matches(node))
+    else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for a in cmd.get_arguments() {
+        let id = a.get_id().as_str();
+        if id == "help" || id == "version" {
+            continue;
+        }
+        // A number the flag reads as f64 is a double parameter even when written `300`.
+        let double = a.get_value_parser().type_id() == std::any::TypeId::of::<f64>();
+        let typed = |t: &str| match rosargs::parse_value(t) {
+            Ok(ParamValue::Int(i)) if double => ParamValue::Double(i as f64),
+            Ok(v) => v,
+            Err(_) => ParamValue::String(t.to_string()),
+        };
+        let value = if matches!(a.get_action(), clap::ArgAction::SetTrue) {
+            ParamValue::Bool(sub.get_flag(id))
+        } else if let Some(raw) = sub.get_raw(id) {
+            let items: Vec<String> = raw.map(|v| v.to_string_lossy().into_owned()).collect();
+            let many = a.get_value_delimiter().is_some()
+                || a.get_num_args().is_some_and(|n| n.max_values() > 1)
+                || matches!(a.get_action(), clap::ArgAction::Append);
+            match (many, items.as_slice()) {
+                (false, [one]) => typed(one),
+                _ => ParamValue::Array(items.iter().map(|i| typed(i)).collect()),
+            }
+        } else {
+            continue;
+        };
+        out.push(Param {
+            node: None,
+            name: id.to_string(),
+            value,
+        });
+    }
+    out
 }
 
 /// The node's name before `__node`: what `Bus::new` is given for it, read from its own flags

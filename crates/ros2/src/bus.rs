@@ -80,6 +80,80 @@ pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
     ))
 }
 
+/// The node's options: its settings declared as ROS 2 parameters, which `ros2 param list|get`
+/// (the `rcl_interfaces` services ros2-client starts) read. They are read-only: a node's
+/// settings are fixed when it starts, and a set request is refused with the reason.
+fn parameters(settings: &[crate::rosargs::Param]) -> NodeOptions {
+    use crate::rosargs::ParamValue as P;
+    use ros2_client::ParameterValue as V;
+    fn value(v: &P) -> V {
+        match v {
+            P::Bool(b) => V::Boolean(*b),
+            P::Int(i) => V::Integer(*i),
+            P::Double(d) => V::Double(*d),
+            P::String(s) => V::String(s.clone()),
+            P::Array(items) => match items.first() {
+                Some(P::Bool(_)) => V::BooleanArray(
+                    items
+                        .iter()
+                        .filter_map(|i| match i {
+                            P::Bool(b) => Some(*b),
+                            _ => None,
+                        })
+                        .collect(),
+                ),
+                Some(P::Int(_)) => V::IntegerArray(
+                    items
+                        .iter()
+                        .filter_map(|i| match i {
+                            P::Int(n) => Some(*n),
+                            _ => None,
+                        })
+                        .collect(),
+                ),
+                Some(P::Double(_)) => V::DoubleArray(
+                    items
+                        .iter()
+                        .filter_map(|i| match i {
+                            P::Double(d) => Some(*d),
+                            P::Int(n) => Some(*n as f64),
+                            _ => None,
+                        })
+                        .collect(),
+                ),
+                _ => V::StringArray(
+                    items
+                        .iter()
+                        .map(|i| match i {
+                            P::String(s) => s.clone(),
+                            other => format!("{other:?}"),
+                        })
+                        .collect(),
+                ),
+            },
+        }
+    }
+    let fixed: Vec<(String, V)> = settings
+        .iter()
+        .map(|p| (p.name.clone(), value(&p.value)))
+        .collect();
+    let mut o = NodeOptions::new();
+    for (name, v) in &fixed {
+        o = o.declare_parameter(name, v.clone());
+    }
+    // The validator also sees the declarations: a setting's own value passes, any other is
+    // refused.
+    o.parameter_validator(Box::new(move |name, v| {
+        if fixed.iter().any(|(n, f)| n == name && f == v) {
+            return Ok(());
+        }
+        Err(format!(
+            "`{name}` is read-only: aeroswarm fixes a node's settings when it starts; \
+             restart it with --ros-args -p {name}:=VALUE"
+        ))
+    }))
+}
+
 impl Bus {
     /// A node first called `name`, renamed, moved and remapped by `ros_args`, on `domain`,
     /// recording to `record` when given.
@@ -95,7 +169,7 @@ impl Bus {
         let node = ctx
             .new_node(
                 NodeName::new(&names.namespace, &names.name).map_err(dds)?,
-                NodeOptions::new(),
+                parameters(&ros_args.settings),
             )
             .map_err(dds)?;
         let recorder = match record {

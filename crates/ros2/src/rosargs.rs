@@ -100,6 +100,9 @@ pub struct RosArgs {
     pub log_level: Option<String>,
     /// Warnings to print (deprecated syntax).
     pub warnings: Vec<String>,
+    /// The node's settings as they stand after parsing (every flag, given or default, by its
+    /// parameter name), offered read-only through the ROS 2 parameter services.
+    pub settings: Vec<Param>,
 }
 
 impl RosArgs {
