@@ -5,7 +5,8 @@
 # namespace (RustDDS will not use loopback for discovery); nothing in it connects to any other.
 #
 #  1. the controller against an independent DDS (Cyclone DDS, Python): commands, bad commands,
-#     paths, cmd_vel, convergence; its MCAP recording read back with mcap_ros2;
+#     paths, cmd_vel, convergence; its MCAP recording read back with mcap_ros2; 1b. 100 drones
+#     on per-drone topics played by Cyclone, flown to a circle by the controller;
 #  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
 #     DDS, compared with its certificate and with the in-process simulation; 2b. the same on
 #     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2;
@@ -59,6 +60,12 @@ inns "$venv/bin/python" crates/ros2/tests/cyclone_peer.py 17 | tee "$work/peer.l
 kill -INT "$node"; wait "$node"
 inns "$venv/bin/python" crates/ros2/tests/check_recording.py "$work/control-peer.mcap" | tee -a "$work/peer.log"
 count "$work/peer.log"
+echo "== 1b. per-drone control of 100 drones played by Cyclone: all heard, circle reached, separation kept"
+ip netns exec "$ns" env ROS_DOMAIN_ID=18 $B ros2 control --drones 100 --run-for 200 > "$work/control-fleet.log" 2>&1 &
+node=$!; pids+=("$node")
+inns "$venv/bin/python" crates/ros2/tests/cyclone_fleet_peer.py 18 100 | tee "$work/fleet.log"
+kill -INT "$node"; wait "$node"
+count "$work/fleet.log"
 
 echo "== 2. the demo show over DDS: controller and simulator as two processes"
 $B plan examples/seed-demo.toml --out "$work/plan" > /dev/null
