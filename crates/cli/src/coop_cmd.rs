@@ -9,14 +9,14 @@ use serde::de::DeserializeOwned;
 
 use crate::cmd::{invalid, io_fail};
 
-/// Which scenario.
+/// Which coordination problem.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum Kind {
-    /// Cooperative localization: `localization.png`, `tracks.csv`.
+    /// Cooperative localization (`aeroswarm coop` writes `localization.png`, `tracks.csv`).
     Localize,
-    /// Map merging: `map.png`.
+    /// Mapping and map merging (`aeroswarm coop` writes `map.png`).
     Map,
-    /// Task allocation: `allocation.png`.
+    /// Task allocation (`aeroswarm coop` writes `allocation.png`).
     Allocate,
 }
 
