@@ -784,12 +784,34 @@ fn node_settings(node: &str, argv: &[String]) -> Vec<Param> {
         if id == "help" || id == "version" {
             continue;
         }
-        // A number the flag reads as f64 is a double parameter even when written `300`.
-        let double = a.get_value_parser().type_id() == std::any::TypeId::of::<f64>();
-        let typed = |t: &str| match rosargs::parse_value(t) {
-            Ok(ParamValue::Int(i)) if double => ParamValue::Double(i as f64),
-            Ok(v) => v,
-            Err(_) => ParamValue::String(t.to_string()),
+        // Typed by what the flag reads: a number the flag reads as f64 is a double even when
+        // written `300`, an integer flag an integer, anything else (text, paths, choices)
+        // text as given — never re-read by rcl's rules (`--host 010` is robots "010").
+        let parser = a.get_value_parser().type_id();
+        let of = |t: std::any::TypeId| parser == t;
+        use std::any::TypeId;
+        let typed = |t: &str| {
+            let text = || ParamValue::String(t.to_string());
+            if of(TypeId::of::<f64>()) {
+                t.parse::<f64>().map_or_else(|_| text(), ParamValue::Double)
+            } else if [
+                TypeId::of::<usize>(),
+                TypeId::of::<u64>(),
+                TypeId::of::<u32>(),
+                TypeId::of::<u16>(),
+                TypeId::of::<u8>(),
+                TypeId::of::<i64>(),
+                TypeId::of::<i32>(),
+            ]
+            .into_iter()
+            .any(of)
+            {
+                t.parse::<i64>().map_or_else(|_| text(), ParamValue::Int)
+            } else if of(TypeId::of::<bool>()) {
+                t.parse::<bool>().map_or_else(|_| text(), ParamValue::Bool)
+            } else {
+                text()
+            }
         };
         let value = if matches!(a.get_action(), clap::ArgAction::SetTrue) {
             ParamValue::Bool(sub.get_flag(id))

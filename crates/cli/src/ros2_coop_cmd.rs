@@ -84,7 +84,7 @@ pub struct PlayArgs {
     pub kind: Kind,
     /// The scenario file (TOML, as `aeroswarm coop` reads it).
     pub scenario: PathBuf,
-    /// Simulated seconds per wall second.
+    /// Simulated seconds per wall second (0.001 to 1000).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// Wait this long for every stream to have a subscriber before playing (s).
@@ -289,7 +289,7 @@ pub fn play(
     common: CoopConfig,
     within: &dyn Fn(&str, f64, f64, f64) -> Result<()>,
 ) -> Result<()> {
-    within("--speed", a.speed, 0.0, 1000.0)?;
+    within("--speed", a.speed, 1e-3, 1000.0)?;
     within("--wait", a.wait, 0.0, 3600.0)?;
     within(
         "--arrive-after",

@@ -1669,7 +1669,7 @@ fn ros2_coop_and_play_refuse_bad_settings_clearly() {
                 "--speed",
                 "0",
             ],
-            "--speed must be within (0, 1000], got 0",
+            "--speed must be within [0.001, 1000], got 0",
         ),
         (
             vec!["ros2", "play", "map", "examples/coop/nosuch.toml"],

@@ -182,3 +182,52 @@ fn same_seed_same_run_and_bad_scenarios_are_named() {
         assert!(e.contains(want), "{e}");
     }
 }
+
+/// A measurement or neighbour with a number that is not finite (from a network, say) never
+/// passes the gate, so it cannot turn the estimate into NaN — even with the gate open.
+#[test]
+fn a_non_finite_measurement_or_neighbour_is_rejected_not_fused() {
+    use aeroswarm_coop::localization::distributed::LocalFilter;
+    use aeroswarm_coop::localization::model::{Cov, Measurement, State};
+    use nalgebra::Matrix2;
+    let x = State::from([0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let p = Cov::identity() * 0.1;
+    let r = Matrix2::identity() * 0.01;
+    let neighbour = (
+        State::from([5.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        Cov::identity() * 0.1,
+    );
+    for gate in [9.21, f64::INFINITY] {
+        let mut f = LocalFilter::new(x, p, ProcessNoise::default(), gate);
+        let bad = [
+            (
+                Measurement::RangeBearing {
+                    target: 1,
+                    z: [f64::NAN, 0.0],
+                },
+                Some(neighbour),
+            ),
+            (
+                Measurement::Fix {
+                    z: [f64::INFINITY, 0.0],
+                },
+                None,
+            ),
+            (
+                Measurement::RangeBearing {
+                    target: 1,
+                    z: [5.0, 0.0],
+                },
+                Some((
+                    State::from([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                    Cov::identity(),
+                )),
+            ),
+        ];
+        for (m, nb) in bad {
+            assert!(!f.update(&m, &r, nb.as_ref()), "{m:?} with gate {gate}");
+        }
+        assert_eq!(f.rejected, 3);
+        assert!(f.x.iter().all(|v| v.is_finite()) && f.p.iter().all(|v| v.is_finite()));
+    }
+}

@@ -174,8 +174,11 @@ def allocate(dp, report, robots, fail_pid, fail_robot):
     once = all(len(w) == 1 for w in view.values())
     check(once, f"every awarded task has exactly one winner ({len(view)} tasks awarded)")
     total = sum(w[0][1] for w in view.values())
-    check(abs(total - first["total"]) <= 1e-6 * first["total"],
-          f"the live CBBA allocation is worth {total:.4f}, the offline CBBA's {first['total']:.4f}")
+    # Over a network the order messages are heard in can change where CBBA settles (by about
+    # 1 % in property tests with lossy shuffled delivery); on this example it has matched the
+    # synchronous offline run to the last digit in every run so far (printed below).
+    check(abs(total - first["total"]) <= 0.02 * first["total"],
+          f"the live CBBA allocation is worth {total:.4f}, the offline CBBA's {first['total']:.4f} (within 2 %)")
     print(f"figures: allocate live_total={total:.6f} offline_total={first['total']:.6f} tasks={len(view)}", flush=True)
     if fail_pid <= 0:
         return

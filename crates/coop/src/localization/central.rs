@@ -122,7 +122,8 @@ impl CentralEkf {
             }
             if iter == 0 {
                 let d2 = (nu.transpose() * s_inv * nu)[0];
-                if d2 > self.gate {
+                // A NaN distance is outside the gate too.
+                if d2.is_nan() || d2 > self.gate {
                     self.rejected += 1;
                     return false;
                 }

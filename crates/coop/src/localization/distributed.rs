@@ -70,7 +70,11 @@ impl LocalFilter {
             self.rejected += 1;
             return false;
         };
-        if (nu.transpose() * s_inv * nu)[0] > self.gate {
+        // A measurement, noise or neighbour that is not finite (a bad message on a network) is
+        // refused even with the gate open.
+        let finite = nu.iter().chain(s.iter()).all(|v| v.is_finite());
+        let d2 = (nu.transpose() * s_inv * nu)[0];
+        if !finite || d2.is_nan() || d2 > self.gate {
             self.rejected += 1;
             return false;
         }

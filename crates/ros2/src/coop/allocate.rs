@@ -25,6 +25,8 @@ use crate::qos;
 
 /// Most tasks a team allocates.
 pub const MAX_TASKS: usize = 10_000;
+/// Furthest a peer's timestamps may be ahead of this node's clock (s).
+pub const MAX_CLOCK_AHEAD_S: f64 = 10.0;
 
 /// Settings of the allocation node.
 #[derive(Debug, Clone)]
@@ -54,6 +56,8 @@ pub struct AllocateReport {
     pub heard: u64,
     /// Robots taken as failed.
     pub failed: Vec<usize>,
+    /// Network messages refused (malformed, another team size, a clock far ahead).
+    pub refused: u64,
     /// Tasks known at the end.
     pub tasks: usize,
     /// Per hosted robot: the tasks it won, with its bids.
@@ -102,7 +106,10 @@ pub fn run(cfg: &AllocateConfig, log: &mut dyn FnMut(&str)) -> Result<AllocateRe
     let awards: Pub<SwarmTask> = bus.publisher("swarm/task", qos::reliable_keep_last(1000))?;
     let mut odom: Vec<(usize, Sub<Odometry>)> = Vec::new();
     for &i in &cfg.team.host {
-        odom.push((i, bus.subscription(&format!("robot_{i}/odom"), qos::map())?));
+        odom.push((
+            i,
+            bus.subscription(&format!("robot_{i}/odom"), qos::ros_default())?,
+        ));
     }
     let n = cfg.team.robots;
     let mut node = Node {
@@ -139,7 +146,7 @@ pub fn run(cfg: &AllocateConfig, log: &mut dyn FnMut(&str)) -> Result<AllocateRe
         }
         let mut changed = node.take_tasks();
         while let Some(m) = cbba_sub.take() {
-            changed |= node.hear(&m);
+            changed |= node.hear(&m, log);
         }
         changed |= node.notice_silence(log);
         changed |= node.round(&cbba_pub);
@@ -169,6 +176,12 @@ pub fn run(cfg: &AllocateConfig, log: &mut dyn FnMut(&str)) -> Result<AllocateRe
 
 impl Node<'_> {
     fn join(&mut self, i: usize, at: P2, log: &mut dyn FnMut(&str)) {
+        if !(at.x.is_finite() && at.y.is_finite()) {
+            return;
+        }
+        // Bids are from where a robot joined (its route starts there); the radio range is
+        // judged from where it is now.
+        self.positions[i] = Some(at);
         if self.agents.contains_key(&i) {
             return;
         }
@@ -177,7 +190,6 @@ impl Node<'_> {
             a.add_task(self.tasks[&j]);
         }
         self.agents.insert(i, a);
-        self.positions[i] = Some(at);
         log(&format!(
             "coop allocate: robot {i} joins at ({:.1}, {:.1})",
             at.x, at.y
@@ -215,27 +227,74 @@ impl Node<'_> {
         (a - b).norm() <= self.cfg.range_m
     }
 
-    /// Hears a message from the network (hosted robots hear each other directly).
-    fn hear(&mut self, m: &CbbaConsensus) -> bool {
-        let Ok(k) = usize::try_from(m.robot) else {
-            return false;
-        };
-        if k >= self.cfg.team.robots || self.cfg.team.hosts(k) {
-            return false;
+    /// A network message as CBBA takes it, or why not: from a robot of the team not run
+    /// here, one timestamp per robot, bids finite and not negative, no timestamp more than
+    /// [`MAX_CLOCK_AHEAD_S`] ahead of this clock (one peer's bad clock would otherwise make
+    /// every honest message look old, through every robot that heard it).
+    fn consensus(&self, m: &CbbaConsensus) -> Result<Consensus, String> {
+        let n = self.cfg.team.robots;
+        let k = usize::try_from(m.robot)
+            .ok()
+            .filter(|&k| k < n && !self.cfg.team.hosts(k))
+            .ok_or_else(|| format!("robot {} is not a robot of the team run elsewhere", m.robot))?;
+        if m.timestamps.len() != n {
+            return Err(format!(
+                "robot {k} sends {} timestamps for a team of {n} (a node started with another \
+                 --robots?)",
+                m.timestamps.len()
+            ));
         }
+        let taken = self.taken.min(m.winning_bids.len()).min(m.winners.len());
+        let y = m.winning_bids[..taken].to_vec();
+        if y.iter().any(|b| !(b.is_finite() && *b >= 0.0)) {
+            return Err(format!(
+                "robot {k} sends a bid that is not a finite positive number"
+            ));
+        }
+        let horizon = now_ns().saturating_add((MAX_CLOCK_AHEAD_S * 1e9) as u64);
+        let s: Vec<u64> = m
+            .timestamps
+            .iter()
+            .map(|t| stamp_ns(t).max(0) as u64)
+            .collect();
+        if s.iter().any(|&t| t > horizon) {
+            return Err(format!(
+                "robot {k} sends timestamps more than {MAX_CLOCK_AHEAD_S} s ahead of this clock"
+            ));
+        }
+        if !(m.position.x.is_finite() && m.position.y.is_finite()) {
+            return Err(format!("robot {k} sends a position that is not finite"));
+        }
+        Ok(Consensus {
+            robot: k,
+            y,
+            z: m.winners[..taken]
+                .iter()
+                .map(|&w| usize::try_from(w).ok())
+                .collect(),
+            s,
+        })
+    }
+
+    /// Hears a message from the network (hosted robots hear each other directly).
+    fn hear(&mut self, m: &CbbaConsensus, log: &mut dyn FnMut(&str)) -> bool {
+        let c = match self.consensus(m) {
+            Ok(c) => c,
+            Err(why) => {
+                self.report.refused += 1;
+                if self.report.refused == 1 {
+                    log(&format!(
+                        "coop allocate: message refused (first of its kind): {why}"
+                    ));
+                }
+                return false;
+            }
+        };
+        let k = c.robot;
         let at = P2::new(m.position.x, m.position.y);
         self.positions[k] = Some(at);
         self.last_heard[k] = Some(Instant::now());
         self.failed[k] = false;
-        let c = Consensus {
-            robot: k,
-            y: m.winning_bids.clone(),
-            z: m.winners.iter().map(|&w| usize::try_from(w).ok()).collect(),
-            s: m.timestamps
-                .iter()
-                .map(|t| stamp_ns(t).max(0) as u64)
-                .collect(),
-        };
         let mut changed = false;
         let ids: Vec<usize> = self.agents.keys().copied().collect();
         for i in ids {
@@ -259,7 +318,9 @@ impl Node<'_> {
                 for a in self.agents.values_mut() {
                     a.forget(k);
                 }
-                self.report.failed.push(k);
+                if !self.report.failed.contains(&k) {
+                    self.report.failed.push(k);
+                }
                 log(&format!(
                     "coop allocate: robot {k} silent for {} s: its tasks are bid for again",
                     self.cfg.silence_s

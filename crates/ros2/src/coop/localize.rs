@@ -55,20 +55,41 @@ pub struct LocalizeReport {
     pub rejected: u64,
     /// Steps that went ahead after waiting `wait_s`.
     pub timed_out: u64,
+    /// Inputs dropped: not finite, too large, stamped at or before the step already taken, or
+    /// more than [`MAX_STEP_S`] after it.
+    pub dropped: u64,
 }
+
+/// Most measurements in one `RelativeMeasurements` (a larger message is dropped whole).
+pub const MAX_MEASUREMENTS: usize = 256;
+/// Most messages of one kind waiting for their step, per robot (the oldest go first).
+pub const MAX_QUEUE: usize = 10_000;
+/// Longest step (s): odometry stamped further after the last step is dropped, so that one
+/// wrong stamp cannot jump a filter into the future.
+pub const MAX_STEP_S: f64 = 60.0;
+/// Estimates kept per robot for picking the one before a step.
+const HISTORY: usize = 64;
 
 /// Keys are stamps in nanoseconds.
 type Queue<T> = BTreeMap<i64, T>;
+
+/// Inserts, dropping the oldest beyond [`MAX_QUEUE`].
+fn enqueue<T>(q: &mut Queue<T>, k: i64, v: T) {
+    q.insert(k, v);
+    while q.len() > MAX_QUEUE {
+        q.pop_first();
+    }
+}
 
 /// One hosted robot.
 struct Robot {
     id: usize,
     filter: Option<LocalFilter>,
     last_ns: i64,
-    odom: Queue<(f64, f64)>,
+    /// Forward speed and yaw rate, and when they arrived (a step waits from then).
+    odom: Queue<((f64, f64), Instant)>,
     relative: Queue<Vec<RelativeMeasurement>>,
     fixes: Queue<([f64; 2], Matrix2<f64>)>,
-    waiting: Option<Instant>,
     initial: Sub<PoseWithCovarianceStamped>,
     odom_sub: Sub<Odometry>,
     relative_sub: Sub<RelativeMeasurements>,
@@ -80,8 +101,9 @@ struct Robot {
 type Heard = Vec<VecDeque<(i64, State, Cov)>>;
 
 /// A 6-state estimate from a ROS pose with covariance (x, y, yaw; the velocity states get a
-/// loose prior: the odometry sets them at the first step).
-pub fn estimate(p: &PoseWithCovariance) -> (State, Cov) {
+/// loose prior: the odometry sets them at the first step); `None` unless every number is
+/// finite.
+pub fn estimate(p: &PoseWithCovariance) -> Option<(State, Cov)> {
     let x = State::from([
         p.pose.position.x,
         p.pose.position.y,
@@ -100,7 +122,7 @@ pub fn estimate(p: &PoseWithCovariance) -> (State, Cov) {
     for k in 3..6 {
         c[(k, k)] = 0.01;
     }
-    (x, c)
+    (x.iter().chain(c.iter()).all(|v| v.is_finite())).then_some((x, c))
 }
 
 /// Runs the node until stopped.
@@ -122,8 +144,8 @@ pub fn run(cfg: &LocalizeConfig, log: &mut dyn FnMut(&str)) -> Result<LocalizeRe
             odom: Queue::new(),
             relative: Queue::new(),
             fixes: Queue::new(),
-            waiting: None,
-            initial: bus.subscription(&format!("robot_{i}/initialpose"), qos::map())?,
+            // Volatile: matches RViz's and AMCL's /initialpose writers as well as latched ones.
+            initial: bus.subscription(&format!("robot_{i}/initialpose"), qos::ros_default())?,
             odom_sub: bus.subscription(&format!("robot_{i}/odom"), q.clone())?,
             relative_sub: bus.subscription(&format!("robot_{i}/relative"), q.clone())?,
             fix_sub: bus.subscription(&format!("robot_{i}/fix"), q.clone())?,
@@ -149,13 +171,15 @@ pub fn run(cfg: &LocalizeConfig, log: &mut dyn FnMut(&str)) -> Result<LocalizeRe
         let mut busy = false;
         for (j, sub) in &others {
             while let Some(m) = sub.take() {
-                let (x, p) = estimate(&m.pose);
-                remember(&mut heard[*j], stamp_ns(&m.header.stamp), x, p);
+                match estimate(&m.pose) {
+                    Some((x, p)) => remember(&mut heard[*j], stamp_ns(&m.header.stamp), x, p),
+                    None => report.dropped += 1,
+                }
                 busy = true;
             }
         }
         for r in &mut robots {
-            busy |= r.drain(cfg, gate, log);
+            busy |= r.drain(cfg, gate, &mut report, log);
             while r.try_step(cfg, &mut heard, &mut report) {
                 busy = true;
             }
@@ -166,8 +190,14 @@ pub fn run(cfg: &LocalizeConfig, log: &mut dyn FnMut(&str)) -> Result<LocalizeRe
     }
     log(&format!(
         "coop localize: {} steps, {} relative measurements fused ({} without a neighbour \
-         estimate), {} rejected by the gates, {} steps after waiting {} s",
-        report.steps, report.fused, report.unmatched, report.rejected, report.timed_out, cfg.wait_s
+         estimate), {} rejected by the gates, {} steps after waiting {} s, {} inputs dropped",
+        report.steps,
+        report.fused,
+        report.unmatched,
+        report.rejected,
+        report.timed_out,
+        cfg.wait_s,
+        report.dropped
     ));
     bus.finish()?;
     Ok(report)
@@ -179,7 +209,7 @@ fn remember(h: &mut VecDeque<(i64, State, Cov)>, ns: i64, x: State, p: Cov) {
         return;
     }
     h.push_back((ns, x, p));
-    while h.len() > 8 {
+    while h.len() > HISTORY {
         h.pop_front();
     }
 }
@@ -190,45 +220,75 @@ fn matrix2(c: &[f64; 4]) -> Matrix2<f64> {
 }
 
 impl Robot {
-    /// Takes what arrived; true if anything did.
-    fn drain(&mut self, cfg: &LocalizeConfig, gate: f64, log: &mut dyn FnMut(&str)) -> bool {
+    /// Takes what arrived (before the filter starts, only the initial pose); true if
+    /// anything did.
+    fn drain(
+        &mut self,
+        cfg: &LocalizeConfig,
+        gate: f64,
+        report: &mut LocalizeReport,
+        log: &mut dyn FnMut(&str),
+    ) -> bool {
         let mut got = false;
         while let Some(m) = self.initial.take() {
-            if self.filter.is_none() {
-                let (x, p) = estimate(&m.pose);
-                self.filter = Some(LocalFilter::new(x, p, cfg.noise, gate));
-                self.last_ns = stamp_ns(&m.header.stamp);
-                log(&format!("coop localize: robot {} starts", self.id));
+            got = true;
+            if self.filter.is_some() {
+                continue;
             }
-            got = true;
+            match estimate(&m.pose) {
+                Some((x, p)) => {
+                    self.filter = Some(LocalFilter::new(x, p, cfg.noise, gate));
+                    self.last_ns = stamp_ns(&m.header.stamp);
+                    log(&format!("coop localize: robot {} starts", self.id));
+                }
+                None => report.dropped += 1,
+            }
         }
+        let started = self.filter.is_some();
+        let fresh = |k: i64, last: i64| started && k > last;
         while let Some(m) = self.odom_sub.take() {
-            let t = &m.twist.twist;
-            self.odom
-                .insert(stamp_ns(&m.header.stamp), (t.linear.x, t.angular.z));
             got = true;
+            let (k, t) = (stamp_ns(&m.header.stamp), &m.twist.twist);
+            let (v, w) = (t.linear.x, t.angular.z);
+            if fresh(k, self.last_ns) && v.is_finite() && w.is_finite() {
+                enqueue(&mut self.odom, k, ((v, w), Instant::now()));
+            } else if started {
+                report.dropped += 1;
+            }
         }
         while let Some(m) = self.relative_sub.take() {
-            self.relative
-                .insert(stamp_ns(&m.header.stamp), m.measurements);
             got = true;
+            let k = stamp_ns(&m.header.stamp);
+            let finite =
+                |r: &RelativeMeasurement| r.z.iter().chain(&r.covariance).all(|v| v.is_finite());
+            let ok = m.measurements.len() <= MAX_MEASUREMENTS;
+            if fresh(k, self.last_ns) && ok {
+                let before = m.measurements.len();
+                let kept: Vec<RelativeMeasurement> =
+                    m.measurements.into_iter().filter(finite).collect();
+                report.dropped += (before - kept.len()) as u64;
+                enqueue(&mut self.relative, k, kept);
+            } else if started {
+                report.dropped += 1;
+            }
         }
         while let Some(m) = self.fix_sub.take() {
-            let p = &m.pose;
-            let c = &p.covariance.0;
-            self.fixes.insert(
-                stamp_ns(&m.header.stamp),
-                (
-                    [p.pose.position.x, p.pose.position.y],
-                    Matrix2::new(c[0], c[1], c[6], c[7]),
-                ),
-            );
             got = true;
+            let (k, p) = (stamp_ns(&m.header.stamp), &m.pose);
+            let c = &p.covariance.0;
+            let z = [p.pose.position.x, p.pose.position.y];
+            let r = Matrix2::new(c[0], c[1], c[6], c[7]);
+            if fresh(k, self.last_ns) && z.iter().chain(r.iter()).all(|v| v.is_finite()) {
+                enqueue(&mut self.fixes, k, (z, r));
+            } else if started {
+                report.dropped += 1;
+            }
         }
         got
     }
 
-    /// Takes the next step if it is ready (or has waited long enough); true if it did.
+    /// Takes the next step if it is ready (or its odometry has waited `wait_s`); true if
+    /// it did, or dropped the step.
     fn try_step(
         &mut self,
         cfg: &LocalizeConfig,
@@ -238,39 +298,40 @@ impl Robot {
         let Some(filter) = self.filter.as_mut() else {
             return false;
         };
-        let Some((&ns, &(v, w))) = self.odom.first_key_value() else {
+        let Some((&ns, &((v, w), arrived))) = self.odom.first_key_value() else {
             return false;
         };
-        if ns <= self.last_ns {
+        let dt = (ns - self.last_ns) as f64 * 1e-9;
+        if ns <= self.last_ns || dt > MAX_STEP_S {
             self.odom.remove(&ns);
+            report.dropped += 1;
             return true;
         }
-        let since = *self.waiting.get_or_insert_with(Instant::now);
-        let late = since.elapsed().as_secs_f64() >= cfg.wait_s;
-        let measured = self.relative.get(&ns).cloned();
-        let ready = match &measured {
-            None => false,
-            // Every target's estimate of the step before (stamped at or after the last step).
-            Some(ms) => ms.iter().all(|m| {
-                heard
-                    .get(m.target as usize)
-                    .and_then(|h| h.back())
-                    .is_some_and(|b| b.0 >= self.last_ns)
-            }),
-        };
+        let late = arrived.elapsed().as_secs_f64() >= cfg.wait_s;
+        // The measurements of this step: stamped after the last step, up to this one. The
+        // step is complete once a relative message at or after its stamp has come.
+        let complete = self.relative.range(ns..).next().is_some();
+        let measured: Vec<RelativeMeasurement> = self
+            .relative
+            .range(self.last_ns + 1..=ns)
+            .flat_map(|(_, ms)| ms.iter().cloned())
+            .filter(|m| usize::try_from(m.target).is_ok_and(|t| t != self.id && t < heard.len()))
+            .collect();
+        // Every target's estimate of the step before (stamped at or after the last step).
+        let neighbours_in = measured.iter().all(|m| {
+            heard[m.target as usize]
+                .back()
+                .is_some_and(|b| b.0 >= self.last_ns)
+        });
+        let ready = complete && neighbours_in;
         if !ready && !late {
             return false;
         }
         report.timed_out += u64::from(!ready);
-        let dt = (ns - self.last_ns) as f64 * 1e-9;
         filter.predict(v, w, dt);
-        for m in measured.unwrap_or_default() {
-            let Some(meas) = measurement(&m) else {
-                continue;
-            };
-            let before = heard
-                .get(m.target as usize)
-                .and_then(|h| h.iter().rev().find(|e| e.0 < ns));
+        for m in &measured {
+            let Some(meas) = measurement(m) else { continue };
+            let before = heard[m.target as usize].iter().rev().find(|e| e.0 < ns);
             match before {
                 Some(&(_, x, p)) => {
                     let ok = filter.update(&meas, &matrix2(&m.covariance), Some(&(x, p)));
@@ -296,10 +357,8 @@ impl Robot {
         });
         remember(&mut heard[self.id], ns, filter.x, filter.p);
         self.odom.remove(&ns);
-        self.relative.remove(&ns);
         self.relative.retain(|k, _| *k > ns);
         self.last_ns = ns;
-        self.waiting = None;
         report.steps += 1;
         true
     }
@@ -314,5 +373,34 @@ fn measurement(m: &RelativeMeasurement) -> Option<Measurement> {
             Some(Measurement::RelativePosition { target, z: m.z })
         }
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_estimate_with_a_number_that_is_not_finite_is_refused() {
+        let mut p = PoseWithCovariance::default();
+        p.pose.position.x = 2.0;
+        p.covariance.0[0] = 0.25;
+        let (x, c) = estimate(&p).unwrap();
+        assert_eq!((x[0], c[(0, 0)], c[(3, 3)]), (2.0, 0.25, 0.01));
+        p.covariance.0[7] = f64::NAN;
+        assert!(estimate(&p).is_none());
+        p.covariance.0[7] = 0.0;
+        p.pose.position.y = f64::INFINITY;
+        assert!(estimate(&p).is_none());
+    }
+
+    #[test]
+    fn queues_keep_the_newest_up_to_their_limit() {
+        let mut q: Queue<u8> = Queue::new();
+        for k in 0..(MAX_QUEUE as i64 + 5) {
+            enqueue(&mut q, k, 0);
+        }
+        assert_eq!(q.len(), MAX_QUEUE);
+        assert_eq!(*q.first_key_value().unwrap().0, 5);
     }
 }

@@ -23,6 +23,12 @@ use crate::qos;
 
 /// Most cells a side of a map (the grids are square).
 pub const MAX_MAP_CELLS: usize = 8000;
+/// Most cells over all robots' maps (memory: about 6 bytes a cell).
+pub const MAX_TOTAL_CELLS: usize = 100_000_000;
+/// Most beams in one scan (a larger scan is dropped).
+pub const MAX_BEAMS: usize = 100_000;
+/// Most scans, and most poses, waiting for their partner per robot (the oldest go first).
+pub const MAX_PENDING: usize = 1000;
 
 /// Settings of the mapping node.
 #[derive(Debug, Clone)]
@@ -54,6 +60,19 @@ impl MapConfig {
                 "map: size / resolution must be positive and at most {MAX_MAP_CELLS} cells a \
                  side, got {} / {}",
                 self.size_m, self.resolution_m
+            )));
+        }
+        let side = cells.round() as usize;
+        if self.robots.saturating_mul(side * side) > MAX_TOTAL_CELLS {
+            return Err(Ros2Error::Config(format!(
+                "map: {} robots' maps of {side} x {side} cells exceed {MAX_TOTAL_CELLS} cells in all",
+                self.robots
+            )));
+        }
+        if !(self.search_m > 0.0 && self.search_m <= self.size_m) {
+            return Err(Ros2Error::Config(format!(
+                "map: the pose search must be positive and at most the map's side ({} m), got {}",
+                self.size_m, self.search_m
             )));
         }
         if self.init_poses.len() > 1 && self.init_poses.len() != self.robots {
@@ -90,12 +109,14 @@ pub struct MapReport {
     pub sweeps: u64,
     /// Merges published.
     pub merges: u64,
+    /// Scans and poses dropped as unusable.
+    pub dropped: u64,
 }
 
 struct Mapper {
     grid: LogOdds,
     done: BTreeSet<i64>,
-    scans: BTreeMap<i64, LaserScan>,
+    scans: BTreeMap<i64, Scan>,
     poses: BTreeMap<i64, Pose2>,
     scan_sub: Sub<LaserScan>,
     pose_sub: Sub<PoseStamped>,
@@ -103,26 +124,38 @@ struct Mapper {
 }
 
 impl Mapper {
-    /// Takes what arrived and integrates every sweep whose pose is known; sweeps integrated.
-    fn work(&mut self) -> u64 {
+    /// Takes what arrived and integrates every sweep whose pose is known; (sweeps
+    /// integrated, inputs dropped as unusable).
+    fn work(&mut self, reach_m: f64) -> (u64, u64) {
+        let mut dropped = 0;
         while let Some(s) = self.scan_sub.take() {
             let k = stamp_ns(&s.header.stamp);
-            if !self.done.contains(&k) {
-                self.scans.insert(k, s);
+            match scan(&s, reach_m) {
+                Some(sc) if !self.done.contains(&k) => {
+                    self.scans.insert(k, sc);
+                    while self.scans.len() > MAX_PENDING {
+                        self.scans.pop_first();
+                    }
+                }
+                Some(_) => {}
+                None => dropped += 1,
             }
         }
         while let Some(p) = self.pose_sub.take() {
             let k = stamp_ns(&p.header.stamp);
-            if !self.done.contains(&k) {
-                let q = &p.pose;
-                self.poses.insert(
-                    k,
-                    Pose2 {
-                        x: q.position.x,
-                        y: q.position.y,
-                        theta: yaw(q),
-                    },
-                );
+            let q = &p.pose;
+            let pose = Pose2 {
+                x: q.position.x,
+                y: q.position.y,
+                theta: yaw(q),
+            };
+            if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
+                dropped += 1;
+            } else if !self.done.contains(&k) {
+                self.poses.insert(k, pose);
+                while self.poses.len() > MAX_PENDING {
+                    self.poses.pop_first();
+                }
             }
         }
         let ready: Vec<i64> = self
@@ -133,32 +166,50 @@ impl Mapper {
             .collect();
         for k in &ready {
             if let (Some(s), Some(p)) = (self.scans.remove(k), self.poses.remove(k)) {
-                self.grid.integrate(p, &scan(&s));
+                self.grid.integrate(p, &s);
                 self.done.insert(*k);
             }
         }
-        ready.len() as u64
+        (ready.len() as u64, dropped)
     }
 }
 
-/// A `LaserScan` as the mapper takes it (ranges beyond `range_max` or not finite: no hit).
-fn scan(s: &LaserScan) -> Scan {
-    Scan {
+/// A `LaserScan` as the mapper takes it, or `None` when it cannot be used (no finite
+/// positive `range_max`, angles not finite, more than [`MAX_BEAMS`] beams). As REP 117 has it,
+/// `+Inf` is no object within range (clear space to `range_max`), and NaN, `-Inf` and any
+/// range outside `[range_min, range_max]` are no reading (the beam is skipped); `range_max`
+/// itself is cut to `reach_m` (the map's diagonal), so no beam walks further than the map.
+fn scan(s: &LaserScan, reach_m: f64) -> Option<Scan> {
+    let (min, max) = (s.range_min as f64, s.range_max as f64);
+    let usable = max.is_finite()
+        && max > 0.0
+        && s.angle_min.is_finite()
+        && s.angle_increment.is_finite()
+        && s.ranges.len() <= MAX_BEAMS;
+    if !usable {
+        return None;
+    }
+    let range_max = max.min(reach_m);
+    Some(Scan {
         angle_min: s.angle_min as f64,
         angle_increment: s.angle_increment as f64,
-        range_max: s.range_max as f64,
+        range_max,
         ranges: s
             .ranges
             .iter()
             .map(|&r| {
-                if r.is_finite() {
-                    r as f64
+                let r = r as f64;
+                // NaN: `LogOdds::integrate` marks nothing along a NaN beam.
+                if r == f64::INFINITY {
+                    range_max
+                } else if !(r >= min && r <= max) {
+                    f64::NAN
                 } else {
-                    s.range_max as f64
+                    r.min(range_max)
                 }
             })
             .collect(),
-    }
+    })
 }
 
 /// Runs the node until stopped.
@@ -192,13 +243,16 @@ pub fn run(cfg: &MapConfig, log: &mut dyn FnMut(&str)) -> Result<MapReport, Ros2
         }
     ));
     let mut report = MapReport::default();
+    let reach_m = cfg.size_m * std::f64::consts::SQRT_2;
     let t0 = Instant::now();
     let mut changed = false;
     let mut last = Instant::now();
     while running(c, t0) {
         let mut got = 0;
         for m in &mut mappers {
-            got += m.work();
+            let (n, bad) = m.work(reach_m);
+            got += n;
+            report.dropped += bad;
         }
         report.sweeps += got;
         changed |= got > 0;
@@ -250,4 +304,66 @@ fn merge(cfg: &MapConfig, grids: &[Grid], frame: &Grid) -> (Grid, String) {
         with.push((g, anchor.compose(&r.transform)));
     }
     (merge_known(&with, frame), note)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn laser(ranges: Vec<f32>, range_max: f32) -> LaserScan {
+        LaserScan {
+            angle_min: 0.0,
+            angle_increment: 0.1,
+            range_min: 0.2,
+            range_max,
+            ranges,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn scans_follow_rep_117_and_never_walk_past_the_map() {
+        let s = scan(
+            &laser(
+                vec![1.0, f32::INFINITY, f32::NAN, f32::NEG_INFINITY, 0.1, 50.0],
+                10.0,
+            ),
+            100.0,
+        )
+        .unwrap();
+        assert_eq!(s.ranges[0], 1.0);
+        assert_eq!(s.ranges[1], 10.0, "+Inf: clear to range_max");
+        for k in 2..6 {
+            assert!(
+                s.ranges[k].is_nan(),
+                "beam {k} is no reading: {}",
+                s.ranges[k]
+            );
+        }
+        // An infinite range_max is no scan; a huge one is cut to the map's reach.
+        assert!(scan(&laser(vec![1.0], f32::INFINITY), 100.0).is_none());
+        let far = scan(&laser(vec![1e30], 1e30), 68.0).unwrap();
+        assert_eq!(far.range_max, 68.0);
+        assert_eq!(far.ranges[0], 68.0);
+        assert!(scan(&laser(vec![1.0; MAX_BEAMS + 1], 10.0), 100.0).is_none());
+        // Integrating the cut scan touches at most the cells of the map.
+        let mut g = LogOdds::new(Grid::unknown(
+            10,
+            10,
+            1.0,
+            Pose2 {
+                x: -5.0,
+                y: -5.0,
+                theta: 0.0,
+            },
+        ));
+        g.integrate(
+            Pose2 {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.0,
+            },
+            &far,
+        );
+    }
 }

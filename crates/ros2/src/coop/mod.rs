@@ -137,13 +137,16 @@ fn running(cfg: &CoopConfig, t0: Instant) -> bool {
     !stopped(&cfg.stop) && t0.elapsed().as_secs_f64() <= cfg.run_for_s
 }
 
-/// Sleeps until `until` after `t0`; false when told to stop first.
-fn wait_until(cfg: &CoopConfig, t0: Instant, until: Duration) -> bool {
+/// Sleeps until `until_s` seconds after `t0` (any number: one too large to wait for waits
+/// until stopped); false when told to stop first.
+fn wait_until(cfg: &CoopConfig, t0: Instant, until_s: f64) -> bool {
+    let until = Duration::try_from_secs_f64(until_s.max(0.0)).unwrap_or(Duration::MAX);
     while t0.elapsed() < until {
         if !running(cfg, t0) {
             return false;
         }
-        std::thread::sleep(Duration::from_millis(2).min(until - t0.elapsed()));
+        let left = until.saturating_sub(t0.elapsed());
+        std::thread::sleep(Duration::from_millis(2).min(left));
     }
     running(cfg, t0)
 }

@@ -9,9 +9,9 @@
 //! - map: each robot's sweeps, one a second, as `/robot_i/scan` with `/robot_i/pose` (its pose
 //!   in its own map frame, same stamp), over and over (a lost best-effort scan comes round
 //!   again); the true world on `/world/map` (latched);
-//! - allocate: each robot's position on `/robot_i/odom` (latched), the tasks on
+//! - allocate: each robot's position on `/robot_i/odom` once a second, the tasks on
 //!   `/swarm/tasks` (latched, every task), and the scenario's arriving tasks `arrive_after_s`
-//!   later.
+//!   later (on the first whole second after it).
 //!
 //! The player first waits (up to `wait_s`) until every stream it sends has a subscriber, so
 //! that the first steps are not lost on nodes still starting.
@@ -139,8 +139,9 @@ pub fn localize(
     }
     let count = |b: &Bus| {
         let m = (s.odom.iter().filter(|p| b.subscribers(p) > 0).count())
-            + s.relative.iter().filter(|p| b.subscribers(p) > 0).count();
-        (m, 2 * n)
+            + s.relative.iter().filter(|p| b.subscribers(p) > 0).count()
+            + s.initial.iter().filter(|p| b.subscribers(p) > 0).count();
+        (m, 3 * n)
     };
     wait_for_readers(&bus, cfg, &count, log);
     let mut sent = 0u64;
@@ -161,7 +162,7 @@ pub fn localize(
     ));
     let t0 = Instant::now();
     while let Some(step) = team.step().map_err(|e| Ros2Error::Config(e.to_string()))? {
-        if !wait_until(c, t0, Duration::from_secs_f64(step.t / cfg.speed)) {
+        if !wait_until(c, t0, step.t / cfg.speed) {
             break;
         }
         for (d, &(v, w)) in dead.iter_mut().zip(&step.odometry) {
@@ -174,7 +175,7 @@ pub fn localize(
         t0.elapsed().as_secs_f64()
     ));
     // Late readers still get the last steps resent from the writers' histories.
-    wait_until(c, Instant::now(), Duration::from_secs(2));
+    wait_until(c, Instant::now(), 2.0);
     bus.finish()?;
     Ok(sent)
 }
@@ -338,7 +339,7 @@ pub fn map(
     let t0 = Instant::now();
     let mut sent = 1u64;
     for n in 0usize.. {
-        if !wait_until(c, t0, Duration::from_secs_f64(n as f64 / cfg.speed)) {
+        if !wait_until(c, t0, n as f64 / cfg.speed) {
             break;
         }
         for (i, v) in sweeps.iter().enumerate() {
@@ -387,29 +388,40 @@ pub fn allocate(
     let inst = scenario
         .instance()
         .map_err(|e| Ros2Error::Config(e.to_string()))?;
+    let (robots, all) = (inst.starts.len(), inst.tasks.len() + inst.arriving.len());
+    if robots > super::MAX_ROBOTS || all > super::allocate::MAX_TASKS {
+        return Err(Ros2Error::Config(format!(
+            "allocate: at most {} robots and {} tasks on ROS 2, got {robots} and {all}",
+            super::MAX_ROBOTS,
+            super::allocate::MAX_TASKS
+        )));
+    }
     let c = &cfg.coop;
     let mut bus = Bus::new(NODE_NAME, &c.ros_args, c.domain_id, c.record.as_deref())?;
     let all = inst.tasks.len() + inst.arriving.len();
     let tasks: Pub<SwarmTask> = bus.publisher("swarm/tasks", qos::latched_keep_last(all.max(1)))?;
     let mut odom: Vec<Pub<Odometry>> = Vec::new();
     for i in 0..inst.starts.len() {
-        odom.push(bus.publisher(&format!("robot_{i}/odom"), qos::map())?);
+        odom.push(bus.publisher(&format!("robot_{i}/odom"), qos::ros_default())?);
     }
     let count = |b: &Bus| (usize::from(b.subscribers(&tasks) > 0), 1);
     wait_for_readers(&bus, cfg, &count, log);
-    let mut sent = 0u64;
-    for (i, p) in inst.starts.iter().enumerate() {
-        odom[i].publish(Odometry {
-            header: header(0.0, "map"),
-            child_frame_id: format!("robot_{i}/base_link"),
-            pose: PoseWithCovariance {
-                pose: planar(p.x, p.y, 0.0),
+    // Positions once a second, as odometry streams (volatile readers join any time).
+    let positions = |t: f64| {
+        for (i, p) in inst.starts.iter().enumerate() {
+            odom[i].publish(Odometry {
+                header: header(t, "map"),
+                child_frame_id: format!("robot_{i}/base_link"),
+                pose: PoseWithCovariance {
+                    pose: planar(p.x, p.y, 0.0),
+                    ..Default::default()
+                },
                 ..Default::default()
-            },
-            ..Default::default()
-        });
-        sent += 1;
-    }
+            });
+        }
+        inst.starts.len() as u64
+    };
+    let mut sent = positions(0.0);
     for (j, t) in inst.tasks.iter().enumerate() {
         tasks.publish(offer(j, t));
         sent += 1;
@@ -422,18 +434,23 @@ pub fn allocate(
         cfg.arrive_after_s
     ));
     let t0 = Instant::now();
-    if !inst.arriving.is_empty() && wait_until(c, t0, Duration::from_secs_f64(cfg.arrive_after_s)) {
-        for (k, t) in inst.arriving.iter().enumerate() {
-            tasks.publish(offer(inst.tasks.len() + k, t));
-            sent += 1;
+    let mut arrived = inst.arriving.is_empty();
+    for k in 1u64.. {
+        if !wait_until(c, t0, k as f64) {
+            break;
         }
-        log(&format!(
-            "play allocate: {} tasks arrived",
-            inst.arriving.len()
-        ));
-    }
-    while running(c, t0) {
-        std::thread::sleep(Duration::from_millis(20));
+        sent += positions(k as f64);
+        if !arrived && k as f64 >= cfg.arrive_after_s {
+            for (j, t) in inst.arriving.iter().enumerate() {
+                tasks.publish(offer(inst.tasks.len() + j, t));
+                sent += 1;
+            }
+            log(&format!(
+                "play allocate: {} tasks arrived",
+                inst.arriving.len()
+            ));
+            arrived = true;
+        }
     }
     bus.finish()?;
     Ok(sent)
