@@ -186,6 +186,9 @@ struct Solver<'a> {
     slots: &'a [Vec3],
     drones: &'a [Vec3],
     cost: PairCost,
+    /// Rows: the slots, then (a rectangular problem made square) rows of zero cost to every
+    /// drone, one per drone left over; a drone matched to one of those is left unassigned.
+    rows: usize,
     g: Graph,
     u: Vec<f64>,
     v: Vec<f64>,
@@ -203,6 +206,15 @@ const FREE: u32 = u32::MAX;
 impl Solver<'_> {
     fn reduced(&self, i: usize, j: usize, c: f64) -> f64 {
         c - self.u[i] - self.v[j]
+    }
+
+    /// The cost of row `i` and drone `j` (0 for a padding row).
+    fn cost_of(&self, i: usize, j: usize) -> f64 {
+        if i < self.slots.len() {
+            self.cost.eval(&self.slots[i], &self.drones[j])
+        } else {
+            0.0
+        }
     }
 
     /// Joins free row `i0` by a shortest augmenting path; false if no free column is reachable.
@@ -295,7 +307,7 @@ impl Solver<'_> {
     /// are non-negative, and keeps only the matches that are tight; `false` if it gave up (a
     /// price war on a graph without a perfect matching), leaving the solver untouched.
     fn auction(&mut self, eps_start_frac: f64, tight: f64) -> bool {
-        let m = self.slots.len();
+        let m = self.rows;
         // The penalty of capped costs would swamp the ε schedule; those use augmenting paths.
         if m != self.drones.len() || m < 2 || matches!(self.cost, PairCost::CappedSquared { .. }) {
             return false;
@@ -379,7 +391,7 @@ impl Solver<'_> {
         self.row_of.iter_mut().for_each(|x| *x = FREE);
         for (i, &j) in col_of.iter().enumerate() {
             let j = j as usize;
-            let c = self.cost.eval(&self.slots[i], &self.drones[j]);
+            let c = self.cost_of(i, j);
             if c - self.u[i] - self.v[j] <= tight {
                 self.col_of[i] = j as u32;
                 self.row_of[j] = i as u32;
@@ -389,24 +401,21 @@ impl Solver<'_> {
     }
 
     fn add_edge(&mut self, i: usize, j: usize) {
-        let row = &mut self.g.adj[i];
-        if let Err(pos) = row.binary_search_by_key(&(j as u32), |e| e.0) {
-            row.insert(
-                pos,
-                (j as u32, self.cost.eval(&self.slots[i], &self.drones[j])),
-            );
+        if let Err(pos) = self.g.adj[i].binary_search_by_key(&(j as u32), |e| e.0) {
+            let c = self.cost_of(i, j);
+            self.g.adj[i].insert(pos, (j as u32, c));
         }
     }
 
     fn link_all(&mut self, i: usize) {
         self.g.adj[i] = (0..self.drones.len())
-            .map(|j| (j as u32, self.cost.eval(&self.slots[i], &self.drones[j])))
+            .map(|j| (j as u32, self.cost_of(i, j)))
             .collect();
     }
 
     /// Augments every free row; rows that cannot reach a free column get every edge.
     fn solve_free_rows(&mut self) {
-        for i in 0..self.slots.len() {
+        for i in 0..self.rows {
             if self.col_of[i] != FREE {
                 continue;
             }
@@ -415,12 +424,7 @@ impl Solver<'_> {
                 // drones cheapest for it (in reduced cost), which makes an augmenting path.
                 let mut free: Vec<(f64, usize)> = (0..self.drones.len())
                     .filter(|&j| self.row_of[j] == FREE)
-                    .map(|j| {
-                        (
-                            self.cost.eval(&self.slots[i], &self.drones[j]) - self.v[j],
-                            j,
-                        )
-                    })
+                    .map(|j| (self.cost_of(i, j) - self.v[j], j))
                     .collect();
                 let take = 8.min(free.len());
                 free.select_nth_unstable_by(take.saturating_sub(1), |a, b| a.0.total_cmp(&b.0));
@@ -526,6 +530,10 @@ fn find_violations(
         })
         .collect()
 }
+
+/// Most edges the padding rows of a rectangular problem may add (one row per drone over the
+/// slots, each linked to every drone); beyond, the rectangular problem is solved as it is.
+const PAD_MAX_EDGES: usize = 20_000_000;
 
 /// Below this size the multiscale start costs more than it saves.
 const MULTISCALE_MIN: usize = 400;
@@ -713,11 +721,22 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
     // carry its slot potentials to every drone (their c-transform), and take candidates by
     // reduced cost under those potentials. The potentials of a squared-distance assignment
     // vary smoothly, so the coarse ones already point each slot at its likely partners.
-    let coarse_v = if cost == PairCost::SquaredDistance && m == n && n >= MULTISCALE_MIN {
-        Some(coarse_potentials(slots, drones, k))
+    // More drones than slots (a gap-fill, where the formation's slots play the drones and
+    // the fleet, one short, the slots): padding rows of zero cost to every drone make it square,
+    // so the auction applies; a drone matched to a padding row stays unassigned. Without
+    // them, shortest augmenting paths from zero potentials walked long chains (a 5,000-drone
+    // show's gap-fill took minutes).
+    let pad = if m < n && (n - m).saturating_mul(n) <= PAD_MAX_EDGES {
+        n - m
     } else {
-        None
+        0
     };
+    let coarse_v =
+        if cost == PairCost::SquaredDistance && (m == n || pad > 0) && n >= MULTISCALE_MIN {
+            Some(coarse_potentials(slots, drones, k))
+        } else {
+            None
+        };
     // With coarse potentials the slots' likely partners come from them (by reduced cost, and
     // around the coarse map's image); a few plain nearest neighbours are enough beside them,
     // and fewer edges make every auction bid cheaper. Measured on the 20,000-drone show's six
@@ -732,10 +751,14 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
         }
         None => vec![0.0; n],
     };
+    let rows = m + pad;
+    g.adj
+        .extend((0..pad).map(|_| (0..n as u32).map(|j| (j, 0.0)).collect::<Vec<_>>()));
     let mut s = Solver {
         slots,
         drones,
         cost,
+        rows,
         u: g.adj
             .iter()
             .map(|row| {
@@ -746,7 +769,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
             .collect(),
         g,
         v: v0,
-        col_of: vec![FREE; m],
+        col_of: vec![FREE; rows],
         row_of: vec![FREE; n],
         dist: vec![f64::INFINITY; n],
         pred: vec![FREE; n],
@@ -866,6 +889,24 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
         }
         s.solve_free_rows();
     };
+    // Back to the rectangular problem: shift the potentials by the padding rows' (largest)
+    // potential, which leaves every real pair's reduced cost as it was; the padding rows'
+    // dual constraints `0 − u_d − v_j ≥ 0` then say `v_j ≤ 0` for every drone, and a drone
+    // a padding row took is free and must have `v_j = 0` (checked below with the others).
+    let mut pad_ok = true;
+    if pad > 0 {
+        let top = s.u[m..].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        s.u.truncate(m);
+        s.u.iter_mut().for_each(|u| *u -= top);
+        s.v.iter_mut().for_each(|v| *v += top);
+        for j in 0..n {
+            if s.row_of[j] as usize >= m {
+                s.row_of[j] = FREE;
+            }
+        }
+        s.col_of.truncate(m);
+        pad_ok = s.v.iter().all(|&v| v <= tolerance);
+    }
     let total: f64 = (0..m)
         .map(|i| cost.eval(&slots[i], &drones[s.col_of[i] as usize]))
         .sum();
@@ -879,7 +920,7 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
         .sum();
     let free_ok = (0..n).all(|j| s.row_of[j] != FREE || s.v[j] >= -tolerance);
     let gap_bound = slack + m as f64 * (-worst).max(tolerance);
-    let optimal = worst >= -tolerance && free_ok && slack <= m as f64 * tolerance;
+    let optimal = worst >= -tolerance && free_ok && pad_ok && slack <= m as f64 * tolerance;
     let potentials = (s.u.clone(), s.v.clone());
     (
         Solved {

@@ -130,6 +130,39 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(8))]
+
+    /// More drones than slots (a gap-fill's shape: the formation's slots as the drones, the
+    /// fleet one or a few short as the slots), solved square with padding rows, against the
+    /// dense solver on the same problem padded by hand; sizes reach past the multiscale start.
+    #[test]
+    fn rectangular_problems_padded_square_are_optimal_against_the_dense_solver(
+        m in 2usize..520, extra in 1usize..4, seed in any::<u64>(), lift in 0.0..40.0f64,
+    ) {
+        let n = m + extra;
+        let drones = pts(n, seed, 30.0, 0.0);
+        let slots = pts(m, seed.rotate_left(17), 20.0, lift);
+        let sp = sparse::solve_sparse(&slots, &drones, sparse::PairCost::SquaredDistance, 48);
+        prop_assert!(sp.certificate.optimal, "{:?}", sp.certificate);
+        let mut used = vec![false; n];
+        for &j in &sp.drone_of_slot {
+            prop_assert!(!used[j]);
+            used[j] = true;
+        }
+        // Dense reference: rows 0..m the slots, rows m..n zero cost.
+        let cost: Vec<f64> = (0..n)
+            .flat_map(|i| {
+                let (slots, drones) = (&slots, &drones);
+                (0..n).map(move |j| if i < m { (slots[i] - drones[j]).norm_squared() } else { 0.0 })
+            })
+            .collect();
+        let col = dense::dense_min_cost(&cost, n);
+        let best: f64 = (0..m).map(|i| cost[i * n + col[i]]).sum();
+        prop_assert!((sp.cost - best).abs() <= 1e-9 * best.max(1e-9), "sparse {} vs dense {}", sp.cost, best);
+    }
+}
+
 #[test]
 fn more_drones_than_slots_leaves_the_farthest_out() {
     let drones = vec![
