@@ -248,6 +248,23 @@ fn plan_starts(dir: &Path) -> Result<Vec<Vec3>> {
         .collect())
 }
 
+/// What the coordination nodes and the player share.
+fn coop_config(
+    ros_args: &RosArgs,
+    domain_id: u16,
+    run_for_s: f64,
+    record: &Option<PathBuf>,
+    stop: Arc<AtomicBool>,
+) -> aeroswarm_ros2::coop::CoopConfig {
+    aeroswarm_ros2::coop::CoopConfig {
+        ros_args: ros_args.clone(),
+        domain_id,
+        run_for_s,
+        record: record.clone(),
+        stop: Some(stop),
+    }
+}
+
 pub(crate) fn print_line(line: &str) {
     println!("{line}");
     let _ = std::io::stdout().flush();
@@ -534,28 +551,14 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             };
             run_sim(&cfg, None)
         }
-        Ros2Cmd::Coop(args) => crate::ros2_coop_cmd::run(
-            args,
-            aeroswarm_ros2::coop::CoopConfig {
-                ros_args: ros_args.clone(),
-                domain_id,
-                run_for_s: args.run_for,
-                record: args.record.clone(),
-                stop: Some(stop),
-            },
-            &within,
-        ),
-        Ros2Cmd::Play(args) => crate::ros2_coop_cmd::play(
-            args,
-            aeroswarm_ros2::coop::CoopConfig {
-                ros_args: ros_args.clone(),
-                domain_id,
-                run_for_s: args.run_for,
-                record: args.record.clone(),
-                stop: Some(stop),
-            },
-            &within,
-        ),
+        Ros2Cmd::Coop(args) => {
+            let common = coop_config(ros_args, domain_id, args.run_for, &args.record, stop);
+            crate::ros2_coop_cmd::run(args, common, &within)
+        }
+        Ros2Cmd::Play(args) => {
+            let common = coop_config(ros_args, domain_id, args.run_for, &args.record, stop);
+            crate::ros2_coop_cmd::play(args, common, &within)
+        }
         Ros2Cmd::Bridge {
             file,
             from,

@@ -532,8 +532,9 @@ fn find_violations(
 }
 
 /// Most edges the padding rows of a rectangular problem may add (one row per drone over the
-/// slots, each linked to every drone); beyond, the rectangular problem is solved as it is.
-const PAD_MAX_EDGES: usize = 20_000_000;
+/// slots, each linked to every drone: 16 bytes an edge, so 32 MB); beyond, the rectangular
+/// problem is solved as it is. A gap-fill (one to a few drones short) is far below.
+const PAD_MAX_EDGES: usize = 2_000_000;
 
 /// Below this size the multiscale start costs more than it saves.
 const MULTISCALE_MIN: usize = 400;
@@ -726,13 +727,14 @@ fn solve_inner(slots: &[Vec3], drones: &[Vec3], cost: PairCost, k: usize) -> Wit
     // so the auction applies; a drone matched to a padding row stays unassigned. Without
     // them, shortest augmenting paths from zero potentials walked long chains (a 5,000-drone
     // show's gap-fill took minutes).
-    let pad = if m < n && (n - m).saturating_mul(n) <= PAD_MAX_EDGES {
+    let pad = if 0 < m && m < n && (n - m).saturating_mul(n) <= PAD_MAX_EDGES {
         n - m
     } else {
         0
     };
+    // (Slots, not drones, set the size: with no slot or a few, a subsample has nothing to say.)
     let coarse_v =
-        if cost == PairCost::SquaredDistance && (m == n || pad > 0) && n >= MULTISCALE_MIN {
+        if cost == PairCost::SquaredDistance && (m == n || pad > 0) && m >= MULTISCALE_MIN {
             Some(coarse_potentials(slots, drones, k))
         } else {
             None

@@ -164,6 +164,15 @@ proptest! {
 }
 
 #[test]
+fn no_slots_among_many_drones_is_certified_empty() {
+    // Padding makes this all padding rows; the multiscale start must not run on no slots.
+    let drones = pts(500, 3, 30.0, 0.0);
+    let sp = sparse::solve_sparse(&[], &drones, sparse::PairCost::SquaredDistance, 48);
+    assert!(sp.drone_of_slot.is_empty() && sp.cost == 0.0);
+    assert!(sp.certificate.optimal, "{:?}", sp.certificate);
+}
+
+#[test]
 fn more_drones_than_slots_leaves_the_farthest_out() {
     let drones = vec![
         Vec3::new(0.0, 0.0, 0.0),
