@@ -18,7 +18,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use aeroswarm_coop::allocation::cbba::{CbbaAgent, Consensus};
 use aeroswarm_coop::allocation::{Euclidean, P2, Score, Task};
 
-use super::{CoopConfig, Team, header, running, stamp_ns, time_of_ns};
+use super::{CoopConfig, Team, running, stamp_ns, swarm_task, time_of_ns};
 use crate::bus::{Bus, Pub, Ros2Error, Sub};
 use crate::msgs::{CbbaConsensus, Odometry, Point, SwarmTask};
 use crate::qos;
@@ -340,6 +340,7 @@ impl Node<'_> {
         }
         let now = now_ns();
         let msgs: Vec<Consensus> = self.agents.values().map(|a| a.consensus(now)).collect();
+        let ids: Vec<usize> = self.agents.keys().copied().collect();
         for c in &msgs {
             let at = self.positions[c.robot].unwrap_or_default();
             out.publish(CbbaConsensus {
@@ -358,8 +359,7 @@ impl Node<'_> {
                 timestamps: c.s.iter().map(|&t| time_of_ns(t as i64)).collect(),
             });
             self.report.sent += 1;
-            let ids: Vec<usize> = self.agents.keys().copied().collect();
-            for i in ids {
+            for &i in &ids {
                 let near = i != c.robot && self.positions[i].is_some_and(|p| self.in_range(p, at));
                 if near && let Some(a) = self.agents.get_mut(&i) {
                     changed |= a.hear(c);
@@ -373,20 +373,7 @@ impl Node<'_> {
     fn announce(&self, out: &Pub<SwarmTask>) {
         for (i, a) in &self.agents {
             for (j, bid) in a.won() {
-                let t = a.tasks()[j];
-                out.publish(SwarmTask {
-                    header: header(0.0, "map"),
-                    task_id: j as u32,
-                    position: Point {
-                        x: t.position[0],
-                        y: t.position[1],
-                        z: 0.0,
-                    },
-                    reward: t.reward,
-                    winner: *i as i32,
-                    bid,
-                    round: self.rounds,
-                });
+                out.publish(swarm_task(j, &a.tasks()[j], Some((*i, bid)), self.rounds));
             }
         }
     }

@@ -19,12 +19,10 @@ use aeroswarm_coop::localization::distributed::LocalFilter;
 use aeroswarm_coop::localization::model::{Cov, Measurement, ProcessNoise, State, gate_2dof};
 use nalgebra::Matrix2;
 
-use super::{CoopConfig, Team, running, stamp_ns, yaw};
+pub use super::estimate;
+use super::{CoopConfig, Team, running, stamp_ns};
 use crate::bus::{Bus, Pub, Ros2Error, Sub};
-use crate::msgs::{
-    Odometry, PoseWithCovariance, PoseWithCovarianceStamped, RelativeMeasurement,
-    RelativeMeasurements,
-};
+use crate::msgs::{Odometry, PoseWithCovarianceStamped, RelativeMeasurement, RelativeMeasurements};
 use crate::qos;
 
 /// Settings of the localization node.
@@ -99,31 +97,6 @@ struct Robot {
 
 /// Estimates heard of every robot: (stamp, state, covariance), oldest first.
 type Heard = Vec<VecDeque<(i64, State, Cov)>>;
-
-/// A 6-state estimate from a ROS pose with covariance (x, y, yaw; the velocity states get a
-/// loose prior: the odometry sets them at the first step); `None` unless every number is
-/// finite.
-pub fn estimate(p: &PoseWithCovariance) -> Option<(State, Cov)> {
-    let x = State::from([
-        p.pose.position.x,
-        p.pose.position.y,
-        yaw(&p.pose),
-        0.0,
-        0.0,
-        0.0,
-    ]);
-    let mut c = Cov::zeros();
-    let ros = [0usize, 1, 5];
-    for (a, &ra) in ros.iter().enumerate() {
-        for (b, &rb) in ros.iter().enumerate() {
-            c[(a, b)] = p.covariance.0[ra * 6 + rb];
-        }
-    }
-    for k in 3..6 {
-        c[(k, k)] = 0.01;
-    }
-    (x.iter().chain(c.iter()).all(|v| v.is_finite())).then_some((x, c))
-}
 
 /// Runs the node until stopped.
 pub fn run(cfg: &LocalizeConfig, log: &mut dyn FnMut(&str)) -> Result<LocalizeReport, Ros2Error> {
@@ -353,7 +326,7 @@ impl Robot {
                 stamp: super::time_of_ns(ns),
                 frame_id: "map".into(),
             },
-            pose: super::play::with_covariance(&filter.x, &filter.p),
+            pose: super::with_covariance(&filter.x, &filter.p),
         });
         remember(&mut heard[self.id], ns, filter.x, filter.p);
         self.odom.remove(&ns);
@@ -379,6 +352,7 @@ fn measurement(m: &RelativeMeasurement) -> Option<Measurement> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::msgs::PoseWithCovariance;
 
     #[test]
     fn an_estimate_with_a_number_that_is_not_finite_is_refused() {

@@ -365,5 +365,10 @@ mod tests {
             },
             &far,
         );
+        // The one beam (along +x, clear to the cut range) marks the five cells from the robot
+        // to the edge free and nothing else.
+        let known: Vec<usize> = (0..100).filter(|&k| g.to_grid().data[k] >= 0).collect();
+        assert_eq!(known, vec![55, 56, 57, 58, 59], "{known:?}");
+        assert!(known.iter().all(|&k| g.to_grid().data[k] < 50));
     }
 }

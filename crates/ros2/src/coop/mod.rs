@@ -27,10 +27,15 @@ pub mod play;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use aeroswarm_coop::allocation::Task;
+use aeroswarm_coop::localization::model::{Cov, State};
 use aeroswarm_coop::mapping::grid::{Grid, Pose2};
 
 use crate::bus::{Ros2Error, Stop, stopped};
-use crate::msgs::{Header, MapMetaData, OccupancyGrid, Point, Pose, Quaternion, Time};
+use crate::msgs::{
+    Covariance, Header, MapMetaData, OccupancyGrid, Point, Pose, PoseWithCovariance, Quaternion,
+    SwarmTask, Time,
+};
 
 /// Most robots in one team (topics `/robot_0` … `/robot_{N-1}`).
 pub const MAX_ROBOTS: usize = 1000;
@@ -161,5 +166,59 @@ fn time_of_ns(ns: i64) -> Time {
     Time {
         sec: ns.div_euclid(1_000_000_000) as i32,
         nanosec: ns.rem_euclid(1_000_000_000) as u32,
+    }
+}
+
+/// Where a 6-state estimate's `(x, y, θ)` sit in ROS's 6 × 6 pose covariance, which is over
+/// `(x, y, z, roll, pitch, yaw)`.
+const ROS_POSE_INDEX: [usize; 3] = [0, 1, 5];
+
+/// `PoseWithCovariance` of a 6-state estimate: x, y and heading with their covariance.
+pub fn with_covariance(x: &State, p: &Cov) -> PoseWithCovariance {
+    let mut c = Covariance::default();
+    for (a, &ra) in ROS_POSE_INDEX.iter().enumerate() {
+        for (b, &rb) in ROS_POSE_INDEX.iter().enumerate() {
+            c.0[ra * 6 + rb] = p[(a, b)];
+        }
+    }
+    PoseWithCovariance {
+        pose: planar(x[0], x[1], x[2]),
+        covariance: c,
+    }
+}
+
+/// A 6-state estimate from a ROS pose with covariance, the inverse of [`with_covariance`]
+/// (the velocity states get a loose prior: the odometry sets them at the first step); `None`
+/// unless every number is finite.
+pub fn estimate(p: &PoseWithCovariance) -> Option<(State, Cov)> {
+    let q = &p.pose.position;
+    let x = State::from([q.x, q.y, yaw(&p.pose), 0.0, 0.0, 0.0]);
+    let mut c = Cov::zeros();
+    for (a, &ra) in ROS_POSE_INDEX.iter().enumerate() {
+        for (b, &rb) in ROS_POSE_INDEX.iter().enumerate() {
+            c[(a, b)] = p.covariance.0[ra * 6 + rb];
+        }
+    }
+    for k in 3..6 {
+        c[(k, k)] = 0.01;
+    }
+    (x.iter().chain(c.iter()).all(|v| v.is_finite())).then_some((x, c))
+}
+
+/// `/swarm/tasks` and `/swarm/task` messages: task `id`, offered (`won: None`) or won by a
+/// robot with its bid.
+pub fn swarm_task(id: usize, t: &Task, won: Option<(usize, f64)>, round: u32) -> SwarmTask {
+    SwarmTask {
+        header: header(0.0, "map"),
+        task_id: id as u32,
+        position: Point {
+            x: t.position[0],
+            y: t.position[1],
+            z: 0.0,
+        },
+        reward: t.reward,
+        winner: won.map_or(-1, |(r, _)| r as i32),
+        bid: won.map_or(0.0, |(_, b)| b),
+        round,
     }
 }

@@ -23,10 +23,12 @@ use aeroswarm_coop::localization::scenario::{Scenario, Step, Team};
 use aeroswarm_coop::mapping::grid::{Pose2, cast_scan};
 use aeroswarm_coop::scenarios::{AllocateScenario, MapScenario};
 
-use super::{CoopConfig, header, occupancy, planar, running, wait_until};
+use super::{
+    CoopConfig, header, occupancy, planar, running, swarm_task, wait_until, with_covariance,
+};
 use crate::bus::{Bus, Pub, Ros2Error};
 use crate::msgs::{
-    Covariance, LaserScan, OccupancyGrid, Odometry, Point, PoseStamped, PoseWithCovariance,
+    Covariance, LaserScan, OccupancyGrid, Odometry, PoseStamped, PoseWithCovariance,
     PoseWithCovarianceStamped, RelativeMeasurement, RelativeMeasurements, SwarmTask,
     TwistWithCovariance,
 };
@@ -77,25 +79,6 @@ fn wait_for_readers(
             return;
         }
         std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// `PoseWithCovariance` of a 6-state estimate: x, y and heading with their covariance.
-pub fn with_covariance(
-    x: &State,
-    p: &aeroswarm_coop::localization::model::Cov,
-) -> PoseWithCovariance {
-    let mut c = Covariance::default();
-    // ROS's 6×6 is over (x, y, z, roll, pitch, yaw); the state is (x, y, θ, …).
-    let ros = [0usize, 1, 5];
-    for (a, &ra) in ros.iter().enumerate() {
-        for (b, &rb) in ros.iter().enumerate() {
-            c.0[ra * 6 + rb] = p[(a, b)];
-        }
-    }
-    PoseWithCovariance {
-        pose: planar(x[0], x[1], x[2]),
-        covariance: c,
     }
 }
 
@@ -355,23 +338,6 @@ pub fn map(
     Ok(sent)
 }
 
-/// `SwarmTask` offering task `id` (no winner).
-fn offer(id: usize, t: &aeroswarm_coop::allocation::Task) -> SwarmTask {
-    SwarmTask {
-        header: header(0.0, "map"),
-        task_id: id as u32,
-        position: Point {
-            x: t.position[0],
-            y: t.position[1],
-            z: 0.0,
-        },
-        reward: t.reward,
-        winner: -1,
-        bid: 0.0,
-        round: 0,
-    }
-}
-
 /// Plays an allocation scenario; messages sent.
 pub fn allocate(
     cfg: &PlayConfig,
@@ -423,7 +389,7 @@ pub fn allocate(
     };
     let mut sent = positions(0.0);
     for (j, t) in inst.tasks.iter().enumerate() {
-        tasks.publish(offer(j, t));
+        tasks.publish(swarm_task(j, t, None, 0));
         sent += 1;
     }
     log(&format!(
@@ -442,7 +408,7 @@ pub fn allocate(
         sent += positions(k as f64);
         if !arrived && k as f64 >= cfg.arrive_after_s {
             for (j, t) in inst.arriving.iter().enumerate() {
-                tasks.publish(offer(inst.tasks.len() + j, t));
+                tasks.publish(swarm_task(inst.tasks.len() + j, t, None, 0));
                 sent += 1;
             }
             log(&format!(
