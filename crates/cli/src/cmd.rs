@@ -556,20 +556,46 @@ pub fn notes(r: &Rechecked) {
 }
 
 /// `aeroswarm replan DIR --lost D --at T --out DIR2`.
-pub fn replan(dir: &Path, lost: usize, at: f64, out: &Path, rate: f64, force: bool) -> Result<()> {
+pub fn replan(
+    dir: &Path,
+    (lost, at): (usize, f64),
+    out: &Path,
+    rate: f64,
+    timings: bool,
+    force: bool,
+) -> Result<()> {
     check_rate(rate)?;
     let r = aeroswarm_mission::replan::replan_folder(&PlanFolder::new(dir), lost, at, rate)
         .map_err(mission)?;
     output_budget(&[trajectories_csv_bytes(&r.plan, rate)], force)?;
+    let write_clock = std::time::Instant::now();
     PlanFolder::new(out)
         .write_plan(&r.plan, &r.envelope, &r.certificate, &r.summary, rate)
         .map_err(mission)?;
+    if timings {
+        let t = r.timings;
+        eprintln!(
+            "timings: read {:.3} s, gap-fill {:.3} s, certificate {:.3} s, write {:.3} s",
+            t.read_s,
+            t.gapfill_s,
+            t.certify_s,
+            write_clock.elapsed().as_secs_f64()
+        );
+    }
     println!(
         "replanned after losing drone {lost} at t = {at:.2} s: {} drones fly on from t = {:.2} s; show ends at {:.1} s",
         r.original_ids.len(),
         r.from_s,
         r.plan.duration_s
     );
+    if r.kept_timing {
+        println!(
+            "  the show's timing kept: {} drone(s) shift to fill the gap, the rest fly their certified trajectories",
+            r.moved
+        );
+    } else {
+        println!("  the rest of the show planned again (its legs do not share one timing)");
+    }
     println!("wrote {}", out.display());
     report(&r.certificate, false, &[])
 }

@@ -107,6 +107,9 @@ enum Command {
         /// Sample rate of trajectories.csv (Hz).
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
+        /// Print where the time went (read, gap-fill, certificate, write) on stderr.
+        #[arg(long)]
+        timings: bool,
         /// Write outputs even when their estimated size passes the limit (MAX_OUTPUT_BYTES).
         #[arg(long)]
         force: bool,
@@ -283,8 +286,9 @@ fn main() -> ExitCode {
             at,
             out,
             rate,
+            timings,
             force,
-        } => cmd::replan(&dir, lost, at, &out, rate, force),
+        } => cmd::replan(&dir, (lost, at), &out, rate, timings, force),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

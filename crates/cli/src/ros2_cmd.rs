@@ -397,9 +397,11 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                             base.envelope.clone(),
                         );
                         let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
-                        aeroswarm_plan::certify(&r.plan, &base.envelope)
-                            .certified
-                            .then_some((r.plan, r.original_ids))
+                        let certified = match &r.certificate {
+                            Some(c) => c.certified,
+                            None => aeroswarm_plan::certify(&r.plan, &base.envelope).certified,
+                        };
+                        certified.then_some((r.plan, r.original_ids))
                     };
                     control::run(&cfg, Some((base.plan.clone(), &mut replan)), &mut |l| {
                         print_line(l)

@@ -717,3 +717,53 @@ fn a_new_plan_clears_what_described_the_old_one() {
         "{o:?}"
     );
 }
+
+/// `replan` takes the folder's certificate at its word (bound by SHA-256 to the trajectories)
+/// instead of re-certifying it, and certifies the whole new plan: a lying certificate can make
+/// it run, never make its result certified.
+#[test]
+fn replan_of_a_lying_certificate_is_not_certified() {
+    use sha2::Digest;
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let show = repo().join("examples/downwash.toml");
+    let o = limited(dir, &["plan", show.to_str().unwrap(), "--out", "a"]);
+    assert!(o.status.success(), "{o:?}");
+    let lie = dir.join("lie");
+    copy_plan(&dir.join("a"), &lie);
+    // Drone 1 flies drone 0's trajectory (a collision all show long); the certificate still
+    // says certified and is rebound to the new bytes.
+    let mut t = read_value(&lie.join("trajectories.json"));
+    t["drones"][1]["segments"] = t["drones"][0]["segments"].clone();
+    write_value(&lie.join("trajectories.json"), &t);
+    let bytes = std::fs::read(lie.join("trajectories.json")).unwrap();
+    let sha: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let mut c = read_value(&lie.join("certificate.json"));
+    assert_eq!(c["certified"], true);
+    c["trajectories_sha256"] = sha.into();
+    write_value(&lie.join("certificate.json"), &c);
+    expect(
+        &limited(dir, &["certify", "lie"]),
+        4,
+        &["not certified"],
+        "certify",
+    );
+    let o = limited(
+        dir,
+        &["replan", "lie", "--lost", "5", "--at", "20", "--out", "q"],
+    );
+    expect(&o, 4, &["not certified"], "replan of the lie");
+    let out = read_value(&dir.join("q/certificate.json"));
+    assert_eq!(out["certified"], false, "{out}");
+    assert!(out["violation_count"].as_u64().unwrap() > 0, "{out}");
+    // And what replan wrote is refused downstream like any uncertified plan.
+    expect(
+        &limited(dir, &["export", "q", "--csv", "x.csv"]),
+        4,
+        &["not certified"],
+        "export of the replan",
+    );
+}

@@ -438,15 +438,26 @@ impl PlanFolder {
         std::fs::create_dir_all(&self.dir).map_err(|e| MissionError::write(&self.dir, e))?;
         let cert_path = self.path("certificate.json");
         self.clear_for_new_plan()?;
-        self.write_trajectories_csv(plan, rate)?;
+        // The samples, the JSON and its digest side by side: writing waits on the disk
+        // (each file is synced before it is renamed into place), printing on the cores.
         let traj_path = self.path("trajectories.json");
-        let traj = TrajectoriesFile::from_plan(plan, envelope);
-        let mut traj_bytes =
-            serde_json::to_vec(&traj).map_err(|e| MissionError::write(&traj_path, e.into()))?;
-        traj_bytes.push(b'\n');
-        write_atomic(&traj_path, |w| w.write_all(&traj_bytes))
-            .map_err(|e| MissionError::write(&traj_path, e))?;
-        let sha256 = sha256_hex(&traj_bytes);
+        let (csv, json) = rayon::join(
+            || self.write_trajectories_csv(plan, rate),
+            || -> Result<String, MissionError> {
+                let traj = TrajectoriesFile::from_plan(plan, envelope);
+                let mut bytes = crate::trajectories_json::print(&traj)
+                    .map_err(|e| MissionError::write(&traj_path, e.into()))?;
+                bytes.push(b'\n');
+                let (written, sha256) = rayon::join(
+                    || write_atomic(&traj_path, |w| w.write_all(&bytes)),
+                    || sha256_hex(&bytes),
+                );
+                written.map_err(|e| MissionError::write(&traj_path, e))?;
+                Ok(sha256)
+            },
+        );
+        csv?;
+        let sha256 = json?;
         write_json(&self.path("plan.json"), summary)?;
         let file = CertificateFile {
             certificate: certificate.clone(),
@@ -739,7 +750,23 @@ impl PlanFolder {
     /// `certified: true` on file is a claim, not a proof), against limits that agree with
     /// `plan.json`, the show and `certificate.json`, and `certificate.json` bound to them.
     pub fn verify(&self) -> Result<Rechecked, MissionError> {
-        let r = recheck(&self.dir)?;
+        self.accept(recheck(&self.dir)?)
+    }
+
+    /// [`PlanFolder::verify`] on the certificate's own word: the same refusals (uncertified,
+    /// limits that disagree, a certificate not bound to these trajectories by SHA-256) but no
+    /// re-certification. Only for a caller that certifies everything it derives from the plan
+    /// before using it (gap-fill certifies the whole new show, the part already flown
+    /// included), so the claim can refuse but never pass anything.
+    pub fn verify_claimed(&self) -> Result<Rechecked, MissionError> {
+        let r = read_checked(&self.dir, false)?;
+        // Without a bound certificate there is no claim to go on.
+        self.bound(&r)?;
+        self.accept(r)
+    }
+
+    /// The refusals of [`PlanFolder::verify`] applied to `r`.
+    fn accept(&self, r: Rechecked) -> Result<Rechecked, MissionError> {
         let dir = self.dir.display();
         if !r.certificate.certified {
             return Err(MissionError::Uncertified(format!(
@@ -756,24 +783,37 @@ impl PlanFolder {
                 x.field, x.checked, d.source, x.other
             )));
         }
-        if r.binding != Binding::Bound {
-            let found = match &r.binding {
-                Binding::Other(h) => format!("one for other trajectories (sha256 {h})"),
-                _ => "none".into(),
-            };
-            return Err(MissionError::Uncertified(format!(
-                "{dir}: certificate.json is not the certificate of this trajectories.json \
-                 (sha256 {}; found {found}); run `aeroswarm certify {dir}`",
-                r.sha256
-            )));
-        }
+        self.bound(&r)?;
         Ok(r)
+    }
+
+    /// Refuses `r` unless the folder's certificate is bound to its trajectories.
+    fn bound(&self, r: &Rechecked) -> Result<(), MissionError> {
+        if r.binding == Binding::Bound {
+            return Ok(());
+        }
+        let dir = self.dir.display();
+        let found = match &r.binding {
+            Binding::Other(h) => format!("one for other trajectories (sha256 {h})"),
+            _ => "none".into(),
+        };
+        Err(MissionError::Uncertified(format!(
+            "{dir}: certificate.json is not the certificate of this trajectories.json \
+             (sha256 {}; found {found}); run `aeroswarm certify {dir}`",
+            r.sha256
+        )))
     }
 
     /// The folder read for gap-fill (during `fly`, `ros2 control --plan` and `replan`):
     /// verified first, then the phases and envelope read from `plan.json`.
     pub fn replannable(&self) -> Result<Replannable, MissionError> {
         self.replannable_from(self.verify()?)
+    }
+
+    /// [`PlanFolder::replannable`] on the certificate's word ([`PlanFolder::verify_claimed`]):
+    /// for `aeroswarm replan`, which certifies the whole replanned show before writing it.
+    pub fn replannable_claimed(&self) -> Result<Replannable, MissionError> {
+        self.replannable_from(self.verify_claimed()?)
     }
 
     /// [`PlanFolder::replannable`] for a folder [`PlanFolder::verify`] has just returned `r` for.
@@ -871,6 +911,12 @@ fn check_phases(summary: &PlanSummary, plan: &Plan) -> Result<(), String> {
 /// certificate, how the limits it used compare with the folder's other files, and whether the
 /// folder's certificate is bound to them.
 pub fn recheck(path: &Path) -> Result<Rechecked, MissionError> {
+    read_checked(path, true)
+}
+
+/// [`recheck`], re-certifying only when `recertify`; otherwise `certificate` is the one
+/// `certificate.json` claims (the verdict of a missing or unbound file: not certified).
+fn read_checked(path: &Path, recertify: bool) -> Result<Rechecked, MissionError> {
     let file_path = if path.is_dir() {
         path.join("trajectories.json")
     } else {
@@ -879,24 +925,52 @@ pub fn recheck(path: &Path) -> Result<Rechecked, MissionError> {
     let bytes = read_bounded(&file_path, aeroswarm_types::limits::MAX_FILE_BYTES).map_err(|e| {
         MissionError::Invalid(format!("cannot read `{}`: {e}", file_path.display()))
     })?;
-    let sha256 = sha256_hex(&bytes);
     let at =
         |e: &dyn std::fmt::Display| MissionError::Invalid(format!("{}: {e}", file_path.display()));
-    aeroswarm_plan::file::precheck(&bytes).map_err(|e| at(&e))?;
-    let file: TrajectoriesFile = parse_json(&file_path, &bytes)?;
-    let (plan, envelope) = file.to_plan().map_err(|e| at(&e))?;
-    let certificate = aeroswarm_plan::certify(&plan, &envelope);
+    // The digest on one core while the other parses.
+    let (sha256, file) = rayon::join(
+        || sha256_hex(&bytes),
+        || -> Result<TrajectoriesFile, MissionError> {
+            aeroswarm_plan::file::precheck(&bytes).map_err(|e| at(&e))?;
+            crate::trajectories_json::parse(&bytes).map_err(|e| {
+                MissionError::Invalid(format!(
+                    "{}:{}:{}: {e}",
+                    file_path.display(),
+                    e.line(),
+                    e.column()
+                ))
+            })
+        },
+    );
+    let (plan, envelope) = file?.to_plan().map_err(|e| at(&e))?;
     let folder = PlanFolder::new(match file_path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     });
     let (disagreements, notes) = folder.disagreements(&envelope)?;
-    let binding = match folder.read_certificate()? {
+    let claimed = folder.read_certificate()?;
+    let binding = match &claimed {
         None => Binding::Missing,
-        Some(c) => match c.trajectories_sha256 {
-            Some(h) if h == sha256 => Binding::Bound,
-            Some(h) => Binding::Other(h),
+        Some(c) => match &c.trajectories_sha256 {
+            Some(h) if *h == sha256 => Binding::Bound,
+            Some(h) => Binding::Other(h.clone()),
             None => Binding::Other("none".into()),
+        },
+    };
+    let certificate = match claimed {
+        _ if recertify => aeroswarm_plan::certify(&plan, &envelope),
+        Some(c) if binding == Binding::Bound => c.certificate,
+        _ => Certificate {
+            certified: false,
+            ..aeroswarm_plan::certify(
+                &Plan {
+                    segments: Vec::new(),
+                    phases: Vec::new(),
+                    duration_s: 0.0,
+                    proofs: Vec::new(),
+                },
+                &envelope,
+            )
         },
     };
     Ok(Rechecked {

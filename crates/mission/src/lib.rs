@@ -20,6 +20,7 @@ pub mod flight;
 pub mod folder;
 pub mod planning;
 pub mod replan;
+mod trajectories_json;
 
 pub use error::MissionError;
 pub use folder::{

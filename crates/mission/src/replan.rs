@@ -21,6 +21,23 @@ pub struct Replanned {
     pub original_ids: Vec<usize>,
     /// When the replanned part starts (s).
     pub from_s: f64,
+    /// Whether the rest keeps the original timeline (see [`aeroswarm_plan::gapfill::Replanned`]).
+    pub kept_timing: bool,
+    /// How many drones fly another drone's slot after `from_s`.
+    pub moved: usize,
+    /// Where the time went.
+    pub timings: ReplanTimings,
+}
+
+/// Wall time of each step of [`replan_folder`] (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplanTimings {
+    /// Reading the folder (parse, SHA-256 binding, limits, phases).
+    pub read_s: f64,
+    /// The gap-fill itself.
+    pub gapfill_s: f64,
+    /// Certifying the whole new plan.
+    pub certify_s: f64,
 }
 
 /// Replans the verified plan in `folder` after losing drone `lost` at `at_s`; `rate` is the
@@ -31,11 +48,21 @@ pub fn replan_folder(
     at_s: f64,
     rate: f64,
 ) -> Result<Replanned, MissionError> {
-    let base = folder.replannable()?;
+    let clock = std::time::Instant::now();
+    // The folder's certificate is taken at its word here (and must be bound to its
+    // trajectories): the new plan is certified whole below, the flown part included, and that
+    // certificate alone decides whether it may fly.
+    let base = folder.replannable_claimed()?;
+    let read_s = clock.elapsed().as_secs_f64();
     let input = ReplanInput::new(lost, at_s, base.envelope.clone());
     let r = aeroswarm_plan::gapfill::replan(&base.plan, &input)
         .map_err(|e| MissionError::Invalid(e.to_string()))?;
-    let certificate = aeroswarm_plan::certify(&r.plan, &base.envelope);
+    let gapfill_s = clock.elapsed().as_secs_f64() - read_s;
+    let certificate = match &r.certificate {
+        Some(c) => c.clone(),
+        None => aeroswarm_plan::certify(&r.plan, &base.envelope),
+    };
+    let certify_s = clock.elapsed().as_secs_f64() - read_s - gapfill_s;
     // Ids in the original fleet, through any earlier replan.
     let original_ids: Vec<usize> = match &base.summary.original_ids {
         Some(before) => {
@@ -80,5 +107,12 @@ pub fn replan_folder(
         summary,
         original_ids,
         from_s: r.from_s,
+        kept_timing: r.kept_timing,
+        moved: r.moved,
+        timings: ReplanTimings {
+            read_s,
+            gapfill_s,
+            certify_s,
+        },
     })
 }

@@ -12,6 +12,8 @@ use crate::quintic::Quintic;
 use crate::timeline::{Phase, PhaseInput, Plan, PlanError, PlanInput, plan};
 use aeroswarm_types::Vec3;
 
+mod slots;
+
 /// What a replan needs besides the original plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplanInput {
@@ -49,6 +51,16 @@ pub struct Replanned {
     pub original_ids: Vec<usize>,
     /// When the replanned part starts (s): the end of the leg flying at the loss.
     pub from_s: f64,
+    /// Whether the rest keeps the original timeline (cue times and end): the drones fly the
+    /// original trajectories slot for slot and only the hole moves. Otherwise the rest was
+    /// planned again from scratch.
+    pub kept_timing: bool,
+    /// How many drones fly another drone's slot at some point after `from_s`.
+    pub moved: usize,
+    /// The certificate of `plan` against the input's envelope, when the gap-fill made it
+    /// (keeping the timeline, it certifies its result to know whether a move of the hole is
+    /// safe); `None` when the caller has to certify.
+    pub certificate: Option<crate::Certificate>,
 }
 
 /// Why a replan failed.
@@ -119,7 +131,77 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
     if input.lost >= n {
         return Err(ReplanError::NoSuchDrone(input.lost, n));
     }
+    check_time(original, input.at_s)?;
+    if input.parked.is_empty()
+        && let Some(r) = on_the_timeline(original, input)
+    {
+        return Ok(r);
+    }
     continue_show(original, input, Some(input.lost), Rest::Show)
+}
+
+/// The gap-fill that keeps the show's timeline ([`slots`]), certified. Moving the hole keeps
+/// every assignment optimal, but CAPT's argument leaves the pairs that are close at a leg's
+/// start or end to be measured, and a new pairing of those can come too close: each leg with a
+/// violation then keeps its hole where it was, down to no move at all, which flies a subset of
+/// the original's certified trajectories.
+fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
+    let at = (input.lost, leg_end(original, input.at_s, input.lost));
+    let mut frozen: Vec<f64> = Vec::new();
+    loop {
+        let (mut r, shifted) = slots::follow_slots(original, at, &input.envelope, &frozen)?;
+        let cert = crate::certify(&r.plan, &input.envelope);
+        if cert.certified || shifted.is_empty() {
+            r.certificate = Some(cert);
+            return Some(r);
+        }
+        let when = |v: &crate::Violation| match v {
+            crate::Violation::Separation { time_s, .. }
+            | crate::Violation::Limit { time_s, .. }
+            | crate::Violation::Geofence { time_s, .. } => Some(*time_s),
+            crate::Violation::InvalidLimits { .. } => None,
+        };
+        let times: Option<Vec<f64>> = cert.violations.iter().map(when).collect();
+        let bad: Vec<f64> = match times {
+            Some(times) if cert.violations.len() == cert.violation_count => shifted
+                .iter()
+                .filter(|(t0, t1)| times.iter().any(|t| t >= t0 && t <= t1))
+                .map(|&(t0, _)| t0)
+                .collect(),
+            _ => Vec::new(),
+        };
+        // A violation outside the moved legs (or one not placed in time): no move at all.
+        let freeze = if bad.is_empty() {
+            shifted.iter().map(|&(t0, _)| t0).collect()
+        } else {
+            bad
+        };
+        frozen.extend(freeze);
+    }
+}
+
+/// A loss at `at_s` can be replanned: within the show, not during the takeoff or the landing.
+fn check_time(original: &Plan, at_s: f64) -> Result<(), ReplanError> {
+    if !(at_s >= 0.0 && at_s <= original.duration_s) {
+        return Err(ReplanError::BadTime(at_s, original.duration_s));
+    }
+    if let Some(ph) = original.phases.iter().find(|p| {
+        (p.name == "takeoff" || p.name == "landing")
+            && at_s >= p.start_s
+            && at_s < p.start_s + p.transition_s
+    }) {
+        return Err(ReplanError::GroundPhase(at_s, ph.name.clone()));
+    }
+    Ok(())
+}
+
+/// The end of the leg flying at `at_s`. Every leg is shared by the whole fleet, so it ends at
+/// the same time for all: read from a drone other than `lost`.
+fn leg_end(original: &Plan, at_s: f64, lost: usize) -> f64 {
+    let probe = usize::from(lost == 0);
+    let segs = &original.segments[probe.min(original.segments.len() - 1)];
+    let k = segs.partition_point(|q| q.t1() <= at_s).min(segs.len() - 1);
+    segs[k].t1()
 }
 
 /// An aborted show brought home from `at_s`: every drone finishes the leg it is flying, then
@@ -158,24 +240,9 @@ fn continue_show(
 ) -> Result<Replanned, ReplanError> {
     let n = original.segments.len();
     let lost = lost.unwrap_or(usize::MAX);
-    if !(input.at_s >= 0.0 && input.at_s <= original.duration_s) {
-        return Err(ReplanError::BadTime(input.at_s, original.duration_s));
-    }
-    if let Some(ph) = original.phases.iter().find(|p| {
-        (p.name == "takeoff" || p.name == "landing")
-            && input.at_s >= p.start_s
-            && input.at_s < p.start_s + p.transition_s
-    }) {
-        return Err(ReplanError::GroundPhase(input.at_s, ph.name.clone()));
-    }
+    check_time(original, input.at_s)?;
     let keep: Vec<usize> = (0..n).filter(|&d| d != lost).collect();
-    // Every leg is shared by the whole fleet: the one flying at `at_s` ends at the same time for all.
-    let probe = keep.first().copied().unwrap_or(0);
-    let segs = &original.segments[probe];
-    let k = segs
-        .partition_point(|q| q.t1() <= input.at_s)
-        .min(segs.len() - 1);
-    let from_s = segs[k].t1();
+    let from_s = leg_end(original, input.at_s, lost);
     let mut segments: Vec<Vec<Quintic>> = keep
         .iter()
         .map(|&d| {
@@ -367,5 +434,8 @@ fn continue_show(
         },
         original_ids: keep,
         from_s,
+        kept_timing: false,
+        moved: 0,
+        certificate: None,
     })
 }

@@ -54,7 +54,10 @@ impl Sim {
         let input = ReplanInput::new(lost, t, self.cfg.envelope.clone());
         match replan(&f.plan, &input) {
             Ok(r) => {
-                let cert = aeroswarm_plan::certify(&r.plan, &self.cfg.envelope);
+                let cert = match &r.certificate {
+                    Some(c) => c.clone(),
+                    None => aeroswarm_plan::certify(&r.plan, &self.cfg.envelope),
+                };
                 // New plan index of each old plan drone.
                 let mut new_of_old = vec![None; f.plan.segments.len()];
                 for (new, &old) in r.original_ids.iter().enumerate() {
