@@ -30,6 +30,12 @@ for src in plan flown; do
   "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
     "$work/spares/viewer-$src.html" "$work/spares" "$src" "$art"
 done
+# Light programs: the page's colours checked against lights.json at times inside the fades
+# and the effects.
+"$bin" plan examples/lights.toml --out "$work/lights" >/dev/null 2>&1
+"$bin" view "$work/lights" --source plan --out "$work/lights/viewer-plan.html" >/dev/null
+"$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
+  "$work/lights/viewer-plan.html" "$work/lights" plan "$art"
 # Downwash: the flight rewritten so that drone 1 hangs 2 m above drone 0 for a second, inside
 # the 3 m ellipsoid though farther than 1.5 m: the closest pair by clearance, drawn red.
 "$bin" sim examples/downwash.toml --out "$work/downwash" >/dev/null

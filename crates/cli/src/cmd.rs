@@ -333,6 +333,9 @@ pub fn plan_loaded(
     PlanFolder::new(out)
         .write_plan(&p.plan, &p.envelope, &p.certificate, &p.summary, rate)
         .map_err(mission)?;
+    if let Some(lights) = &p.lights {
+        PlanFolder::new(out).write_lights(lights).map_err(mission)?;
+    }
     if timings {
         eprintln!(
             "timings: load+patterns {load_s:.2} s, assignment {:.2} s, transition checks {:.2} s, \
@@ -347,7 +350,12 @@ pub fn plan_loaded(
     }
     print_planned(&l.show, &p);
     println!(
-        "wrote trajectories.csv, trajectories.json, plan.json and certificate.json to {}",
+        "wrote trajectories.csv, trajectories.json, plan.json{} and certificate.json to {}",
+        if p.lights.is_some() {
+            ", lights.json"
+        } else {
+            ""
+        },
         out.display()
     );
     Ok(p)

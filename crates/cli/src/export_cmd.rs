@@ -114,6 +114,11 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
         .map_err(crate::cmd::mission)?;
     let plan = &verified.plan;
     let n = plan.segments.len();
+    // The light tracks when the folder has them (`lights.json`), else each phase's colours.
+    let lights = verified
+        .folder
+        .read_lights(n)
+        .map_err(crate::cmd::mission)?;
     let mut wrote = Vec::new();
     if let Some(cf) = &o.crazyflie {
         // Every drone fitted and the pieces certified first, so a refusal writes nothing.
@@ -150,8 +155,12 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
     }
     if let Some(dir_csv) = &o.csv {
         std::fs::create_dir_all(dir_csv).map_err(|e| io_fail(dir_csv, e))?;
-        let color =
-            |d: usize, t: f64| -> [u8; 3] { summary.color_at(d, t).unwrap_or([255, 255, 255]) };
+        let color = |d: usize, t: f64| -> [u8; 3] {
+            match &lights {
+                Some(l) => l.color_at(d, t),
+                None => summary.color_at(d, t).unwrap_or([255, 255, 255]),
+            }
+        };
         for d in 0..n {
             write(
                 &dir_csv.join(format!("drone_{d}.csv")),

@@ -1745,3 +1745,95 @@ fn sim_ground_runs_the_ground_formation_offline() {
         );
     }
 }
+
+/// A light program from the show file to the files a show tool reads: `plan` writes
+/// `lights.json`, the per-drone CSVs carry the fades and effects, the GIF and the viewer take
+/// the tracks, and a replan (which has none yet) falls back to each phase's colours.
+#[test]
+fn light_programs_reach_the_exports_and_the_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lights");
+    let o = plan_ok("examples/lights.toml", &out, "2");
+    assert!(
+        text(&o.stdout).contains("lights.json"),
+        "{}",
+        text(&o.stdout)
+    );
+    let lights = json(&out.join("lights.json"));
+    assert_eq!(lights["format"], "aeroswarm-lights");
+    assert_eq!(lights["drones"].as_array().unwrap().len(), 24);
+    let plan = json(&out.join("plan.json"));
+    let phase = |name: &str| {
+        plan["phases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    let ring = phase("ring");
+    let arrive = ring["start_s"].as_f64().unwrap() + ring["transition_s"].as_f64().unwrap();
+    let csv = dir.path().join("csv");
+    let o = run(&[
+        "export",
+        out.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--rate",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let rows: Vec<Vec<f64>> = std::fs::read_to_string(csv.join("drone_5.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let at = |t: f64| {
+        let r = rows
+            .iter()
+            .min_by(|a, b| (a[0] - t).abs().total_cmp(&(b[0] - t).abs()))
+            .unwrap();
+        [r[4], r[5], r[6]]
+    };
+    // Off on the ground; the ring's blink: white, gold, white every quarter second.
+    assert_eq!(at(0.0), [0.0, 0.0, 0.0]);
+    assert_eq!(at(arrive + 1.1), [255.0, 255.0, 255.0]);
+    assert_eq!(at(arrive + 1.35), [255.0, 204.0, 0.0]);
+    assert_eq!(at(arrive + 1.6), [255.0, 255.0, 255.0]);
+    // Half way through the ring's eased transition: between the line's colour and gold.
+    let mid = at(ring["start_s"].as_f64().unwrap() + ring["transition_s"].as_f64().unwrap() / 2.0);
+    assert!(mid != [255.0, 204.0, 0.0] && mid[1] > 0.0, "{mid:?}");
+    let d = out.to_str().unwrap();
+    let o = run(&["render", d, "--fps", "1", "--size", "160x120"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = run(&["view", d, "--source", "plan"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let page = std::fs::read_to_string(out.join("viewer.html")).unwrap();
+    assert!(
+        page.contains("\"lights\":{\"fade\""),
+        "the page carries the tracks"
+    );
+    // A replan writes no lights.json; its export still has each phase's colours.
+    let again = dir.path().join("again");
+    let o = run(&[
+        "replan",
+        d,
+        "--lost",
+        "3",
+        "--at",
+        &format!("{arrive}"),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(!again.join("lights.json").exists());
+    let o = run(&[
+        "export",
+        again.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}

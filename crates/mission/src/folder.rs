@@ -326,7 +326,8 @@ pub const PLAN_FILES: [&str; 4] = [
 /// What a folder holds about its plan besides the plan itself: flights (`sim`, `fly`) and
 /// pictures. All of it describes the plan it was made from, so it is removed when a new plan
 /// is written there.
-pub const STALE_FILES: [&str; 9] = [
+pub const STALE_FILES: [&str; 10] = [
+    "lights.json",
     "states.csv",
     "metrics.csv",
     "report.json",
@@ -475,6 +476,25 @@ impl PlanFolder {
         };
         write_json(&cert_path, &file)?;
         Ok(sha256)
+    }
+
+    /// Writes the plan's light tracks as `lights.json` (after [`PlanFolder::write_plan`],
+    /// which removes an old one).
+    pub fn write_lights(&self, lights: &crate::lights::Lights) -> Result<(), MissionError> {
+        write_json(&self.path("lights.json"), lights)
+    }
+
+    /// The folder's light tracks for its `drones` drones, checked; `None` without a
+    /// `lights.json` (a show without colours, or a replanned plan).
+    pub fn read_lights(
+        &self,
+        drones: usize,
+    ) -> Result<Option<crate::lights::Lights>, MissionError> {
+        let path = self.path("lights.json");
+        if !path.exists() {
+            return Ok(None);
+        }
+        crate::lights::read(&path, drones).map(Some)
     }
 
     /// Removes the certificate and whatever describes the plan the folder held

@@ -12,12 +12,14 @@
 //!   `certificate.json`, `trajectories.json`, `report.json`, `states.csv`, `metrics.csv`).
 //!   Writes leave no certificate beside trajectories it did not certify; reads verify the
 //!   certificate's SHA-256 binding and re-certify before a plan is flown or exported.
+//! - [`lights`]: the show's light programs compiled to per-drone colour keys (`lights.json`).
 //! - [`replan`]: gap-fill of a plan folder after losing a drone.
 //! - [`flight`]: a certified plan flown in the simulator, the flight written into the folder.
 
 pub mod error;
 pub mod flight;
 pub mod folder;
+pub mod lights;
 pub mod planning;
 pub mod replan;
 mod trajectories_json;

@@ -109,6 +109,8 @@ pub struct Planned {
     pub stats: Stats,
     /// Seconds the certificate took.
     pub certify_s: f64,
+    /// Every drone's light track, when the show gives colours (`lights.json`).
+    pub lights: Option<crate::lights::Lights>,
 }
 
 /// What a planned show's `plan.json` calls its planner.
@@ -164,7 +166,9 @@ pub fn plan_show(
             list.join("; ")
         )));
     }
+    let lights = crate::lights::compile(l, &plan);
     Ok(Planned {
+        lights,
         retimed,
         plan,
         envelope,

@@ -151,9 +151,13 @@ fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
     loop {
         let (mut r, shifted) = slots::follow_slots(original, at, &input.envelope, &frozen)?;
         let cert = crate::certify(&r.plan, &input.envelope);
-        if cert.certified || shifted.is_empty() {
+        if cert.certified {
             r.certificate = Some(cert);
             return Some(r);
+        }
+        if shifted.is_empty() {
+            // Not even the original's own trajectories certify: plan the rest again instead.
+            return None;
         }
         let when = |v: &crate::Violation| match v {
             crate::Violation::Separation { time_s, .. }

@@ -20,5 +20,7 @@ pub mod source;
 
 pub use assets::FileAssets;
 pub use diag::{Diagnostic, Severity};
-pub use load::{Formation, Limits, Loaded, Show, ShowError, load, load_str, parse_file};
-pub use model::{Duration, FORMAT_VERSION, ShowFile};
+pub use load::{
+    Effect, Formation, Light, Limits, Loaded, Show, ShowError, load, load_str, mix, parse_file,
+};
+pub use model::{Axis, Duration, EffectKind, FORMAT_VERSION, LightTransition, ShowFile};

@@ -7,7 +7,9 @@
 
 use crate::FileAssets;
 use crate::diag::{Diagnostic, Severity};
-use crate::model::{Duration, FORMAT_VERSION, FormationSpec, ShowFile, StartSpec};
+use crate::model::{
+    Axis, Duration, EffectKind, FORMAT_VERSION, FormationSpec, LightTransition, ShowFile, StartSpec,
+};
 use crate::source::{TomlSpans, find_key};
 use aeroswarm_patterns::{Transform, formation};
 use aeroswarm_types::{Aabb, Vec3, spatial::closest_pair};
@@ -66,9 +68,39 @@ pub struct Formation {
     pub hold_s: f64,
     /// RGB colour per point, when the show gives colours (parking slots are off, black).
     pub colors: Option<Vec<[u8; 3]>>,
+    /// How the colours change on the way here and the effects of the hold.
+    pub light: Light,
     /// How many drones fly the pattern: `points[..flying]` are the pattern, the rest parking
     /// slots for the spare drones.
     pub flying: usize,
+}
+
+/// A formation's checked light program.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct Light {
+    /// How the colours change during the transition.
+    pub transition: LightTransition,
+    /// Effects of the hold, in time order, none overlapping.
+    pub effects: Vec<Effect>,
+}
+
+/// One checked effect.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Effect {
+    /// What it does.
+    pub kind: EffectKind,
+    /// Start after the drones arrive (s).
+    pub start_s: f64,
+    /// Length (s), ending within the hold.
+    pub duration_s: f64,
+    /// Its colour.
+    pub color: [u8; 3],
+    /// Blink or pulse period (s).
+    pub period_s: f64,
+    /// Sweep axis.
+    pub axis: Axis,
+    /// Sweep band width (m).
+    pub width_m: f64,
 }
 
 /// A checked show, ready for the planner.
@@ -684,6 +716,26 @@ fn check_formation(
             format!("must be at most {MAX_DURATION_S} s (MAX_DURATION_S), got {hold}"),
         );
     }
+    if f.gradient.is_some() && (f.color.is_some() || f.colors.is_some()) {
+        cx.error(
+            &format!("{key}.gradient"),
+            "give one of `color`, `colors` and `gradient`",
+        );
+    }
+    let gradient = f.gradient.as_ref().and_then(|g| {
+        let mut end = |c: &str, k: &str| {
+            let rgb = parse_color(c);
+            if rgb.is_none() {
+                cx.error(
+                    &format!("{key}.gradient.{k}"),
+                    format!("`{c}` is not a colour of the form #rrggbb"),
+                );
+            }
+            rgb
+        };
+        Some((g.axis, end(&g.from, "from")?, end(&g.to, "to")?))
+    });
+    let light = check_light(&key, f, hold, cx);
     let mut colors = match (&f.color, &f.colors) {
         (Some(_), Some(_)) => {
             cx.error(
@@ -767,6 +819,9 @@ fn check_formation(
     }
     let mut points = built.points;
     resolved.apply(&mut points);
+    if let Some((axis, from, to)) = gradient {
+        colors = Some(gradient_colors(&points, axis, from, to));
+    }
     let pattern_key = format!("{key}.pattern");
     if let Some(j) = points.iter().position(|q| !aeroswarm_types::is_finite(q)) {
         cx.error(
@@ -898,6 +953,158 @@ fn check_formation(
         transition: f.transition,
         hold_s: hold,
         colors,
+        light,
         flying: n,
     })
+}
+
+/// Each point's colour on the gradient `from` → `to` along `axis` across the points' extent.
+fn gradient_colors(points: &[Vec3], axis: Axis, from: [u8; 3], to: [u8; 3]) -> Vec<[u8; 3]> {
+    let a = axis.index();
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+            (l.min(q[a]), h.max(q[a]))
+        });
+    points
+        .iter()
+        .map(|q| {
+            let s = if hi > lo {
+                (q[a] - lo) / (hi - lo)
+            } else {
+                0.0
+            };
+            mix(from, to, s)
+        })
+        .collect()
+}
+
+/// `a` blended towards `b` by `s ∈ [0, 1]`, per channel, rounded.
+pub fn mix(a: [u8; 3], b: [u8; 3], s: f64) -> [u8; 3] {
+    let s = s.clamp(0.0, 1.0);
+    let c = |x: u8, y: u8| (f64::from(x) + (f64::from(y) - f64::from(x)) * s).round() as u8;
+    [c(a[0], b[0]), c(a[1], b[1]), c(a[2], b[2])]
+}
+
+/// The formation's light program, checked: effects within the hold, in order, not
+/// overlapping, within the limits table.
+fn check_light(key: &str, f: &FormationSpec, hold: f64, cx: &mut Ctx<'_>) -> Light {
+    use aeroswarm_types::limits::{MAX_EFFECT_CYCLES, MAX_EFFECTS, MIN_EFFECT_PERIOD_S};
+    let Some(spec) = &f.light else {
+        return Light::default();
+    };
+    let lkey = format!("{key}.light.effects");
+    if spec.effects.len() > MAX_EFFECTS {
+        cx.error(
+            &lkey,
+            format!(
+                "has {} effects, more than {MAX_EFFECTS} (MAX_EFFECTS)",
+                spec.effects.len()
+            ),
+        );
+        return Light::default();
+    }
+    let mut effects = Vec::new();
+    let mut end = 0.0;
+    for (j, e) in spec.effects.iter().enumerate() {
+        let k = format!("{lkey}[{j}]");
+        let ok = |v: f64| v.is_finite();
+        if !(ok(e.start) && e.start >= 0.0) {
+            cx.error(
+                &format!("{k}.start"),
+                format!("must be a number of seconds ≥ 0, got {}", e.start),
+            );
+            continue;
+        }
+        if !(ok(e.duration) && e.duration > 0.0) {
+            cx.error(
+                &format!("{k}.duration"),
+                format!("must be a number of seconds > 0, got {}", e.duration),
+            );
+            continue;
+        }
+        if e.start + e.duration > hold + 1e-9 {
+            cx.error(
+                &format!("{k}.duration"),
+                format!(
+                    "the effect ends {} s after the drones arrive, after the hold ({hold} s)",
+                    e.start + e.duration
+                ),
+            );
+            continue;
+        }
+        if e.start < end - 1e-9 {
+            cx.error(
+                &format!("{k}.start"),
+                format!(
+                    "starts at {} s, before the previous effect ends ({end} s)",
+                    e.start
+                ),
+            );
+            continue;
+        }
+        let Some(color) = parse_color(&e.color) else {
+            cx.error(
+                &format!("{k}.color"),
+                format!("`{}` is not a colour of the form #rrggbb", e.color),
+            );
+            continue;
+        };
+        let period = e.period.unwrap_or(1.0);
+        let periodic = matches!(e.kind, EffectKind::Blink | EffectKind::Pulse);
+        if e.period.is_some() && !periodic {
+            cx.error(
+                &format!("{k}.period"),
+                "only `blink` and `pulse` have a period",
+            );
+            continue;
+        }
+        if !(ok(period) && period >= MIN_EFFECT_PERIOD_S) {
+            cx.error(
+                &format!("{k}.period"),
+                format!(
+                    "must be at least {MIN_EFFECT_PERIOD_S} s (MIN_EFFECT_PERIOD_S), got {period}"
+                ),
+            );
+            continue;
+        }
+        if periodic && e.duration / period > MAX_EFFECT_CYCLES {
+            cx.error(
+                &format!("{k}.period"),
+                format!(
+                    "{} periods in {} s, more than {MAX_EFFECT_CYCLES} (MAX_EFFECT_CYCLES)",
+                    e.duration / period,
+                    e.duration
+                ),
+            );
+            continue;
+        }
+        let sweep = e.kind == EffectKind::Sweep;
+        if !sweep && (e.axis.is_some() || e.width.is_some()) {
+            cx.error(&k, "only `sweep` has an `axis` and a `width`");
+            continue;
+        }
+        let width = e.width.unwrap_or(2.0);
+        if !(ok(width) && width > 0.0 && width <= aeroswarm_types::limits::MAX_COORDINATE_M) {
+            cx.error(
+                &format!("{k}.width"),
+                format!("must be a width in metres > 0, got {width}"),
+            );
+            continue;
+        }
+        end = e.start + e.duration;
+        effects.push(Effect {
+            kind: e.kind,
+            start_s: e.start,
+            duration_s: e.duration,
+            color,
+            period_s: period,
+            axis: e.axis.unwrap_or_default(),
+            width_m: width,
+        });
+    }
+    Light {
+        transition: spec.transition,
+        effects,
+    }
 }

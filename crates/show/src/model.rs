@@ -253,6 +253,13 @@ pub struct FormationSpec {
     /// One colour per drone, `#rrggbb`, in the order of the pattern's points.
     #[serde(default)]
     pub colors: Option<Vec<String>>,
+    /// Colours by position along an axis of the placed formation (instead of `color` or
+    /// `colors`).
+    #[serde(default)]
+    pub gradient: Option<GradientSpec>,
+    /// How the lights change during the transition here, and effects during the hold.
+    #[serde(default)]
+    pub light: Option<LightSpec>,
     /// How many of the fleet fly this formation (1 ≤ drones ≤ the fleet); default all. The
     /// others hover in parking slots (`spares`), and the assignment chooses who parks.
     #[serde(default)]
@@ -260,6 +267,105 @@ pub struct FormationSpec {
     /// Where the drones that do not fly this formation wait.
     #[serde(default)]
     pub spares: Option<SparesSpec>,
+}
+
+/// An axis of the world frame (ENU).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// East.
+    #[default]
+    X,
+    /// North.
+    Y,
+    /// Up.
+    Z,
+}
+
+impl Axis {
+    /// The coordinate index (0, 1, 2).
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// Colours from `from` at the formation's lowest coordinate along `axis` to `to` at its highest.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GradientSpec {
+    /// The axis (`x`, `y` or `z`).
+    pub axis: Axis,
+    /// Colour at the low end, `#rrggbb`.
+    pub from: String,
+    /// Colour at the high end, `#rrggbb`.
+    pub to: String,
+}
+
+/// How the colours change while the drones fly to a formation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LightTransition {
+    /// The new colours as the transition starts.
+    #[default]
+    Step,
+    /// A linear fade over the transition.
+    Fade,
+    /// A fade eased in and out (smoothstep) over the transition.
+    Ease,
+    /// The old colours until the drones arrive, then the new ones.
+    Hold,
+}
+
+/// A formation's light program.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSpec {
+    /// How the colours change during the transition; default `step`.
+    #[serde(default)]
+    pub transition: LightTransition,
+    /// Effects during the hold, in time order, none overlapping.
+    #[serde(default)]
+    pub effects: Vec<EffectSpec>,
+}
+
+/// What an effect does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EffectKind {
+    /// The effect's colour and the formation's alternate, half a period each.
+    Blink,
+    /// A smooth swing to the effect's colour and back, once per period.
+    Pulse,
+    /// A band of the effect's colour crosses the formation along `axis`.
+    Sweep,
+}
+
+/// One timed effect of a formation's hold.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectSpec {
+    /// `blink`, `pulse` or `sweep`.
+    pub kind: EffectKind,
+    /// When it starts, after the drones arrive (s); default 0.
+    #[serde(default)]
+    pub start: f64,
+    /// How long it lasts (s); it must end within the hold.
+    pub duration: f64,
+    /// Its colour, `#rrggbb`.
+    pub color: String,
+    /// Blink or pulse period (s); default 1.
+    #[serde(default)]
+    pub period: Option<f64>,
+    /// Sweep axis; default `x`.
+    #[serde(default)]
+    pub axis: Option<Axis>,
+    /// Sweep band width (m); default 2.
+    #[serde(default)]
+    pub width: Option<f64>,
 }
 
 /// The parking layer for drones a formation does not use: a horizontal grid with its lights

@@ -36,6 +36,68 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "a light effect past the hold",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"blink\", start = 0.5, duration = 2.0, color = \"#ffffff\" }] }",
+        at: Some("2.0, color"),
+        says: &[
+            "`formations[0].light.effects[0].duration`",
+            "ends 2.5 s after the drones arrive, after the hold (1 s)",
+        ],
+    },
+    Case {
+        name: "overlapping light effects",
+        from: "hold = 1.0",
+        to: "hold = 9.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"pulse\", duration = 3.0, color = \"#ffffff\" }, { kind = \"blink\", start = 2.0, duration = 1.0, color = \"#ffffff\" }] }",
+        at: Some("2.0, duration = 1.0"),
+        says: &[
+            "`formations[0].light.effects[1].start`",
+            "before the previous effect ends (3 s)",
+        ],
+    },
+    Case {
+        name: "a blink too fast",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"blink\", duration = 1.0, period = 0.01, color = \"#ffffff\" }] }",
+        at: Some("0.01"),
+        says: &["MIN_EFFECT_PERIOD_S", "got 0.01"],
+    },
+    Case {
+        name: "a sweep with a period",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"sweep\", duration = 1.0, period = 0.5, color = \"#ffffff\" }] }",
+        at: Some("0.5, color"),
+        says: &["only `blink` and `pulse` have a period"],
+    },
+    Case {
+        name: "a bad effect colour",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"pulse\", duration = 1.0, color = \"white\" }] }",
+        at: Some("\"white\""),
+        says: &["`white` is not a colour of the form #rrggbb"],
+    },
+    Case {
+        name: "an unknown effect",
+        from: "hold = 1.0",
+        to: "hold = 1.0\nlight = { effects = [{ kind = \"strobe\", duration = 1.0, color = \"#ffffff\" }] }",
+        at: Some("\"strobe\""),
+        says: &["unknown variant `strobe`", "blink", "pulse", "sweep"],
+    },
+    Case {
+        name: "a gradient and a colour",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ncolor = \"#ff0000\"\ngradient = { axis = \"z\", from = \"#000000\", to = \"#ffffff\" }",
+        at: Some("{ axis"),
+        says: &["give one of `color`, `colors` and `gradient`"],
+    },
+    Case {
+        name: "a gradient along no axis",
+        from: "hold = 1.0",
+        to: "hold = 1.0\ngradient = { axis = \"w\", from = \"#000000\", to = \"#ffffff\" }",
+        at: Some("\"w\""),
+        says: &["unknown variant `w`"],
+    },
+    Case {
         name: "syntax error",
         from: "drones = 4",
         to: "drones = ",

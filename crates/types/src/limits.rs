@@ -47,6 +47,13 @@ pub const MAX_OUTPUT_BYTES: u64 = 8 << 30;
 pub const MAX_ROS_FILE_BYTES: u64 = 1 << 20;
 /// Deepest nesting of maps and lists in a ROS 2 parameters or bridge file.
 pub const MAX_YAML_DEPTH: usize = 32;
+/// Light effects per formation (`light.effects`).
+pub const MAX_EFFECTS: usize = 16;
+/// Shortest blink or pulse period (s).
+pub const MIN_EFFECT_PERIOD_S: f64 = 0.05;
+/// Most periods one blink or pulse effect may run (`duration / period`), which bounds the
+/// light keys per drone.
+pub const MAX_EFFECT_CYCLES: f64 = 2_000.0;
 
 /// True when `v` is a number within `±max` (NaN is not).
 pub fn within_abs(v: f64, max: f64) -> bool {
@@ -152,6 +159,21 @@ pub fn table() -> Vec<Limit> {
             "MAX_YAML_DEPTH",
             MAX_YAML_DEPTH.to_string(),
             "nesting of maps and lists in a ROS 2 parameters or bridge file",
+        ),
+        row(
+            "MAX_EFFECTS",
+            MAX_EFFECTS.to_string(),
+            "light effects of one formation",
+        ),
+        row(
+            "MIN_EFFECT_PERIOD_S",
+            fmt(MIN_EFFECT_PERIOD_S),
+            "shortest blink or pulse period (s)",
+        ),
+        row(
+            "MAX_EFFECT_CYCLES",
+            fmt(MAX_EFFECT_CYCLES),
+            "periods of one blink or pulse (duration / period)",
         ),
     ]
 }

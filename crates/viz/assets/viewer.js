@@ -74,6 +74,37 @@
     return k;
   };
   const colorsOf = (k) => (k < 0 ? before : colors.subarray(3 * N * k, 3 * N * (k + 1)));
+  // With light tracks (lights.json): each drone's key in force at t, faded to the next when it
+  // says so (the same rule as `Lights::color_at`); black (off) drawn dim grey.
+  const L = D.lights && {
+    off: new Uint32Array(bytes(D.lights.offsets).buffer),
+    t: new Float64Array(bytes(D.lights.t).buffer),
+    rgb: bytes(D.lights.rgb),
+    fade: bytes(D.lights.fade),
+  };
+  const lit = new Uint8Array(3 * N);
+  let lastShown = null;
+  const lightsAt = (t) => {
+    for (let d = 0; d < N; d++) {
+      let lo = L.off[d], hi = L.off[d + 1];
+      const end = hi;
+      while (lo < hi) { const m = (lo + hi) >> 1; if (L.t[m] <= t) lo = m + 1; else hi = m; }
+      const k = lo - 1;
+      for (let a = 0; a < 3; a++) {
+        let c = 0;
+        if (k >= L.off[d]) {
+          c = L.rgb[3 * k + a];
+          if (L.fade[k] && k + 1 < end && L.t[k + 1] > L.t[k]) {
+            const w = (t - L.t[k]) / (L.t[k + 1] - L.t[k]);
+            c = Math.round(c + (L.rgb[3 * (k + 1) + a] - c) * Math.min(1, Math.max(0, w)));
+          }
+        }
+        lit[3 * d + a] = c;
+      }
+      if (!lit[3 * d] && !lit[3 * d + 1] && !lit[3 * d + 2]) lit.set([70, 70, 78], 3 * d);
+    }
+    return lit;
+  };
 
   // ---- GL ---------------------------------------------------------------------------------
   const canvas = $("view");
@@ -216,7 +247,9 @@
     if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
     posAt(t, pos);
     const k = phaseAt(t);
-    drones.set(pos, k !== lastPhase ? colorsOf(k) : null);
+    const shown = L ? lightsAt(t) : colorsOf(k);
+    lastShown = shown;
+    drones.set(pos, L || k !== lastPhase ? shown : null);
     lastPhase = k;
     gl.viewport(0, 0, canvas.width, canvas.height);
     gl.clearColor(10 / 255, 12 / 255, 20 / 255, 1);
@@ -228,7 +261,7 @@
     gl.bindVertexArray(grid.vao);
     gl.drawArrays(gl.LINES, 0, grid.count);
     if ($("trails").checked) {
-      const c = colorsOf(k);
+      const c = shown;
       let v = 0;
       for (let d = 0; d < N; d += trailStride) {
         for (let j = 0; j < TRAIL_STEPS; j++) {
@@ -404,6 +437,8 @@
     time: () => t,
     seek: (v) => { seek(v); draw(); },
     positions: () => Array.from(pos),
+    // The drones' colours as last drawn (r, g, b per drone).
+    colors: () => Array.from(lastShown || []),
     selected: () => selected,
     violating,
     pairColor: () => (violating() ? "red" : "yellow"),

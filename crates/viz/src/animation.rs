@@ -16,7 +16,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use rayon::prelude::*;
 
-use crate::colors::colors_for_phase;
+use crate::colors::colors_at;
 use crate::folder::ShowFolder;
 use crate::frames::{Frame, FrameStream, Source};
 use crate::palette;
@@ -399,12 +399,11 @@ pub fn render_gif(
                 .into_par_iter()
                 .map(|i| {
                     let f = all[i];
-                    let k = folder.phase_at(f.t);
                     let content = Content {
                         frame: f,
                         trail: all[i.saturating_sub(opts.trail)..i].to_vec(),
                         targets: folder.targets(f.t),
-                        colors: colors_for_phase(folder, k),
+                        colors: colors_at(folder, f.t),
                         title: title(folder, f.t),
                     };
                     let rgb = draw(&scene, &content, trail_stride)?;

@@ -1,6 +1,7 @@
-//! Drone colours: each drone shows the colour its current formation gives it (through the
-//! assignment, as `plan.json` lists them), or the formation's colour from a fixed palette when
-//! the show gives none. Parked drones are off (black in the show) and drawn dim grey so they
+//! Drone colours: each drone shows its light track's colour (`lights.json`), or, in a folder
+//! without one, the colour its current formation gives it (through the assignment, as
+//! `plan.json` lists them), or the formation's colour from a fixed palette when the show gives
+//! none. Parked drones are off (black in the show) and drawn dim grey so they
 //! stay visible on a dark background.
 
 use crate::folder::ShowFolder;
@@ -40,5 +41,18 @@ pub fn colors_for_phase(folder: &ShowFolder, k: Option<usize>) -> Vec<[u8; 3]> {
             .map(|&c| if c == [0, 0, 0] { OFF } else { c })
             .collect(),
         None => vec![formation_color(k); n],
+    }
+}
+
+/// Every drone's colour at `t`: its light track's when the folder has them, else its phase's.
+pub fn colors_at(folder: &ShowFolder, t: f64) -> Vec<[u8; 3]> {
+    match &folder.lights {
+        Some(l) => (0..folder.drones())
+            .map(|d| match l.color_at(d, t) {
+                [0, 0, 0] => OFF,
+                c => c,
+            })
+            .collect(),
+        None => colors_for_phase(folder, folder.phase_at(t)),
     }
 }

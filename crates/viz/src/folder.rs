@@ -61,6 +61,8 @@ pub struct ShowFolder {
     pub metrics: Option<PathBuf>,
     /// How long the flight lasted (`report.json`), when the folder holds one.
     pub flight_s: Option<f64>,
+    /// Every drone's light track (`lights.json`), when the folder has one.
+    pub lights: Option<aeroswarm_mission::lights::Lights>,
 }
 
 pub use aeroswarm_mission::folder::parse_hex;
@@ -151,7 +153,9 @@ impl ShowFolder {
             .map_err(VizError::from)?
             .map(|r| r.duration_s);
         let existing = |f: &str| Some(dir.join(f)).filter(|p| p.is_file());
+        let lights = folder.read_lights(drones).map_err(VizError::from)?;
         Ok(ShowFolder {
+            lights,
             dir: dir.to_path_buf(),
             name: summary.show,
             plan,

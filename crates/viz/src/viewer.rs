@@ -66,6 +66,23 @@ fn f32s(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
         .collect()
 }
 
+/// The light tracks for the page: per drone the offset of its keys (`u32`, one more than
+/// drones), and per key its time (`f64`), colour (three bytes) and whether it fades (a byte).
+fn light_tracks(l: &aeroswarm_mission::lights::Lights) -> serde_json::Value {
+    let mut offsets = vec![0u32];
+    let (mut t, mut rgb, mut fade) = (Vec::new(), Vec::new(), Vec::new());
+    for keys in &l.drones {
+        for k in keys {
+            t.extend(k.t.to_le_bytes());
+            rgb.extend(k.rgb);
+            fade.push(u8::from(k.fade));
+        }
+        offsets.push(offsets.last().copied().unwrap_or(0) + keys.len() as u32);
+    }
+    let offsets: Vec<u8> = offsets.iter().flat_map(|o| o.to_le_bytes()).collect();
+    json!({ "offsets": b64(&offsets), "t": b64(&t), "rgb": b64(&rgb), "fade": b64(&fade) })
+}
+
 /// The page's data block.
 pub fn viewer_data(
     folder: &ShowFolder,
@@ -157,6 +174,7 @@ pub fn viewer_data(
         "ground_z_m": folder.limits.ground_z_m,
         "phases": phases,
         "colors": b64(&colors),
+        "lights": folder.lights.as_ref().map(light_tracks),
         "motion": motion,
         "curve": {
             "t": curve.iter().map(|c| c.t).collect::<Vec<_>>(),

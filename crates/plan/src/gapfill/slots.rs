@@ -53,6 +53,7 @@ pub(super) fn follow_slots(
         .iter()
         .filter(|p| p.t0 + p.duration_s <= from_s + 1e-9)
         .filter(|p| p.start.len() == n && p.goal.len() == n)
+        .filter(|p| p.start.iter().chain(&p.goal).all(|v| v.is_finite()))
         .map(|p| LegProof {
             start: keep.iter().map(|&d| p.start[d]).collect(),
             goal: keep.iter().map(|&d| p.goal[d]).collect(),
@@ -73,6 +74,12 @@ pub(super) fn follow_slots(
             .find(|p| (p.t0 - q.t0).abs() <= 1e-9 && (p.duration_s - q.duration_s).abs() <= 1e-9);
         let mut after = follow.clone();
         let frozen = frozen.iter().any(|&t| (t - q.t0).abs() <= 1e-9);
+        // A proof that does not fit the leg is not carried (the certificate would ignore it).
+        let proof = proof.filter(|p| {
+            p.start.len() == n
+                && p.goal.len() == n
+                && p.start.iter().chain(&p.goal).all(|v| v.is_finite())
+        });
         if let Some(p) = proof {
             let ends: Vec<Quintic> = (0..n).map(|d| *seg(d)).collect();
             let shift = if frozen {
@@ -80,7 +87,15 @@ pub(super) fn follow_slots(
             } else {
                 shift_hole(&ends, p, hole, envelope)
             };
-            match shift {
+            // Where the hole stays, proven so or not.
+            if frozen
+                || shift
+                    .as_ref()
+                    .is_some_and(|s| s.path.is_empty() && !s.optimal)
+            {
+                unproven.push(q.t1());
+            }
+            match shift.filter(|s| !s.path.is_empty()) {
                 Some(shift) => {
                     let to: std::collections::HashMap<usize, usize> =
                         shift.path.iter().copied().collect();
@@ -205,8 +220,8 @@ const ROUNDS: [usize; 2] = [16, 64];
 
 /// The optimal assignment of every trajectory but `hole`'s to the leg's `n` slots, from the
 /// leg's proof `p` (segment `legs[d]` of trajectory `d`; potentials in the separation's scaled
-/// space), among the slots each drone can reach in the leg's time. `None` when the proof does
-/// not fit the leg or the hole stays.
+/// space), among the slots each drone can reach in the leg's time (an empty path: the hole
+/// stays). `None` when the proof does not fit the leg.
 ///
 /// The search walks each drone's cheapest slots only. The potentials it ends with are then
 /// completed over every pair (the start side as the c-transform of the goal side): when every
@@ -245,9 +260,6 @@ fn shift_hole_in(
     let mut last = None;
     for &k in rounds {
         let shift = shortest_shift(&a, &b, p, &tree, (hole, k), 1e-9 * scale, ok);
-        if shift.path.is_empty() {
-            return None;
-        }
         if shift.optimal || k >= n {
             return Some(shift);
         }
@@ -548,7 +560,7 @@ mod tests {
             let hole = hole % n;
             let (legs, proof) = optimal_leg(&a, &b);
             let Some(s) = shift_hole_in(&legs, &proof, hole, &envelope(100.0), &[2]) else {
-                return Ok(());
+                return Err(TestCaseError::fail("the proof fits the leg"));
             };
             let to: std::collections::HashMap<_, _> = s.path.iter().copied().collect();
             let slot = |i: usize| to.get(&i).copied().unwrap_or(i);
@@ -584,7 +596,7 @@ mod tests {
         let free = shift_hole(&legs, &proof, 0, &envelope(100.0)).expect("the hole moves");
         assert_eq!(free.hole, 2, "{:?}", free.path);
         assert_eq!(free.path, vec![(1, 0), (2, 1)]);
-        assert!(shift_hole(&legs, &proof, 0, &envelope(0.15)).is_none());
+        assert!(shift_hole(&legs, &proof, 0, &envelope(0.15)).is_some_and(|s| s.path.is_empty()));
     }
 
     /// On a planned show: the loss keeps the timeline, the drones off the path fly exactly what
@@ -668,6 +680,19 @@ mod tests {
                 shifted += usize::from(old != new);
             }
             assert_eq!(shifted, r.moved);
+            // Proofs that do not fit (too short, not finite) are dropped, never indexed.
+            let mut bad = show.clone();
+            for (k, p) in bad.proofs.iter_mut().enumerate() {
+                if k % 2 == 0 {
+                    p.start.pop();
+                } else {
+                    p.goal[3] = f64::NAN;
+                }
+            }
+            let (b, _) = follow_slots(&bad, (lost, from), &env, &[]).expect("one timeline");
+            assert!(b.plan.proofs.is_empty(), "{:?}", b.plan.proofs.len());
+            assert_eq!(b.moved, 0);
+            assert!(crate::certify(&b.plan, &env).certified);
             // Every proven leg after the loss is the optimum of the drones where they are over
             // all of the formation's slots (the dense rectangular solver's).
             for p in r.plan.proofs.iter().filter(|p| p.t0 >= from) {

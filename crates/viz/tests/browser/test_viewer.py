@@ -81,6 +81,21 @@ def flown_positions(times, frames, t):
     ]
 
 
+def light_at(keys, t):
+    """A light track's colour at t (lights.json's rule; off shown as the viewer's dim grey)."""
+    i = 0
+    while i < len(keys) and keys[i]["t"] <= t:
+        i += 1
+    if i == 0:
+        return [70, 70, 78]
+    k = keys[i - 1]
+    c = list(k["rgb"])
+    if k["fade"] and i < len(keys) and keys[i]["t"] > k["t"]:
+        w = min(1.0, max(0.0, (t - k["t"]) / (keys[i]["t"] - k["t"])))
+        c = [math.floor(a + (b - a) * w + 0.5) for a, b in zip(k["rgb"], keys[i]["rgb"])]
+    return [70, 70, 78] if c == [0, 0, 0] else c
+
+
 def clearance(a, b, sep):
     """The pair's clearance in the show's separation (an ellipsoid H across, V tall)."""
     h, v = sep["horizontal_m"], sep["vertical_m"]
@@ -195,6 +210,18 @@ def main():
         page.wait_for_timeout(300)
         t2 = page.evaluate("window.__aeroswarm.time()")
         check(0.2 < t1 < 5 and t1 == t2, f"play advanced to {t1:.2f} s and pause held it")
+
+        # Light tracks: the page shows what lights.json says, by the same rule evaluated here
+        # (off drawn dim grey).
+        lights_path = os.path.join(folder, "lights.json")
+        if os.path.exists(lights_path):
+            tracks = json.load(open(lights_path))["drones"]
+            for t in [0.0, 3.3, 7.7, 12.1, 14.2, 15.0, 20.5, 29.9, 41.2]:
+                page.evaluate(f"window.__aeroswarm.seek({t})")
+                shown = page.evaluate("window.__aeroswarm.colors()")
+                want = [c for keys in tracks for c in light_at(keys, t)]
+                bad = [d for d in range(len(tracks)) if shown[3 * d:3 * d + 3] != want[3 * d:3 * d + 3]]
+                check(not bad, f"t = {t} s: every drone shows its light track's colour (wrong: {bad[:5]})")
 
         page.locator("#trails").check()
         lit_trails = page.evaluate("window.__aeroswarm.litPixels()")
