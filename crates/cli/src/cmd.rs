@@ -327,6 +327,9 @@ pub fn plan_loaded(
     for w in &p.retimed {
         eprintln!("warning: {w}; `planner.timing = \"strict\"` makes this an error");
     }
+    for w in &p.missed_cues {
+        eprintln!("warning: {w}; `planner.timing = \"strict\"` makes this an error");
+    }
     // Everything is checked before the first file is written.
     budget(&p.plan)?;
     let write_clock = std::time::Instant::now();

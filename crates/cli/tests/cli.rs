@@ -1837,3 +1837,123 @@ fn light_programs_reach_the_exports_and_the_pictures() {
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
 }
+
+/// Cues: formations reached on the clock (the hold before lengthened), snapped to the beat
+/// grid; a cue too soon is a warning (an error with strict timing) that names the formation,
+/// the cue and the arrival; a replan keeps every cue.
+#[test]
+fn cues_are_met_snapped_to_the_beat_and_kept_by_replan() {
+    let dir = tempfile::tempdir().unwrap();
+    let show = |timing: &str, second_cue: &str| {
+        format!(
+            "version = 1\nname = \"cues\"\ndrones = 8\n\n[start]\nkind = \"grid\"\nspacing = 2.5\n\n\
+             [limits]\nmin_separation = 1.5\n\n[planner]\ntiming = \"{timing}\"\nbeat = {{ bpm = 120.0, offset = 0.25 }}\n\n\
+             [[formations]]\nname = \"ring\"\npattern = {{ kind = \"circle\", radius = 5.0 }}\n\
+             placement = {{ centre = [0.0, 0.0, 10.0] }}\ntransition = \"auto\"\nat = \"0:20.1\"\n\n\
+             [[formations]]\nname = \"line\"\npattern = {{ kind = \"line\", length = 14.0 }}\n\
+             placement = {{ centre = [0.0, 0.0, 12.0] }}\ntransition = 6.0\nhold = 4.0\nat = {second_cue}\n\n\
+             [[formations]]\nname = \"high\"\npattern = {{ kind = \"circle\", radius = 6.0 }}\n\
+             placement = {{ centre = [0.0, 0.0, 16.0] }}\ntransition = \"auto\"\n"
+        )
+    };
+    let path = dir.path().join("cues.toml");
+    std::fs::write(&path, show("stretch", "{ beat = 80 }")).unwrap();
+    let o = run(&["validate", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    // 20.1 s is beat 39.7: snapped to beat 40 at 20.25 s.
+    assert!(
+        text(&o.stderr).contains("cue 0:20.100 snapped to beat 40 at 0:20.250"),
+        "{}",
+        text(&o.stderr)
+    );
+    let out = dir.path().join("p");
+    let o = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--rate",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        !text(&o.stderr).contains("reached at"),
+        "{}",
+        text(&o.stderr)
+    );
+    let plan = json(&out.join("plan.json"));
+    let phases = plan["phases"].as_array().unwrap().clone();
+    let arrival = |p: &serde_json::Value| {
+        p["start_s"].as_f64().unwrap() + p["transition_s"].as_f64().unwrap()
+    };
+    let by = |name: &str| phases.iter().find(|p| p["name"] == name).unwrap().clone();
+    assert!(
+        (arrival(&by("ring")) - 20.25).abs() < 1e-6,
+        "{}",
+        by("ring")
+    );
+    assert!(
+        (arrival(&by("line")) - 40.25).abs() < 1e-6,
+        "{}",
+        by("line")
+    );
+    assert_eq!(by("line")["cue_s"], 40.25);
+    assert!(
+        by("takeoff")["hold_s"].as_f64().unwrap() > 1.0,
+        "the takeoff's hold waits for the cue"
+    );
+    assert_eq!(json(&out.join("certificate.json"))["certified"], true);
+    // A replan after a loss keeps both cues and the end.
+    let again = dir.path().join("r");
+    let o = run(&[
+        "replan",
+        out.to_str().unwrap(),
+        "--lost",
+        "2",
+        "--at",
+        "21",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    let r = json(&again.join("plan.json"));
+    let rp = r["phases"].as_array().unwrap();
+    let line = rp.iter().find(|p| p["name"] == "line").unwrap();
+    assert!((arrival(line) - 40.25).abs() < 1e-6, "{line}");
+    assert_eq!(r["duration_s"], plan["duration_s"]);
+    // Too soon: the line one beat after the ring cannot be flown in time.
+    std::fs::write(&path, show("stretch", "\"0:20.75\"")).unwrap();
+    let o = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--rate",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let said = text(&o.stderr);
+    assert!(
+        said.contains("warning: formation `line`: cue 0:20.750 (20.750 s), reached at")
+            && said.contains("the earliest the limits and the separation allow"),
+        "{said}"
+    );
+    std::fs::write(&path, show("strict", "\"0:20.75\"")).unwrap();
+    let strict = dir.path().join("s");
+    let o = run(&[
+        "plan",
+        path.to_str().unwrap(),
+        "--out",
+        strict.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("formation `line`: cue 0:20.750"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(
+        !strict.join("trajectories.json").exists(),
+        "nothing written"
+    );
+}

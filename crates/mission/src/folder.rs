@@ -93,6 +93,10 @@ pub struct PhaseDetails {
     /// needed it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub requested_transition_s: Option<f64>,
+    /// When the show asked the drones to arrive (s, the cue snapped to the beat grid); absent
+    /// without a cue. `start_s + transition_s` is when they do.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cue_s: Option<f64>,
     /// Drones parked (not in the pattern) during this formation.
     pub parked_drones: Option<Vec<usize>>,
     /// Each drone's colour (`#rrggbb`), when the show gives colours.

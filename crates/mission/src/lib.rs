@@ -29,4 +29,4 @@ pub use folder::{
     CertificateFile, PhaseDetails, PhaseSummary, PlanFolder, PlanSummary, RecordedLimits,
     RepairRecord,
 };
-pub use planning::{Planned, Retimed, envelope_of, plan_input, plan_show};
+pub use planning::{MissedCue, Planned, Retimed, envelope_of, plan_input, plan_show};

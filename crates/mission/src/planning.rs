@@ -57,6 +57,7 @@ pub fn plan_input(l: &Loaded) -> PlanInput {
                     Duration::Auto => None,
                 },
                 hold_s: f.hold_s,
+                arrive_at_s: f.arrive_at_s,
             })
             .collect(),
         envelope: envelope_of(&l.raw),
@@ -91,12 +92,46 @@ impl std::fmt::Display for Retimed {
     }
 }
 
+/// A formation not reached on its cue: too soon after the one before for the limits and the
+/// separation (or, starting in the air, nothing to wait in before the first).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissedCue {
+    /// The formation.
+    pub formation: String,
+    /// When the show asked the drones to arrive (s).
+    pub cue_s: f64,
+    /// When they arrive (s).
+    pub arrival_s: f64,
+}
+
+impl std::fmt::Display for MissedCue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let late = self.arrival_s > self.cue_s;
+        write!(
+            f,
+            "formation `{}`: cue {} ({:.3} s), reached at {} ({:.3} s{})",
+            self.formation,
+            aeroswarm_show::clock(self.cue_s),
+            self.cue_s,
+            aeroswarm_show::clock(self.arrival_s),
+            self.arrival_s,
+            if late {
+                ", the earliest the limits and the separation allow"
+            } else {
+                "; a show that starts in the air cannot wait before its first formation"
+            }
+        )
+    }
+}
+
 /// A show planned and certified, not yet written.
 #[derive(Debug, Clone)]
 pub struct Planned {
     /// Fixed transitions planned for another duration than asked (warnings; an error with
     /// `timing = "strict"`).
     pub retimed: Vec<Retimed>,
+    /// Cues not met (warnings; an error with `timing = "strict"`).
+    pub missed_cues: Vec<MissedCue>,
     /// The plan.
     pub plan: Plan,
     /// The envelope it was planned within and certified against.
@@ -158,8 +193,14 @@ pub fn plan_show(
         lost: None,
     };
     let retimed = retimed(l, &plan);
-    if l.raw.planner.timing == TimingSpec::Strict && !retimed.is_empty() {
-        let list: Vec<String> = retimed.iter().map(ToString::to_string).collect();
+    let missed_cues = missed_cues(l, &plan);
+    if l.raw.planner.timing == TimingSpec::Strict && !(retimed.is_empty() && missed_cues.is_empty())
+    {
+        let list: Vec<String> = retimed
+            .iter()
+            .map(ToString::to_string)
+            .chain(missed_cues.iter().map(ToString::to_string))
+            .collect();
         return Err(MissionError::Invalid(format!(
             "{}: `planner.timing = \"strict\"`: {}",
             source.display(),
@@ -169,6 +210,7 @@ pub fn plan_show(
     let lights = crate::lights::compile(l, &plan);
     Ok(Planned {
         lights,
+        missed_cues,
         retimed,
         plan,
         envelope,
@@ -177,6 +219,23 @@ pub fn plan_show(
         stats,
         certify_s,
     })
+}
+
+/// The formations not reached on their cue (beyond a millisecond).
+fn missed_cues(l: &Loaded, plan: &Plan) -> Vec<MissedCue> {
+    plan.phases
+        .iter()
+        .filter_map(|ph| {
+            let f = &l.show.formations[ph.formation?];
+            let cue_s = f.arrive_at_s?;
+            let arrival_s = ph.start_s + ph.transition_s;
+            ((arrival_s - cue_s).abs() > 1e-3).then(|| MissedCue {
+                formation: f.name.clone(),
+                cue_s,
+                arrival_s,
+            })
+        })
+        .collect()
 }
 
 /// The formations whose fixed transition was planned for another duration than asked (beyond
@@ -227,6 +286,7 @@ fn phase_summary(l: &Loaded, ph: &aeroswarm_plan::Phase, env: &Envelope) -> Phas
                 Duration::Secs(v) => Some(v),
                 Duration::Auto => None,
             }),
+            cue_s: formation.and_then(|f| f.arrive_at_s),
             parked_drones: parked,
             colors,
             assignment: ph.objective,

@@ -61,6 +61,7 @@ fn bench_certificate(c: &mut Criterion) {
                 targets: sphere(n),
                 transition_s: None,
                 hold_s: 0.0,
+                arrive_at_s: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.5), limits),
             check_transitions: false,

@@ -50,6 +50,7 @@ fn main() -> Result<(), String> {
             targets: target,
             transition_s: Some(duration),
             hold_s: 0.0,
+            arrive_at_s: None,
         }],
         // As in the seed: one straight transition, checked but not repaired.
         envelope: Envelope::new(Separation::sphere(safety), limits),

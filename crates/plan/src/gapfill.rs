@@ -307,6 +307,7 @@ fn continue_show(
             targets,
             transition_s: None,
             hold_s: hold,
+            arrive_at_s: None,
         });
     }
     if rest_kind == Rest::Home {
@@ -322,6 +323,7 @@ fn continue_show(
             targets: (0..n).map(|d| original.sample(d, above).position).collect(),
             transition_s: None,
             hold_s: 0.0,
+            arrive_at_s: None,
         });
         lands = true;
     }

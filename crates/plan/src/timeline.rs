@@ -31,6 +31,10 @@ pub struct PhaseInput {
     pub transition_s: Option<f64>,
     /// Hold time after arriving (s).
     pub hold_s: f64,
+    /// When the drones must arrive (s, a show's cue): when they would be early, the hold
+    /// before is lengthened (everyone waits where the previous phase left them). A cue that
+    /// comes too soon is not met; the phase's arrival says by how much.
+    pub arrive_at_s: Option<f64>,
 }
 
 /// Everything the planner needs.
@@ -652,6 +656,7 @@ pub fn plan_with_progress(
             targets: above,
             transition_s: None,
             hold_s: 0.0,
+            arrive_at_s: None,
         });
         landing = Some((group, m, g));
     }
@@ -844,9 +849,30 @@ pub fn plan_with_progress(
                 }
             }
         }
+        let total: f64 = legs.iter().map(|l| l.duration_s).sum();
+        // A cue: wait where the previous phase ended (its hold lengthened) so as to arrive on
+        // it. Legs and checks are relative to the transition's start, so only their times move.
+        let wait = ph.arrive_at_s.map_or(0.0, |at| at - (t + total)).max(0.0);
+        if let Some(prev) = phases
+            .last_mut()
+            .filter(|_| wait >= aeroswarm_types::limits::MIN_SEGMENT_S)
+        {
+            for (d, segs) in segments.iter_mut().enumerate() {
+                segs.push(Quintic {
+                    t0: t,
+                    duration_s: wait,
+                    p0: pos[d],
+                    p1: pos[d],
+                });
+            }
+            prev.hold_s += wait;
+            t += wait;
+            if let Some(p) = proof.as_mut() {
+                p.t0 += wait;
+            }
+        }
         let (mut ph_h, mut ph_v, mut ph_a) = (0.0f64, 0.0f64, 0.0f64);
         let leg_segs = leg_segments(&legs, t);
-        let total: f64 = legs.iter().map(|l| l.duration_s).sum();
         for (d, segs) in leg_segs.into_iter().enumerate() {
             for q in segs {
                 let (h, v, a) = q.peaks();
@@ -973,6 +999,7 @@ mod tests {
                 targets,
                 transition_s: None,
                 hold_s: 2.0,
+                arrive_at_s: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,
@@ -1072,6 +1099,7 @@ mod tests {
             targets,
             transition_s: None,
             hold_s: 2.0,
+            arrive_at_s: None,
         };
         let sep = Separation::sphere(1.5);
         for bounds in [
@@ -1133,6 +1161,7 @@ mod tests {
                 targets: vec![],
                 transition_s: Some(1.0),
                 hold_s: 0.0,
+                arrive_at_s: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,

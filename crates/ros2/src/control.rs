@@ -269,6 +269,7 @@ pub fn plan_command(
             targets,
             transition_s: cmd.transition_s,
             hold_s: 0.0,
+            arrive_at_s: None,
         }],
         envelope: cfg.envelope.clone(),
         check_transitions: true,

@@ -70,6 +70,8 @@ pub struct Formation {
     pub colors: Option<Vec<[u8; 3]>>,
     /// How the colours change on the way here and the effects of the hold.
     pub light: Light,
+    /// When the drones arrive, from the show's cue (s), snapped to the beat grid.
+    pub arrive_at_s: Option<f64>,
     /// How many drones fly the pattern: `points[..flying]` are the pattern, the rest parking
     /// slots for the spare drones.
     pub flying: usize,
@@ -489,10 +491,31 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
             .map(|f| formation(&f.pattern, f.drones.unwrap_or(n).clamp(1, n.max(1)), assets))
             .collect()
     };
+    let grid = check_grid(&raw, &mut cx);
     let mut formations = Vec::new();
+    let mut last_cue: Option<(f64, String)> = None;
     for ((i, f), b) in raw.formations.iter().enumerate().zip(built) {
+        let cue = check_cue(i, f, grid, &mut cx);
+        if let (Some(at), Some((before, name))) = (cue, &last_cue)
+            && at <= *before
+        {
+            cx.error(
+                &format!("formations[{i}].at"),
+                format!(
+                    "cue {} comes before or at the cue of `{name}` ({})",
+                    clock(at),
+                    clock(*before)
+                ),
+            );
+        }
         if let Some(fm) = check_formation(i, f, n, &limits, &mut cx, b) {
-            formations.push(fm);
+            if let Some(at) = cue {
+                last_cue = Some((at, fm.name.clone()));
+            }
+            formations.push(Formation {
+                arrive_at_s: cue,
+                ..fm
+            });
         }
     }
 
@@ -954,8 +977,131 @@ fn check_formation(
         hold_s: hold,
         colors,
         light,
+        arrive_at_s: None,
         flying: n,
     })
+}
+
+/// The beat grid `(period_s, offset_s)` of `planner.beat`, checked.
+fn check_grid(raw: &ShowFile, cx: &mut Ctx<'_>) -> Option<(f64, f64)> {
+    let g = raw.planner.beat?;
+    let mut ok = true;
+    if !(g.bpm.is_finite() && g.bpm > 0.0 && g.bpm <= 1000.0) {
+        cx.error(
+            "planner.beat.bpm",
+            format!("must be within (0, 1000] beats per minute, got {}", g.bpm),
+        );
+        ok = false;
+    }
+    if !(g.offset.is_finite()
+        && g.offset >= 0.0
+        && g.offset <= aeroswarm_types::limits::MAX_DURATION_S)
+    {
+        cx.error(
+            "planner.beat.offset",
+            format!("must be a number of seconds ≥ 0, got {}", g.offset),
+        );
+        ok = false;
+    }
+    ok.then_some((60.0 / g.bpm, g.offset))
+}
+
+/// Formation `i`'s cue in seconds, snapped to the beat grid (with a warning when that moves
+/// it), or `None` without one (or when it is wrong: the error is recorded).
+fn check_cue(
+    i: usize,
+    f: &FormationSpec,
+    grid: Option<(f64, f64)>,
+    cx: &mut Ctx<'_>,
+) -> Option<f64> {
+    use crate::model::CueSpec;
+    use aeroswarm_types::limits::MAX_DURATION_S;
+    let key = format!("formations[{i}].at");
+    let secs = match f.at.as_ref()? {
+        CueSpec::Secs(v) => *v,
+        CueSpec::Clock(text) => match parse_clock(text) {
+            Some(v) => v,
+            None => {
+                cx.error(
+                    &key,
+                    format!("`{text}` is not a time of the form mm:ss.fff or h:mm:ss.fff"),
+                );
+                return None;
+            }
+        },
+        CueSpec::Beat { beat } => {
+            let Some((period, offset)) = grid else {
+                cx.error(&key, "a cue in beats needs `planner.beat` (bpm and offset)");
+                return None;
+            };
+            if !(beat.is_finite() && *beat >= 0.0 && beat.fract() == 0.0) {
+                cx.error(
+                    &key,
+                    format!("`beat` must be a whole number ≥ 0, got {beat}"),
+                );
+                return None;
+            }
+            offset + beat * period
+        }
+    };
+    if !(secs.is_finite() && secs > 0.0 && secs <= MAX_DURATION_S) {
+        cx.error(&key, format!("must be a time after the start within {MAX_DURATION_S} s (MAX_DURATION_S), got {secs}"));
+        return None;
+    }
+    let Some((period, offset)) = grid else {
+        return Some(secs);
+    };
+    let k = ((secs - offset) / period).round().max(0.0);
+    let snapped = offset + k * period;
+    if (snapped - secs).abs() > 1e-6 {
+        cx.warn(
+            &key,
+            format!(
+                "cue {} snapped to beat {k} at {}",
+                clock(secs),
+                clock(snapped)
+            ),
+        );
+    }
+    Some(snapped)
+}
+
+/// `"mm:ss.fff"`, `"h:mm:ss.fff"` or `"ss.fff"` in seconds (minutes and seconds below 60 after
+/// the first field).
+fn parse_clock(text: &str) -> Option<f64> {
+    let parts: Vec<&str> = text.trim().split(':').collect();
+    if parts.is_empty() || parts.len() > 3 || parts.iter().any(|p| p.is_empty()) {
+        return None;
+    }
+    let number = |p: &str| -> Option<f64> {
+        p.chars()
+            .all(|c| c.is_ascii_digit() || c == '.')
+            .then(|| p.parse::<f64>().ok())
+            .flatten()
+    };
+    let (last, rest) = parts.split_last()?;
+    let secs = number(last)?;
+    if !rest.is_empty() && secs >= 60.0 {
+        return None;
+    }
+    let mut total = 0.0;
+    for (k, p) in rest.iter().enumerate() {
+        if p.contains('.') {
+            return None;
+        }
+        let v = number(p)?;
+        if k > 0 && v >= 60.0 {
+            return None;
+        }
+        total = total * 60.0 + v;
+    }
+    Some(total * 60.0 + secs)
+}
+
+/// Seconds as `m:ss.fff`.
+pub fn clock(secs: f64) -> String {
+    let ms = (secs * 1000.0).round() as u64;
+    format!("{}:{:02}.{:03}", ms / 60_000, (ms / 1000) % 60, ms % 1000)
 }
 
 /// Each point's colour on the gradient `from` → `to` along `axis` across the points' extent.

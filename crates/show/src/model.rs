@@ -39,9 +39,40 @@ pub struct PlannerSpec {
     /// What each transition's assignment minimises; default `sum_squared`.
     #[serde(default)]
     pub objective: ObjectiveSpec,
-    /// What a fixed transition duration that cannot be met safely does; default `stretch`.
+    /// What a fixed transition duration or a cue that cannot be met safely does; default
+    /// `stretch`.
     #[serde(default)]
     pub timing: TimingSpec,
+    /// A beat grid (music): cues snap to its beats, and `at = { beat = N }` names one.
+    #[serde(default)]
+    pub beat: Option<BeatGridSpec>,
+}
+
+/// Beats at `offset + k · 60 / bpm` seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeatGridSpec {
+    /// Beats per minute.
+    pub bpm: f64,
+    /// When beat 0 falls (s); default 0.
+    #[serde(default)]
+    pub offset: f64,
+}
+
+/// When a formation is reached: seconds, a clock time `"[h:]mm:ss[.fff]"`, or a beat of the
+/// grid (`{ beat = N }`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CueSpec {
+    /// Seconds from the start of the show.
+    Secs(f64),
+    /// `"mm:ss.fff"` or `"h:mm:ss.fff"`.
+    Clock(String),
+    /// Beat `beat` of `planner.beat`.
+    Beat {
+        /// The beat's index (0 at the grid's offset).
+        beat: f64,
+    },
 }
 
 /// A fixed `transition` the planner cannot fly as asked within the limits and the separation.
@@ -247,6 +278,9 @@ pub struct FormationSpec {
     /// Time to hold the formation (s); default 0.
     #[serde(default)]
     pub hold: Option<f64>,
+    /// When the drones arrive (the cue): the hold before is lengthened to meet it.
+    #[serde(default)]
+    pub at: Option<CueSpec>,
     /// One colour for every drone, `#rrggbb`.
     #[serde(default)]
     pub color: Option<String>,

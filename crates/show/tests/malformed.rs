@@ -36,6 +36,40 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "a cue that is no time",
+        from: "hold = 1.0",
+        to: "hold = 1.0\nat = \"1:75\"",
+        at: Some("\"1:75\""),
+        says: &[
+            "`formations[0].at`",
+            "`1:75` is not a time of the form mm:ss.fff",
+        ],
+    },
+    Case {
+        name: "a cue in beats without a grid",
+        from: "hold = 1.0",
+        to: "hold = 1.0\nat = { beat = 8 }",
+        at: Some("{ beat = 8 }"),
+        says: &["a cue in beats needs `planner.beat`"],
+    },
+    Case {
+        name: "a beat grid without beats",
+        from: "[limits]",
+        to: "[planner]\nbeat = { bpm = 0.0 }\n\n[limits]",
+        at: Some("0.0 }"),
+        says: &["`planner.beat.bpm`", "(0, 1000]"],
+    },
+    Case {
+        name: "cues out of order",
+        from: "hold = 1.0\n",
+        to: "hold = 1.0\nat = 30.0\n\n[[formations]]\nname = \"again\"\npattern = { kind = \"circle\", radius = 6.0 }\nplacement = { centre = [0.0, 0.0, 10.0] }\ntransition = 4.0\nat = \"0:20\"\n",
+        at: Some("\"0:20\""),
+        says: &[
+            "`formations[1].at`",
+            "cue 0:20.000 comes before or at the cue of `ring` (0:30.000)",
+        ],
+    },
+    Case {
         name: "a light effect past the hold",
         from: "hold = 1.0",
         to: "hold = 1.0\ncolor = \"#ff0000\"\nlight = { effects = [{ kind = \"blink\", start = 0.5, duration = 2.0, color = \"#ffffff\" }] }",

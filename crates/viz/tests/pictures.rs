@@ -81,6 +81,7 @@ fn folder(dir: &Path) {
                 details: (k == 0).then(|| aeroswarm_mission::PhaseDetails {
                     min_spacing_m: Some(61f64.sqrt()),
                     requested_transition_s: None,
+                    cue_s: None,
                     parked_drones: Some(Vec::new()),
                     colors: Some(vec!["#ff0000".into(), "#00ff00".into(), "#0000ff".into()]),
                     assignment: aeroswarm_plan::Objective::SumSquared,

@@ -620,18 +620,21 @@ mod tests {
                     targets: line,
                     transition_s: None,
                     hold_s: 4.0,
+                    arrive_at_s: None,
                 },
                 PhaseInput {
                     name: "wide".into(),
                     targets: grid(30.0, 4.0),
                     transition_s: None,
                     hold_s: 4.0,
+                    arrive_at_s: None,
                 },
                 PhaseInput {
                     name: "back".into(),
                     targets: grid(12.0, 3.0),
                     transition_s: None,
                     hold_s: 0.0,
+                    arrive_at_s: None,
                 },
             ],
             envelope: Envelope::new(
