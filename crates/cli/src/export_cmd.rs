@@ -40,6 +40,13 @@ pub struct ExportOpts {
     /// Sample rate of the CSV, KML and GeoJSON (Hz).
     #[arg(long, default_value_t = 10.0)]
     pub rate: f64,
+    /// Write Skybrush's compiled show (`.skyc`: Bézier trajectories in NWU, light programs,
+    /// cues) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub skyc: Option<PathBuf>,
+    /// Largest distance (m) a `.skyc` Bézier piece may be from the plan.
+    #[arg(long, default_value_t = 0.01)]
+    pub skyc_tolerance: f64,
 }
 
 pub fn parse_origin(s: &str) -> Result<Origin, String> {
@@ -83,9 +90,14 @@ fn write(path: &Path, text: &str) -> Result<()> {
 /// `aeroswarm export DIR ...`.
 pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
     crate::cmd::check_rate(o.rate)?;
-    if o.crazyflie.is_none() && o.csv.is_none() && o.kml.is_none() && o.geojson.is_none() {
+    if o.crazyflie.is_none()
+        && o.csv.is_none()
+        && o.kml.is_none()
+        && o.geojson.is_none()
+        && o.skyc.is_none()
+    {
         return Err(invalid(
-            "error: nothing to export: give --crazyflie, --csv, --kml or --geojson",
+            "error: nothing to export: give --crazyflie, --csv, --kml, --geojson or --skyc",
         ));
     }
     if (o.kml.is_some() || o.geojson.is_some()) && o.origin.is_none() {
@@ -134,7 +146,7 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
             worst = worst.max(err);
             all.push(p);
         }
-        let cert = crazyflie::certify_pieces(plan, &all, &verified.envelope, &fit)
+        let cert = crazyflie::certify_pieces(plan, &all, &verified.envelope, &fit, false)
             .map_err(|e| crate::cmd::Failure::Uncertified(format!("error: {e}")))?;
         std::fs::create_dir_all(cf).map_err(|e| io_fail(cf, e))?;
         for (d, p) in all.iter().enumerate() {
@@ -186,6 +198,41 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
             write(g, &format!("{}\n", export::geojson(name, &paths)))?;
             wrote.push(format!("GeoJSON to {}", g.display()));
         }
+    }
+    if let Some(path) = &o.skyc {
+        if !(o.skyc_tolerance.is_finite() && (1e-4..=1.0).contains(&o.skyc_tolerance)) {
+            return Err(invalid(format!(
+                "error: --skyc-tolerance must be within 0.0001 to 1 m, got {}",
+                o.skyc_tolerance
+            )));
+        }
+        let cues: Vec<(String, f64)> = summary
+            .phases
+            .iter()
+            .map(|p| (p.name.clone(), p.start_s + p.transition_s))
+            .collect();
+        let title = if summary.show.is_empty() {
+            "aeroswarm show"
+        } else {
+            &summary.show
+        };
+        let s = aeroswarm_vehicles::skybrush::skyc(
+            title,
+            plan,
+            &verified.envelope,
+            lights.as_ref(),
+            &cues,
+            o.skyc_tolerance,
+        )
+        .map_err(|e| crate::cmd::Failure::Uncertified(format!("error: {e}")))?;
+        write_atomic(path, |w| w.write_all(&s.bytes)).map_err(|e| io_fail(path, e))?;
+        wrote.push(format!(
+            "Skybrush show ({n} drones, {} Bézier pieces within {:.4} m of the plan over continuous time, certified against {:.4}x the separation) to {}",
+            s.pieces,
+            s.certificate.deviation_m,
+            s.certificate.separation_scale,
+            path.display()
+        ));
     }
     println!("wrote {}", wrote.join("; "));
     Ok(())

@@ -1957,3 +1957,52 @@ fn cues_are_met_snapped_to_the_beat_and_kept_by_replan() {
         "nothing written"
     );
 }
+
+/// `export --skyc` writes Skybrush's compiled show, read back independently by Skybrush's
+/// rules (`crates/vehicles/tests/check_skyc.py`: the ZIP, the Bézier points in NWU against the
+/// plan's samples, the light bytecode against lights.json, the cues).
+#[test]
+fn skyc_export_reads_back_by_skybrush_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lights");
+    plan_ok("examples/lights.toml", &out, "5");
+    let skyc = dir.path().join("show.skyc");
+    let o = run(&[
+        "export",
+        out.to_str().unwrap(),
+        "--skyc",
+        skyc.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("Skybrush show (24 drones"),
+        "{}",
+        text(&o.stdout)
+    );
+    let o = std::process::Command::new("python3")
+        .arg(repo().join("crates/vehicles/tests/check_skyc.py"))
+        .arg(&skyc)
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success() && text(&o.stdout).contains("skyc: 4 checks passed"),
+        "{}{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+    let o = run(&[
+        "export",
+        out.to_str().unwrap(),
+        "--skyc",
+        skyc.to_str().unwrap(),
+        "--skyc-tolerance",
+        "5",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("--skyc-tolerance must be within"),
+        "{}",
+        text(&o.stderr)
+    );
+}

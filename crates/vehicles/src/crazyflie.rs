@@ -56,7 +56,7 @@ impl Piece {
 pub enum ExportError {
     /// The refitted pieces, as written, break a limit the plan keeps.
     #[error(
-        "drone {drone}: the Crazyflie pieces reach {what} {value:.3}, above {limit:.3} (the limit with its refit margin)"
+        "drone {drone}: the exported pieces reach {what} {value:.3}, above {limit:.3} (the limit with its refit margin)"
     )]
     RefitLimit {
         /// The drone.
@@ -71,7 +71,7 @@ pub enum ExportError {
     /// The refitted pieces could not be certified: the plan does not keep the separation
     /// enlarged by how far they may stray.
     #[error(
-        "the Crazyflie pieces stray up to {deviation_m:.4} m from the plan, and the plan does not keep the separation enlarged by that (clearance {clearance:.4} against {scale:.4}× the separation, drones {pair:?} at t = {time_s:.2} s); lower --tolerance"
+        "the exported pieces stray up to {deviation_m:.4} m from the plan, and the plan does not keep the separation enlarged by that (clearance {clearance:.4} against {scale:.4}× the separation, drones {pair:?} at t = {time_s:.2} s); lower --tolerance"
     )]
     RefitNotCertified {
         /// The continuous-time bound on the pieces' distance from the plan (m).
@@ -415,11 +415,16 @@ pub struct PiecesCertificate {
 /// the plan certified against the separation enlarged, and the fence and ceiling narrowed, by
 /// how far those pieces may stray (see the module documentation). Exact pieces are the
 /// certified polynomials themselves, written to the last bit, and count as not straying.
+///
+/// With `floor_held` the pieces never go below the geofence's floor by construction (every
+/// Bézier control point at or above it, so the curve too), and the floor is not narrowed: a
+/// drone standing on the ground at the fence's floor stays certified there.
 pub fn certify_pieces(
     plan: &Plan,
     pieces: &[Vec<Piece>],
     envelope: &Envelope,
     fit: &Fit,
+    floor_held: bool,
 ) -> Result<PiecesCertificate, ExportError> {
     let mut eps = 0.0f64;
     let mut peaks = PieceBounds::default();
@@ -442,8 +447,12 @@ pub fn certify_pieces(
     let scale = 1.0 + 2.0 * eps / sep.horizontal_m.min(sep.vertical_m);
     let mut narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
     if let Some(f) = narrowed.geofence.as_mut() {
+        let floor = f.min.z;
         f.min += Vec3::repeat(eps);
         f.max -= Vec3::repeat(eps);
+        if floor_held {
+            f.min.z = floor;
+        }
     }
     narrowed.altitude_ceiling_m -= eps;
     let certificate = aeroswarm_plan::certify(plan, &narrowed);

@@ -6,6 +6,8 @@
 //! - [`crazyflie`]: Crazyswarm2's polynomial trajectory CSV (7th-order pieces per axis and yaw),
 //!   within the Crazyflie's piece limit;
 //! - [`export`]: per-drone CSV (time, position, colour), KML and GeoJSON of the show on the map;
+//! - [`skybrush`]: Skybrush's compiled show (`.skyc`: Bézier trajectories, light bytecode),
+//!   certified like a refit;
 //! - [`offboard`]: MAVLink offboard streaming to PX4 or ArduPilot with telemetry checks and a
 //!   hold/land policy, and mission upload (this and the next two behind the `mavlink` feature,
 //!   on by default);
@@ -19,6 +21,7 @@ pub mod frames;
 pub mod geodetic;
 #[cfg(feature = "mavlink")]
 pub mod offboard;
+pub mod skybrush;
 #[cfg(feature = "mavlink")]
 pub mod status;
 #[cfg(feature = "mavlink")]

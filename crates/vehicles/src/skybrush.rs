@@ -1,0 +1,396 @@
+//! Skybrush's compiled show, `.skyc`: what Skybrush Live loads to fly a show and Skybrush
+//! Viewer plays.
+//!
+//! The file is a ZIP archive whose `show.json` (version 1) holds, per drone, a trajectory of
+//! Bézier segments and a light program, as Skybrush's own loader reads them
+//! (skybrush-io/skybrush.js `packages/show-format`, and libskybrush for the light bytecode):
+//!
+//! - **Frame**: Skybrush's show coordinates are NWU (x north, y west, z up, metres) with no
+//!   geographic origin here; aeroswarm's ENU positions are rotated into it (`x = y_enu`,
+//!   `y = −x_enu`).
+//! - **Trajectory**: `points` `[t, [x, y, z], control]`, the segment ending at a point being
+//!   the Bézier curve over the previous point, `control` and this point: cubic with two
+//!   control points, a straight line with none. Skybrush's loader takes at most two, so each
+//!   planned quintic (rest to rest along a straight line) is split into cubic Hermite pieces,
+//!   exact in position and velocity at every knot, as many as keep the position within the
+//!   tolerance (the quintic's fourth derivative bounds the error: `|Δ|·360·h⁴/384` for a piece
+//!   of `h` of the segment). Knots fall on whole milliseconds (Skybrush Server rounds segment
+//!   durations to 1 ms). `takeoffTime` is 0: point times are show times.
+//! - **Lights**: a program in libskybrush's bytecode, base64: `SET_COLOR r g b d` shows a
+//!   colour for `d`, `FADE_TO_COLOR r g b d` fades to it over `d`, `SET_BLACK d`, `END`;
+//!   durations are LEB128 varints in ticks of 20 ms (50 per second), times rounded to ticks
+//!   from the show's start so no rounding accumulates.
+//!
+//! The pieces written are not the certified quintics, so they are certified again the way
+//! refitted Crazyflie pieces are ([`crate::crazyflie::certify_pieces`]): the plan with its
+//! separation enlarged by twice their worst distance from it over continuous time.
+
+use crate::crazyflie::{self, ExportError, Fit, Piece, PiecesCertificate};
+use aeroswarm_mission::lights::{Key, Lights};
+use aeroswarm_plan::quintic::Quintic;
+use aeroswarm_plan::{Envelope, Plan};
+use aeroswarm_types::Vec3;
+use base64::Engine;
+use serde_json::json;
+use std::io::Write;
+
+/// Light program ticks per second.
+pub const TICKS_PER_S: f64 = 50.0;
+
+/// How far above the plan's limits the pieces' speed and acceleration may go (a fraction):
+/// cubic pieces cannot follow a quintic's acceleration exactly, and the planner times
+/// transitions at the limit.
+pub const ACCEL_SLACK: f64 = 0.02;
+
+/// One cubic piece of a drone's trajectory: it ends at `t1` (s) at `p1`, with control points
+/// `c` (both, or none for a straight hold), in ENU.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BezierPiece {
+    /// When it ends (s).
+    pub t1: f64,
+    /// Where it ends (m, ENU).
+    pub p1: Vec3,
+    /// Its two control points, or `None` for a drone at rest.
+    pub c: Option<[Vec3; 2]>,
+}
+
+/// `q` as cubic pieces within `tol_m` of it, no control point below `floor` (so no piece
+/// goes below it: a Bézier curve stays in its control points' hull).
+pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
+    let d = q.p1 - q.p0;
+    if d.norm() == 0.0 {
+        return vec![BezierPiece {
+            t1: ms(q.t1()),
+            p1: q.p1,
+            c: None,
+        }];
+    }
+    // Enough pieces for the position (error ≤ |Δ|·360·h⁴/384) and for the acceleration, whose
+    // error (≤ |Δ|·30·h²/T²) must stay within ACCEL_SLACK of the quintic's peak (5.77·|Δ|/T²).
+    let for_position = (d.norm() * 360.0 / 384.0 / tol_m.max(1e-6)).powf(0.25);
+    let for_accel = (30.0 / 5.77 / ACCEL_SLACK).sqrt();
+    let k = (for_position.max(for_accel).ceil() as usize).max(1);
+    // Knots on whole milliseconds inside the segment; its own ends exact.
+    let mut knots: Vec<f64> = (1..k)
+        .map(|i| ((q.t0 + q.duration_s * i as f64 / k as f64) * 1000.0).round() / 1000.0)
+        .filter(|&t| t > q.t0 + 1e-4 && t < q.t1() - 1e-4)
+        .collect();
+    knots.dedup();
+    knots.push(ms(q.t1()));
+    let mut out = Vec::with_capacity(knots.len());
+    let mut t0 = q.t0;
+    for t1 in knots {
+        let (a, va, _) = q.eval(t0);
+        let (b, vb, _) = q.eval(t1);
+        let h = t1 - t0;
+        let above = |mut p: Vec3| {
+            p.z = p.z.max(floor);
+            p
+        };
+        // The certificate measures what is written.
+        out.push(BezierPiece {
+            t1,
+            p1: b,
+            c: Some([above(a + va * h / 3.0), above(b - vb * h / 3.0)]),
+        });
+        t0 = t1;
+    }
+    out
+}
+
+/// Drone `d`'s pieces over the whole plan.
+fn drone_pieces(plan: &Plan, d: usize, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
+    plan.segments[d]
+        .iter()
+        .flat_map(|q| bezier_pieces(q, tol_m, floor))
+        .collect()
+}
+
+/// The pieces as polynomials in each piece's own time, for the certificate.
+fn as_polynomials(start: Vec3, pieces: &[BezierPiece], t_start: f64) -> Vec<Piece> {
+    let mut out = Vec::with_capacity(pieces.len());
+    let (mut p0, mut t0) = (start, t_start);
+    for b in pieces {
+        let h = b.t1 - t0;
+        let [c1, c2] = b.c.unwrap_or([p0, b.p1]);
+        // Bernstein to power basis in s = τ/h, then in τ.
+        let a = [
+            p0,
+            (c1 - p0) * 3.0,
+            (p0 - c1 * 2.0 + c2) * 3.0,
+            b.p1 - p0 + (c1 - c2) * 3.0,
+        ];
+        let mut coef = [[0.0; 8]; 4];
+        for (k, ak) in a.iter().enumerate() {
+            let scale = h.powi(k as i32);
+            for axis in 0..3 {
+                coef[axis][k] = ak[axis] / scale;
+            }
+        }
+        out.push(Piece {
+            duration: h,
+            coef,
+            // A hold is the plan's own constant, written exactly.
+            refitted: b.c.is_some(),
+        });
+        (p0, t0) = (b.p1, b.t1);
+    }
+    out
+}
+
+/// ENU to Skybrush's NWU.
+fn nwu(p: &Vec3) -> [f64; 3] {
+    [p.y, -p.x, p.z]
+}
+
+/// `t` rounded to the millisecond.
+fn ms(t: f64) -> f64 {
+    (t * 1000.0).round() / 1000.0
+}
+
+/// Appends `v` as an unsigned LEB128 varint.
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    loop {
+        let byte = (v & 0x7f) as u8;
+        v >>= 7;
+        if v == 0 {
+            out.push(byte);
+            return;
+        }
+        out.push(byte | 0x80);
+    }
+}
+
+/// A light track as libskybrush bytecode: black until the first key, each key's colour held
+/// (or faded to the next key's) until the next key, `END` after the last.
+pub fn light_program(keys: &[Key]) -> Vec<u8> {
+    const SET_COLOR: u8 = 0x04;
+    const SET_BLACK: u8 = 0x06;
+    const FADE_TO_COLOR: u8 = 0x08;
+    const END: u8 = 0x00;
+    let tick = |t: f64| (t.max(0.0) * TICKS_PER_S).round() as u64;
+    let mut out = Vec::new();
+    if let Some(first) = keys.first()
+        && tick(first.t) > 0
+    {
+        out.push(SET_BLACK);
+        varint(&mut out, tick(first.t));
+    }
+    for (i, k) in keys.iter().enumerate() {
+        let next = keys.get(i + 1);
+        let hold = next.map_or(0, |n| tick(n.t).saturating_sub(tick(k.t)));
+        out.push(SET_COLOR);
+        out.extend(k.rgb);
+        match next {
+            Some(n) if k.fade => {
+                varint(&mut out, 0);
+                out.push(FADE_TO_COLOR);
+                out.extend(n.rgb);
+                varint(&mut out, hold);
+            }
+            _ => varint(&mut out, hold),
+        }
+    }
+    out.push(END);
+    out
+}
+
+/// Why a show cannot be written as `.skyc`.
+#[derive(Debug, thiserror::Error)]
+pub enum SkycError {
+    /// The Bézier pieces do not certify (see [`crate::crazyflie::certify_pieces`]).
+    #[error(transparent)]
+    Certify(#[from] ExportError),
+    /// The archive could not be made.
+    #[error("cannot write the .skyc archive: {0}")]
+    Write(String),
+}
+
+/// A written `.skyc` and how it was certified.
+#[derive(Debug, Clone)]
+pub struct Skyc {
+    /// The ZIP archive.
+    pub bytes: Vec<u8>,
+    /// Bézier pieces over all drones.
+    pub pieces: usize,
+    /// The pieces' certificate (their worst distance from the plan, the separation scale).
+    pub certificate: PiecesCertificate,
+}
+
+/// The show as a `.skyc`: the plan's trajectories as Bézier pieces within `tol_m`, certified
+/// against `envelope`; lights from `lights` (black without); `cues` as `(name, time)`.
+pub fn skyc(
+    title: &str,
+    plan: &Plan,
+    envelope: &Envelope,
+    lights: Option<&Lights>,
+    cues: &[(String, f64)],
+    tol_m: f64,
+) -> Result<Skyc, SkycError> {
+    let n = plan.segments.len();
+    // No piece below the fence's floor (or the lowest point of the plan without a fence).
+    let lowest = plan
+        .segments
+        .iter()
+        .flatten()
+        .map(|q| q.p0.z.min(q.p1.z))
+        .fold(f64::INFINITY, f64::min);
+    let floor = envelope.geofence.map_or(lowest, |f| f.min.z.min(lowest));
+    let pieces: Vec<Vec<BezierPiece>> = (0..n)
+        .map(|d| drone_pieces(plan, d, tol_m, floor))
+        .collect();
+    let polys: Vec<Vec<Piece>> = (0..n)
+        .map(|d| {
+            let first = plan.segments[d].first();
+            as_polynomials(
+                first.map_or(Vec3::zeros(), |q| q.p0),
+                &pieces[d],
+                first.map_or(0.0, |q| q.t0),
+            )
+        })
+        .collect();
+    let fit = Fit {
+        tolerance_m: tol_m,
+        limit_margin: ACCEL_SLACK,
+    };
+    let certificate = crazyflie::certify_pieces(plan, &polys, envelope, &fit, true)?;
+    let drones: Vec<serde_json::Value> = (0..n)
+        .map(|d| {
+            let segs = &plan.segments[d];
+            let home = segs.first().map_or(Vec3::zeros(), |q| q.p0);
+            let land = segs.last().map_or(home, |q| q.p1);
+            let t_first = segs.first().map_or(0.0, |q| ms(q.t0));
+            let mut points = vec![json!([t_first, nwu(&home), []])];
+            for b in &pieces[d] {
+                let control: Vec<[f64; 3]> =
+                    b.c.map_or_else(Vec::new, |c| c.iter().map(nwu).collect());
+                points.push(json!([b.t1, nwu(&b.p1), control]));
+            }
+            let program = lights
+                .and_then(|l| l.drones.get(d))
+                .map_or_else(|| light_program(&[]), |keys| light_program(keys));
+            json!({
+                "type": "generic",
+                "settings": {
+                    "name": format!("drone_{d}"),
+                    "home": nwu(&home),
+                    "landAt": nwu(&land),
+                    "trajectory": {
+                        "version": 1,
+                        "takeoffTime": 0.0,
+                        "landingTime": segs.last().map_or(0.0, |q| q.t1()),
+                        "points": points,
+                    },
+                    "lights": {
+                        "version": 1,
+                        "data": base64::engine::general_purpose::STANDARD.encode(program),
+                    },
+                },
+            })
+        })
+        .collect();
+    let cues: Vec<serde_json::Value> = cues
+        .iter()
+        .map(|(name, t)| json!({ "name": name, "time": t }))
+        .collect();
+    let show = json!({
+        "version": 1,
+        "environment": { "type": "outdoor" },
+        "settings": {
+            "cues": { "version": 1, "items": cues },
+            "validation": {
+                "maxAltitude": envelope.altitude_ceiling_m,
+                "maxVelocityXY": envelope.max_speed_horizontal_mps,
+                "maxVelocityZ": envelope.max_speed_vertical_mps,
+                "minDistance": envelope.separation.horizontal_m,
+            },
+        },
+        "meta": { "title": title, "generator": "aeroswarm" },
+        "swarm": { "drones": drones },
+    });
+    let bytes = zip_show(&show).map_err(|e| SkycError::Write(e.to_string()))?;
+    Ok(Skyc {
+        bytes,
+        pieces: pieces.iter().map(Vec::len).sum(),
+        certificate,
+    })
+}
+
+/// `show.json` alone in a deflated ZIP archive.
+fn zip_show(show: &serde_json::Value) -> Result<Vec<u8>, Box<dyn std::error::Error>> {
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    w.start_file("show.json", opts)?;
+    w.write_all(&serde_json::to_vec(show)?)?;
+    Ok(w.finish()?.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Every quintic becomes pieces within the tolerance (checked at 1 kHz), continuous,
+        /// ending where and when it does, with knots on whole milliseconds.
+        #[test]
+        fn pieces_follow_the_quintic(
+            d in prop::array::uniform3(-120.0..120.0f64),
+            dur10 in 10u32..900,
+            tol in 0.001f64..0.05,
+        ) {
+            let q = Quintic { t0: 2.0, duration_s: f64::from(dur10) / 10.0, p0: Vec3::new(1.0, 2.0, 3.0), p1: Vec3::new(1.0, 2.0, 3.0) + Vec3::from(d) };
+            let pieces = bezier_pieces(&q, tol, f64::NEG_INFINITY);
+            let polys = as_polynomials(q.p0, &pieces, q.t0);
+            prop_assert!((pieces.last().unwrap().t1 - q.t1()).abs() < 1e-12);
+            let mut t0 = q.t0;
+            let mut worst = 0.0f64;
+            for (b, p) in pieces.iter().zip(&polys) {
+                prop_assert!(((b.t1 * 1000.0).round() - b.t1 * 1000.0).abs() < 1e-6);
+                for i in 0..=1000 {
+                    let tau = p.duration * f64::from(i) / 1000.0;
+                    worst = worst.max((p.eval(tau) - q.eval(t0 + tau).0).norm());
+                }
+                prop_assert!((p.eval(p.duration) - b.p1).norm() < 1e-6);
+                t0 = b.t1;
+            }
+            prop_assert!(worst <= tol, "worst {worst} > {tol}");
+        }
+    }
+
+    #[test]
+    fn light_bytecode_is_libskybrush_s() {
+        let keys = [
+            Key {
+                t: 1.0,
+                rgb: [255, 0, 0],
+                fade: true,
+            },
+            Key {
+                t: 3.0,
+                rgb: [0, 0, 255],
+                fade: false,
+            },
+            Key {
+                t: 6.0,
+                rgb: [0, 0, 0],
+                fade: false,
+            },
+        ];
+        let b = light_program(&keys);
+        assert_eq!(
+            b,
+            vec![
+                0x06, 50, // black for 1 s
+                0x04, 255, 0, 0, 0, 0x08, 0, 0, 255, 100, // red, fade to blue over 2 s
+                0x04, 0, 0, 255, 0x96, 0x01, // blue for 3 s (150 ticks)
+                0x04, 0, 0, 0, 0, // black
+                0x00,
+            ]
+        );
+        let mut v = Vec::new();
+        varint(&mut v, 300);
+        assert_eq!(v, [0xac, 0x02]);
+    }
+}
