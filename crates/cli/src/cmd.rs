@@ -583,6 +583,9 @@ pub fn replan(
     PlanFolder::new(out)
         .write_plan(&r.plan, &r.envelope, &r.certificate, &r.summary, rate)
         .map_err(mission)?;
+    if let Some(lights) = &r.lights {
+        PlanFolder::new(out).write_lights(lights).map_err(mission)?;
+    }
     if timings {
         let t = r.timings;
         eprintln!(

@@ -1815,7 +1815,8 @@ fn light_programs_reach_the_exports_and_the_pictures() {
         page.contains("\"lights\":{\"fade\""),
         "the page carries the tracks"
     );
-    // A replan writes no lights.json; its export still has each phase's colours.
+    // A replan carries the light tracks: before the loss every drone shows its own, after it
+    // the one of the slot it flies — at every moment a colour one of the original drones shows.
     let again = dir.path().join("again");
     let o = run(&[
         "replan",
@@ -1828,14 +1829,50 @@ fn light_programs_reach_the_exports_and_the_pictures() {
         again.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
-    assert!(!again.join("lights.json").exists());
+    assert!(again.join("lights.json").exists());
+    let csv2 = dir.path().join("csv2");
     let o = run(&[
         "export",
         again.to_str().unwrap(),
         "--csv",
-        csv.to_str().unwrap(),
+        csv2.to_str().unwrap(),
+        "--rate",
+        "20",
     ]);
     assert!(o.status.success(), "{}", text(&o.stderr));
+    let colours = |dir: &Path, d: usize| -> Vec<[u8; 3]> {
+        std::fs::read_to_string(dir.join(format!("drone_{d}.csv")))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+                [v[4] as u8, v[5] as u8, v[6] as u8]
+            })
+            .collect()
+    };
+    let before: Vec<Vec<[u8; 3]>> = (0..24).map(|d| colours(&csv, d)).collect();
+    let ids: Vec<usize> = json(&again.join("plan.json"))["original_ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as usize)
+        .collect();
+    let from = (arrive * 20.0).round() as usize;
+    for (k, &id) in ids.iter().enumerate() {
+        let after = colours(&csv2, k);
+        assert_eq!(
+            after[..from],
+            before[id][..from],
+            "drone {k} before the loss"
+        );
+        for (i, c) in after.iter().enumerate().skip(from) {
+            assert!(
+                before.iter().any(|b| b.get(i) == Some(c)),
+                "drone {k} at sample {i} shows {c:?}, which no original drone does"
+            );
+        }
+    }
 }
 
 /// Cues: formations reached on the clock (the hold before lengthened), snapped to the beat

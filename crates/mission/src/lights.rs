@@ -238,6 +238,44 @@ fn dedup(mut keys: Vec<Key>) -> Vec<Key> {
     out
 }
 
+impl Lights {
+    /// The tracks after a gap-fill on the show's timeline: drone `k` shows track
+    /// `original_ids[k]` until `follows[0].0`, then from each `(t, whose)` on track `whose[k]`
+    /// (the slot it flies), entering it in the state it is in at `t`.
+    pub fn followed(&self, original_ids: &[usize], follows: &[(f64, Vec<usize>)]) -> Lights {
+        let track = |k: usize| -> Vec<Key> {
+            let own = self
+                .drones
+                .get(original_ids[k])
+                .map_or(&[][..], Vec::as_slice);
+            let start = follows.first().map_or(f64::INFINITY, |f| f.0);
+            let mut keys: Vec<Key> = own.iter().copied().filter(|w| w.t < start).collect();
+            for (i, (t, whose)) in follows.iter().enumerate() {
+                let end = follows.get(i + 1).map_or(f64::INFINITY, |f| f.0);
+                let Some(src) = whose.get(k).and_then(|&j| self.drones.get(j)) else {
+                    continue;
+                };
+                let j = whose[k];
+                // The key in force at `t`, restarted there with the colour shown then.
+                let at = src.partition_point(|w| w.t <= *t);
+                let fade = at.checked_sub(1).is_some_and(|i| src[i].fade);
+                keys.push(Key {
+                    t: *t,
+                    rgb: self.color_at(j, *t),
+                    fade,
+                });
+                keys.extend(src.iter().copied().filter(|w| w.t > *t && w.t < end));
+            }
+            dedup(keys)
+        };
+        Lights {
+            format: self.format.clone(),
+            version: self.version,
+            drones: (0..original_ids.len()).map(track).collect(),
+        }
+    }
+}
+
 /// Reads `lights.json` for a plan of `drones` drones.
 pub fn read(path: &std::path::Path, drones: usize) -> Result<Lights, MissionError> {
     let l: Lights = crate::folder::read_json(path)?;
@@ -306,6 +344,29 @@ mod tests {
                 assert!(l.color_at(0, 12.5)[0] < 50, "{:?}", l.color_at(0, 12.5));
             }
         }
+    }
+
+    /// After a gap-fill each drone takes over the track of the slot it flies, mid-fade too.
+    #[test]
+    fn a_followed_track_switches_at_the_leg_start() {
+        let l = Lights {
+            format: Lights::FORMAT.into(),
+            version: Lights::VERSION,
+            drones: vec![
+                vec![k(0.0, [10, 0, 0], false), k(8.0, [20, 0, 0], false)],
+                vec![k(0.0, [0, 0, 0], true), k(10.0, [0, 0, 100], false)],
+                vec![k(0.0, [0, 50, 0], false)],
+            ],
+        };
+        // Drone 1 is lost; drone 2 (new index 1) flies its slot from t = 4 on.
+        let f = l.followed(&[0, 2], &[(2.0, vec![0, 2]), (4.0, vec![0, 1])]);
+        assert_eq!(f.drones.len(), 2);
+        f.check(2).unwrap();
+        assert_eq!(f.color_at(0, 9.0), [20, 0, 0], "drone 0 keeps its own");
+        assert_eq!(f.color_at(1, 3.0), [0, 50, 0], "its own before the switch");
+        assert_eq!(f.color_at(1, 4.0), [0, 0, 40], "then the slot's, mid-fade");
+        assert_eq!(f.color_at(1, 7.0), [0, 0, 70]);
+        assert_eq!(f.color_at(1, 11.0), [0, 0, 100]);
     }
 
     #[test]

@@ -27,6 +27,8 @@ pub struct Replanned {
     pub moved: usize,
     /// Where the time went.
     pub timings: ReplanTimings,
+    /// The light tracks, when the folder had them and the drones follow its trajectories.
+    pub lights: Option<crate::lights::Lights>,
 }
 
 /// Wall time of each step of [`replan_folder`] (s).
@@ -80,6 +82,12 @@ pub fn replan_folder(
         }
         None => r.original_ids.clone(),
     };
+    // Each drone shows the light track of the slot it flies (none when the rest was planned
+    // again: no drone follows an original trajectory).
+    let lights = match folder.read_lights(base.plan.segments.len())? {
+        Some(l) if !r.follows.is_empty() => Some(l.followed(&r.original_ids, &r.follows)),
+        _ => None,
+    };
     let summary = PlanSummary {
         drones: r.original_ids.len(),
         duration_s: r.plan.duration_s,
@@ -114,5 +122,6 @@ pub fn replan_folder(
             gapfill_s,
             certify_s,
         },
+        lights,
     })
 }

@@ -57,6 +57,10 @@ pub struct Replanned {
     pub kept_timing: bool,
     /// How many drones fly another drone's slot at some point after `from_s`.
     pub moved: usize,
+    /// Whose original trajectory each drone flies (index in the original plan), from each
+    /// time on: `(from_s, …)` first, then a change at the start of each leg the hole moves in.
+    /// Empty when the rest was planned again (no drone follows an original trajectory).
+    pub follows: Vec<(f64, Vec<usize>)>,
     /// The certificate of `plan` against the input's envelope, when the gap-fill made it
     /// (keeping the timeline, it certifies its result to know whether a move of the hole is
     /// safe); `None` when the caller has to certify.
@@ -442,6 +446,7 @@ fn continue_show(
         from_s,
         kept_timing: false,
         moved: 0,
+        follows: Vec::new(),
         certificate: None,
     })
 }

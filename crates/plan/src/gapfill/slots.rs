@@ -65,6 +65,7 @@ pub(super) fn follow_slots(
     // Ends of the legs whose new assignment is not proven optimal.
     let mut unproven: Vec<f64> = Vec::new();
     let mut shifted = Vec::new();
+    let mut follows = vec![(from_s, follow.clone())];
     for leg in 0..legs {
         let seg = |d: usize| &original.segments[d][first[d] + leg];
         let q = *seg(hole);
@@ -132,6 +133,9 @@ pub(super) fn follow_slots(
             }
             segments[k].push(q);
         }
+        if after != follow {
+            follows.push((q.t0, after.clone()));
+        }
         follow = after;
         slot_at.push((q.t1(), follow.clone()));
     }
@@ -158,6 +162,7 @@ pub(super) fn follow_slots(
         from_s,
         kept_timing: true,
         moved: moved.iter().filter(|&&m| m).count(),
+        follows,
         certificate: None,
     };
     Some((r, shifted))
