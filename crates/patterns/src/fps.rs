@@ -8,8 +8,6 @@
 //! candidates take milliseconds, not seconds. Written by hand because it is the product's own core.
 
 use aeroswarm_types::{Aabb, Vec3, spatial::Grid};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 /// Indices of `n` candidates chosen by farthest-point sampling, starting from the candidate
 /// farthest from the centroid (ties: lowest index). Deterministic. Returns every index when
@@ -51,38 +49,109 @@ pub fn farthest_point_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
         .max(1e-9);
     let grid = Grid::build(candidates, cell);
 
-    let mut mind = vec![f64::INFINITY; m];
     let mut picked = Vec::with_capacity(n);
-    let mut heap: BinaryHeap<(u64, Reverse<u32>)> = BinaryHeap::with_capacity(m * 2);
-
     // The first pick updates everyone.
     picked.push(first);
-    for (j, p) in candidates.iter().enumerate() {
-        mind[j] = (p - candidates[first]).norm();
-        heap.push((mind[j].to_bits(), Reverse(j as u32)));
-    }
+    let mind: Vec<f64> = candidates
+        .iter()
+        .map(|p| (p - candidates[first]).norm())
+        .collect();
+    // The first pick's own key is 0: it only comes up once nothing but duplicates is left.
+    let mut heap = MaxHeap::new(mind);
     while picked.len() < n {
-        let Some((bits, Reverse(j))) = heap.pop() else {
+        let Some((j, d)) = heap.pop() else {
             break;
         };
-        let j = j as usize;
-        let d = f64::from_bits(bits);
-        if d != mind[j] || d == 0.0 {
-            continue; // stale entry, or already picked / a duplicate of a pick
+        if d == 0.0 {
+            break; // only duplicates of picks are left
         }
         picked.push(j);
         let pj = candidates[j];
-        mind[j] = 0.0;
         // Only candidates closer to the new pick than the pick radius can change.
         grid.for_each_candidate(&pj, d, |k| {
             let dk = (candidates[k] - pj).norm();
-            if dk < mind[k] {
-                mind[k] = dk;
-                heap.push((dk.to_bits(), Reverse(k as u32)));
-            }
+            heap.lower(k, dk);
         });
     }
     picked
+}
+
+/// A binary max-heap over candidates keyed by their distance to the nearest pick, highest
+/// first (ties: lowest index), whose keys only decrease: each candidate sits in it once and
+/// moves down when its key drops. A heap of pushed copies with lazy deletion (the standard
+/// library's) grows by every update and spends most of the sampling popping stale copies.
+struct MaxHeap {
+    key: Vec<f64>,
+    /// Candidates in heap order.
+    heap: Vec<u32>,
+    /// Each candidate's place in `heap` (`u32::MAX` once popped).
+    at: Vec<u32>,
+}
+
+impl MaxHeap {
+    fn new(key: Vec<f64>) -> MaxHeap {
+        let m = key.len();
+        let mut h = MaxHeap {
+            key,
+            heap: (0..m as u32).collect(),
+            at: (0..m as u32).collect(),
+        };
+        for i in (0..m / 2).rev() {
+            h.down(i);
+        }
+        h
+    }
+
+    /// Whether candidate `a` goes before `b`.
+    fn before(&self, a: u32, b: u32) -> bool {
+        let (ka, kb) = (self.key[a as usize], self.key[b as usize]);
+        ka > kb || (ka == kb && a < b)
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.at[self.heap[i] as usize] = i as u32;
+        self.at[self.heap[j] as usize] = j as u32;
+    }
+
+    fn down(&mut self, mut i: usize) {
+        let n = self.heap.len();
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut best = i;
+            if l < n && self.before(self.heap[l], self.heap[best]) {
+                best = l;
+            }
+            if r < n && self.before(self.heap[r], self.heap[best]) {
+                best = r;
+            }
+            if best == i {
+                return;
+            }
+            self.swap(i, best);
+            i = best;
+        }
+    }
+
+    /// The top candidate and its key, removed.
+    fn pop(&mut self) -> Option<(usize, f64)> {
+        let top = *self.heap.first()?;
+        let last = self.heap.len() - 1;
+        self.swap(0, last);
+        self.heap.pop();
+        self.at[top as usize] = u32::MAX;
+        self.down(0);
+        Some((top as usize, self.key[top as usize]))
+    }
+
+    /// Lowers candidate `k`'s key to `v` when `v` is lower (nothing for a popped one).
+    fn lower(&mut self, k: usize, v: f64) {
+        if self.at[k] == u32::MAX || v >= self.key[k] {
+            return;
+        }
+        self.key[k] = v;
+        self.down(self.at[k] as usize);
+    }
 }
 
 #[cfg(test)]
