@@ -20,6 +20,9 @@ pub const SAMPLES_PER_S: f64 = 10.0;
 /// Keys per period of a pulse.
 const PULSE_KEYS: usize = 8;
 
+/// Most keys of one eased fade (a long one is sampled more sparsely).
+const MAX_EASE_KEYS: f64 = 200.0;
+
 /// From `t` on the drone shows `rgb`, fading linearly to the next key's colour when `fade`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Key {
@@ -98,19 +101,33 @@ impl Lights {
     }
 }
 
-/// The plan's light tracks, or `None` when no formation of the show gives colours.
-pub fn compile(l: &Loaded, plan: &Plan) -> Option<Lights> {
+/// The plan's light tracks, or `None` when no formation of the show gives colours or
+/// effects; an error beyond the limits on keys.
+pub fn compile(l: &Loaded, plan: &Plan) -> Result<Option<Lights>, MissionError> {
+    use aeroswarm_types::limits::{MAX_LIGHT_KEYS, MAX_LIGHT_KEYS_TOTAL};
     let formations = &l.show.formations;
-    if formations.iter().all(|f| f.colors.is_none()) {
-        return None;
+    if formations
+        .iter()
+        .all(|f| f.colors.is_none() && f.light.effects.is_empty())
+    {
+        return Ok(None);
     }
     let n = plan.segments.len();
-    let drones = (0..n).map(|d| track(l, plan, d)).collect();
-    Some(Lights {
+    let drones: Vec<Vec<Key>> = (0..n).map(|d| track(l, plan, d)).collect();
+    let most = drones.iter().map(Vec::len).max().unwrap_or(0);
+    let total: usize = drones.iter().map(Vec::len).sum();
+    if most > MAX_LIGHT_KEYS || total > MAX_LIGHT_KEYS_TOTAL {
+        return Err(MissionError::Invalid(format!(
+            "the light programs need {most} keys for one drone and {total} in all, more than \
+             {MAX_LIGHT_KEYS} (MAX_LIGHT_KEYS) or {MAX_LIGHT_KEYS_TOTAL} (MAX_LIGHT_KEYS_TOTAL): \
+             fewer or slower blinks and pulses"
+        )));
+    }
+    Ok(Some(Lights {
         format: Lights::FORMAT.into(),
         version: Lights::VERSION,
         drones,
-    })
+    }))
 }
 
 /// Drone `d`'s keys through the plan's phases.
@@ -124,12 +141,12 @@ fn track(l: &Loaded, plan: &Plan, d: usize) -> Vec<Key> {
         let Some(slot) = ph.slot_of_drone.get(d).copied() else {
             continue;
         };
-        let Some(target) = f
-            .colors
-            .as_ref()
-            .map(|c| c.get(slot).copied().unwrap_or([0; 3]))
-        else {
-            continue;
+        // Without colours of its own a formation keeps the drones' colours; parked drones
+        // are off either way.
+        let target = match &f.colors {
+            _ if slot >= f.flying => [0; 3],
+            Some(c) => c.get(slot).copied().unwrap_or([0; 3]),
+            None => now,
         };
         let (t0, t1) = (ph.start_s, ph.start_s + ph.transition_s);
         transition(&mut keys, f.light.transition, (t0, now), (t1, target));
@@ -155,7 +172,7 @@ fn transition(
             keys.push(key(t1, to, false));
         }
         LightTransition::Ease if t1 > t0 => {
-            let m = ((t1 - t0) * SAMPLES_PER_S).ceil().max(1.0) as usize;
+            let m = ((t1 - t0) * SAMPLES_PER_S).ceil().clamp(1.0, MAX_EASE_KEYS) as usize;
             for i in 0..m {
                 let s = i as f64 / m as f64;
                 let eased = s * s * (3.0 - 2.0 * s);
@@ -223,14 +240,21 @@ fn extent(f: &Formation, axis: Axis) -> (f64, f64) {
         })
 }
 
-/// The keys in time order without the ones that change nothing.
+/// The keys in time order without the ones that change nothing. Keys within a microsecond
+/// are one time (an effect that ends with its hold and the next transition's first key differ
+/// by rounding), and of those the one pushed last wins (the sort is stable).
 fn dedup(mut keys: Vec<Key>) -> Vec<Key> {
-    keys.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let bucket = |t: f64| (t * 1e6).round();
+    keys.sort_by(|a, b| bucket(a.t).total_cmp(&bucket(b.t)));
     let mut out: Vec<Key> = Vec::with_capacity(keys.len());
     for k in keys {
         match out.last_mut() {
-            // A later key at the same time wins.
-            Some(last) if last.t == k.t => *last = k,
+            Some(last) if bucket(last.t) == bucket(k.t) => {
+                *last = Key {
+                    t: last.t.min(k.t),
+                    ..k
+                }
+            }
             Some(last) if !last.fade && !k.fade && last.rgb == k.rgb => {}
             _ => out.push(k),
         }
@@ -367,6 +391,18 @@ mod tests {
         assert_eq!(f.color_at(1, 4.0), [0, 0, 40], "then the slot's, mid-fade");
         assert_eq!(f.color_at(1, 7.0), [0, 0, 70]);
         assert_eq!(f.color_at(1, 11.0), [0, 0, 100]);
+    }
+
+    /// An effect ending with its hold one rounding step after the next transition starts
+    /// does not bring the old colour back over the new formation.
+    #[test]
+    fn a_key_a_rounding_step_later_is_the_same_time() {
+        let keys = dedup(vec![
+            k(10.0, [255, 0, 0], false),
+            k(11.600000000000001, [255, 0, 0], false),
+            k(11.6, [0, 255, 0], false),
+        ]);
+        assert_eq!(lights(keys).color_at(0, 12.0), [0, 255, 0]);
     }
 
     #[test]

@@ -207,7 +207,8 @@ pub fn plan_show(
             list.join("; ")
         )));
     }
-    let lights = crate::lights::compile(l, &plan);
+    let lights = crate::lights::compile(l, &plan)
+        .map_err(|e| MissionError::Invalid(format!("{}: {e}", source.display())))?;
     Ok(Planned {
         lights,
         missed_cues,

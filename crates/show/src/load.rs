@@ -728,6 +728,12 @@ fn check_formation(
         Duration::Auto => {}
     }
     let hold = f.hold.unwrap_or(0.0);
+    if hold > 0.0 && hold < MIN_SEGMENT_S {
+        cx.error(
+            &format!("{key}.hold"),
+            format!("must be 0 or at least {MIN_SEGMENT_S} s (MIN_SEGMENT_S), got {hold}"),
+        );
+    }
     if !hold.is_finite() || hold < 0.0 {
         cx.error(
             &format!("{key}.hold"),
@@ -986,10 +992,15 @@ fn check_formation(
 fn check_grid(raw: &ShowFile, cx: &mut Ctx<'_>) -> Option<(f64, f64)> {
     let g = raw.planner.beat?;
     let mut ok = true;
-    if !(g.bpm.is_finite() && g.bpm > 0.0 && g.bpm <= 1000.0) {
+    // A beat no longer than the longest show: 60 / 86,400 s bpm at the slowest.
+    let slowest = 60.0 / aeroswarm_types::limits::MAX_DURATION_S;
+    if !(g.bpm.is_finite() && g.bpm >= slowest && g.bpm <= 1000.0) {
         cx.error(
             "planner.beat.bpm",
-            format!("must be within (0, 1000] beats per minute, got {}", g.bpm),
+            format!(
+                "must be within [{slowest:.6}, 1000] beats per minute, got {}",
+                g.bpm
+            ),
         );
         ok = false;
     }

@@ -36,6 +36,16 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case {
+        name: "a hold shorter than a segment",
+        from: "hold = 1.0",
+        to: "hold = 0.0004",
+        at: Some("0.0004"),
+        says: &[
+            "`formations[0].hold`",
+            "0 or at least 0.001 s (MIN_SEGMENT_S)",
+        ],
+    },
+    Case {
         name: "a cue that is no time",
         from: "hold = 1.0",
         to: "hold = 1.0\nat = \"1:75\"",
@@ -57,7 +67,7 @@ const CASES: &[Case] = &[
         from: "[limits]",
         to: "[planner]\nbeat = { bpm = 0.0 }\n\n[limits]",
         at: Some("0.0 }"),
-        says: &["`planner.beat.bpm`", "(0, 1000]"],
+        says: &["`planner.beat.bpm`", "must be within [0.000694, 1000]"],
     },
     Case {
         name: "cues out of order",

@@ -51,9 +51,12 @@ pub const MAX_YAML_DEPTH: usize = 32;
 pub const MAX_EFFECTS: usize = 16;
 /// Shortest blink or pulse period (s).
 pub const MIN_EFFECT_PERIOD_S: f64 = 0.05;
-/// Most periods one blink or pulse effect may run (`duration / period`), which bounds the
-/// light keys per drone.
+/// Most periods one blink or pulse effect may run (`duration / period`).
 pub const MAX_EFFECT_CYCLES: f64 = 2_000.0;
+/// Most light keys of one drone (`lights.json`), checked when the program is compiled.
+pub const MAX_LIGHT_KEYS: usize = 20_000;
+/// Most light keys of the whole fleet.
+pub const MAX_LIGHT_KEYS_TOTAL: usize = 20_000_000;
 
 /// True when `v` is a number within `±max` (NaN is not).
 pub fn within_abs(v: f64, max: f64) -> bool {
@@ -174,6 +177,16 @@ pub fn table() -> Vec<Limit> {
             "MAX_EFFECT_CYCLES",
             fmt(MAX_EFFECT_CYCLES),
             "periods of one blink or pulse (duration / period)",
+        ),
+        row(
+            "MAX_LIGHT_KEYS",
+            MAX_LIGHT_KEYS.to_string(),
+            "light keys of one drone",
+        ),
+        row(
+            "MAX_LIGHT_KEYS_TOTAL",
+            MAX_LIGHT_KEYS_TOTAL.to_string(),
+            "light keys of the fleet",
         ),
     ]
 }

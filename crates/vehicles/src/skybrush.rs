@@ -70,18 +70,23 @@ pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
     let for_position = (d.norm() * 360.0 / 384.0 / tol_m.max(1e-6)).powf(0.25);
     let for_accel = (30.0 / 5.77 / ACCEL_SLACK).sqrt();
     let k = (for_position.max(for_accel).ceil() as usize).max(1);
-    // Knots on whole milliseconds inside the segment; its own ends exact.
+    // Knots on whole milliseconds, the segment's ends too (the previous piece ended at its
+    // start rounded the same way), none closer than half a millisecond to another.
+    let (start, end) = (ms(q.t0), ms(q.t1()));
     let mut knots: Vec<f64> = (1..k)
-        .map(|i| ((q.t0 + q.duration_s * i as f64 / k as f64) * 1000.0).round() / 1000.0)
-        .filter(|&t| t > q.t0 + 1e-4 && t < q.t1() - 1e-4)
+        .map(|i| ms(q.t0 + q.duration_s * i as f64 / k as f64))
+        .filter(|&t| t > start + 5e-4 && t < end - 5e-4)
         .collect();
     knots.dedup();
-    knots.push(ms(q.t1()));
+    if end > start + 5e-4 {
+        knots.push(end);
+    }
+    let at = |t: f64| q.eval(t.clamp(q.t0, q.t1()));
     let mut out = Vec::with_capacity(knots.len());
-    let mut t0 = q.t0;
+    let mut t0 = start;
     for t1 in knots {
-        let (a, va, _) = q.eval(t0);
-        let (b, vb, _) = q.eval(t1);
+        let (a, va, _) = at(t0);
+        let (b, vb, _) = at(t1);
         let h = t1 - t0;
         let above = |mut p: Vec3| {
             p.z = p.z.max(floor);
@@ -112,6 +117,11 @@ fn as_polynomials(start: Vec3, pieces: &[BezierPiece], t_start: f64) -> Vec<Piec
     let (mut p0, mut t0) = (start, t_start);
     for b in pieces {
         let h = b.t1 - t0;
+        if h <= 0.0 {
+            // Never made (pieces are at least half a millisecond apart); a jump would show in
+            // the certificate's distance, not as a division by zero.
+            continue;
+        }
         let [c1, c2] = b.c.unwrap_or([p0, b.p1]);
         // Bernstein to power basis in s = τ/h, then in τ.
         let a = [
@@ -245,7 +255,7 @@ pub fn skyc(
             as_polynomials(
                 first.map_or(Vec3::zeros(), |q| q.p0),
                 &pieces[d],
-                first.map_or(0.0, |q| q.t0),
+                first.map_or(0.0, |q| ms(q.t0)),
             )
         })
         .collect();
@@ -356,6 +366,32 @@ mod tests {
                 t0 = b.t1;
             }
             prop_assert!(worst <= tol, "worst {worst} > {tol}");
+        }
+    }
+
+    /// A short segment that starts between milliseconds still gets pieces that each last,
+    /// starting where the previous segment's last piece ended (its start rounded).
+    #[test]
+    fn pieces_start_on_the_rounded_segment_start() {
+        for (t0, dur) in [
+            (11.4006, 0.01),
+            (2.0004, 0.001),
+            (5.00049, 0.0011),
+            (7.3, 0.2),
+        ] {
+            let q = Quintic {
+                t0,
+                duration_s: dur,
+                p0: Vec3::zeros(),
+                p1: Vec3::new(0.0, 0.0, 5e-5),
+            };
+            let pieces = bezier_pieces(&q, 0.01, f64::NEG_INFINITY);
+            let mut last = ms(t0);
+            for b in &pieces {
+                assert!(b.t1 >= last + 5e-4, "{t0} {dur}: {pieces:?}");
+                last = b.t1;
+            }
+            assert_eq!(last, ms(q.t1()));
         }
     }
 
