@@ -76,10 +76,12 @@ pub fn farthest_point_sample(candidates: &[Vec3], n: usize) -> Vec<usize> {
     picked
 }
 
-/// A binary max-heap over candidates keyed by their distance to the nearest pick, highest
+/// A 4-ary max-heap over candidates keyed by their distance to the nearest pick, highest
 /// first (ties: lowest index), whose keys only decrease: each candidate sits in it once and
-/// moves down when its key drops. A heap of pushed copies with lazy deletion (the standard
-/// library's) grows by every update and spends most of the sampling popping stale copies.
+/// moves down when its key drops (four children per node: half the levels of a binary heap,
+/// and the children side by side in memory). A heap of pushed copies with lazy deletion (the
+/// standard library's) grows by every update and spends most of the sampling popping stale
+/// copies.
 struct MaxHeap {
     key: Vec<f64>,
     /// Candidates in heap order.
@@ -96,7 +98,7 @@ impl MaxHeap {
             heap: (0..m as u32).collect(),
             at: (0..m as u32).collect(),
         };
-        for i in (0..m / 2).rev() {
+        for i in (0..m.div_ceil(4)).rev() {
             h.down(i);
         }
         h
@@ -117,13 +119,12 @@ impl MaxHeap {
     fn down(&mut self, mut i: usize) {
         let n = self.heap.len();
         loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let first = 4 * i + 1;
             let mut best = i;
-            if l < n && self.before(self.heap[l], self.heap[best]) {
-                best = l;
-            }
-            if r < n && self.before(self.heap[r], self.heap[best]) {
-                best = r;
+            for c in first..(first + 4).min(n) {
+                if self.before(self.heap[c], self.heap[best]) {
+                    best = c;
+                }
             }
             if best == i {
                 return;
