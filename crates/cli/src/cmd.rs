@@ -572,12 +572,16 @@ pub fn replan(
     (lost, at): (usize, f64),
     out: &Path,
     rate: f64,
-    timings: bool,
-    force: bool,
+    (keep_hole, timings, force): (bool, bool, bool),
 ) -> Result<()> {
     check_rate(rate)?;
-    let r = aeroswarm_mission::replan::replan_folder(&PlanFolder::new(dir), lost, at, rate)
-        .map_err(mission)?;
+    let r = aeroswarm_mission::replan::replan_folder(
+        &PlanFolder::new(dir),
+        (lost, at),
+        rate,
+        keep_hole,
+    )
+    .map_err(mission)?;
     output_budget(&[trajectories_csv_bytes(&r.plan, rate)], force)?;
     let write_clock = std::time::Instant::now();
     PlanFolder::new(out)

@@ -107,6 +107,10 @@ enum Command {
         /// Sample rate of trajectories.csv (Hz).
         #[arg(long, default_value_t = 10.0)]
         rate: f64,
+        /// Leave the lost drone's slot empty in every formation (nobody changes slot) instead
+        /// of moving the hole where the assignment of the others is cheapest.
+        #[arg(long)]
+        keep_hole: bool,
         /// Print where the time went (read, gap-fill, certificate, write) on stderr.
         #[arg(long)]
         timings: bool,
@@ -286,9 +290,10 @@ fn main() -> ExitCode {
             at,
             out,
             rate,
+            keep_hole,
             timings,
             force,
-        } => cmd::replan(&dir, (lost, at), &out, rate, timings, force),
+        } => cmd::replan(&dir, (lost, at), &out, rate, (keep_hole, timings, force)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -746,6 +746,28 @@ fn losing_a_drone_mid_show_replans_the_rest_and_certifies() {
         // The replanned file certifies on its own too.
         let o = run(&["certify", new.to_str().unwrap()]);
         assert!(o.status.success(), "{}", text(&o.stdout));
+        // Keeping the hole: nobody changes slot, and it certifies too.
+        let kept = dir.path().join(format!("kept-{lost}"));
+        let o = run(&[
+            "replan",
+            out.to_str().unwrap(),
+            "--lost",
+            lost,
+            "--at",
+            at,
+            "--out",
+            kept.to_str().unwrap(),
+            "--rate",
+            "1",
+            "--keep-hole",
+        ]);
+        assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+        assert!(
+            text(&o.stdout).contains(" 0 drone(s) shift"),
+            "{}",
+            text(&o.stdout)
+        );
+        assert_eq!(json(&kept.join("certificate.json"))["certified"], true);
     }
     // Bad requests are clear errors.
     let o = run(&[

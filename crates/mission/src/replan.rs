@@ -43,12 +43,12 @@ pub struct ReplanTimings {
 }
 
 /// Replans the verified plan in `folder` after losing drone `lost` at `at_s`; `rate` is the
-/// sample rate the result will be written at.
+/// sample rate the result will be written at; with `keep_hole` nobody changes slot.
 pub fn replan_folder(
     folder: &PlanFolder,
-    lost: usize,
-    at_s: f64,
+    (lost, at_s): (usize, f64),
     rate: f64,
+    keep_hole: bool,
 ) -> Result<Replanned, MissionError> {
     let clock = std::time::Instant::now();
     // The folder's certificate is taken at its word here (and must be bound to its
@@ -56,7 +56,10 @@ pub fn replan_folder(
     // certificate alone decides whether it may fly.
     let base = folder.replannable_claimed()?;
     let read_s = clock.elapsed().as_secs_f64();
-    let input = ReplanInput::new(lost, at_s, base.envelope.clone());
+    let input = ReplanInput {
+        keep_hole,
+        ..ReplanInput::new(lost, at_s, base.envelope.clone())
+    };
     let r = aeroswarm_plan::gapfill::replan(&base.plan, &input)
         .map_err(|e| MissionError::Invalid(e.to_string()))?;
     let gapfill_s = clock.elapsed().as_secs_f64() - read_s;

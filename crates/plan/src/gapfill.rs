@@ -27,6 +27,10 @@ pub struct ReplanInput {
     /// Drones standing still outside the plan (excluded before takeoff, on their pads): no
     /// formation slot within their separation is used, and no drone lands on top of them.
     pub parked: Vec<Vec3>,
+    /// Leave the lost drone's slot empty in every formation instead of moving the hole where
+    /// the assignment of the others is cheapest: nobody changes slot (the original's own
+    /// certified trajectories, less one).
+    pub keep_hole: bool,
 }
 
 impl ReplanInput {
@@ -37,6 +41,7 @@ impl ReplanInput {
             at_s,
             envelope,
             parked: Vec::new(),
+            keep_hole: false,
         }
     }
 }
@@ -151,7 +156,15 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
 /// the original's certified trajectories.
 fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
     let at = (input.lost, leg_end(original, input.at_s, input.lost));
-    let mut frozen: Vec<f64> = Vec::new();
+    // Keeping the hole: every leg frozen.
+    let mut frozen: Vec<f64> = if input.keep_hole {
+        original
+            .segments
+            .first()
+            .map_or_else(Vec::new, |s| s.iter().map(|q| q.t0).collect())
+    } else {
+        Vec::new()
+    };
     loop {
         let (mut r, shifted) = slots::follow_slots(original, at, &input.envelope, &frozen)?;
         let cert = crate::certify(&r.plan, &input.envelope);
