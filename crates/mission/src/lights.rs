@@ -11,7 +11,7 @@
 
 use crate::MissionError;
 use aeroswarm_plan::Plan;
-use aeroswarm_show::{Axis, EffectKind, Formation, LightTransition, Loaded, mix};
+use aeroswarm_show::{EffectKind, Formation, LightTransition, Loaded, mix};
 use serde::{Deserialize, Serialize};
 
 /// Keys per second of an eased fade.
@@ -213,7 +213,7 @@ fn effects(keys: &mut Vec<Key>, f: &Formation, slot: usize, at: f64, base: [u8; 
                 }
             }
             EffectKind::Sweep => {
-                let (lo, hi) = extent(f, e.axis);
+                let (lo, hi) = aeroswarm_show::extent(&f.points[..f.flying], e.axis);
                 let x = f.points[slot][e.axis.index()];
                 // The band's centre runs from `lo − w/2` to `hi + w/2` over the effect.
                 let span = hi - lo + e.width_m;
@@ -228,16 +228,6 @@ fn effects(keys: &mut Vec<Key>, f: &Formation, slot: usize, at: f64, base: [u8; 
         }
         keys.push(key(end, base, false));
     }
-}
-
-/// Lowest and highest coordinate of the flying points along `axis`.
-fn extent(f: &Formation, axis: Axis) -> (f64, f64) {
-    let a = axis.index();
-    f.points[..f.flying]
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
-            (l.min(q[a]), h.max(q[a]))
-        })
 }
 
 /// The keys in time order without the ones that change nothing. Keys within a microsecond

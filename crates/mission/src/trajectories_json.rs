@@ -60,7 +60,6 @@ type Span = (usize, usize);
 /// that skipped the elements would still read every number on one thread.
 fn drones_array(bytes: &[u8]) -> Option<(Span, Vec<Span>)> {
     const KEY: &[u8] = b"\"drones\"";
-    let ws = |c: u8| matches!(c, b' ' | b'\t' | b'\n' | b'\r');
     let mut depth = 0usize;
     let mut i = 0;
     let n = bytes.len();
@@ -134,9 +133,13 @@ fn string_end(bytes: &[u8], mut i: usize) -> Option<usize> {
     }
 }
 
+/// JSON's whitespace.
+fn ws(c: u8) -> bool {
+    matches!(c, b' ' | b'\t' | b'\n' | b'\r')
+}
+
 /// `(a, b)` without the JSON whitespace at either end.
 fn trim(bytes: &[u8], mut a: usize, mut b: usize) -> (usize, usize) {
-    let ws = |c: u8| matches!(c, b' ' | b'\t' | b'\n' | b'\r');
     while a < b && ws(bytes[a]) {
         a += 1;
     }

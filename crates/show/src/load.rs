@@ -1118,11 +1118,7 @@ pub fn clock(secs: f64) -> String {
 /// Each point's colour on the gradient `from` → `to` along `axis` across the points' extent.
 fn gradient_colors(points: &[Vec3], axis: Axis, from: [u8; 3], to: [u8; 3]) -> Vec<[u8; 3]> {
     let a = axis.index();
-    let (lo, hi) = points
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
-            (l.min(q[a]), h.max(q[a]))
-        });
+    let (lo, hi) = extent(points, axis);
     points
         .iter()
         .map(|q| {
@@ -1134,6 +1130,16 @@ fn gradient_colors(points: &[Vec3], axis: Axis, from: [u8; 3], to: [u8; 3]) -> V
             mix(from, to, s)
         })
         .collect()
+}
+
+/// Lowest and highest coordinate of `points` along `axis` (gradients and sweeps span it).
+pub fn extent(points: &[Vec3], axis: Axis) -> (f64, f64) {
+    let a = axis.index();
+    points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| {
+            (l.min(q[a]), h.max(q[a]))
+        })
 }
 
 /// `a` blended towards `b` by `s ∈ [0, 1]`, per channel, rounded.

@@ -52,8 +52,7 @@ pub(super) fn follow_slots(
         .proofs
         .iter()
         .filter(|p| p.t0 + p.duration_s <= from_s + 1e-9)
-        .filter(|p| p.start.len() == n && p.goal.len() == n)
-        .filter(|p| p.start.iter().chain(&p.goal).all(|v| v.is_finite()))
+        .filter(|p| fits(p, n))
         .map(|p| LegProof {
             start: keep.iter().map(|&d| p.start[d]).collect(),
             goal: keep.iter().map(|&d| p.goal[d]).collect(),
@@ -76,11 +75,7 @@ pub(super) fn follow_slots(
         let mut after = follow.clone();
         let frozen = frozen.iter().any(|&t| (t - q.t0).abs() <= 1e-9);
         // A proof that does not fit the leg is not carried (the certificate would ignore it).
-        let proof = proof.filter(|p| {
-            p.start.len() == n
-                && p.goal.len() == n
-                && p.start.iter().chain(&p.goal).all(|v| v.is_finite())
-        });
+        let proof = proof.filter(|p| fits(p, n));
         if let Some(p) = proof {
             let ends: Vec<Quintic> = (0..n).map(|d| *seg(d)).collect();
             let shift = if frozen {
@@ -168,6 +163,12 @@ pub(super) fn follow_slots(
     Some((r, shifted))
 }
 
+/// Whether proof `p` can be read for a plan of `n` drones: one finite potential per drone on
+/// each side. Others are dropped, never indexed (the certificate would ignore them anyway).
+fn fits(p: &LegProof, n: usize) -> bool {
+    p.start.len() == n && p.goal.len() == n && p.start.iter().chain(&p.goal).all(|v| v.is_finite())
+}
+
 /// Per drone, the index of its first segment starting at `from_s`, when every drone's segments
 /// from there on have one timing (same count, starts and durations).
 fn first_leg_after(plan: &Plan, from_s: f64) -> Option<Vec<usize>> {
@@ -247,8 +248,7 @@ fn shift_hole_in(
     rounds: &[usize],
 ) -> Option<Shift> {
     let n = legs.len();
-    let finite = p.start.iter().chain(&p.goal).all(|v| v.is_finite());
-    if p.start.len() != n || p.goal.len() != n || !finite || hole >= n {
+    if !fits(p, n) || hole >= n {
         return None;
     }
     let sep = &env.separation;
@@ -469,6 +469,24 @@ mod tests {
         v.iter().map(|&(x, y, z)| Vec3::new(x, y, z)).collect()
     }
 
+    /// A random leg for the property tests: starts `a`, goals the first `a.len()` of `b`
+    /// shifted, assigned optimally, and the hole's index within it.
+    fn random_leg(
+        a: &[(f64, f64, f64)],
+        b: &[(f64, f64, f64)],
+        shift: (f64, f64),
+        hole: usize,
+    ) -> (Vec<Quintic>, LegProof, usize) {
+        let a = pts(a);
+        let n = a.len();
+        let b: Vec<Vec3> = pts(&b[..n])
+            .iter()
+            .map(|p| p + Vec3::new(shift.0, shift.1, 0.0))
+            .collect();
+        let (legs, proof) = optimal_leg(&a, &b);
+        (legs, proof, hole % n)
+    }
+
     /// One leg from `a` to `b` assigned optimally by the dense solver, with its proof.
     fn optimal_leg(a: &[Vec3], b: &[Vec3]) -> (Vec<Quintic>, LegProof) {
         let n = a.len();
@@ -506,11 +524,8 @@ mod tests {
             shift in (-20.0f64..20.0, -20.0f64..20.0),
             hole in 0usize..40,
         ) {
-            let a = pts(&a);
-            let n = a.len();
-            let b: Vec<Vec3> = pts(&b[..n]).iter().map(|p| p + Vec3::new(shift.0, shift.1, 0.0)).collect();
-            let hole = hole % n;
-            let (legs, proof) = optimal_leg(&a, &b);
+            let (legs, proof, hole) = random_leg(&a, &b, shift, hole);
+            let n = legs.len();
             let rows: Vec<usize> = (0..n).filter(|&d| d != hole).collect();
             let legs_ref = &legs;
             let cost: Vec<f64> = rows
@@ -559,11 +574,8 @@ mod tests {
             shift in (-20.0f64..20.0, -20.0f64..20.0),
             hole in 0usize..30,
         ) {
-            let a = pts(&a);
-            let n = a.len();
-            let b: Vec<Vec3> = pts(&b[..n]).iter().map(|p| p + Vec3::new(shift.0, shift.1, 0.0)).collect();
-            let hole = hole % n;
-            let (legs, proof) = optimal_leg(&a, &b);
+            let (legs, proof, hole) = random_leg(&a, &b, shift, hole);
+            let n = legs.len();
             let Some(s) = shift_hole_in(&legs, &proof, hole, &envelope(100.0), &[2]) else {
                 return Err(TestCaseError::fail("the proof fits the leg"));
             };
