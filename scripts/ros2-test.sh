@@ -97,9 +97,18 @@ echo "== 3. aeroswarm launch: fifty agent processes and the controller; one agen
 $B plan examples/ros2/fifty.toml --out "$work/fifty" > /dev/null
 sed -e "s|out/fifty-plan/control.mcap|$work/gapfill.mcap|; s|out/fifty-plan|$work/fifty|g; s|domain = 43|domain = 19|" \
   examples/ros2/fifty.launch.toml > "$work/fifty.launch.toml"
-ip netns exec "$ns" $B launch "$work/fifty.launch.toml" > "$work/launch.log" 2>&1 &
+# The controller gives up after --start-timeout (in the launch file); `timeout` bounds the rest.
+ip netns exec "$ns" timeout 600 $B launch "$work/fifty.launch.toml" > "$work/launch.log" 2>&1 &
 launch=$!; pids+=("$launch")
-for _ in $(seq 1 600); do grep -q '"show_started"' "$work/launch.log" && break; sleep 0.5; done
+started=
+for _ in $(seq 1 700); do
+  if grep -q '"show_started"' "$work/launch.log"; then started=1; break; fi
+  kill -0 "$launch" 2>/dev/null || break
+  sleep 0.5
+done
+if [ -z "$started" ]; then
+  echo "FAIL: the fifty-agent show did not start; the end of the launch log:"; tail -n 30 "$work/launch.log"; exit 1
+fi
 sleep 10
 victim=$(grep -Eo 'started agent_3 \(pid [0-9]+' "$work/launch.log" | grep -Eo '[0-9]+$')
 echo "killing agent_3 (pid $victim) 10 s into the show"
@@ -123,6 +132,20 @@ if [ "$rc" -eq 4 ] && grep -q "certificate.json is not the certificate of this t
   count "$work/tampered.count"
 else
   echo "FAIL: ros2 control --plan on a tampered folder: exit $rc"; cat "$work/tampered.log"; exit 1
+fi
+# With nobody flying it, the show cannot start: --start-timeout ends the controller (exit 5)
+# with what it waited for.
+set +e
+inns env ROS_DOMAIN_ID=23 timeout 60 $B ros2 control --plan "$work/fifty" --start-timeout 3 > "$work/no-fleet.log" 2>&1
+rc=$?
+set -e
+if [ "$rc" -eq 5 ] && grep -q '"event":"start_timed_out","reason":"no pose from /drone_0 yet"' "$work/no-fleet.log" \
+  && grep -q "did not start within --start-timeout: no pose from /drone_0 yet" "$work/no-fleet.log"; then
+  echo "ok: ros2 control --start-timeout 3 without a fleet ends with exit 5, saying it had no pose from /drone_0"
+  echo "ros2 start timeout: 1 checks passed" > "$work/no-fleet.count"
+  count "$work/no-fleet.count"
+else
+  echo "FAIL: ros2 control --start-timeout without a fleet: exit $rc"; cat "$work/no-fleet.log"; exit 1
 fi
 
 echo "== 4. the domain bridge"

@@ -44,6 +44,11 @@ pub enum Ros2Cmd {
         /// A drone silent this long is dropped (s).
         #[arg(long, default_value_t = 1.5)]
         pose_timeout: f64,
+        /// With --plan: give up (exit 5, saying what it waited for) when the show has not
+        /// started this long after the node's first control period (s). Default: wait until
+        /// stopped.
+        #[arg(long)]
+        start_timeout: Option<f64>,
         /// Geofence half-width around the origin (m, horizontal) for commands.
         #[arg(long, default_value_t = 100.0)]
         fence: f64,
@@ -282,6 +287,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             separation,
             separation_vertical,
             pose_timeout,
+            start_timeout,
             fence,
             ceiling,
             floor,
@@ -345,6 +351,9 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                 )?;
             }
             within("--pose-timeout", *pose_timeout, 0.0, 3600.0)?;
+            if let Some(t) = start_timeout {
+                within("--start-timeout", *t, 0.0, 86_400.0)?;
+            }
             within(
                 "--fence",
                 *fence,
@@ -372,6 +381,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                 run_for_s: common.run_for,
                 altitude_floor_m: *floor,
                 pose_timeout_s: *pose_timeout,
+                start_timeout_s: *start_timeout,
                 use_sim_time: common.use_sim_time,
                 stamped: common.stamped,
                 record: common.record.clone(),
@@ -433,7 +443,13 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             if common.record.is_some() {
                 print_line(&format!("recorded: {}", serde_json::json!(report.recorded)));
             }
-            Ok(())
+            match report.start_timed_out {
+                Some(why) => Err(crate::cmd::Failure::Incomplete(format!(
+                    "error: the show did not start within --start-timeout: {why}"
+                ))
+                .into()),
+                None => Ok(()),
+            }
         }
         Ros2Cmd::Sim {
             plan,

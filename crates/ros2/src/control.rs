@@ -68,6 +68,9 @@ pub struct ControlConfig {
     /// matched (s): DDS matches the two ends of a topic separately, and the vehicle's side
     /// may come later.
     pub start_settle_s: f64,
+    /// A show not started this long after the node's first control period ends the run,
+    /// with the reason it waited (`None`: it waits until stopped).
+    pub start_timeout_s: Option<f64>,
     /// Before a show, wait until the vehicles report on `/swarm/vehicles` that every drone
     /// receives its `cmd_vel` (aeroswarm's simulator and agents do).
     pub handshake: bool,
@@ -115,6 +118,7 @@ impl Default for ControlConfig {
             min_command_interval_s: 1.0,
             pose_timeout_s: 1.5,
             start_settle_s: 1.0,
+            start_timeout_s: None,
             handshake: true,
             use_sim_time: false,
             stamped: false,
@@ -383,6 +387,8 @@ pub struct ControlReport {
     pub show_finished: bool,
     /// Largest distance of a live drone from its planned end at the end of the show (m).
     pub show_end_error_m: f64,
+    /// Why the show did not start within the start timeout, when it did not.
+    pub start_timed_out: Option<String>,
     /// Poses taken, per drone.
     pub poses: Vec<u64>,
     /// Node time of the first and last pose taken, per drone (s).
@@ -466,6 +472,8 @@ struct Node<'a, 'r> {
     pending_show: Option<Plan>,
     last_command: f64,
     last_wait_note: f64,
+    /// When the node began waiting for the show's start.
+    waiting_since: Option<f64>,
     ready_since: Option<f64>,
     report: ControlReport,
 }
@@ -494,6 +502,7 @@ impl<'a, 'r> Node<'a, 'r> {
             pending_show: show,
             last_command: f64::NEG_INFINITY,
             last_wait_note: f64::NEG_INFINITY,
+            waiting_since: None,
             ready_since: None,
             report: ControlReport {
                 observed_closest_m: f64::INFINITY,
@@ -521,7 +530,9 @@ impl<'a, 'r> Node<'a, 'r> {
         let dropped = self.drop_silent(now, log);
         self.observe_separation();
         self.gap_fill(&dropped, now, log);
-        self.start_show_when_ready(bus, now, log);
+        if self.start_show_when_ready(bus, now, log) {
+            return true;
+        }
         self.take_commands(now, log);
         let finished = self.track(now);
         self.send_commands(now);
@@ -556,6 +567,7 @@ impl<'a, 'r> Node<'a, 'r> {
                 self.latest[i] = Some((v, stamp, now));
                 self.report.poses[i] += 1;
                 self.report.pose_span_s[i].get_or_insert((now, now)).1 = now;
+                self.rejoin(i, log);
             }
         }
         while let Some(m) = self.topics.vehicles.take() {
@@ -577,6 +589,20 @@ impl<'a, 'r> Node<'a, 'r> {
                 log,
             );
         }
+    }
+
+    /// A dropped drone heard again while no plan is under way (before a show starts, or
+    /// between commands) takes part again, holding where it is: dropping is for plans, which
+    /// fly on without it, and a discovery burst can silence a drone on the ground for a
+    /// moment. Once a plan is under way a dropped drone stays dropped.
+    fn rejoin(&mut self, d: usize, log: &mut dyn FnMut(&str)) {
+        if self.alive[d] || self.active.is_some() {
+            return;
+        }
+        self.alive[d] = true;
+        self.hold[d] = None;
+        self.report.dropped.retain(|&x| x != d);
+        self.say(serde_json::json!({"event": "rejoined", "drone": d}), log);
     }
 
     /// Says once when every command writer has a matched reader (DDS discovery done on the
@@ -724,11 +750,13 @@ impl<'a, 'r> Node<'a, 'r> {
     }
 
     /// Starts the pending show once nothing blocks it for the settling time; says why it
-    /// waits every 2 s until then.
-    fn start_show_when_ready(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
+    /// waits every 2 s until then. True when it has waited longer than the start timeout
+    /// (the run ends, with the reason in the report).
+    fn start_show_when_ready(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) -> bool {
         let Some(plan) = &self.pending_show else {
-            return;
+            return false;
         };
+        let since = *self.waiting_since.get_or_insert(now);
         let mut far = self.show_blocker(bus, plan);
         match &far {
             None => {
@@ -744,6 +772,15 @@ impl<'a, 'r> Node<'a, 'r> {
             far = Some("settling: every drone is ready".into());
         }
         match far {
+            Some(why) if self.cfg.start_timeout_s.is_some_and(|t| now - since > t) => {
+                self.say(
+                    serde_json::json!({"event": "start_timed_out", "reason": why,
+                        "after_s": now - since}),
+                    log,
+                );
+                self.report.start_timed_out = Some(why);
+                return true;
+            }
             Some(why) => {
                 if now - self.last_wait_note >= 2.0 {
                     self.last_wait_note = now;
@@ -768,6 +805,7 @@ impl<'a, 'r> Node<'a, 'r> {
                 }
             }
         }
+        false
     }
 
     /// Formation commands that arrived: each planned and certified, or rejected with the

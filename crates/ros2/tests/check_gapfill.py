@@ -29,8 +29,17 @@ def main():
     check(len(ready) == 1 and ready[0]["separation"] == {"horizontal_m": h, "vertical_m": v},
           f"the controller took the plan's separation, {h} m across and {v} m vertically ({ready})")
     check("show_started" in kinds, "the show started once every agent was up")
-    dropped = [e for e in events if e["event"] == "dropped"]
-    check([e["drone"] for e in dropped] == [killed], f"the killed agent (drone {killed}) and only it was dropped ({dropped})")
+    start = kinds.index("show_started") if "show_started" in kinds else len(kinds)
+    # Before the start a drone silenced by the discovery burst is dropped and rejoins when heard
+    # again (nothing was planned for it yet); the show starts only with every drone in.
+    before = collections.Counter()
+    for e in events[:start]:
+        if e["event"] in ("dropped", "rejoined"):
+            before[e["drone"]] += 1 if e["event"] == "dropped" else -1
+    check(all(c == 0 for c in before.values()),
+          f"every drone dropped before the start rejoined before it ({dict(before)})")
+    dropped = [e for e in events[start:] if e["event"] == "dropped"]
+    check([e["drone"] for e in dropped] == [killed], f"the killed agent (drone {killed}) and only it was dropped in the show ({dropped})")
     replanned = [e for e in events if e["event"] == "replanned"]
     check(len(replanned) == 1 and replanned[0]["certified"] and replanned[0]["fly_on"] == n - 1,
           f"the gap-fill replan was certified for the {n - 1} others ({replanned})")
