@@ -146,7 +146,7 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
             worst = worst.max(err);
             all.push(p);
         }
-        let cert = crazyflie::certify_pieces(plan, &all, &verified.envelope, &fit, false)
+        let cert = crazyflie::certify_pieces(plan, &all, &verified.envelope, &fit)
             .map_err(|e| crate::cmd::Failure::Uncertified(format!("error: {e}")))?;
         std::fs::create_dir_all(cf).map_err(|e| io_fail(cf, e))?;
         for (d, p) in all.iter().enumerate() {
@@ -227,10 +227,10 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
         .map_err(|e| crate::cmd::Failure::Uncertified(format!("error: {e}")))?;
         write_atomic(path, |w| w.write_all(&s.bytes)).map_err(|e| io_fail(path, e))?;
         wrote.push(format!(
-            "Skybrush show ({n} drones, {} Bézier pieces within {:.4} m of the plan over continuous time, certified against {:.4}x the separation) to {}",
+            "Skybrush show ({n} drones, {} Bézier pieces within {} m of the plan, certified as written: closest {:.3} m) to {}",
             s.pieces,
-            s.certificate.deviation_m,
-            s.certificate.separation_scale,
+            o.skyc_tolerance,
+            s.certificate.min_separation_m,
             path.display()
         ));
     }

@@ -17,6 +17,7 @@ mod coop_cmd;
 mod export_cmd;
 #[cfg(feature = "mavlink")]
 mod fly_cmd;
+mod import_cmd;
 #[cfg(feature = "ros2")]
 mod ros2_cmd;
 #[cfg(feature = "ros2")]
@@ -209,6 +210,14 @@ enum Command {
         #[command(flatten)]
         opts: export_cmd::ExportOpts,
     },
+    /// Check a Skybrush compiled show (.skyc) with aeroswarm's certificate: exit 0 if
+    /// certified, 4 if not.
+    Import {
+        /// The .skyc file.
+        file: PathBuf,
+        #[command(flatten)]
+        opts: import_cmd::ImportOpts,
+    },
     /// Print the limits table: the bound of every size a file or flag can carry.
     Limits,
     /// Re-check a plan from its trajectories.json alone: exit 0 if certified, 4 if not.
@@ -259,6 +268,7 @@ fn main() -> ExitCode {
             out,
         } => coop_cmd::coop(kind, &scenario, &out),
         Command::Export { dir, opts } => export_cmd::export(&dir, &opts),
+        Command::Import { file, opts } => import_cmd::import(&file, &opts),
         #[cfg(feature = "mavlink")]
         Command::Fly { dir, opts } => fly_cmd::fly(&dir, &opts),
         #[cfg(feature = "ros2")]

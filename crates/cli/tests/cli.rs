@@ -2065,3 +2065,227 @@ fn skyc_export_reads_back_by_skybrush_rules() {
         text(&o.stderr)
     );
 }
+
+/// Rewrites `show.json` inside a `.skyc` with `edit`.
+fn edit_skyc(from: &Path, to: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    use std::io::{Read, Write};
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(from).unwrap()).unwrap();
+    let mut text = String::new();
+    zip.by_name("show.json")
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    let mut w = zip::ZipWriter::new(std::fs::File::create(to).unwrap());
+    w.start_file("show.json", zip::write::SimpleFileOptions::default())
+        .unwrap();
+    w.write_all(v.to_string().as_bytes()).unwrap();
+    w.finish().unwrap();
+}
+
+/// `import` checks a `.skyc` with aeroswarm's certificate: the show aeroswarm exported comes
+/// back certified with the plan's closest approach and its colours; the same file with one
+/// drone's trajectory moved onto another's is refused (exit 4, the pair named); a file without
+/// the limits to check against, or one that is broken, says what and where (exit 1).
+#[test]
+fn import_certifies_a_skyc_and_catches_a_tampered_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan");
+    plan_ok("examples/lights.toml", &plan, "5");
+    let skyc = dir.path().join("show.skyc");
+    let o = run(&[
+        "export",
+        plan.to_str().unwrap(),
+        "--skyc",
+        skyc.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = dir.path().join("imported");
+    let o = run(&[
+        "import",
+        skyc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--csv-rate",
+        "5",
+    ]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(text(&o.stdout).contains("24 drones") && text(&o.stdout).contains("CERTIFIED"));
+    let imported = json(&out.join("import.json"));
+    let planned = json(&plan.join("certificate.json"));
+    let (got, want) = (
+        imported["certificate"]["min_separation_m"]
+            .as_f64()
+            .unwrap(),
+        planned["min_separation_m"].as_f64().unwrap(),
+    );
+    assert!(
+        (got - want).abs() < 0.011,
+        "closest {got} m imported, {want} m planned"
+    );
+    assert_eq!(imported["drones"], 24);
+    // Positions within the export's tolerance (0.01 m) of the plan's samples, colours those of
+    // the plan's lights.json away from key times.
+    let planned_csv = std::fs::read_to_string(plan.join("trajectories.csv")).unwrap();
+    let imported_csv = std::fs::read_to_string(out.join("positions.csv")).unwrap();
+    for t in [0.0, 7.4, 20.2, 33.0] {
+        let (a, b) = (
+            positions_at(&planned_csv, t),
+            positions_at(&imported_csv, t),
+        );
+        assert_eq!(a.len(), 24);
+        for ((d, p), (e, q)) in a.iter().zip(&b) {
+            assert_eq!(d, e);
+            let dist = (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>().sqrt();
+            assert!(dist < 0.011, "drone {d} at {t} s: {dist} m apart");
+        }
+    }
+    let (lp, li) = (
+        json(&plan.join("lights.json")),
+        json(&out.join("lights.json")),
+    );
+    let color = |l: &serde_json::Value, d: usize, t: f64| -> Vec<f64> {
+        let keys = l["drones"][d].as_array().unwrap();
+        let k = keys.iter().rposition(|k| k["t"].as_f64().unwrap() <= t);
+        let Some(k) = k else { return vec![0.0; 3] };
+        let rgb = |k: &serde_json::Value| -> Vec<f64> {
+            k["rgb"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_f64().unwrap())
+                .collect()
+        };
+        match keys.get(k + 1) {
+            Some(n) if keys[k]["fade"].as_bool().unwrap() => {
+                let (t0, t1) = (keys[k]["t"].as_f64().unwrap(), n["t"].as_f64().unwrap());
+                let u = (t - t0) / (t1 - t0);
+                rgb(&keys[k])
+                    .iter()
+                    .zip(rgb(n))
+                    .map(|(a, b)| a + (b - a) * u)
+                    .collect()
+            }
+            _ => rgb(&keys[k]),
+        }
+    };
+    for d in 0..24 {
+        for t in [3.3, 12.1, 25.7, 41.9] {
+            let (a, b) = (color(&lp, d, t), color(&li, d, t));
+            let off = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                off <= 3.0,
+                "drone {d} at {t} s: {a:?} planned, {b:?} imported"
+            );
+        }
+    }
+
+    // Drone 1 flies drone 0's trajectory: caught.
+    let tampered = dir.path().join("tampered.skyc");
+    edit_skyc(&skyc, &tampered, |v| {
+        let t0 = v["swarm"]["drones"][0]["settings"]["trajectory"].clone();
+        v["swarm"]["drones"][1]["settings"]["trajectory"] = t0;
+    });
+    let o = run(&[
+        "import",
+        tampered.to_str().unwrap(),
+        "--out",
+        dir.path().join("t").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("NOT CERTIFIED") && text(&o.stderr).contains("\"drones\":[0,1]"),
+        "{}",
+        text(&o.stderr)
+    );
+    // No limits in the file: named, and given on the command line they are used.
+    let bare = dir.path().join("bare.skyc");
+    edit_skyc(&skyc, &bare, |v| {
+        v["settings"].as_object_mut().unwrap().remove("validation");
+    });
+    let o = run(&[
+        "import",
+        bare.to_str().unwrap(),
+        "--out",
+        dir.path().join("b").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("give --separation"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = run(&[
+        "import",
+        bare.to_str().unwrap(),
+        "--out",
+        dir.path().join("b").to_str().unwrap(),
+        "--separation",
+        "1.5",
+        "--max-speed-horizontal",
+        "12",
+        "--max-speed-vertical",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    // Broken files: where and what.
+    for (edit, want) in [
+        (
+            Box::new(|v: &mut serde_json::Value| {
+                v["swarm"]["drones"][2]["settings"]["trajectory"]["points"][3][2] =
+                    serde_json::json!([[0, 0, 1], [0, 0, 2], [0, 0, 3]]);
+            }) as Box<dyn FnOnce(&mut serde_json::Value)>,
+            "swarm.drones[2].settings.trajectory.points[3]`: 3 control points",
+        ),
+        (
+            Box::new(|v: &mut serde_json::Value| {
+                v["swarm"]["drones"][0]["settings"]["trajectory"]["points"][2][0] =
+                    serde_json::json!(-5.0);
+            }),
+            "swarm.drones[0].settings.trajectory.points[2]`: time -5 s is before",
+        ),
+        (
+            Box::new(|v: &mut serde_json::Value| {
+                v["swarm"]["drones"][1]["settings"]["lights"]["data"] = serde_json::json!("QkJC");
+            }),
+            "swarm.drones[1].settings.lights`: byte 0: unknown command code 0x42",
+        ),
+        (
+            Box::new(|v: &mut serde_json::Value| v["version"] = serde_json::json!(2)),
+            "`version`: version 2 is not 1",
+        ),
+    ] {
+        let bad = dir.path().join("bad.skyc");
+        edit_skyc(&skyc, &bad, edit);
+        let o = run(&[
+            "import",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.path().join("x").to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{want}: {}", text(&o.stderr));
+        assert!(
+            text(&o.stderr).contains(want),
+            "{want}: {}",
+            text(&o.stderr)
+        );
+    }
+    std::fs::write(dir.path().join("not.skyc"), "{}").unwrap();
+    let o = run(&[
+        "import",
+        dir.path().join("not.skyc").to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("not a .skyc archive"),
+        "{}",
+        text(&o.stderr)
+    );
+}

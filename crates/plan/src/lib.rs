@@ -17,6 +17,7 @@
 
 pub mod assign;
 pub mod certify;
+pub mod curves;
 pub mod envelope;
 pub mod file;
 pub mod gapfill;

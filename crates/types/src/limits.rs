@@ -57,6 +57,11 @@ pub const MAX_EFFECT_CYCLES: f64 = 2_000.0;
 pub const MAX_LIGHT_KEYS: usize = 20_000;
 /// Most light keys of the whole fleet.
 pub const MAX_LIGHT_KEYS_TOTAL: usize = 20_000_000;
+/// Most Bézier pieces of an imported `.skyc` show, over all drones.
+pub const MAX_SKYC_PIECES: usize = 10_000_000;
+/// Most light-program instructions run for one drone of an imported `.skyc` (loops and jumps
+/// included).
+pub const MAX_LIGHT_STEPS: usize = 1_000_000;
 
 /// True when `v` is a number within `±max` (NaN is not).
 pub fn within_abs(v: f64, max: f64) -> bool {
@@ -187,6 +192,16 @@ pub fn table() -> Vec<Limit> {
             "MAX_LIGHT_KEYS_TOTAL",
             MAX_LIGHT_KEYS_TOTAL.to_string(),
             "light keys of the fleet",
+        ),
+        row(
+            "MAX_SKYC_PIECES",
+            MAX_SKYC_PIECES.to_string(),
+            "Bézier pieces of an imported .skyc show",
+        ),
+        row(
+            "MAX_LIGHT_STEPS",
+            MAX_LIGHT_STEPS.to_string(),
+            "light-program instructions run per drone of a .skyc",
         ),
     ]
 }

@@ -71,7 +71,7 @@ pub enum ExportError {
     /// The refitted pieces could not be certified: the plan does not keep the separation
     /// enlarged by how far they may stray.
     #[error(
-        "the exported pieces stray up to {deviation_m:.4} m from the plan, and the plan does not keep the separation enlarged by that (clearance {clearance:.4} against {scale:.4}× the separation, drones {pair:?} at t = {time_s:.2} s); lower --tolerance"
+        "the exported pieces stray up to {deviation_m:.4} m from the plan, and the plan does not keep the separation enlarged by that (clearance {clearance:.4} against {scale:.4}× the separation, drones {pair:?} at t = {time_s:.2} s; first violation: {first}); lower --tolerance"
     )]
     RefitNotCertified {
         /// The continuous-time bound on the pieces' distance from the plan (m).
@@ -84,6 +84,8 @@ pub enum ExportError {
         pair: [usize; 2],
         /// When.
         time_s: f64,
+        /// The certificate's first violation, as JSON.
+        first: String,
     },
     /// Even refitted, the drone needs more pieces than a Crazyflie holds.
     #[error(
@@ -415,16 +417,11 @@ pub struct PiecesCertificate {
 /// the plan certified against the separation enlarged, and the fence and ceiling narrowed, by
 /// how far those pieces may stray (see the module documentation). Exact pieces are the
 /// certified polynomials themselves, written to the last bit, and count as not straying.
-///
-/// With `floor_held` the pieces never go below the geofence's floor by construction (every
-/// Bézier control point at or above it, so the curve too), and the floor is not narrowed: a
-/// drone standing on the ground at the fence's floor stays certified there.
 pub fn certify_pieces(
     plan: &Plan,
     pieces: &[Vec<Piece>],
     envelope: &Envelope,
     fit: &Fit,
-    floor_held: bool,
 ) -> Result<PiecesCertificate, ExportError> {
     let mut eps = 0.0f64;
     let mut peaks = PieceBounds::default();
@@ -447,12 +444,8 @@ pub fn certify_pieces(
     let scale = 1.0 + 2.0 * eps / sep.horizontal_m.min(sep.vertical_m);
     let mut narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
     if let Some(f) = narrowed.geofence.as_mut() {
-        let floor = f.min.z;
         f.min += Vec3::repeat(eps);
         f.max -= Vec3::repeat(eps);
-        if floor_held {
-            f.min.z = floor;
-        }
     }
     narrowed.altitude_ceiling_m -= eps;
     let certificate = aeroswarm_plan::certify(plan, &narrowed);
@@ -463,6 +456,11 @@ pub fn certify_pieces(
             clearance: certificate.min_clearance,
             pair: certificate.closest_pair,
             time_s: certificate.closest_time_s,
+            first: certificate
+                .violations
+                .first()
+                .map(|v| serde_json::to_string(v).unwrap_or_default())
+                .unwrap_or_default(),
         });
     }
     Ok(PiecesCertificate {

@@ -21,18 +21,21 @@
 //!   durations are LEB128 varints in ticks of 20 ms (50 per second), times rounded to ticks
 //!   from the show's start so no rounding accumulates.
 //!
-//! The pieces written are not the certified quintics, so they are certified again the way
-//! refitted Crazyflie pieces are ([`crate::crazyflie::certify_pieces`]): the plan with its
-//! separation enlarged by twice their worst distance from it over continuous time.
+//! The pieces written are not the certified quintics, so what is written is certified again,
+//! as pieces, by [`aeroswarm_plan::curves::certify_curves`] — the certificate `aeroswarm import`
+//! runs on any `.skyc` ([`read`]) — against the plan's envelope, with the speed and
+//! acceleration limits [`ACCEL_SLACK`] wider (what `validation` then says).
 
-use crate::crazyflie::{self, ExportError, Fit, Piece, PiecesCertificate};
 use aeroswarm_mission::lights::{Key, Lights};
+use aeroswarm_plan::curves::{BezierPiece, Curves, certify_curves};
 use aeroswarm_plan::quintic::Quintic;
-use aeroswarm_plan::{Envelope, Plan};
+use aeroswarm_plan::{Certificate, Envelope, Plan};
 use aeroswarm_types::Vec3;
 use base64::Engine;
 use serde_json::json;
 use std::io::Write;
+
+pub mod read;
 
 /// Light program ticks per second.
 pub const TICKS_PER_S: f64 = 50.0;
@@ -42,28 +45,12 @@ pub const TICKS_PER_S: f64 = 50.0;
 /// transitions at the limit.
 pub const ACCEL_SLACK: f64 = 0.02;
 
-/// One cubic piece of a drone's trajectory: it ends at `t1` (s) at `p1`, with control points
-/// `c` (both, or none for a straight hold), in ENU.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BezierPiece {
-    /// When it ends (s).
-    pub t1: f64,
-    /// Where it ends (m, ENU).
-    pub p1: Vec3,
-    /// Its two control points, or `None` for a drone at rest.
-    pub c: Option<[Vec3; 2]>,
-}
-
 /// `q` as cubic pieces within `tol_m` of it, no control point below `floor` (so no piece
 /// goes below it: a Bézier curve stays in its control points' hull).
 pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
     let d = q.p1 - q.p0;
     if d.norm() == 0.0 {
-        return vec![BezierPiece {
-            t1: ms(q.t1()),
-            p1: q.p1,
-            c: None,
-        }];
+        return vec![BezierPiece::line(ms(q.t0), ms(q.t1()), q.p0, q.p1)];
     }
     // Enough pieces for the position (error ≤ |Δ|·360·h⁴/384) and for the acceleration, whose
     // error (≤ |Δ|·30·h²/T²) must stay within ACCEL_SLACK of the quintic's peak (5.77·|Δ|/T²).
@@ -94,9 +81,9 @@ pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
         };
         // The certificate measures what is written.
         out.push(BezierPiece {
+            t0,
             t1,
-            p1: b,
-            c: Some([above(a + va * h / 3.0), above(b - vb * h / 3.0)]),
+            ctrl: [a, above(a + va * h / 3.0), above(b - vb * h / 3.0), b],
         });
         t0 = t1;
     }
@@ -104,46 +91,22 @@ pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
 }
 
 /// Drone `d`'s pieces over the whole plan.
+/// Drone `d`'s pieces over the whole plan, each starting where and when the one before ends:
+/// a `.skyc` point carries only a segment's end, so this is what a reader sees.
 fn drone_pieces(plan: &Plan, d: usize, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
-    plan.segments[d]
+    let mut out: Vec<BezierPiece> = plan.segments[d]
         .iter()
         .flat_map(|q| bezier_pieces(q, tol_m, floor))
-        .collect()
-}
-
-/// The pieces as polynomials in each piece's own time, for the certificate.
-fn as_polynomials(start: Vec3, pieces: &[BezierPiece], t_start: f64) -> Vec<Piece> {
-    let mut out = Vec::with_capacity(pieces.len());
-    let (mut p0, mut t0) = (start, t_start);
-    for b in pieces {
-        let h = b.t1 - t0;
-        if h <= 0.0 {
-            // Never made (pieces are at least half a millisecond apart); a jump would show in
-            // the certificate's distance, not as a division by zero.
-            continue;
+        .collect();
+    for i in 1..out.len() {
+        let (t, p) = (out[i - 1].t1, out[i - 1].ctrl[3]);
+        let piece = &mut out[i];
+        if piece.at_rest() {
+            *piece = BezierPiece::line(t, piece.t1, p, p);
+        } else {
+            piece.t0 = t;
+            piece.ctrl[0] = p;
         }
-        let [c1, c2] = b.c.unwrap_or([p0, b.p1]);
-        // Bernstein to power basis in s = τ/h, then in τ.
-        let a = [
-            p0,
-            (c1 - p0) * 3.0,
-            (p0 - c1 * 2.0 + c2) * 3.0,
-            b.p1 - p0 + (c1 - c2) * 3.0,
-        ];
-        let mut coef = [[0.0; 8]; 4];
-        for (k, ak) in a.iter().enumerate() {
-            let scale = h.powi(k as i32);
-            for axis in 0..3 {
-                coef[axis][k] = ak[axis] / scale;
-            }
-        }
-        out.push(Piece {
-            duration: h,
-            coef,
-            // A hold is the plan's own constant, written exactly.
-            refitted: b.c.is_some(),
-        });
-        (p0, t0) = (b.p1, b.t1);
     }
     out
 }
@@ -208,9 +171,16 @@ pub fn light_program(keys: &[Key]) -> Vec<u8> {
 /// Why a show cannot be written as `.skyc`.
 #[derive(Debug, thiserror::Error)]
 pub enum SkycError {
-    /// The Bézier pieces do not certify (see [`crate::crazyflie::certify_pieces`]).
-    #[error(transparent)]
-    Certify(#[from] ExportError),
+    /// The Bézier pieces, as written, do not certify.
+    #[error(
+        "the Bézier pieces as written do not certify ({count} violations; first: {first}); lower the tolerance"
+    )]
+    NotCertified {
+        /// Violations in all.
+        count: usize,
+        /// The first, as JSON.
+        first: String,
+    },
     /// The archive could not be made.
     #[error("cannot write the .skyc archive: {0}")]
     Write(String),
@@ -223,8 +193,8 @@ pub struct Skyc {
     pub bytes: Vec<u8>,
     /// Bézier pieces over all drones.
     pub pieces: usize,
-    /// The pieces' certificate (their worst distance from the plan, the separation scale).
-    pub certificate: PiecesCertificate,
+    /// The pieces' own certificate, as written.
+    pub certificate: Certificate,
 }
 
 /// The show as a `.skyc`: the plan's trajectories as Bézier pieces within `tol_m`, certified
@@ -249,21 +219,7 @@ pub fn skyc(
     let pieces: Vec<Vec<BezierPiece>> = (0..n)
         .map(|d| drone_pieces(plan, d, tol_m, floor))
         .collect();
-    let polys: Vec<Vec<Piece>> = (0..n)
-        .map(|d| {
-            let first = plan.segments[d].first();
-            as_polynomials(
-                first.map_or(Vec3::zeros(), |q| q.p0),
-                &pieces[d],
-                first.map_or(0.0, |q| ms(q.t0)),
-            )
-        })
-        .collect();
-    let fit = Fit {
-        tolerance_m: tol_m,
-        limit_margin: ACCEL_SLACK,
-    };
-    let certificate = crazyflie::certify_pieces(plan, &polys, envelope, &fit, true)?;
+    let certificate = certify_written(&pieces, envelope)?;
     let drones: Vec<serde_json::Value> = (0..n)
         .map(|d| {
             let segs = &plan.segments[d];
@@ -272,9 +228,12 @@ pub fn skyc(
             let t_first = segs.first().map_or(0.0, |q| ms(q.t0));
             let mut points = vec![json!([t_first, nwu(&home), []])];
             for b in &pieces[d] {
-                let control: Vec<[f64; 3]> =
-                    b.c.map_or_else(Vec::new, |c| c.iter().map(nwu).collect());
-                points.push(json!([b.t1, nwu(&b.p1), control]));
+                let control: Vec<[f64; 3]> = if b.at_rest() {
+                    Vec::new()
+                } else {
+                    b.ctrl[1..3].iter().map(nwu).collect()
+                };
+                points.push(json!([b.t1, nwu(&b.ctrl[3]), control]));
             }
             let program = lights
                 .and_then(|l| l.drones.get(d))
@@ -310,8 +269,8 @@ pub fn skyc(
             "cues": { "version": 1, "items": cues },
             "validation": {
                 "maxAltitude": envelope.altitude_ceiling_m,
-                "maxVelocityXY": envelope.max_speed_horizontal_mps,
-                "maxVelocityZ": envelope.max_speed_vertical_mps,
+                "maxVelocityXY": certificate.limits.max_speed_horizontal_mps,
+                "maxVelocityZ": certificate.limits.max_speed_vertical_mps,
                 "minDistance": envelope.separation.horizontal_m,
             },
         },
@@ -324,6 +283,34 @@ pub fn skyc(
         pieces: pieces.iter().map(Vec::len).sum(),
         certificate,
     })
+}
+
+/// The pieces as written, certified against `envelope` with the speed and acceleration limits
+/// [`ACCEL_SLACK`] wider.
+fn certify_written(
+    pieces: &[Vec<BezierPiece>],
+    envelope: &Envelope,
+) -> Result<Certificate, SkycError> {
+    let curves = Curves::new(pieces.to_vec()).map_err(|e| SkycError::NotCertified {
+        count: 1,
+        first: e.to_string(),
+    })?;
+    let mut wider = envelope.clone();
+    wider.max_speed_horizontal_mps *= 1.0 + ACCEL_SLACK;
+    wider.max_speed_vertical_mps *= 1.0 + ACCEL_SLACK;
+    wider.max_accel_mps2 *= 1.0 + ACCEL_SLACK;
+    let c = certify_curves(&curves, &wider);
+    if !c.certified {
+        return Err(SkycError::NotCertified {
+            count: c.violation_count,
+            first: c
+                .violations
+                .first()
+                .map(|v| serde_json::to_string(v).unwrap_or_default())
+                .unwrap_or_default(),
+        });
+    }
+    Ok(c)
 }
 
 /// `show.json` alone in a deflated ZIP archive.
@@ -352,18 +339,17 @@ mod tests {
         ) {
             let q = Quintic { t0: 2.0, duration_s: f64::from(dur10) / 10.0, p0: Vec3::new(1.0, 2.0, 3.0), p1: Vec3::new(1.0, 2.0, 3.0) + Vec3::from(d) };
             let pieces = bezier_pieces(&q, tol, f64::NEG_INFINITY);
-            let polys = as_polynomials(q.p0, &pieces, q.t0);
             prop_assert!((pieces.last().unwrap().t1 - q.t1()).abs() < 1e-12);
-            let mut t0 = q.t0;
             let mut worst = 0.0f64;
-            for (b, p) in pieces.iter().zip(&polys) {
+            let mut end = q.p0;
+            for b in &pieces {
                 prop_assert!(((b.t1 * 1000.0).round() - b.t1 * 1000.0).abs() < 1e-6);
+                prop_assert!((b.ctrl[0] - end).norm() < 1e-9, "continuous");
                 for i in 0..=1000 {
-                    let tau = p.duration * f64::from(i) / 1000.0;
-                    worst = worst.max((p.eval(tau) - q.eval(t0 + tau).0).norm());
+                    let t = b.t0 + (b.t1 - b.t0) * f64::from(i) / 1000.0;
+                    worst = worst.max((b.eval(t) - q.eval(t).0).norm());
                 }
-                prop_assert!((p.eval(p.duration) - b.p1).norm() < 1e-6);
-                t0 = b.t1;
+                end = b.ctrl[3];
             }
             prop_assert!(worst <= tol, "worst {worst} > {tol}");
         }

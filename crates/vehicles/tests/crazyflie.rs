@@ -196,7 +196,7 @@ fn refitted_pieces_are_certified_against_the_separation_enlarged_by_their_bound(
             .collect();
         let refitted: Vec<bool> = pcs.iter().map(|ps| ps.iter().any(|q| q.refitted)).collect();
         assert_eq!(refitted, [true, false]);
-        let r = certify_pieces(&p, &pcs, &env, &fit(0.05), false);
+        let r = certify_pieces(&p, &pcs, &env, &fit(0.05));
         match (ok, r) {
             (true, Ok(c)) => assert!(c.separation_scale > 1.0 && c.deviation_m > 0.0),
             (false, Err(e)) => assert!(e.to_string().contains("lower --tolerance"), "{e}"),
@@ -210,7 +210,7 @@ fn refitted_pieces_are_certified_against_the_separation_enlarged_by_their_bound(
     let pcs: Vec<_> = (0..2)
         .map(|d| pieces(&p, d, &fit(0.05), &envelope(sep)).unwrap().0)
         .collect();
-    let e = certify_pieces(&p, &pcs, &env, &fit(0.05), false)
+    let e = certify_pieces(&p, &pcs, &env, &fit(0.05))
         .unwrap_err()
         .to_string();
     assert!(
