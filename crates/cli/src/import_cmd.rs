@@ -60,9 +60,11 @@ pub fn import(file: &Path, o: &ImportOpts) -> Result<()> {
         .map_err(|e| invalid(format!("error: cannot read `{}`: {e}", file.display())))?;
     let show = read_skyc(&bytes).map_err(|e| invalid(format!("error: {}: {e}", file.display())))?;
     let overrides = Overrides {
-        separation: o.separation.map(|h| aeroswarm_plan::Separation {
-            horizontal_m: h,
-            vertical_m: o.separation_vertical.unwrap_or(h),
+        separation: o.separation.or(show.validation.min_distance).map(|h| {
+            aeroswarm_plan::Separation {
+                horizontal_m: h,
+                vertical_m: o.separation_vertical.unwrap_or(h),
+            }
         }),
         max_speed_horizontal_mps: o.max_speed_horizontal,
         max_speed_vertical_mps: o.max_speed_vertical,
@@ -78,7 +80,7 @@ pub fn import(file: &Path, o: &ImportOpts) -> Result<()> {
     let n = show.curves.len();
     let pieces: usize = (0..n).map(|d| show.curves.pieces(d).len()).sum();
     if let Some(rate) = o.csv_rate {
-        let steps = ((end - start) * rate).floor() as u64 + 1;
+        let steps = (((end - start) * rate).floor() as u64).saturating_add(1);
         // A row is at most ~60 bytes: `drone,t,x,y,z` with 4 decimals.
         let bytes = steps.saturating_mul(n as u64).saturating_mul(60);
         if bytes > MAX_OUTPUT_BYTES && !o.force {

@@ -2247,7 +2247,7 @@ fn import_certifies_a_skyc_and_catches_a_tampered_one() {
                 v["swarm"]["drones"][0]["settings"]["trajectory"]["points"][2][0] =
                     serde_json::json!(-5.0);
             }),
-            "swarm.drones[0].settings.trajectory.points[2]`: time -5 s is before",
+            "swarm.drones[0].settings.trajectory.points[2]`: time -5 s is -5.1 s after the point before it: a segment lasts 1 ms to 65.535 s",
         ),
         (
             Box::new(|v: &mut serde_json::Value| {
@@ -2285,6 +2285,96 @@ fn import_certifies_a_skyc_and_catches_a_tampered_one() {
     assert_eq!(o.status.code(), Some(1));
     assert!(
         text(&o.stderr).contains("not a .skyc archive"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+/// No-fly volumes: the example plans certified with the smallest distance from them reported,
+/// and the simulator measures its drones against them; a formation point inside one, a
+/// transition through one and a broken volume are each refused, naming the volume.
+#[test]
+fn no_fly_volumes_are_validated_certified_and_simulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let show = std::fs::read_to_string(repo().join("examples/no-fly.toml")).unwrap();
+    let plan = dir.path().join("plan");
+    plan_ok("examples/no-fly.toml", &plan, "5");
+    let cert = json(&plan.join("certificate.json"));
+    let d = cert["no_fly_distance_m"].as_f64().unwrap();
+    assert!(cert["certified"] == true && (2.0..40.0).contains(&d), "{d}");
+    assert_eq!(
+        json(&plan.join("trajectories.json"))["limits"]["no_fly"]["volumes"]
+            .as_array()
+            .unwrap()
+            .len(),
+        4
+    );
+    let sim = dir.path().join("sim");
+    let o = run(&[
+        "sim",
+        "examples/no-fly.toml",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let metrics = std::fs::read_to_string(sim.join("metrics.csv")).unwrap();
+    let col = metrics
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "obstacle_clearance_m")
+        .unwrap();
+    let least = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(least > 2.0 && least.is_finite(), "closest flown {least} m");
+
+    let variant = |name: &str, from: &str, to: &str| {
+        assert!(show.contains(from), "{from}");
+        let path = dir.path().join(name);
+        std::fs::write(&path, show.replacen(from, to, 1)).unwrap();
+        path
+    };
+    // The tower in the middle of the line.
+    let inside = variant("inside.toml", "centre = [48.0, 0.0]", "centre = [0.0, 0.0]");
+    let o = run(&["validate", inside.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = text(&o.stderr);
+    assert!(
+        e.contains("formation `line`: point")
+            && e.contains("limits.no_fly[0] (cylinder")
+            && e.contains("within the no-fly clearance 2 m"),
+        "{e}"
+    );
+    // A building where the repaired takeoff flies out past the line's end.
+    let across = variant(
+        "across.toml",
+        "min = [-56.0, -5.0, 0.0]\nmax = [-46.0, 5.0, 20.0]",
+        "min = [22.5, -1.0, 0.0]\nmax = [24.0, 1.0, 30.0]",
+    );
+    let out = dir.path().join("across");
+    let o = run(&[
+        "plan",
+        across.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stderr));
+    let c = json(&out.join("certificate.json"));
+    let v = &c["violations"].as_array().unwrap()[0];
+    assert!(
+        v["kind"] == "no_fly" && v["volume"] == 1 && v["distance_m"].as_f64().unwrap() < 2.0,
+        "{v}"
+    );
+    // A cylinder with no radius.
+    let broken = variant("broken.toml", "radius = 3.0", "radius = -1.0");
+    let o = run(&["validate", broken.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("limits.no_fly[0]") && text(&o.stderr).contains("radius > 0"),
         "{}",
         text(&o.stderr)
     );

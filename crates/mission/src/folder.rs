@@ -46,6 +46,9 @@ pub struct RecordedLimits {
     pub altitude_ceiling_m: f64,
     /// Box nothing may leave.
     pub geofence: Option<Aabb>,
+    /// Obstacles and no-fly volumes, and the clearance kept from them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly: Option<aeroswarm_plan::envelope::NoFly>,
 }
 
 impl From<&Envelope> for RecordedLimits {
@@ -59,6 +62,7 @@ impl From<&Envelope> for RecordedLimits {
             altitude_floor_m: e.altitude_floor_m,
             altitude_ceiling_m: e.altitude_ceiling_m,
             geofence: e.geofence,
+            no_fly: e.no_fly.clone(),
         }
     }
 }
@@ -78,6 +82,7 @@ impl RecordedLimits {
             altitude_ceiling_m: self.altitude_ceiling_m,
             ground_z_m,
             altitude_floor_m: self.altitude_floor_m,
+            no_fly: self.no_fly.clone(),
         }
     }
 }

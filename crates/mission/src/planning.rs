@@ -30,6 +30,10 @@ pub fn envelope_of(raw: &ShowFile) -> Envelope {
         altitude_ceiling_m: lim.altitude_ceiling,
         ground_z_m: ground_of(raw),
         altitude_floor_m: Some(lim.altitude_floor),
+        no_fly: (!lim.no_fly.is_empty()).then(|| aeroswarm_plan::envelope::NoFly {
+            clearance_m: lim.no_fly_clearance.unwrap_or(lim.min_separation / 2.0),
+            volumes: lim.no_fly.clone(),
+        }),
     }
 }
 

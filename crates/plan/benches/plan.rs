@@ -77,6 +77,7 @@ fn bench_certificate(c: &mut Criterion) {
             altitude_ceiling_m: 1e4,
             ground_z_m: None,
             altitude_floor_m: None,
+            no_fly: None,
         };
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| certify(&p, &cl))

@@ -70,6 +70,7 @@ fn main() -> Result<(), String> {
             altitude_ceiling_m: f64::INFINITY,
             ground_z_m: None,
             altitude_floor_m: None,
+            no_fly: None,
         },
     );
     let secs = t.elapsed().as_secs_f64();

@@ -67,6 +67,19 @@ pub enum Violation {
         /// The limit.
         limit: f64,
     },
+    /// A drone comes closer to an obstacle or no-fly volume than the clearance.
+    NoFly {
+        /// The drone.
+        drone: usize,
+        /// When it is closest (s).
+        time_s: f64,
+        /// The volume (index in `limits.no_fly.volumes`).
+        volume: usize,
+        /// Its distance from the volume's surface then (m; 0 inside).
+        distance_m: f64,
+        /// The clearance required (m).
+        clearance_m: f64,
+    },
     /// The limits themselves cannot be certified against (nothing else was checked).
     InvalidLimits {
         /// The field.
@@ -121,6 +134,10 @@ pub struct Certificate {
     /// Synchronised legs settled by CAPT's pairwise argument (only their pairs that are close
     /// at the start or the end measured) instead of a sweep.
     pub legs_by_theorem: usize,
+    /// The smallest distance of any drone from an obstacle or no-fly volume (m), when the
+    /// limits have any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly_distance_m: Option<f64>,
 }
 
 /// Closest approach found for one pair on one slice.
@@ -805,7 +822,9 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
     if let Err(e) = limits.check() {
         return refused(plan, limits, e);
     }
-    let ([vh_max, vz_max, a_max], violations) = limit_violations(plan, limits);
+    let ([vh_max, vz_max, a_max], mut violations) = limit_violations(plan, limits);
+    let (no_fly_distance_m, no_fly) = no_fly_violations(plan, limits);
+    violations.extend(no_fly);
 
     // Boundaries where some drone changes segment.
     let mut cuts: Vec<f64> = plan
@@ -873,7 +892,68 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
         violation_count,
         pairs_checked,
         legs_by_theorem,
+        no_fly_distance_m,
     }
+}
+
+/// Every drone's distance from the no-fly volumes over each segment: a quintic moves along the
+/// straight line between its ends, so the path's distance from each volume is exact
+/// ([`aeroswarm_types::obstacles::Obstacle::path_distance`]). The smallest distance and one
+/// violation per drone and volume (its closest moment) where it is below the clearance.
+fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violation>) {
+    let Some(nf) = &limits.no_fly else {
+        return (None, Vec::new());
+    };
+    let found: Vec<(f64, Vec<Violation>)> = plan
+        .segments
+        .par_iter()
+        .enumerate()
+        .map(|(d, segs)| {
+            let mut nearest = f64::INFINITY;
+            let mut worst: Vec<Option<(f64, f64)>> = vec![None; nf.volumes.len()];
+            for q in segs {
+                let path = Aabb {
+                    min: q.p0.inf(&q.p1),
+                    max: q.p0.sup(&q.p1),
+                };
+                for (k, v) in nf.volumes.iter().enumerate() {
+                    let b = v.bounds();
+                    let gap = (b.min - path.max)
+                        .sup(&(path.min - b.max))
+                        .sup(&Vec3::zeros());
+                    if gap.norm() > nf.clearance_m.max(nearest) {
+                        continue;
+                    }
+                    let (lower, s, at) = v.path_distance(q.p0, q.p1);
+                    nearest = nearest.min(at);
+                    if lower < nf.clearance_m && worst[k].is_none_or(|w| at < w.0) {
+                        let t = if q.p0 == q.p1 {
+                            q.t0
+                        } else {
+                            time_at_blend(q, s)
+                        };
+                        worst[k] = Some((at, t));
+                    }
+                }
+            }
+            let bad = worst
+                .iter()
+                .enumerate()
+                .filter_map(|(k, w)| {
+                    w.map(|(distance_m, time_s)| Violation::NoFly {
+                        drone: d,
+                        time_s,
+                        volume: k,
+                        distance_m,
+                        clearance_m: nf.clearance_m,
+                    })
+                })
+                .collect();
+            (nearest, bad)
+        })
+        .collect();
+    let nearest = found.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+    (Some(nearest), found.into_iter().flat_map(|f| f.1).collect())
 }
 
 /// The certificate of limits that cannot be certified against: not certified, nothing measured.
@@ -896,6 +976,7 @@ fn refused(plan: &Plan, limits: &Envelope, e: LimitError) -> Certificate {
         violation_count: 1,
         pairs_checked: 0,
         legs_by_theorem: 0,
+        no_fly_distance_m: None,
     }
 }
 
@@ -936,6 +1017,7 @@ mod tests {
             altitude_ceiling_m: 1000.0,
             ground_z_m: None,
             altitude_floor_m: None,
+            no_fly: None,
         }
     }
 

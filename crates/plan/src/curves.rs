@@ -139,7 +139,9 @@ pub enum CurvesError {
         prev_t1: f64,
     },
     /// A piece starts away from where the previous one ended.
-    #[error("drone {drone}, piece {piece}: starts {gap_m:.6} m from where the previous ends")]
+    #[error(
+        "drone {drone}, piece {piece}: jumps {gap_m:.6} m (from where the previous piece ends, or within no time)"
+    )]
     Jump {
         /// The drone.
         drone: usize,
@@ -195,6 +197,25 @@ impl Curves {
                         });
                     }
                 }
+                // A piece of no duration that moves is a jump in no time.
+                let moves_m = (p.ctrl[3] - p.ctrl[0]).norm();
+                if p.t1 == p.t0 && moves_m > CONTINUITY_M {
+                    return Err(CurvesError::Jump {
+                        drone: d,
+                        piece: i,
+                        gap_m: moves_m,
+                    });
+                }
+            }
+        }
+        // Each piece starts exactly where and when the one before ends (within the slack
+        // allowed above, which no longer matters).
+        for ps in &mut drones {
+            for i in 1..ps.len() {
+                let (t, c) = (ps[i - 1].t1, ps[i - 1].ctrl[3]);
+                ps[i].t0 = t;
+                ps[i].ctrl[0] = c;
+                ps[i].t1 = ps[i].t1.max(t);
             }
         }
         let start = drones.iter().map(|p| p[0].t0).fold(f64::INFINITY, f64::min);
@@ -348,6 +369,10 @@ const MEASURED: f64 = 2.0;
 /// Most fine bins the span is cut into before merging: bounds the broad phase's work for
 /// any file.
 const MAX_SLICES: usize = 1 << 20;
+/// Most boxes (bins × drones) the broad phase builds.
+const MAX_BOX_WORK: usize = 100_000_000;
+/// Most approaches below the separation kept (a pile of drones has a violation per pair).
+const MAX_BAD_KEPT: usize = 100_000;
 
 /// Certifies `curves` against `limits`; see the module documentation.
 pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
@@ -367,6 +392,7 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
         violation_count: 0,
         pairs_checked: 0,
         legs_by_theorem: 0,
+        no_fly_distance_m: None,
     };
     if let Err(e) = limits.check() {
         cert.violations.push(Violation::InvalidLimits {
@@ -377,7 +403,21 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
         return cert;
     }
     let mut violations = limit_violations(curves, limits, &mut cert);
-    let (best, bad, pairs) = separation(curves, limits);
+    // A show over its speed limits is refused as it is: the sweep's cost grows with the speed,
+    // and a hostile file could ask for hours of it.
+    let too_fast = violations
+        .iter()
+        .any(|v| matches!(v, Violation::Limit { what, .. } if what.starts_with("speed")));
+    if let Some(nf) = &limits.no_fly {
+        let (nearest, bad) = no_fly(curves, nf);
+        cert.no_fly_distance_m = Some(nearest);
+        violations.extend(bad);
+    }
+    let (best, bad, pairs) = if too_fast {
+        (None, Vec::new(), 0)
+    } else {
+        separation(curves, limits)
+    };
     cert.pairs_checked = pairs;
     if let Some(b) = best {
         cert.min_clearance = b.clearance;
@@ -408,9 +448,27 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
 fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) -> Vec<Violation> {
     let mut out = Vec::new();
     for d in 0..curves.len() {
+        // Before its first piece a drone is at rest; after its last too.
+        let mut v_before = Vec3::zeros();
         for p in curves.pieces(d) {
+            if let Some(position) = outside(p, limits) {
+                out.push(Violation::Geofence {
+                    drone: d,
+                    time_s: p.t0,
+                    position,
+                });
+            }
             let h = p.t1 - p.t0;
-            if h <= 0.0 || p.at_rest() {
+            if h <= 0.0 {
+                continue;
+            }
+            let (v_start, v_end) = (
+                (p.ctrl[1] - p.ctrl[0]) * (3.0 / h),
+                (p.ctrl[3] - p.ctrl[2]) * (3.0 / h),
+            );
+            jump(&mut out, d, p.t0, (v_start - v_before).norm());
+            v_before = v_end;
+            if p.at_rest() {
                 continue;
             }
             let c = p.ctrl;
@@ -434,7 +492,8 @@ fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) 
                 ("speed_vertical", vz, limits.max_speed_vertical_mps),
                 ("acceleration", acc, limits.max_accel_mps2),
             ] {
-                if value > limit * (1.0 + 1e-9) {
+                // NaN (a piece too short to divide by) is a violation too.
+                if value.is_nan() || value > limit * (1.0 + 1e-9) {
                     out.push(Violation::Limit {
                         what: what.into(),
                         drone: d,
@@ -444,16 +503,99 @@ fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) 
                     });
                 }
             }
-            if let Some(position) = outside(p, limits) {
-                out.push(Violation::Geofence {
-                    drone: d,
-                    time_s: p.t0,
-                    position,
-                });
-            }
         }
+        let end = curves.pieces(d).last().map_or(0.0, |p| p.t1);
+        jump(&mut out, d, end, v_before.norm());
     }
     out
+}
+
+/// Largest velocity jump at a knot not counted (m/s): the rounding of written files. A
+/// larger jump is an unbounded acceleration.
+pub const VELOCITY_JUMP_MPS: f64 = 0.01;
+
+/// A velocity jump of `dv` at `t` beyond [`VELOCITY_JUMP_MPS`] as a violation.
+fn jump(out: &mut Vec<Violation>, drone: usize, t: f64, dv: f64) {
+    if dv.is_nan() || dv > VELOCITY_JUMP_MPS {
+        out.push(Violation::Limit {
+            what: "velocity_jump".into(),
+            drone,
+            time_s: t,
+            value: dv,
+            limit: VELOCITY_JUMP_MPS,
+        });
+    }
+}
+
+/// Every drone's distance from the no-fly volumes: the smallest, and one violation per drone
+/// and volume (its closest moment) below the clearance.
+fn no_fly(curves: &Curves, nf: &crate::envelope::NoFly) -> (f64, Vec<Violation>) {
+    let found: Vec<(f64, Vec<Violation>)> = (0..curves.len())
+        .into_par_iter()
+        .map(|d| {
+            let mut nearest = f64::INFINITY;
+            let mut worst: Vec<Option<(f64, f64)>> = vec![None; nf.volumes.len()];
+            for p in curves.pieces(d) {
+                for (k, v) in nf.volumes.iter().enumerate() {
+                    let want = nf.clearance_m.max(nearest);
+                    let (lower, at, u) = hull_distance(&p.ctrl, v, want, (0.0, 1.0), 0);
+                    nearest = nearest.min(at);
+                    if lower < nf.clearance_m && worst[k].is_none_or(|w| at < w.0) {
+                        worst[k] = Some((at, p.t0 + u * (p.t1 - p.t0)));
+                    }
+                }
+            }
+            let bad = worst
+                .iter()
+                .enumerate()
+                .filter_map(|(k, w)| {
+                    w.map(|(distance_m, time_s)| Violation::NoFly {
+                        drone: d,
+                        time_s,
+                        volume: k,
+                        distance_m,
+                        clearance_m: nf.clearance_m,
+                    })
+                })
+                .collect();
+            (nearest, bad)
+        })
+        .collect();
+    let nearest = found.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+    (nearest, found.into_iter().flat_map(|f| f.1).collect())
+}
+
+/// A cubic's distance from a volume over `[u0, u1]` of its parameter: `(proven lower bound,
+/// a distance it reaches, where)`. The curve lies in its control points' box, and the distance
+/// is 1-Lipschitz in space: the distance at the box's centre less its half-diagonal bounds it.
+/// Halves are explored while that bound is below `want` and not within 1e-9 m of what is
+/// reached.
+fn hull_distance(
+    c: &[Vec3; 4],
+    v: &aeroswarm_types::obstacles::Obstacle,
+    want: f64,
+    (u0, u1): (f64, f64),
+    depth: u32,
+) -> (f64, f64, f64) {
+    let (lo, hi) = c
+        .iter()
+        .fold((c[0], c[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let lower = (v.distance((lo + hi) * 0.5) - (hi - lo).norm() * 0.5).max(0.0);
+    let (da, db) = (v.distance(c[0]), v.distance(c[3]));
+    let (at, u) = if da <= db { (da, u0) } else { (db, u1) };
+    if lower >= want || at - lower <= 1e-9 || depth >= 48 {
+        return (lower.min(at), at, u);
+    }
+    let (l, r) = split(c, 0.5);
+    let m = 0.5 * (u0 + u1);
+    let a = hull_distance(&l, v, want, (u0, m), depth + 1);
+    let b = hull_distance(&r, v, want.min(a.1), (m, u1), depth + 1);
+    let lower = a.0.min(b.0);
+    if a.1 <= b.1 {
+        (lower, a.1, a.2)
+    } else {
+        (lower, b.1, b.2)
+    }
 }
 
 /// The largest `|f|` over `[0, 1]` of a quadratic given by its Bernstein coefficients.
@@ -561,8 +703,10 @@ fn slices(curves: &Curves, sep: &crate::Separation) -> Vec<f64> {
     if vmax == 0.0 || span == 0.0 {
         return vec![start, end.max(start)];
     }
-    // Fine bins in which the fastest covers one separation; each bin's fastest drone.
-    let bins = ((span * vmax).ceil() as usize).clamp(1, MAX_SLICES);
+    // Fine bins in which the fastest covers one separation; each bin's fastest drone. Every
+    // bin costs a box per drone: their number is bounded too (longer bins are only slower).
+    let most = (MAX_BOX_WORK / curves.len().max(1)).clamp(1, MAX_SLICES);
+    let bins = ((span * vmax).ceil() as usize).clamp(1, most);
     let bin = span / bins as f64;
     let mut fastest = vec![0.0f64; bins];
     for d in 0..curves.len() {
@@ -656,7 +800,7 @@ impl Found {
         if self.best.is_none_or(|b| ap.clearance < b.clearance) {
             self.best = Some(ap);
         }
-        if ap.lower < 1.0 {
+        if ap.lower < 1.0 && self.bad.len() < MAX_BAD_KEPT {
             self.bad.push(ap);
         }
     }
@@ -702,20 +846,22 @@ fn slice(
         let still = |d: usize| t1 <= parked[d].0 || t0 >= parked[d].1;
         still(a) && still(b)
     };
-    // Two boxes less than `far` apart have centres less than `far` plus both half-extents
-    // apart on every axis: a grid of that cell holds every such pair in neighbouring cells.
-    let centres: Vec<Vec3> = boxes.iter().map(|b| (b.0 + b.1) * 0.5).collect();
-    let half = boxes
+    // Two boxes less than `reach` apart have centres less than `reach` plus both half-extents
+    // apart on every axis: a grid of that cell holds every such pair of small boxes in
+    // neighbouring cells. The few large ones (drones much faster than the rest on the slice)
+    // are taken against every other box instead of inflating every cell.
+    const LARGE: f64 = 1.0;
+    let large: Vec<bool> = boxes
         .iter()
-        .map(|b| (b.1 - b.0).max() * 0.5)
-        .fold(0.0f64, f64::max);
+        .map(|b| (b.1 - b.0).max() * 0.5 > LARGE)
+        .collect();
+    let small: Vec<usize> = (0..n).filter(|&i| !large[i]).collect();
     // Pairs up to MEASURED apart are seen, so as to say how near the unmeasured ones came.
     let reach = far.max(MEASURED);
-    let grid = aeroswarm_types::spatial::Grid::build(&centres, reach + 2.0 * half + 1e-9);
     let mut out = Found::default();
     let mut nearest = f64::INFINITY;
-    grid.for_each_neighbour_pair(|i, j| {
-        let ((lo, hi, a), (lo2, hi2, b)) = (boxes[i as usize], boxes[j as usize]);
+    let mut visit = |i: usize, j: usize| {
+        let ((lo, hi, a), (lo2, hi2, b)) = (boxes[i], boxes[j]);
         let gap = (lo2 - hi).sup(&(lo - hi2)).sup(&Vec3::zeros()).norm();
         if gap < near || gap >= reach || both_parked(a, b) {
             return;
@@ -735,7 +881,20 @@ fn slice(
         ) {
             out.add(ap);
         }
-    });
+    };
+    if !small.is_empty() {
+        let centres: Vec<Vec3> = small
+            .iter()
+            .map(|&i| (boxes[i].0 + boxes[i].1) * 0.5)
+            .collect();
+        aeroswarm_types::spatial::Grid::build(&centres, reach + 2.0 * LARGE + 1e-9)
+            .for_each_neighbour_pair(|x, y| visit(small[x as usize], small[y as usize]));
+    }
+    for i in (0..n).filter(|&i| large[i]) {
+        for j in (0..n).filter(|&j| !large[j] || j > i) {
+            visit(i, j);
+        }
+    }
     (out, nearest)
 }
 
@@ -761,6 +920,19 @@ fn measure(
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
     let cutoff = within * within;
+    if cuts.len() == 1 {
+        // A slice of no duration (a show that lasts an instant): the clearance then.
+        let c = sep
+            .scale(&(curves.position(a, t0) - curves.position(b, t0)))
+            .norm();
+        return (c < within).then_some(Approach {
+            clearance: c,
+            lower: c,
+            time_s: t0,
+            a,
+            b,
+        });
+    }
     let mut best: Option<Approach> = None;
     for w in cuts.windows(2) {
         let (s0, s1) = (w[0], w[1]);
@@ -870,7 +1042,13 @@ mod tests {
         ])
         .unwrap();
         let cert = certify_curves(&c, &envelope(2.0));
-        assert!(cert.certified, "{cert:?}");
+        // (Starting at speed: only the velocity jumps at the ends are violations.)
+        assert!(
+            cert.violations
+                .iter()
+                .all(|v| matches!(v, Violation::Limit { what, .. } if what == "velocity_jump")),
+            "{cert:?}"
+        );
         assert!((cert.min_separation_m - 2.5).abs() < 1e-6);
     }
 
@@ -917,15 +1095,76 @@ mod tests {
         let kinds: Vec<String> = cert
             .violations
             .iter()
-            .map(|v| {
-                format!("{v:?}")
-                    .split_whitespace()
-                    .next()
-                    .unwrap()
-                    .to_string()
+            .map(|v| match v {
+                Violation::Limit { what, .. } => what.clone(),
+                Violation::Geofence { .. } => "geofence".into(),
+                other => format!("{other:?}"),
             })
             .collect();
-        assert_eq!(kinds, ["Limit", "Geofence"], "{:?}", cert.violations);
+        // Starting and stopping dead: velocity jumps of 12.4 m/s at both ends.
+        assert_eq!(
+            kinds,
+            [
+                "geofence",
+                "velocity_jump",
+                "speed_horizontal",
+                "velocity_jump"
+            ],
+            "{:?}",
+            cert.violations
+        );
+    }
+
+    /// What review found the first version let through: an instant show with two drones in
+    /// one place, a piece of no duration that moves, a drone that never moves above the
+    /// ceiling, and a velocity that reverses at a knot.
+    #[test]
+    fn instants_teleports_still_drones_and_kinks_are_caught() {
+        let at = |x: f64, y: f64, z: f64| Vec3::new(x, y, z);
+        let hold = |t0, t1, p| BezierPiece::line(t0, t1, p, p);
+        let c = Curves::new(vec![
+            vec![hold(0.0, 0.0, at(0.0, 0.0, 10.0))],
+            vec![hold(0.0, 0.0, at(0.0, 0.0, 10.0))],
+        ])
+        .unwrap();
+        let cert = certify_curves(&c, &envelope(1.0));
+        assert!(!cert.certified && cert.min_separation_m == 0.0, "{cert:?}");
+        let teleport = BezierPiece {
+            t0: 5.0,
+            t1: 5.0,
+            ctrl: [
+                at(0.0, 0.0, 10.0),
+                at(0.0, 0.0, 10.0),
+                at(100.0, 0.0, 10.0),
+                at(100.0, 0.0, 10.0),
+            ],
+        };
+        assert!(matches!(
+            Curves::new(vec![vec![teleport]]),
+            Err(CurvesError::Jump { piece: 0, .. })
+        ));
+        let high = Curves::new(vec![vec![hold(0.0, 10.0, at(0.0, 0.0, 500.0))]]).unwrap();
+        let mut env = envelope(1.0);
+        env.altitude_ceiling_m = 100.0;
+        assert!(matches!(
+            certify_curves(&high, &env).violations[..],
+            [Violation::Geofence { .. }]
+        ));
+        let kink = Curves::new(vec![vec![
+            BezierPiece::line(0.0, 1.0, at(0.0, 0.0, 10.0), at(10.0, 0.0, 10.0)),
+            BezierPiece::line(1.0, 2.0, at(10.0, 0.0, 10.0), at(0.0, 0.0, 10.0)),
+        ]])
+        .unwrap();
+        let jumps: Vec<f64> = certify_curves(&kink, &envelope(1.0))
+            .violations
+            .iter()
+            .filter_map(|v| match v {
+                Violation::Limit { what, value, .. } if what == "velocity_jump" => Some(*value),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(jumps.len(), 3, "{jumps:?}");
+        assert!((jumps[1] - 20.0).abs() < 1e-9);
     }
 
     proptest! {

@@ -40,6 +40,19 @@ pub struct Envelope {
     /// `trajectories.json` does not carry it (`plan.json` does).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub altitude_floor_m: Option<f64>,
+    /// Volumes no drone may come within a clearance of (obstacles, no-fly zones).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly: Option<NoFly>,
+}
+
+/// Obstacles and no-fly volumes, and how far every drone's centre stays from their surfaces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoFly {
+    /// Smallest distance of a drone's centre from any volume's surface (m).
+    pub clearance_m: f64,
+    /// The volumes.
+    pub volumes: Vec<aeroswarm_types::obstacles::Obstacle>,
 }
 
 impl Envelope {
@@ -55,6 +68,7 @@ impl Envelope {
             altitude_ceiling_m: f64::INFINITY,
             ground_z_m: None,
             altitude_floor_m: None,
+            no_fly: None,
         }
     }
 
@@ -173,6 +187,32 @@ impl Envelope {
         if self.altitude_ceiling_m.is_nan() {
             return err("altitude_ceiling_m", "must be a number".into());
         }
+        if let Some(nf) = &self.no_fly {
+            if !(nf.clearance_m.is_finite()
+                && nf.clearance_m >= 0.0
+                && nf.clearance_m <= MAX_SEPARATION_M)
+            {
+                return err(
+                    "no_fly.clearance_m",
+                    format!(
+                        "must be within [0, {MAX_SEPARATION_M}] m, got {}",
+                        nf.clearance_m
+                    ),
+                );
+            }
+            if nf.volumes.len() > MAX_NO_FLY {
+                return err(
+                    "no_fly.volumes",
+                    format!(
+                        "at most {MAX_NO_FLY} (MAX_NO_FLY), got {}",
+                        nf.volumes.len()
+                    ),
+                );
+            }
+            if let Some(m) = nf.volumes.iter().find_map(|v| v.check().err()) {
+                return err("no_fly.volumes", m);
+            }
+        }
         for (field, v) in [
             ("ground_z_m", self.ground_z_m),
             ("altitude_floor_m", self.altitude_floor_m),
@@ -283,6 +323,17 @@ impl Envelope {
                 field: "ground_z_m",
                 checked: text(self.ground_z_m),
                 other: text(other.ground_z_m),
+            });
+        }
+        // The volumes compared exactly, as written: a certificate of other volumes says
+        // nothing about these.
+        if self.no_fly != other.no_fly {
+            let show =
+                |n: &Option<NoFly>| n.as_ref().map_or("none".to_string(), |n| format!("{n:?}"));
+            out.push(LimitDifference {
+                field: "no_fly",
+                checked: show(&self.no_fly),
+                other: show(&other.no_fly),
             });
         }
         out

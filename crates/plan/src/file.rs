@@ -397,6 +397,7 @@ pub fn limits(
         altitude_ceiling_m: ceiling_m,
         ground_z_m: None,
         altitude_floor_m: None,
+        no_fly: None,
     }
 }
 

@@ -179,7 +179,8 @@ fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
         let when = |v: &crate::Violation| match v {
             crate::Violation::Separation { time_s, .. }
             | crate::Violation::Limit { time_s, .. }
-            | crate::Violation::Geofence { time_s, .. } => Some(*time_s),
+            | crate::Violation::Geofence { time_s, .. }
+            | crate::Violation::NoFly { time_s, .. } => Some(*time_s),
             crate::Violation::InvalidLimits { .. } => None,
         };
         let times: Option<Vec<f64>> = cert.violations.iter().map(when).collect();

@@ -1136,6 +1136,7 @@ mod tests {
                 altitude_ceiling_m: f64::INFINITY,
                 ground_z_m: None,
                 altitude_floor_m: None,
+                no_fly: None,
             };
             let fast = certify(&p, &l);
             let swept = crate::certify::certify_with(&p, &l, false);

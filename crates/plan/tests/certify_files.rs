@@ -38,6 +38,7 @@ fn limits(sep: f64, ground: Option<f64>) -> Envelope {
         altitude_ceiling_m: 100_000.0,
         ground_z_m: ground,
         altitude_floor_m: None,
+        no_fly: None,
     }
 }
 

@@ -93,8 +93,15 @@ def main():
     check(ok, f"the controller heard all {n} Cyclone drones and matched all {n} cmd_vel readers "
               f"(all_heard {heard and round(heard['since_start_s'], 2)} s, all_matched "
               f"{matched and round(matched['since_start_s'], 2)} s after it started; {time.time() - t0:.1f} s here)")
-    mine = sum(1 for r in cmd_vel if r.get_matched_publications()) + sum(1 for w in poses if w.get_matched_subscriptions())
-    check(mine == 2 * n, f"every pose writer and cmd_vel reader of the peer matched ({mine} of {2 * n})")
+    # DDS matches the two ends of a topic separately: the controller's side being matched says
+    # nothing of this side's yet, so wait for it (bounded) rather than look at once.
+    def mine():
+        return (sum(1 for r in cmd_vel if r.get_matched_publications())
+                + sum(1 for w in poses if w.get_matched_subscriptions()))
+    t1 = time.time()
+    run(30.0, until=lambda: mine() == 2 * n)
+    check(mine() == 2 * n, f"every pose writer and cmd_vel reader of the peer matched ({mine()} of {2 * n}, "
+                           f"{time.time() - t1:.1f} s after the controller said so)")
     run(1.2)
     radius = max(10.0, 1.2 * n * SEPARATION / (2 * math.pi))
     centre = [15.0, 15.0, 10.0]

@@ -51,6 +51,10 @@ pub struct Limits {
     pub altitude_ceiling_m: f64,
     /// Box nothing may leave.
     pub geofence: Option<Aabb>,
+    /// Obstacles and no-fly volumes.
+    pub no_fly: Vec<aeroswarm_types::obstacles::Obstacle>,
+    /// Distance every drone's centre keeps from their surfaces (m).
+    pub no_fly_clearance_m: f64,
 }
 
 /// One checked formation, points in the world frame (ENU, m).
@@ -425,6 +429,29 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
             "MAX_SEPARATION_M",
         );
     }
+    let no_fly_clearance_m = l.no_fly_clearance.unwrap_or(l.min_separation / 2.0);
+    if !(no_fly_clearance_m.is_finite() && (0.0..=MAX_SEPARATION_M).contains(&no_fly_clearance_m)) {
+        cx.error(
+            "limits.no_fly_clearance",
+            format!("must be within [0, {MAX_SEPARATION_M}] m, got {no_fly_clearance_m}"),
+        );
+    }
+    if l.no_fly.len() > aeroswarm_types::limits::MAX_NO_FLY {
+        cx.error(
+            "limits.no_fly",
+            format!(
+                "at most {} volumes (MAX_NO_FLY), got {}",
+                aeroswarm_types::limits::MAX_NO_FLY,
+                l.no_fly.len()
+            ),
+        );
+    } else {
+        for (k, v) in l.no_fly.iter().enumerate() {
+            if let Err(e) = v.check() {
+                cx.error(&format!("limits.no_fly[{k}]"), e);
+            }
+        }
+    }
     let limits = Limits {
         min_separation_m: l.min_separation,
         min_separation_vertical_m: vertical,
@@ -434,6 +461,8 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         altitude_floor_m: l.altitude_floor,
         altitude_ceiling_m: l.altitude_ceiling,
         geofence,
+        no_fly: l.no_fly.clone(),
+        no_fly_clearance_m,
     };
     if !cx.diags.is_empty() {
         return Err(ShowError::Invalid(cx.diags));
@@ -451,6 +480,9 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
                     fmt3(&start[i])
                 ),
             );
+        }
+        if let Some(m) = too_near_no_fly(start, &limits) {
+            cx.error("start", format!("drone {m}"));
         }
         if let StartSpec::Grid { spacing, .. } = &raw.start
             && *spacing < limits.min_separation_m
@@ -543,6 +575,43 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
 
 fn fmt3(p: &Vec3) -> String {
     format!("({:.2}, {:.2}, {:.2})", p.x, p.y, p.z)
+}
+
+/// The first point within the no-fly clearance of a volume, said as `j at [x, y, z] is d m
+/// from limits.no_fly[k] (kind), within the clearance c m` (or `inside limits.no_fly[k]`),
+/// with how many points are.
+fn too_near_no_fly(points: &[Vec3], limits: &Limits) -> Option<String> {
+    let c = limits.no_fly_clearance_m;
+    let near = |p: &Vec3| {
+        limits
+            .no_fly
+            .iter()
+            .enumerate()
+            .map(|(k, v)| (k, v.nearest(*p).1))
+            .find(|&(_, d)| d < c)
+    };
+    let hits: Vec<(usize, (usize, f64))> = points
+        .iter()
+        .enumerate()
+        .filter_map(|(j, p)| near(p).map(|h| (j, h)))
+        .collect();
+    let &(j, (k, d)) = hits.first()?;
+    let v = &limits.no_fly[k];
+    let how = if d < 0.0 {
+        format!(
+            "is inside limits.no_fly[{k}] ({}, {:.2} m deep)",
+            v.kind(),
+            -d
+        )
+    } else {
+        format!("is {d:.2} m from limits.no_fly[{k}] ({})", v.kind())
+    };
+    Some(format!(
+        "{j} at {} {how}, within the no-fly clearance {c} m ({} of {} points are)",
+        fmt3(&points[j]),
+        hits.len(),
+        points.len()
+    ))
 }
 
 fn start_positions(
@@ -889,6 +958,9 @@ fn check_formation(
         );
     }
     let place_key = format!("{key}.placement.centre");
+    if let Some(m) = too_near_no_fly(&points, limits) {
+        cx.error(&place_key, format!("formation `{name}`: point {m}"));
+    }
     if let Some(g) = &limits.geofence {
         let outside: Vec<usize> = (0..n).filter(|&j| !g.contains(&points[j])).collect();
         if let Some(&j) = outside.first() {

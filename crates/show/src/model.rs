@@ -157,6 +157,12 @@ pub struct LimitsSpec {
     pub altitude_ceiling: f64,
     /// Box nothing may leave; default none.
     pub geofence: Option<GeofenceSpec>,
+    /// Obstacles and no-fly volumes (`[[limits.no_fly]]`: `kind = "box"`, `"sphere"`,
+    /// `"cylinder"` or `"prism"`); default none.
+    pub no_fly: Vec<aeroswarm_types::obstacles::Obstacle>,
+    /// Distance every drone's centre keeps from a no-fly volume's surface (m); default half
+    /// `min_separation`.
+    pub no_fly_clearance: Option<f64>,
 }
 
 impl Default for LimitsSpec {
@@ -170,6 +176,8 @@ impl Default for LimitsSpec {
             altitude_floor: 2.0,
             altitude_ceiling: 120.0,
             geofence: None,
+            no_fly: Vec::new(),
+            no_fly_clearance: None,
         }
     }
 }

@@ -124,6 +124,8 @@ mod tests {
             altitude_floor_m: floor,
             altitude_ceiling_m: ceiling,
             geofence: None,
+            no_fly: Vec::new(),
+            no_fly_clearance_m: 1.0,
         }
     }
 

@@ -77,6 +77,7 @@ fn show(n: usize) -> Plan {
             altitude_ceiling_m: f64::INFINITY,
             ground_z_m: None,
             altitude_floor_m: None,
+            no_fly: None,
         },
     );
     assert!(
@@ -395,7 +396,7 @@ fn obstacles_are_avoided_in_closed_loop() {
         let mut cfg = SimConfig::new(envelope());
         cfg.dynamics = kind;
         cfg.filter_fraction_on_plan = 1.0;
-        cfg.faults.obstacles = vec![ball];
+        cfg.faults.obstacles = vec![ball.clone()];
         cfg.faults.obstacle_margin_m = 1.0;
         let (r, _) = run(p.clone(), cfg);
         let clearance = r.metrics["obstacle_clearance_m"].min;

@@ -14,11 +14,14 @@
 //!   (`WideF64x4`), for the simulator's inner loops.
 //! - [`limits`]: the limits table, every size a user can type bounded in one place.
 //! - [`Separation`]: the sphere or downwash ellipsoid each drone keeps around it.
+//! - [`obstacles`]: obstacles and no-fly volumes (balls, boxes, cylinders, prisms) and the
+//!   distance of a point or a straight path from them.
 
 pub mod aabb;
 pub mod fixed;
 pub mod lanes;
 pub mod limits;
+pub mod obstacles;
 pub mod separation;
 pub mod spatial;
 

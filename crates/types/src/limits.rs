@@ -57,11 +57,17 @@ pub const MAX_EFFECT_CYCLES: f64 = 2_000.0;
 pub const MAX_LIGHT_KEYS: usize = 20_000;
 /// Most light keys of the whole fleet.
 pub const MAX_LIGHT_KEYS_TOTAL: usize = 20_000_000;
+/// Most obstacles and no-fly volumes of a show (`limits.no_fly`).
+pub const MAX_NO_FLY: usize = 1_000;
 /// Most Bézier pieces of an imported `.skyc` show, over all drones.
 pub const MAX_SKYC_PIECES: usize = 10_000_000;
 /// Most light-program instructions run for one drone of an imported `.skyc` (loops and jumps
 /// included).
 pub const MAX_LIGHT_STEPS: usize = 1_000_000;
+/// Most light-program instructions run for a whole imported `.skyc`.
+pub const MAX_LIGHT_STEPS_TOTAL: usize = 50_000_000;
+/// Largest `show.json` inside a `.skyc` (bytes, uncompressed).
+pub const MAX_SKYC_JSON_BYTES: u64 = 512 << 20;
 
 /// True when `v` is a number within `±max` (NaN is not).
 pub fn within_abs(v: f64, max: f64) -> bool {
@@ -194,6 +200,16 @@ pub fn table() -> Vec<Limit> {
             "light keys of the fleet",
         ),
         row(
+            "MAX_NO_FLY",
+            MAX_NO_FLY.to_string(),
+            "obstacles and no-fly volumes of a show",
+        ),
+        row(
+            "MAX_POLYGON_VERTICES",
+            crate::obstacles::MAX_POLYGON_VERTICES.to_string(),
+            "corners of a no-fly prism's polygon",
+        ),
+        row(
             "MAX_SKYC_PIECES",
             MAX_SKYC_PIECES.to_string(),
             "Bézier pieces of an imported .skyc show",
@@ -202,6 +218,16 @@ pub fn table() -> Vec<Limit> {
             "MAX_LIGHT_STEPS",
             MAX_LIGHT_STEPS.to_string(),
             "light-program instructions run per drone of a .skyc",
+        ),
+        row(
+            "MAX_LIGHT_STEPS_TOTAL",
+            MAX_LIGHT_STEPS_TOTAL.to_string(),
+            "light-program instructions run for a whole .skyc",
+        ),
+        row(
+            "MAX_SKYC_JSON_BYTES",
+            MAX_SKYC_JSON_BYTES.to_string(),
+            "show.json inside a .skyc (bytes, uncompressed)",
         ),
     ]
 }

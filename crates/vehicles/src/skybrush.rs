@@ -49,17 +49,27 @@ pub const ACCEL_SLACK: f64 = 0.02;
 /// goes below it: a Bézier curve stays in its control points' hull).
 pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
     let d = q.p1 - q.p0;
+    let (start, end) = (ms(q.t0), ms(q.t1()));
+    // Skybrush's loader takes segments of 1 ms to 65.535 s: long holds and transitions are
+    // cut into pieces of at most a minute, holds shorter than a millisecond dropped.
+    let minutes = ((end - start) / 60.0).ceil().max(1.0) as usize;
     if d.norm() == 0.0 {
-        return vec![BezierPiece::line(ms(q.t0), ms(q.t1()), q.p0, q.p1)];
+        let cuts: Vec<f64> = (0..=minutes)
+            .map(|i| ms(start + (end - start) * i as f64 / minutes as f64))
+            .collect();
+        return cuts
+            .windows(2)
+            .filter(|w| w[1] - w[0] >= 1e-3 - 1e-9)
+            .map(|w| BezierPiece::line(w[0], w[1], q.p0, q.p1))
+            .collect();
     }
     // Enough pieces for the position (error ≤ |Δ|·360·h⁴/384) and for the acceleration, whose
     // error (≤ |Δ|·30·h²/T²) must stay within ACCEL_SLACK of the quintic's peak (5.77·|Δ|/T²).
     let for_position = (d.norm() * 360.0 / 384.0 / tol_m.max(1e-6)).powf(0.25);
     let for_accel = (30.0 / 5.77 / ACCEL_SLACK).sqrt();
-    let k = (for_position.max(for_accel).ceil() as usize).max(1);
+    let k = (for_position.max(for_accel).ceil() as usize).max(minutes);
     // Knots on whole milliseconds, the segment's ends too (the previous piece ended at its
     // start rounded the same way), none closer than half a millisecond to another.
-    let (start, end) = (ms(q.t0), ms(q.t1()));
     let mut knots: Vec<f64> = (1..k)
         .map(|i| ms(q.t0 + q.duration_s * i as f64 / k as f64))
         .filter(|&t| t > start + 5e-4 && t < end - 5e-4)

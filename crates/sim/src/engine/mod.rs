@@ -199,7 +199,7 @@ const BLOCK_PAR_MIN: usize = 8;
 
 impl Sim {
     /// A run of `plan` (every drone at its planned start, at rest).
-    pub fn new(plan: Plan, cfg: SimConfig) -> Result<Self, SimError> {
+    pub fn new(plan: Plan, mut cfg: SimConfig) -> Result<Self, SimError> {
         let n = plan.segments.len();
         if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0 && cfg.dt_s <= 0.1) {
             return Err(SimError::Config(format!(
@@ -211,6 +211,10 @@ impl Sim {
             return Err(SimError::Config("output periods must be ≥ 1 step".into()));
         }
         cfg.faults.check(n).map_err(SimError::Config)?;
+        // The show's no-fly volumes are obstacles to the safety filter and the field as well.
+        if let Some(nf) = &cfg.envelope.no_fly {
+            cfg.faults.obstacles.extend(nf.volumes.iter().cloned());
+        }
         let bodies: Vec<Body> = (0..n)
             .map(|d| cfg.dynamics.hovering(plan.sample(d, 0.0).position))
             .collect();

@@ -14,7 +14,7 @@
 //! source and is refused.
 //!
 //! Every size is bounded before it is held: the archive's `show.json` by
-//! [`MAX_FILE_BYTES`], drones by [`MAX_DRONES`], pieces by [`MAX_SKYC_PIECES`], instructions
+//! [`MAX_SKYC_JSON_BYTES`], drones by [`MAX_DRONES`], pieces by [`MAX_SKYC_PIECES`], instructions
 //! run per drone by [`MAX_LIGHT_STEPS`] and keys by [`MAX_LIGHT_KEYS`].
 
 use super::TICKS_PER_S;
@@ -22,9 +22,12 @@ use aeroswarm_mission::lights::{Key, Lights};
 use aeroswarm_plan::curves::{BezierPiece, Curves, CurvesError};
 use aeroswarm_types::Vec3;
 use aeroswarm_types::limits::{
-    MAX_COORDINATE_M, MAX_DRONES, MAX_DURATION_S, MAX_FILE_BYTES, MAX_LIGHT_KEYS, MAX_LIGHT_STEPS,
-    MAX_SKYC_PIECES,
+    MAX_COORDINATE_M, MAX_DRONES, MAX_DURATION_S, MAX_LIGHT_KEYS, MAX_LIGHT_KEYS_TOTAL,
+    MAX_LIGHT_STEPS, MAX_LIGHT_STEPS_TOTAL, MAX_SKYC_JSON_BYTES, MAX_SKYC_PIECES, MIN_SEGMENT_S,
 };
+
+/// The longest segment Skybrush's loader takes (s): it keeps durations in 16-bit milliseconds.
+pub const MAX_SEGMENT_S: f64 = 65.535;
 use base64::Engine;
 use serde::Deserialize;
 use std::io::Read;
@@ -70,7 +73,7 @@ pub enum SkycReadError {
     #[error("not a .skyc archive: {0}")]
     Archive(String),
     /// `show.json` is larger than the limit.
-    #[error("show.json is larger than {limit} bytes (MAX_FILE_BYTES)")]
+    #[error("show.json is larger than {limit} bytes (MAX_SKYC_JSON_BYTES)")]
     TooLarge {
         /// The limit.
         limit: u64,
@@ -189,6 +192,12 @@ pub fn read_skyc(bytes: &[u8]) -> Result<SkycShow, SkycReadError> {
         ));
     }
     let drones = &show.swarm.drones;
+    if drones.is_empty() {
+        return Err(value(
+            "swarm.drones",
+            "a show needs at least one drone".into(),
+        ));
+    }
     if drones.len() > MAX_DRONES {
         return Err(value(
             "swarm.drones",
@@ -215,6 +224,23 @@ pub fn read_skyc(bytes: &[u8]) -> Result<SkycShow, SkycReadError> {
         .collect::<Result<Vec<_>, _>>()?;
     let curves = Curves::new(pieces).map_err(|e| curves_error(&e))?;
     let end = curves.span().1;
+    let (mut keys, mut steps) = (0usize, 0usize);
+    let mut budget = |d: usize, k: &[Key], s: usize| {
+        keys += k.len();
+        steps += s;
+        if keys > MAX_LIGHT_KEYS_TOTAL || steps > MAX_LIGHT_STEPS_TOTAL {
+            return Err(SkycReadError::Light {
+                drone: d,
+                offset: 0,
+                message: format!(
+                    "the programs so far run {steps} instructions into {keys} keys, more than \
+                     {MAX_LIGHT_STEPS_TOTAL} (MAX_LIGHT_STEPS_TOTAL) or {MAX_LIGHT_KEYS_TOTAL} \
+                     (MAX_LIGHT_KEYS_TOTAL)"
+                ),
+            });
+        }
+        Ok(())
+    };
     let tracks = drones
         .iter()
         .enumerate()
@@ -228,11 +254,14 @@ pub fn read_skyc(bytes: &[u8]) -> Result<SkycShow, SkycReadError> {
                             format!("not base64: {e}"),
                         )
                     })?;
-                run_program(&code, end).map_err(|(offset, message)| SkycReadError::Light {
-                    drone: d,
-                    offset,
-                    message,
-                })
+                let (keys, steps) =
+                    run(&code, end).map_err(|(offset, message)| SkycReadError::Light {
+                        drone: d,
+                        offset,
+                        message,
+                    })?;
+                budget(d, &keys, steps)?;
+                Ok(keys)
             }
             None => Ok(Vec::new()),
         })
@@ -288,8 +317,8 @@ pub const DEFAULT_ACCEL_MPS2: f64 = 4.0;
 
 impl SkycShow {
     /// What the show is certified against: each limit from `o`, else from the file's
-    /// `validation`; an error names a limit that neither gives. The ground is the show's lowest
-    /// point (Skybrush shows take off from and land on it) unless `o.no_ground`.
+    /// `validation`; an error names a limit that neither gives. The ground is z = 0, the show
+    /// frame's, unless `o.no_ground`.
     pub fn envelope(&self, o: &Overrides) -> Result<aeroswarm_plan::Envelope, String> {
         let v = &self.validation;
         let need = |given: Option<f64>, claimed: Option<f64>, what: &str, flag: &str| {
@@ -326,18 +355,26 @@ impl SkycShow {
             env.altitude_ceiling_m = c;
         }
         if !o.no_ground {
-            env.ground_z_m = (0..self.curves.len())
-                .flat_map(|d| {
-                    self.curves
-                        .pieces(d)
-                        .iter()
-                        .flat_map(|p| p.ctrl.map(|c| c.z))
-                })
-                .reduce(f64::min);
+            // Skybrush's show frame stands on its ground at z = 0 (the certificate takes the
+            // ground no higher than the show's lowest point either).
+            env.ground_z_m = Some(0.0);
         }
-        env.check()
-            .map_err(|e| format!("`{}`: {}", e.field, e.message))?;
+        env.check().map_err(|e| {
+            format!(
+                "the limits to certify against (the flags, else the file's settings.validation): `{}`: {}",
+                e.field, e.message
+            )
+        })?;
         Ok(env)
+    }
+}
+
+/// Seconds as a short number (`0.25`, `1e-305`).
+fn secs(x: f64) -> String {
+    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e7) {
+        format!("{x:e}")
+    } else {
+        format!("{}", (x * 1e6).round() / 1e6)
     }
 }
 
@@ -365,15 +402,17 @@ fn curves_error(e: &CurvesError) -> SkycReadError {
 fn show_json(bytes: &[u8]) -> Result<Vec<u8>, SkycReadError> {
     let archive = |e: &dyn std::fmt::Display| SkycReadError::Archive(e.to_string());
     let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| archive(&e))?;
-    let entry = zip.by_name("show.json").map_err(|e| archive(&e))?;
+    let entry = zip
+        .by_name("show.json")
+        .map_err(|e| archive(&format!("no show.json in it ({e})")))?;
     let mut out = Vec::new();
     entry
-        .take(MAX_FILE_BYTES + 1)
+        .take(MAX_SKYC_JSON_BYTES + 1)
         .read_to_end(&mut out)
         .map_err(|e| archive(&e))?;
-    if out.len() as u64 > MAX_FILE_BYTES {
+    if out.len() as u64 > MAX_SKYC_JSON_BYTES {
         return Err(SkycReadError::TooLarge {
-            limit: MAX_FILE_BYTES,
+            limit: MAX_SKYC_JSON_BYTES,
         });
     }
     Ok(out)
@@ -408,10 +447,20 @@ fn trajectory(d: usize, t: &Trajectory) -> Result<Vec<BezierPiece>, SkycReadErro
     };
     let mut out = Vec::with_capacity(t.points.len().max(2) - 1);
     let (mut t0, mut p0) = (first.0 + t.takeoff_time, enu(&first.1));
-    if !ok(&first.1) || !t0.is_finite() {
+    let when = |t: f64| t.is_finite() && t.abs() <= MAX_DURATION_S;
+    if !ok(&first.1) || !when(t0) {
         return Err(value(
             &at(0),
-            format!("coordinates within ±{MAX_COORDINATE_M} m and a finite time"),
+            format!(
+                "coordinates within ±{MAX_COORDINATE_M} m and a show time within ±{MAX_DURATION_S} s"
+            ),
+        ));
+    }
+    if !first.2.is_empty() {
+        return Err(value(
+            &at(0),
+            "the first point starts the trajectory: it has no segment to carry control points"
+                .into(),
         ));
     }
     if t.points.len() == 1 {
@@ -419,17 +468,23 @@ fn trajectory(d: usize, t: &Trajectory) -> Result<Vec<BezierPiece>, SkycReadErro
     }
     for (k, (tk, pk, ctrl)) in t.points.iter().enumerate().skip(1) {
         let t1 = tk + t.takeoff_time;
-        if !ok(pk) || !ctrl.iter().all(ok) || !t1.is_finite() {
-            return Err(value(
-                &at(k),
-                format!("coordinates within ±{MAX_COORDINATE_M} m and a finite time"),
-            ));
-        }
-        if t1 < t0 || t1 - t0 > MAX_DURATION_S {
+        if !ok(pk) || !ctrl.iter().all(ok) || !when(t1) {
             return Err(value(
                 &at(k),
                 format!(
-                    "time {tk} s is before the point before it, or more than {MAX_DURATION_S} s after it"
+                    "coordinates within ±{MAX_COORDINATE_M} m and a show time within ±{MAX_DURATION_S} s"
+                ),
+            ));
+        }
+        // As Skybrush's loader: time moves on (at least a millisecond, which it rounds to) and
+        // no segment outlasts its 16-bit milliseconds.
+        if !(t1 - t0 >= MIN_SEGMENT_S - 1e-9 && t1 - t0 <= MAX_SEGMENT_S) {
+            return Err(value(
+                &at(k),
+                format!(
+                    "time {} s is {} s after the point before it: a segment lasts 1 ms to {MAX_SEGMENT_S} s",
+                    secs(*tk),
+                    secs(t1 - t0)
                 ),
             ));
         }
@@ -461,6 +516,11 @@ fn trajectory(d: usize, t: &Trajectory) -> Result<Vec<BezierPiece>, SkycReadErro
 /// Runs a light program up to `end` (s, program time = show time): its colour keys, or the
 /// byte offset and reason it cannot be run.
 pub fn run_program(code: &[u8], end: f64) -> Result<Vec<Key>, (usize, String)> {
+    run(code, end).map(|(keys, _)| keys)
+}
+
+/// [`run_program`], with the instructions it ran.
+fn run(code: &[u8], end: f64) -> Result<(Vec<Key>, usize), (usize, String)> {
     let mut m = Machine {
         code,
         pc: 0,
@@ -469,16 +529,16 @@ pub fn run_program(code: &[u8], end: f64) -> Result<Vec<Key>, (usize, String)> {
         rgb: [0, 0, 0],
         keys: Vec::new(),
     };
-    let end_ms = (end.max(0.0) * 1000.0).ceil() as u64 + 1000;
+    let end_ms = ((end.clamp(0.0, MAX_DURATION_S) * 1000.0).ceil() as u64).saturating_add(1000);
     let mut loops: Vec<(usize, u8, u32)> = Vec::new();
-    for _ in 0..MAX_LIGHT_STEPS {
+    for step in 0..MAX_LIGHT_STEPS {
         if m.pc >= code.len() || m.t_ms > end_ms {
-            return Ok(m.keys);
+            return Ok((m.keys, step));
         }
         let at = m.pc;
         let op = m.byte()?;
         match op {
-            0x00 => return Ok(m.keys),
+            0x00 => return Ok((m.keys, step + 1)),
             0x01 => {}
             0x02 => {
                 let d = m.duration()?;
