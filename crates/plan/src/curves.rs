@@ -565,10 +565,14 @@ fn no_fly(curves: &Curves, nf: &crate::envelope::NoFly) -> (f64, Vec<Violation>)
     (nearest, found.into_iter().flat_map(|f| f.1).collect())
 }
 
+/// How close to the truth a Bézier piece's distance from a no-fly volume is measured (m).
+const NO_FLY_TOLERANCE_M: f64 = 1e-3;
+
 /// A cubic's distance from a volume over `[u0, u1]` of its parameter: `(proven lower bound,
 /// a distance it reaches, where)`. The curve lies in its control points' box, and the distance
 /// is 1-Lipschitz in space: the distance at the box's centre less its half-diagonal bounds it.
-/// Halves are explored while that bound is below `want` and not within 1e-9 m of what is
+/// Halves are explored while that bound is below `want` and not within
+/// [`NO_FLY_TOLERANCE_M`] of what is
 /// reached.
 fn hull_distance(
     c: &[Vec3; 4],
@@ -583,7 +587,9 @@ fn hull_distance(
     let lower = (v.distance((lo + hi) * 0.5) - (hi - lo).norm() * 0.5).max(0.0);
     let (da, db) = (v.distance(c[0]), v.distance(c[3]));
     let (at, u) = if da <= db { (da, u0) } else { (db, u1) };
-    if lower >= want || at - lower <= 1e-9 || depth >= 48 {
+    // To a millimetre: finer, a long piece nearly parallel to a surface would split to the
+    // depth limit everywhere (a bound short by less is reported, never missed).
+    if lower >= want - NO_FLY_TOLERANCE_M || at - lower <= NO_FLY_TOLERANCE_M || depth >= 48 {
         return (lower.min(at), at, u);
     }
     let (l, r) = split(c, 0.5);

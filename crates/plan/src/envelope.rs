@@ -189,13 +189,13 @@ impl Envelope {
         }
         if let Some(nf) = &self.no_fly {
             if !(nf.clearance_m.is_finite()
-                && nf.clearance_m >= 0.0
+                && nf.clearance_m > 0.0
                 && nf.clearance_m <= MAX_SEPARATION_M)
             {
                 return err(
                     "no_fly.clearance_m",
                     format!(
-                        "must be within [0, {MAX_SEPARATION_M}] m, got {}",
+                        "must be within (0, {MAX_SEPARATION_M}] m, got {}",
                         nf.clearance_m
                     ),
                 );

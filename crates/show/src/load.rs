@@ -430,10 +430,13 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         );
     }
     let no_fly_clearance_m = l.no_fly_clearance.unwrap_or(l.min_separation / 2.0);
-    if !(no_fly_clearance_m.is_finite() && (0.0..=MAX_SEPARATION_M).contains(&no_fly_clearance_m)) {
+    if !(no_fly_clearance_m.is_finite()
+        && no_fly_clearance_m > 0.0
+        && no_fly_clearance_m <= MAX_SEPARATION_M)
+    {
         cx.error(
             "limits.no_fly_clearance",
-            format!("must be within [0, {MAX_SEPARATION_M}] m, got {no_fly_clearance_m}"),
+            format!("must be within (0, {MAX_SEPARATION_M}] m, got {no_fly_clearance_m}"),
         );
     }
     if l.no_fly.len() > aeroswarm_types::limits::MAX_NO_FLY {

@@ -159,11 +159,22 @@ fn triangles(poly: &[P2]) -> Vec<[P2; 3]> {
     out
 }
 
-/// Whether segments `ab` and `cd` cross (properly or touching).
-fn segments_cross(a: P2, b: P2, c: P2, d: P2) -> bool {
+/// Whether segments `ab` and `cd` meet at all: cross, touch, or overlap.
+fn segments_meet(a: P2, b: P2, c: P2, d: P2) -> bool {
     let o = |p: P2, q: P2, r: P2| cross(sub(q, p), sub(r, p));
     let (d1, d2, d3, d4) = (o(c, d, a), o(c, d, b), o(a, b, c), o(a, b, d));
-    (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
+    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+        return true;
+    }
+    // An end on the other segment.
+    let on = |p: P2, q: P2, r: P2| {
+        o(p, q, r) == 0.0
+            && r[0] >= p[0].min(q[0])
+            && r[0] <= p[0].max(q[0])
+            && r[1] >= p[1].min(q[1])
+            && r[1] <= p[1].max(q[1])
+    };
+    on(c, d, a) || on(c, d, b) || on(a, b, c) || on(a, b, d)
 }
 
 impl Obstacle {
@@ -338,14 +349,29 @@ impl Obstacle {
                         "a prism needs corners within ±{MAX_COORDINATE_M} m and z = [bottom, top] with bottom < top"
                     ));
                 }
+                // Simple: no corner twice, no edge folding back on the one before, and no two
+                // edges that are not neighbours meeting anywhere (a convexity test and the
+                // inside test are only sound for such a polygon).
                 let n = polygon.len();
                 for i in 0..n {
-                    for j in i + 1..n {
-                        let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+                    let (a, b, c) = (polygon[i], polygon[(i + 1) % n], polygon[(i + 2) % n]);
+                    if polygon[i + 1..].contains(&a) {
+                        return Err(format!("a prism's polygon repeats corner {i}"));
+                    }
+                    if cross(sub(b, a), sub(c, b)) == 0.0 && dot(sub(b, a), sub(c, b)) < 0.0 {
+                        return Err(format!(
+                            "a prism's polygon folds back on itself at corner {}",
+                            (i + 1) % n
+                        ));
+                    }
+                    for j in i + 2..n {
+                        if i == 0 && j == n - 1 {
+                            continue;
+                        }
                         let (c, d) = (polygon[j], polygon[(j + 1) % n]);
-                        if segments_cross(a, b, c, d) {
+                        if segments_meet(a, b, c, d) {
                             return Err(format!(
-                                "a prism's polygon crosses itself (edges {i} and {j})"
+                                "a prism's polygon crosses or touches itself (edges {i} and {j})"
                             ));
                         }
                     }
@@ -532,14 +558,14 @@ mod tests {
                     polygon: vec![[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]],
                     z: [0.0, 1.0],
                 },
-                "crosses itself",
+                "crosses or touches itself",
             ),
             (
                 Obstacle::Prism {
                     polygon: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]],
                     z: [0.0, 1.0],
                 },
-                "no area",
+                "folds back",
             ),
             (
                 Obstacle::Sphere {
@@ -547,6 +573,43 @@ mod tests {
                     radius: 1.0,
                 },
                 "within",
+            ),
+            // Found in review: edges overlapping along x = 5 (convex by the turn test, yet not
+            // convex), a triangle wound twice (no inside by the even-odd rule), a fold.
+            (
+                Obstacle::Prism {
+                    polygon: vec![
+                        [5.0, 6.0],
+                        [5.0, 3.0],
+                        [6.0, 4.0],
+                        [5.0, 4.0],
+                        [0.0, 3.0],
+                        [5.0, 0.0],
+                    ],
+                    z: [0.0, 10.0],
+                },
+                "touches itself",
+            ),
+            (
+                Obstacle::Prism {
+                    polygon: vec![
+                        [0.0, 0.0],
+                        [10.0, 0.0],
+                        [0.0, 10.0],
+                        [0.0, 0.0],
+                        [10.0, 0.0],
+                        [0.0, 10.0],
+                    ],
+                    z: [0.0, 10.0],
+                },
+                "repeats corner 0",
+            ),
+            (
+                Obstacle::Prism {
+                    polygon: vec![[0.0, 0.0], [4.0, 0.0], [2.0, 0.0], [2.0, 3.0]],
+                    z: [0.0, 1.0],
+                },
+                "folds back",
             ),
         ] {
             let e = o.check().unwrap_err();
