@@ -936,24 +936,39 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
                     }
                 }
             }
-            let bad = worst
-                .iter()
-                .enumerate()
-                .filter_map(|(k, w)| {
-                    w.map(|(distance_m, time_s)| Violation::NoFly {
-                        drone: d,
-                        time_s,
-                        volume: k,
-                        distance_m,
-                        clearance_m: nf.clearance_m,
-                    })
-                })
-                .collect();
-            (nearest, bad)
+            (nearest, no_fly_of_drone(d, &worst, nf.clearance_m))
         })
         .collect();
+    let (nearest, bad) = no_fly_gathered(found);
+    (Some(nearest), bad)
+}
+
+/// Drone `d`'s no-fly violations: `worst[k]` is its closest `(distance, time)` to volume `k`
+/// when below the clearance.
+pub(crate) fn no_fly_of_drone(
+    d: usize,
+    worst: &[Option<(f64, f64)>],
+    clearance_m: f64,
+) -> Vec<Violation> {
+    worst
+        .iter()
+        .enumerate()
+        .filter_map(|(k, w)| {
+            w.map(|(distance_m, time_s)| Violation::NoFly {
+                drone: d,
+                time_s,
+                volume: k,
+                distance_m,
+                clearance_m,
+            })
+        })
+        .collect()
+}
+
+/// Every drone's `(nearest distance, violations)` as the fleet's nearest and all violations.
+pub(crate) fn no_fly_gathered(found: Vec<(f64, Vec<Violation>)>) -> (f64, Vec<Violation>) {
     let nearest = found.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-    (Some(nearest), found.into_iter().flat_map(|f| f.1).collect())
+    (nearest, found.into_iter().flat_map(|f| f.1).collect())
 }
 
 /// The certificate of limits that cannot be certified against: not certified, nothing measured.
@@ -1019,6 +1034,52 @@ mod tests {
             altitude_floor_m: None,
             no_fly: None,
         }
+    }
+
+    /// A drone flying through a box is caught at the moment it is deepest, one passing beside
+    /// it keeps the distance the geometry gives, and the smallest distance is reported.
+    #[test]
+    fn no_fly_volumes_are_kept_over_continuous_time() {
+        let wall = aeroswarm_types::obstacles::Obstacle::Box {
+            min: [4.0, -1.0, 0.0],
+            max: [6.0, 1.0, 20.0],
+        };
+        let mut env = limits(Separation::sphere(1.0));
+        env.no_fly = Some(crate::envelope::NoFly {
+            clearance_m: 1.0,
+            volumes: vec![wall],
+        });
+        let plan = |y: f64| Plan {
+            segments: vec![vec![q(0.0, 10.0, [0.0, y, 5.0], [10.0, y, 5.0])]],
+            phases: Vec::new(),
+            duration_s: 10.0,
+            proofs: Vec::new(),
+        };
+        let c = certify(&plan(0.0), &env);
+        assert!(!c.certified);
+        match &c.violations[..] {
+            [
+                Violation::NoFly {
+                    drone: 0,
+                    volume: 0,
+                    distance_m,
+                    time_s,
+                    ..
+                },
+            ] => {
+                assert_eq!(*distance_m, 0.0);
+                // Inside from x = 4 to 6: the blend is ½ at t = 5 s, within the wall.
+                let x = q(0.0, 10.0, [0.0, 0.0, 5.0], [10.0, 0.0, 5.0])
+                    .eval(*time_s)
+                    .0
+                    .x;
+                assert!((4.0..=6.0).contains(&x), "{time_s} s at x = {x}");
+            }
+            v => panic!("{v:?}"),
+        }
+        let c = certify(&plan(3.5), &env);
+        assert!(c.certified, "{:?}", c.violations);
+        assert!((c.no_fly_distance_m.unwrap() - 2.5).abs() < 1e-9);
     }
 
     fn q(t0: f64, d: f64, p0: [f64; 3], p1: [f64; 3]) -> Quintic {

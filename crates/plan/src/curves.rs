@@ -545,24 +545,13 @@ fn no_fly(curves: &Curves, nf: &crate::envelope::NoFly) -> (f64, Vec<Violation>)
                     }
                 }
             }
-            let bad = worst
-                .iter()
-                .enumerate()
-                .filter_map(|(k, w)| {
-                    w.map(|(distance_m, time_s)| Violation::NoFly {
-                        drone: d,
-                        time_s,
-                        volume: k,
-                        distance_m,
-                        clearance_m: nf.clearance_m,
-                    })
-                })
-                .collect();
-            (nearest, bad)
+            (
+                nearest,
+                crate::certify::no_fly_of_drone(d, &worst, nf.clearance_m),
+            )
         })
         .collect();
-    let nearest = found.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-    (nearest, found.into_iter().flat_map(|f| f.1).collect())
+    crate::certify::no_fly_gathered(found)
 }
 
 /// How close to the truth a Bézier piece's distance from a no-fly volume is measured (m).
