@@ -845,14 +845,7 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
         pairs_checked,
         legs_by_theorem,
     } = sweep(plan, &sep, &cuts, &parked, by_theorem);
-    // One violation per pair: its worst moment.
-    bad.sort_by(|x, y| {
-        (x.a, x.b)
-            .cmp(&(y.a, y.b))
-            .then(x.clearance.total_cmp(&y.clearance))
-    });
-    bad.dedup_by_key(|x| (x.a, x.b));
-    bad.sort_by(|x, y| x.clearance.total_cmp(&y.clearance));
+    worst_per_pair(&mut bad, |x| ((x.a, x.b), x.clearance));
     let sep_violations: Vec<Violation> = bad
         .iter()
         .map(|ap| {
@@ -904,6 +897,9 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
     let Some(nf) = &limits.no_fly else {
         return (None, Vec::new());
     };
+    // A polygon that is not convex is cut into triangles once, for every segment.
+    let parts: Vec<Vec<aeroswarm_types::obstacles::Obstacle>> =
+        nf.volumes.iter().map(|v| v.convex_parts()).collect();
     let found: Vec<(f64, Vec<Violation>)> = plan
         .segments
         .par_iter()
@@ -924,7 +920,8 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
                     if gap.norm() > nf.clearance_m.max(nearest) {
                         continue;
                     }
-                    let (lower, s, at) = v.path_distance(q.p0, q.p1);
+                    let (lower, s, at) =
+                        aeroswarm_types::obstacles::path_distance(&parts[k], q.p0, q.p1);
                     nearest = nearest.min(at);
                     if lower < nf.clearance_m && worst[k].is_none_or(|w| at < w.0) {
                         let t = if q.p0 == q.p1 {
@@ -941,6 +938,17 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
         .collect();
     let (nearest, bad) = no_fly_gathered(found);
     (Some(nearest), bad)
+}
+
+/// One entry per pair (`key` gives its pair and clearance): its worst moment, the worst pairs
+/// first.
+pub(crate) fn worst_per_pair<T>(bad: &mut Vec<T>, key: impl Fn(&T) -> ((usize, usize), f64)) {
+    bad.sort_by(|x, y| {
+        let ((px, cx), (py, cy)) = (key(x), key(y));
+        px.cmp(&py).then(cx.total_cmp(&cy))
+    });
+    bad.dedup_by_key(|x| key(x).0);
+    bad.sort_by(|x, y| key(x).1.total_cmp(&key(y).1));
 }
 
 /// Drone `d`'s no-fly violations: `worst[k]` is its closest `(distance, time)` to volume `k`

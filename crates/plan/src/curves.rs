@@ -771,13 +771,7 @@ fn separation(curves: &Curves, limits: &Envelope) -> (Option<Approach>, Vec<Appr
         .reduce(Found::default, Found::merge)
         .merge(found);
     let mut bad = found.bad;
-    bad.sort_by(|x, y| {
-        (x.a, x.b)
-            .cmp(&(y.a, y.b))
-            .then(x.clearance.total_cmp(&y.clearance))
-    });
-    bad.dedup_by_key(|x| (x.a, x.b));
-    bad.sort_by(|x, y| x.clearance.total_cmp(&y.clearance));
+    crate::certify::worst_per_pair(&mut bad, |x| ((x.a, x.b), x.clearance));
     (found.best, bad, found.pairs)
 }
 

@@ -284,7 +284,13 @@ impl Obstacle {
     /// proven lower bound, the parameter `s ∈ [0, 1]` where it is reached, and the distance
     /// there (the bound within 1e-9 m of it).
     pub fn path_distance(&self, a: Vec3, b: Vec3) -> (f64, f64, f64) {
-        let convex: Vec<Obstacle> = match self {
+        path_distance(&self.convex_parts(), a, b)
+    }
+
+    /// The obstacle as convex parts (itself, or a polygon's triangles): what
+    /// [`path_distance`] takes, cut once for many paths.
+    pub fn convex_parts(&self) -> Vec<Obstacle> {
+        match self {
             Obstacle::Prism { polygon, z } if !is_convex(polygon) => triangles(polygon)
                 .into_iter()
                 .map(|t| Obstacle::Prism {
@@ -293,18 +299,7 @@ impl Obstacle {
                 })
                 .collect(),
             _ => vec![self.clone()],
-        };
-        let mut best = (f64::INFINITY, 0.0, f64::INFINITY);
-        for c in &convex {
-            let f = |s: f64| c.distance(a + (b - a) * s);
-            let (s, v) = golden(&f);
-            // The bracket is below 1e-12 of the path: the distance is 1-Lipschitz in space.
-            let lower = (v - (b - a).norm() * 1e-12 - 1e-12).max(0.0);
-            if lower < best.0 {
-                best = (lower, s, v);
-            }
         }
-        best
     }
 
     /// Checks the shape; the message names what is wrong.
@@ -419,6 +414,21 @@ impl Obstacle {
             Obstacle::Prism { .. } => "prism",
         }
     }
+}
+
+/// [`Obstacle::path_distance`] of the union of convex `parts`.
+pub fn path_distance(parts: &[Obstacle], a: Vec3, b: Vec3) -> (f64, f64, f64) {
+    let mut best = (f64::INFINITY, 0.0, f64::INFINITY);
+    for c in parts {
+        let f = |s: f64| c.distance(a + (b - a) * s);
+        let (s, v) = golden(&f);
+        // The bracket is below 1e-12 of the path: the distance is 1-Lipschitz in space.
+        let lower = (v - (b - a).norm() * 1e-12 - 1e-12).max(0.0);
+        if lower < best.0 {
+            best = (lower, s, v);
+        }
+    }
+    best
 }
 
 /// Whether the polygon is convex (every turn the same way).

@@ -548,26 +548,15 @@ fn run(code: &[u8], end: f64) -> Result<(Vec<Key>, usize), (usize, String)> {
                 let until = m.origin_ms.saturating_add(m.varint()?);
                 m.t_ms = m.t_ms.max(until);
             }
-            0x04 => {
-                let c = [m.byte()?, m.byte()?, m.byte()?];
+            // SET_COLOR, SET_GRAY, SET_BLACK, SET_WHITE; then the same four as FADE_TO_*.
+            0x04..=0x07 => {
+                let c = m.colour(op - 0x04)?;
                 m.set(c)?;
             }
-            0x05 => {
-                let g = m.byte()?;
-                m.set([g; 3])?;
-            }
-            0x06 => m.set([0; 3])?,
-            0x07 => m.set([255; 3])?,
-            0x08 => {
-                let c = [m.byte()?, m.byte()?, m.byte()?];
+            0x08..=0x0B => {
+                let c = m.colour(op - 0x08)?;
                 m.fade(c)?;
             }
-            0x09 => {
-                let g = m.byte()?;
-                m.fade([g; 3])?;
-            }
-            0x0A => m.fade([0; 3])?,
-            0x0B => m.fade([255; 3])?,
             0x0C => {
                 let n = m.byte()?;
                 if loops.len() >= 64 {
@@ -636,6 +625,16 @@ impl Machine<'_> {
             .ok_or((self.pc, "the program ends inside a command".to_string()))?;
         self.pc += 1;
         Ok(b)
+    }
+
+    /// A colour operand by kind: 0 `r g b`, 1 a gray level, 2 black, 3 white.
+    fn colour(&mut self, kind: u8) -> Result<[u8; 3], (usize, String)> {
+        Ok(match kind {
+            0 => [self.byte()?, self.byte()?, self.byte()?],
+            1 => [self.byte()?; 3],
+            2 => [0; 3],
+            _ => [255; 3],
+        })
     }
 
     fn varint(&mut self) -> Result<u64, (usize, String)> {
