@@ -161,6 +161,7 @@ impl FlightPlanner {
                 duration_s,
                 p0: p,
                 p1: p,
+                turn: None,
             }]);
         }
         aeroswarm_plan::certify(&with, &self.envelope).certified

@@ -182,12 +182,14 @@ mod tests {
                     duration_s: 4.0,
                     p0: Vec3::new(x, 0.0, 0.0),
                     p1: Vec3::new(x, 1.0 / 3.0, 10.0),
+                    turn: None,
                 },
                 Quintic {
                     t0: 4.0,
                     duration_s: 1e-3,
                     p0: Vec3::new(x, 1.0 / 3.0, 10.0),
                     p1: Vec3::new(-x, 7.25, 1e5),
+                    turn: None,
                 },
             ]
         };

@@ -62,6 +62,7 @@ fn bench_certificate(c: &mut Criterion) {
                 transition_s: None,
                 hold_s: 0.0,
                 arrive_at_s: None,
+                motion: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.5), limits),
             check_transitions: false,

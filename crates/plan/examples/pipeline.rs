@@ -51,6 +51,7 @@ fn main() -> Result<(), String> {
             transition_s: Some(duration),
             hold_s: 0.0,
             arrive_at_s: None,
+            motion: None,
         }],
         // As in the seed: one straight transition, checked but not repaired.
         envelope: Envelope::new(Separation::sphere(safety), limits),

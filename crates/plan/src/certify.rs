@@ -197,6 +197,9 @@ fn closest_on_blend(big_a: Vec3, big_b: Vec3, s0: f64, s1: f64) -> (f64, f64) {
 /// Closest approach of two drones on `[t0, t1]`, in scaled space: `(clearance, time, proven
 /// lower bound)`. The bound equals the clearance when the minimum is exact.
 fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f64, When, f64) {
+    if qa.turn.is_some() || qb.turn.is_some() {
+        return narrow_turning(qa, qb, sep, t0, t1);
+    }
     let (a0, a1) = (sep.scale(&qa.p0), sep.scale(&qa.p1));
     let (b0, b1) = (sep.scale(&qb.p0), sep.scale(&qb.p1));
     let (da, db) = (a1 - a0, b1 - b0);
@@ -271,6 +274,129 @@ fn narrow(qa: &Quintic, qb: &Quintic, sep: &Separation, t0: f64, t1: f64) -> (f6
         stack.push((mid, hi));
     }
     (best.0, When::At(best.1), lower.min(best.0))
+}
+
+/// The most the separation's scaling multiplies a length by.
+fn scale_max(sep: &Separation) -> f64 {
+    1.0 / sep.horizontal_m.min(sep.vertical_m)
+}
+
+/// The smallest `|f(x)|` over `[lo, hi]` where `f` (with its derivative, `f_and_slope`) has
+/// `|f'| ≤ lip` and `|f''| ≤ curv`: `(minimum, where, proven lower bound)`, exact to 1e-6.
+/// Bisection with two lower bounds per interval — Lipschitz (`|f(m)| − lip·h`) and second
+/// order (the tangent at the middle, less what the curvature can bend it away in `h`).
+fn minimise(
+    f_and_slope: impl Fn(f64) -> (Vec3, Vec3),
+    lip: f64,
+    curv: f64,
+    (lo, hi): (f64, f64),
+    shortest: f64,
+) -> (f64, f64, f64) {
+    let norm = |x: f64| f_and_slope(x).0.norm();
+    let mut best = (norm(lo), lo);
+    let e = norm(hi);
+    if e < best.0 {
+        best = (e, hi);
+    }
+    let mut lower = f64::INFINITY;
+    let mut stack = vec![(lo, hi)];
+    while let Some((a, b)) = stack.pop() {
+        let mid = 0.5 * (a + b);
+        let half = 0.5 * (b - a);
+        let (v, slope) = f_and_slope(mid);
+        let c = v.norm();
+        if c < best.0 {
+            best = (c, mid);
+        }
+        let (near, _) = closest_on_blend(v - slope * half, slope * (2.0 * half), 0.0, 1.0);
+        let bound = (c - lip * half).max(near - 0.5 * curv * half * half);
+        if bound >= best.0 - 1e-6 {
+            lower = lower.min(bound.max(best.0 - 1e-6));
+            continue;
+        }
+        if b - a < shortest {
+            lower = lower.min(bound);
+            continue;
+        }
+        stack.push((a, mid));
+        stack.push((mid, b));
+    }
+    (best.0, best.1, lower.min(best.0))
+}
+
+/// A segment in the common-blend form `p0 + d·s + (cos Θs − 1)·u + sin Θs·w` (a straight one
+/// has `u = w = 0`), and its Θ.
+fn blend_form(q: &Quintic) -> (Vec3, Vec3, Vec3, Vec3, f64) {
+    match q.arc() {
+        Some(a) => (q.p0, a.d, a.u, a.w, a.angle),
+        None => (q.p0, q.p1 - q.p0, Vec3::zeros(), Vec3::zeros(), 0.0),
+    }
+}
+
+/// Whether two segments move in one common blend: the same timing, and where both turn, the
+/// same angle (their relative position is then `P + s·D + (cos Θs − 1)·U + sin Θs·W`).
+fn common_blend(qa: &Quintic, qb: &Quintic) -> bool {
+    qa.t0 == qb.t0
+        && qa.duration_s == qb.duration_s
+        && match (qa.turn, qb.turn) {
+            (Some(x), Some(y)) => x.angle_rad == y.angle_rad,
+            _ => true,
+        }
+}
+
+/// Closest approach of two segments at least one of which turns, on `[t0, t1]` (scaled):
+/// over the common blend when they share one ([`common_blend`]), else over time with each
+/// segment's peak bounds.
+fn narrow_turning(
+    qa: &Quintic,
+    qb: &Quintic,
+    sep: &Separation,
+    t0: f64,
+    t1: f64,
+) -> (f64, When, f64) {
+    let k = scale_max(sep);
+    if common_blend(qa, qb) {
+        let (pa, da, ua, wa, tha) = blend_form(qa);
+        let (pb, db, ub, wb, thb) = blend_form(qb);
+        let th = if qa.turn.is_some() { tha } else { thb };
+        let (p, d, u, w) = (
+            sep.scale(&(pa - pb)),
+            sep.scale(&(da - db)),
+            sep.scale(&(ua - ub)),
+            sep.scale(&(wa - wb)),
+        );
+        let rel = |s: f64| {
+            let (sn, cs) = (th * s).sin_cos();
+            (
+                p + d * s + u * (cs - 1.0) + w * sn,
+                d + (w * cs - u * sn) * th,
+            )
+        };
+        let bend = u.norm() + w.norm();
+        let (s0, s1) = (qa.blend(t0), qa.blend(t1));
+        let (s0, s1) = (s0.min(s1), s0.max(s1));
+        let (c, s, lower) = minimise(
+            rel,
+            d.norm() + th.abs() * bend,
+            th * th * bend,
+            (s0, s1),
+            1e-10,
+        );
+        let when = When::Blend { q: *qa, s, t0, t1 };
+        return (c, when, lower);
+    }
+    let bound = |q: &Quintic| {
+        let (h, z, a) = q.peaks();
+        ((h * h + z * z).sqrt() * k, a * k)
+    };
+    let ((va, aa), (vb, ab)) = (bound(qa), bound(qb));
+    let rel = |t: f64| {
+        let (pa, va, _) = qa.eval(t);
+        let (pb, vb, _) = qb.eval(t);
+        (sep.scale(&(pa - pb)), sep.scale(&(va - vb)))
+    };
+    let (c, t, lower) = minimise(rel, va + vb, aa + ab, (t0, t1), 1e-5);
+    (c, When::At(t), lower)
 }
 
 /// When a closest approach happens: a time, or a blend value whose time is only worked out
@@ -353,6 +479,8 @@ struct Mover<'a> {
     /// Where it is at the slice's middle, and how far it strays from there over the slice.
     mid: Vec3,
     reach: f64,
+    /// The most it travels over the slice (scaled).
+    travel: f64,
 }
 
 /// When each drone is parked: at rest on the ground before its first move or after its last.
@@ -370,7 +498,13 @@ impl Parked {
             .segments
             .iter()
             .flatten()
-            .map(|q| q.p0.z.min(q.p1.z))
+            .map(|q| {
+                if q.turn.is_some() {
+                    q.bounds().min.z
+                } else {
+                    q.p0.z.min(q.p1.z)
+                }
+            })
             .fold(f64::INFINITY, f64::min);
         let windows = plan
             .segments
@@ -384,8 +518,9 @@ impl Parked {
                 // each start a hair above the one before, within the file's 1 µm continuity
                 // slack, climb: they are moves.)
                 let (s0, s1) = (segs.first().map(|q| q.p0), segs.last().map(|q| q.p1));
-                let away =
-                    |q: &Quintic, rest: Option<Vec3>| Some(q.p0) != rest || Some(q.p1) != rest;
+                let away = |q: &Quintic, rest: Option<Vec3>| {
+                    Some(q.p0) != rest || Some(q.p1) != rest || q.turn.is_some()
+                };
                 let first = segs
                     .iter()
                     .find(|q| away(q, s0))
@@ -427,6 +562,8 @@ struct Slice<'a> {
     movers: Vec<Mover<'a>>,
     /// Drone and resting point of each parked drone.
     parked: Vec<(usize, Vec3)>,
+    /// The separation the slice is scaled by.
+    sep: Separation,
 }
 
 fn slice<'a>(
@@ -443,19 +580,26 @@ fn slice<'a>(
         ids: Vec::with_capacity(n),
         movers: Vec::with_capacity(n),
         parked: Vec::new(),
+        sep: *sep,
     };
     for (d, &k) in index.iter().enumerate() {
         let q = &plan.segments[d][k as usize];
         let a0 = sep.scale(&q.p0);
         let da = sep.scale(&q.p1) - a0;
         let (s0, s1, sm) = (blend(q, t0), blend(q, t1), blend(q, tm));
+        let (mid, rate) = if q.turn.is_some() {
+            // A turn: within its path rate (scaled) times the blend it covers.
+            (sep.scale(&q.at_blend(sm)), q.path_rate() * scale_max(sep))
+        } else {
+            (a0 + da * sm, da.norm())
+        };
         if parked.is_parked(d, t0, t1) {
-            out.parked.push((d, a0 + da * sm));
+            out.parked.push((d, mid));
             continue;
         }
         // The drone moves along its segment monotonically: over the slice it stays between its
         // positions at t0 and t1, so within max(sm − s0, s1 − sm)·|da| of its middle position.
-        let reach = da.norm() * (sm - s0).max(s1 - sm);
+        let reach = rate * (sm - s0).max(s1 - sm);
         out.ids.push(d);
         out.movers.push(Mover {
             q,
@@ -463,8 +607,9 @@ fn slice<'a>(
             da,
             s0,
             s1,
-            mid: a0 + da * sm,
+            mid,
             reach,
+            travel: rate * (s1 - s0),
         });
     }
     out
@@ -558,7 +703,8 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
         // Exactly the same timing, or the common-blend minimum is not the pair's: a nanosecond
         // of offset at 1 km/s is a micrometre, a tenth of a millimetre separation's 1e-4.
         let same_timing = mx.q.t0 == my.q.t0 && mx.q.duration_s == my.q.duration_s;
-        let (c, when, proven) = if same_timing {
+        let straight = mx.q.turn.is_none() && my.q.turn.is_none();
+        let (c, when, proven) = if same_timing && straight {
             // Both at the common blend s: rel(s) = A + s·B, an exact minimum on [s0, s1].
             let big_b = mx.da - my.da;
             let (c, s) = closest_on_blend(mx.a0 - my.a0, big_b, mx.s0, mx.s1);
@@ -587,6 +733,7 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
 /// with only one drone parked is checked like any other (a drone sliding along the ground
 /// through a parked one is a collision).
 fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
+    let sep = &s.sep;
     if s.parked.is_empty() || s.movers.is_empty() {
         return;
     }
@@ -608,6 +755,23 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
         }
         grid.for_each_candidate(&m.mid, EXACT_BELOW + m.reach, |k| {
             let (d, p) = s.parked[k];
+            if m.q.turn.is_some() {
+                // The parked drone as a hold with the mover's timing: one common blend.
+                let unscaled = Vec3::new(
+                    p.x * sep.horizontal_m,
+                    p.y * sep.horizontal_m,
+                    p.z * sep.vertical_m,
+                );
+                let rest = Quintic {
+                    p0: unscaled,
+                    p1: unscaled,
+                    turn: None,
+                    ..*m.q
+                };
+                let (c, when, proven) = narrow_turning(m.q, &rest, sep, t0, t1);
+                col.add(x, ordered(s.ids[x], d), c, proven, when);
+                return;
+            }
             let (c, at) = closest_on_blend(m.a0 - p, m.da, m.s0, m.s1);
             let when = if m.da.norm_squared() > 0.0 {
                 When::Blend {
@@ -655,7 +819,15 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
                     });
                 }
             }
-            for p in [q.p0, q.p1] {
+            // A straight segment stays in the box of its ends; a turn in its bounds' box,
+            // whose corners stand for it (a conservative check, to the bounds' millimetre).
+            let corners = if q.turn.is_some() {
+                let b = q.bounds();
+                [b.min, b.max]
+            } else {
+                [q.p0, q.p1]
+            };
+            for p in corners {
                 let outside = limits.geofence.is_some_and(|g| !g.contains(&p))
                     || p.z > limits.altitude_ceiling_m;
                 if outside {
@@ -774,7 +946,7 @@ fn plan_window(
             && (f.q.t1() - tb).abs() <= 1e-9
             && s.movers
                 .iter()
-                .all(|m| m.q.t0 == f.q.t0 && m.q.duration_s == f.q.duration_s)
+                .all(|m| m.q.t0 == f.q.t0 && m.q.duration_s == f.q.duration_s && m.q.turn.is_none())
     });
     let proof = plan
         .proofs
@@ -788,11 +960,7 @@ fn plan_window(
         out.legs_by_theorem += 1;
         return;
     }
-    let travel = s
-        .movers
-        .iter()
-        .map(|m| m.da.norm() * (m.s1 - m.s0))
-        .fold(0.0, f64::max);
+    let travel = s.movers.iter().map(|m| m.travel).fold(0.0, f64::max);
     let k = (travel.ceil() as usize).clamp(1, MAX_SLICES_PER_WINDOW);
     for i in 0..k {
         let t0 = ta + (tb - ta) * i as f64 / k as f64;
@@ -965,9 +1133,13 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
             let mut nearest = f64::INFINITY;
             let mut worst: Vec<Option<(f64, f64)>> = vec![None; nf.volumes.len()];
             for q in segs {
-                let path = Aabb {
-                    min: q.p0.inf(&q.p1),
-                    max: q.p0.sup(&q.p1),
+                let path = if q.turn.is_some() {
+                    q.bounds()
+                } else {
+                    Aabb {
+                        min: q.p0.inf(&q.p1),
+                        max: q.p0.sup(&q.p1),
+                    }
                 };
                 for (k, v) in nf.volumes.iter().enumerate() {
                     let b = v.bounds();
@@ -977,11 +1149,10 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
                     if gap.norm() > nf.clearance_m.max(nearest) {
                         continue;
                     }
-                    let (lower, s, at) =
-                        aeroswarm_types::obstacles::path_distance(&parts[k], q.p0, q.p1);
+                    let (lower, s, at) = path_distance(q, &parts[k]);
                     nearest = nearest.min(at);
                     if lower < nf.clearance_m && worst[k].is_none_or(|w| at < w.0) {
-                        let t = if q.p0 == q.p1 {
+                        let t = if q.is_hold() {
                             q.t0
                         } else {
                             time_at_blend(q, s)
@@ -995,6 +1166,30 @@ fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violat
         .collect();
     let (nearest, bad) = no_fly_gathered(found);
     (Some(nearest), bad)
+}
+
+/// A segment's distance from a volume's convex parts: `(proven lower bound, blend, distance
+/// there)`. Exact for a straight segment; a turn by its chords, each bound lowered by how far
+/// the chords stray from the path ([`Quintic::chords`]).
+fn path_distance(q: &Quintic, parts: &[aeroswarm_types::obstacles::Obstacle]) -> (f64, f64, f64) {
+    if q.turn.is_none() {
+        return aeroswarm_types::obstacles::path_distance(parts, q.p0, q.p1);
+    }
+    let (ss, err) = q.chords(1e-3, 4096);
+    let mut best = (f64::INFINITY, 0.0, f64::INFINITY);
+    for w in ss.windows(2) {
+        let (lower, f, _) =
+            aeroswarm_types::obstacles::path_distance(parts, q.at_blend(w[0]), q.at_blend(w[1]));
+        let s = w[0] + (w[1] - w[0]) * f;
+        if lower - err < best.0 {
+            let at = parts
+                .iter()
+                .map(|c| c.distance(q.at_blend(s)))
+                .fold(f64::INFINITY, f64::min);
+            best = ((lower - err).max(0.0), s, at);
+        }
+    }
+    best
 }
 
 /// One entry per pair (`key` gives its pair and clearance): its worst moment, the worst pairs
@@ -1157,6 +1352,7 @@ mod tests {
             duration_s: d,
             p0: Vec3::from(p0),
             p1: Vec3::from(p1),
+            turn: None,
         }
     }
 
@@ -1447,5 +1643,125 @@ mod tests {
                 prop_assert!(c.min_separation_m < 1.5);
             }
         }
+    }
+
+    /// A rigid turn of `angle` about the vertical through `c`, from `t0` over `dur`.
+    fn spun(p0: [f64; 3], c: Vec3, axis: Vec3, angle: f64, t0: f64, dur: f64) -> Quintic {
+        let m = crate::motion::Motion {
+            centre: c,
+            axis,
+            angle_rad: angle,
+            translate_m: Vec3::zeros(),
+            duration_s: dur,
+        };
+        m.segment(t0, Vec3::from(p0))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Turning formations (a rigid turn shared by some drones, about any axis, an
+        /// ellipsoid separation) among straight movers with other timings: the certificate's
+        /// minimum agrees with a 1 kHz resampling, and a certified plan never dips below it.
+        #[test]
+        fn turning_segments_agree_with_fine_sampling(
+            ring in prop::collection::vec(prop::array::uniform3(-8.0..8.0f64), 2..6),
+            others in prop::collection::vec((prop::array::uniform3(-10.0..10.0f64), prop::array::uniform3(-10.0..10.0f64), 0.0..2.0f64), 0..3),
+            axis in prop::array::uniform3(-1.0..1.0f64),
+            angle in -4.0..4.0f64,
+            second in -4.0..4.0f64,
+            tall in any::<bool>(),
+        ) {
+            let axis = Vec3::from(axis);
+            prop_assume!(axis.norm() > 0.2);
+            let axis = axis.normalize();
+            let c = Vec3::new(0.5, -0.5, 0.0);
+            let mut segs: Vec<Vec<Quintic>> = ring.iter().map(|p| vec![spun(*p, c, axis, angle, 0.0, 4.0)]).collect();
+            // One drone turning by another angle about the vertical: no common blend.
+            segs.push(vec![spun([3.0, 1.0, 0.5], Vec3::zeros(), Vec3::z(), second, 0.0, 4.0)]);
+            for (a, b, delay) in &others {
+                let mut v = vec![q(0.0, delay + 1e-3, *a, *a)];
+                v.push(q(delay + 1e-3, 3.5, *a, *b));
+                segs.push(v);
+            }
+            let p = plan_of(segs);
+            let sep = if tall { Separation { horizontal_m: 1.5, vertical_m: 3.0 } } else { Separation::sphere(1.5) };
+            let cert = certify(&p, &limits(sep));
+            let n = p.segments.len();
+            let mut reference = f64::INFINITY;
+            for k in 0..=4000 {
+                let t = p.duration_s * k as f64 / 4000.0;
+                let pos: Vec<Vec3> = (0..n).map(|d| sep.scale(&p.sample(d, t).position)).collect();
+                reference = reference.min(aeroswarm_types::spatial::min_spacing(&pos));
+            }
+            if reference < 2.0 {
+                prop_assert!(cert.min_clearance <= reference + 1e-6, "{} > {reference}", cert.min_clearance);
+                prop_assert!(cert.min_clearance >= reference - 0.05, "{} << {reference}", cert.min_clearance);
+            }
+            if cert.certified {
+                prop_assert!(reference >= 1.0 - 1e-9, "certified but sampled {reference}");
+            } else {
+                prop_assert!(cert.min_clearance < 1.0 + 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn a_turn_is_held_to_the_geofence_and_the_no_fly_volumes_along_its_arc() {
+        use aeroswarm_types::obstacles::Obstacle;
+        // Half a turn of radius 10 about the vertical through the origin: from x = 10 round
+        // by y = 10 to x = −10. Its ends are within y ≤ 5, its arc is not.
+        let p = plan_of(vec![vec![spun(
+            [10.0, 0.0, 10.0],
+            Vec3::zeros(),
+            Vec3::z(),
+            std::f64::consts::PI,
+            0.0,
+            20.0,
+        )]]);
+        let mut env = limits(Separation::sphere(1.0));
+        env.geofence = Some(Aabb {
+            min: Vec3::new(-20.0, -20.0, 0.0),
+            max: Vec3::new(20.0, 5.0, 50.0),
+        });
+        let c = certify(&p, &env);
+        assert!(
+            c.violations
+                .iter()
+                .any(|v| matches!(v, Violation::Geofence { .. })),
+            "{:?}",
+            c.violations
+        );
+        env.geofence = Some(Aabb {
+            min: Vec3::new(-20.0, -20.0, 0.0),
+            max: Vec3::new(20.0, 10.5, 50.0),
+        });
+        assert!(certify(&p, &env).certified);
+        // A pillar at (0, 10) the arc passes through, 2 m clearance.
+        env.no_fly = Some(crate::envelope::NoFly {
+            clearance_m: 2.0,
+            volumes: vec![Obstacle::Cylinder {
+                centre: [0.0, 10.0],
+                radius: 0.5,
+                z: [0.0, 30.0],
+            }],
+        });
+        let c = certify(&p, &env);
+        assert!(!c.certified);
+        assert!(
+            c.no_fly_distance_m.unwrap() < 1e-3,
+            "{:?}",
+            c.no_fly_distance_m
+        );
+        let t = c
+            .violations
+            .iter()
+            .find_map(|v| match v {
+                Violation::NoFly { time_s, .. } => Some(*time_s),
+                _ => None,
+            })
+            .unwrap();
+        // Inside the pillar (distance 0) for ±0.05 rad of the turn about its middle.
+        assert!((t - 10.0).abs() < 0.2, "{t}");
     }
 }

@@ -1174,7 +1174,7 @@ mod tests {
                 .iter()
                 .map(|(a, b)| {
                     let (a, b) = (Vec3::from(*a) + Vec3::new(0.0, 0.0, 20.0), Vec3::from(*b) + Vec3::new(0.0, 0.0, 20.0));
-                    vec![crate::Quintic { t0: 0.0, duration_s: dur, p0: a, p1: b }]
+                    vec![crate::Quintic { t0: 0.0, duration_s: dur, p0: a, p1: b, turn: None }]
                 })
                 .collect();
             let plan = crate::Plan { segments: segs.clone(), phases: Vec::new(), duration_s: dur, proofs: Vec::new(), yaw: Vec::new() };

@@ -224,6 +224,7 @@ mod tests {
                 transition_s: None,
                 hold_s: 1.0,
                 arrive_at_s: None,
+                motion: None,
             }],
             envelope: Envelope {
                 geofence: Some(Aabb {

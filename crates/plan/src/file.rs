@@ -32,6 +32,23 @@ pub struct SegmentFile {
     /// where `p0`/`p1` define the segment).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coefficients: Option<[[f64; 6]; 3]>,
+    /// A rotation on the way ([`crate::quintic::Turn`]): the drone turns about the line
+    /// through `centre` along `axis` by `angle_rad` with the same blend (a moving hold);
+    /// such a segment is not a polynomial and has no `coefficients`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<TurnFile>,
+}
+
+/// A segment's rotation as the file carries it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurnFile {
+    /// A point of the axis (m, ENU).
+    pub centre: [f64; 3],
+    /// The axis' direction (unit, right-handed).
+    pub axis: [f64; 3],
+    /// The angle turned over the segment (rad, non-zero).
+    pub angle_rad: f64,
 }
 
 /// One drone's trajectory.
@@ -183,7 +200,12 @@ impl TrajectoriesFile {
                             duration_s: q.duration_s,
                             p0: [q.p0.x, q.p0.y, q.p0.z],
                             p1: [q.p1.x, q.p1.y, q.p1.z],
-                            coefficients: Some(coefficients(q)),
+                            coefficients: q.turn.is_none().then(|| coefficients(q)),
+                            turn: q.turn.map(|r| TurnFile {
+                                centre: r.centre.into(),
+                                axis: r.axis.into(),
+                                angle_rad: r.angle_rad,
+                            }),
                         })
                         .collect(),
                     yaw: plan.yaw.get(id).cloned(),
@@ -380,8 +402,15 @@ fn drone_segments(drone: usize, file: &[SegmentFile]) -> Result<Vec<Quintic>, Fi
             duration_s: s.duration_s,
             p0: Vec3::from(s.p0),
             p1: Vec3::from(s.p1),
+            turn: s.turn.as_ref().map(read_turn).transpose().map_err(bad)?,
         };
         if let Some(c) = &s.coefficients {
+            if q.turn.is_some() {
+                return Err(bad(
+                    "has both `turn` and `coefficients`: a turning segment is not a polynomial"
+                        .into(),
+                ));
+            }
             check_coefficients(&q, c).map_err(bad)?;
         }
         if let Some(prev) = segs.last() {
@@ -406,6 +435,38 @@ fn drone_segments(drone: usize, file: &[SegmentFile]) -> Result<Vec<Quintic>, Fi
         });
     }
     Ok(segs)
+}
+
+/// A segment's turn, checked: finite, within the coordinate limit, a unit axis (to 1e-9; kept
+/// as written, so the segment read is the one written), a non-zero angle within
+/// ±`MAX_TURN_RAD`.
+fn read_turn(t: &TurnFile) -> Result<crate::quintic::Turn, String> {
+    use aeroswarm_types::limits::{MAX_COORDINATE_M, MAX_TURN_RAD};
+    let nums = t.centre.iter().chain(&t.axis).chain([&t.angle_rad]);
+    if nums.clone().any(|v| !v.is_finite()) {
+        return Err("`turn` has a number that is not finite".into());
+    }
+    if t.centre.iter().any(|v| v.abs() > MAX_COORDINATE_M) {
+        return Err(format!("`turn.centre` is beyond ±{MAX_COORDINATE_M} m"));
+    }
+    let axis = Vec3::from(t.axis);
+    if (axis.norm() - 1.0).abs() > 1e-9 {
+        return Err(format!(
+            "`turn.axis` must be a unit vector, its length is {}",
+            axis.norm()
+        ));
+    }
+    if t.angle_rad == 0.0 || t.angle_rad.abs() > MAX_TURN_RAD {
+        return Err(format!(
+            "`turn.angle_rad` must be non-zero and within ±{MAX_TURN_RAD} rad (MAX_TURN_RAD), got {}",
+            t.angle_rad
+        ));
+    }
+    Ok(crate::quintic::Turn {
+        centre: Vec3::from(t.centre),
+        axis,
+        angle_rad: t.angle_rad,
+    })
 }
 
 /// The coefficients must be the blend's: one segment, one motion.
@@ -484,6 +545,7 @@ mod tests {
             duration_s: 2.0,
             p0: Vec3::new(0.0, 1.0, 2.0),
             p1: Vec3::new(4.0, 1.0, 10.0),
+            turn: None,
         };
         let plan = Plan {
             segments: vec![vec![q]],
@@ -513,6 +575,7 @@ mod tests {
             p0: [p0, 0.0, 0.0],
             p1: [p0, 0.0, 0.0],
             coefficients: None,
+            turn: None,
         };
         let mut f = TrajectoriesFile {
             format: FORMAT.into(),
@@ -567,5 +630,93 @@ mod tests {
         ));
         f.version = 9;
         assert!(matches!(f.to_plan(), Err(FileError::Format(_, 9))));
+    }
+
+    #[test]
+    fn a_turning_segment_round_trips_and_a_bad_turn_is_refused() {
+        let m = crate::motion::Motion {
+            centre: Vec3::new(1.0, 2.0, 10.0),
+            axis: Vec3::new(0.0, 0.6, 0.8),
+            angle_rad: 2.5,
+            translate_m: Vec3::new(0.5, 0.0, 0.0),
+            duration_s: 6.0,
+        };
+        let plan = Plan {
+            segments: vec![vec![
+                Quintic::straight(
+                    0.0,
+                    1.0,
+                    Vec3::new(4.0, 2.0, 10.0),
+                    Vec3::new(4.0, 2.0, 10.0),
+                ),
+                m.segment(1.0, Vec3::new(4.0, 2.0, 10.0)),
+            ]],
+            phases: Vec::new(),
+            duration_s: 7.0,
+            proofs: Vec::new(),
+            yaw: Vec::new(),
+        };
+        let env = limits(Separation::sphere(1.5), [10.0, 10.0, 10.0], None, 120.0);
+        let f = TrajectoriesFile::from_plan(&plan, &env);
+        let text = serde_json::to_string(&f).unwrap();
+        let back: TrajectoriesFile = serde_json::from_str(&text).unwrap();
+        let (read, _) = back.to_plan().unwrap();
+        assert_eq!(read.segments, plan.segments);
+        assert!(back.drones[0].segments[1].coefficients.is_none());
+        for (turn, says) in [
+            (
+                TurnFile {
+                    centre: [0.0; 3],
+                    axis: [0.0, 0.0, 2.0],
+                    angle_rad: 1.0,
+                },
+                "unit",
+            ),
+            (
+                TurnFile {
+                    centre: [0.0; 3],
+                    axis: [0.0, 0.0, 1.0],
+                    angle_rad: 0.0,
+                },
+                "non-zero",
+            ),
+            (
+                TurnFile {
+                    centre: [0.0; 3],
+                    axis: [0.0, 0.0, 1.0],
+                    angle_rad: 1e9,
+                },
+                "MAX_TURN_RAD",
+            ),
+            (
+                TurnFile {
+                    centre: [f64::NAN, 0.0, 0.0],
+                    axis: [0.0, 0.0, 1.0],
+                    angle_rad: 1.0,
+                },
+                "finite",
+            ),
+            (
+                TurnFile {
+                    centre: [2e5, 0.0, 0.0],
+                    axis: [0.0, 0.0, 1.0],
+                    angle_rad: 1.0,
+                },
+                "beyond",
+            ),
+        ] {
+            let mut bad = back.clone();
+            bad.drones[0].segments[1].turn = Some(turn);
+            let e = bad.to_plan().unwrap_err().to_string();
+            assert!(e.contains(says) && e.contains("segments[1]"), "{e}");
+        }
+        let mut both = back.clone();
+        both.drones[0].segments[1].coefficients = back.drones[0].segments[0].coefficients;
+        assert!(
+            both.to_plan()
+                .unwrap_err()
+                .to_string()
+                .contains("not a polynomial")
+        );
     }
 }

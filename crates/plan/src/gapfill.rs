@@ -318,7 +318,12 @@ fn continue_show(
             continue;
         }
         formations.push(ph.formation);
-        let targets: Vec<Vec3> = (0..n).map(|d| original.sample(d, end).position).collect();
+        // The formation's motion is flown again when it is still to come (the loss during the
+        // transition); one under way at the loss is finished by the leg in progress, and the
+        // rest of the hold is where it left the formation.
+        let pending = from_s <= end + 1e-9;
+        let at = if pending { end } else { from_s };
+        let targets: Vec<Vec3> = (0..n).map(|d| original.sample(d, at).position).collect();
         let hold = if end <= from_s + 1e-9 {
             (end + ph.hold_s - from_s).max(0.0)
         } else {
@@ -330,6 +335,7 @@ fn continue_show(
             transition_s: None,
             hold_s: hold,
             arrive_at_s: None,
+            motion: ph.motion.filter(|_| pending),
         });
     }
     if rest_kind == Rest::Home {
@@ -346,6 +352,7 @@ fn continue_show(
             transition_s: None,
             hold_s: 0.0,
             arrive_at_s: None,
+            motion: None,
         });
         lands = true;
     }
@@ -419,6 +426,7 @@ fn continue_show(
                     duration_s: dur,
                     p0: cur[d],
                     p1: next[d],
+                    turn: None,
                 });
             }
             t += dur;

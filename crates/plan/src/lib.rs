@@ -9,6 +9,7 @@
 //!   candidate graph, proven optimal over all pairs by a dual certificate; no `n × n` matrix.
 //! - [`quintic`]: rest-to-rest minimum-jerk segments and the shortest limit-respecting duration.
 //! - [`timeline`]: the show as per-drone segment lists.
+//! - [`motion`]: moving holds, a formation turning and drifting as one rigid body.
 //! - [`envelope`]: the safety envelope every plan keeps and every certificate checks.
 //! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
 //! - [`file`]: the `trajectories.json` exchange format.
@@ -24,6 +25,7 @@ mod detour;
 pub mod envelope;
 pub mod file;
 pub mod gapfill;
+pub mod motion;
 pub mod quintic;
 pub mod repair;
 pub mod timeline;
@@ -32,6 +34,7 @@ pub mod yaw;
 pub use assign::Objective;
 pub use certify::{Certificate, Separation, Violation, certify};
 pub use envelope::{Envelope, LimitDifference, LimitError};
+pub use motion::Motion;
 pub use quintic::Quintic;
 pub use repair::Repair;
 pub use timeline::{

@@ -35,6 +35,19 @@ pub struct PhaseInput {
     /// before is lengthened (everyone waits where the previous phase left them). A cue that
     /// comes too soon is not met; the phase's arrival says by how much.
     pub arrive_at_s: Option<f64>,
+    /// A rigid motion over the first part of the hold ([`crate::motion`]): the next
+    /// transition starts from where it leaves the formation.
+    pub motion: Option<crate::motion::Motion>,
+}
+
+impl PhaseInput {
+    /// Where the formation's slots are when the phase ends: moved by its motion, if any.
+    pub fn end_targets(&self) -> std::borrow::Cow<'_, [Vec3]> {
+        match &self.motion {
+            Some(m) => self.targets.iter().map(|&p| m.end(p)).collect(),
+            None => std::borrow::Cow::Borrowed(&self.targets),
+        }
+    }
 }
 
 /// Everything the planner needs.
@@ -94,6 +107,9 @@ pub struct Phase {
     /// Where the drones face for this phase ([`crate::yaw`]); `None` keeps the heading. Kept
     /// by gap-fill so the rest's headings are planned again for the drones' new paths.
     pub heading: Option<crate::yaw::Heading>,
+    /// The formation's motion over the start of its hold; kept by gap-fill, which flies it
+    /// again when the loss comes before it.
+    pub motion: Option<crate::motion::Motion>,
 }
 
 impl Phase {
@@ -124,6 +140,7 @@ impl Phase {
             transition_certified: None,
             formation: None,
             heading: None,
+            motion: None,
         }
     }
 }
@@ -182,6 +199,14 @@ pub enum PlanError {
         /// When that leg would end (s).
         at_s: f64,
     },
+    /// A formation's motion cannot be flown.
+    #[error("formation `{name}`: its motion {message}")]
+    BadMotion {
+        /// Formation name.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// Where the planner spent its time (wall seconds; for `--timings` and the scale benchmark,
@@ -214,6 +239,35 @@ pub(crate) struct Leg {
     pub(crate) duration_s: f64,
 }
 
+/// A phase's motion can be flown: valid, within the hold (the still part after it either
+/// none or at least a file's shortest segment), and slow enough for the limits.
+fn check_motion(
+    ph: &PhaseInput,
+    m: &crate::motion::Motion,
+    l: &PlanLimits,
+) -> Result<(), PlanError> {
+    let bad = |message: String| PlanError::BadMotion {
+        name: ph.name.clone(),
+        message,
+    };
+    m.check().map_err(bad)?;
+    let rest = ph.hold_s - m.duration_s;
+    if !(rest == 0.0 || rest >= aeroswarm_types::limits::MIN_SEGMENT_S) {
+        return Err(bad(format!(
+            "lasts {} s, which does not fit the {} s hold",
+            m.duration_s, ph.hold_s
+        )));
+    }
+    let shortest = m.shortest_s(&ph.targets, l);
+    if shortest > m.duration_s * (1.0 + 1e-9) {
+        return Err(bad(format!(
+            "needs at least {shortest:.2} s within the speed and acceleration limits, not {} s",
+            m.duration_s
+        )));
+    }
+    Ok(())
+}
+
 fn auto_duration(from: &[Vec3], to: &[Vec3], l: &PlanLimits) -> f64 {
     let t = from
         .iter()
@@ -242,6 +296,7 @@ fn leg_segments(legs: &[Leg], t0: f64) -> Vec<Vec<Quintic>> {
                 duration_s: leg.duration_s,
                 p0: leg.from[d],
                 p1: leg.to[d],
+                turn: None,
             });
         }
         t += leg.duration_s;
@@ -585,6 +640,7 @@ fn vertical_phase(
         transition_certified: None,
         formation: None,
         heading: None,
+        motion: None,
     }
 }
 
@@ -667,6 +723,7 @@ pub fn plan_with_progress(
             transition_s: None,
             hold_s: 0.0,
             arrive_at_s: None,
+            motion: None,
         });
         landing = Some((group, m, g));
     }
@@ -682,10 +739,12 @@ pub fn plan_with_progress(
         (0..all_phases.len())
             .into_par_iter()
             .map(|k| {
+                let ends;
                 let from: &[Vec3] = if k == 0 {
                     &pos
                 } else if all_phases[k - 1].targets.len() == n {
-                    &all_phases[k - 1].targets
+                    ends = all_phases[k - 1].end_targets();
+                    &ends
                 } else {
                     return None;
                 };
@@ -718,6 +777,9 @@ pub fn plan_with_progress(
             || ph.transition_s.is_some_and(|d| !(d.is_finite() && d > 0.0))
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
+        }
+        if let Some(m) = &ph.motion {
+            check_motion(ph, m, &l)?;
         }
         // `drone_of[d]`: drone d's index in the assignment (the previous slot it sits on, when
         // the assignment was solved up front between slot sets).
@@ -900,6 +962,7 @@ pub fn plan_with_progress(
                     duration_s: wait,
                     p0: pos[d],
                     p1: pos[d],
+                    turn: None,
                 });
             }
             prev.hold_s += wait;
@@ -918,13 +981,16 @@ pub fn plan_with_progress(
                 ph_a = ph_a.max(a);
                 segments[d].push(q);
             }
-            if ph.hold_s > 0.0 {
-                segments[d].push(Quintic {
-                    t0: t + total,
-                    duration_s: ph.hold_s,
-                    p0: goal[d],
-                    p1: goal[d],
-                });
+            let mut at = (t + total, goal[d]);
+            let mut still = ph.hold_s;
+            if let Some(m) = &ph.motion {
+                let q = m.segment(at.0, at.1);
+                at = (q.t1(), q.p1);
+                still -= m.duration_s;
+                segments[d].push(q);
+            }
+            if still > 0.0 {
+                segments[d].push(Quintic::straight(at.0, still, at.1, at.1));
             }
         }
         let (cost, longest) = (0..n).fold((0.0, 0.0f64), |(c, m), d| {
@@ -951,6 +1017,7 @@ pub fn plan_with_progress(
             transition_certified: certified,
             formation: (index < input.phases.len()).then_some(index),
             heading: None,
+            motion: ph.motion,
         });
         t += total + ph.hold_s;
         if t > aeroswarm_types::limits::MAX_DURATION_S {
@@ -959,7 +1026,10 @@ pub fn plan_with_progress(
                 at_s: t,
             });
         }
-        pos = goal;
+        pos = match &ph.motion {
+            Some(m) => goal.iter().map(|&p| m.end(p)).collect(),
+            None => goal,
+        };
     }
     if let Some((group, m, g)) = landing {
         // Drone d now sits above start slot s = slot_of_drone[d]; it descends with s's group.
@@ -1039,6 +1109,7 @@ mod tests {
                 transition_s: None,
                 hold_s: 2.0,
                 arrive_at_s: None,
+                motion: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,
@@ -1094,6 +1165,99 @@ mod tests {
     }
 
     #[test]
+    fn a_rotating_hold_turns_the_formation_rigidly_and_the_next_leg_starts_where_it_ends() {
+        use std::f64::consts::PI;
+        let ring = |n: usize, r: f64, z: f64| -> Vec<Vec3> {
+            (0..n)
+                .map(|i| {
+                    let a = 2.0 * PI * i as f64 / n as f64;
+                    Vec3::new(r * a.cos(), r * a.sin(), z)
+                })
+                .collect()
+        };
+        let spin = crate::motion::Motion {
+            centre: Vec3::new(0.0, 0.0, 20.0),
+            axis: Vec3::z(),
+            angle_rad: PI / 3.0,
+            translate_m: Vec3::new(0.0, 0.0, 2.0),
+            duration_s: 12.0,
+        };
+        let input = PlanInput {
+            start: ring(12, 6.0, 10.0),
+            phases: vec![
+                PhaseInput {
+                    name: "ring".into(),
+                    targets: ring(12, 8.0, 20.0),
+                    transition_s: None,
+                    hold_s: 15.0,
+                    arrive_at_s: None,
+                    motion: Some(spin),
+                },
+                PhaseInput {
+                    name: "line".into(),
+                    targets: (0..12)
+                        .map(|i| Vec3::new(3.0 * i as f64 - 16.5, 5.0, 15.0))
+                        .collect(),
+                    transition_s: None,
+                    hold_s: 1.0,
+                    arrive_at_s: None,
+                    motion: None,
+                },
+            ],
+            envelope: Envelope::new(Separation::sphere(1.5), limits()),
+            check_transitions: true,
+            objective: Objective::SumSquared,
+        };
+        let p = plan(&input).unwrap();
+        let ph = &p.phases[0];
+        let (t0, t1) = (
+            ph.start_s + ph.transition_s,
+            ph.start_s + ph.transition_s + 12.0,
+        );
+        for d in 0..12 {
+            let (a, b) = (p.sample(d, t0).position, p.sample(d, t1).position);
+            // A sixth of a turn about the centre, 2 m up; then 3 s still; the next leg starts
+            // there at rest.
+            assert!((b - spin.end(a)).norm() < 1e-9);
+            assert!((p.sample(d, t1 + 3.0).position - b).norm() < 1e-12);
+            assert!(p.sample(d, t1).velocity.norm() < 1e-12);
+            let mid = p.sample(d, 0.5 * (t0 + t1));
+            assert!(((mid.position - spin.centre).xy().norm() - 8.0).abs() < 1e-9);
+            assert!(mid.velocity.norm() > 0.5);
+        }
+        let c = crate::certify(&p, &input.envelope);
+        assert!(c.certified, "{:?}", c.violations);
+        // Too fast for the limits: refused with the shortest duration.
+        let mut fast = input.clone();
+        fast.phases[0].motion = Some(crate::motion::Motion {
+            angle_rad: 20.0 * PI,
+            ..spin
+        });
+        let e = plan(&fast).unwrap_err().to_string();
+        assert!(e.contains("`ring`") && e.contains("needs at least"), "{e}");
+        // Headings that face the centre turn with the ring; a fixed one does not.
+        let mut p2 = p.clone();
+        p2.phases[0].heading = Some(crate::yaw::Heading::Centre {
+            centre: [0.0, 0.0, 20.0],
+        });
+        let y = crate::yaw::plan_yaw(&p2, &crate::yaw::headings_of(&p2), None, 1.0).unwrap();
+        for d in 0..12 {
+            let (ya, _, _) = crate::yaw::sample(&y.tracks[d], t0 + 0.01);
+            let (yb, _, _) = crate::yaw::sample(&y.tracks[d], t1);
+            assert!((yb - ya - PI / 3.0).abs() < 1e-6, "{ya} → {yb}");
+            let at = p2.sample(d, 0.5 * (t0 + t1)).position;
+            let (ym, _, _) = crate::yaw::sample(&y.tracks[d], 0.5 * (t0 + t1));
+            let towards = (-at.y).atan2(-at.x);
+            assert!(crate::yaw::wrap_difference(ym, towards).abs() < 1e-6);
+        }
+        let slow = crate::yaw::plan_yaw(&p2, &crate::yaw::headings_of(&p2), None, 0.1);
+        assert!(
+            matches!(slow, Err(crate::yaw::YawError::FollowTooFast { .. })),
+            "{slow:?}"
+        );
+    }
+
+    #[test]
     fn anisotropic_expansion_is_not_taken_for_granted() {
         let a = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0)];
         let b = vec![Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 2.0)];
@@ -1139,6 +1303,7 @@ mod tests {
             transition_s: None,
             hold_s: 2.0,
             arrive_at_s: None,
+            motion: None,
         };
         let sep = Separation::sphere(1.5);
         for bounds in [
@@ -1203,6 +1368,7 @@ mod tests {
                 transition_s: Some(1.0),
                 hold_s: 0.0,
                 arrive_at_s: None,
+                motion: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,

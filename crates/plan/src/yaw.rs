@@ -150,6 +150,26 @@ pub enum YawError {
         /// The show's end (s).
         duration_s: f64,
     },
+    /// Headings that follow a turning formation would turn faster than the limit.
+    #[error(
+        "phase {phase} `{name}`: the drones face the formation, which turns {turn_deg:.1}° about \
+         the vertical in {duration_s:.2} s; their headings would turn at up to {rate_deg_s:.1}°/s, \
+         over the yaw-rate limit of {limit_deg_s:.1}°/s: lengthen the motion or raise the limit"
+    )]
+    FollowTooFast {
+        /// The phase.
+        phase: usize,
+        /// Its name.
+        name: String,
+        /// The formation's turn (°).
+        turn_deg: f64,
+        /// The motion's duration (s).
+        duration_s: f64,
+        /// The peak yaw rate following it needs (°/s).
+        rate_deg_s: f64,
+        /// The limit (°/s).
+        limit_deg_s: f64,
+    },
 }
 
 /// `a − b` wrapped into `(−π, π]`: the shorter turn from `b` to `a`.
@@ -367,6 +387,7 @@ fn drone_track(
             free_s = end;
         }
         arrived_s = arrived_s.max(arrive_s);
+        follow_motion(ph, k, heading, (&mut track, &mut yaw, &mut free_s), rate)?;
     }
     match track.last_mut() {
         // A last turn ending within a millisecond of the show's end is stretched to it (a
@@ -377,6 +398,58 @@ fn drone_track(
         _ => track.push(steady(free_s, plan.duration_s.max(free_s), yaw)),
     }
     Ok(track)
+}
+
+/// A heading that faces the formation (its centre, away from it, or the way it flew) turns
+/// with the formation's motion about the vertical ([`crate::motion::Motion::yaw_turn`]), with
+/// the same blend over the same time, so it keeps facing the same way relative to it. A fixed
+/// heading stays fixed; a turn still under way delays the follow, which then ends on time.
+fn follow_motion(
+    ph: &crate::timeline::Phase,
+    k: usize,
+    heading: &Option<Heading>,
+    (track, yaw, free_s): (&mut Vec<YawSegment>, &mut f64, &mut f64),
+    rate: f64,
+) -> Result<(), YawError> {
+    let (Some(m), Some(Heading::Centre { .. } | Heading::Outward { .. } | Heading::Travel)) =
+        (ph.motion, heading)
+    else {
+        return Ok(());
+    };
+    let turn = m.yaw_turn();
+    let start = ph.start_s + ph.transition_s;
+    let end = start + m.duration_s;
+    if turn == 0.0 || end - *free_s < MIN_SEGMENT_S {
+        return Ok(());
+    }
+    let begin = if start - *free_s < MIN_SEGMENT_S {
+        *free_s
+    } else {
+        start.max(*free_s)
+    };
+    let need = PEAK_VEL * turn.abs() / (end - begin);
+    if need > rate * (1.0 + 1e-9) {
+        return Err(YawError::FollowTooFast {
+            phase: k,
+            name: ph.name.clone(),
+            turn_deg: turn.to_degrees(),
+            duration_s: m.duration_s,
+            rate_deg_s: need.to_degrees(),
+            limit_deg_s: rate.to_degrees(),
+        });
+    }
+    if begin > *free_s {
+        track.push(steady(*free_s, begin, *yaw));
+    }
+    track.push(YawSegment {
+        t0: begin,
+        duration_s: end - begin,
+        y0: *yaw,
+        y1: *yaw + turn,
+    });
+    *yaw += turn;
+    *free_s = end;
+    Ok(())
 }
 
 fn steady(t0: f64, t1: f64, yaw: f64) -> YawSegment {

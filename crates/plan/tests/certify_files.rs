@@ -25,6 +25,7 @@ fn seg(t0: f64, duration_s: f64, p0: [f64; 3], p1: [f64; 3]) -> SegmentFile {
         p0,
         p1,
         coefficients: Some(blend_coefficients(p0, p1)),
+        turn: None,
     }
 }
 

@@ -37,6 +37,7 @@ fn a_plan(offsets: &[(f64, f64, f64)], holds: &[f64]) -> aeroswarm_plan::Plan {
             transition_s: None,
             hold_s,
             arrive_at_s: None,
+            motion: None,
         })
         .collect();
     aeroswarm_plan::plan(&PlanInput {

@@ -274,6 +274,7 @@ pub fn plan_command(
             transition_s: cmd.transition_s,
             hold_s: 0.0,
             arrive_at_s: None,
+            motion: None,
         }],
         envelope: cfg.envelope.clone(),
         check_transitions: true,

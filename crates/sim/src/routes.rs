@@ -118,6 +118,7 @@ mod tests {
                         duration_s: 2.0,
                         p0: Vec3::new(d as f64, s as f64, 0.0),
                         p1: Vec3::new(d as f64, s as f64 + 1.0, 1.0),
+                        turn: None,
                     })
                     .collect()
             })

@@ -35,12 +35,14 @@ pub fn hold_grid(n: usize) -> Plan {
                     duration_s: 2.0,
                     p0: start,
                     p1: slot,
+                    turn: None,
                 },
                 Quintic {
                     t0: 2.0,
                     duration_s: 1e6,
                     p0: slot,
                     p1: slot,
+                    turn: None,
                 },
             ]
         })

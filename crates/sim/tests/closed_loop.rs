@@ -52,6 +52,7 @@ fn show(n: usize) -> Plan {
                 transition_s: None,
                 hold_s: 3.0,
                 arrive_at_s: None,
+                motion: None,
             },
             PhaseInput {
                 name: "sphere".into(),
@@ -59,6 +60,7 @@ fn show(n: usize) -> Plan {
                 transition_s: None,
                 hold_s: 3.0,
                 arrive_at_s: None,
+                motion: None,
             },
         ],
         envelope: Envelope::new(Separation::sphere(1.5), LIMITS),
@@ -249,12 +251,14 @@ fn crossing() -> Plan {
                     duration_s: 12.0,
                     p0: a,
                     p1: b,
+                    turn: None,
                 },
                 Quintic {
                     t0: 12.0,
                     duration_s: 4.0,
                     p0: b,
                     p1: b,
+                    turn: None,
                 },
             ]);
         }
@@ -373,12 +377,14 @@ fn obstacles_are_avoided_in_closed_loop() {
                     duration_s: 14.0,
                     p0: a,
                     p1: b,
+                    turn: None,
                 },
                 Quintic {
                     t0: 14.0,
                     duration_s: 3.0,
                     p0: b,
                     p1: b,
+                    turn: None,
                 },
             ]
         })
@@ -425,18 +431,21 @@ fn route_show(n: usize) -> Plan {
             duration_s: 20.0,
             p0: a,
             p1: b,
+            turn: None,
         },
         Quintic {
             t0: 20.0,
             duration_s: 16.0,
             p0: b,
             p1: c,
+            turn: None,
         },
         Quintic {
             t0: 36.0,
             duration_s: 14.0,
             p0: c,
             p1: c,
+            turn: None,
         },
     ]];
     let offs =
@@ -448,6 +457,7 @@ fn route_show(n: usize) -> Plan {
             duration_s: 50.0,
             p0: s,
             p1: s,
+            turn: None,
         }]);
     }
     Plan {
@@ -650,6 +660,7 @@ fn stacked_pair(separation: Separation) -> Report {
             duration_s: 5.0,
             p0: p,
             p1: p,
+            turn: None,
         }]
     };
     let p = Plan {

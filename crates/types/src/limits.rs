@@ -247,3 +247,6 @@ fn fmt(v: f64) -> String {
         format!("{v}")
     }
 }
+
+/// Largest angle a moving hold turns a formation through (rad): a hundred turns.
+pub const MAX_TURN_RAD: f64 = 200.0 * std::f64::consts::PI;

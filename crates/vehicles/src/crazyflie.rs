@@ -315,6 +315,7 @@ pub fn pieces(
                     duration_s: last.duration,
                     p0: last.p0,
                     p1: last.p1,
+                    turn: None,
                 });
                 continue;
             }

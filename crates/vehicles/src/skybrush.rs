@@ -393,7 +393,7 @@ mod tests {
             dur10 in 10u32..900,
             tol in 0.001f64..0.05,
         ) {
-            let q = Quintic { t0: 2.0, duration_s: f64::from(dur10) / 10.0, p0: Vec3::new(1.0, 2.0, 3.0), p1: Vec3::new(1.0, 2.0, 3.0) + Vec3::from(d) };
+            let q = Quintic { t0: 2.0, duration_s: f64::from(dur10) / 10.0, p0: Vec3::new(1.0, 2.0, 3.0), p1: Vec3::new(1.0, 2.0, 3.0) + Vec3::from(d), turn: None };
             let pieces = bezier_pieces(&q, tol, f64::NEG_INFINITY);
             prop_assert!((pieces.last().unwrap().t1 - q.t1()).abs() < 1e-12);
             let mut worst = 0.0f64;
@@ -426,6 +426,7 @@ mod tests {
                 duration_s: dur,
                 p0: Vec3::zeros(),
                 p1: Vec3::new(0.0, 0.0, 5e-5),
+                turn: None,
             };
             let pieces = bezier_pieces(&q, 0.01, f64::NEG_INFINITY);
             let mut last = ms(t0);

@@ -54,6 +54,7 @@ fn plan(legs: usize, hold: f64, hop: f64) -> Plan {
             duration_s: 2.0,
             p0,
             p1,
+            turn: None,
         });
         t += 2.0;
         segs.push(Quintic {
@@ -61,6 +62,7 @@ fn plan(legs: usize, hold: f64, hop: f64) -> Plan {
             duration_s: hold,
             p0: p1,
             p1,
+            turn: None,
         });
         t += hold;
         // A second hold right after: merged into one piece.
@@ -69,6 +71,7 @@ fn plan(legs: usize, hold: f64, hop: f64) -> Plan {
             duration_s: hold,
             p0: p1,
             p1,
+            turn: None,
         });
         t += hold;
     }
@@ -130,6 +133,7 @@ fn pair(gap: f64) -> Plan {
         duration_s: p.duration_s,
         p0: beside,
         p1: beside,
+        turn: None,
     }]);
     p
 }

@@ -512,6 +512,7 @@ mod tests {
                 duration_s: 30.0,
                 p0: a[d],
                 p1: b[col[d]],
+                turn: None,
             })
             .collect();
         let proof = LegProof {
@@ -650,6 +651,7 @@ mod tests {
                     transition_s: None,
                     hold_s: 4.0,
                     arrive_at_s: None,
+                    motion: None,
                 },
                 PhaseInput {
                     name: "wide".into(),
@@ -657,6 +659,7 @@ mod tests {
                     transition_s: None,
                     hold_s: 4.0,
                     arrive_at_s: None,
+                    motion: None,
                 },
                 PhaseInput {
                     name: "back".into(),
@@ -664,6 +667,7 @@ mod tests {
                     transition_s: None,
                     hold_s: 0.0,
                     arrive_at_s: None,
+                    motion: None,
                 },
             ],
             envelope: Envelope::new(

@@ -440,6 +440,7 @@ mod tests {
                 duration_s: 1.3,
                 p0: slot,
                 p1: up,
+                turn: None,
             };
             segs[1] = Quintic {
                 t0: t1 + 1.3,
