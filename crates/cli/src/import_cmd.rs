@@ -207,7 +207,7 @@ pub fn import(file: &Path, o: &ImportOpts) -> Result<()> {
     let yaw_text = match (yaw.drones, yaw.limit_deg_s) {
         (0, _) => String::new(),
         (k, Some(l)) => format!(
-            "; yaw of {k} drones at most {:.2}°/s against {l}°/s{}",
+            "; yaw of {k} drones at most {:.2}°/s against {l:.2}°/s{}",
             yaw.peak_deg_s,
             if yaw.violations.is_empty() {
                 ""

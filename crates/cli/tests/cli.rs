@@ -2908,3 +2908,151 @@ fn imported_shows_are_checked_against_no_fly_volumes() {
         "{e}"
     );
 }
+
+/// The show that uses every feature (`examples/finale.toml`: light programs, cues on a beat
+/// grid, headings, a turning ring, a drifting picture, a rolling wheel, a no-fly tower):
+/// planned and certified, its moving holds rigid, simulated, rendered, exported to every
+/// format and read back — the `.skyc` re-certified with the tower and the Crazyswarm2 pieces
+/// evaluated by an independent reader — each within its format's precision of the plan.
+#[test]
+fn a_show_with_every_feature_plans_flies_renders_exports_and_imports() {
+    use aeroswarm_types::Vec3;
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan");
+    plan_ok("examples/finale.toml", &plan, "5");
+    let cert = json(&plan.join("certificate.json"));
+    assert_eq!(cert["certified"], true, "{cert}");
+    assert!(cert["no_fly_distance_m"].as_f64().unwrap() >= 2.0);
+    assert!(cert["max_yaw_rate_rad_s"].as_f64().unwrap() > 0.0);
+    let summary = json(&plan.join("plan.json"));
+    let phases = summary["phases"].as_array().unwrap();
+    let phase = |name: &str| phases.iter().find(|p| p["name"] == name).unwrap().clone();
+    let (ring, wheel) = (phase("ring"), phase("wheel"));
+    // The cues on the beat grid (120 bpm from 0.5 s): 12 s, and beat 114 = 57.5 s.
+    let arrive = |p: &serde_json::Value| {
+        p["start_s"].as_f64().unwrap() + p["transition_s"].as_f64().unwrap()
+    };
+    assert!((arrive(&ring) - 12.0).abs() < 1e-6 && (arrive(&wheel) - 57.5).abs() < 1e-6);
+    let turned = ring["motion"]["angle_rad"].as_f64().unwrap();
+    assert!((turned - std::f64::consts::PI).abs() < 1e-12, "{ring}");
+    // Read with the library: the ring turns half round about its centre rigidly (every drone
+    // ends opposite where it arrived) and the wheel about the north axis.
+    let file: aeroswarm_plan::file::TrajectoriesFile =
+        serde_json::from_slice(&std::fs::read(plan.join("trajectories.json")).unwrap()).unwrap();
+    let (p, _) = file.to_plan().unwrap();
+    let t0 = arrive(&ring);
+    for d in 0..24 {
+        let (a, b) = (p.sample(d, t0).position, p.sample(d, t0 + 16.0).position);
+        let c = Vec3::new(0.0, 0.0, 15.0);
+        assert!((b - (2.0 * c - a)).xy().norm() < 1e-9 && (b.z - a.z).abs() < 1e-9);
+        let mid = p.sample(d, t0 + 8.0).position;
+        assert!(((mid - c).xy().norm() - 10.0).abs() < 1e-9);
+    }
+    let tw = arrive(&wheel);
+    for d in 0..24 {
+        let (a, b) = (p.sample(d, tw).position, p.sample(d, tw + 12.0).position);
+        // 108° about +y through the wheel's centre: y and the distance from the centre kept.
+        let c = Vec3::new(0.0, 0.0, 20.0);
+        assert!((a.y - b.y).abs() < 1e-9 && ((a - c).norm() - (b - c).norm()).abs() < 1e-9);
+        let cos = (a - c).dot(&(b - c)) / (a - c).norm_squared();
+        assert!((cos - 108f64.to_radians().cos()).abs() < 1e-9, "{cos}");
+    }
+    // Flown with the controllers, then drawn.
+    let sim = dir.path().join("sim");
+    let o = run(&[
+        "sim",
+        "examples/finale.toml",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("separation 1.5 m kept"),
+        "{}",
+        text(&o.stdout)
+    );
+    let o = run(&["render", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(sim.join("swarm.gif").is_file() && sim.join("metrics.png").is_file());
+    let html = plan.join("viewer.html");
+    let o = run(&[
+        "view",
+        plan.to_str().unwrap(),
+        "--out",
+        html.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    // Every export.
+    let out = dir.path().join("out");
+    let path = |f: &str| out.join(f).to_str().unwrap().to_string();
+    let o = run(&[
+        "export",
+        plan.to_str().unwrap(),
+        "--crazyflie",
+        &path("cf"),
+        "--csv",
+        &path("csv"),
+        "--kml",
+        &path("show.kml"),
+        "--geojson",
+        &path("show.geojson"),
+        "--origin",
+        "47.0,8.0,400",
+        "--skyc",
+        &path("show.skyc"),
+        "--vviz",
+        &path("show.vviz"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    for f in ["show.kml", "show.geojson", "show.vviz", "csv/drone_0.csv"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // The Crazyswarm2 pieces, read back by the format's rules: within the fit's tolerance of
+    // the plan through the turns, at 100 Hz.
+    for d in [0, 11, 23] {
+        let rows = std::fs::read_to_string(out.join(format!("cf/drone_{d}.csv"))).unwrap();
+        let mut t0 = p.segments[d][0].t0;
+        let mut worst = 0.0f64;
+        for line in rows.lines().skip(1) {
+            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            let poly = |a: usize, t: f64| (0..8).rev().fold(0.0, |s, k| s * t + v[1 + 8 * a + k]);
+            let steps = (v[0] * 100.0).ceil() as usize;
+            for k in 0..=steps {
+                let t = v[0] * k as f64 / steps.max(1) as f64;
+                let got = Vec3::new(poly(0, t), poly(1, t), poly(2, t));
+                worst = worst.max((got - p.sample(d, t0 + t).position).norm());
+            }
+            t0 += v[0];
+        }
+        assert!(worst < 0.05, "drone {d}: {worst} m");
+    }
+    // The .skyc read back and certified again, the tower included.
+    let vol = dir.path().join("tower.toml");
+    std::fs::write(
+        &vol,
+        "no_fly_clearance = 2.0\n[[no_fly]]\nkind = \"cylinder\"\ncentre = [0.0, -22.0]\nradius = 2.0\nz = [0.0, 32.0]\n",
+    )
+    .unwrap();
+    let imp = dir.path().join("imported");
+    let o = run(&[
+        "import",
+        &path("show.skyc"),
+        "--out",
+        imp.to_str().unwrap(),
+        "--no-fly",
+        vol.to_str().unwrap(),
+        "--csv-rate",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("CERTIFIED"), "{}", text(&o.stdout));
+    let positions = std::fs::read_to_string(imp.join("positions.csv")).unwrap();
+    let mut worst = 0.0f64;
+    for line in positions.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let got = Vec3::new(v[2], v[3], v[4]);
+        worst = worst.max((got - p.sample(v[0] as usize, v[1]).position).norm());
+    }
+    // The export's 0.01 m fit and the file's millimetres.
+    assert!(worst < 0.012, "imported positions stray {worst} m");
+}

@@ -156,6 +156,10 @@ pub struct PhaseSummary {
     /// headings with; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading: Option<aeroswarm_plan::yaw::Heading>,
+    /// How the formation moves over the start of its hold (a replan flies it again when the
+    /// loss comes before it); absent for a still hold.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<aeroswarm_plan::Motion>,
     /// Assignment, peaks and colours (only for a planned show's phases).
     #[serde(flatten)]
     pub details: Option<PhaseDetails>,
@@ -229,6 +233,7 @@ impl PhaseSummary {
             transition_certified: ph.transition_certified,
             formation: ph.formation,
             heading: ph.heading,
+            motion: ph.motion,
             details: None,
         }
     }
@@ -906,6 +911,7 @@ impl PlanFolder {
                 transition_certified: ph.transition_certified,
                 formation: ph.formation,
                 heading: ph.heading,
+                motion: ph.motion,
                 ..aeroswarm_plan::Phase::timed(&ph.name, ph.start_s, ph.transition_s, ph.hold_s, n)
             })
             .collect();

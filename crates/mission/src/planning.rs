@@ -104,7 +104,7 @@ pub fn plan_input(l: &Loaded) -> PlanInput {
                 },
                 hold_s: f.hold_s,
                 arrive_at_s: f.arrive_at_s,
-                motion: None,
+                motion: f.motion,
             })
             .collect(),
         envelope: envelope_of(&l.raw),

@@ -498,13 +498,7 @@ impl Parked {
             .segments
             .iter()
             .flatten()
-            .map(|q| {
-                if q.turn.is_some() {
-                    q.bounds().min.z
-                } else {
-                    q.p0.z.min(q.p1.z)
-                }
-            })
+            .map(Quintic::lowest_z)
             .fold(f64::INFINITY, f64::min);
         let windows = plan
             .segments

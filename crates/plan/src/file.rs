@@ -279,7 +279,7 @@ impl TrajectoriesFile {
         let floor = segments
             .iter()
             .flatten()
-            .map(|q| q.p0.z.min(q.p1.z))
+            .map(Quintic::lowest_z)
             .fold(f64::INFINITY, f64::min);
         if let Some(g) = self.limits.ground_z_m
             && g > floor + 1e-6

@@ -180,6 +180,16 @@ impl Quintic {
         (s, bend / (k * k) as f64)
     }
 
+    /// The lowest the path goes (m): the lower end when straight, its bounds' floor when
+    /// turning.
+    pub fn lowest_z(&self) -> f64 {
+        if self.turn.is_some() {
+            self.bounds().min.z
+        } else {
+            self.p0.z.min(self.p1.z)
+        }
+    }
+
     /// The box the path stays in (m): the ends when straight, the chords' points widened by
     /// their error bound when turning.
     pub fn bounds(&self) -> aeroswarm_types::Aabb {

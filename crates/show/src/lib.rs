@@ -15,6 +15,7 @@ pub mod diag;
 pub mod io;
 pub mod load;
 pub mod model;
+mod motion;
 pub mod parking;
 pub mod source;
 

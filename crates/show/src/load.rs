@@ -83,6 +83,8 @@ pub struct Formation {
     pub flying: usize,
     /// Where the drones face here; `None` keeps the heading they have.
     pub heading: Option<Heading>,
+    /// How the formation moves during its hold; `None` for a still hold.
+    pub motion: Option<aeroswarm_plan::Motion>,
 }
 
 /// A formation's checked heading.
@@ -314,7 +316,7 @@ fn line_col_to_offset(text: &str, line: usize, col: usize) -> usize {
     text.len()
 }
 
-struct Ctx<'a> {
+pub(crate) struct Ctx<'a> {
     text: &'a str,
     path: &'a Path,
     spans: Option<TomlSpans>,
@@ -338,11 +340,16 @@ impl Ctx<'_> {
         }
         d
     }
-    fn error(&mut self, key: &str, message: impl Into<String>) {
+    pub(crate) fn error(&mut self, key: &str, message: impl Into<String>) {
         let d = self.diag(Severity::Error, key, message.into(), None);
         self.diags.push(d);
     }
-    fn error_help(&mut self, key: &str, message: impl Into<String>, help: impl Into<String>) {
+    pub(crate) fn error_help(
+        &mut self,
+        key: &str,
+        message: impl Into<String>,
+        help: impl Into<String>,
+    ) {
         let d = self.diag(Severity::Error, key, message.into(), Some(help.into()));
         self.diags.push(d);
     }
@@ -1161,6 +1168,22 @@ fn check_formation(
         }
     }
     let heading = check_heading(&key, f, &points[..n], cx)?;
+    let motion = match &f.motion {
+        Some(spec) => Some(crate::motion::check(
+            &crate::motion::Ask {
+                key: &key,
+                name: &name,
+                spec,
+                pattern: &points[..n],
+                spares: n < fleet,
+                hold_s: hold,
+                heading: heading.as_ref(),
+            },
+            limits,
+            cx,
+        )?),
+        None => None,
+    };
     Some(Formation {
         name,
         points,
@@ -1172,6 +1195,7 @@ fn check_formation(
         arrive_at_s: None,
         flying: n,
         heading,
+        motion,
     })
 }
 

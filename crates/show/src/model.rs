@@ -325,6 +325,49 @@ pub struct FormationSpec {
     /// A fixed heading in degrees (ENU: 0 east, 90 north), instead of `heading`.
     #[serde(default)]
     pub heading_deg: Option<f64>,
+    /// How the formation moves during its hold, as one rigid body: a turn about an axis
+    /// and a drift.
+    #[serde(default)]
+    pub motion: Option<MotionSpec>,
+}
+
+/// A formation's `motion`: over the first `duration` of the hold (default all of it) the
+/// formation turns about `axis` through `about` by `degrees` (or at `rate_dps` on average)
+/// and moves by `translate` (or at `velocity` on average), starting and ending at rest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// The turn's axis: `"x"`, `"y"`, `"z"` (default) or a direction `[x, y, z]`.
+    #[serde(default)]
+    pub axis: Option<AxisSpec>,
+    /// How far it turns (degrees, counter-clockwise seen from the axis' tip).
+    #[serde(default)]
+    pub degrees: Option<f64>,
+    /// Or its average turn rate (degrees per second).
+    #[serde(default)]
+    pub rate_dps: Option<f64>,
+    /// A point of the axis (m, ENU); default the formation's centre.
+    #[serde(default)]
+    pub about: Option<[f64; 3]>,
+    /// How far it moves (m, ENU).
+    #[serde(default)]
+    pub translate: Option<[f64; 3]>,
+    /// Or its average velocity (m/s, ENU).
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
+    /// How long the motion takes (s); default the whole hold.
+    #[serde(default)]
+    pub duration: Option<f64>,
+}
+
+/// An axis by name or as a direction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, expecting = "\"x\", \"y\", \"z\" or a direction [x, y, z]")]
+pub enum AxisSpec {
+    /// A world axis.
+    Named(Axis),
+    /// A direction (normalised).
+    Vector([f64; 3]),
 }
 
 /// A formation's `heading`: a yaw in radians, or a rule.

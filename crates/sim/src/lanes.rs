@@ -22,7 +22,7 @@ use crate::engine::ControllerKind;
 use crate::routes::Routes;
 use aeroswarm_control::pid::pid_lanes;
 use aeroswarm_control::track::track_lanes;
-use aeroswarm_plan::quintic::eval_lanes;
+use aeroswarm_plan::quintic::{Quintic, eval_lanes};
 use aeroswarm_types::Vec3;
 use aeroswarm_types::lanes::{F64x4, extract, replace};
 use nalgebra::Vector3;
@@ -49,6 +49,8 @@ struct Packet {
     duration_s: F64x4,
     p0: V4,
     p1: V4,
+    /// Lanes whose segment turns (a moving hold), evaluated one by one.
+    turning: [Option<Quintic>; L],
 }
 
 /// Whether a run's model and controller have a lane form here.
@@ -147,6 +149,7 @@ fn run_block<C, F>(
                 duration_s: F64x4::splat(1.0),
                 p0: zero,
                 p1: zero,
+                turning: [None; L],
             };
             for l in 0..L {
                 let o = lane(k * L + l);
@@ -174,6 +177,7 @@ fn run_block<C, F>(
                 pk.duration_s.replace(l, q.duration_s);
                 replace(&mut pk.p0, l, q.p0);
                 replace(&mut pk.p1, l, q.p1);
+                pk.turning[l] = q.turn.is_some().then_some(*q);
             }
         }
         let end = s + t_refs[s..]
@@ -184,7 +188,15 @@ fn run_block<C, F>(
         for &t_ref in &t_refs[s..end] {
             let t_ref = F64x4::splat(t_ref);
             for pk in packets.iter_mut() {
-                let r = eval_lanes(pk.t0, pk.duration_s, pk.p0, pk.p1, t_ref);
+                let mut r = eval_lanes(pk.t0, pk.duration_s, pk.p0, pk.p1, t_ref);
+                for (l, q) in pk.turning.iter().enumerate() {
+                    if let Some(q) = q {
+                        let (p, v, a) = q.eval(t_ref.extract(l));
+                        replace(&mut r.0, l, p);
+                        replace(&mut r.1, l, v);
+                        replace(&mut r.2, l, a);
+                    }
+                }
                 let a = command(&mut pk.state, pk.position, pk.velocity, r);
                 pk.energy += advance(&mut pk.position, &mut pk.velocity, a, r);
             }

@@ -95,7 +95,11 @@ impl Routes {
 /// Segment `q`'s reference at `t`.
 #[inline(always)]
 fn eval(q: &Quintic, t: f64) -> Reference {
-    let (position, velocity, acceleration) = eval_lanes(q.t0, q.duration_s, q.p0, q.p1, t);
+    let (position, velocity, acceleration) = if q.turn.is_none() {
+        eval_lanes(q.t0, q.duration_s, q.p0, q.p1, t)
+    } else {
+        q.eval(t)
+    };
     Reference {
         position,
         velocity,

@@ -2,8 +2,10 @@
 //! yaw^0,…,yaw^7`, each axis a 7th-order polynomial in the piece's own time (seconds from its
 //! start), as `uav_trajectory.py` reads and `upload_trajectory` sends.
 //!
-//! A planned segment is a rest-to-rest quintic, so it is exactly one piece (its coefficients in
-//! seconds, `c₆ = c₇ = 0`). The Crazyflie keeps trajectories in 4 KiB of memory, 132 bytes per
+//! A planned straight segment is a rest-to-rest quintic, so it is exactly one piece (its
+//! coefficients in seconds, `c₆ = c₇ = 0`); a turning one (a moving hold) is cut into pieces of
+//! at most ¾ rad, each the quintic with the turn's position, velocity and acceleration at both
+//! ends, counted as refitted. The Crazyflie keeps trajectories in 4 KiB of memory, 132 bytes per
 //! piece ([`MAX_PIECES`] = 31): consecutive holds at one point become one piece, and if a drone
 //! still has too many, adjacent pieces are refitted as one, keeping position, velocity and
 //! acceleration exact at both ends (`p₀ + Δ s(u) + u³(1−u)³(α + βu)` per axis, `α, β` by least
@@ -21,9 +23,10 @@
 //! are written ([`certify_pieces`]): a bound on how far each piece can be from the plan over
 //! continuous time — the worst error at 1 kHz samples plus `M h²/8` between them, `M` bounding
 //! the error's second derivative (the piece's, from its coefficients, plus the plan's certified
-//! acceleration) — then the plan certified with its separation scaled by `1 + 2ε/min(h, v)` and
-//! its geofence and ceiling moved in by `ε`: two drones each within `ε` of a plan that keeps
-//! that larger ellipsoid keep the real one. The pieces' own speed and acceleration, bounded the
+//! acceleration) — then the plan certified with its separation scaled by `1 + 2ε/min(h, v)`:
+//! two drones each within `ε` of a plan that keeps that larger ellipsoid keep the real one; the
+//! refitted pieces' own range (sampled, widened by `M h²/8`) is checked against the geofence
+//! and the ceiling. The pieces' own speed and acceleration, bounded the
 //! same way, are checked against the limits. The bound is for the pieces as written (f64);
 //! the Crazyflie evaluates them in f32, which adds rounding of the order of 10⁻⁵ m not counted
 //! here.
@@ -223,6 +226,31 @@ fn yaw_coefficients(plan: &Plan, d: usize, t0: f64, duration: f64) -> Option<[f6
     }
 }
 
+/// The part `[ta, tb]` of segment `q` as the quintic with `q`'s position, velocity and
+/// acceleration at both ends (per axis in seconds from `ta`).
+fn hermite_piece(q: &Quintic, ta: f64, tb: f64) -> Piece {
+    let h = tb - ta;
+    let (p0, v0, a0) = q.eval(ta);
+    let (p1, v1, a1) = q.eval(tb);
+    let mut coef = [[0.0; 8]; 4];
+    for (a, c) in coef.iter_mut().take(3).enumerate() {
+        let (dp, sv, dv) = (p1[a] - p0[a], v0[a], v1[a]);
+        c[0] = p0[a];
+        c[1] = sv;
+        c[2] = a0[a] / 2.0;
+        c[3] = (20.0 * dp - (8.0 * dv + 12.0 * sv) * h - (3.0 * a0[a] - a1[a]) * h * h)
+            / (2.0 * h.powi(3));
+        c[4] = (-30.0 * dp + (14.0 * dv + 16.0 * sv) * h + (3.0 * a0[a] - 2.0 * a1[a]) * h * h)
+            / (2.0 * h.powi(4));
+        c[5] = (12.0 * dp - 6.0 * (dv + sv) * h - (a0[a] - a1[a]) * h * h) / (2.0 * h.powi(5));
+    }
+    Piece {
+        duration: h,
+        coef,
+        refitted: true,
+    }
+}
+
 /// A span of the plan: start time, duration, and the positions it must follow.
 #[derive(Debug, Clone)]
 struct Span {
@@ -299,10 +327,36 @@ pub fn pieces(
                 .filter(|&c| c > q.t0 + 1e-6 && c < q.t1() - 1e-6),
         );
         edges.push(q.t1());
+        if let Some(t) = q.turn {
+            // A turn is no polynomial: pieces of at most ¾ rad of it, each a quintic with the
+            // turn's position, velocity and acceleration at both ends (refitted, so measured
+            // and certified like any refit).
+            let k = ((t.angle_rad.abs() / 0.75).ceil() as usize).max(1);
+            edges = (0..=k)
+                .map(|i| q.t0 + q.duration_s * i as f64 / k as f64)
+                .collect();
+            edges.extend(
+                cuts.iter()
+                    .copied()
+                    .filter(|&c| c > q.t0 + 1e-6 && c < q.t1() - 1e-6),
+            );
+            edges.sort_by(f64::total_cmp);
+            edges.dedup_by(|b, a| *b - *a < 1e-6);
+        }
         for w in edges.windows(2) {
             let (ta, tb) = (w[0], w[1]);
             let (p0, p1) = (plan.sample(d, ta).position, plan.sample(d, tb).position);
-            let hold = (q.p1 - q.p0).norm() < 1e-9;
+            if q.turn.is_some() {
+                spans.push(Span {
+                    t0: ta,
+                    duration: tb - ta,
+                    p0,
+                    p1,
+                    piece: hermite_piece(q, ta, tb),
+                });
+                continue;
+            }
+            let hold = q.is_hold();
             if let Some(last) = spans.last_mut()
                 && hold
                 && (last.p1 - last.p0).norm() < 1e-9
@@ -334,8 +388,11 @@ pub fn pieces(
         // Parked as the certificate counts it: at rest, within a micrometre of the ground.
         let parked =
             |s: &Span| (s.p1 - s.p0).norm() < 1e-9 && ground_z.is_some_and(|g| s.p0.z <= g + 1e-6);
+        // A refit is rest to rest: only spans that start and end at rest are merged.
+        let rest = |t: f64| plan.sample(d, t).velocity.norm() < 1e-9;
         let best = (0..spans.len() - 1)
             .filter(|&i| !parked(&spans[i]) && !parked(&spans[i + 1]))
+            .filter(|&i| rest(spans[i].t0) && rest(spans[i + 1].t0 + spans[i + 1].duration))
             .filter(|&i| {
                 let (a, b) = (&spans[i], &spans[i + 1]);
                 yaw_coefficients(plan, d, a.t0, a.duration + b.duration).is_some()
@@ -473,6 +530,33 @@ pub fn bounds(plan: &Plan, d: usize, pieces: &[Piece], plan_accel_mps2: f64) -> 
     b
 }
 
+/// Where a refitted piece of `pieces` (starting at `t0`) may leave `envelope`'s geofence or
+/// ceiling, if anywhere: `(time, position)`. Each piece is sampled at 1 kHz or finer and its
+/// range widened by `M·h²/8` (`M` bounding its second derivative, [`derivative_bound`]), the
+/// most a polynomial strays from its samples' chords.
+fn outside(pieces: &[Piece], t0: f64, envelope: &Envelope) -> Option<(f64, Vec3)> {
+    let mut start = t0;
+    for p in pieces {
+        if p.refitted {
+            let steps = ((p.duration * 1000.0).ceil() as usize).max(1);
+            let h = p.duration / steps as f64;
+            let margin = derivative_bound(p, 2) * h * h / 8.0;
+            for k in 0..=steps {
+                let t = p.duration * k as f64 / steps as f64;
+                let q = p.eval(t);
+                let fenced = envelope.geofence.is_none_or(|f| {
+                    (0..3).all(|a| q[a] - margin >= f.min[a] && q[a] + margin <= f.max[a])
+                });
+                if !fenced || q.z + margin > envelope.altitude_ceiling_m {
+                    return Some((start + t, q));
+                }
+            }
+        }
+        start += p.duration;
+    }
+    None
+}
+
 /// How pieces are fitted: how far a refit may stray from the plan, and by what fraction its
 /// speed and acceleration may exceed the plan's limits (a transition timed by the planner runs
 /// at its limit, and a piece fitted over it and the hold after overshoots a little; the
@@ -561,12 +645,25 @@ pub fn certify_pieces(
     }
     let sep = envelope.separation;
     let scale = 1.0 + 2.0 * eps / sep.horizontal_m.min(sep.vertical_m);
-    let mut narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
-    if let Some(f) = narrowed.geofence.as_mut() {
-        f.min += Vec3::repeat(eps);
-        f.max -= Vec3::repeat(eps);
+    // The geofence and the ceiling are checked on the refitted pieces themselves (the exact
+    // ones are the plan's own segments, which the certificate checks): narrowing the fence by
+    // the deviation would put a drone parked on a fence's floor outside it.
+    for (d, ps) in pieces.iter().enumerate() {
+        if let Some((t, p)) = outside(ps, plan.segments[d].first().map_or(0.0, |q| q.t0), envelope)
+        {
+            return Err(ExportError::RefitNotCertified {
+                deviation_m: eps,
+                scale,
+                clearance: f64::NAN,
+                pair: [d, d],
+                time_s: t,
+                first: format!(
+                    "a refitted piece of drone {d} leaves the geofence or the ceiling near {p:?}"
+                ),
+            });
+        }
     }
-    narrowed.altitude_ceiling_m -= eps;
+    let narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
     let certificate = aeroswarm_plan::certify(plan, &narrowed);
     if !certificate.certified {
         return Err(ExportError::RefitNotCertified {

@@ -86,12 +86,11 @@ pub const ACCEL_SLACK: f64 = 0.02;
 /// `q` as cubic pieces within `tol_m` of it, no control point below `floor` (so no piece
 /// goes below it: a Bézier curve stays in its control points' hull).
 pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
-    let d = q.p1 - q.p0;
     let (start, end) = (ms(q.t0), ms(q.t1()));
     // Skybrush's loader takes segments of 1 ms to 65.535 s: long holds and transitions are
     // cut into pieces of at most a minute, holds shorter than a millisecond dropped.
     let minutes = ((end - start) / 60.0).ceil().max(1.0) as usize;
-    if d.norm() == 0.0 {
+    if q.is_hold() {
         let cuts: Vec<f64> = (0..=minutes)
             .map(|i| ms(start + (end - start) * i as f64 / minutes as f64))
             .collect();
@@ -103,9 +102,12 @@ pub fn bezier_pieces(q: &Quintic, tol_m: f64, floor: f64) -> Vec<BezierPiece> {
     }
     // Enough pieces for the position (error ≤ |Δ|·360·h⁴/384) and for the acceleration, whose
     // error (≤ |Δ|·30·h²/T²) must stay within ACCEL_SLACK of the quintic's peak (5.77·|Δ|/T²).
-    let for_position = (d.norm() * 360.0 / 384.0 / tol_m.max(1e-6)).powf(0.25);
+    let for_position = (q.path_rate() * 360.0 / 384.0 / tol_m.max(1e-6)).powf(0.25);
     let for_accel = (30.0 / 5.77 / ACCEL_SLACK).sqrt();
-    let k = (for_position.max(for_accel).ceil() as usize).max(minutes);
+    // A turn also in pieces of at most 1/8 rad, where a cubic strays from the arc by about
+    // ρ·2⁻¹²/384 (the certificate measures the curves as written either way).
+    let for_turn = q.turn.map_or(0.0, |t| 8.0 * t.angle_rad.abs());
+    let k = (for_position.max(for_accel).max(for_turn).ceil() as usize).max(minutes);
     // Knots on whole milliseconds, the segment's ends too (the previous piece ended at its
     // start rounded the same way), none closer than half a millisecond to another.
     let mut knots: Vec<f64> = (1..k)
@@ -261,7 +263,7 @@ pub fn skyc(
         .segments
         .iter()
         .flatten()
-        .map(|q| q.p0.z.min(q.p1.z))
+        .map(Quintic::lowest_z)
         .fold(f64::INFINITY, f64::min);
     let floor = envelope.geofence.map_or(lowest, |f| f.min.z.min(lowest));
     let pieces: Vec<Vec<BezierPiece>> = (0..n)

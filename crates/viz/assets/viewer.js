@@ -22,10 +22,23 @@
     const off = new Uint32Array(bytes(M.offsets).buffer);
     const seg = new Float32Array(bytes(M.segments).buffer);
     const cursor = new Uint32Array(N);
+    // Turning segments (moving holds): p0 + d·s + (cos Θs − 1)·u + sin Θs·w.
+    const turnIdx = new Uint32Array(bytes(M.turns).buffer);
+    const arcs = new Float32Array(bytes(M.arcs).buffer);
+    const arcOf = new Int32Array(seg.length / 8).fill(-1);
+    turnIdx.forEach((k, i) => { arcOf[k] = 10 * i; });
     const blend = (k, t, out, o) => {
       let u = (t - seg[k]) / seg[k + 1];
       u = u < 0 ? 0 : u > 1 ? 1 : u;
       const s = u * u * u * (10 - 15 * u + 6 * u * u);
+      const r = arcOf[k / 8];
+      if (r >= 0) {
+        const c = Math.cos(arcs[r + 9] * s) - 1, n = Math.sin(arcs[r + 9] * s);
+        for (let a = 0; a < 3; a++) {
+          out[o + a] = seg[k + 2 + a] + arcs[r + a] * s + arcs[r + 3 + a] * c + arcs[r + 6 + a] * n;
+        }
+        return;
+      }
       for (let a = 0; a < 3; a++) out[o + a] = seg[k + 2 + a] + (seg[k + 5 + a] - seg[k + 2 + a]) * s;
     };
     // The first segment that ends at or after t (the last one after the end).

@@ -204,13 +204,19 @@ impl ShowFolder {
     }
 
     /// A box holding the whole plan, padded by 1 m: the box of every segment's ends, since a
-    /// rest-to-rest blend stays on the line between them.
+    /// rest-to-rest blend stays on the line between them (a turning segment's own bounds).
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::repeat(f64::INFINITY);
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);
         for segs in &self.plan.segments {
             for q in segs {
-                for p in [q.p0, q.p1] {
+                let ends = if q.turn.is_some() {
+                    let b = q.bounds();
+                    [b.min, b.max]
+                } else {
+                    [q.p0, q.p1]
+                };
+                for p in ends {
                     lo = lo.inf(&p);
                     hi = hi.sup(&p);
                 }

@@ -101,9 +101,16 @@ pub fn viewer_data(
         Source::Plan => {
             let mut offsets = Vec::with_capacity(n + 1);
             let mut segs = Vec::new();
+            // Turning segments (moving holds): their index and their arc `d, u, w, Θ`.
+            let (mut turn_index, mut arcs) = (Vec::<u8>::new(), Vec::new());
             offsets.push(0u32);
             for d in &folder.plan.segments {
                 for q in d {
+                    if let Some(a) = q.arc() {
+                        turn_index.extend(((segs.len() / 8) as u32).to_le_bytes());
+                        arcs.extend(a.d.iter().chain(&a.u).chain(&a.w).copied());
+                        arcs.push(a.angle);
+                    }
                     segs.extend([
                         q.t0,
                         q.duration_s,
@@ -121,6 +128,8 @@ pub fn viewer_data(
                 "kind": "plan",
                 "offsets": b64(&offsets.iter().flat_map(|o| o.to_le_bytes()).collect::<Vec<u8>>()),
                 "segments": b64(&f32s(segs)),
+                "turns": b64(&turn_index),
+                "arcs": b64(&f32s(arcs)),
             })
         }
         Source::Flown => {

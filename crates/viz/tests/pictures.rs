@@ -84,6 +84,7 @@ fn folder_with(dir: &Path, no_fly: Option<aeroswarm_plan::envelope::NoFly>) {
                 transition_certified: Some(true),
                 formation: Some(k),
                 heading: None,
+                motion: None,
                 details: (k == 0).then(|| aeroswarm_mission::PhaseDetails {
                     min_spacing_m: Some(61f64.sqrt()),
                     requested_transition_s: None,

@@ -13,7 +13,8 @@ use super::{Fleet, OffboardError};
 use crate::geodetic::Origin;
 
 /// The plan as mission items: a waypoint at every segment end (global, relative altitude,
-/// placed with `origin`), holding for the segment's hold time.
+/// placed with `origin`), holding for the segment's hold time. A turning segment (a moving
+/// hold) is flown through waypoints along its arc, its chords within half a metre of it.
 pub fn mission_items(
     plan: &Plan,
     d: usize,
@@ -28,30 +29,51 @@ pub fn mission_items(
         // A move followed by holds at its end: one waypoint with the hold time.
         let mut hold = 0.0;
         let mut j = k + 1;
-        while j < segs.len() && (segs[j].p1 - segs[j].p0).norm() < 1e-9 {
+        while j < segs.len() && segs[j].is_hold() {
             hold += segs[j].duration_s;
             j += 1;
         }
-        let g = origin.to_geodetic(q.p1);
-        items.push(common::MISSION_ITEM_INT_DATA {
-            param1: hold as f32,
-            param2: 0.5,
-            param3: 0.0,
-            param4: f32::NAN,
-            x: (g.lat_deg * 1e7).round() as i32,
-            y: (g.lon_deg * 1e7).round() as i32,
-            z: (g.alt_m - origin.at.alt_m) as f32,
-            seq: items.len() as u16,
-            command: common::MavCmd::MAV_CMD_NAV_WAYPOINT,
-            target_system: system,
-            target_component: 1,
-            frame: common::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
-            current: u8::from(items.is_empty()),
-            autocontinue: 1,
-        });
+        let (blends, _) = q.chords(0.5, 256);
+        for (i, &s) in blends.iter().enumerate().skip(1) {
+            let last = i + 1 == blends.len();
+            items.push(waypoint(
+                origin,
+                if last { q.p1 } else { q.at_blend(s) },
+                if last { hold } else { 0.0 },
+                items.len(),
+                system,
+            ));
+        }
         k = j;
     }
     items
+}
+
+/// One waypoint at `p` (m, ENU), holding `hold` s.
+fn waypoint(
+    origin: &Origin,
+    p: aeroswarm_types::Vec3,
+    hold: f64,
+    seq: usize,
+    system: u8,
+) -> common::MISSION_ITEM_INT_DATA {
+    let g = origin.to_geodetic(p);
+    common::MISSION_ITEM_INT_DATA {
+        param1: hold as f32,
+        param2: 0.5,
+        param3: 0.0,
+        param4: f32::NAN,
+        x: (g.lat_deg * 1e7).round() as i32,
+        y: (g.lon_deg * 1e7).round() as i32,
+        z: (g.alt_m - origin.at.alt_m) as f32,
+        seq: seq as u16,
+        command: common::MavCmd::MAV_CMD_NAV_WAYPOINT,
+        target_system: system,
+        target_component: 1,
+        frame: common::MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        current: u8::from(seq == 0),
+        autocontinue: 1,
+    }
 }
 
 /// Uploads every drone's mission with the MAVLink mission protocol (count → the vehicle

@@ -53,8 +53,30 @@ def plan_positions(traj, t):
         s = segs[i]
         u = min(max((t - s["t0"]) / s["duration_s"], 0.0), 1.0)
         b = u**3 * (10 - 15 * u + 6 * u * u)
-        out.append([s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)])
+        if "turn" in s:
+            out.append(turned(s, b))
+        else:
+            out.append([s["p0"][a] + (s["p1"][a] - s["p0"][a]) * b for a in range(3)])
     return out
+
+
+def rotate(v, k, th):
+    # Rodrigues: v cos θ + (k × v) sin θ + k (k · v)(1 − cos θ).
+    c, s = math.cos(th), math.sin(th)
+    kv = sum(k[a] * v[a] for a in range(3))
+    kx = [k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]]
+    return [v[a] * c + kx[a] * s + k[a] * kv * (1 - c) for a in range(3)]
+
+
+def turned(s, b):
+    # docs/trajectory-format.md: the start's offset from the axis turned by angle·b about it,
+    # plus the translation (what takes the fully turned start to p1) times b.
+    c, k, th = s["turn"]["centre"], s["turn"]["axis"], s["turn"]["angle_rad"]
+    r = [s["p0"][a] - c[a] for a in range(3)]
+    end = rotate(r, k, th)
+    move = [s["p1"][a] - c[a] - end[a] for a in range(3)]
+    now = rotate(r, k, th * b)
+    return [c[a] + now[a] + move[a] * b for a in range(3)]
 
 
 def read_states(path, n):
