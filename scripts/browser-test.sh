@@ -36,9 +36,9 @@ done
 "$bin" view "$work/lights" --source plan --out "$work/lights/viewer-plan.html" >/dev/null
 "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
   "$work/lights/viewer-plan.html" "$work/lights" plan "$art"
-# Headings and no-fly volumes: the heading ticks against trajectories.json's yaw blends, the
-# volumes' wire frames.
-for ex in heading no-fly; do
+# Headings, no-fly volumes and moving holds: the heading ticks against trajectories.json's yaw
+# blends, the volumes' wire frames, the positions through finale.toml's turns.
+for ex in heading no-fly finale; do
   "$bin" plan "examples/$ex.toml" --out "$work/$ex" >/dev/null 2>&1
   "$bin" view "$work/$ex" --source plan --out "$work/$ex/viewer-plan.html" >/dev/null
   "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \

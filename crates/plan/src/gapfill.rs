@@ -493,3 +493,112 @@ fn continue_show(
         certificate: None,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certify::Separation;
+    use crate::motion::Motion;
+    use crate::timeline::PlanLimits;
+    use std::f64::consts::PI;
+
+    /// Twelve drones fly to a ring that turns a third round in its hold, then to a line.
+    fn turning_show() -> (Plan, Envelope) {
+        let ring = |n: usize, r: f64, z: f64| -> Vec<Vec3> {
+            (0..n)
+                .map(|i| {
+                    let a = 2.0 * PI * i as f64 / n as f64;
+                    Vec3::new(r * a.cos(), r * a.sin(), z)
+                })
+                .collect()
+        };
+        let envelope = Envelope::new(
+            Separation::sphere(1.5),
+            PlanLimits {
+                max_speed_horizontal_mps: 8.0,
+                max_speed_vertical_mps: 3.0,
+                max_accel_mps2: 4.0,
+            },
+        );
+        let phase = |name: &str, targets: Vec<Vec3>, motion: Option<Motion>| PhaseInput {
+            name: name.into(),
+            targets,
+            transition_s: None,
+            hold_s: 12.0,
+            arrive_at_s: None,
+            motion,
+        };
+        let spin = Motion {
+            centre: Vec3::new(0.0, 0.0, 20.0),
+            axis: Vec3::z(),
+            angle_rad: 2.0 * PI / 3.0,
+            translate_m: Vec3::zeros(),
+            duration_s: 10.0,
+        };
+        let input = PlanInput {
+            start: ring(12, 6.0, 10.0),
+            phases: vec![
+                phase("ring", ring(12, 8.0, 20.0), Some(spin)),
+                phase(
+                    "line",
+                    (0..12)
+                        .map(|i| Vec3::new(3.0 * i as f64 - 16.5, 5.0, 15.0))
+                        .collect(),
+                    None,
+                ),
+            ],
+            envelope: envelope.clone(),
+            check_transitions: true,
+            objective: crate::assign::Objective::SumSquared,
+        };
+        (plan(&input).unwrap(), envelope)
+    }
+
+    /// Planned again from scratch (a drone parked far away forces it), a loss before the
+    /// turning hold flies the turn again, and a loss during it continues from where the turn
+    /// leaves the formation: continuous, and certified either way.
+    #[test]
+    fn a_replan_keeps_the_turning_hold_and_joins_where_it_leaves_the_fleet() {
+        let (original, envelope) = turning_show();
+        let ring = original
+            .phases
+            .iter()
+            .find(|p| p.name == "ring")
+            .unwrap()
+            .clone();
+        let arrive = ring.start_s + ring.transition_s;
+        for (at, turns) in [(ring.start_s + 1.0, true), (arrive + 4.0, false)] {
+            let input = ReplanInput {
+                parked: vec![Vec3::new(500.0, 500.0, 0.0)],
+                ..ReplanInput::new(3, at, envelope.clone())
+            };
+            let r = replan(&original, &input).unwrap();
+            assert!(!r.kept_timing);
+            let c = crate::certify(&r.plan, &envelope);
+            assert!(c.certified, "lost at {at}: {:?}", c.violations);
+            let turning = r.plan.segments[0]
+                .iter()
+                .any(|q| q.turn.is_some() && q.t0 >= r.from_s - 1e-9);
+            assert_eq!(turning, turns, "lost at {at}");
+            for (k, segs) in r.plan.segments.iter().enumerate() {
+                for w in segs.windows(2) {
+                    assert!(
+                        (w[1].p0 - w[0].p1).norm() < 1e-9,
+                        "drone {k} jumps at {}",
+                        w[1].t0
+                    );
+                }
+            }
+            if turns {
+                // The ring turns as before: its drones a third of a turn on over the motion.
+                let ph = r.plan.phases.iter().rfind(|p| p.name == "ring").unwrap();
+                let t0 = ph.start_s + ph.transition_s;
+                let m = ph.motion.unwrap();
+                for d in 0..r.plan.segments.len() {
+                    let a = r.plan.sample(d, t0).position;
+                    assert!((r.plan.sample(d, t0 + 10.0).position - m.end(a)).norm() < 1e-9);
+                }
+            }
+        }
+    }
+}
