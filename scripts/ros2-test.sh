@@ -9,7 +9,8 @@
 #     on per-drone topics played by Cyclone, flown to a circle by the controller;
 #  2. controller and simulator as two aeroswarm processes: the 20-drone demo show flown over
 #     DDS, compared with its certificate and with the in-process simulation; 2b. the same on
-#     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2;
+#     swarm topics (one PoseArray, one TwistArray), its recordings decoded by mcap_ros2; 2c.
+#     headings: the controller's angular.z against the plan's yaw tracks;
 #  3. `aeroswarm launch`: fifty agent processes and the controller; one killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains, then
@@ -92,6 +93,20 @@ kill -INT "$sim"; wait "$sim"
 "$venv/bin/python" crates/ros2/tests/check_show.py "$work/plan" "$work/dds-swarm" "$work/control-swarm.mcap.log" \
   "$work/inproc" "$work/sim-swarm.mcap" "$work/control-swarm.mcap" | tee "$work/show-swarm.log"
 count "$work/show-swarm.log"
+
+echo "== 2c. headings over DDS: the controller's angular.z turns the simulated drones with the plan"
+$B plan examples/heading.toml --out "$work/heading" > /dev/null 2>&1
+ip netns exec "$ns" env ROS_DOMAIN_ID=20 $B ros2 sim --plan "$work/heading" --speed 2 --out "$work/dds-heading" \
+  > "$work/sim-heading.log" 2>&1 &
+sim=$!; pids+=("$sim")
+rc=0
+inns env ROS_DOMAIN_ID=20 timeout 240 $B ros2 control --plan "$work/heading" --use-sim-time \
+  > "$work/control-heading.log" 2>&1 || rc=$?
+kill -INT "$sim"; wait "$sim" || true
+[ "$rc" = 0 ] || { echo "FAIL: the controller exited with $rc"; tail -5 "$work/control-heading.log"; exit 1; }
+"$venv/bin/python" crates/ros2/tests/check_headings.py "$work/heading" "$work/dds-heading" \
+  "$work/control-heading.log" | tee "$work/headings.log"
+count "$work/headings.log"
 
 echo "== 3. aeroswarm launch: fifty agent processes and the controller; one agent killed mid-show"
 $B plan examples/ros2/fifty.toml --out "$work/fifty" > /dev/null

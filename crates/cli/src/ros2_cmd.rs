@@ -244,12 +244,21 @@ impl VehicleDynamics {
     }
 }
 
-fn plan_starts(dir: &Path) -> Result<Vec<Vec3>> {
+/// Where each drone of a verified plan starts, and the heading it starts with (rad, ENU; east
+/// when the plan has none).
+fn plan_starts(dir: &Path) -> Result<Vec<(Vec3, f64)>> {
     let r = aeroswarm_mission::PlanFolder::new(dir)
         .verify()
         .map_err(crate::cmd::mission)?;
     Ok((0..r.plan.segments.len())
-        .map(|d| r.plan.sample(d, 0.0).position)
+        .map(|d| {
+            let yaw = r
+                .plan
+                .yaw
+                .get(d)
+                .map_or(0.0, |t| aeroswarm_plan::yaw::sample(t, 0.0).0);
+            (r.plan.sample(d, 0.0).position, yaw)
+        })
         .collect())
 }
 
@@ -482,10 +491,13 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                     let side = (*drones as f64).sqrt().ceil() as usize;
                     (0..*drones)
                         .map(|i| {
-                            Vec3::new(
-                                (i % side) as f64 * spacing,
-                                (i / side) as f64 * spacing,
-                                *height,
+                            (
+                                Vec3::new(
+                                    (i % side) as f64 * spacing,
+                                    (i / side) as f64 * spacing,
+                                    *height,
+                                ),
+                                0.0,
                             )
                         })
                         .collect()
@@ -493,7 +505,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
             };
             let vehicles = starts
                 .iter()
-                .map(|p| {
+                .map(|(p, yaw)| {
                     if *ground {
                         Vehicle::Ground {
                             pose: aeroswarm_control::formation::virtual_structure::unicycle::Pose {
@@ -505,7 +517,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                             w: 0.0,
                         }
                     } else {
-                        Vehicle::drone(*p, &model.dynamics)
+                        Vehicle::drone_facing(*p, *yaw, &model.dynamics)
                     }
                 })
                 .collect();
@@ -548,7 +560,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                     ))
                 })?,
                 (None, [x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => {
-                    Vec3::new(*x, *y, *z)
+                    (Vec3::new(*x, *y, *z), 0.0)
                 }
                 _ => return Err(invalid("error: give --plan DIR or --start x,y,z")),
             };
@@ -565,7 +577,7 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                 record: common.record.clone(),
                 node_name: format!("drone_{id}_agent"),
                 model,
-                ..SimConfig::new(vec![Vehicle::drone(at, &model.dynamics)])
+                ..SimConfig::new(vec![Vehicle::drone_facing(at.0, at.1, &model.dynamics)])
             };
             run_sim(&cfg, None)
         }

@@ -27,6 +27,7 @@ use aeroswarm_types::{Aabb, Vec3};
 
 pub use crate::bus::Ros2Error;
 use crate::bus::{Bus, NodeClock, Pub, Stop, Sub, stopped};
+use crate::ground::yaw_of;
 use crate::msgs::{
     Header, Path, Point, Pose, PoseArray, PoseStamped, StringMsg, Time, Twist, TwistArray,
     TwistStamped,
@@ -285,6 +286,23 @@ pub fn plan_command(
     Ok((plan, cert))
 }
 
+/// `angular.z` (rad/s, REP 103: counter-clockwise about up) that follows the plan's heading:
+/// its rate plus `gain` times the heading error (the shorter way round), within the envelope's
+/// yaw-rate limit when it has one. Without a measured heading, the plan's rate alone.
+pub fn yaw_rate_command(
+    (plan_yaw, plan_rate): (f64, f64),
+    measured: Option<f64>,
+    gain: f64,
+    envelope: &Envelope,
+) -> f64 {
+    let error = measured.map_or(0.0, |m| aeroswarm_plan::yaw::wrap_difference(plan_yaw, m));
+    let w = plan_rate + gain * error;
+    match envelope.max_yaw_rate_rad_s {
+        Some(l) => w.clamp(-l, l),
+        None => w,
+    }
+}
+
 /// Clips a velocity so that it does not carry a drone at `p` out of `fence` or below `floor`
 /// within the next `horizon_s` seconds (components pointing out are cut to what remains).
 pub fn fence_velocity(p: Vec3, v: Vec3, fence: Option<&Aabb>, floor: f64, horizon_s: f64) -> Vec3 {
@@ -459,6 +477,8 @@ struct Node<'a, 'r> {
     replan: Option<&'a mut Replan<'r>>,
     /// Latest pose, its stamp and when it arrived (node time), per drone.
     latest: Vec<Option<(Vec3, Time, f64)>>,
+    /// Each drone's heading from its last pose (rad, ENU).
+    yaw: Vec<Option<f64>>,
     alive: Vec<bool>,
     /// Where each drone holds when no plan moves it.
     hold: Vec<Option<Vec3>>,
@@ -493,6 +513,7 @@ impl<'a, 'r> Node<'a, 'r> {
             topics,
             replan,
             latest: vec![None; cfg.drones],
+            yaw: vec![None; cfg.drones],
             alive: vec![true; cfg.drones],
             hold: vec![None; cfg.drones],
             confirmed: vec![None; cfg.drones],
@@ -544,7 +565,7 @@ impl<'a, 'r> Node<'a, 'r> {
     /// reports of which drones receive their commands.
     fn take_poses(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
         let drones = self.cfg.drones;
-        let mut arrived: Vec<(usize, Point, Time)> = Vec::new();
+        let mut arrived: Vec<(usize, Point, Time, f64)> = Vec::new();
         if let Some((sub, _)) = &self.topics.swarm {
             while let Some(m) = sub.take() {
                 let stamp = m.header.stamp;
@@ -553,18 +574,24 @@ impl<'a, 'r> Node<'a, 'r> {
                         .into_iter()
                         .take(drones)
                         .enumerate()
-                        .map(|(i, p)| (i, p.position, stamp)),
+                        .map(|(i, p)| (i, p.position, stamp, yaw_of(&p.orientation))),
                 );
             }
         }
         for (i, sub) in self.topics.poses.iter().enumerate() {
             while let Some(p) = sub.take() {
-                arrived.push((i, p.pose.position, p.header.stamp));
+                arrived.push((
+                    i,
+                    p.pose.position,
+                    p.header.stamp,
+                    yaw_of(&p.pose.orientation),
+                ));
             }
         }
-        for (i, q, stamp) in arrived {
+        for (i, q, stamp, yaw) in arrived {
             let v = Vec3::new(q.x, q.y, q.z);
             if v.iter().all(|x| x.is_finite()) {
+                self.yaw[i] = yaw.is_finite().then_some(yaw);
                 self.latest[i] = Some((v, stamp, now));
                 self.report.poses[i] += 1;
                 self.report.pose_span_s[i].get_or_insert((now, now)).1 = now;
@@ -910,14 +937,19 @@ impl<'a, 'r> Node<'a, 'r> {
                 continue;
             };
             let target = self.hold[d].get_or_insert(here);
-            let (p, v_ff) = match self.active.as_ref().and_then(|a| a.slot[d].map(|k| (a, k))) {
+            let (p, v_ff, w) = match self.active.as_ref().and_then(|a| a.slot[d].map(|k| (a, k))) {
                 Some((a, k)) => {
                     let t = now - a.t0;
                     let s = a.plan.sample(k, t.min(a.plan.duration_s));
                     let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
-                    (s.position, ahead.velocity)
+                    let w = a.plan.yaw.get(k).map_or(0.0, |track| {
+                        let (y, rate, _) = aeroswarm_plan::yaw::sample(track, t);
+                        yaw_rate_command((y, rate), self.yaw[d], cfg.gain, &cfg.envelope)
+                    });
+                    (s.position, ahead.velocity, w)
                 }
-                None => (*target, Vec3::zeros()),
+                // Holding: the heading too.
+                None => (*target, Vec3::zeros(), 0.0),
             };
             let v = v_ff + (p - here) * cfg.gain;
             let v = fence_velocity(
@@ -929,7 +961,11 @@ impl<'a, 'r> Node<'a, 'r> {
             );
             let tw = Twist {
                 linear: point(v),
-                angular: Point::default(),
+                angular: Point {
+                    x: 0.0,
+                    y: 0.0,
+                    z: w,
+                },
             };
             self.report.commands_sent += 1;
             if let Some(a) = array.as_mut() {
@@ -1132,6 +1168,28 @@ fn handle_command(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_heading_command_follows_the_plan_the_shorter_way_within_the_limit() {
+        let mut env = Envelope::new(
+            Separation::sphere(1.5),
+            PlanLimits {
+                max_speed_horizontal_mps: 5.0,
+                max_speed_vertical_mps: 2.0,
+                max_accel_mps2: 3.0,
+            },
+        );
+        // On the plan: its rate. Behind by 0.2 rad: gain × 0.2 more.
+        assert_eq!(yaw_rate_command((1.0, 0.3), Some(1.0), 2.0, &env), 0.3);
+        assert!((yaw_rate_command((1.0, 0.3), Some(0.8), 2.0, &env) - 0.7).abs() < 1e-12);
+        // Across ±π the shorter way: from 3.1 to −3.1 is +0.083 rad, not −6.2.
+        let w = yaw_rate_command((-3.1, 0.0), Some(3.1), 1.0, &env);
+        assert!((w - (2.0 * std::f64::consts::PI - 6.2)).abs() < 1e-9, "{w}");
+        // No heading heard: the plan's rate; a limit caps the correction.
+        assert_eq!(yaw_rate_command((2.0, 0.1), None, 5.0, &env), 0.1);
+        env.max_yaw_rate_rad_s = Some(0.5);
+        assert_eq!(yaw_rate_command((2.0, 0.1), Some(0.0), 5.0, &env), 0.5);
+    }
     use proptest::prelude::*;
 
     #[test]

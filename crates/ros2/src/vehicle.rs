@@ -29,6 +29,8 @@ pub struct DroneModel {
     pub max_speed_vertical_mps: f64,
     /// A command older than this is dropped (s).
     pub cmd_timeout_s: f64,
+    /// Largest yaw rate a drone follows `angular.z` at (rad/s).
+    pub max_yaw_rate_rad_s: f64,
     /// What flies the velocity loop's acceleration: the simulator's point mass (whose limits
     /// are taken from the fields above when stepped, so the two cannot disagree) or quadrotor.
     pub dynamics: DynamicsKind,
@@ -43,6 +45,8 @@ impl Default for DroneModel {
             max_speed_horizontal_mps: h,
             max_speed_vertical_mps: v,
             cmd_timeout_s: 0.5,
+            // PX4's default `MC_YAWRATE_MAX` (200°/s).
+            max_yaw_rate_rad_s: 200f64.to_radians(),
             // The speed limit of the point mass is a norm: the fastest command it may get.
             dynamics: DynamicsKind::PointMass {
                 v_max: f64::hypot(h, v),
@@ -60,6 +64,9 @@ pub enum Vehicle {
     Drone {
         /// Its state.
         body: Body,
+        /// The heading it is told to hold (rad, ENU), turned by `angular.z`; the point mass
+        /// faces it at once, the quadrotor turns to it with its attitude loop's lag.
+        yaw_sp: f64,
     },
     /// A ground robot.
     Ground {
@@ -84,24 +91,30 @@ pub struct Command {
 }
 
 impl Vehicle {
-    /// A drone hovering at `position` under `dynamics` (the model it will be stepped with).
+    /// A drone hovering at `position` under `dynamics` (the model it will be stepped with),
+    /// facing east.
     pub fn drone(position: Vec3, dynamics: &DynamicsKind) -> Vehicle {
-        Vehicle::Drone {
-            body: dynamics.hovering(position),
-        }
+        Vehicle::drone_facing(position, 0.0, dynamics)
+    }
+
+    /// A drone hovering at `position`, facing `yaw` (rad, ENU): where a show drone is set out.
+    pub fn drone_facing(position: Vec3, yaw: f64, dynamics: &DynamicsKind) -> Vehicle {
+        let mut body = dynamics.hovering(position);
+        body.attitude.z = yaw;
+        Vehicle::Drone { body, yaw_sp: yaw }
     }
 
     /// Where it is (m).
     pub fn position(&self) -> Vec3 {
         match self {
-            Vehicle::Drone { body } => body.position,
+            Vehicle::Drone { body, .. } => body.position,
             Vehicle::Ground { pose, .. } => Vec3::new(pose.x, pose.y, 0.0),
         }
     }
     /// World-frame velocity (m/s).
     pub fn velocity(&self) -> Vec3 {
         match self {
-            Vehicle::Drone { body } => body.velocity,
+            Vehicle::Drone { body, .. } => body.velocity,
             Vehicle::Ground { pose, v, .. } => {
                 Vec3::new(v * pose.theta.cos(), v * pose.theta.sin(), 0.0)
             }
@@ -110,7 +123,7 @@ impl Vehicle {
     /// Heading (rad; drones point east).
     pub fn yaw(&self) -> f64 {
         match self {
-            Vehicle::Drone { body } => body.attitude.z,
+            Vehicle::Drone { body, .. } => body.attitude.z,
             Vehicle::Ground { pose, .. } => pose.theta,
         }
     }
@@ -119,7 +132,7 @@ impl Vehicle {
     pub fn step(&mut self, cmd: Option<&Command>, now: f64, dt: f64, m: &DroneModel) {
         let live = cmd.filter(|c| now - c.at_s <= m.cmd_timeout_s);
         match self {
-            Vehicle::Drone { body } => {
+            Vehicle::Drone { body, yaw_sp } => {
                 let mut want = live.map_or(Vec3::zeros(), |c| c.linear);
                 if !want.iter().all(|x| x.is_finite()) {
                     want = Vec3::zeros();
@@ -143,9 +156,18 @@ impl Vehicle {
                     velocity: Vec3::zeros(),
                     acceleration: Vec3::zeros(),
                 };
+                // `angular.z` turns the heading (REP 103: about the up axis, counter-clockwise;
+                // for a level drone the world yaw rate), within the yaw-rate limit.
+                let w = live.map_or(0.0, |c| c.angular.z);
+                let w = if w.is_finite() {
+                    w.clamp(-m.max_yaw_rate_rad_s, m.max_yaw_rate_rad_s)
+                } else {
+                    0.0
+                };
+                *yaw_sp += w * dt;
                 let inputs = Inputs {
                     accel: a,
-                    yaw: 0.0,
+                    yaw: *yaw_sp,
                     wind: Vec3::zeros(),
                     reference: &hover,
                     motors_off: false,
@@ -181,6 +203,35 @@ impl Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_drone_turns_at_its_commanded_yaw_rate_within_the_limit_and_stops_when_told() {
+        let m = DroneModel::default();
+        let mut d = Vehicle::drone(Vec3::new(0.0, 0.0, 50.0), &m.dynamics);
+        let dt = 0.01;
+        // 0.5 rad/s for 2 s: a turn of 1 rad (counter-clockwise, REP 103).
+        for k in 0..200 {
+            let c = Command {
+                angular: Vec3::new(0.0, 0.0, 0.5),
+                at_s: k as f64 * dt,
+                ..Command::default()
+            };
+            d.step(Some(&c), k as f64 * dt, dt, &m);
+        }
+        assert!((d.yaw() - 1.0).abs() < 1e-9, "{}", d.yaw());
+        // Ten times the limit: turned at the limit only.
+        let fast = Command {
+            angular: Vec3::new(0.0, 0.0, 10.0 * m.max_yaw_rate_rad_s),
+            at_s: 2.0,
+            ..Command::default()
+        };
+        d.step(Some(&fast), 2.0, dt, &m);
+        assert!((d.yaw() - 1.0 - m.max_yaw_rate_rad_s * dt).abs() < 1e-9);
+        // A stale command turns nothing.
+        let y = d.yaw();
+        d.step(Some(&fast), 5.0, dt, &m);
+        assert_eq!(d.yaw(), y);
+    }
 
     #[test]
     fn a_drone_reaches_its_commanded_velocity_and_hovers_when_commands_stop() {
