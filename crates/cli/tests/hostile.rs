@@ -404,10 +404,54 @@ fn hostile_trajectory_files_are_refused_by_certify() {
             "`limits.ground_z_m`",
         ),
     ];
+    let turn = |axis: [f64; 3], angle: f64| {
+        move |v: &mut serde_json::Value| {
+            let s = &mut v["drones"][0]["segments"][1];
+            s.as_object_mut().unwrap().remove("coefficients");
+            s["turn"] =
+                serde_json::json!({ "centre": [0.0, 0.0, 10.0], "axis": axis, "angle_rad": angle });
+        }
+    };
+    let cases: Vec<(&str, Edit, &str)> = cases
+        .into_iter()
+        .chain([
+            (
+                "a turn about a non-unit axis",
+                Box::new(turn([0.0, 0.0, 3.0], 1.0)) as Edit,
+                "`turn.axis` must be a unit vector",
+            ),
+            (
+                "a turn of a billion radians",
+                Box::new(turn([0.0, 0.0, 1.0], 1e9)) as Edit,
+                "MAX_TURN_RAD",
+            ),
+        ])
+        .collect();
     for (what, f, needle) in cases {
         edit(&*f);
         expect(&limited(dir, &["certify", "p"]), 1, &[needle], what);
     }
+    // Every segment a hundred turns about an axis 50 km away: legal, so certified or refused
+    // (exit 4, far too fast) within the limits, not hung in the arcs.
+    edit(&|v| {
+        for d in v["drones"].as_array_mut().unwrap() {
+            for s in d["segments"].as_array_mut().unwrap() {
+                s.as_object_mut().unwrap().remove("coefficients");
+                let p0 = s["p0"].clone();
+                s["turn"] = serde_json::json!({
+                    "centre": [p0[0].as_f64().unwrap() + 5e4, p0[1], p0[2]],
+                    "axis": [0.0, 0.0, 1.0],
+                    "angle_rad": 200.0 * std::f64::consts::PI,
+                });
+            }
+        }
+    });
+    expect(
+        &limited(dir, &["certify", "p"]),
+        4,
+        &["not certified"],
+        "arcs 50 km wide",
+    );
     // /dev/zero and a FIFO in place of the file.
     std::fs::remove_file(dir.join("p/trajectories.json")).unwrap();
     std::os::unix::fs::symlink("/dev/zero", dir.join("p/trajectories.json")).unwrap();

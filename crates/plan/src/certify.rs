@@ -344,6 +344,24 @@ fn common_blend(qa: &Quintic, qb: &Quintic) -> bool {
         }
 }
 
+/// The pair's clearance when their offset `P + s·D + (cos Θs − 1)·U + sin Θs·W` keeps its
+/// length: `D = 0`, `|U| = |W|`, and `U`, `W`, `P − U` mutually perpendicular (two drones
+/// turning as one rigid body in a metric that is the same across the rotation's plane), each
+/// checked on the vectors themselves to rounding (1e-12 of their size). Then the length is
+/// `|P|` throughout, less at most a few 1e-12 of it, taken off the proven bound. `None`
+/// otherwise.
+fn rigid_clearance((p, d, u, w): (Vec3, Vec3, Vec3, Vec3)) -> Option<(f64, f64)> {
+    let scale = p.norm() + u.norm() + w.norm();
+    let tol = 1e-12 * scale;
+    let q = p - u;
+    let kept = d.norm() <= tol
+        && (u.norm() - w.norm()).abs() <= tol
+        && u.dot(&w).abs() <= tol * scale
+        && q.dot(&u).abs() <= tol * scale
+        && q.dot(&w).abs() <= tol * scale;
+    kept.then(|| (p.norm(), p.norm() - 1e-9 * scale))
+}
+
 /// Closest approach of two segments at least one of which turns, on `[t0, t1]` (scaled):
 /// over the common blend when they share one ([`common_blend`]), else over time with each
 /// segment's peak bounds.
@@ -365,6 +383,10 @@ fn narrow_turning(
             sep.scale(&(ua - ub)),
             sep.scale(&(wa - wb)),
         );
+        if let Some((c, proven)) = rigid_clearance((p, d, u, w)).filter(|_| th != 0.0) {
+            // One rigid motion for both: their distance does not change.
+            return (c, When::At(t0), proven);
+        }
         let rel = |s: f64| {
             let (sn, cs) = (th * s).sin_cos();
             (

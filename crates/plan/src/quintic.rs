@@ -191,9 +191,19 @@ impl Quintic {
     }
 
     /// The box the path stays in (m): the ends when straight, the chords' points widened by
-    /// their error bound when turning.
+    /// their error bound when turning (within a centimetre), or, for a turn that would need
+    /// more than 256 chords for that, the whole circle's box swept along the translation (a
+    /// bound, not tight, in constant time: a file of long turns cannot make it slow).
     pub fn bounds(&self) -> aeroswarm_types::Aabb {
-        let (ss, err) = self.chords(1e-3, 4096);
+        let (ss, err) = self.chords(1e-2, 256);
+        if let Some(arc) = self.arc().filter(|_| err > 1e-2) {
+            let axis = self.p0 - arc.u;
+            let r = Vec3::from_fn(|i, _| arc.u[i].hypot(arc.w[i]));
+            return aeroswarm_types::Aabb {
+                min: axis + arc.d.inf(&Vec3::zeros()) - r,
+                max: axis + arc.d.sup(&Vec3::zeros()) + r,
+            };
+        }
         let mut lo = Vec3::repeat(f64::INFINITY);
         let mut hi = Vec3::repeat(f64::NEG_INFINITY);
         for s in ss {

@@ -57,6 +57,9 @@ pub const MAX_EFFECT_CYCLES: f64 = 2_000.0;
 pub const MAX_LIGHT_KEYS: usize = 20_000;
 /// Most light keys of the whole fleet.
 pub const MAX_LIGHT_KEYS_TOTAL: usize = 20_000_000;
+/// Largest angle a moving hold turns a formation through (rad): a hundred turns
+/// (`motion.degrees`, `rate_dps` times the duration, and a segment's `turn.angle_rad`).
+pub const MAX_TURN_RAD: f64 = 200.0 * std::f64::consts::PI;
 /// Most obstacles and no-fly volumes of a show (`limits.no_fly`).
 pub const MAX_NO_FLY: usize = 1_000;
 /// Largest yaw-rate limit (rad/s, ten turns a second): `limits.max_yaw_rate_deg`, and the
@@ -213,6 +216,11 @@ pub fn table() -> Vec<Limit> {
             "largest yaw-rate limit",
         ),
         row(
+            "MAX_TURN_RAD",
+            format!("{MAX_TURN_RAD:.4} rad (36,000°)"),
+            "largest turn of a moving hold or a turning segment",
+        ),
+        row(
             "MAX_POLYGON_VERTICES",
             crate::obstacles::MAX_POLYGON_VERTICES.to_string(),
             "corners of a no-fly prism's polygon",
@@ -247,6 +255,3 @@ fn fmt(v: f64) -> String {
         format!("{v}")
     }
 }
-
-/// Largest angle a moving hold turns a formation through (rad): a hundred turns.
-pub const MAX_TURN_RAD: f64 = 200.0 * std::f64::consts::PI;
