@@ -404,8 +404,9 @@ fn hostile_trajectory_files_are_refused_by_certify() {
             "`limits.ground_z_m`",
         ),
     ];
-    let turn = |axis: [f64; 3], angle: f64| {
+    let turn = |axis: [f64; 3], angle: f64, version: u32| {
         move |v: &mut serde_json::Value| {
+            v["version"] = version.into();
             let s = &mut v["drones"][0]["segments"][1];
             s.as_object_mut().unwrap().remove("coefficients");
             s["turn"] =
@@ -417,13 +418,18 @@ fn hostile_trajectory_files_are_refused_by_certify() {
         .chain([
             (
                 "a turn about a non-unit axis",
-                Box::new(turn([0.0, 0.0, 3.0], 1.0)) as Edit,
+                Box::new(turn([0.0, 0.0, 3.0], 1.0, 2)) as Edit,
                 "`turn.axis` must be a unit vector",
             ),
             (
                 "a turn of a billion radians",
-                Box::new(turn([0.0, 0.0, 1.0], 1e9)) as Edit,
+                Box::new(turn([0.0, 0.0, 1.0], 1e9, 2)) as Edit,
                 "MAX_TURN_RAD",
+            ),
+            (
+                "a turn in a version-1 file (a v1 reader would fly it straight)",
+                Box::new(turn([0.0, 0.0, 1.0], 1.0, 1)) as Edit,
+                "needs `version` 2",
             ),
         ])
         .collect();
@@ -434,6 +440,7 @@ fn hostile_trajectory_files_are_refused_by_certify() {
     // Every segment a hundred turns about an axis 50 km away: legal, so certified or refused
     // (exit 4, far too fast) within the limits, not hung in the arcs.
     edit(&|v| {
+        v["version"] = 2.into();
         for d in v["drones"].as_array_mut().unwrap() {
             for s in d["segments"].as_array_mut().unwrap() {
                 s.as_object_mut().unwrap().remove("coefficients");

@@ -961,6 +961,16 @@ fn check_phases(summary: &PlanSummary, plan: &Plan) -> Result<(), String> {
                 "`phases[{k}]`: times must be finite and not negative"
             ));
         }
+        if let Some(m) = &p.motion {
+            m.check()
+                .map_err(|e| format!("`phases[{k}].motion`: the motion {e}"))?;
+            if m.duration_s > p.hold_s + tol {
+                return Err(format!(
+                    "`phases[{k}].motion` lasts {} s, longer than the {} s hold",
+                    m.duration_s, p.hold_s
+                ));
+            }
+        }
         if (p.start_s - end).abs() > tol {
             return Err(format!(
                 "`phases[{k}].start_s` = {} but the phase before it ends at {end}",

@@ -6,8 +6,9 @@
 //! Coordinates are scaled so that the ellipsoid becomes the unit sphere; "clearance" below is the
 //! distance in that scaled space, and a pair is safe when its clearance stays ≥ 1.
 //!
-//! Broad phase: between consecutive segment boundaries every drone flies one straight segment,
-//! monotonically (a quintic never reverses). That interval is cut into slices in which no drone
+//! Broad phase: between consecutive segment boundaries every drone flies one segment,
+//! monotonically in its blend (a quintic never reverses; a turning segment moves along its arc
+//! at most its path rate per unit of blend). That interval is cut into slices in which no drone
 //! moves much more than one separation, so within a slice each drone stays within its own
 //! *reach* (about one separation for the fastest, less for the others) of where it is at the
 //! slice's middle: a pair whose middles are more than 2 plus both reaches apart keeps a
@@ -21,11 +22,14 @@
 //! then only pairs close at the start or the end can come within two separations, and those
 //! are measured exactly. The answer is the sweep's (a property test holds them together).
 //!
-//! Narrow phase: two drones on segments with the same timing move as `a + s·b` in the common
-//! blend `s ∈ [0, 1]`, so their squared distance is a quadratic in `s` whose minimum is exact. Other
-//! pairs are checked by bisection with a Lipschitz bound (each drone's peak speed on its
-//! segment): an interval is safe when the midpoint clearance minus the distance both drones can
-//! cover in half the interval is ≥ 1 — a proof, not a sample.
+//! Narrow phase: two drones on straight segments with the same timing move as `a + s·b` in the
+//! common blend `s ∈ [0, 1]`, so their squared distance is a quadratic in `s` whose minimum is
+//! exact. Turning segments with the same timing and angle share a blend too: two drones turning
+//! as one rigid body keep their distance (settled in constant time, [`rigid_clearance`]), others
+//! are bisected in the blend. Other pairs are checked by bisection over time with a Lipschitz
+//! bound (each drone's peak speed on its segment): an interval is safe when the midpoint
+//! clearance minus the distance both drones can cover in half the interval is ≥ 1 — a proof,
+//! not a sample.
 
 mod capt;
 
@@ -344,22 +348,23 @@ fn common_blend(qa: &Quintic, qb: &Quintic) -> bool {
         }
 }
 
-/// The pair's clearance when their offset `P + s·D + (cos Θs − 1)·U + sin Θs·W` keeps its
-/// length: `D = 0`, `|U| = |W|`, and `U`, `W`, `P − U` mutually perpendicular (two drones
-/// turning as one rigid body in a metric that is the same across the rotation's plane), each
-/// checked on the vectors themselves to rounding (1e-12 of their size). Then the length is
-/// `|P|` throughout, less at most a few 1e-12 of it, taken off the proven bound. `None`
-/// otherwise.
+/// The pair's clearance when their offset `P + s·D + (cos Θs − 1)·U + sin Θs·W` nearly keeps
+/// its length (two drones turning as one rigid body in a metric that is the same across the
+/// rotation's plane). With `Q = P − U` the turning part's squared length is `|Q|² + |U|² +
+/// (|W|² − |U|²)·sin² + 2Q·U·cos + 2Q·W·sin + 2U·W·sin·cos`, and `|P|² = |Q|² + |U|² + 2Q·U`,
+/// so at every blend it is within `E = ||W|² − |U|²| + 4|Q·U| + 2|Q·W| + |U·W|` of `|P|²`; the
+/// drift adds at most `|D|`. So `√max(0, |P|² − E) − |D|` is a proven lower bound for any
+/// input, in constant time; it is taken when within 1e-9 of `|P|` (planner output, and anything
+/// that near rigid), else `None` and the pair is bisected.
 fn rigid_clearance((p, d, u, w): (Vec3, Vec3, Vec3, Vec3)) -> Option<(f64, f64)> {
-    let scale = p.norm() + u.norm() + w.norm();
-    let tol = 1e-12 * scale;
     let q = p - u;
-    let kept = d.norm() <= tol
-        && (u.norm() - w.norm()).abs() <= tol
-        && u.dot(&w).abs() <= tol * scale
-        && q.dot(&u).abs() <= tol * scale
-        && q.dot(&w).abs() <= tol * scale;
-    kept.then(|| (p.norm(), p.norm() - 1e-9 * scale))
+    let e = (w.norm_squared() - u.norm_squared()).abs()
+        + 4.0 * q.dot(&u).abs()
+        + 2.0 * q.dot(&w).abs()
+        + u.dot(&w).abs();
+    let c = p.norm();
+    let proven = (c * c - e).max(0.0).sqrt() - d.norm();
+    (proven >= c - 1e-9 * (1.0 + c)).then_some((c, proven))
 }
 
 /// Closest approach of two segments at least one of which turns, on `[t0, t1]` (scaled):
@@ -407,9 +412,15 @@ fn narrow_turning(
         let when = When::Blend { q: *qa, s, t0, t1 };
         return (c, when, lower);
     }
+    // Closed-form bounds (not `peaks`, whose turn bound is tighter but scans the blend on every
+    // call): `|v| ≤ L·max s'`, `|a| ≤ ρΘ²·(max s')² + L·max |s''|`.
     let bound = |q: &Quintic| {
-        let (h, z, a) = q.peaks();
-        ((h * h + z * z).sqrt() * k, a * k)
+        let t = q.duration_s;
+        let (l, bend) = q.arc().map_or(((q.p1 - q.p0).norm(), 0.0), |a| {
+            (a.path_rate(), a.radius() * a.angle * a.angle)
+        });
+        let (pv, pa) = (crate::quintic::PEAK_VEL, crate::quintic::PEAK_ACC);
+        (pv * l / t * k, (bend * pv * pv + l * pa) / (t * t) * k)
     };
     let ((va, aa), (vb, ab)) = (bound(qa), bound(qb));
     let rel = |t: f64| {
@@ -576,8 +587,9 @@ struct Slice<'a> {
     /// Drone of each mover.
     ids: Vec<usize>,
     movers: Vec<Mover<'a>>,
-    /// Drone and resting point of each parked drone.
-    parked: Vec<(usize, Vec3)>,
+    /// Drone and resting point of each parked drone, scaled (for the grid) and as it is
+    /// (for a turning mover's exact check, so no rounding of a round trip through the scale).
+    parked: Vec<(usize, Vec3, Vec3)>,
     /// The separation the slice is scaled by.
     sep: Separation,
 }
@@ -610,7 +622,7 @@ fn slice<'a>(
             (a0 + da * sm, da.norm())
         };
         if parked.is_parked(d, t0, t1) {
-            out.parked.push((d, mid));
+            out.parked.push((d, mid, q.at_blend(sm)));
             continue;
         }
         // The drone moves along its segment monotonically: over the slice it stays between its
@@ -770,17 +782,12 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
             continue;
         }
         grid.for_each_candidate(&m.mid, EXACT_BELOW + m.reach, |k| {
-            let (d, p) = s.parked[k];
+            let (d, p, world) = s.parked[k];
             if m.q.turn.is_some() {
                 // The parked drone as a hold with the mover's timing: one common blend.
-                let unscaled = Vec3::new(
-                    p.x * sep.horizontal_m,
-                    p.y * sep.horizontal_m,
-                    p.z * sep.vertical_m,
-                );
                 let rest = Quintic {
-                    p0: unscaled,
-                    p1: unscaled,
+                    p0: world,
+                    p1: world,
                     turn: None,
                     ..*m.q
                 };
@@ -836,7 +843,7 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
                 }
             }
             // A straight segment stays in the box of its ends; a turn in its bounds' box,
-            // whose corners stand for it (a conservative check, to the bounds' millimetre).
+            // whose corners stand for it (a conservative check, to the bounds' centimetre).
             let corners = if q.turn.is_some() {
                 let b = q.bounds();
                 [b.min, b.max]
@@ -1130,9 +1137,10 @@ fn yaw_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violation
     (Some(peak), violations)
 }
 
-/// Every drone's distance from the no-fly volumes over each segment: a quintic moves along the
-/// straight line between its ends, so the path's distance from each volume is exact
-/// ([`aeroswarm_types::obstacles::Obstacle::path_distance`]). The smallest distance and one
+/// Every drone's distance from the no-fly volumes over each segment: a straight quintic moves
+/// along the line between its ends, so the path's distance from each volume is exact
+/// ([`aeroswarm_types::obstacles::Obstacle::path_distance`]); a turn's is bounded along its
+/// chords ([`path_distance`]). The smallest distance and one
 /// violation per drone and volume (its closest moment) where it is below the clearance.
 fn no_fly_violations(plan: &Plan, limits: &Envelope) -> (Option<f64>, Vec<Violation>) {
     let Some(nf) = &limits.no_fly else {
@@ -1191,7 +1199,7 @@ fn path_distance(q: &Quintic, parts: &[aeroswarm_types::obstacles::Obstacle]) ->
     if q.turn.is_none() {
         return aeroswarm_types::obstacles::path_distance(parts, q.p0, q.p1);
     }
-    let (ss, err) = q.chords(1e-3, 4096);
+    let (ss, err) = q.chords(1e-3, 1024);
     let mut best = (f64::INFINITY, 0.0, f64::INFINITY);
     for w in ss.windows(2) {
         let (lower, f, _) =

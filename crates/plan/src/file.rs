@@ -12,8 +12,12 @@ use serde::{Deserialize, Serialize};
 
 /// The format name written in every file.
 pub const FORMAT: &str = "aeroswarm-trajectories";
-/// The format version this build reads and writes.
+/// The format version this build writes for a plan without turning segments (and reads).
 pub const VERSION: u32 = 1;
+/// The version written when a segment turns (a moving hold): a reader of version 1 would
+/// take such a segment for the straight blend between its ends, so it must refuse the file.
+/// This build reads both; a `turn` in a version-1 file is refused.
+pub const TURN_VERSION: u32 = 2;
 
 /// One segment: a rest-to-rest minimum-jerk blend from `p0` to `p1`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -94,7 +98,7 @@ pub struct TrajectoriesFile {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FileError {
     /// Wrong format or version.
-    #[error("not an {FORMAT} version {VERSION} file (format `{0}`, version {1})")]
+    #[error("not an {FORMAT} version {VERSION} or {TURN_VERSION} file (format `{0}`, version {1})")]
     Format(String, u32),
     /// A frame other than ENU.
     #[error("`frame`: must be \"ENU\" (x east, y north, z up; REP 103), got \"{0}\"")]
@@ -183,7 +187,11 @@ impl TrajectoriesFile {
     pub fn from_plan(plan: &Plan, limits: &Envelope) -> Self {
         TrajectoriesFile {
             format: FORMAT.into(),
-            version: VERSION,
+            version: if plan.segments.iter().flatten().any(|q| q.turn.is_some()) {
+                TURN_VERSION
+            } else {
+                VERSION
+            },
             frame: "ENU".into(),
             duration_s: plan.duration_s,
             limits: limits.certified_part(),
@@ -225,7 +233,7 @@ impl TrajectoriesFile {
     /// of the right length with finite potentials within `MAX_POTENTIAL`.
     pub fn to_plan(&self) -> Result<(Plan, Envelope), FileError> {
         use aeroswarm_types::limits::{MAX_DRONES, MAX_DURATION_S, MAX_SEGMENTS};
-        if self.format != FORMAT || self.version != VERSION {
+        if self.format != FORMAT || !(self.version == VERSION || self.version == TURN_VERSION) {
             return Err(FileError::Format(self.format.clone(), self.version));
         }
         if self.frame != "ENU" {
@@ -259,7 +267,7 @@ impl TrajectoriesFile {
             if d.id != index {
                 return Err(FileError::Ids { index, found: d.id });
             }
-            segments.push(drone_segments(index, &d.segments)?);
+            segments.push(drone_segments(index, &d.segments, self.version)?);
         }
         let duration_s = segments
             .iter()
@@ -364,7 +372,11 @@ impl TrajectoriesFile {
 }
 
 /// One drone's segments, checked (see [`TrajectoriesFile::to_plan`]).
-fn drone_segments(drone: usize, file: &[SegmentFile]) -> Result<Vec<Quintic>, FileError> {
+fn drone_segments(
+    drone: usize,
+    file: &[SegmentFile],
+    version: u32,
+) -> Result<Vec<Quintic>, FileError> {
     use aeroswarm_types::limits::{MAX_COORDINATE_M, MAX_DURATION_S, MIN_SEGMENT_S};
     let mut segs: Vec<Quintic> = Vec::with_capacity(file.len());
     for (k, s) in file.iter().enumerate() {
@@ -402,7 +414,14 @@ fn drone_segments(drone: usize, file: &[SegmentFile]) -> Result<Vec<Quintic>, Fi
             duration_s: s.duration_s,
             p0: Vec3::from(s.p0),
             p1: Vec3::from(s.p1),
-            turn: s.turn.as_ref().map(read_turn).transpose().map_err(bad)?,
+            turn: match &s.turn {
+                Some(_) if version < TURN_VERSION => {
+                    return Err(bad(format!(
+                        "has a `turn`, which needs `version` {TURN_VERSION} (the file says {version})"
+                    )));
+                }
+                t => t.as_ref().map(read_turn).transpose().map_err(bad)?,
+            },
         };
         if let Some(c) = &s.coefficients {
             if q.turn.is_some() {
@@ -663,6 +682,15 @@ mod tests {
         let (read, _) = back.to_plan().unwrap();
         assert_eq!(read.segments, plan.segments);
         assert!(back.drones[0].segments[1].coefficients.is_none());
+        assert_eq!(back.version, TURN_VERSION);
+        let mut old = back.clone();
+        old.version = VERSION;
+        assert!(
+            old.to_plan()
+                .unwrap_err()
+                .to_string()
+                .contains("needs `version` 2")
+        );
         for (turn, says) in [
             (
                 TurnFile {

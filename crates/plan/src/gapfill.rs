@@ -297,6 +297,13 @@ fn continue_show(
             if end <= from_s + 1e-9 {
                 let mut kept = ph.clone();
                 kept.hold_s = kept.hold_s.min(from_s - end).max(0.0);
+                // A motion cut short is the rest's to fly (or flown): not this record's.
+                if kept
+                    .motion
+                    .is_some_and(|m| m.duration_s > kept.hold_s + 1e-9)
+                {
+                    kept.motion = None;
+                }
                 flown.push(kept);
             }
             continue;
@@ -309,6 +316,13 @@ fn continue_show(
         if end <= from_s + 1e-9 {
             let mut kept = ph.clone();
             kept.hold_s = kept.hold_s.min(from_s - end).max(0.0);
+            // A motion cut short is the rest's to fly (or flown): not this record's.
+            if kept
+                .motion
+                .is_some_and(|m| m.duration_s > kept.hold_s + 1e-9)
+            {
+                kept.motion = None;
+            }
             flown.push(kept);
         }
         if ph.name == "takeoff" {

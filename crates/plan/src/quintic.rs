@@ -78,9 +78,10 @@ impl Arc {
         )
     }
 
-    /// Radius of the circle the rotation moves the drone on (m).
+    /// Radius of the circle the rotation moves the drone on (m): `|u|`, or `|w|` when larger
+    /// (an axis a hair off unit length, as a file may carry it, makes them differ).
     pub fn radius(&self) -> f64 {
-        self.u.norm()
+        self.u.norm().max(self.w.norm())
     }
 
     /// A bound on `|dp/ds|` over the segment (m): the translation plus the arc's length.

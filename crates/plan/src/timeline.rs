@@ -733,6 +733,12 @@ pub fn plan_with_progress(
     // is sequential; two transitions keep two cores busy), and composed with the previous
     // slots in the loop below. A phase after one with spare slots (more slots than drones)
     // starts from a subset chosen by that assignment, so it is solved in the loop instead.
+    // Motions are checked before anything moves a point with them.
+    for ph in &all_phases {
+        if let Some(m) = &ph.motion {
+            check_motion(ph, m, &l)?;
+        }
+    }
     let clock = Instant::now();
     let pre: Vec<Option<SlotsResult>> = {
         use rayon::prelude::*;
@@ -777,9 +783,6 @@ pub fn plan_with_progress(
             || ph.transition_s.is_some_and(|d| !(d.is_finite() && d > 0.0))
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
-        }
-        if let Some(m) = &ph.motion {
-            check_motion(ph, m, &l)?;
         }
         // `drone_of[d]`: drone d's index in the assignment (the previous slot it sits on, when
         // the assignment was solved up front between slot sets).

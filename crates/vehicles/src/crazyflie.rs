@@ -3,9 +3,9 @@
 //! start), as `uav_trajectory.py` reads and `upload_trajectory` sends.
 //!
 //! A planned straight segment is a rest-to-rest quintic, so it is exactly one piece (its
-//! coefficients in seconds, `c₆ = c₇ = 0`); a turning one (a moving hold) is cut into pieces of
-//! at most ¾ rad, each the quintic with the turn's position, velocity and acceleration at both
-//! ends, counted as refitted. The Crazyflie keeps trajectories in 4 KiB of memory, 132 bytes per
+//! coefficients in seconds, `c₆ = c₇ = 0`); a turning one (a moving hold) is cut into at least
+//! two pieces of at most ¾ rad, more until each is within half the tolerance, each the quintic
+//! with the turn's position, velocity and acceleration at both ends, counted as refitted. The Crazyflie keeps trajectories in 4 KiB of memory, 132 bytes per
 //! piece ([`MAX_PIECES`] = 31): consecutive holds at one point become one piece, and if a drone
 //! still has too many, adjacent pieces are refitted as one, keeping position, velocity and
 //! acceleration exact at both ends (`p₀ + Δ s(u) + u³(1−u)³(α + βu)` per axis, `α, β` by least
@@ -251,6 +251,46 @@ fn hermite_piece(q: &Quintic, ta: f64, tb: f64) -> Piece {
     }
 }
 
+/// The piece boundaries of turning segment `q` (with the heading `cuts` inside it): `k ≥ 2`
+/// pieces even in blend, at most ¾ rad each, doubled until every [`hermite_piece`] stays
+/// within `tol_m` of the turn at 1 kHz; `None` past `budget` pieces.
+fn turn_edges(q: &Quintic, cuts: &[f64], tol_m: f64, budget: usize) -> Option<Vec<f64>> {
+    let angle = q.turn.map_or(0.0, |t| t.angle_rad.abs());
+    let mut k = ((angle / 0.75).ceil() as usize).max(2);
+    loop {
+        let mut edges: Vec<f64> = (0..=k)
+            .map(|i| time_at_blend(q, i as f64 / k as f64))
+            .collect();
+        edges.extend(
+            cuts.iter()
+                .copied()
+                .filter(|&c| c > q.t0 + 1e-6 && c < q.t1() - 1e-6),
+        );
+        edges.sort_by(f64::total_cmp);
+        edges.dedup_by(|b, a| *b - *a < 1e-6);
+        if edges.len() - 1 > budget {
+            return None;
+        }
+        let worst = edges
+            .windows(2)
+            .map(|w| {
+                let piece = hermite_piece(q, w[0], w[1]);
+                let steps = ((piece.duration * 1000.0).ceil() as usize).max(1);
+                (0..=steps)
+                    .map(|i| {
+                        let t = piece.duration * i as f64 / steps as f64;
+                        (piece.eval(t) - q.eval(w[0] + t).0).norm()
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        if worst <= tol_m {
+            return Some(edges);
+        }
+        k *= 2;
+    }
+}
+
 /// A span of the plan: start time, duration, and the positions it must follow.
 #[derive(Debug, Clone)]
 struct Span {
@@ -258,7 +298,29 @@ struct Span {
     duration: f64,
     p0: Vec3,
     p1: Vec3,
+    /// At rest throughout (a hold's span, or holds merged).
+    hold: bool,
     piece: Piece,
+}
+
+/// When segment `q` reaches blend `s` (bisection on the monotone blend).
+fn time_at_blend(q: &Quintic, s: f64) -> f64 {
+    let (mut lo, mut hi) = (q.t0, q.t1());
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if q.blend(mid) < s {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    if s <= 0.0 {
+        q.t0
+    } else if s >= 1.0 {
+        q.t1()
+    } else {
+        0.5 * (lo + hi)
+    }
 }
 
 /// Fits one piece to the plan over `[t0, t0 + duration]` with rest-to-rest ends: returns it
@@ -319,6 +381,7 @@ pub fn pieces(
         .get(d)
         .map(|t| t.iter().skip(1).map(|s| s.t0).collect())
         .unwrap_or_default();
+    let mut turn_pieces = 0;
     for q in &plan.segments[d] {
         let mut edges = vec![q.t0];
         edges.extend(
@@ -327,21 +390,26 @@ pub fn pieces(
                 .filter(|&c| c > q.t0 + 1e-6 && c < q.t1() - 1e-6),
         );
         edges.push(q.t1());
-        if let Some(t) = q.turn {
-            // A turn is no polynomial: pieces of at most ¾ rad of it, each a quintic with the
-            // turn's position, velocity and acceleration at both ends (refitted, so measured
-            // and certified like any refit).
-            let k = ((t.angle_rad.abs() / 0.75).ceil() as usize).max(1);
-            edges = (0..=k)
-                .map(|i| q.t0 + q.duration_s * i as f64 / k as f64)
-                .collect();
-            edges.extend(
-                cuts.iter()
-                    .copied()
-                    .filter(|&c| c > q.t0 + 1e-6 && c < q.t1() - 1e-6),
-            );
-            edges.sort_by(f64::total_cmp);
-            edges.dedup_by(|b, a| *b - *a < 1e-6);
+        if q.turn.is_some() {
+            // A turn is no polynomial: pieces cut evenly in its blend, at least two and at
+            // most ¾ rad each, doubled until each, a quintic with the turn's position,
+            // velocity and acceleration at both ends, stays within half the tolerance at
+            // 1 kHz (refitted, so measured and certified like any refit). Pieces of a turn
+            // never merge (they do not start and end at rest), so a drone whose turns alone
+            // need more than the Crazyflie holds is refused.
+            edges = turn_edges(
+                q,
+                &cuts,
+                tolerance_m / 2.0,
+                MAX_PIECES - turn_pieces.min(MAX_PIECES),
+            )
+            .ok_or(ExportError::TooManyPieces {
+                drone: d,
+                pieces: MAX_PIECES + 1,
+                max: MAX_PIECES,
+                tolerance_m,
+            })?;
+            turn_pieces += edges.len() - 1;
         }
         for w in edges.windows(2) {
             let (ta, tb) = (w[0], w[1]);
@@ -352,14 +420,16 @@ pub fn pieces(
                     duration: tb - ta,
                     p0,
                     p1,
+                    hold: false,
                     piece: hermite_piece(q, ta, tb),
                 });
                 continue;
             }
-            let hold = q.is_hold();
+            let hold = (q.p1 - q.p0).norm() < 1e-9;
+            // Only a hold merges with a hold before it: a turn may end where it started.
             if let Some(last) = spans.last_mut()
                 && hold
-                && (last.p1 - last.p0).norm() < 1e-9
+                && last.hold
                 && (last.p1 - q.p0).norm() < 1e-9
                 && yaw_coefficients(plan, d, last.t0, tb - last.t0).is_some()
             {
@@ -378,6 +448,7 @@ pub fn pieces(
                 duration: tb - ta,
                 p0: if hold { q.p0 } else { p0 },
                 p1: if hold { q.p1 } else { p1 },
+                hold,
                 piece: sub_piece(q, ta, tb),
             });
         }
@@ -386,8 +457,7 @@ pub fn pieces(
     while spans.len() > MAX_PIECES {
         // The adjacent pair whose one-piece refit strays least.
         // Parked as the certificate counts it: at rest, within a micrometre of the ground.
-        let parked =
-            |s: &Span| (s.p1 - s.p0).norm() < 1e-9 && ground_z.is_some_and(|g| s.p0.z <= g + 1e-6);
+        let parked = |s: &Span| s.hold && ground_z.is_some_and(|g| s.p0.z <= g + 1e-6);
         // A refit is rest to rest: only spans that start and end at rest are merged.
         let rest = |t: f64| plan.sample(d, t).velocity.norm() < 1e-9;
         let best = (0..spans.len() - 1)
@@ -413,6 +483,7 @@ pub fn pieces(
                 let a = &mut spans[i];
                 a.duration += b.duration;
                 a.p1 = b.p1;
+                a.hold = false;
                 a.piece = piece;
             }
             _ => {

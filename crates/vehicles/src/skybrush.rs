@@ -231,6 +231,16 @@ pub enum SkycError {
         /// The first, as JSON.
         first: String,
     },
+    /// The turns (moving holds) would need more pieces than a `.skyc` may hold.
+    #[error(
+        "the plan's turns need at least {pieces} Bézier pieces, more than {max} (MAX_SKYC_PIECES)"
+    )]
+    TooManyPieces {
+        /// Pieces the turns alone need.
+        pieces: usize,
+        /// The limit.
+        max: usize,
+    },
     /// The archive could not be made.
     #[error("cannot write the .skyc archive: {0}")]
     Write(String),
@@ -258,6 +268,20 @@ pub fn skyc(
     tol_m: f64,
 ) -> Result<Skyc, SkycError> {
     let n = plan.segments.len();
+    // A turn takes at least 8 pieces a radian ([`bezier_pieces`]): counted before any is made.
+    let turning: f64 = plan
+        .segments
+        .iter()
+        .flatten()
+        .filter_map(|q| q.turn.map(|t| (8.0 * t.angle_rad.abs()).ceil()))
+        .sum();
+    let max = aeroswarm_types::limits::MAX_SKYC_PIECES;
+    if turning > max as f64 {
+        return Err(SkycError::TooManyPieces {
+            pieces: turning.min(usize::MAX as f64) as usize,
+            max,
+        });
+    }
     // No piece below the fence's floor (or the lowest point of the plan without a fence).
     let lowest = plan
         .segments

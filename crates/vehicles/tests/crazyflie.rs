@@ -315,3 +315,46 @@ fn headings_ride_in_the_yaw_column() {
     let e = worst(&p, &rows);
     assert!(e < 1e-6, "positions off by {e} m");
 }
+
+/// A turn that ends where it started (its translation cancels the arc), then a hold: the turn
+/// is flown, not merged into the hold as a hover, and its pieces follow the arc.
+#[test]
+fn a_turn_that_ends_where_it_started_is_flown_not_merged_into_a_hold() {
+    let p0 = Vec3::new(100.0, 0.0, 20.0);
+    let turn = aeroswarm_plan::quintic::Turn {
+        centre: Vec3::new(0.0, 0.0, 20.0),
+        axis: Vec3::z(),
+        angle_rad: 0.7,
+    };
+    let segments = vec![vec![
+        Quintic::straight(0.0, 2.0, p0, p0),
+        Quintic {
+            t0: 2.0,
+            duration_s: 40.0,
+            p0,
+            p1: p0,
+            turn: Some(turn),
+        },
+        Quintic::straight(42.0, 3.0, p0, p0),
+    ]];
+    let p = Plan {
+        segments,
+        phases: Vec::new(),
+        duration_s: 45.0,
+        proofs: Vec::new(),
+        yaw: Vec::new(),
+    };
+    // The plan flies a loop away from p0 and back.
+    assert!((p.sample(0, 22.0).position - p0).norm() > 5.0);
+    let mut env = envelope(1.0);
+    env.max_speed_horizontal_mps = 100.0;
+    env.max_accel_mps2 = 100.0;
+    let (pcs, _) = pieces(&p, 0, &fit(0.05), &env).unwrap();
+    let rows = read(&csv(&pcs));
+    let e = worst(&p, &rows);
+    assert!(e < 0.05, "the pieces stray {e} m from the turn");
+    assert!(
+        pcs.iter().any(|pc| pc.refitted),
+        "a turn's pieces are refits"
+    );
+}

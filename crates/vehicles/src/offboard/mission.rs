@@ -14,7 +14,8 @@ use crate::geodetic::Origin;
 
 /// The plan as mission items: a waypoint at every segment end (global, relative altitude,
 /// placed with `origin`), holding for the segment's hold time. A turning segment (a moving
-/// hold) is flown through waypoints along its arc, its chords within half a metre of it.
+/// hold) is flown through waypoints along its arc (chords within half a metre of it, at most
+/// 256 per turn).
 pub fn mission_items(
     plan: &Plan,
     d: usize,
@@ -29,7 +30,7 @@ pub fn mission_items(
         // A move followed by holds at its end: one waypoint with the hold time.
         let mut hold = 0.0;
         let mut j = k + 1;
-        while j < segs.len() && segs[j].is_hold() {
+        while j < segs.len() && segs[j].turn.is_none() && (segs[j].p1 - segs[j].p0).norm() < 1e-9 {
             hold += segs[j].duration_s;
             j += 1;
         }
@@ -93,6 +94,17 @@ pub fn upload_mission(
         let v = &fleet.vehicles[d];
         let link = &links[v.link];
         let items = mission_items(plan, d, origin, v.system_id);
+        // MISSION_COUNT and each item's seq are uint16 (MAVLink common): no more items fit.
+        if items.len() > usize::from(u16::MAX) {
+            return Err(OffboardError::Mission {
+                drone: d,
+                message: format!(
+                    "{} mission items, more than a MAVLink mission holds ({})",
+                    items.len(),
+                    u16::MAX
+                ),
+            });
+        }
         let count = MavMessage::MISSION_COUNT(common::MISSION_COUNT_DATA {
             count: items.len() as u16,
             target_system: v.system_id,
