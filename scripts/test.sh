@@ -15,6 +15,9 @@ echo "== the core without the adapters (features viz, mavlink, ros2 off)"
 cargo build -p aeroswarm --no-default-features --locked 2>&1 | tail -1
 cargo test -p aeroswarm-vehicles --no-default-features --locked 2>&1 | tee -a "$log" | grep -E '^test result' || true
 
+echo "== Python: the aeroswarm package built with maturin, pytest with Gymnasium's and PettingZoo's checkers"
+scripts/python-test.sh 2>&1 | tee -a "$log.browser"
+
 echo "== end-to-end: the README's main command"
 cargo run --release --locked -q -- demo --out "$out/demo" >/dev/null
 for f in trajectories.csv plan.json certificate.json states.csv metrics.csv report.json; do
@@ -45,4 +48,5 @@ failed=$(grep -Eo '[0-9]+ failed;' "$log" | awk '{s+=$1} END {print s+0}')
 browser=$(grep -E '^viewer' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
 mav=$(grep -E '^mavlink' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
 ros=$(grep -E '^ros2 total:' "$log.browser" | grep -Eo '[0-9]+ checks passed' | awk '{s+=$1} END {print s+0}')
-echo "tests: $passed passed, $failed failed; viewer browser checks: $browser passed; MAVLink checks: $mav passed; ROS 2 checks: $ros passed"
+py=$(grep -E '^python:' "$log.browser" | grep -Eo '[0-9]+ passed' | awk '{s+=$1} END {print s+0}')
+echo "tests: $passed passed, $failed failed; Python tests: $py passed; viewer browser checks: $browser passed; MAVLink checks: $mav passed; ROS 2 checks: $ros passed"

@@ -1,0 +1,438 @@
+//! Many fleets stepped in one call: the simulator's own dynamics (point mass or quadrotor,
+//! [`aeroswarm_sim::dynamics`]) under set-points from Python, with the observations, rewards
+//! and terminations of a formation-keeping task computed here, in parallel over the fleets.
+//! The Gymnasium and PettingZoo environments (`aeroswarm.env`) are thin Python over this.
+//!
+//! Per drone, the observation is its offset from its formation slot (3), its velocity (3) and,
+//! for its `neighbours` nearest drones within `sensing` metres (nearest first, zeros where
+//! fewer), their position and velocity relative to it (6 each): `6 + 6·neighbours` numbers.
+//! The reward is `−|offset| − 10·[closer than the separation to any drone] − 0.01·|a|²` per
+//! step (`a` the acceleration flown, m/s²): formation error, collisions and energy. A fleet
+//! *collides* when any pair is closer than the separation and is *out* when a drone leaves the
+//! geofence.
+
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray3};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rayon::prelude::*;
+
+use aeroswarm_control::Reference;
+use aeroswarm_sim::DynamicsKind;
+use aeroswarm_sim::dynamics::{Body, Inputs, Model};
+use aeroswarm_types::{Aabb, Vec3, spatial::Grid};
+
+/// What an action means.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    /// A velocity set-point (m/s), followed with a first-order response as a flight
+    /// controller in velocity mode does.
+    Velocity,
+    /// An acceleration command (m/s²).
+    Acceleration,
+}
+
+/// The task's numbers, fixed for a run.
+#[derive(Debug, Clone, Copy)]
+struct Task {
+    mode: Mode,
+    tau_s: f64,
+    max_speed: f64,
+    max_accel: f64,
+    separation: f64,
+    sensing: f64,
+    neighbours: usize,
+    fence: Option<Aabb>,
+}
+
+/// What one fleet's step gives back.
+struct Stepped {
+    obs: Vec<f64>,
+    reward: Vec<f64>,
+    collided: bool,
+    out: bool,
+    closest: f64,
+}
+
+/// `envs` fleets of `drones` drones each, stepped together.
+#[pyclass(module = "aeroswarm._aeroswarm")]
+pub struct Fleets {
+    envs: usize,
+    drones: usize,
+    kind: DynamicsKind,
+    model: Model,
+    task: Task,
+    bodies: Vec<Body>,
+    slots: Vec<Vec3>,
+    positions: Py<PyArray3<f64>>,
+    velocities: Py<PyArray3<f64>>,
+}
+
+fn shape3(a: &PyReadonlyArray3<'_, f64>, want: [usize; 3], what: &str) -> PyResult<Vec<Vec3>> {
+    use numpy::PyUntypedArrayMethods;
+    if a.shape() != want {
+        return Err(PyValueError::new_err(format!(
+            "{what} must have shape {want:?}, got {:?}",
+            a.shape()
+        )));
+    }
+    let v = a.as_array();
+    let out: Vec<Vec3> = v
+        .outer_iter()
+        .flat_map(|e| {
+            e.outer_iter()
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    if out.iter().any(|p| !p.iter().all(|x| x.is_finite())) {
+        return Err(PyValueError::new_err(format!(
+            "{what} has a number that is not finite"
+        )));
+    }
+    Ok(out)
+}
+
+#[pymethods]
+impl Fleets {
+    /// `envs` fleets of `drones`: `dynamics` `"point-mass"` or `"quadrotor"`, stepped by `dt`
+    /// seconds; actions are velocity set-points (`mode="velocity"`, followed with time
+    /// constant `tau_s`) or accelerations (`"acceleration"`), within `max_speed` (m/s) and
+    /// `max_accel` (m/s²). `separation`, `sensing` (m) and `neighbours` shape the task;
+    /// `geofence` is `((x, y, z), (x, y, z))`, the box no drone may leave.
+    #[new]
+    #[pyo3(signature = (envs, drones, dynamics = "point-mass", dt = 0.05, mode = "velocity",
+        tau_s = 0.2, max_speed = 5.0, max_accel = 4.0, separation = 1.0, sensing = 6.0,
+        neighbours = 4, geofence = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        envs: usize,
+        drones: usize,
+        dynamics: &str,
+        dt: f64,
+        mode: &str,
+        tau_s: f64,
+        max_speed: f64,
+        max_accel: f64,
+        separation: f64,
+        sensing: f64,
+        neighbours: usize,
+        geofence: Option<([f64; 3], [f64; 3])>,
+    ) -> PyResult<Self> {
+        let total = envs.saturating_mul(drones);
+        if envs == 0 || drones == 0 || total > 10 * aeroswarm_types::limits::MAX_DRONES {
+            return Err(PyValueError::new_err(format!(
+                "need 1 ≤ envs and 1 ≤ drones with envs × drones ≤ {} drones, got {envs} × {drones}",
+                10 * aeroswarm_types::limits::MAX_DRONES
+            )));
+        }
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if ![dt, tau_s, max_speed, max_accel, separation, sensing]
+            .into_iter()
+            .all(positive)
+            || dt > 1.0
+            || neighbours > 64
+        {
+            return Err(PyValueError::new_err(
+                "dt (≤ 1 s), tau_s, max_speed, max_accel, separation and sensing must be positive \
+                 and finite, neighbours at most 64",
+            ));
+        }
+        let kind = match dynamics {
+            "point-mass" => DynamicsKind::PointMass {
+                v_max: max_speed,
+                a_max: max_accel,
+            },
+            "quadrotor" => DynamicsKind::quadrotor(),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "dynamics must be \"point-mass\" or \"quadrotor\", got {other:?}"
+                )));
+            }
+        };
+        let mode = match mode {
+            "velocity" => Mode::Velocity,
+            "acceleration" => Mode::Acceleration,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "mode must be \"velocity\" or \"acceleration\", got {other:?}"
+                )));
+            }
+        };
+        let fence = geofence.map(|(lo, hi)| Aabb {
+            min: Vec3::from(lo),
+            max: Vec3::from(hi),
+        });
+        Ok(Fleets {
+            envs,
+            drones,
+            kind,
+            model: Model::new(kind, dt),
+            task: Task {
+                mode,
+                tau_s,
+                max_speed,
+                max_accel,
+                separation,
+                sensing,
+                neighbours,
+                fence,
+            },
+            bodies: vec![kind.hovering(Vec3::zeros()); total],
+            slots: vec![Vec3::zeros(); total],
+            positions: PyArray3::zeros(py, [envs, drones, 3], false).unbind(),
+            velocities: PyArray3::zeros(py, [envs, drones, 3], false).unbind(),
+        })
+    }
+
+    /// Numbers per drone in an observation.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        6 + 6 * self.task.neighbours
+    }
+
+    /// Positions `(envs, drones, 3)` (m, ENU): the same array after every step, updated in
+    /// place.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        self.positions.bind(py).clone()
+    }
+
+    /// Velocities `(envs, drones, 3)` (m/s), updated in place.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        self.velocities.bind(py).clone()
+    }
+
+    /// Puts every fleet at `starts` (at rest) with formation slots `slots`, both
+    /// `(envs, drones, 3)`; returns the observations `(envs, drones, obs_dim)`.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        starts: PyReadonlyArray3<'py, f64>,
+        slots: PyReadonlyArray3<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let shape = [self.envs, self.drones, 3];
+        let starts = shape3(&starts, shape, "starts")?;
+        self.slots = shape3(&slots, shape, "slots")?;
+        let kind = self.kind;
+        for (b, p) in self.bodies.iter_mut().zip(&starts) {
+            *b = kind.hovering(*p);
+        }
+        self.publish(py)?;
+        let (n, task) = (self.drones, self.task);
+        let obs: Vec<f64> = py.detach(|| {
+            self.bodies
+                .par_chunks(n)
+                .zip(self.slots.par_chunks(n))
+                .flat_map_iter(|(b, s)| observe(b, s, &task).0)
+                .collect()
+        });
+        PyArray1::from_vec(py, obs).reshape([self.envs, self.drones, self.obs_dim()])
+    }
+
+    /// Puts the fleets `envs` (indices) at `starts` (at rest) with slots `slots`, both
+    /// `(len(envs), drones, 3)`, the others as they are; returns every fleet's observations.
+    fn reset_envs<'py>(
+        &mut self,
+        py: Python<'py>,
+        envs: Vec<usize>,
+        starts: PyReadonlyArray3<'py, f64>,
+        slots: PyReadonlyArray3<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let (n, k) = (self.drones, envs.len());
+        if let Some(&bad) = envs.iter().find(|&&e| e >= self.envs) {
+            return Err(PyValueError::new_err(format!(
+                "env {bad} is not one of the {} fleets",
+                self.envs
+            )));
+        }
+        let starts = shape3(&starts, [k, n, 3], "starts")?;
+        let new_slots = shape3(&slots, [k, n, 3], "slots")?;
+        for (i, &e) in envs.iter().enumerate() {
+            for d in 0..n {
+                self.bodies[e * n + d] = self.kind.hovering(starts[i * n + d]);
+                self.slots[e * n + d] = new_slots[i * n + d];
+            }
+        }
+        self.publish(py)?;
+        let task = self.task;
+        let obs: Vec<f64> = py.detach(|| {
+            self.bodies
+                .par_chunks(n)
+                .zip(self.slots.par_chunks(n))
+                .flat_map_iter(|(b, s)| observe(b, s, &task).0)
+                .collect()
+        });
+        PyArray1::from_vec(py, obs).reshape([self.envs, self.drones, self.obs_dim()])
+    }
+
+    /// One step of every fleet under `actions` `(envs, drones, 3)`: returns observations
+    /// `(envs, drones, obs_dim)`, rewards `(envs, drones)`, whether each fleet collided and
+    /// whether it left the geofence `(envs,)`, and each fleet's closest pair distance (m).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray3<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray3<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<f64>>,
+    )> {
+        let actions = shape3(&actions, [self.envs, self.drones, 3], "actions")?;
+        let (n, task, model) = (self.drones, self.task, self.model);
+        let slots = &self.slots;
+        let stepped: Vec<Stepped> = py.detach(|| {
+            self.bodies
+                .par_chunks_mut(n)
+                .zip(actions.par_chunks(n))
+                .zip(slots.par_chunks(n))
+                .map(|((b, a), s)| step_fleet(b, a, s, &task, &model))
+                .collect()
+        });
+        self.publish(py)?;
+        let (e, d) = (self.envs, self.obs_dim());
+        let mut obs = Vec::with_capacity(e * n * d);
+        let mut reward = Vec::with_capacity(e * n);
+        let (mut collided, mut out, mut closest) = (Vec::new(), Vec::new(), Vec::new());
+        for s in stepped {
+            obs.extend(s.obs);
+            reward.extend(s.reward);
+            collided.push(s.collided);
+            out.push(s.out);
+            closest.push(s.closest);
+        }
+        Ok((
+            PyArray1::from_vec(py, obs).reshape([e, n, d])?,
+            PyArray1::from_vec(py, reward).reshape([e, n])?,
+            PyArray1::from_vec(py, collided),
+            PyArray1::from_vec(py, out),
+            PyArray1::from_vec(py, closest),
+        ))
+    }
+}
+
+impl Fleets {
+    /// Copies the bodies' state into the arrays Python holds.
+    fn publish(&self, py: Python<'_>) -> PyResult<()> {
+        let write = |arr: &Py<PyArray3<f64>>, f: fn(&Body) -> Vec3| -> PyResult<()> {
+            let mut w = arr.bind(py).readwrite();
+            let s = w
+                .as_slice_mut()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            for (k, b) in self.bodies.iter().enumerate() {
+                let v = f(b);
+                s[3 * k..3 * k + 3].copy_from_slice(&[v.x, v.y, v.z]);
+            }
+            Ok(())
+        };
+        write(&self.positions, |b| b.position)?;
+        write(&self.velocities, |b| b.velocity)
+    }
+}
+
+/// One fleet's step: each drone's command from its action, the dynamics, then what it sees.
+fn step_fleet(
+    bodies: &mut [Body],
+    actions: &[Vec3],
+    slots: &[Vec3],
+    task: &Task,
+    model: &Model,
+) -> Stepped {
+    let mut effort = Vec::with_capacity(bodies.len());
+    for (b, a) in bodies.iter_mut().zip(actions) {
+        let mut acc = match task.mode {
+            Mode::Velocity => {
+                let mut v = *a;
+                let s = v.norm();
+                if s > task.max_speed {
+                    v *= task.max_speed / s;
+                }
+                (v - b.velocity) / task.tau_s
+            }
+            Mode::Acceleration => *a,
+        };
+        let an = acc.norm();
+        if an > task.max_accel {
+            acc *= task.max_accel / an;
+        }
+        let hover = Reference {
+            position: b.position,
+            velocity: Vec3::zeros(),
+            acceleration: Vec3::zeros(),
+        };
+        let inputs = Inputs {
+            accel: acc,
+            yaw: b.attitude.z,
+            wind: Vec3::zeros(),
+            reference: &hover,
+            motors_off: false,
+        };
+        model.step(b, &inputs);
+        effort.push(acc.norm_squared());
+    }
+    let (obs, near) = observe(bodies, slots, task);
+    let reward = bodies
+        .iter()
+        .zip(slots)
+        .zip(near.iter().zip(&effort))
+        .map(|((b, s), (&nd, &e))| {
+            let hit = if nd < task.separation { 10.0 } else { 0.0 };
+            -(b.position - s).norm() - hit - 0.01 * e
+        })
+        .collect();
+    let closest = near.iter().copied().fold(f64::INFINITY, f64::min);
+    let out = task
+        .fence
+        .is_some_and(|f| bodies.iter().any(|b| !f.contains(&b.position)));
+    Stepped {
+        obs,
+        reward,
+        collided: closest < task.separation,
+        out,
+        closest,
+    }
+}
+
+/// A fleet's observations (see the module documentation), and each drone's distance to its
+/// nearest drone (∞ alone, or with nobody within `max(sensing, separation)`).
+fn observe(bodies: &[Body], slots: &[Vec3], task: &Task) -> (Vec<f64>, Vec<f64>) {
+    let k = task.neighbours;
+    let dim = 6 + 6 * k;
+    let pos: Vec<Vec3> = bodies.iter().map(|b| b.position).collect();
+    let reach = task.sensing.max(task.separation);
+    let grid = Grid::build(&pos, reach);
+    let mut obs = vec![0.0; bodies.len() * dim];
+    let mut near = vec![f64::INFINITY; bodies.len()];
+    let mut found: Vec<(f64, usize)> = Vec::new();
+    for (i, b) in bodies.iter().enumerate() {
+        let o = &mut obs[i * dim..(i + 1) * dim];
+        let off = b.position - slots[i];
+        o[..3].copy_from_slice(&[off.x, off.y, off.z]);
+        o[3..6].copy_from_slice(&[b.velocity.x, b.velocity.y, b.velocity.z]);
+        found.clear();
+        grid.for_each_candidate(&b.position, reach, |j| {
+            let d2 = (pos[j] - b.position).norm_squared();
+            if j != i && d2 <= reach * reach {
+                found.push((d2, j));
+            }
+        });
+        // Nearest first; ties to the lower index, so the order is deterministic.
+        found.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        if let Some(&(d2, _)) = found.first() {
+            near[i] = d2.sqrt();
+        }
+        for (slot, &(d2, j)) in found.iter().take(k).enumerate() {
+            if d2.sqrt() > task.sensing {
+                break;
+            }
+            let (dp, dv) = (pos[j] - b.position, bodies[j].velocity - b.velocity);
+            let at = 6 + 6 * slot;
+            o[at..at + 6].copy_from_slice(&[dp.x, dp.y, dp.z, dv.x, dv.y, dv.z]);
+        }
+    }
+    (obs, near)
+}
