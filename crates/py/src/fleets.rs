@@ -46,7 +46,8 @@ struct Task {
 
 /// What one fleet's step gives back.
 struct Stepped {
-    obs: Vec<f64>,
+    obs: Vec<f32>,
+    error: f64,
     reward: Vec<f64>,
     collided: bool,
     out: bool,
@@ -65,6 +66,35 @@ pub struct Fleets {
     slots: Vec<Vec3>,
     positions: Py<PyArray3<f64>>,
     velocities: Py<PyArray3<f64>>,
+}
+
+/// Actions as float64 or float32 arrays (observations are float32, so `-obs[..., :3]` is).
+fn actions_of(a: &Bound<'_, PyAny>, want: [usize; 3]) -> PyResult<Vec<Vec3>> {
+    if let Ok(a) = a.extract::<PyReadonlyArray3<'_, f64>>() {
+        return shape3(&a, want, "actions");
+    }
+    match a.extract::<PyReadonlyArray3<'_, f32>>() {
+        Ok(a) => {
+            use numpy::PyUntypedArrayMethods;
+            if a.shape() != want {
+                return Err(PyValueError::new_err(format!(
+                    "actions must have shape {want:?}, got {:?}",
+                    a.shape()
+                )));
+            }
+            let v: Vec<f64> = a.as_array().iter().map(|&x| f64::from(x)).collect();
+            let out: Vec<Vec3> = v.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+            if out.iter().any(|p| !p.iter().all(|x| x.is_finite())) {
+                return Err(PyValueError::new_err(
+                    "actions has a number that is not finite",
+                ));
+            }
+            Ok(out)
+        }
+        Err(_) => Err(PyValueError::new_err(format!(
+            "actions must be a float64 or float32 array of shape {want:?}"
+        ))),
+    }
 }
 
 fn shape3(a: &PyReadonlyArray3<'_, f64>, want: [usize; 3], what: &str) -> PyResult<Vec<Vec3>> {
@@ -205,13 +235,13 @@ impl Fleets {
     }
 
     /// Puts every fleet at `starts` (at rest) with formation slots `slots`, both
-    /// `(envs, drones, 3)`; returns the observations `(envs, drones, obs_dim)`.
+    /// `(envs, drones, 3)`; returns the observations `(envs, drones, obs_dim)` (float32).
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         starts: PyReadonlyArray3<'py, f64>,
         slots: PyReadonlyArray3<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let shape = [self.envs, self.drones, 3];
         let starts = shape3(&starts, shape, "starts")?;
         self.slots = shape3(&slots, shape, "slots")?;
@@ -221,7 +251,7 @@ impl Fleets {
         }
         self.publish(py)?;
         let (n, task) = (self.drones, self.task);
-        let obs: Vec<f64> = py.detach(|| {
+        let obs: Vec<f32> = py.detach(|| {
             self.bodies
                 .par_chunks(n)
                 .zip(self.slots.par_chunks(n))
@@ -239,7 +269,7 @@ impl Fleets {
         envs: Vec<usize>,
         starts: PyReadonlyArray3<'py, f64>,
         slots: PyReadonlyArray3<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let (n, k) = (self.drones, envs.len());
         if let Some(&bad) = envs.iter().find(|&&e| e >= self.envs) {
             return Err(PyValueError::new_err(format!(
@@ -257,7 +287,7 @@ impl Fleets {
         }
         self.publish(py)?;
         let task = self.task;
-        let obs: Vec<f64> = py.detach(|| {
+        let obs: Vec<f32> = py.detach(|| {
             self.bodies
                 .par_chunks(n)
                 .zip(self.slots.par_chunks(n))
@@ -268,21 +298,23 @@ impl Fleets {
     }
 
     /// One step of every fleet under `actions` `(envs, drones, 3)`: returns observations
-    /// `(envs, drones, obs_dim)`, rewards `(envs, drones)`, whether each fleet collided and
-    /// whether it left the geofence `(envs,)`, and each fleet's closest pair distance (m).
+    /// `(envs, drones, obs_dim)` (float32), rewards `(envs, drones)`, whether each fleet
+    /// collided and whether it left the geofence `(envs,)`, each fleet's closest pair distance
+    /// (m) and its mean distance from the slots (m).
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray3<'py, f64>,
+        actions: &Bound<'py, PyAny>,
     ) -> PyResult<(
-        Bound<'py, PyArray3<f64>>,
+        Bound<'py, PyArray3<f32>>,
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<bool>>,
         Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
     )> {
-        let actions = shape3(&actions, [self.envs, self.drones, 3], "actions")?;
+        let actions = actions_of(actions, [self.envs, self.drones, 3])?;
         let (n, task, model) = (self.drones, self.task, self.model);
         let slots = &self.slots;
         let stepped: Vec<Stepped> = py.detach(|| {
@@ -297,13 +329,15 @@ impl Fleets {
         let (e, d) = (self.envs, self.obs_dim());
         let mut obs = Vec::with_capacity(e * n * d);
         let mut reward = Vec::with_capacity(e * n);
-        let (mut collided, mut out, mut closest) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut collided, mut out, mut closest, mut error) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for s in stepped {
             obs.extend(s.obs);
             reward.extend(s.reward);
             collided.push(s.collided);
             out.push(s.out);
             closest.push(s.closest);
+            error.push(s.error);
         }
         Ok((
             PyArray1::from_vec(py, obs).reshape([e, n, d])?,
@@ -311,6 +345,7 @@ impl Fleets {
             PyArray1::from_vec(py, collided),
             PyArray1::from_vec(py, out),
             PyArray1::from_vec(py, closest),
+            PyArray1::from_vec(py, error),
         ))
     }
 }
@@ -385,11 +420,18 @@ fn step_fleet(
         })
         .collect();
     let closest = near.iter().copied().fold(f64::INFINITY, f64::min);
+    let error = bodies
+        .iter()
+        .zip(slots)
+        .map(|(b, s)| (b.position - s).norm())
+        .sum::<f64>()
+        / bodies.len() as f64;
     let out = task
         .fence
         .is_some_and(|f| bodies.iter().any(|b| !f.contains(&b.position)));
     Stepped {
         obs,
+        error,
         reward,
         collided: closest < task.separation,
         out,
@@ -399,20 +441,20 @@ fn step_fleet(
 
 /// A fleet's observations (see the module documentation), and each drone's distance to its
 /// nearest drone (∞ alone, or with nobody within `max(sensing, separation)`).
-fn observe(bodies: &[Body], slots: &[Vec3], task: &Task) -> (Vec<f64>, Vec<f64>) {
+fn observe(bodies: &[Body], slots: &[Vec3], task: &Task) -> (Vec<f32>, Vec<f64>) {
     let k = task.neighbours;
     let dim = 6 + 6 * k;
     let pos: Vec<Vec3> = bodies.iter().map(|b| b.position).collect();
     let reach = task.sensing.max(task.separation);
     let grid = Grid::build(&pos, reach);
-    let mut obs = vec![0.0; bodies.len() * dim];
+    let mut obs = vec![0.0f32; bodies.len() * dim];
     let mut near = vec![f64::INFINITY; bodies.len()];
     let mut found: Vec<(f64, usize)> = Vec::new();
     for (i, b) in bodies.iter().enumerate() {
         let o = &mut obs[i * dim..(i + 1) * dim];
         let off = b.position - slots[i];
-        o[..3].copy_from_slice(&[off.x, off.y, off.z]);
-        o[3..6].copy_from_slice(&[b.velocity.x, b.velocity.y, b.velocity.z]);
+        let v = b.velocity;
+        o[..6].copy_from_slice(&[off.x, off.y, off.z, v.x, v.y, v.z].map(|x| x as f32));
         found.clear();
         grid.for_each_candidate(&b.position, reach, |j| {
             let d2 = (pos[j] - b.position).norm_squared();
@@ -431,7 +473,7 @@ fn observe(bodies: &[Body], slots: &[Vec3], task: &Task) -> (Vec<f64>, Vec<f64>)
             }
             let (dp, dv) = (pos[j] - b.position, bodies[j].velocity - b.velocity);
             let at = 6 + 6 * slot;
-            o[at..at + 6].copy_from_slice(&[dp.x, dp.y, dp.z, dv.x, dv.y, dv.z]);
+            o[at..at + 6].copy_from_slice(&[dp.x, dp.y, dp.z, dv.x, dv.y, dv.z].map(|x| x as f32));
         }
     }
     (obs, near)

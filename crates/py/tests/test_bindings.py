@@ -109,7 +109,7 @@ def test_fleets_follow_velocity_set_points_and_report_collisions():
     act = np.zeros((2, 3, 3))
     act[:, :, 0] = 2.0
     for _ in range(60):
-        obs, reward, collided, outside, closest = f.step(act)
+        obs, reward, collided, outside, closest, error = f.step(act)
     # The array handed out before the steps is the one they updated: no copies.
     assert np.shares_memory(f.positions, pos) and pos[0, 0, 0] > 5.0
     # 3 s at 2 m/s less what the 0.2 s first-order lag (and the 4 m/s² cap on it) loses.

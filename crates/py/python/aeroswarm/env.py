@@ -62,9 +62,9 @@ class _Task:
         return starts, self.slots[slot]
 
 
-def _info(obs, closest, collided, outside):
+def _info(error, closest, collided, outside):
     return {
-        "formation_error_m": float(np.linalg.norm(obs[:, :3], axis=1).mean()),
+        "formation_error_m": float(error),
         "closest_m": float(closest),
         "collided": bool(collided),
         "outside": bool(outside),
@@ -96,16 +96,17 @@ class FormationEnv(gym.Env):
         starts, slots = self._task.layout(self.np_random)
         obs = self._task.fleets.reset(starts[None], slots[None])[0]
         self._steps = 0
-        return obs.astype(np.float32), _info(obs, np.inf, False, False)
+        error = np.linalg.norm(starts - slots, axis=1).mean()
+        return obs, _info(error, np.inf, False, False)
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(1, self._task.drones, 3)
-        obs, reward, collided, outside, closest = self._task.fleets.step(a)
+        a = np.asarray(action).reshape(1, self._task.drones, 3)
+        obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         self._steps += 1
         terminated = bool(collided[0] or outside[0])
         truncated = self._steps >= self._task.max_steps
-        info = _info(obs[0], closest[0], collided[0], outside[0])
-        return obs[0].astype(np.float32), float(reward[0].mean()), terminated, truncated, info
+        info = _info(error[0], closest[0], collided[0], outside[0])
+        return obs[0], float(reward[0].mean()), terminated, truncated, info
 
     @property
     def positions(self):
@@ -144,11 +145,11 @@ class FormationVectorEnv(VectorEnv):
         obs = self._task.fleets.reset(starts, slots)
         self._steps[:] = 0
         self._ended[:] = False
-        return obs.astype(np.float32), {}
+        return obs, {}
 
     def step(self, actions):
-        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, self._task.drones, 3)
-        obs, reward, collided, outside, closest = self._task.fleets.step(a)
+        a = np.asarray(actions).reshape(self.num_envs, self._task.drones, 3)
+        obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         rewards = reward.mean(axis=1)
         self._steps += 1
         terminated = collided | outside
@@ -163,5 +164,5 @@ class FormationVectorEnv(VectorEnv):
             truncated[restart] = False
             self._steps[restart] = 0
         self._ended = terminated | truncated
-        infos = {"closest_m": closest, "formation_error_m": np.linalg.norm(obs[:, :, :3], axis=2).mean(axis=1)}
-        return obs.astype(np.float32), rewards, terminated, truncated, infos
+        infos = {"closest_m": closest, "formation_error_m": error}
+        return obs, rewards, terminated, truncated, infos

@@ -45,8 +45,8 @@ class FormationParallelEnv(ParallelEnv):
         obs = self._task.fleets.reset(starts[None], slots[None])[0]
         self.agents = list(self.possible_agents)
         self._steps = 0
-        info = _info(obs, np.inf, False, False)
-        return ({a: obs[i].astype(np.float32) for i, a in enumerate(self.agents)},
+        info = _info(np.linalg.norm(starts - slots, axis=1).mean(), np.inf, False, False)
+        return ({a: obs[i] for i, a in enumerate(self.agents)},
                 {a: dict(info) for a in self.agents})
 
     def step(self, actions):
@@ -54,14 +54,14 @@ class FormationParallelEnv(ParallelEnv):
         for i, name in enumerate(self.possible_agents):
             if name in actions:
                 a[0, i] = actions[name]
-        obs, reward, collided, outside, closest = self._task.fleets.step(a)
+        obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         self._steps += 1
         ended = bool(collided[0] or outside[0])
         late = self._steps >= self._task.max_steps
-        info = _info(obs[0], closest[0], collided[0], outside[0])
+        info = _info(error[0], closest[0], collided[0], outside[0])
         index = {n: i for i, n in enumerate(self.possible_agents)}
         out = (
-            {n: obs[0, index[n]].astype(np.float32) for n in self.agents},
+            {n: obs[0, index[n]] for n in self.agents},
             {n: float(reward[0, index[n]]) for n in self.agents},
             {n: ended for n in self.agents},
             {n: late and not ended for n in self.agents},
