@@ -208,6 +208,111 @@ impl Plan {
         Ok(())
     }
 
+    /// Flies the plan in the simulator, as `aeroswarm sim DIR` does: `dynamics` `"quadrotor"`,
+    /// `"point-mass"` or `"ideal"`; `controller` `"track"`, `"pid"` or `"mpc"`; the safety
+    /// filter on unless `safety=False`; every random draw from `seed`; states sampled at
+    /// `rate_hz`. Returns `times` `(T,)`, `positions` and `velocities` `(T, n, 3)`, `metrics`
+    /// (each column of `metrics.csv` as an array, 10 Hz) and `report` (`report.json`).
+    #[pyo3(signature = (dynamics = "quadrotor", controller = "track", dt = 0.01, safety = true, seed = 0, rate_hz = 10.0, duration_s = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        dynamics: &str,
+        controller: &str,
+        dt: f64,
+        safety: bool,
+        seed: u64,
+        rate_hz: f64,
+        duration_s: Option<f64>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        use aeroswarm_sim::{ControllerKind, DynamicsKind, SimConfig};
+        use pyo3::exceptions::PyValueError;
+        let mut cfg = SimConfig::new(self.envelope.clone());
+        cfg.dynamics = match dynamics {
+            "quadrotor" => DynamicsKind::quadrotor(),
+            "point-mass" => DynamicsKind::point_mass(),
+            "ideal" => DynamicsKind::Ideal,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "dynamics must be \"quadrotor\", \"point-mass\" or \"ideal\", got {other:?}"
+                )));
+            }
+        };
+        cfg.controller = match controller {
+            "track" => ControllerKind::Track(aeroswarm_control::track::TrackGains::default()),
+            "pid" => ControllerKind::Pid(aeroswarm_control::pid::PidGains::default()),
+            "mpc" => ControllerKind::Mpc(aeroswarm_control::mpc::MpcParams::default()),
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "controller must be \"track\", \"pid\" or \"mpc\", got {other:?}"
+                )));
+            }
+        };
+        if !(dt > 0.0 && dt <= 0.1 && rate_hz > 0.0 && rate_hz <= 1.0 / dt) {
+            return Err(PyValueError::new_err(format!(
+                "dt must be within (0, 0.1] s and rate_hz within (0, 1/dt], got {dt} and {rate_hz}"
+            )));
+        }
+        if !safety {
+            cfg.safety = None;
+        }
+        cfg.dt_s = dt;
+        cfg.seed = seed;
+        cfg.duration_s = duration_s;
+        cfg.gapfill = true;
+        cfg.states_every = ((1.0 / (rate_hz * dt)).round() as u64).max(1);
+        cfg.metrics_every = ((0.1 / dt).round() as u64).max(1);
+        let n = self.drones();
+        let plan = self.plan.clone();
+        let (times, flat, vel, rows, report) = py
+            .detach(move || {
+                let mut sim = aeroswarm_sim::Sim::new(plan, cfg).map_err(|e| e.to_string())?;
+                let (mut times, mut flat, mut vel, mut rows) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let report = sim.run(
+                    &mut |s| {
+                        times.push(s.t_s);
+                        for b in s.bodies {
+                            flat.extend([b.position.x, b.position.y, b.position.z]);
+                            vel.extend([b.velocity.x, b.velocity.y, b.velocity.z]);
+                        }
+                    },
+                    &mut |r| rows.push(r.csv()),
+                );
+                Ok::<_, String>((times, flat, vel, rows, report))
+            })
+            .map_err(PyValueError::new_err)?;
+        let d = pyo3::types::PyDict::new(py);
+        let t = times.len();
+        d.set_item("times", numpy::PyArray1::from_vec(py, times))?;
+        d.set_item(
+            "positions",
+            numpy::PyArray1::from_vec(py, flat).reshape([t, n, 3])?,
+        )?;
+        d.set_item(
+            "velocities",
+            numpy::PyArray1::from_vec(py, vel).reshape([t, n, 3])?,
+        )?;
+        let metrics = pyo3::types::PyDict::new(py);
+        for (k, name) in aeroswarm_sim::metrics::COLUMNS.iter().enumerate() {
+            let col: Vec<f64> = rows
+                .iter()
+                .map(|r| {
+                    r.split(',')
+                        .nth(k)
+                        .and_then(|v| v.parse().ok())
+                        .unwrap_or(f64::NAN)
+                })
+                .collect();
+            metrics.set_item(*name, numpy::PyArray1::from_vec(py, col))?;
+        }
+        d.set_item("metrics", metrics)?;
+        let text = serde_json::to_string(&report).map_err(plan_error)?;
+        d.set_item("report", json_value(py, &text)?)?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Plan({} drones, {:.1} s, {})",

@@ -158,3 +158,25 @@ def test_the_assignment_is_the_brute_force_optimum_and_takes_spare_slots():
     assert list(slot) == list(range(6, 12))
     with pytest.raises(ValueError, match="slots"):
         aeroswarm.assign(drones, slots[:3])
+
+
+def test_a_plan_flies_in_the_simulator_as_the_cli_flies_it(tmp_path):
+    plan = aeroswarm.plan_show(EXAMPLES / "heading.toml")
+    flight = plan.simulate(dynamics="quadrotor", controller="track", seed=0)
+    t, pos = flight["times"], flight["positions"]
+    assert pos.shape == (len(t), 24, 3) and flight["velocities"].shape == pos.shape
+    assert flight["report"]["separation_kept"]
+    assert np.nanmax(flight["metrics"]["formation_error_mean_m"]) < 0.5
+    # The same flight as `aeroswarm sim DIR` of the written plan (same defaults, same seed).
+    plan.write(tmp_path / "p")
+    r = subprocess.run([str(REPO / "target/debug/aeroswarm"), "sim", str(tmp_path / "p"),
+                        "--out", str(tmp_path / "s")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cli = json.loads((tmp_path / "s" / "report.json").read_text())
+    ours = flight["report"]["closest"]["distance_m"]
+    assert ours == pytest.approx(cli["closest"]["distance_m"], abs=1e-9)
+    rows = np.loadtxt(tmp_path / "s" / "states.csv", delimiter=",", skiprows=1)
+    last = rows[rows[:, 1] == rows[:, 1].max()]
+    assert np.allclose(pos[-1][last[:, 0].astype(int)], last[:, 2:5], atol=1e-3)
+    with pytest.raises(ValueError, match="controller"):
+        plan.simulate(controller="lqr")
