@@ -69,3 +69,16 @@ def test_the_vector_env_steps_many_fleets_and_resets_the_next_step():
     obs, rew, term, trunc, info = venv.step(np.zeros((4, 3, 3), np.float32))
     assert not trunc.any() and (rew == 0).all()
     assert venv.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("dynamics, mode", [("quadrotor", "velocity"), ("point-mass", "acceleration")])
+def test_the_other_dynamics_and_action_modes_fly(dynamics, mode):
+    env = FormationEnv(drones=4, dynamics=dynamics, mode=mode)
+    obs, info = env.reset(seed=3)
+    start = info["formation_error_m"]
+    for _ in range(300):
+        # A PD law on the offset: a velocity set-point, or an acceleration with damping.
+        act = -obs[:, :3] if mode == "velocity" else -1.0 * obs[:, :3] - 1.5 * obs[:, 3:6]
+        obs, r, term, trunc, info = env.step(np.clip(act, env.action_space.low, env.action_space.high))
+        assert np.isfinite(obs).all() and not term
+    assert info["formation_error_m"] < 0.2 * start
