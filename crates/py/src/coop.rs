@@ -48,6 +48,16 @@ fn instance(
     Ok((starts, tasks))
 }
 
+/// Refuses an instance whose work (`what`) would pass `max`, before it starts.
+fn work(size: f64, max: f64, name: &str, what: &str) -> PyResult<()> {
+    if size > max {
+        return Err(PyValueError::new_err(format!(
+            "{name}: {what} is {size:.0}, more than {max:.0}: split the instance"
+        )));
+    }
+    Ok(())
+}
+
 /// The seed's market auction (reward minus distance, highest bid first): each robot's route
 /// (task indices in order) and the net reward.
 #[pyfunction]
@@ -59,6 +69,12 @@ pub fn auction(
     max_rounds: Option<usize>,
 ) -> PyResult<(Vec<Vec<usize>>, f64)> {
     let (starts, tasks) = instance(&robots, &tasks, &rewards)?;
+    work(
+        starts.len() as f64 * tasks.len() as f64,
+        1e8,
+        "auction",
+        "robots × tasks",
+    )?;
     let r = greedy::auction(&starts, &tasks, &Euclidean, max_rounds);
     Ok((r.allocation.routes, r.net_reward))
 }
@@ -72,6 +88,14 @@ pub fn allocate_optimal(
     rewards: PyReadonlyArray1<'_, f64>,
 ) -> PyResult<(Vec<Vec<usize>>, f64)> {
     let (starts, tasks) = instance(&robots, &tasks, &rewards)?;
+    // A dense robots × (tasks + robots) cost matrix.
+    let (r, t) = (starts.len() as f64, tasks.len() as f64);
+    work(
+        r * (t + r),
+        2.5e7,
+        "allocate_optimal",
+        "robots × (tasks + robots)",
+    )?;
     let (a, total) = optimal::one_each(&starts, &tasks, &Score::NetReward, &Euclidean);
     Ok((a.routes, total))
 }
@@ -97,6 +121,12 @@ pub fn cbba<'py>(
     discount: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (starts, tasks) = instance(&robots, &tasks, &rewards)?;
+    work(
+        starts.len() as f64 * tasks.len() as f64,
+        1e6,
+        "cbba",
+        "robots × tasks",
+    )?;
     if !(comm_range_m.is_finite() && comm_range_m > 0.0 && (0.0..1.0).contains(&loss))
         || max_bundle == 0
         || max_rounds == 0

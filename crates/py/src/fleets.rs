@@ -35,6 +35,7 @@ enum Mode {
 #[derive(Debug, Clone, Copy)]
 struct Task {
     mode: Mode,
+    dt: f64,
     tau_s: f64,
     max_speed: f64,
     max_accel: f64,
@@ -70,29 +71,32 @@ pub struct Fleets {
 
 /// Actions as float64 or float32 arrays (observations are float32, so `-obs[..., :3]` is).
 fn actions_of(a: &Bound<'_, PyAny>, want: [usize; 3]) -> PyResult<Vec<Vec3>> {
+    points_of(a, want, "actions")
+}
+
+/// Points `(…, 3)` of a float64 or float32 array, copied out (the array's borrow ends here, so
+/// it may be one of the fleets' own arrays).
+fn points_of(a: &Bound<'_, PyAny>, want: [usize; 3], what: &str) -> PyResult<Vec<Vec3>> {
     if let Ok(a) = a.extract::<PyReadonlyArray3<'_, f64>>() {
-        return shape3(&a, want, "actions");
+        return shape3(&a, want, what);
     }
     match a.extract::<PyReadonlyArray3<'_, f32>>() {
         Ok(a) => {
             use numpy::PyUntypedArrayMethods;
             if a.shape() != want {
                 return Err(PyValueError::new_err(format!(
-                    "actions must have shape {want:?}, got {:?}",
+                    "{what} must have shape {want:?}, got {:?}",
                     a.shape()
                 )));
             }
             let v: Vec<f64> = a.as_array().iter().map(|&x| f64::from(x)).collect();
-            let out: Vec<Vec3> = v.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
-            if out.iter().any(|p| !p.iter().all(|x| x.is_finite())) {
-                return Err(PyValueError::new_err(
-                    "actions has a number that is not finite",
-                ));
-            }
-            Ok(out)
+            checked(
+                v.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect(),
+                what,
+            )
         }
         Err(_) => Err(PyValueError::new_err(format!(
-            "actions must be a float64 or float32 array of shape {want:?}"
+            "{what} must be a float64 or float32 array of shape {want:?}"
         ))),
     }
 }
@@ -114,9 +118,20 @@ fn shape3(a: &PyReadonlyArray3<'_, f64>, want: [usize; 3], what: &str) -> PyResu
                 .collect::<Vec<_>>()
         })
         .collect();
+    checked(out, what)
+}
+
+/// Points with finite numbers, positions (not actions) within the coordinate limit.
+fn checked(out: Vec<Vec3>, what: &str) -> PyResult<Vec<Vec3>> {
     if out.iter().any(|p| !p.iter().all(|x| x.is_finite())) {
         return Err(PyValueError::new_err(format!(
             "{what} has a number that is not finite"
+        )));
+    }
+    let max = aeroswarm_types::limits::MAX_COORDINATE_M;
+    if what != "actions" && out.iter().any(|p| !p.iter().all(|x| x.abs() <= max)) {
+        return Err(PyValueError::new_err(format!(
+            "{what} has a coordinate beyond ±{max} m (MAX_COORDINATE_M)"
         )));
     }
     Ok(out)
@@ -193,6 +208,14 @@ impl Fleets {
             min: Vec3::from(lo),
             max: Vec3::from(hi),
         });
+        if let Some(f) = &fence
+            && !(f.min.iter().chain(f.max.iter()).all(|v| v.is_finite())
+                && (0..3).all(|i| f.min[i] < f.max[i]))
+        {
+            return Err(PyValueError::new_err(
+                "geofence must be ((x, y, z), (x, y, z)) of finite numbers, min below max",
+            ));
+        }
         Ok(Fleets {
             envs,
             drones,
@@ -200,6 +223,7 @@ impl Fleets {
             model: Model::new(kind, dt),
             task: Task {
                 mode,
+                dt,
                 tau_s,
                 max_speed,
                 max_accel,
@@ -239,12 +263,16 @@ impl Fleets {
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        starts: PyReadonlyArray3<'py, f64>,
-        slots: PyReadonlyArray3<'py, f64>,
+        starts: &Bound<'py, PyAny>,
+        slots: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let shape = [self.envs, self.drones, 3];
-        let starts = shape3(&starts, shape, "starts")?;
-        self.slots = shape3(&slots, shape, "slots")?;
+        let (starts, slots) = (
+            points_of(starts, shape, "starts")?,
+            points_of(slots, shape, "slots")?,
+        );
+        self.writable(py)?;
+        self.slots = slots;
         let kind = self.kind;
         for (b, p) in self.bodies.iter_mut().zip(&starts) {
             *b = kind.hovering(*p);
@@ -267,8 +295,8 @@ impl Fleets {
         &mut self,
         py: Python<'py>,
         envs: Vec<usize>,
-        starts: PyReadonlyArray3<'py, f64>,
-        slots: PyReadonlyArray3<'py, f64>,
+        starts: &Bound<'py, PyAny>,
+        slots: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let (n, k) = (self.drones, envs.len());
         if let Some(&bad) = envs.iter().find(|&&e| e >= self.envs) {
@@ -277,8 +305,11 @@ impl Fleets {
                 self.envs
             )));
         }
-        let starts = shape3(&starts, [k, n, 3], "starts")?;
-        let new_slots = shape3(&slots, [k, n, 3], "slots")?;
+        let (starts, new_slots) = (
+            points_of(starts, [k, n, 3], "starts")?,
+            points_of(slots, [k, n, 3], "slots")?,
+        );
+        self.writable(py)?;
         for (i, &e) in envs.iter().enumerate() {
             for d in 0..n {
                 self.bodies[e * n + d] = self.kind.hovering(starts[i * n + d]);
@@ -315,6 +346,7 @@ impl Fleets {
         Bound<'py, PyArray1<f64>>,
     )> {
         let actions = actions_of(actions, [self.envs, self.drones, 3])?;
+        self.writable(py)?;
         let (n, task, model) = (self.drones, self.task, self.model);
         let slots = &self.slots;
         let stepped: Vec<Stepped> = py.detach(|| {
@@ -351,10 +383,35 @@ impl Fleets {
 }
 
 impl Fleets {
+    /// Whether the arrays Python holds can still be written (not made read-only, resized or
+    /// borrowed): checked before any state changes, so a refusal leaves the fleets as they were.
+    fn writable(&self, py: Python<'_>) -> PyResult<()> {
+        use numpy::PyUntypedArrayMethods;
+        for arr in [&self.positions, &self.velocities] {
+            let a = arr.bind(py);
+            if a.shape() != [self.envs, self.drones, 3] || !a.is_contiguous() {
+                return Err(PyValueError::new_err(
+                    "the fleets' positions and velocities arrays were resized or replaced",
+                ));
+            }
+            drop(a.try_readwrite().map_err(|e| {
+                PyValueError::new_err(format!(
+                    "the fleets' positions and velocities arrays must stay writeable and \
+                     unborrowed: {e}"
+                ))
+            })?);
+        }
+        Ok(())
+    }
+
     /// Copies the bodies' state into the arrays Python holds.
     fn publish(&self, py: Python<'_>) -> PyResult<()> {
         let write = |arr: &Py<PyArray3<f64>>, f: fn(&Body) -> Vec3| -> PyResult<()> {
-            let mut w = arr.bind(py).readwrite();
+            let mut w = arr.bind(py).try_readwrite().map_err(|e| {
+                PyValueError::new_err(format!(
+                    "the fleets' positions and velocities arrays must stay writeable and unborrowed: {e}"
+                ))
+            })?;
             let s = w
                 .as_slice_mut()
                 .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -388,7 +445,16 @@ fn step_fleet(
                 }
                 (v - b.velocity) / task.tau_s
             }
-            Mode::Acceleration => *a,
+            // Within the speed limit whatever the model (the point mass caps it itself).
+            Mode::Acceleration => {
+                let next = b.velocity + *a * task.dt;
+                let s = next.norm();
+                if s > task.max_speed {
+                    (next * (task.max_speed / s) - b.velocity) / task.dt
+                } else {
+                    *a
+                }
+            }
         };
         let an = acc.norm();
         if an > task.max_accel {

@@ -22,6 +22,14 @@ pub struct Plan {
     )>,
 }
 
+/// A time that is a number (±∞ clamp to the plan's ends; NaN is no time).
+fn time(t: f64) -> PyResult<()> {
+    if t.is_nan() {
+        return Err(pyo3::exceptions::PyValueError::new_err("a time is NaN"));
+    }
+    Ok(())
+}
+
 fn plan_error(e: impl std::fmt::Display) -> PyErr {
     PlanError::new_err(e.to_string())
 }
@@ -77,6 +85,7 @@ impl Plan {
 
     /// Every drone's position at `t` (s), `(n, 3)` (m, ENU).
     fn sample<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        time(t)?;
         let p: Vec<_> = (0..self.drones())
             .map(|d| self.plan.sample(d, t).position)
             .collect();
@@ -94,6 +103,7 @@ impl Plan {
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray2<f64>>,
     )> {
+        time(t)?;
         let s: Vec<_> = (0..self.drones()).map(|d| self.plan.sample(d, t)).collect();
         let pick = |f: fn(&aeroswarm_plan::Sample) -> aeroswarm_types::Vec3| {
             s.iter().map(f).collect::<Vec<_>>()
@@ -113,6 +123,15 @@ impl Plan {
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let times = times.as_array().to_vec();
         let n = self.drones();
+        for &t in &times {
+            time(t)?;
+        }
+        if times.len() as f64 * n as f64 * 24.0 > 2e9 {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "{} times × {n} drones would take more than 2e9 bytes: sample fewer times",
+                times.len()
+            )));
+        }
         let flat: Vec<f64> = py.detach(|| {
             times
                 .par_iter()
@@ -128,8 +147,13 @@ impl Plan {
     }
 
     /// Each drone's heading at `t` (rad, ENU, unwrapped), or `None` without headings.
-    fn yaw<'py>(&self, py: Python<'py>, t: f64) -> Option<Bound<'py, numpy::PyArray1<f64>>> {
-        (!self.plan.yaw.is_empty()).then(|| {
+    fn yaw<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+    ) -> PyResult<Option<Bound<'py, numpy::PyArray1<f64>>>> {
+        time(t)?;
+        Ok((!self.plan.yaw.is_empty()).then(|| {
             let y: Vec<f64> = self
                 .plan
                 .yaw
@@ -137,7 +161,7 @@ impl Plan {
                 .map(|tr| aeroswarm_plan::yaw::sample(tr, t).0)
                 .collect();
             numpy::PyArray1::from_vec(py, y)
-        })
+        }))
     }
 
     /// The certificate (as `certificate.json` holds it): `certified`, `min_separation_m`,
@@ -180,6 +204,11 @@ impl Plan {
     /// only for a plan made by `plan_show`.
     #[pyo3(signature = (dir, rate_hz = 10.0))]
     fn write(&self, py: Python<'_>, dir: PathBuf, rate_hz: f64) -> PyResult<()> {
+        if dir.as_os_str().is_empty() {
+            return Err(pyo3::exceptions::PyValueError::new_err(
+                "write needs a folder to write the plan into, got an empty path",
+            ));
+        }
         let Some((summary, lights)) = &self.planned else {
             return Err(PlanError::new_err(
                 "only a plan made by plan_show has a plan.json to write; copy the folder instead",
@@ -249,9 +278,30 @@ impl Plan {
                 )));
             }
         };
-        if !(dt > 0.0 && dt <= 0.1 && rate_hz > 0.0 && rate_hz <= 1.0 / dt) {
+        // The CLI's bounds (`aeroswarm sim --dt`, `--until`), and what the arrays may take.
+        if !((1e-4..=0.1).contains(&dt) && rate_hz > 0.0 && rate_hz <= 1.0 / dt) {
             return Err(PyValueError::new_err(format!(
-                "dt must be within (0, 0.1] s and rate_hz within (0, 1/dt], got {dt} and {rate_hz}"
+                "dt must be within [0.0001, 0.1] s and rate_hz within (0, 1/dt], got {dt} and {rate_hz}"
+            )));
+        }
+        let max = aeroswarm_types::limits::MAX_DURATION_S;
+        if let Some(u) = duration_s
+            && !(u.is_finite() && u > 0.0 && u <= max)
+        {
+            return Err(PyValueError::new_err(format!(
+                "duration_s must be a time within (0, {max}] s (MAX_DURATION_S), got {u}"
+            )));
+        }
+        let until = duration_s.unwrap_or(self.plan.duration_s + 2.0);
+        let n = self.drones() as f64;
+        let (steps, rows) = (until / dt, until * rate_hz + 1.0);
+        if steps * n > 1e10 || rows * n * 48.0 > 2e9 {
+            return Err(PyValueError::new_err(format!(
+                "a flight of {until} s at dt = {dt} s is {:.1e} drone-steps and {:.1e} bytes of \
+                 states for {n} drones; at most 1e10 drone-steps and 2e9 bytes: lower the rate, \
+                 shorten duration_s or raise dt",
+                steps * n,
+                rows * n * 48.0
             )));
         }
         if !safety {
@@ -364,9 +414,12 @@ pub fn assign<'py>(
             .outer_iter()
             .map(|r| aeroswarm_types::Vec3::new(r[0], r[1], r[2]))
             .collect();
-        if p.iter().any(|q| !q.iter().all(|x| x.is_finite())) {
+        let max = aeroswarm_types::limits::MAX_COORDINATE_M;
+        if p.iter()
+            .any(|q| !q.iter().all(|x| x.is_finite() && x.abs() <= max))
+        {
             return Err(PyValueError::new_err(format!(
-                "{what} has a number that is not finite"
+                "{what} has a number that is not finite or beyond ±{max} m (MAX_COORDINATE_M)"
             )));
         }
         Ok(p)

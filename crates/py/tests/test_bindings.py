@@ -180,3 +180,40 @@ def test_a_plan_flies_in_the_simulator_as_the_cli_flies_it(tmp_path):
     assert np.allclose(pos[-1][last[:, 0].astype(int)], last[:, 2:5], atol=1e-3)
     with pytest.raises(ValueError, match="controller"):
         plan.simulate(controller="lqr")
+
+
+@pytest.mark.parametrize("call, err", [
+    (lambda p: p.simulate(dt=1e-9), "dt must be within"),
+    (lambda p: p.simulate(duration_s=float("inf")), "duration_s"),
+    (lambda p: p.simulate(duration_s=80000.0, dt=1e-4, rate_hz=1.0), "at most 1e10"),
+    (lambda p: p.sample(float("nan")), "NaN"),
+    (lambda p: p.positions(np.zeros(10**8)), "2e9 bytes"),
+    (lambda p: p.write(""), "empty path"),
+])
+def test_hostile_plan_calls_are_refused_promptly(call, err):
+    plan = aeroswarm.plan_show(EXAMPLES / "heading.toml")
+    with pytest.raises(ValueError, match=err):
+        call(plan)
+
+
+def test_hostile_fleet_and_allocation_inputs_are_refused_without_changing_state():
+    f = aeroswarm.Fleets(2, 3)
+    s = np.zeros((2, 3, 3)); s[:, :, 0] = 2.0 * np.arange(3)
+    f.reset(s, s)
+    # Its own arrays as inputs: copied, not a borrow error.
+    f.reset(f.positions, s)
+    before = f.positions.copy()
+    f.positions.flags.writeable = False
+    with pytest.raises(ValueError, match="writeable"):
+        f.step(np.ones((2, 3, 3)))
+    f.positions.flags.writeable = True
+    assert np.array_equal(f.positions, before)
+    with pytest.raises(ValueError, match="MAX_COORDINATE_M"):
+        f.reset(s + 1e300, s)
+    with pytest.raises(ValueError, match="geofence"):
+        aeroswarm.Fleets(1, 2, geofence=((1, 1, 1), (0, 0, 0)))
+    with pytest.raises(ValueError, match="MAX_COORDINATE_M"):
+        aeroswarm.assign(np.array([[0.0, 0, 0], [1e154, 0, 0]]), np.zeros((2, 3)))
+    big = np.zeros((20000, 2))
+    with pytest.raises(ValueError, match="split the instance"):
+        aeroswarm.allocate_optimal(big, big, np.ones(20000))

@@ -82,3 +82,22 @@ def test_the_other_dynamics_and_action_modes_fly(dynamics, mode):
         obs, r, term, trunc, info = env.step(np.clip(act, env.action_space.low, env.action_space.high))
         assert np.isfinite(obs).all() and not term
     assert info["formation_error_m"] < 0.2 * start
+
+
+def test_actions_of_the_wrong_shape_are_refused_not_reshaped():
+    env = FormationEnv(drones=4)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros((3, 4)))
+    venv = FormationVectorEnv(num_envs=3, drones=4)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((4, 3, 3)))
+    par = FormationParallelEnv(drones=2)
+    par.reset(seed=0)
+    with pytest.raises(TypeError):
+        par.step([0, 0, 0])
+    with pytest.raises(ValueError, match="not live"):
+        par.step({"drone_9": np.zeros(3)})
+    with pytest.raises(ValueError, match="max_steps"):
+        FormationEnv(drones=2, max_steps=0)

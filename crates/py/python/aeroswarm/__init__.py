@@ -57,6 +57,8 @@ def pattern(spec, drones, base_dir=None):
     5.0}``) or its JSON text; files it names are read from ``base_dir`` (default: here).
     Raises ``ValueError`` with what is wrong.
     """
-    text = spec if isinstance(spec, str) else _json.dumps(spec)
+    if isinstance(drones, bool) or not isinstance(drones, int) and not hasattr(drones, "__index__"):
+        raise TypeError(f"drones must be a whole number, got {drones!r}")
+    text = spec if isinstance(spec, str) else _json.dumps(spec, allow_nan=False)
     base = None if base_dir is None else _os.fspath(base_dir)
-    return _aeroswarm.pattern(text, int(drones), base)
+    return _aeroswarm.pattern(text, drones.__index__(), base)

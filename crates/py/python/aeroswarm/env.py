@@ -31,20 +31,28 @@ class _Task:
 
     def __init__(self, envs, drones, formation, centre, dynamics, mode, dt, max_speed,
                  max_accel, separation, sensing, neighbours, spread, max_steps, geofence):
-        if drones < 1:
-            raise ValueError(f"drones must be at least 1, got {drones}")
+        if not isinstance(drones, (int, np.integer)) or drones < 1:
+            raise ValueError(f"drones must be a whole number ≥ 1, got {drones!r}")
+        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise ValueError(f"max_steps must be a whole number ≥ 1, got {max_steps!r}")
+        if not (np.isfinite(spread) and spread >= 0):
+            raise ValueError(f"spread must be a finite distance ≥ 0 m, got {spread!r}")
         self.drones = int(drones)
         self.separation = float(separation)
         self.spread = float(spread)
         self.max_steps = int(max_steps)
         self.centre = np.asarray(centre, dtype=np.float64)
         self.slots = pattern(formation, self.drones) + self.centre
+        fence = None if geofence is None else (tuple(geofence[0]), tuple(geofence[1]))
         self.fleets = Fleets(envs, self.drones, dynamics=dynamics, dt=dt, mode=mode,
                              max_speed=max_speed, max_accel=max_accel, separation=separation,
-                             sensing=sensing, neighbours=neighbours, geofence=geofence)
+                             sensing=sensing, neighbours=neighbours, geofence=fence)
         limit = max_speed if mode == "velocity" else max_accel
-        # Offsets and velocities are metres and m/s within a geofence: ±1e4 holds them all.
-        self.single_obs = spaces.Box(-1e4, 1e4, (self.drones, self.fleets.obs_dim), np.float32)
+        # Offsets and velocities are metres and m/s within a geofence: ±1e4 holds them all
+        # when it is smaller than that; without one, or with a larger one, they are unbounded.
+        span = np.inf if geofence is None else float(np.max(np.abs(np.subtract(geofence[1], geofence[0]))))
+        bound = 1e4 if span <= 5e3 else np.inf
+        self.single_obs = spaces.Box(-bound, bound, (self.drones, self.fleets.obs_dim), np.float32)
         self.single_action = spaces.Box(-limit, limit, (self.drones, 3), np.float32)
 
     def layout(self, rng):
@@ -100,7 +108,10 @@ class FormationEnv(gym.Env):
         return obs, _info(error, np.inf, False, False)
 
     def step(self, action):
-        a = np.asarray(action).reshape(1, self._task.drones, 3)
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self._task.drones, 3):
+            raise ValueError(f"action must have shape {(self._task.drones, 3)}, got {a.shape}")
+        a = a[None]
         obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         self._steps += 1
         terminated = bool(collided[0] or outside[0])
@@ -148,7 +159,9 @@ class FormationVectorEnv(VectorEnv):
         return obs, {}
 
     def step(self, actions):
-        a = np.asarray(actions).reshape(self.num_envs, self._task.drones, 3)
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, self._task.drones, 3):
+            raise ValueError(f"actions must have shape {(self.num_envs, self._task.drones, 3)}, got {a.shape}")
         obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         rewards = reward.mean(axis=1)
         self._steps += 1

@@ -50,10 +50,18 @@ class FormationParallelEnv(ParallelEnv):
                 {a: dict(info) for a in self.agents})
 
     def step(self, actions):
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict of agent name to action, got {type(actions).__name__}")
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(f"actions for agents that are not live: {sorted(map(str, unknown))}")
         a = np.zeros((1, self._task.drones, 3))
         for i, name in enumerate(self.possible_agents):
             if name in actions:
-                a[0, i] = actions[name]
+                v = np.asarray(actions[name], dtype=np.float64)
+                if v.shape != (3,):
+                    raise ValueError(f"{name}'s action must have shape (3,), got {v.shape}")
+                a[0, i] = v
         obs, reward, collided, outside, closest, error = self._task.fleets.step(a)
         self._steps += 1
         ended = bool(collided[0] or outside[0])
