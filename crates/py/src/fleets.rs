@@ -278,15 +278,7 @@ impl Fleets {
             *b = kind.hovering(*p);
         }
         self.publish(py)?;
-        let (n, task) = (self.drones, self.task);
-        let obs: Vec<f32> = py.detach(|| {
-            self.bodies
-                .par_chunks(n)
-                .zip(self.slots.par_chunks(n))
-                .flat_map_iter(|(b, s)| observe(b, s, &task).0)
-                .collect()
-        });
-        PyArray1::from_vec(py, obs).reshape([self.envs, self.drones, self.obs_dim()])
+        self.observe_all(py)
     }
 
     /// Puts the fleets `envs` (indices) at `starts` (at rest) with slots `slots`, both
@@ -317,15 +309,7 @@ impl Fleets {
             }
         }
         self.publish(py)?;
-        let task = self.task;
-        let obs: Vec<f32> = py.detach(|| {
-            self.bodies
-                .par_chunks(n)
-                .zip(self.slots.par_chunks(n))
-                .flat_map_iter(|(b, s)| observe(b, s, &task).0)
-                .collect()
-        });
-        PyArray1::from_vec(py, obs).reshape([self.envs, self.drones, self.obs_dim()])
+        self.observe_all(py)
     }
 
     /// One step of every fleet under `actions` `(envs, drones, 3)`: returns observations
@@ -383,6 +367,19 @@ impl Fleets {
 }
 
 impl Fleets {
+    /// Every fleet's observations, `(envs, drones, obs_dim)` float32.
+    fn observe_all<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let (n, task) = (self.drones, self.task);
+        let obs: Vec<f32> = py.detach(|| {
+            self.bodies
+                .par_chunks(n)
+                .zip(self.slots.par_chunks(n))
+                .flat_map_iter(|(b, s)| observe(b, s, &task).0)
+                .collect()
+        });
+        PyArray1::from_vec(py, obs).reshape([self.envs, self.drones, self.obs_dim()])
+    }
+
     /// Whether the arrays Python holds can still be written (not made read-only, resized or
     /// borrowed): checked before any state changes, so a refusal leaves the fleets as they were.
     fn writable(&self, py: Python<'_>) -> PyResult<()> {
