@@ -12,6 +12,8 @@ if ! "$venv/bin/python" -c "import maturin, numpy, pytest, gymnasium, pettingzoo
   "$venv/bin/pip" install -q "maturin==1.13.1" "numpy==2.4.6" "pytest==9.0.2" \
     "gymnasium==1.2.3" "pettingzoo==1.25.0"
 fi
+# The tests compare with the CLI's own files (test.sh's `cargo test` has built it already).
+[ -x target/debug/aeroswarm ] || cargo build -q --locked -p aeroswarm
 VIRTUAL_ENV="$PWD/$venv" PATH="$PWD/$venv/bin:$PATH" \
   "$venv/bin/maturin" develop --locked --manifest-path crates/py/Cargo.toml -q 2>&1 | grep -v '^📦\|^🔗\|^🐍' || true
 "$venv/bin/python" -c "import aeroswarm" # fails loudly when the build did not install
