@@ -35,7 +35,6 @@ enum Mode {
 #[derive(Debug, Clone, Copy)]
 struct Task {
     mode: Mode,
-    dt: f64,
     tau_s: f64,
     max_speed: f64,
     max_accel: f64,
@@ -223,7 +222,6 @@ impl Fleets {
             model: Model::new(kind, dt),
             task: Task {
                 mode,
-                dt,
                 tau_s,
                 max_speed,
                 max_accel,
@@ -444,10 +442,11 @@ fn step_fleet(
             }
             // Within the speed limit whatever the model (the point mass caps it itself).
             Mode::Acceleration => {
-                let next = b.velocity + *a * task.dt;
+                let dt = model.dt();
+                let next = b.velocity + *a * dt;
                 let s = next.norm();
                 if s > task.max_speed {
-                    (next * (task.max_speed / s) - b.velocity) / task.dt
+                    (next * (task.max_speed / s) - b.velocity) / dt
                 } else {
                     *a
                 }
