@@ -52,6 +52,9 @@ pub struct RecordedLimits {
     /// Largest yaw rate of the headings (rad/s), when the show sets headings.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_yaw_rate_rad_s: Option<f64>,
+    /// A mixed fleet's vehicle types and each drone's type.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicles: Option<aeroswarm_plan::fleet::Vehicles>,
 }
 
 impl From<&Envelope> for RecordedLimits {
@@ -67,6 +70,7 @@ impl From<&Envelope> for RecordedLimits {
             geofence: e.geofence,
             no_fly: e.no_fly.clone(),
             max_yaw_rate_rad_s: e.max_yaw_rate_rad_s,
+            vehicles: e.vehicles.clone(),
         }
     }
 }
@@ -88,6 +92,7 @@ impl RecordedLimits {
             altitude_floor_m: self.altitude_floor_m,
             no_fly: self.no_fly.clone(),
             max_yaw_rate_rad_s: self.max_yaw_rate_rad_s,
+            vehicles: self.vehicles.clone(),
         }
     }
 }

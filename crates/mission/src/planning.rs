@@ -4,7 +4,7 @@
 use crate::MissionError;
 use crate::folder::{PhaseDetails, PhaseSummary, PlanSummary, RecordedLimits};
 use aeroswarm_plan::{Certificate, Envelope, PhaseInput, Plan, PlanInput, Separation, Stats};
-use aeroswarm_show::model::{ObjectiveSpec, StartSpec, TimingSpec};
+use aeroswarm_show::model::{ObjectiveSpec, TimingSpec};
 use aeroswarm_show::{Duration, Loaded, ShowFile};
 use aeroswarm_types::{Aabb, Vec3};
 use std::path::Path;
@@ -28,13 +28,14 @@ pub fn envelope_of(raw: &ShowFile) -> Envelope {
             max: Vec3::from(g.max),
         }),
         altitude_ceiling_m: lim.altitude_ceiling,
-        ground_z_m: ground_of(raw),
+        ground_z_m: aeroswarm_show::fleet::ground_of(raw),
         altitude_floor_m: Some(lim.altitude_floor),
         no_fly: (!lim.no_fly.is_empty()).then(|| aeroswarm_plan::envelope::NoFly {
             clearance_m: lim.no_fly_clearance.unwrap_or(lim.min_separation / 2.0),
             volumes: lim.no_fly.clone(),
         }),
         max_yaw_rate_rad_s: headed(raw).then(|| lim.max_yaw_rate_deg.to_radians()),
+        vehicles: aeroswarm_show::fleet::vehicles_of(raw),
     }
 }
 
@@ -79,14 +80,6 @@ pub fn plan_headings(
         .map_err(|e| MissionError::Invalid(e.to_string()))
 }
 
-/// Ground level of a show that starts on a grid (it takes off and lands there), else none.
-fn ground_of(raw: &ShowFile) -> Option<f64> {
-    match &raw.start {
-        StartSpec::Grid { origin, .. } => Some(origin.map_or(0.0, |o| o[2])),
-        _ => None,
-    }
-}
-
 /// What the planner gets for a loaded show: its start, formations, envelope and objective.
 pub fn plan_input(l: &Loaded) -> PlanInput {
     PlanInput {
@@ -105,6 +98,7 @@ pub fn plan_input(l: &Loaded) -> PlanInput {
                 hold_s: f.hold_s,
                 arrive_at_s: f.arrive_at_s,
                 motion: f.motion,
+                groups: f.vehicles.clone(),
             })
             .collect(),
         envelope: envelope_of(&l.raw),

@@ -81,7 +81,13 @@ pub fn build(node: &PatternNode, n: usize, assets: &dyn Assets) -> Result<Vec<Ve
 /// The node's size, for sharing drones inside a union.
 pub fn measure(node: &PatternNode, assets: &dyn Assets) -> Result<Measure, PatternError> {
     let t = node.transform.resolve()?;
-    let mut m = shape_measure(&node.shape, assets)?;
+    // A part with its own `count` needs no size (the sizeless shapes, such as a grid by its
+    // spacing, are allowed exactly when counted); a bad parameter still fails when it is built.
+    let mut m = match (shape_measure(&node.shape, assets), node.count) {
+        (Ok(m), _) => m,
+        (Err(_), Some(_)) => Measure::default(),
+        (Err(e), None) => return Err(e),
+    };
     m.length_m *= t.scale;
     m.area_m2 *= t.scale * t.scale;
     if let Some(c) = node.count {

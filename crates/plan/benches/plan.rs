@@ -63,6 +63,7 @@ fn bench_certificate(c: &mut Criterion) {
                 hold_s: 0.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.5), limits),
             check_transitions: false,
@@ -80,6 +81,7 @@ fn bench_certificate(c: &mut Criterion) {
             altitude_floor_m: None,
             no_fly: None,
             max_yaw_rate_rad_s: None,
+            vehicles: None,
         };
         g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| certify(&p, &cl))

@@ -52,6 +52,7 @@ fn main() -> Result<(), String> {
             hold_s: 0.0,
             arrive_at_s: None,
             motion: None,
+            groups: None,
         }],
         // As in the seed: one straight transition, checked but not repaired.
         envelope: Envelope::new(Separation::sphere(safety), limits),
@@ -73,6 +74,7 @@ fn main() -> Result<(), String> {
             altitude_floor_m: None,
             no_fly: None,
             max_yaw_rate_rad_s: None,
+            vehicles: None,
         },
     );
     let secs = t.elapsed().as_secs_f64();

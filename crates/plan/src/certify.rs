@@ -60,7 +60,8 @@ pub enum Violation {
     },
     /// A speed or acceleration limit is exceeded.
     Limit {
-        /// `speed_horizontal`, `speed_vertical` or `acceleration`.
+        /// `speed_horizontal`, `speed_vertical`, `acceleration`, or `ground` (a ground robot
+        /// off the ground by `value` m).
         what: String,
         /// The drone.
         drone: usize,
@@ -592,6 +593,33 @@ struct Slice<'a> {
     parked: Vec<(usize, Vec3, Vec3)>,
     /// The separation the slice is scaled by.
     sep: Separation,
+    /// In a mixed fleet's pass for one class of pairs, which pairs it measures.
+    filter: Option<&'a PairFilter<'a>>,
+}
+
+impl Slice<'_> {
+    /// Whether the pair of drones `a` and `b` is measured by this slice's pass.
+    fn wants(&self, a: usize, b: usize) -> bool {
+        self.filter.is_none_or(|f| f.wants(a, b))
+    }
+}
+
+/// The pairs of one class of a mixed fleet ([`crate::fleet::PairClass`]): a pass of the sweep
+/// in that class's separation measures only them.
+struct PairFilter<'a> {
+    of_drone: &'a [u16],
+    types: usize,
+    class: &'a crate::fleet::PairClass,
+}
+
+impl PairFilter<'_> {
+    fn involves(&self, d: usize) -> bool {
+        self.class.involves[usize::from(self.of_drone[d])]
+    }
+    fn wants(&self, a: usize, b: usize) -> bool {
+        let (ta, tb) = (usize::from(self.of_drone[a]), usize::from(self.of_drone[b]));
+        self.class.wants[ta * self.types + tb]
+    }
 }
 
 fn slice<'a>(
@@ -601,6 +629,7 @@ fn slice<'a>(
     t1: f64,
     index: &[u32],
     parked: &Parked,
+    filter: Option<&'a PairFilter<'a>>,
 ) -> Slice<'a> {
     let tm = 0.5 * (t0 + t1);
     let n = index.len();
@@ -609,8 +638,12 @@ fn slice<'a>(
         movers: Vec::with_capacity(n),
         parked: Vec::new(),
         sep: *sep,
+        filter,
     };
     for (d, &k) in index.iter().enumerate() {
+        if filter.is_some_and(|f| !f.involves(d)) {
+            continue;
+        }
         let q = &plan.segments[d][k as usize];
         let a0 = sep.scale(&q.p0);
         let da = sep.scale(&q.p1) - a0;
@@ -725,7 +758,7 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
         let (x, y) = (x as usize, y as usize);
         let (mx, my) = (&movers[x], &movers[y]);
         let gap = (mx.mid - my.mid).norm() - mx.reach - my.reach;
-        if gap >= EXACT_BELOW {
+        if gap >= EXACT_BELOW || !s.wants(s.ids[x], s.ids[y]) {
             return;
         }
         // Exactly the same timing, or the common-blend minimum is not the pair's: a nanosecond
@@ -783,6 +816,9 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
         }
         grid.for_each_candidate(&m.mid, EXACT_BELOW + m.reach, |k| {
             let (d, p, world) = s.parked[k];
+            if !s.wants(s.ids[x], d) {
+                return;
+            }
             if m.q.turn.is_some() {
                 // The parked drone as a hold with the mover's timing: one common blend.
                 let rest = Quintic {
@@ -822,15 +858,43 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
     let mut violations: Vec<Violation> = Vec::new();
     let (mut vh_max, mut vz_max, mut a_max) = (0.0f64, 0.0f64, 0.0f64);
     for (d, segs) in plan.segments.iter().enumerate() {
+        // A mixed fleet's drone keeps its type's limits (never above the fleet's: the table
+        // is checked against them), and a ground robot the ground.
+        let own = limits.limits_of(d);
+        let ground = limits.ground_z_m.filter(|_| limits.is_ground(d));
         for q in segs {
             let (h, v, a) = q.peaks();
             vh_max = vh_max.max(h);
             vz_max = vz_max.max(v);
             a_max = a_max.max(a);
+            if let Some(g) = ground {
+                // A straight segment's height is between its ends'; so is a turn's about a
+                // vertical axis (the rotation keeps heights); any other turn by its bounds.
+                let level = q
+                    .turn
+                    .as_ref()
+                    .is_none_or(|t| t.axis.x == 0.0 && t.axis.y == 0.0);
+                let (lo, hi) = if level {
+                    (q.p0.z.min(q.p1.z), q.p0.z.max(q.p1.z))
+                } else {
+                    let b = q.bounds();
+                    (b.min.z, b.max.z)
+                };
+                let off = (lo - g).abs().max((hi - g).abs());
+                if off > 1e-6 {
+                    violations.push(Violation::Limit {
+                        what: "ground".to_string(),
+                        drone: d,
+                        time_s: q.t0,
+                        value: off,
+                        limit: 0.0,
+                    });
+                }
+            }
             for (what, value, limit) in [
-                ("speed_horizontal", h, limits.max_speed_horizontal_mps),
-                ("speed_vertical", v, limits.max_speed_vertical_mps),
-                ("acceleration", a, limits.max_accel_mps2),
+                ("speed_horizontal", h, own.max_speed_horizontal_mps),
+                ("speed_vertical", v, own.max_speed_vertical_mps),
+                ("acceleration", a, own.max_accel_mps2),
             ] {
                 if value > limit * (1.0 + 1e-9) {
                     violations.push(Violation::Limit {
@@ -844,8 +908,13 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
             }
             // A straight segment stays in the box of its ends; a turn in its bounds' box,
             // whose corners stand for it (a conservative check, to the bounds' centimetre).
-            let corners = if q.turn.is_some() {
-                let b = q.bounds();
+            let corners = if let Some(turn) = &q.turn {
+                let mut b = q.bounds();
+                if turn.axis.x == 0.0 && turn.axis.y == 0.0 {
+                    // About the vertical the height runs straight between the ends'.
+                    b.min.z = q.p0.z.min(q.p1.z);
+                    b.max.z = q.p0.z.max(q.p1.z);
+                }
                 [b.min, b.max]
             } else {
                 [q.p0, q.p1]
@@ -893,7 +962,14 @@ struct Batch {
 }
 
 /// The separation over every window between segment boundaries, in batches of parallel tasks.
-fn sweep(plan: &Plan, sep: &Separation, cuts: &[f64], parked: &Parked, by_theorem: bool) -> Sweep {
+fn sweep(
+    plan: &Plan,
+    sep: &Separation,
+    cuts: &[f64],
+    parked: &Parked,
+    by_theorem: bool,
+    filter: Option<&PairFilter<'_>>,
+) -> Sweep {
     let n = plan.segments.len();
     let mut out = Sweep {
         best: Approach {
@@ -923,7 +999,7 @@ fn sweep(plan: &Plan, sep: &Separation, cuts: &[f64], parked: &Parked, by_theore
             .collect();
         plan_window(
             plan,
-            sep,
+            (sep, filter),
             (ta, tb),
             index,
             parked,
@@ -934,13 +1010,20 @@ fn sweep(plan: &Plan, sep: &Separation, cuts: &[f64], parked: &Parked, by_theore
         if batch.tasks.len() >= TASKS_PER_BATCH
             || batch.windows.len() * n >= INDEX_ENTRIES_PER_BATCH
         {
-            run_batch(plan, sep, parked, std::mem::take(&mut batch), &mut out);
+            run_batch(
+                plan,
+                (sep, filter),
+                parked,
+                std::mem::take(&mut batch),
+                &mut out,
+            );
         }
     }
-    run_batch(plan, sep, parked, batch, &mut out);
+    run_batch(plan, (sep, filter), parked, batch, &mut out);
     // When no pair ever comes within the broad phase's reach, report the closest approach
-    // among each slice's nearest pair instead: safe either way.
-    if !out.best.clearance.is_finite() {
+    // among each slice's nearest pair instead: safe either way. (A class's pass leaves that
+    // to the whole fleet's.)
+    if !out.best.clearance.is_finite() && filter.is_none() {
         out.best = far_closest(plan, cuts, sep, parked);
     }
     out
@@ -952,7 +1035,7 @@ fn sweep(plan: &Plan, sep: &Separation, cuts: &[f64], parked: &Parked, by_theore
 #[allow(clippy::too_many_arguments)]
 fn plan_window(
     plan: &Plan,
-    sep: &Separation,
+    (sep, filter): (&Separation, Option<&PairFilter<'_>>),
     (ta, tb): (f64, f64),
     index: Vec<u32>,
     parked: &Parked,
@@ -960,7 +1043,7 @@ fn plan_window(
     batch: &mut Batch,
     out: &mut Sweep,
 ) {
-    let s = slice(plan, sep, ta, tb, &index, parked);
+    let s = slice(plan, sep, ta, tb, &index, parked, filter);
     let w = batch.windows.len();
     batch.windows.push(index);
     // One common blend for the whole leg: every mover on a segment of exactly the same timing.
@@ -975,7 +1058,7 @@ fn plan_window(
         .proofs
         .iter()
         .find(|p| (p.t0 - ta).abs() <= 1e-9 && (p.t0 + p.duration_s - tb).abs() <= 1e-9);
-    if let Some(delta) = (by_theorem && synchronised)
+    if let Some(delta) = (by_theorem && synchronised && filter.is_none())
         .then(|| capt::pairwise_bound(&s.movers, &s.ids, proof))
         .flatten()
     {
@@ -993,17 +1076,23 @@ fn plan_window(
 }
 
 /// Checks a batch's tasks in parallel and folds what they found into `out`.
-fn run_batch(plan: &Plan, sep: &Separation, parked: &Parked, batch: Batch, out: &mut Sweep) {
+fn run_batch(
+    plan: &Plan,
+    (sep, filter): (&Separation, Option<&PairFilter<'_>>),
+    parked: &Parked,
+    batch: Batch,
+    out: &mut Sweep,
+) {
     let found: Vec<Found> = batch
         .tasks
         .par_iter()
         .map(|task| match *task {
             Task::Slice(t0, t1, w) => {
-                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked);
+                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked, filter);
                 check_slice(&s, sep, t0, t1)
             }
             Task::Leg(t0, t1, w, delta) => {
-                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked);
+                let s = slice(plan, sep, t0, t1, &batch.windows[w], parked, filter);
                 capt::proven_leg(&s, delta, t0, t1)
             }
         })
@@ -1026,6 +1115,16 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
     if let Err(e) = limits.check() {
         return refused(plan, limits, e);
     }
+    if let Some(v) = limits.vehicles.as_ref().filter(|v| v.of_drone.len() != n) {
+        let e = LimitError {
+            field: "vehicles",
+            message: format!(
+                "`of_drone` names {} drones, the plan has {n}",
+                v.of_drone.len()
+            ),
+        };
+        return refused(plan, limits, e);
+    }
     let ([vh_max, vz_max, a_max], mut violations) = limit_violations(plan, limits);
     let (no_fly_distance_m, no_fly) = no_fly_violations(plan, limits);
     violations.extend(no_fly);
@@ -1046,11 +1145,37 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
 
     let parked = Parked::new(plan, limits.ground_z_m);
     let Sweep {
-        best,
+        mut best,
         mut bad,
-        pairs_checked,
+        mut pairs_checked,
         legs_by_theorem,
-    } = sweep(plan, &sep, &cuts, &parked, by_theorem);
+    } = sweep(plan, &sep, &cuts, &parked, by_theorem, None);
+    // A mixed fleet: every pair was measured against the smallest separation above; the pairs
+    // that keep more are measured again, a pass per class in its own separation's space (never
+    // by a proof, whose potentials are in the smallest's). Their clearances are against their
+    // own separations, so the closest approach is the smallest clearance of all.
+    if let Some(v) = &limits.vehicles {
+        for class in v.classes_above(&sep) {
+            let filter = PairFilter {
+                of_drone: &v.of_drone,
+                types: v.types.len(),
+                class: &class,
+            };
+            let more = sweep(
+                plan,
+                &class.separation,
+                &cuts,
+                &parked,
+                false,
+                Some(&filter),
+            );
+            pairs_checked += more.pairs_checked;
+            if more.best.clearance < best.clearance {
+                best = more.best;
+            }
+            bad.extend(more.bad);
+        }
+    }
     worst_per_pair(&mut bad, |x| ((x.a, x.b), x.clearance));
     let sep_violations: Vec<Violation> = bad
         .iter()
@@ -1320,6 +1445,7 @@ mod tests {
             altitude_floor_m: None,
             no_fly: None,
             max_yaw_rate_rad_s: None,
+            vehicles: None,
         }
     }
 

@@ -225,6 +225,7 @@ mod tests {
                 hold_s: 1.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             }],
             envelope: Envelope {
                 geofence: Some(Aabb {

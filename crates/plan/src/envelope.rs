@@ -46,6 +46,10 @@ pub struct Envelope {
     /// Largest yaw rate of a planned heading (rad/s), when the plan carries headings.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_yaw_rate_rad_s: Option<f64>,
+    /// A mixed fleet's vehicle types and the type of each drone ([`crate::fleet`]): per-pair
+    /// separations and per-drone limits on top of the fleet-wide ones above.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicles: Option<crate::fleet::Vehicles>,
 }
 
 /// Obstacles and no-fly volumes, and how far every drone's centre stays from their surfaces.
@@ -73,6 +77,7 @@ impl Envelope {
             altitude_floor_m: None,
             no_fly: None,
             max_yaw_rate_rad_s: None,
+            vehicles: None,
         }
     }
 
@@ -95,6 +100,52 @@ impl Envelope {
             max_speed_horizontal_mps: self.max_speed_horizontal_mps,
             max_speed_vertical_mps: self.max_speed_vertical_mps,
             max_accel_mps2: self.max_accel_mps2,
+        }
+    }
+
+    /// Drone `d`'s speed and acceleration limits: its type's in a mixed fleet.
+    pub fn limits_of(&self, d: usize) -> PlanLimits {
+        match &self.vehicles {
+            Some(v) if d < v.of_drone.len() => v.type_of(d).plan_limits(),
+            _ => self.plan_limits(),
+        }
+    }
+
+    /// The smallest speed and acceleration limits of any drone (its type's in a mixed fleet):
+    /// what a motion the whole formation flies together must keep.
+    pub fn slowest_limits(&self) -> PlanLimits {
+        let mut l = self.plan_limits();
+        if let Some(v) = &self.vehicles {
+            for t in &v.types {
+                l.max_speed_horizontal_mps =
+                    l.max_speed_horizontal_mps.min(t.max_speed_horizontal_mps);
+                l.max_speed_vertical_mps = l.max_speed_vertical_mps.min(t.max_speed_vertical_mps);
+                l.max_accel_mps2 = l.max_accel_mps2.min(t.max_accel_mps2);
+            }
+        }
+        l
+    }
+
+    /// The separation drones `a` and `b` keep: their types' in a mixed fleet.
+    pub fn pair_separation(&self, a: usize, b: usize) -> Separation {
+        match &self.vehicles {
+            Some(v) if a.max(b) < v.of_drone.len() => v.pair(a, b),
+            _ => self.separation,
+        }
+    }
+
+    /// Whether drone `d` is a ground robot.
+    pub fn is_ground(&self, d: usize) -> bool {
+        self.vehicles
+            .as_ref()
+            .is_some_and(|v| d < v.of_drone.len() && v.type_of(d).ground)
+    }
+
+    /// These limits without drone `lost` (a mixed fleet's table loses its entry).
+    pub fn without(&self, lost: usize) -> Envelope {
+        Envelope {
+            vehicles: self.vehicles.as_ref().map(|v| v.without(lost)),
+            ..self.clone()
         }
     }
 
@@ -225,6 +276,16 @@ impl Envelope {
                 format!("must be within (0, {MAX_YAW_RATE_RAD_S}] rad/s, got {w}"),
             );
         }
+        if let Some(v) = &self.vehicles {
+            v.check(&self.separation, v.of_drone.len())
+                .map_err(|message| LimitError {
+                    field: "vehicles",
+                    message,
+                })?;
+            if v.has_ground() && self.ground_z_m.is_none() {
+                return err("vehicles", "ground robots need `ground_z_m`".into());
+            }
+        }
         for (field, v) in [
             ("ground_z_m", self.ground_z_m),
             ("altitude_floor_m", self.altitude_floor_m),
@@ -348,6 +409,25 @@ impl Envelope {
                 field: "ground_z_m",
                 checked: text(self.ground_z_m),
                 other: text(other.ground_z_m),
+            });
+        }
+        // The vehicle table compared exactly, as written, like the volumes.
+        if self.vehicles != other.vehicles {
+            let show = |v: &Option<crate::fleet::Vehicles>| {
+                v.as_ref().map_or("none".to_string(), |v| {
+                    let names: Vec<String> = v
+                        .types
+                        .iter()
+                        .zip(v.counts())
+                        .map(|(t, c)| format!("{c} {}", t.name))
+                        .collect();
+                    format!("{} ({:?})", names.join(", "), v.types)
+                })
+            };
+            out.push(LimitDifference {
+                field: "vehicles",
+                checked: show(&self.vehicles),
+                other: show(&other.vehicles),
             });
         }
         // The volumes compared exactly, as written: a certificate of other volumes says

@@ -550,6 +550,7 @@ pub fn limits(
         altitude_floor_m: None,
         no_fly: None,
         max_yaw_rate_rad_s: None,
+        vehicles: None,
     }
 }
 

@@ -350,6 +350,7 @@ fn continue_show(
             hold_s: hold,
             arrive_at_s: None,
             motion: ph.motion.filter(|_| pending),
+            groups: None,
         });
     }
     if rest_kind == Rest::Home {
@@ -367,6 +368,7 @@ fn continue_show(
             hold_s: 0.0,
             arrive_at_s: None,
             motion: None,
+            groups: None,
         });
         lands = true;
     }
@@ -541,6 +543,7 @@ mod tests {
             hold_s: 12.0,
             arrive_at_s: None,
             motion,
+            groups: None,
         };
         let spin = Motion {
             centre: Vec3::new(0.0, 0.0, 20.0),

@@ -13,6 +13,7 @@
 //! - [`envelope`]: the safety envelope every plan keeps and every certificate checks.
 //! - [`certify`]: the continuous-time separation certificate (spherical or downwash-aware).
 //! - [`file`]: the `trajectories.json` exchange format.
+//! - [`fleet`]: mixed fleets, vehicle types with their own separation and limits.
 //! - [`gapfill`]: replanning the rest of a show after losing a drone.
 //! - `detour`: transitions flown shifted around the no-fly volumes in their way.
 //! - [`repair`]: what the planner did to a transition that was not safe as a straight leg.
@@ -24,6 +25,7 @@ pub mod curves;
 mod detour;
 pub mod envelope;
 pub mod file;
+pub mod fleet;
 pub mod gapfill;
 pub mod motion;
 pub mod quintic;

@@ -99,13 +99,21 @@ impl Motion {
     /// The shortest duration in which the formation `points` can make this motion within
     /// `limits` (s): the segments' peak bounds scale as `1/T` (speeds) and `1/T²` (acceleration).
     pub fn shortest_s(&self, points: &[Vec3], limits: &PlanLimits) -> f64 {
+        self.shortest_each(points, |_| *limits)
+    }
+
+    /// [`Motion::shortest_s`] with each point's own limits (`limits(k)` for point `k`: the
+    /// slowest type that may take it, in a mixed fleet).
+    pub fn shortest_each(&self, points: &[Vec3], limits: impl Fn(usize) -> PlanLimits) -> f64 {
         let unit = Motion {
             duration_s: 1.0,
             ..*self
         };
         points
             .iter()
-            .map(|&p| {
+            .enumerate()
+            .map(|(k, &p)| {
+                let limits = limits(k);
                 let q = unit.segment(0.0, p);
                 let (h, z, a) = match q.arc() {
                     Some(arc) => turn_peaks(&arc, 1.0),
@@ -116,6 +124,13 @@ impl Motion {
                     .max((a / limits.max_accel_mps2).sqrt())
             })
             .fold(0.0, f64::max)
+    }
+
+    /// Whether every point keeps its height: a turn about the vertical (or none) and no
+    /// vertical drift (so a ground robot can drive it).
+    pub fn keeps_level(&self) -> bool {
+        (self.angle_rad == 0.0 || (self.axis.x == 0.0 && self.axis.y == 0.0))
+            && self.translate_m.z == 0.0
     }
 
     /// How far the motion turns the formation about the vertical (rad), which headings that

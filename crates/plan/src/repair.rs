@@ -29,6 +29,12 @@ pub enum Repair {
         /// How many groups descend one after the other.
         groups: usize,
     },
+    /// A mixed fleet's transition flown one group of vehicle types at a time while the others
+    /// hold (the types' paths crossed when flown together); taken only certified.
+    ByType {
+        /// How many legs (groups that move).
+        legs: usize,
+    },
     /// A detour around no-fly volumes ([`crate::detour`]): the fleet shifted rigidly by this
     /// vector (m, ENU), the transition flown there, and shifted back; taken only certified.
     Detour {
@@ -44,6 +50,7 @@ impl Repair {
             Repair::ExpandCaptContract { certified, .. } => *certified,
             Repair::StaggeredTakeoff { .. }
             | Repair::StaggeredLanding { .. }
+            | Repair::ByType { .. }
             | Repair::Detour { .. } => true,
         }
     }
@@ -70,6 +77,9 @@ impl fmt::Display for Repair {
             }
             Repair::StaggeredLanding { groups } => {
                 write!(f, "staggered vertical landing in {groups} groups")
+            }
+            Repair::ByType { legs } => {
+                write!(f, "one vehicle type at a time in {legs} legs")
             }
             Repair::Detour { shift_m: [x, y, z] } => write!(
                 f,
@@ -114,6 +124,14 @@ impl std::str::FromStr for Repair {
                 groups: groups(rest)?,
             });
         }
+        if let Some(rest) = s.strip_prefix("one vehicle type at a time in ") {
+            return Ok(Repair::ByType {
+                legs: rest
+                    .strip_suffix(" legs")
+                    .and_then(|n| n.parse().ok())
+                    .ok_or_else(bad)?,
+            });
+        }
         if let Some(rest) = s.strip_prefix("detour around the no-fly volumes: shifted by (") {
             let v: Vec<f64> = rest
                 .strip_suffix(") m")
@@ -152,7 +170,7 @@ mod tests {
     proptest! {
         #[test]
         fn every_repair_reads_back_from_its_text(
-            a in 1.0f64..10.0, b in 1.0f64..10.0, ok: bool, g in 1usize..1000, kind in 0u8..4,
+            a in 1.0f64..10.0, b in 1.0f64..10.0, ok: bool, g in 1usize..1000, kind in 0u8..5,
             shift in prop::array::uniform3(-500.0f64..500.0),
         ) {
             let r3 = |v: f64| (v * 1000.0).round() / 1000.0 + 0.0;
@@ -164,6 +182,7 @@ mod tests {
                 },
                 1 => Repair::StaggeredTakeoff { groups: g },
                 2 => Repair::StaggeredLanding { groups: g },
+                3 => Repair::ByType { legs: g },
                 _ => Repair::Detour { shift_m: shift.map(r3) },
             };
             let text = r.to_string();
@@ -180,6 +199,7 @@ mod tests {
             "",
             "expand-capt-contract: expand start ×1.0, target ×2.0; maybe",
             "staggered vertical takeoff in many groups",
+            "one vehicle type at a time in 2 groups",
             "detour around the no-fly volumes: shifted by (1, 2) m",
             "detour around the no-fly volumes: shifted by (1, 2, up) m",
             "teleport",

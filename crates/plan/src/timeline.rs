@@ -38,6 +38,9 @@ pub struct PhaseInput {
     /// A rigid motion over the first part of the hold ([`crate::motion`]): the next
     /// transition starts from where it leaves the formation.
     pub motion: Option<crate::motion::Motion>,
+    /// In a mixed fleet (the envelope's `vehicles`), which types may take which slots;
+    /// `None`: any type any slot.
+    pub groups: Option<crate::fleet::SlotGroups>,
 }
 
 impl PhaseInput {
@@ -199,6 +202,14 @@ pub enum PlanError {
         /// When that leg would end (s).
         at_s: f64,
     },
+    /// A mixed fleet's table, or a formation's slot groups, do not fit the fleet.
+    #[error("formation `{name}`: {message}")]
+    Vehicles {
+        /// Formation name (`fleet` for the table itself).
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A formation's motion cannot be flown.
     #[error("formation `{name}`: its motion {message}")]
     BadMotion {
@@ -244,7 +255,7 @@ pub(crate) struct Leg {
 fn check_motion(
     ph: &PhaseInput,
     m: &crate::motion::Motion,
-    l: &PlanLimits,
+    envelope: &Envelope,
 ) -> Result<(), PlanError> {
     let bad = |message: String| PlanError::BadMotion {
         name: ph.name.clone(),
@@ -258,7 +269,19 @@ fn check_motion(
             m.duration_s, ph.hold_s
         )));
     }
-    let shortest = m.shortest_s(&ph.targets, l);
+    // In a mixed fleet each slot within the slowest type that may take it, and ground robots'
+    // slots on the ground.
+    let l = envelope.plan_limits();
+    let shortest = match (&envelope.vehicles, &ph.groups) {
+        (Some(v), Some(g)) if g.of_slot.len() == ph.targets.len() => {
+            let slow = g.slowest(v, l);
+            if !m.keeps_level() && (0..ph.targets.len()).any(|k| g.on_ground(v, k)) {
+                return Err(bad("would lift ground robots off the ground".into()));
+            }
+            m.shortest_each(&ph.targets, |k| slow[usize::from(g.of_slot[k])])
+        }
+        _ => m.shortest_s(&ph.targets, &envelope.slowest_limits()),
+    };
     if shortest > m.duration_s * (1.0 + 1e-9) {
         return Err(bad(format!(
             "needs at least {shortest:.2} s within the speed and acceleration limits, not {} s",
@@ -268,11 +291,15 @@ fn check_motion(
     Ok(())
 }
 
-fn auto_duration(from: &[Vec3], to: &[Vec3], l: &PlanLimits) -> f64 {
+/// The shortest leg from `from` to `to` within every drone's limits (`envelope.limits_of`):
+/// the slowest vehicle of a mixed fleet sets the leg's duration.
+fn auto_duration(from: &[Vec3], to: &[Vec3], envelope: &Envelope) -> f64 {
     let t = from
         .iter()
         .zip(to)
-        .map(|(a, b)| {
+        .enumerate()
+        .map(|(d, (a, b))| {
+            let l = envelope.limits_of(d);
             min_duration(
                 b - a,
                 l.max_speed_horizontal_mps,
@@ -465,6 +492,182 @@ fn slots_for(
     Ok((slots, a))
 }
 
+/// Which group each drone and each slot of a transition is in, in a mixed fleet.
+struct Typed {
+    drone_group: Vec<u16>,
+    slot_group: Vec<u16>,
+    groups: usize,
+}
+
+/// The groups of phase `ph` for the fleet `v` (the phase's own, or every type any slot),
+/// checked against the fleet.
+fn typed_for(ph: &PhaseInput, v: &crate::fleet::Vehicles) -> Result<Typed, PlanError> {
+    let open;
+    let sg = match &ph.groups {
+        Some(g) => g,
+        None => {
+            open = crate::fleet::SlotGroups::open(v, ph.targets.len());
+            &open
+        }
+    };
+    let bad = |message: String| PlanError::Vehicles {
+        name: ph.name.clone(),
+        message,
+    };
+    if sg.of_slot.len() != ph.targets.len() {
+        return Err(bad(format!(
+            "{} slot groups for {} slots",
+            sg.of_slot.len(),
+            ph.targets.len()
+        )));
+    }
+    let of_type = sg.group_of_type(v).map_err(bad)?;
+    Ok(Typed {
+        drone_group: v
+            .of_drone
+            .iter()
+            .map(|&t| of_type[usize::from(t)])
+            .collect(),
+        slot_group: sg.of_slot.clone(),
+        groups: sg.types.len(),
+    })
+}
+
+/// [`slots_for`] in each group of a mixed fleet on its own: the drones of a group's types take
+/// its slots by one exact assignment per group. The potentials are each group's, in the
+/// fleet's indices: they prove no swap within a group helps, not across groups (where the
+/// types forbid swaps), so the certificate measures a leg with several groups pair by pair
+/// unless the potentials happen to hold for every pair.
+fn slots_in_groups(
+    from: &[Vec3],
+    targets: &[Vec3],
+    sep: Option<Separation>,
+    objective: Objective,
+    typed: Option<&Typed>,
+) -> SlotsResult {
+    let Some(ty) = typed else {
+        return slots_for(from, targets, sep, objective);
+    };
+    let n = from.len();
+    let mut slots = vec![usize::MAX; n];
+    let mut merged: Option<crate::assign::Assignment> = None;
+    let mut duals = Duals {
+        slot: vec![0.0; targets.len()],
+        drone: vec![0.0; n],
+    };
+    let mut all_duals = true;
+    for g in 0..ty.groups as u16 {
+        let ds: Vec<usize> = (0..n).filter(|&d| ty.drone_group[d] == g).collect();
+        let ss: Vec<usize> = (0..targets.len())
+            .filter(|&k| ty.slot_group[k] == g)
+            .collect();
+        if ds.is_empty() && ss.is_empty() {
+            continue;
+        }
+        let f: Vec<Vec3> = ds.iter().map(|&d| from[d]).collect();
+        let t: Vec<Vec3> = ss.iter().map(|&k| targets[k]).collect();
+        let (local, a) = slots_for(&f, &t, sep, objective)?;
+        for (i, &d) in ds.iter().enumerate() {
+            slots[d] = ss[local[i]];
+        }
+        match &a.duals {
+            Some(du) if du.drone.len() == ds.len() && du.slot.len() == ss.len() => {
+                for (i, &d) in ds.iter().enumerate() {
+                    duals.drone[d] = du.drone[i];
+                }
+                for (i, &k) in ss.iter().enumerate() {
+                    duals.slot[k] = du.slot[i];
+                }
+            }
+            _ => all_duals = false,
+        }
+        merged = Some(match merged {
+            None => a,
+            Some(m) => {
+                let (c, o) = (&m.certificate, &a.certificate);
+                crate::assign::Assignment {
+                    slot_of_drone: Vec::new(),
+                    objective: m.objective,
+                    sum_sq_m2: m.sum_sq_m2 + a.sum_sq_m2,
+                    sum_m: m.sum_m + a.sum_m,
+                    longest_m: m.longest_m.max(a.longest_m),
+                    certificate: crate::assign::DualCertificate {
+                        optimal: c.optimal && o.optimal,
+                        worst_reduced_cost: c.worst_reduced_cost.min(o.worst_reduced_cost),
+                        gap_bound: c.gap_bound + o.gap_bound,
+                        tolerance: c.tolerance.max(o.tolerance),
+                        rounds: c.rounds.max(o.rounds),
+                        edges: c.edges + o.edges,
+                    },
+                    duals: None,
+                }
+            }
+        });
+    }
+    let mut a = merged.ok_or(crate::assign::AssignError::TooFewDrones {
+        slots: targets.len(),
+        drones: n,
+    })?;
+    a.slot_of_drone = slots.iter().map(|&s| Some(s)).collect();
+    a.duals = all_duals.then_some(duals);
+    Ok((slots, a))
+}
+
+/// A mixed fleet's transition from `from` to `to` flown one group of types at a time, the
+/// others holding where they are: the groups of the widest vehicles first, or else last; the
+/// first order whose legs certify (from `t0`, against `limits`), or `None`.
+fn by_group(
+    from: &[Vec3],
+    to: &[Vec3],
+    ty: &Typed,
+    envelope: &Envelope,
+    t0: f64,
+    limits: &Envelope,
+) -> Option<Vec<Leg>> {
+    let v = envelope.vehicles.as_ref()?;
+    if ty.groups < 2 {
+        return None;
+    }
+    // Each group's widest separation (over its drones' types), to order the groups by.
+    let mut widest = vec![0.0f64; ty.groups];
+    for (d, &g) in ty.drone_group.iter().enumerate() {
+        let s = &v.type_of(d).separation;
+        widest[usize::from(g)] = widest[usize::from(g)].max(s.horizontal_m.max(s.vertical_m));
+    }
+    let mut order: Vec<usize> = (0..ty.groups).collect();
+    order.sort_by(|&a, &b| widest[b].total_cmp(&widest[a]).then(a.cmp(&b)));
+    for attempt in 0..2 {
+        if attempt == 1 {
+            order.reverse();
+        }
+        let mut cur = from.to_vec();
+        let mut legs = Vec::new();
+        for &g in &order {
+            let next: Vec<Vec3> = (0..cur.len())
+                .map(|d| {
+                    if usize::from(ty.drone_group[d]) == g {
+                        to[d]
+                    } else {
+                        cur[d]
+                    }
+                })
+                .collect();
+            if next == cur {
+                continue;
+            }
+            legs.push(Leg {
+                duration_s: auto_duration(&cur, &next, envelope),
+                from: std::mem::replace(&mut cur, next.clone()),
+                to: next,
+            });
+        }
+        if legs.len() >= 2 && legs_certified(&legs, t0, limits, None) {
+            return Some(legs);
+        }
+    }
+    None
+}
+
 fn scaled_spacing(p: &[Vec3], sep: &Separation) -> f64 {
     let q: Vec<Vec3> = p
         .iter()
@@ -540,7 +743,33 @@ fn same_optimum(a: &[Vec3], b: &[Vec3], ka: &Vec3, kb: &Vec3) -> bool {
 
 /// Groups of the start layout in which every two drones are at least `need` (scaled) apart:
 /// greedy colouring in index order over the spatial grid, so deterministic.
-fn takeoff_groups(start: &[Vec3], sep: &Separation, need: f64) -> (Vec<usize>, usize) {
+/// In a mixed fleet each pair is measured in its own separation's space (`envelope`'s pair
+/// separation), so a large vehicle's neighbours climb in other groups.
+fn takeoff_groups(
+    start: &[Vec3],
+    sep: &Separation,
+    envelope: &Envelope,
+    need: f64,
+) -> (Vec<usize>, usize) {
+    // How much farther than `need` (in `sep`'s space) a pair of larger types can need.
+    let widest = envelope.vehicles.as_ref().map_or(1.0, |v| {
+        v.types
+            .iter()
+            .map(|t| {
+                (t.separation.horizontal_m / sep.horizontal_m)
+                    .max(t.separation.vertical_m / sep.vertical_m)
+            })
+            .fold(1.0, f64::max)
+    });
+    let close = |i: usize, j: usize| match &envelope.vehicles {
+        Some(_) => {
+            envelope
+                .pair_separation(i, j)
+                .clearance(&(start[i] - start[j]))
+                < need
+        }
+        None => false,
+    };
     let sc: Vec<Vec3> = start
         .iter()
         .map(|p| {
@@ -551,13 +780,14 @@ fn takeoff_groups(start: &[Vec3], sep: &Separation, need: f64) -> (Vec<usize>, u
             )
         })
         .collect();
-    let grid = aeroswarm_types::spatial::Grid::build(&sc, need.max(1e-9));
+    let reach = need * widest;
+    let grid = aeroswarm_types::spatial::Grid::build(&sc, reach.max(1e-9));
     let mut group = vec![usize::MAX; sc.len()];
     let mut count = 0;
     for i in 0..sc.len() {
         let mut used = Vec::new();
-        grid.for_each_candidate(&sc[i], need, |j| {
-            if group[j] != usize::MAX && (sc[i] - sc[j]).norm() < need {
+        grid.for_each_candidate(&sc[i], reach, |j| {
+            if group[j] != usize::MAX && ((sc[i] - sc[j]).norm() < need || close(i, j)) {
                 used.push(group[j]);
             }
         });
@@ -575,7 +805,7 @@ fn vertical_legs(
     group: &[usize],
     order: &[usize],
     z: &dyn Fn(usize) -> f64,
-    l: &PlanLimits,
+    envelope: &Envelope,
 ) -> Vec<Leg> {
     let mut cur = from.to_vec();
     let mut legs = Vec::new();
@@ -584,7 +814,7 @@ fn vertical_legs(
             .iter()
             .enumerate()
             .map(|(d, p)| {
-                if group[d] == g {
+                if group[d] == g && !envelope.is_ground(d) {
                     Vec3::new(p.x, p.y, z(d))
                 } else {
                     *p
@@ -592,7 +822,7 @@ fn vertical_legs(
             })
             .collect();
         legs.push(Leg {
-            duration_s: auto_duration(&cur, &next, l),
+            duration_s: auto_duration(&cur, &next, envelope),
             from: cur,
             to: next.clone(),
         });
@@ -676,6 +906,14 @@ pub fn plan_with_progress(
         }
     }
     let n = input.start.len();
+    let vehicles = input.envelope.vehicles.as_ref();
+    if let Some(v) = vehicles {
+        v.check(&input.envelope.separation, n)
+            .map_err(|message| PlanError::Vehicles {
+                name: "fleet".into(),
+                message,
+            })?;
+    }
     let separation = input.check_transitions.then_some(input.envelope.separation);
     let bounds = input.envelope.repair_bounds();
     let check = input
@@ -697,7 +935,7 @@ pub fn plan_with_progress(
         && n > 0
         && input.start.iter().all(|p| p.z <= g + 1e-6)
     {
-        let (group, m) = takeoff_groups(&input.start, &sep, need);
+        let (group, m) = takeoff_groups(&input.start, &sep, &input.envelope, need);
         let g_min = scaled_spacing(&input.start, &sep).min(need);
         let gap = (need * need - g_min * g_min).max(0.0).sqrt() * sep.vertical_m * 1.02 + 1e-3;
         let base = bounds.map_or(g + 2.0 * sep.vertical_m, |b| {
@@ -705,17 +943,24 @@ pub fn plan_with_progress(
         });
         let layer = move |k: usize| base + (m - 1 - k) as f64 * gap.max(0.0);
         let order: Vec<usize> = (0..m).collect();
-        let legs = vertical_legs(&pos, &group, &order, &|d| layer(group[d]), &l);
+        let legs = vertical_legs(&pos, &group, &order, &|d| layer(group[d]), &input.envelope);
         phases.push(vertical_phase("takeoff", &legs, t, n, &mut segments));
         t += legs.iter().map(|l| l.duration_s).sum::<f64>();
         pos = legs.last().map_or(pos, |l| l.to.clone());
         // Land back on the start layout: fly to the layered slots above it, then descend,
         // lowest layer first.
+        // Ground robots drive back onto their own start.
         let above: Vec<Vec3> = input
             .start
             .iter()
             .enumerate()
-            .map(|(d, p)| Vec3::new(p.x, p.y, layer(group[d])))
+            .map(|(d, p)| {
+                if input.envelope.is_ground(d) {
+                    *p
+                } else {
+                    Vec3::new(p.x, p.y, layer(group[d]))
+                }
+            })
             .collect();
         all_phases.push(PhaseInput {
             name: "landing approach".into(),
@@ -724,6 +969,12 @@ pub fn plan_with_progress(
             hold_s: 0.0,
             arrive_at_s: None,
             motion: None,
+            // In a mixed fleet each type lands on its own pads.
+            groups: input
+                .envelope
+                .vehicles
+                .as_ref()
+                .map(crate::fleet::SlotGroups::by_type),
         });
         landing = Some((group, m, g));
     }
@@ -736,7 +987,7 @@ pub fn plan_with_progress(
     // Motions are checked before anything moves a point with them.
     for ph in &all_phases {
         if let Some(m) = &ph.motion {
-            check_motion(ph, m, &l)?;
+            check_motion(ph, m, &input.envelope)?;
         }
     }
     let clock = Instant::now();
@@ -754,7 +1005,8 @@ pub fn plan_with_progress(
                 } else {
                     return None;
                 };
-                if all_phases[k].targets.len() < n {
+                // A mixed fleet's groups follow the drones, not the slots they sit on.
+                if all_phases[k].targets.len() < n || vehicles.is_some() {
                     return None;
                 }
                 Some(slots_for(
@@ -784,6 +1036,19 @@ pub fn plan_with_progress(
         {
             return Err(PlanError::BadDuration(ph.name.clone()));
         }
+        let typed = match vehicles {
+            Some(v) if ph.targets.len() == n => Some(typed_for(ph, v)?),
+            Some(_) => {
+                return Err(PlanError::Vehicles {
+                    name: ph.name.clone(),
+                    message: format!(
+                        "a mixed fleet needs one slot per drone, got {} slots for {n} drones",
+                        ph.targets.len()
+                    ),
+                });
+            }
+            None => None,
+        };
         // `drone_of[d]`: drone d's index in the assignment (the previous slot it sits on, when
         // the assignment was solved up front between slot sets).
         let (mut slot_of_drone, a, drone_of) = match solved {
@@ -798,8 +1063,14 @@ pub fn plan_with_progress(
             }
             None => {
                 let clock = Instant::now();
-                let (slots, a) = slots_for(&pos, &ph.targets, separation, input.objective)
-                    .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                let (slots, a) = slots_in_groups(
+                    &pos,
+                    &ph.targets,
+                    separation,
+                    input.objective,
+                    typed.as_ref(),
+                )
+                .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                 stats.assign_s += clock.elapsed().as_secs_f64();
                 (slots, a, (0..n).collect())
             }
@@ -807,7 +1078,7 @@ pub fn plan_with_progress(
         let mut goal: Vec<Vec3> = slot_of_drone.iter().map(|&s| ph.targets[s]).collect();
         let dur = ph
             .transition_s
-            .unwrap_or_else(|| auto_duration(&pos, &goal, &l));
+            .unwrap_or_else(|| auto_duration(&pos, &goal, &input.envelope));
         let mut legs = vec![Leg {
             from: pos.clone(),
             to: goal.clone(),
@@ -831,7 +1102,18 @@ pub fn plan_with_progress(
         let mut certified = None;
         if let (Some(lim), Some(sep)) = (&check, separation) {
             let clock = Instant::now();
-            let ok = legs_certified(&legs, t, lim, direct_proof.as_ref());
+            let mut ok = legs_certified(&legs, t, lim, direct_proof.as_ref());
+            // A mixed fleet whose types' paths cross: one group of types at a time.
+            if let (false, Some(ty)) = (ok, &typed)
+                && let Some(by_type) = by_group(&pos, &goal, ty, &input.envelope, t, lim)
+            {
+                repair = Some(Repair::ByType {
+                    legs: by_type.len(),
+                });
+                legs = by_type;
+                proof = None;
+                ok = true;
+            }
             stats.check_s += clock.elapsed().as_secs_f64();
             certified = Some(ok);
             if !ok {
@@ -839,8 +1121,23 @@ pub fn plan_with_progress(
                 let ka = (need / scaled_spacing(&pos, &sep)).max(1.0);
                 let kb = (need / scaled_spacing(&ph.targets, &sep)).max(1.0);
                 if ka.is_finite() && kb.is_finite() {
-                    let (a2, ka3, ca) = expanded(&pos, ka, bounds.as_ref());
-                    let (b2_slots, kb3, cb) = expanded(&ph.targets, kb, bounds.as_ref());
+                    let (mut a2, ka3, ca) = expanded(&pos, ka, bounds.as_ref());
+                    let (mut b2_slots, kb3, cb) = expanded(&ph.targets, kb, bounds.as_ref());
+                    // Ground robots stay on the ground: expanded across it only.
+                    if let Some(v) = vehicles {
+                        for (d, p) in a2.iter_mut().enumerate() {
+                            if input.envelope.is_ground(d) {
+                                p.z = pos[d].z;
+                            }
+                        }
+                        if let Some(g) = &ph.groups {
+                            for (k, p) in b2_slots.iter_mut().enumerate() {
+                                if g.on_ground(v, k) {
+                                    p.z = ph.targets[k].z;
+                                }
+                            }
+                        }
+                    }
                     // Scaling both formations alike keeps the direct assignment optimal (the
                     // metric's z factor applies to both, so the test is unchanged by it).
                     let reused = input.objective == Objective::SumSquared
@@ -849,9 +1146,14 @@ pub fn plan_with_progress(
                         (slot_of_drone.clone(), None)
                     } else {
                         let clock = Instant::now();
-                        let (slots, a2nd) =
-                            slots_for(&a2, &b2_slots, separation, Objective::SumSquared)
-                                .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
+                        let (slots, a2nd) = slots_in_groups(
+                            &a2,
+                            &b2_slots,
+                            separation,
+                            Objective::SumSquared,
+                            typed.as_ref(),
+                        )
+                        .map_err(|e| PlanError::Assign(ph.name.clone(), e))?;
                         stats.assign_s += clock.elapsed().as_secs_f64();
                         (slots, Some(a2nd))
                     };
@@ -860,19 +1162,19 @@ pub fn plan_with_progress(
                     let mut rl = Vec::new();
                     if ka > 1.0 {
                         rl.push(Leg {
-                            duration_s: auto_duration(&pos, &a2, &l),
+                            duration_s: auto_duration(&pos, &a2, &input.envelope),
                             from: pos.clone(),
                             to: a2.clone(),
                         });
                     }
                     rl.push(Leg {
-                        duration_s: auto_duration(&a2, &b2, &l),
+                        duration_s: auto_duration(&a2, &b2, &input.envelope),
                         from: a2.clone(),
                         to: b2.clone(),
                     });
                     if kb > 1.0 {
                         rl.push(Leg {
-                            duration_s: auto_duration(&b2, &g2, &l),
+                            duration_s: auto_duration(&b2, &g2, &input.envelope),
                             from: b2,
                             to: g2.clone(),
                         });
@@ -912,7 +1214,10 @@ pub fn plan_with_progress(
                     let clock = Instant::now();
                     // The theorem is about the drones alone: with no-fly volumes the legs are
                     // certified against them too.
-                    let by_theorem = by_theorem && input.envelope.no_fly.is_none();
+                    // Nor does it hold across the types of a mixed fleet (who may swap with
+                    // whom, and their separations, differ).
+                    let by_theorem =
+                        by_theorem && input.envelope.no_fly.is_none() && vehicles.is_none();
                     let ok2 = by_theorem || legs_certified(&rl, t, lim, proof.as_ref());
                     stats.check_s += clock.elapsed().as_secs_f64();
                     repair = Some(Repair::ExpandCaptContract {
@@ -932,7 +1237,12 @@ pub fn plan_with_progress(
             && let Some(lim) = &check
         {
             let clock = Instant::now();
-            for d in crate::detour::candidates(&legs, &input.envelope, bounds.as_ref(), &l) {
+            for d in crate::detour::candidates(
+                &legs,
+                &input.envelope,
+                bounds.as_ref(),
+                &input.envelope.slowest_limits(),
+            ) {
                 // The transition moved keeps its proof, later by the shifting leg.
                 let mut p = proof.clone();
                 if let Some(p) = p.as_mut() {
@@ -1042,7 +1352,7 @@ pub fn plan_with_progress(
             .unwrap_or_default();
         let slot_group: Vec<usize> = slot_of.iter().map(|&s| group[s]).collect();
         let order: Vec<usize> = (0..m).rev().collect();
-        let legs = vertical_legs(&pos, &slot_group, &order, &|_| g, &l);
+        let legs = vertical_legs(&pos, &slot_group, &order, &|_| g, &input.envelope);
         phases.push(vertical_phase("landing", &legs, t, n, &mut segments));
         t += legs.iter().map(|l| l.duration_s).sum::<f64>();
     }
@@ -1113,6 +1423,7 @@ mod tests {
                 hold_s: 2.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,
@@ -1195,6 +1506,7 @@ mod tests {
                     hold_s: 15.0,
                     arrive_at_s: None,
                     motion: Some(spin),
+                    groups: None,
                 },
                 PhaseInput {
                     name: "line".into(),
@@ -1205,6 +1517,7 @@ mod tests {
                     hold_s: 1.0,
                     arrive_at_s: None,
                     motion: None,
+                    groups: None,
                 },
             ],
             envelope: Envelope::new(Separation::sphere(1.5), limits()),
@@ -1307,6 +1620,7 @@ mod tests {
             hold_s: 2.0,
             arrive_at_s: None,
             motion: None,
+            groups: None,
         };
         let sep = Separation::sphere(1.5);
         for bounds in [
@@ -1345,6 +1659,7 @@ mod tests {
                 altitude_floor_m: None,
                 no_fly: None,
                 max_yaw_rate_rad_s: None,
+                vehicles: None,
             };
             let fast = certify(&p, &l);
             let swept = crate::certify::certify_with(&p, &l, false);
@@ -1372,6 +1687,7 @@ mod tests {
                 hold_s: 0.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             }],
             envelope: Envelope::new(Separation::sphere(1.0), limits()),
             check_transitions: false,

@@ -41,6 +41,7 @@ fn limits(sep: f64, ground: Option<f64>) -> Envelope {
         altitude_floor_m: None,
         no_fly: None,
         max_yaw_rate_rad_s: None,
+        vehicles: None,
     }
 }
 

@@ -38,6 +38,7 @@ fn a_plan(offsets: &[(f64, f64, f64)], holds: &[f64]) -> aeroswarm_plan::Plan {
             hold_s,
             arrive_at_s: None,
             motion: None,
+            groups: None,
         })
         .collect();
     aeroswarm_plan::plan(&PlanInput {

@@ -276,6 +276,7 @@ pub fn plan_command(
             hold_s: 0.0,
             arrive_at_s: None,
             motion: None,
+            groups: None,
         }],
         envelope: cfg.envelope.clone(),
         check_transitions: true,

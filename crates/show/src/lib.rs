@@ -12,6 +12,7 @@
 
 pub mod assets;
 pub mod diag;
+pub mod fleet;
 pub mod io;
 pub mod load;
 pub mod model;

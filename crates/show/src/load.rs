@@ -85,6 +85,8 @@ pub struct Formation {
     pub heading: Option<Heading>,
     /// How the formation moves during its hold; `None` for a still hold.
     pub motion: Option<aeroswarm_plan::Motion>,
+    /// In a mixed fleet, which types may take which points.
+    pub vehicles: Option<aeroswarm_plan::fleet::SlotGroups>,
 }
 
 /// A formation's checked heading.
@@ -141,6 +143,8 @@ pub struct Show {
     pub limits: Limits,
     /// The formations in order.
     pub formations: Vec<Formation>,
+    /// A mixed fleet's vehicle types and each drone's type; `None` for one type.
+    pub vehicles: Option<aeroswarm_plan::fleet::Vehicles>,
 }
 
 /// A loaded show with the warnings its checks raised.
@@ -340,6 +344,13 @@ impl Ctx<'_> {
         }
         d
     }
+    /// How many errors have been reported so far.
+    pub(crate) fn error_count(&self) -> usize {
+        self.diags
+            .iter()
+            .filter(|d| d.severity == Severity::Error)
+            .count()
+    }
     pub(crate) fn error(&mut self, key: &str, message: impl Into<String>) {
         let d = self.diag(Severity::Error, key, message.into(), None);
         self.diags.push(d);
@@ -353,12 +364,12 @@ impl Ctx<'_> {
         let d = self.diag(Severity::Error, key, message.into(), Some(help.into()));
         self.diags.push(d);
     }
-    fn warn(&mut self, key: &str, message: impl Into<String>) {
+    pub(crate) fn warn(&mut self, key: &str, message: impl Into<String>) {
         let d = self.diag(Severity::Warning, key, message.into(), None);
         self.diags.push(d);
     }
     /// [`Ctx::positive`] and at most `max` (a limit of the table, named in the message).
-    fn positive_at_most(&mut self, key: &str, v: f64, max: f64, limit: &str) -> bool {
+    pub(crate) fn positive_at_most(&mut self, key: &str, v: f64, max: f64, limit: &str) -> bool {
         if !self.positive(key, v) {
             return false;
         }
@@ -368,7 +379,7 @@ impl Ctx<'_> {
         }
         true
     }
-    fn positive(&mut self, key: &str, v: f64) -> bool {
+    pub(crate) fn positive(&mut self, key: &str, v: f64) -> bool {
         if !v.is_finite() {
             self.error(key, format!("must be a finite number, got {v}"));
             false
@@ -576,7 +587,14 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         return Err(ShowError::Invalid(cx.diags));
     }
 
-    let start = start_positions(&raw.start, n, limits.min_separation_m, &mut cx, assets);
+    let vehicles = crate::fleet::check_vehicles(&raw, &limits, &mut cx);
+    if cx.error_count() > 0 {
+        return Err(ShowError::Invalid(cx.diags));
+    }
+    let start = crate::fleet::start_positions(&raw, vehicles.as_ref(), &limits, &mut cx, assets);
+    if let (Some(start), Some(v)) = (&start, &vehicles) {
+        crate::fleet::check_start_spacing(&raw, start, v, &mut cx);
+    }
     if let Some(start) = &start {
         if let Some(g) = &limits.geofence
             && let Some(i) = start.iter().position(|p| !g.contains(p))
@@ -648,7 +666,12 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
                 ),
             );
         }
-        if let Some(fm) = check_formation(i, f, n, &limits, &mut cx, b, assets) {
+        let fleet = Fleet {
+            drones: n,
+            vehicles: vehicles.as_ref(),
+            ground_z: crate::fleet::ground_of(&raw),
+        };
+        if let Some(fm) = check_formation(i, f, &fleet, &limits, &mut cx, b, assets) {
             if let Some(at) = cue {
                 last_cue = Some((at, fm.name.clone()));
             }
@@ -673,6 +696,7 @@ fn check(raw: ShowFile, mut cx: Ctx<'_>, assets: &FileAssets) -> Result<Loaded, 
         start: start.unwrap_or_default(),
         limits,
         formations,
+        vehicles,
     };
     Ok(Loaded {
         show,
@@ -722,7 +746,8 @@ fn too_near_no_fly(points: &[Vec3], limits: &Limits) -> Option<String> {
     ))
 }
 
-fn start_positions(
+pub(crate) fn start_positions(
+    key: &str,
     s: &StartSpec,
     n: usize,
     min_separation: f64,
@@ -736,15 +761,15 @@ fn start_positions(
             origin,
             columns,
         } => {
-            if !cx.positive("start.spacing", *spacing) {
+            if !cx.positive(&format!("{key}.spacing"), *spacing) {
                 return None;
             }
             let o = origin.unwrap_or([0.0; 3]);
-            if !cx.finite3("start.origin", o) {
+            if !cx.finite3(&format!("{key}.origin"), o) {
                 return None;
             }
             if *columns == Some(0) {
-                cx.error("start.columns", "must be at least 1");
+                cx.error(&format!("{key}.columns"), "must be at least 1");
                 return None;
             }
             let cols = columns
@@ -773,17 +798,17 @@ fn start_positions(
             use rand_chacha::rand_core::SeedableRng;
             use rand_distr::{Distribution, StandardNormal};
             let sigma = sigma.unwrap_or(5.0);
-            if !cx.positive("start.sigma", sigma) {
+            if !cx.positive(&format!("{key}.sigma"), sigma) {
                 return None;
             }
             let c = centre.unwrap_or([0.0; 3]);
-            if !cx.finite3("start.centre", c) {
+            if !cx.finite3(&format!("{key}.centre"), c) {
                 return None;
             }
             let lift = min_altitude.unwrap_or(5.0);
             if !lift.is_finite() {
                 cx.error(
-                    "start.min_altitude",
+                    &format!("{key}.min_altitude"),
                     format!("must be a finite number, got {lift}"),
                 );
                 return None;
@@ -804,7 +829,7 @@ fn start_positions(
             // the separation to an earlier drone is drawn again from the same stream (a seed
             // whose scatter was already apart gives the same start as before).
             let mut cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
-            let key = |p: &Vec3| {
+            let cell_of = |p: &Vec3| {
                 [0, 1, 2].map(|a| aeroswarm_types::spatial::cell_coordinate(p[a], min_separation))
             };
             let mut out: Vec<Vec3> = Vec::with_capacity(n);
@@ -812,7 +837,7 @@ fn start_positions(
                 let mut tries = 0;
                 let p = loop {
                     let p = draw();
-                    let k = key(&p);
+                    let k = cell_of(&p);
                     let close = (0..27).any(|o: i64| {
                         let cell = [k[0] + o % 3 - 1, k[1] + (o / 3) % 3 - 1, k[2] + o / 9 - 1];
                         cells.get(&cell).is_some_and(|js| {
@@ -825,7 +850,7 @@ fn start_positions(
                     tries += 1;
                     if tries == 1000 {
                         cx.error(
-                            "start.sigma",
+                            &format!("{key}.sigma"),
                             format!(
                                 "a scatter of sigma {sigma} m has no room for drone {i} at \
                                  min_separation ({min_separation} m) from the others; raise sigma"
@@ -834,7 +859,7 @@ fn start_positions(
                         return None;
                     }
                 };
-                cells.entry(key(&p)).or_default().push(i);
+                cells.entry(cell_of(&p)).or_default().push(i);
                 out.push(p);
             }
             Some(out)
@@ -843,7 +868,7 @@ fn start_positions(
             Ok(p) if p.len() == n => Some(p.to_vec()),
             Ok(p) => {
                 cx.error(
-                    "start.file",
+                    &format!("{key}.file"),
                     format!(
                         "`{file}` holds {} positions, but the show has {n} drones",
                         p.len()
@@ -852,17 +877,24 @@ fn start_positions(
                 None
             }
             Err(e) => {
-                cx.error("start.file", e);
+                cx.error(&format!("{key}.file"), e);
                 None
             }
         },
     }
 }
 
+/// The fleet a formation is checked for.
+struct Fleet<'a> {
+    drones: usize,
+    vehicles: Option<&'a aeroswarm_plan::fleet::Vehicles>,
+    ground_z: Option<f64>,
+}
+
 fn check_formation(
     i: usize,
     f: &FormationSpec,
-    n: usize,
+    fleet_of: &Fleet<'_>,
     limits: &Limits,
     cx: &mut Ctx<'_>,
     built: Result<aeroswarm_patterns::Formation, aeroswarm_patterns::PatternError>,
@@ -874,7 +906,7 @@ fn check_formation(
         .clone()
         .unwrap_or_else(|| format!("formation {}", i + 1));
     let before = cx.diags.len();
-    let fleet = n;
+    let fleet = fleet_of.drones;
     let n = match f.drones {
         None => fleet,
         Some(k) if (1..=fleet).contains(&k) => k,
@@ -1041,6 +1073,23 @@ fn check_formation(
         colors = Some(gradient_colors(&points, axis, from, to));
     }
     let pattern_key = format!("{key}.pattern");
+    let slot_groups = crate::fleet::slot_groups(
+        &key,
+        f,
+        &name,
+        fleet_of.vehicles,
+        fleet_of.ground_z,
+        &mut points,
+        cx,
+        assets,
+    )?;
+    // Ground robots' points lie on the ground, below the floor the flying points keep.
+    let on_ground = |j: usize| match (&slot_groups, fleet_of.vehicles) {
+        (Some(sg), Some(v)) => sg.types[usize::from(sg.of_slot[j])]
+            .iter()
+            .all(|&t| v.types[usize::from(t)].ground),
+        _ => false,
+    };
     if let Some(j) = points.iter().position(|q| !aeroswarm_types::is_finite(q)) {
         cx.error(
             &pattern_key,
@@ -1099,7 +1148,9 @@ fn check_formation(
     }
     let (lo, hi) = points
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+        .enumerate()
+        .filter(|&(j, _)| !on_ground(j))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, q)| {
             (a.min(q.z), b.max(q.z))
         });
     if lo < limits.altitude_floor_m {
@@ -1178,6 +1229,7 @@ fn check_formation(
                 spares: n < fleet,
                 hold_s: hold,
                 heading: heading.as_ref(),
+                vehicles: fleet_of.vehicles.zip(slot_groups.as_ref()),
             },
             limits,
             cx,
@@ -1196,6 +1248,7 @@ fn check_formation(
         flying: n,
         heading,
         motion,
+        vehicles: slot_groups,
     })
 }
 

@@ -30,6 +30,97 @@ pub struct ShowFile {
     pub planner: PlannerSpec,
     /// The formations, flown in order.
     pub formations: Vec<FormationSpec>,
+    /// A mixed fleet's vehicle types (`[[vehicles]]`), in drone order: the first type's
+    /// `count` drones come first. Their counts add up to `drones`. Default: one type, from
+    /// `limits`.
+    #[serde(default)]
+    pub vehicles: Vec<VehicleSpec>,
+}
+
+/// One vehicle type of a mixed fleet. Every limit defaults to the show's `limits`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Name, unique in the show (formations' `vehicles` name it).
+    pub name: String,
+    /// How many drones of this type.
+    pub count: usize,
+    /// `"air"` (default) or `"ground"` (a ground robot: its slots are on the ground).
+    #[serde(default)]
+    pub kind: VehicleKind,
+    /// Centre distance it keeps from any other vehicle side by side (m); a pair keeps the
+    /// larger of its two types'.
+    #[serde(default)]
+    pub separation: Option<f64>,
+    /// Vertical distance it keeps from any other vehicle directly above or below (m): its
+    /// downwash; default `separation` (or `limits.min_separation_vertical` when neither is
+    /// set).
+    #[serde(default)]
+    pub separation_vertical: Option<f64>,
+    /// Body radius (m), for pictures; default a sixth of its separation.
+    #[serde(default)]
+    pub body_radius: Option<f64>,
+    /// Largest horizontal speed (m/s).
+    #[serde(default)]
+    pub max_speed_horizontal: Option<f64>,
+    /// Largest vertical speed (m/s).
+    #[serde(default)]
+    pub max_speed_vertical: Option<f64>,
+    /// Largest acceleration (m/s²).
+    #[serde(default)]
+    pub max_acceleration: Option<f64>,
+    /// Where this type's drones start (the show's `start` places the others).
+    #[serde(default)]
+    pub start: Option<StartSpec>,
+}
+
+/// Whether a vehicle flies or drives.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VehicleKind {
+    /// A drone.
+    #[default]
+    Air,
+    /// A ground robot.
+    Ground,
+}
+
+/// Which vehicle types may take a formation's points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a list with one entry per part of the pattern (a type name or a list of names), \
+                 or `{ points = [...] }` with one type name per point"
+)]
+pub enum FormationVehiclesSpec {
+    /// Per top-level part of a `union` or layer of a `stack`, the types that may take its
+    /// points.
+    Parts(Vec<TypeChoice>),
+    /// One type per point, in the order of the pattern's points.
+    Points {
+        /// The type of each point.
+        points: Vec<String>,
+    },
+}
+
+/// One type, or any of several.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a vehicle type's name or a list of names")]
+pub enum TypeChoice {
+    /// This type.
+    One(String),
+    /// Any of these.
+    Any(Vec<String>),
+}
+
+impl TypeChoice {
+    /// The names.
+    pub fn names(&self) -> &[String] {
+        match self {
+            TypeChoice::One(n) => std::slice::from_ref(n),
+            TypeChoice::Any(v) => v,
+        }
+    }
 }
 
 /// Planner settings.
@@ -329,6 +420,10 @@ pub struct FormationSpec {
     /// and a drift.
     #[serde(default)]
     pub motion: Option<MotionSpec>,
+    /// In a mixed fleet, which vehicle types may take which points; default: every flying type
+    /// any point.
+    #[serde(default)]
+    pub vehicles: Option<FormationVehiclesSpec>,
 }
 
 /// A formation's `motion`: over the first `duration` of the hold (default all of it) the

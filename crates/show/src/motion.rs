@@ -19,6 +19,11 @@ pub(crate) struct Ask<'a> {
     pub spares: bool,
     pub hold_s: f64,
     pub heading: Option<&'a Heading>,
+    /// In a mixed fleet, the vehicle table and which types may take which points.
+    pub vehicles: Option<(
+        &'a aeroswarm_plan::fleet::Vehicles,
+        &'a aeroswarm_plan::fleet::SlotGroups,
+    )>,
 }
 
 /// The checked motion, or `None` with the errors reported.
@@ -187,7 +192,14 @@ fn within_limits(ask: &Ask<'_>, key: &str, m: &Motion, limits: &Limits, cx: &mut
         max_speed_vertical_mps: limits.max_speed_vertical_mps,
         max_accel_mps2: limits.max_accel_mps2,
     };
-    let shortest = m.shortest_s(ask.pattern, &l);
+    // In a mixed fleet each point within the slowest type that may take it.
+    let shortest = match ask.vehicles {
+        Some((v, g)) => {
+            let slow = g.slowest(v, l);
+            m.shortest_each(ask.pattern, |k| slow[usize::from(g.of_slot[k])])
+        }
+        None => m.shortest_s(ask.pattern, &l),
+    };
     let mut ok = true;
     if shortest > m.duration_s * (1.0 + 1e-9) {
         let how = if m.angle_rad != 0.0 {
@@ -240,8 +252,19 @@ fn within_limits(ask: &Ask<'_>, key: &str, m: &Motion, limits: &Limits, cx: &mut
 /// Every point's path over the motion within the geofence and the altitude band.
 fn within_bounds(ask: &Ask<'_>, key: &str, m: &Motion, limits: &Limits, cx: &mut Ctx<'_>) -> bool {
     for (j, p) in ask.pattern.iter().enumerate() {
-        let b = m.segment(0.0, *p).bounds();
-        let what = if b.min.z < limits.altitude_floor_m {
+        let mut b = m.segment(0.0, *p).bounds();
+        let ground = ask.vehicles.is_some_and(|(v, g)| g.on_ground(v, j));
+        if ground && m.keeps_level() {
+            // Exactly on the ground all the way (the bounds are a centimetre wide).
+            (b.min.z, b.max.z) = (p.z, p.z);
+        }
+        let what = if ground && !m.keeps_level() {
+            Some(
+                "off the ground, where its ground robot stays (turn about the vertical, no \
+                  vertical drift)"
+                    .to_string(),
+            )
+        } else if !ground && b.min.z < limits.altitude_floor_m {
             Some(format!(
                 "down to z = {:.2} m, below altitude_floor ({} m)",
                 b.min.z, limits.altitude_floor_m

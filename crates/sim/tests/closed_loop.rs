@@ -53,6 +53,7 @@ fn show(n: usize) -> Plan {
                 hold_s: 3.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             },
             PhaseInput {
                 name: "sphere".into(),
@@ -61,6 +62,7 @@ fn show(n: usize) -> Plan {
                 hold_s: 3.0,
                 arrive_at_s: None,
                 motion: None,
+                groups: None,
             },
         ],
         envelope: Envelope::new(Separation::sphere(1.5), LIMITS),
@@ -81,6 +83,7 @@ fn show(n: usize) -> Plan {
             altitude_floor_m: None,
             no_fly: None,
             max_yaw_rate_rad_s: None,
+            vehicles: None,
         },
     );
     assert!(

@@ -652,6 +652,7 @@ mod tests {
                     hold_s: 4.0,
                     arrive_at_s: None,
                     motion: None,
+                    groups: None,
                 },
                 PhaseInput {
                     name: "wide".into(),
@@ -660,6 +661,7 @@ mod tests {
                     hold_s: 4.0,
                     arrive_at_s: None,
                     motion: None,
+                    groups: None,
                 },
                 PhaseInput {
                     name: "back".into(),
@@ -668,6 +670,7 @@ mod tests {
                     hold_s: 0.0,
                     arrive_at_s: None,
                     motion: None,
+                    groups: None,
                 },
             ],
             envelope: Envelope::new(
