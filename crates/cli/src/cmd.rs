@@ -415,6 +415,32 @@ fn print_planned(s: &aeroswarm_show::Show, p: &Planned) {
             cert.closest_time_s,
         );
     }
+    print_classes(cert);
+}
+
+/// A mixed fleet's classes of pairs that keep more than the smallest separation, each with
+/// its closest approach.
+fn print_classes(cert: &aeroswarm_plan::Certificate) {
+    for c in &cert.pair_classes {
+        if c.min_clearance.is_finite() {
+            println!(
+                "  {}: closest {:.3} m (drones {} and {} at t = {:.2} s), keeping {}: clearance {:.3}",
+                c.types.join(", "),
+                c.min_separation_m,
+                c.closest_pair[0],
+                c.closest_pair[1],
+                c.closest_time_s,
+                c.separation,
+                c.min_clearance
+            );
+        } else {
+            println!(
+                "  {}: never within two separations ({})",
+                c.types.join(", "),
+                c.separation
+            );
+        }
+    }
 }
 
 /// `certify --json`: the certificate with how its limits compare with the folder's files.

@@ -409,17 +409,27 @@ pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
                     // A show takes off and lands: its floor is its ground.
                     cfg.altitude_floor_m =
                         base.envelope.ground_z_m.unwrap_or(f64::NEG_INFINITY) - 0.5;
+                    // Each drone of the plan being flown as one of the folder's (a mixed
+                    // fleet's table follows the drones through every gap-fill).
+                    let mut ids: Vec<usize> = (0..cfg.drones).collect();
                     let mut replan = |current: &aeroswarm_plan::Plan, lost: usize, at: f64| {
-                        let input = aeroswarm_plan::gapfill::ReplanInput::new(
-                            lost,
-                            at,
-                            base.envelope.clone(),
-                        );
+                        let envelope = base.envelope.for_drones(&ids);
+                        let input =
+                            aeroswarm_plan::gapfill::ReplanInput::new(lost, at, envelope.clone());
                         let r = aeroswarm_plan::gapfill::replan(current, &input).ok()?;
                         let certified = match &r.certificate {
                             Some(c) => c.certified,
-                            None => aeroswarm_plan::certify(&r.plan, &base.envelope).certified,
+                            None => {
+                                aeroswarm_plan::certify(
+                                    &r.plan,
+                                    &envelope.for_drones(&r.original_ids),
+                                )
+                                .certified
+                            }
                         };
+                        if certified {
+                            ids = r.original_ids.iter().map(|&k| ids[k]).collect();
+                        }
                         certified.then_some((r.plan, r.original_ids))
                     };
                     control::run(&cfg, Some((base.plan.clone(), &mut replan)), &mut |l| {

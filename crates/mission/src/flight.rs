@@ -134,23 +134,73 @@ pub struct FlightPlanner {
     envelope: aeroswarm_plan::Envelope,
     /// Where excluded drones stand, for the whole flight.
     parked: Vec<Vec3>,
+    /// In a mixed fleet, the type of each parked point (its drone's).
+    parked_types: Vec<u16>,
+    /// In a mixed fleet, each drone of the plan being flown as a drone of the envelope's
+    /// table (the plans handed out lose drones; the table keeps them all).
+    ids: Vec<usize>,
 }
 
 impl FlightPlanner {
     /// Plans within `envelope` (the plan folder's).
     pub fn new(envelope: aeroswarm_plan::Envelope) -> FlightPlanner {
+        let ids = envelope
+            .vehicles
+            .as_ref()
+            .map_or_else(Vec::new, |v| (0..v.of_drone.len()).collect());
         FlightPlanner {
             envelope,
             parked: Vec::new(),
+            parked_types: Vec::new(),
+            ids,
         }
+    }
+
+    /// The envelope of a plan of the drones `ids` (of the envelope's table), without the
+    /// parked points.
+    fn envelope_of(&self, ids: &[usize]) -> aeroswarm_plan::Envelope {
+        self.envelope.for_drones(ids)
+    }
+
+    /// The type of drone `d` of the plan being flown, in a mixed fleet.
+    fn type_of(&self, d: usize) -> Option<u16> {
+        let v = self.envelope.vehicles.as_ref()?;
+        self.ids.get(d).map(|&i| v.of_drone[i])
+    }
+
+    /// `ids` (the plan being flown's) after the plan's drone `lost` is gone.
+    fn ids_without(&self, lost: usize) -> Vec<usize> {
+        let mut ids = self.ids.clone();
+        if lost < ids.len() {
+            ids.remove(lost);
+        }
+        ids
+    }
+
+    /// `ids` after a gap-fill whose drone `k` was drone `original_ids[k]` of the plan flown.
+    fn ids_after(&self, original_ids: &[usize]) -> Vec<usize> {
+        if self.ids.is_empty() {
+            return Vec::new();
+        }
+        original_ids.iter().map(|&k| self.ids[k]).collect()
     }
 
     /// `plan` with the parked drones added as trajectories that stand still, certified. The
     /// pairwise proofs are left out: they speak of the plan's own drones only, so every pair
     /// with a parked drone is checked exactly.
     pub fn certified(&self, plan: &Plan) -> bool {
+        self.certified_as(plan, &self.ids)
+    }
+
+    /// [`FlightPlanner::certified`] for a plan of the drones `ids` of a mixed fleet's table
+    /// (the parked points keep their drones' types).
+    fn certified_as(&self, plan: &Plan, ids: &[usize]) -> bool {
+        let mut envelope = self.envelope_of(ids);
+        if let Some(v) = envelope.vehicles.as_mut() {
+            v.of_drone.extend(&self.parked_types);
+        }
         if self.parked.is_empty() {
-            return aeroswarm_plan::certify(plan, &self.envelope).certified;
+            return aeroswarm_plan::certify(plan, &envelope).certified;
         }
         let mut with = plan.clone();
         with.proofs.clear();
@@ -164,7 +214,7 @@ impl FlightPlanner {
                 turn: None,
             }]);
         }
-        aeroswarm_plan::certify(&with, &self.envelope).certified
+        aeroswarm_plan::certify(&with, &envelope).certified
     }
 
     /// What stands in the way once a drone is taken out at `at`: the point itself (it holds
@@ -201,14 +251,20 @@ impl FlightPlanner {
             return Loss::Unsafe;
         }
         let before = self.parked.clone();
-        self.parked.extend(self.standing(at, descends));
+        let standing = self.standing(at, descends);
+        if let Some(t) = self.type_of(lost) {
+            self.parked_types
+                .extend(std::iter::repeat_n(t, standing.len()));
+        }
+        self.parked.extend(standing);
         let input = aeroswarm_plan::gapfill::ReplanInput {
             parked: self.parked.clone(),
-            ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.envelope.clone())
+            ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.envelope_of(&self.ids))
         };
         if let Ok(r) = aeroswarm_plan::gapfill::replan(current, &input)
-            && self.certified(&r.plan)
+            && self.certified_as(&r.plan, &self.ids_after(&r.original_ids))
         {
+            self.ids = self.ids_after(&r.original_ids);
             return Loss::GapFill(
                 r.plan,
                 Relabel {
@@ -221,7 +277,11 @@ impl FlightPlanner {
         let mut rest = current.clone();
         rest.segments.remove(lost);
         rest.proofs.clear();
-        if self.certified(&rest) {
+        let ids = self.ids_without(lost);
+        let ok = self.certified_as(&rest, &ids);
+        // Either way the drone is out of the plans from now on.
+        self.ids = ids;
+        if ok {
             return Loss::Continue;
         }
         // It still stands there: a return to the ground is certified against it too.
@@ -242,12 +302,22 @@ impl FlightPlanner {
         // Before takeoff nothing else stands anywhere: the parked are exactly these (a second
         // call, with more excluded, replaces the first).
         let before = std::mem::take(&mut self.parked);
+        let before_types = std::mem::take(&mut self.parked_types);
         let filled = self.gap_filled(plan, excluded);
         self.parked = excluded
             .iter()
             .map(|&d| plan.sample(d, 0.0).position)
             .collect();
+        if let Some(v) = &self.envelope.vehicles {
+            self.parked_types = excluded
+                .iter()
+                .map(|&d| v.of_drone.get(d).copied().unwrap_or(0))
+                .collect();
+        }
         let kept: Vec<usize> = (0..n).filter(|d| !excluded.contains(d)).collect();
+        // `plan` is the whole fleet's: its drones are the table's.
+        let typed = self.envelope.vehicles.is_some();
+        let table = |ids: &[usize]| if typed { ids.to_vec() } else { Vec::new() };
         let subset = Plan {
             segments: kept.iter().map(|&d| plan.segments[d].clone()).collect(),
             phases: plan.phases.clone(),
@@ -255,12 +325,18 @@ impl FlightPlanner {
             proofs: Vec::new(),
             yaw: aeroswarm_plan::yaw::kept(&plan.yaw, &kept),
         };
-        let found = filled.filter(|(p, _)| self.certified(p)).or_else(|| {
-            self.certified(&subset)
-                .then(|| (subset, vec![Relabel::kept(0.0, kept)]))
-        });
-        if found.is_none() {
-            self.parked = before;
+        let found = filled
+            .filter(|(p, steps)| self.certified_as(p, &table(&Relabel::composed(steps, n))))
+            .or_else(|| {
+                self.certified_as(&subset, &table(&kept))
+                    .then(|| (subset, vec![Relabel::kept(0.0, kept)]))
+            });
+        match &found {
+            Some((_, steps)) => self.ids = table(&Relabel::composed(steps, n)),
+            None => {
+                self.parked = before;
+                self.parked_types = before_types;
+            }
         }
         found
     }
@@ -282,7 +358,7 @@ impl FlightPlanner {
             parked.push(plan.sample(d, 0.0).position);
             let input = aeroswarm_plan::gapfill::ReplanInput {
                 parked: parked.clone(),
-                ..aeroswarm_plan::gapfill::ReplanInput::new(k, at, self.envelope.clone())
+                ..aeroswarm_plan::gapfill::ReplanInput::new(k, at, self.envelope.for_drones(&ids))
             };
             let r = aeroswarm_plan::gapfill::replan(&current, &input).ok()?;
             ids = r.original_ids.iter().map(|&i| ids[i]).collect();
@@ -300,7 +376,19 @@ impl FlightPlanner {
     /// `others`: no one within the separation of its column.
     pub fn landing_clear(&self, at: Vec3, others: &[Vec3]) -> bool {
         let column = self.standing(at, true);
-        let sep = self.envelope.separation;
+        // In a mixed fleet, the widest separation any pair keeps (whoever stands there).
+        let sep = self
+            .envelope
+            .vehicles
+            .as_ref()
+            .map_or(self.envelope.separation, |v| {
+                v.types.iter().fold(self.envelope.separation, |s, t| {
+                    aeroswarm_types::Separation {
+                        horizontal_m: s.horizontal_m.max(t.separation.horizontal_m),
+                        vertical_m: s.vertical_m.max(t.separation.vertical_m),
+                    }
+                })
+            });
         others
             .iter()
             .all(|o| column.iter().all(|c| sep.kept(&(o - c))))
@@ -308,9 +396,13 @@ impl FlightPlanner {
 
     /// From `at_s` of `current` back to the ground grid and down; `None` unless it certifies.
     pub fn return_to_ground(&self, current: &Plan, at_s: f64) -> Option<Plan> {
-        let r =
-            aeroswarm_plan::gapfill::return_to_ground(current, at_s, &self.envelope, &self.parked)
-                .ok()?;
+        let r = aeroswarm_plan::gapfill::return_to_ground(
+            current,
+            at_s,
+            &self.envelope_of(&self.ids),
+            &self.parked,
+        )
+        .ok()?;
         self.certified(&r.plan).then_some(r.plan)
     }
 }

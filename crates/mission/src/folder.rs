@@ -778,7 +778,12 @@ impl PlanFolder {
             } else {
                 match aeroswarm_show::parse_file(show) {
                     Ok(raw) => {
-                        let from_show = crate::envelope_of(&raw);
+                        // After a gap-fill a mixed fleet's table is the show's for the
+                        // drones that fly on.
+                        let from_show = match &summary.original_ids {
+                            Some(ids) => crate::envelope_of(&raw).for_drones(ids),
+                            None => crate::envelope_of(&raw),
+                        };
                         add(format!("the show `{}`", show.display()), &from_show);
                         // The floor is no certified limit, but repairs and gap-fill use the
                         // one plan.json records: it must be the show's.

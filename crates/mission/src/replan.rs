@@ -63,9 +63,11 @@ pub fn replan_folder(
     let r = aeroswarm_plan::gapfill::replan(&base.plan, &input)
         .map_err(|e| MissionError::Invalid(e.to_string()))?;
     let gapfill_s = clock.elapsed().as_secs_f64() - read_s;
+    // The envelope of the new plan: a mixed fleet's table follows the drones that fly on.
+    let envelope = base.envelope.for_drones(&r.original_ids);
     let certificate = match &r.certificate {
         Some(c) => c.clone(),
-        None => aeroswarm_plan::certify(&r.plan, &base.envelope),
+        None => aeroswarm_plan::certify(&r.plan, &envelope),
     };
     let certify_s = clock.elapsed().as_secs_f64() - read_s - gapfill_s;
     // Ids in the original fleet, through any earlier replan.
@@ -109,11 +111,15 @@ pub fn replan_folder(
             at_s,
             replanned_from_s: r.from_s,
         }),
+        limits: crate::folder::RecordedLimits {
+            vehicles: envelope.vehicles.clone(),
+            ..base.summary.limits
+        },
         ..base.summary
     };
     Ok(Replanned {
         plan: r.plan,
-        envelope: base.envelope,
+        envelope,
         certificate,
         summary,
         original_ids,

@@ -156,6 +156,30 @@ pub struct Certificate {
     /// The peak yaw rate of any drone's heading (rad/s), when the plan has headings.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_yaw_rate_rad_s: Option<f64>,
+    /// In a mixed fleet, each class of pairs that keeps more than `separation`, with its
+    /// closest approach measured in its own separation.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pair_classes: Vec<ClassApproach>,
+}
+
+/// The closest approach among the pairs of one class of a mixed fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassApproach {
+    /// The pairs of types in the class, `a–b`.
+    pub types: Vec<String>,
+    /// The separation they keep.
+    pub separation: Separation,
+    /// Their smallest clearance (≥ 1 is safe); `+∞` (written `null`) when no pair of the
+    /// class comes within two separations.
+    #[serde(deserialize_with = "crate::envelope::null_is_infinite")]
+    pub min_clearance: f64,
+    /// The centre distance of that pair then (m).
+    #[serde(deserialize_with = "crate::envelope::null_is_infinite")]
+    pub min_separation_m: f64,
+    /// The pair.
+    pub closest_pair: [usize; 2],
+    /// When (s).
+    pub closest_time_s: f64,
 }
 
 /// Closest approach found for one pair on one slice.
@@ -868,13 +892,9 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
             vz_max = vz_max.max(v);
             a_max = a_max.max(a);
             if let Some(g) = ground {
-                // A straight segment's height is between its ends'; so is a turn's about a
-                // vertical axis (the rotation keeps heights); any other turn by its bounds.
-                let level = q
-                    .turn
-                    .as_ref()
-                    .is_none_or(|t| t.axis.x == 0.0 && t.axis.y == 0.0);
-                let (lo, hi) = if level {
+                // A straight segment's height is between its ends'; a turn's within its
+                // bounds (exact about the vertical).
+                let (lo, hi) = if q.turn.is_none() {
                     (q.p0.z.min(q.p1.z), q.p0.z.max(q.p1.z))
                 } else {
                     let b = q.bounds();
@@ -908,13 +928,8 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
             }
             // A straight segment stays in the box of its ends; a turn in its bounds' box,
             // whose corners stand for it (a conservative check, to the bounds' centimetre).
-            let corners = if let Some(turn) = &q.turn {
-                let mut b = q.bounds();
-                if turn.axis.x == 0.0 && turn.axis.y == 0.0 {
-                    // About the vertical the height runs straight between the ends'.
-                    b.min.z = q.p0.z.min(q.p1.z);
-                    b.max.z = q.p0.z.max(q.p1.z);
-                }
+            let corners = if q.turn.is_some() {
+                let b = q.bounds();
                 [b.min, b.max]
             } else {
                 [q.p0, q.p1]
@@ -1154,6 +1169,7 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
     // that keep more are measured again, a pass per class in its own separation's space (never
     // by a proof, whose potentials are in the smallest's). Their clearances are against their
     // own separations, so the closest approach is the smallest clearance of all.
+    let mut pair_classes = Vec::new();
     if let Some(v) = &limits.vehicles {
         for class in v.classes_above(&sep) {
             let filter = PairFilter {
@@ -1170,8 +1186,26 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
                 Some(&filter),
             );
             pairs_checked += more.pairs_checked;
-            if more.best.clearance < best.clearance {
-                best = more.best;
+            let b = more.best;
+            let t = v.types.len();
+            pair_classes.push(ClassApproach {
+                types: (0..t * t)
+                    .filter(|&k| class.wants[k] && k / t <= k % t)
+                    .map(|k| format!("{}–{}", v.types[k / t].name, v.types[k % t].name))
+                    .collect(),
+                separation: class.separation,
+                min_clearance: b.clearance,
+                min_separation_m: if b.clearance.is_finite() {
+                    (plan.sample(b.a, b.time_s).position - plan.sample(b.b, b.time_s).position)
+                        .norm()
+                } else {
+                    f64::INFINITY
+                },
+                closest_pair: [b.a, b.b],
+                closest_time_s: b.time_s,
+            });
+            if b.clearance < best.clearance {
+                best = b;
             }
             bad.extend(more.bad);
         }
@@ -1218,6 +1252,7 @@ pub(crate) fn certify_with(plan: &Plan, limits: &Envelope, by_theorem: bool) -> 
         legs_by_theorem,
         no_fly_distance_m,
         max_yaw_rate_rad_s,
+        pair_classes,
     }
 }
 
@@ -1402,6 +1437,7 @@ fn refused(plan: &Plan, limits: &Envelope, e: LimitError) -> Certificate {
         legs_by_theorem: 0,
         no_fly_distance_m: None,
         max_yaw_rate_rad_s: None,
+        pair_classes: Vec::new(),
     }
 }
 

@@ -394,6 +394,7 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
         legs_by_theorem: 0,
         no_fly_distance_m: None,
         max_yaw_rate_rad_s: None,
+        pair_classes: Vec::new(),
     };
     if let Err(e) = limits.check() {
         cert.violations.push(Violation::InvalidLimits {

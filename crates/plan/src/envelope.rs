@@ -149,6 +149,22 @@ impl Envelope {
         }
     }
 
+    /// These limits for a plan of the drones `ids` (indices into this envelope's fleet, in the
+    /// new plan's order, as a gap-fill's `original_ids`): a mixed fleet's table follows them.
+    pub fn for_drones(&self, ids: &[usize]) -> Envelope {
+        Envelope {
+            vehicles: self.vehicles.as_ref().map(|v| {
+                v.subset(
+                    &ids.iter()
+                        .copied()
+                        .filter(|&d| d < v.of_drone.len())
+                        .collect::<Vec<_>>(),
+                )
+            }),
+            ..self.clone()
+        }
+    }
+
     /// Where repairs may take drones: the geofence (unbounded without one) between the
     /// altitude floor and the ceiling; `None` when none of the three bounds anything.
     pub fn repair_bounds(&self) -> Option<Aabb> {

@@ -12,7 +12,7 @@
 //! apart, so a large drone's downwash is kept by whoever flies under it). The envelope's own
 //! `separation` is the smallest any pair keeps; [`Vehicles::check`] makes sure of it.
 
-use aeroswarm_types::Separation;
+use aeroswarm_types::{Separation, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Most vehicle types in one fleet (the pair table is types², checked once per certificate).
@@ -156,6 +156,107 @@ impl Vehicles {
             types: self.types.clone(),
             of_drone: ids.iter().map(|&d| self.of_drone[d]).collect(),
         }
+    }
+
+    /// The pair of `points` with the smallest clearance, each pair measured in its own
+    /// separation, exactly: point `k` is drone `ids[k]` of this table (all of it when `ids` is
+    /// `None`), `base` the envelope's separation (no pair keeps less). `None` with fewer than
+    /// two points. The closest pair in `base` bounds every clearance from above; only pairs
+    /// within that bound times the widest type's reach are measured again.
+    pub fn closest_pair(
+        &self,
+        points: &[Vec3],
+        ids: Option<&[usize]>,
+        base: &Separation,
+    ) -> Option<aeroswarm_types::separation::ClosestByClearance> {
+        let id = |k: usize| ids.map_or(k, |ids| ids[k]);
+        let first = base.closest_pair(points)?;
+        let own = |a: usize, b: usize| {
+            let d = points[a] - points[b];
+            (self.pair(id(a), id(b)).clearance(&d), d.norm())
+        };
+        let (c, dist) = own(first.a, first.b);
+        let mut best = aeroswarm_types::separation::ClosestByClearance {
+            a: first.a,
+            b: first.b,
+            distance_m: dist,
+            clearance: c,
+        };
+        let widest = self
+            .types
+            .iter()
+            .map(|t| {
+                (t.separation.horizontal_m / base.horizontal_m)
+                    .max(t.separation.vertical_m / base.vertical_m)
+            })
+            .fold(1.0, f64::max);
+        // Every pair with its own clearance below `c` is within `c · widest` in `base`.
+        let reach = c * widest;
+        if !(reach.is_finite() && reach > 0.0) || widest == 1.0 {
+            return Some(best);
+        }
+        let scaled: Vec<Vec3> = points.iter().map(|p| base.scale(p)).collect();
+        let grid = aeroswarm_types::spatial::Grid::build(&scaled, reach);
+        grid.for_each_neighbour_pair(|x, y| {
+            let (a, b) = (x.min(y) as usize, x.max(y) as usize);
+            if (scaled[a] - scaled[b]).norm() >= reach {
+                return;
+            }
+            let (c, dist) = own(a, b);
+            if (c, a, b) < (best.clearance, best.a, best.b) {
+                best = aeroswarm_types::separation::ClosestByClearance {
+                    a,
+                    b,
+                    distance_m: dist,
+                    clearance: c,
+                };
+            }
+        });
+        Some(best)
+    }
+
+    /// Per type, the pair involving one of its drones with the smallest clearance below `cap`
+    /// (each pair in its own separation), or `None` when none is that close: point `k` is
+    /// drone `ids[k]` of this table. One pass over a grid as wide as `cap` times the widest
+    /// separation.
+    pub fn closest_per_type(
+        &self,
+        points: &[Vec3],
+        ids: &[usize],
+        cap: f64,
+    ) -> Vec<Option<aeroswarm_types::separation::ClosestByClearance>> {
+        let mut out: Vec<Option<aeroswarm_types::separation::ClosestByClearance>> =
+            vec![None; self.types.len()];
+        let reach = cap
+            * self
+                .types
+                .iter()
+                .map(|t| t.separation.horizontal_m.max(t.separation.vertical_m))
+                .fold(0.0, f64::max);
+        if points.len() < 2 || !(reach.is_finite() && reach > 0.0) {
+            return out;
+        }
+        let grid = aeroswarm_types::spatial::Grid::build(points, reach);
+        grid.for_each_neighbour_pair(|x, y| {
+            let (a, b) = (x.min(y) as usize, x.max(y) as usize);
+            let d = points[a] - points[b];
+            let c = self.pair(ids[a], ids[b]).clearance(&d);
+            if c >= cap {
+                return;
+            }
+            for t in [self.of_drone[ids[a]], self.of_drone[ids[b]]] {
+                let slot = &mut out[usize::from(t)];
+                if slot.is_none_or(|o| (c, a, b) < (o.clearance, o.a, o.b)) {
+                    *slot = Some(aeroswarm_types::separation::ClosestByClearance {
+                        a,
+                        b,
+                        distance_m: d.norm(),
+                        clearance: c,
+                    });
+                }
+            }
+        });
+        out
     }
 
     /// Whether any type is a ground robot.
@@ -371,6 +472,29 @@ mod tests {
             max_speed_vertical_mps: 2.0,
             max_accel_mps2: 3.0,
             ground: false,
+        }
+    }
+
+    proptest::proptest! {
+        /// The closest pair by each pair's own clearance is the brute-force one.
+        #[test]
+        fn closest_pair_by_own_clearance_is_exact(
+            pts in proptest::collection::vec(
+                (proptest::array::uniform3(-20.0f64..20.0), 0u16..3), 2..60),
+        ) {
+            let v = Vehicles {
+                types: vec![kind("a", 1.5, 1.5), kind("b", 6.0, 8.0), kind("c", 2.0, 1.5)],
+                of_drone: pts.iter().map(|p| p.1).collect(),
+            };
+            let points: Vec<Vec3> = pts.iter().map(|p| Vec3::from(p.0)).collect();
+            let got = v.closest_pair(&points, None, &Separation::sphere(1.5)).unwrap();
+            let mut want = f64::INFINITY;
+            for a in 0..points.len() {
+                for b in a + 1..points.len() {
+                    want = want.min(v.pair(a, b).clearance(&(points[a] - points[b])));
+                }
+            }
+            proptest::prop_assert!((got.clearance - want).abs() <= 1e-12 * want.max(1.0));
         }
     }
 

@@ -160,7 +160,8 @@ pub fn replan(original: &Plan, input: &ReplanInput) -> Result<Replanned, ReplanE
 fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
     let at = (input.lost, leg_end(original, input.at_s, input.lost));
     // Keeping the hole: every leg frozen.
-    let mut frozen: Vec<f64> = if input.keep_hole {
+    // In a mixed fleet nobody changes slot: the hole could move only within a type.
+    let mut frozen: Vec<f64> = if input.keep_hole || input.envelope.vehicles.is_some() {
         original
             .segments
             .first()
@@ -170,7 +171,7 @@ fn on_the_timeline(original: &Plan, input: &ReplanInput) -> Option<Replanned> {
     };
     loop {
         let (mut r, shifted) = slots::follow_slots(original, at, &input.envelope, &frozen)?;
-        let cert = crate::certify(&r.plan, &input.envelope);
+        let cert = crate::certify(&r.plan, &input.envelope.for_drones(&r.original_ids));
         if cert.certified {
             r.certificate = Some(cert);
             return Some(r);
@@ -269,6 +270,18 @@ fn continue_show(
     check_time(original, input.at_s)?;
     let keep: Vec<usize> = (0..n).filter(|&d| d != lost).collect();
     let from_s = leg_end(original, input.at_s, lost);
+    // What the rest keeps: a mixed fleet's table for the drones that fly on, each back to a
+    // slot of its own type (the lost drone's slot stays empty).
+    let envelope = input.envelope.for_drones(&keep);
+    let typed = envelope
+        .vehicles
+        .as_ref()
+        .map(crate::fleet::SlotGroups::by_type);
+    let slot_drones: Vec<usize> = if typed.is_some() {
+        keep.clone()
+    } else {
+        (0..n).collect()
+    };
     let mut segments: Vec<Vec<Quintic>> = keep
         .iter()
         .map(|&d| {
@@ -337,7 +350,10 @@ fn continue_show(
         // rest of the hold is where it left the formation.
         let pending = from_s <= end + 1e-9;
         let at = if pending { end } else { from_s };
-        let targets: Vec<Vec3> = (0..n).map(|d| original.sample(d, at).position).collect();
+        let targets: Vec<Vec3> = slot_drones
+            .iter()
+            .map(|&d| original.sample(d, at).position)
+            .collect();
         let hold = if end <= from_s + 1e-9 {
             (end + ph.hold_s - from_s).max(0.0)
         } else {
@@ -350,7 +366,7 @@ fn continue_show(
             hold_s: hold,
             arrive_at_s: None,
             motion: ph.motion.filter(|_| pending),
-            groups: None,
+            groups: typed.clone(),
         });
     }
     if rest_kind == Rest::Home {
@@ -363,29 +379,39 @@ fn continue_show(
         formations.push(None);
         phases.push(PhaseInput {
             name: "return".into(),
-            targets: (0..n).map(|d| original.sample(d, above).position).collect(),
+            targets: slot_drones
+                .iter()
+                .map(|&d| original.sample(d, above).position)
+                .collect(),
             transition_s: None,
             hold_s: 0.0,
             arrive_at_s: None,
             motion: None,
-            groups: None,
+            groups: typed.clone(),
         });
         lands = true;
     }
-    avoid_parked(
-        &mut phases,
-        &input.parked,
-        &input.envelope,
-        keep.len(),
-        lands,
-    );
+    // A mixed fleet keeps every slot of its own (dropping some would leave a type short):
+    // the certificate with the parked drones decides.
+    if typed.is_none() {
+        avoid_parked(
+            &mut phases,
+            &input.parked,
+            &input.envelope,
+            keep.len(),
+            lands,
+        );
+    }
     let mut rest = plan(&PlanInput {
         start: start.clone(),
         phases,
-        // The rest starts in the air: no takeoff, so no ground; the landing is added below.
+        // The rest starts in the air: no takeoff, so no ground (but for ground robots, who
+        // keep to it); the landing is added below.
         envelope: Envelope {
-            ground_z_m: None,
-            ..input.envelope.clone()
+            ground_z_m: envelope
+                .ground_z_m
+                .filter(|_| envelope.vehicles.as_ref().is_some_and(|v| v.has_ground())),
+            ..envelope.clone()
         },
         check_transitions: true,
         objective: crate::assign::Objective::SumSquared,

@@ -129,7 +129,8 @@ impl Motion {
     /// Whether every point keeps its height: a turn about the vertical (or none) and no
     /// vertical drift (so a ground robot can drive it).
     pub fn keeps_level(&self) -> bool {
-        (self.angle_rad == 0.0 || (self.axis.x == 0.0 && self.axis.y == 0.0))
+        (self.angle_rad == 0.0
+            || (self.axis.x == 0.0 && self.axis.y == 0.0 && self.axis.z.abs() == 1.0))
             && self.translate_m.z == 0.0
     }
 

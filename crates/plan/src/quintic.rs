@@ -196,6 +196,21 @@ impl Quintic {
     /// more than 256 chords for that, the whole circle's box swept along the translation (a
     /// bound, not tight, in constant time: a file of long turns cannot make it slow).
     pub fn bounds(&self) -> aeroswarm_types::Aabb {
+        let mut b = self.plane_bounds();
+        // A turn about the vertical (an axis of exactly (0, 0, ±1), so the offset it turns has
+        // no height) keeps each height of the drift's straight line: exact there (a ground
+        // robot's turn stays on the ground, not a centimetre below it).
+        if self
+            .turn
+            .is_some_and(|t| t.axis.x == 0.0 && t.axis.y == 0.0 && t.axis.z.abs() == 1.0)
+        {
+            b.min.z = self.p0.z.min(self.p1.z);
+            b.max.z = self.p0.z.max(self.p1.z);
+        }
+        b
+    }
+
+    fn plane_bounds(&self) -> aeroswarm_types::Aabb {
         let (ss, err) = self.chords(1e-2, 256);
         if let Some(arc) = self.arc().filter(|_| err > 1e-2) {
             let axis = self.p0 - arc.u;

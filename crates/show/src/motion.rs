@@ -252,12 +252,8 @@ fn within_limits(ask: &Ask<'_>, key: &str, m: &Motion, limits: &Limits, cx: &mut
 /// Every point's path over the motion within the geofence and the altitude band.
 fn within_bounds(ask: &Ask<'_>, key: &str, m: &Motion, limits: &Limits, cx: &mut Ctx<'_>) -> bool {
     for (j, p) in ask.pattern.iter().enumerate() {
-        let mut b = m.segment(0.0, *p).bounds();
+        let b = m.segment(0.0, *p).bounds();
         let ground = ask.vehicles.is_some_and(|(v, g)| g.on_ground(v, j));
-        if ground && m.keeps_level() {
-            // Exactly on the ground all the way (the bounds are a centimetre wide).
-            (b.min.z, b.max.z) = (p.z, p.z);
-        }
         let what = if ground && !m.keeps_level() {
             Some(
                 "off the ground, where its ground robot stays (turn about the vertical, no \

@@ -225,6 +225,26 @@ pub struct Report {
     pub failures: Vec<FailureEvent>,
     /// Leader–follower: `(time s, new leader)` each time a lost leader was replaced.
     pub promotions: Vec<(f64, usize)>,
+    /// A mixed fleet's metrics per vehicle type (`closest` is then each pair in its own
+    /// separation).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub types: Vec<TypeMetrics>,
+}
+
+/// One vehicle type's share of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct TypeMetrics {
+    /// The type's name.
+    pub name: String,
+    /// How many drones of it flew.
+    pub drones: usize,
+    /// The closest approach of a pair with one of its drones, in the pair's own separation,
+    /// below a clearance of 2 (`clearance` infinite when none came that close).
+    pub closest: Closest,
+    /// Its largest formation error over the run (m).
+    pub error_max_m: f64,
+    /// Its largest formation error at the end (m).
+    pub final_error_max_m: f64,
 }
 
 /// A named numeric column of [`MetricRow`].

@@ -51,12 +51,21 @@ impl Sim {
         let Some(lost) = f.index[drone] else {
             return GapFillOutcome::NotInPlan;
         };
-        let input = ReplanInput::new(lost, t, self.cfg.envelope.clone());
+        // The envelope of the plan as it flies now: a mixed fleet's table follows the drones
+        // still in it (plan index k is simulated drone ids[k]).
+        let mut ids = vec![0; f.plan.segments.len()];
+        for (d, i) in f.index.iter().enumerate() {
+            if let Some(i) = *i {
+                ids[i] = d;
+            }
+        }
+        let envelope = self.cfg.envelope.for_drones(&ids);
+        let input = ReplanInput::new(lost, t, envelope.clone());
         match replan(&f.plan, &input) {
             Ok(r) => {
                 let cert = match &r.certificate {
                     Some(c) => c.clone(),
-                    None => aeroswarm_plan::certify(&r.plan, &self.cfg.envelope),
+                    None => aeroswarm_plan::certify(&r.plan, &envelope.for_drones(&r.original_ids)),
                 };
                 // New plan index of each old plan drone.
                 let mut new_of_old = vec![None; f.plan.segments.len()];

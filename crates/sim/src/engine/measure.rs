@@ -16,6 +16,20 @@ impl Sim {
         written: Option<Written>,
     ) -> (Option<(f64, usize, usize)>, f64) {
         let sep = self.cfg.envelope.separation;
+        // A mixed fleet: each pair in its own separation.
+        if let Some(v) = self
+            .cfg
+            .envelope
+            .vehicles
+            .as_ref()
+            .filter(|v| v.of_drone.len() == positions.len())
+        {
+            let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
+            return match v.closest_pair(&pts, Some(ids), &sep) {
+                Some(c) => (Some((c.distance_m, ids[c.a], ids[c.b])), c.clearance),
+                None => (None, f64::INFINITY),
+            };
+        }
         if sep.is_sphere() {
             let closest = self.closest_flying(positions, flying, written).or_else(|| {
                 let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
@@ -124,6 +138,7 @@ impl Sim {
                 drones: [a, b],
             };
         }
+        self.type_metrics(&positions, &ids, &errors, t);
         // Communication: every flying drone broadcasts its state to those in range.
         let up: Vec<bool> = (0..positions.len())
             .map(|d| flying[d] && !self.cfg.faults.link_down(d, t))
@@ -210,6 +225,43 @@ impl Sim {
         }
     }
 
+    /// A mixed fleet's per-type row: each type's closest pair (in its pairs' own separations,
+    /// below a clearance of 2) and formation errors.
+    fn type_metrics(&mut self, positions: &[Vec3], ids: &[usize], errors: &[f64], t: f64) {
+        let Some(v) = self
+            .cfg
+            .envelope
+            .vehicles
+            .as_ref()
+            .filter(|v| v.of_drone.len() == positions.len())
+        else {
+            return;
+        };
+        let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
+        let closest = v.closest_per_type(&pts, ids, 2.0);
+        let mut worst = vec![0.0f64; v.types.len()];
+        for &d in ids {
+            if errors[d].is_finite() {
+                let w = &mut worst[usize::from(v.of_drone[d])];
+                *w = w.max(errors[d]);
+            }
+        }
+        for (k, m) in self.by_type.iter_mut().enumerate() {
+            if let Some(c) = closest[k]
+                && c.clearance < m.closest.clearance
+            {
+                m.closest = Closest {
+                    distance_m: c.distance_m,
+                    clearance: c.clearance,
+                    t_s: t,
+                    drones: [ids[c.a], ids[c.b]],
+                };
+            }
+            m.error_max_m = m.error_max_m.max(worst[k]);
+            m.final_error_max_m = worst[k];
+        }
+    }
+
     pub(super) fn report(&self, wall_s: f64) -> Report {
         let n = self.bodies.len();
         let last = self.rows.last().copied().unwrap_or_default();
@@ -237,6 +289,7 @@ impl Sim {
             final_error_max_m: last.formation_error_max_m,
             failures: self.failures.clone(),
             promotions: self.promotions.clone(),
+            types: self.by_type.clone(),
         }
     }
 }

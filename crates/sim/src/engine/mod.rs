@@ -154,6 +154,8 @@ pub struct Sim {
     k: u64,
     rows: Vec<MetricRow>,
     closest: Closest,
+    /// A mixed fleet's metrics per type, kept row by row.
+    by_type: Vec<crate::metrics::TypeMetrics>,
     failures: Vec<FailureEvent>,
     comm: CommGraph,
     /// The mesh's counts, kept between metric rows.
@@ -296,6 +298,24 @@ impl Sim {
                 t_s: 0.0,
                 drones: [0, 0],
             },
+            by_type: cfg.envelope.vehicles.as_ref().map_or_else(Vec::new, |v| {
+                v.types
+                    .iter()
+                    .zip(v.counts())
+                    .map(|(t, drones)| crate::metrics::TypeMetrics {
+                        name: t.name.clone(),
+                        drones,
+                        closest: Closest {
+                            distance_m: f64::INFINITY,
+                            clearance: f64::INFINITY,
+                            t_s: 0.0,
+                            drones: [0, 0],
+                        },
+                        error_max_m: 0.0,
+                        final_error_max_m: 0.0,
+                    })
+                    .collect()
+            }),
             failures: Vec::new(),
             comm: CommGraph::default(),
             counter: CommCounter::default(),
