@@ -37,8 +37,9 @@ done
 "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \
   "$work/lights/viewer-plan.html" "$work/lights" plan "$art"
 # Headings, no-fly volumes and moving holds: the heading ticks against trajectories.json's yaw
-# blends, the volumes' wire frames, the positions through finale.toml's turns.
-for ex in heading no-fly finale; do
+# blends, the volumes' wire frames, the positions through finale.toml's turns, a mixed fleet's
+# types (sizes, legend, colours by type).
+for ex in heading no-fly finale mixed; do
   "$bin" plan "examples/$ex.toml" --out "$work/$ex" >/dev/null 2>&1
   "$bin" view "$work/$ex" --source plan --out "$work/$ex/viewer-plan.html" >/dev/null
   "$venv/bin/python" crates/viz/tests/browser/test_viewer.py \

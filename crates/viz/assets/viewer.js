@@ -97,6 +97,28 @@
   };
   const lit = new Uint8Array(3 * N);
   let lastShown = null;
+  // A mixed fleet: each drone's type, drawn at its type's size and, on demand, in its colour.
+  const VT = D.vehicles && (() => {
+    const of = new Uint16Array(bytes(D.vehicles.of_drone).buffer);
+    const size = new Float32Array(N).map((_, d) => D.vehicles.sizes[of[d]]);
+    const rgb = new Uint8Array(3 * N).map((_, i) => D.vehicles.colors[of[(i / 3) | 0]][i % 3]);
+    return { of, size, rgb };
+  })();
+  if (VT) {
+    $("bytype-label").hidden = false;
+    const box = $("types");
+    box.hidden = false;
+    D.vehicles.names.forEach((name, k) => {
+      const count = VT.of.reduce((c, x) => c + (x === k ? 1 : 0), 0);
+      const [r, g, b] = D.vehicles.colors[k];
+      const item = document.createElement("span");
+      item.className = "type";
+      item.innerHTML = `<i style="background:rgb(${r},${g},${b})"></i>`;
+      item.append(`${name} × ${count}`);
+      box.append(item);
+    });
+    $("bytype").addEventListener("change", () => { lastPhase = -2; draw(); });
+  }
   const lightsAt = (t) => {
     for (let d = 0; d < N; d++) {
       let lo = L.off[d], hi = L.off[d + 1];
@@ -152,14 +174,16 @@
     }
     gl.bindAttribLocation(p, 0, "a_pos");
     gl.bindAttribLocation(p, 1, "a_col");
+    gl.bindAttribLocation(p, 2, "a_size");
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
     return p;
   };
   const points = compile(
-    `in vec3 a_pos; in vec3 a_col; uniform mat4 u_mvp; uniform float u_size; out vec3 v_col;
+    `in vec3 a_pos; in vec3 a_col; in float a_size; uniform mat4 u_mvp; uniform float u_size;
+     out vec3 v_col;
      void main() { vec4 p = u_mvp * vec4(a_pos, 1.0); gl_Position = p;
-       gl_PointSize = clamp(u_size / p.w, 2.0, 40.0); v_col = a_col; }`,
+       gl_PointSize = clamp(u_size * a_size / p.w, 2.0, 80.0); v_col = a_col; }`,
     `in vec3 v_col; out vec4 o;
      void main() { vec2 c = gl_PointCoord * 2.0 - 1.0; float r = dot(c, c); if (r > 1.0) discard;
        o = vec4(v_col * (1.0 - 0.3 * r), 1.0); }`);
@@ -215,6 +239,18 @@
   })();
 
   const drones = mesh(N);
+  // Each drone's dot size (a mixed fleet's types differ; 1 otherwise): an attribute of the
+  // drones' vertex array only, the other point meshes keep the constant 1.
+  {
+    gl.bindVertexArray(drones.vao);
+    const b = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, b);
+    gl.bufferData(gl.ARRAY_BUFFER, VT ? VT.size : new Float32Array(N).fill(1), gl.STATIC_DRAW);
+    gl.enableVertexAttribArray(2);
+    gl.vertexAttribPointer(2, 1, gl.FLOAT, false, 0, 0);
+    gl.bindVertexArray(null);
+  }
+  gl.vertexAttrib1f(2, 1);
   const pos = new Float32Array(3 * N);
   const TRAIL_DRONES = 4000, TRAIL_STEPS = 16, TRAIL_DT = 0.25;
   const trailStride = Math.max(1, Math.ceil(N / TRAIL_DRONES));
@@ -276,7 +312,9 @@
   // What the curve plots: the centre distance for a sphere; for a downwash ellipsoid the
   // distance with heights scaled by H/V (clearance × H), which the horizontal limit H measures,
   // so a pair one above the other inside the ellipsoid falls below the line.
-  const plotted = curve.c.map((c, i) => (Number.isFinite(c) ? (sphere ? curve.d[i] : c * H) : null));
+  // A mixed fleet is plotted the same way: each pair's clearance in its own separation, times H.
+  const plotted = curve.c.map((c, i) =>
+    (Number.isFinite(c) ? (sphere && !D.vehicles ? curve.d[i] : c * H) : null));
   const separationText = sphere ? `${H} m` : `${H} m horizontal, ${V} m vertical`;
 
   const draw = () => {
@@ -285,9 +323,9 @@
     if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
     posAt(t, pos);
     const k = phaseAt(t);
-    const shown = L ? lightsAt(t) : colorsOf(k);
+    const shown = VT && $("bytype").checked ? VT.rgb : L ? lightsAt(t) : colorsOf(k);
     lastShown = shown;
-    drones.set(pos, L || k !== lastPhase ? shown : null);
+    drones.set(pos, L || k !== lastPhase || (VT && $("bytype").checked) ? shown : null);
     lastPhase = k;
     gl.viewport(0, 0, canvas.width, canvas.height);
     gl.clearColor(10 / 255, 12 / 255, 20 / 255, 1);
@@ -420,13 +458,23 @@
     const r = sep.getBoundingClientRect();
     return [r.left + (cx(curve.t[i]) * r.width) / sep.width, r.top + (cy(plotted[i]) * r.height) / sep.height];
   };
+  // The separation a pair keeps: the show's, or in a mixed fleet the larger of its two types'
+  // on each axis, named with the types.
+  const pairSeparationText = (a, b) => {
+    if (!VT) return separationText;
+    const [sa, sb] = [D.vehicles.separations[VT.of[a]], D.vehicles.separations[VT.of[b]]];
+    const h = Math.max(sa[0], sb[0]), v = Math.max(sa[1], sb[1]);
+    const names = `${D.vehicles.names[VT.of[a]]}–${D.vehicles.names[VT.of[b]]}`;
+    return (h === v ? `${h} m` : `${h} m horizontal, ${v} m vertical`) + `, ${names}`;
+  };
   const choose = (i) => {
     seek(curve.t[i]);
     selected = [curve.a[i], curve.b[i]];
     selectedClearance = curve.c[i];
     $("pick").textContent = `closest pair: drones ${curve.a[i]} and ${curve.b[i]}, ` +
       `${curve.d[i].toFixed(3)} m at t = ${curve.t[i].toFixed(2)} s, clearance ${curve.c[i].toFixed(3)} ` +
-      `(separation ${separationText})` + (violating() ? ": INSIDE THE SEPARATION" : "");
+      `(separation ${pairSeparationText(curve.a[i], curve.b[i])})` +
+      (violating() ? ": INSIDE THE SEPARATION" : "");
     $("pick").style.color = violating() ? "#ff5060" : "";
     draw();
   };
@@ -501,6 +549,11 @@
     volumeEdges: () => (volumes ? volumes.count / 2 : 0),
     // The drones' colours as last drawn (r, g, b per drone).
     colors: () => Array.from(lastShown || []),
+    // A mixed fleet's drawn dot size per drone and type per drone (null for one type), and
+    // the switch to colour by type.
+    sizes: () => (VT ? Array.from(VT.size) : null),
+    types: () => (VT ? Array.from(VT.of) : null),
+    colorByType: (on) => { $("bytype").checked = on; lastPhase = -2; draw(); },
     selected: () => selected,
     violating,
     pairColor: () => (violating() ? "red" : "yellow"),

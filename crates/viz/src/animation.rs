@@ -84,6 +84,10 @@ pub struct Scene {
     orbit: f64,
     t0: f64,
     dot: i32,
+    /// A mixed fleet: each drone's dot radius (px) by its type, and the legend's lines
+    /// (name × count, with the type's radius); empty for one type.
+    dots: Vec<i32>,
+    legend: Vec<(String, i32)>,
     /// The no-fly volumes' edges, clipped to the cube.
     edges: Vec<[Vec3; 2]>,
 }
@@ -109,8 +113,36 @@ impl Scene {
         let edges = folder.limits.no_fly.as_ref().map_or_else(Vec::new, |nf| {
             crate::volumes::clipped_edges(&nf.volumes, &cube)
         });
+        let dot = match n {
+            0..=200 => 4,
+            201..=3000 => 2,
+            _ => 1,
+        } * (opts.size.1 as i32 / 480).max(1);
+        let (dots, legend) = match folder
+            .limits
+            .vehicles
+            .as_ref()
+            .filter(|v| v.of_drone.len() == n)
+        {
+            Some(v) => {
+                let sizes = crate::colors::type_sizes(v, 4.0);
+                let radius = |k: usize| (dot as f64 * sizes[k]).round() as i32;
+                (
+                    v.of_drone.iter().map(|&t| radius(usize::from(t))).collect(),
+                    v.types
+                        .iter()
+                        .zip(v.counts())
+                        .enumerate()
+                        .map(|(k, (t, c))| (format!("{} × {c}", t.name), radius(k)))
+                        .collect(),
+                )
+            }
+            None => (Vec::new(), Vec::new()),
+        };
         Scene {
             edges,
+            dots,
+            legend,
             x: (c.x - half, c.x + half),
             y: (c.y - half, c.y + half),
             z: (zlo, zlo + 2.0 * half),
@@ -118,11 +150,7 @@ impl Scene {
             yaw0: 0.6,
             orbit: opts.orbit_rad_s,
             t0: opts.from.unwrap_or(0.0),
-            dot: match n {
-                0..=200 => 4,
-                201..=3000 => 2,
-                _ => 1,
-            } * (opts.size.1 as i32 / 480).max(1),
+            dot,
         }
     }
 
@@ -260,16 +288,33 @@ fn draw(scene: &Scene, c: &Content<'_>, trail_stride: usize) -> Result<Vec<u8>, 
                     .map_err(draw_err)?;
             }
         }
-        // Drones last, over targets and trails.
+        // Drones last, over targets and trails (a mixed fleet's at their types' sizes).
+        let radius = |d: usize| scene.dots.get(d).copied().unwrap_or(scene.dot);
         chart
-            .draw_series(c.frame.positions.iter().zip(&c.colors).map(|(p, &col)| {
-                Circle::new(
-                    (p.x, p.z, p.y),
-                    scene.dot,
-                    RGBColor(col[0], col[1], col[2]).filled(),
-                )
-            }))
+            .draw_series(c.frame.positions.iter().zip(&c.colors).enumerate().map(
+                |(d, (p, &col))| {
+                    Circle::new(
+                        (p.x, p.z, p.y),
+                        radius(d),
+                        RGBColor(col[0], col[1], col[2]).filled(),
+                    )
+                },
+            ))
             .map_err(draw_err)?;
+        // The types' legend, top right: each type's dot and its name with its count.
+        let grey = RGBColor(170, 170, 170);
+        for (k, (text, r)) in scene.legend.iter().enumerate() {
+            let y = scene.font(14) as i32 * (k as i32 + 1) + 4;
+            let x = w as i32 - scene.font(120) as i32;
+            root.draw(&Circle::new((x, y), *r, grey.filled()))
+                .map_err(draw_err)?;
+            root.draw(&Text::new(
+                text.clone(),
+                (x + 10, y - scene.font(10) as i32 / 2),
+                ("sans-serif", scene.font(10)).into_font().color(&grey),
+            ))
+            .map_err(draw_err)?;
+        }
         root.draw(&Text::new(
             "axes in metres: x east, y north, z up (ENU)",
             (scene.font(8) as i32, h as i32 - scene.font(16) as i32),

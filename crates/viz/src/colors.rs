@@ -24,6 +24,35 @@ pub const OFF: [u8; 3] = [70, 70, 78];
 /// Before the first formation starts.
 pub const BEFORE: [u8; 3] = [200, 200, 200];
 
+/// Colour of vehicle type `k` of a mixed fleet: the palette backwards from its last colour
+/// but one (so the first types differ from the first formations' colours, and none is the
+/// near-white of the parked and the unlit).
+pub fn type_color(k: usize) -> [u8; 3] {
+    let m = PALETTE.len() - 1;
+    PALETTE[m - 1 - k % m]
+}
+
+/// Each type's dot size against the smallest type's: the ratio of their body radii, within
+/// 1 and `most` (the viewer and the GIF draw a mixed fleet's drones at these).
+pub fn type_sizes(v: &aeroswarm_plan::fleet::Vehicles, most: f64) -> Vec<f64> {
+    let smallest = v
+        .types
+        .iter()
+        .map(|t| t.body_radius_m)
+        .filter(|&r| r > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    v.types
+        .iter()
+        .map(|t| {
+            if smallest.is_finite() && t.body_radius_m > 0.0 {
+                (t.body_radius_m / smallest).clamp(1.0, most)
+            } else {
+                1.0
+            }
+        })
+        .collect()
+}
+
 /// The colour of formation `k` when it gives none.
 pub fn formation_color(k: usize) -> [u8; 3] {
     PALETTE[k % PALETTE.len()]

@@ -93,15 +93,13 @@ pub fn read_metrics(path: &Path) -> Result<Metrics, VizError> {
 pub fn plan_metrics(folder: &ShowFolder, rate: f64) -> Metrics {
     let rate = rate.min(PLAN_SAMPLES as f64 / folder.plan.duration_s.max(1e-9));
     let times = folder.plan.sample_times(rate);
-    let ground = folder.limits.ground_z_m;
     let rows: Vec<(f64, f64)> = times
         .par_iter()
         .map(|&t| {
             let n = folder.drones();
             let samples: Vec<_> = (0..n).map(|d| folder.plan.sample(d, t)).collect();
             let pos: Vec<_> = samples.iter().map(|s| s.position).collect();
-            let d = closest_flying(&pos, ground, &folder.limits.separation)
-                .map_or(f64::INFINITY, |c| c.distance_m);
+            let d = closest_flying(&pos, &folder.limits).map_or(f64::INFINITY, |c| c.distance_m);
             let speed = samples.iter().map(|s| s.velocity.norm()).sum::<f64>() / n.max(1) as f64;
             (d, speed)
         })

@@ -3,10 +3,12 @@
 //! not a sampled subset of pairs). For a downwash ellipsoid that pair is the closest one with
 //! heights scaled by `horizontal / vertical` (where the ellipsoid is a sphere), so a pair one
 //! above the other inside the ellipsoid is found even when a pair side by side is nearer in
-//! metres. The plan's curve also carries the certificate's exact closest approach, which falls
+//! metres; in a mixed fleet every pair is measured in its own types' separation. The plan's
+//! curve also carries the certificate's exact closest approach, which falls
 //! between samples in general.
 
-use aeroswarm_types::{Separation, Vec3};
+use aeroswarm_plan::Envelope;
+use aeroswarm_types::Vec3;
 use rayon::prelude::*;
 
 use crate::VizError;
@@ -28,11 +30,9 @@ pub struct SeparationPoint {
 
 /// The pair with the smallest clearance among drones that fly: with a ground level, drones
 /// resting on it (within 5 cm) are parked and exempt, as in the certificate.
-pub fn closest_flying(
-    positions: &[Vec3],
-    ground_z_m: Option<f64>,
-    sep: &Separation,
-) -> Option<SeparationPoint> {
+/// In a mixed fleet (`limits.vehicles`) each pair is measured in its own separation.
+pub fn closest_flying(positions: &[Vec3], limits: &Envelope) -> Option<SeparationPoint> {
+    let (ground_z_m, sep) = (limits.ground_z_m, &limits.separation);
     let (pts, ids): (Vec<Vec3>, Vec<usize>) = match ground_z_m {
         None => (positions.to_vec(), (0..positions.len()).collect()),
         Some(g) => positions
@@ -42,7 +42,10 @@ pub fn closest_flying(
             .map(|(i, p)| (*p, i))
             .unzip(),
     };
-    let c = sep.closest_pair(&pts)?;
+    let c = match &limits.vehicles {
+        Some(v) if v.of_drone.len() == positions.len() => v.closest_pair(&pts, Some(&ids), sep)?,
+        _ => sep.closest_pair(&pts)?,
+    };
     let (a, b) = (ids[c.a], ids[c.b]);
     Some(SeparationPoint {
         t: 0.0,
@@ -61,14 +64,13 @@ pub fn curve(
 ) -> Result<Vec<SeparationPoint>, VizError> {
     let duration = folder.end_s(source);
     let times = crate::frames::even_times(0.0, duration, samples.max(2));
-    let ground = folder.limits.ground_z_m;
-    let sep = folder.limits.separation;
+    let limits = &folder.limits;
     let mut out: Vec<SeparationPoint> = match source {
         Source::Plan => times
             .par_iter()
             .map(|&t| {
                 let p = folder.planned(t);
-                closest_flying(&p, ground, &sep).map(|c| SeparationPoint { t, ..c })
+                closest_flying(&p, limits).map(|c| SeparationPoint { t, ..c })
             })
             .flatten()
             .collect(),
@@ -79,7 +81,7 @@ pub fn curve(
                 if out.last().is_some_and(|l| l.t == f.t) {
                     continue;
                 }
-                if let Some(c) = closest_flying(&f.positions, ground, &sep) {
+                if let Some(c) = closest_flying(&f.positions, limits) {
                     out.push(SeparationPoint { t: f.t, ..c });
                 }
             }

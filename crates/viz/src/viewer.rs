@@ -83,6 +83,28 @@ fn light_tracks(l: &aeroswarm_mission::lights::Lights) -> serde_json::Value {
     json!({ "offsets": b64(&offsets), "t": b64(&t), "rgb": b64(&rgb), "fade": b64(&fade) })
 }
 
+/// A mixed fleet's types for the page: names, dot sizes ([`crate::colors::type_sizes`], within
+/// 1–6), colours (by type, from the formation palette) and each drone's type.
+fn vehicles(folder: &ShowFolder) -> Option<serde_json::Value> {
+    let v = folder
+        .limits
+        .vehicles
+        .as_ref()
+        .filter(|v| v.of_drone.len() == folder.drones())?;
+    let sizes = crate::colors::type_sizes(v, 6.0);
+    Some(json!({
+        "names": v.types.iter().map(|t| t.name.as_str()).collect::<Vec<_>>(),
+        "sizes": sizes,
+        "separations": v
+            .types
+            .iter()
+            .map(|t| [t.separation.horizontal_m, t.separation.vertical_m])
+            .collect::<Vec<_>>(),
+        "colors": (0..v.types.len()).map(crate::colors::type_color).collect::<Vec<_>>(),
+        "of_drone": b64(&v.of_drone.iter().flat_map(|t| t.to_le_bytes()).collect::<Vec<u8>>()),
+    }))
+}
+
 /// The page's data block.
 pub fn viewer_data(
     folder: &ShowFolder,
@@ -200,6 +222,7 @@ pub fn viewer_data(
         let edges = crate::volumes::clipped_edges(&nf.volumes, &bounds);
         b64(&f32s(edges.iter().flatten().flat_map(|p| [p.x, p.y, p.z])))
     });
+    let vehicles = vehicles(folder);
     let data = json!({
         "name": folder.name,
         "drones": n,
@@ -212,6 +235,7 @@ pub fn viewer_data(
         "lights": folder.lights.as_ref().map(light_tracks),
         "yaw": yaw,
         "volumes": volumes,
+        "vehicles": vehicles,
         "motion": motion,
         "curve": {
             "t": curve.iter().map(|c| c.t).collect::<Vec<_>>(),

@@ -22,6 +22,14 @@ fn folder(dir: &Path) {
 }
 
 fn folder_with(dir: &Path, no_fly: Option<aeroswarm_plan::envelope::NoFly>) {
+    folder_typed(dir, no_fly, None);
+}
+
+fn folder_typed(
+    dir: &Path,
+    no_fly: Option<aeroswarm_plan::envelope::NoFly>,
+    vehicles: Option<aeroswarm_plan::fleet::Vehicles>,
+) {
     let starts = [[-6.0, 0.0, 5.0], [0.0, 0.0, 10.0], [6.0, 4.0, 15.0]];
     let drones: Vec<_> = starts
         .iter()
@@ -47,6 +55,7 @@ fn folder_with(dir: &Path, no_fly: Option<aeroswarm_plan::envelope::NoFly>) {
     let file: aeroswarm_plan::file::TrajectoriesFile = serde_json::from_value(traj).unwrap();
     let (mut plan, mut envelope) = file.to_plan().unwrap();
     envelope.no_fly = no_fly;
+    envelope.vehicles = vehicles;
     let phase = |name: &str, start_s: f64, transition_s: f64| aeroswarm_plan::Phase {
         transition_certified: Some(true),
         ..aeroswarm_plan::Phase::timed(name, start_s, transition_s, 2.0, 3)
@@ -169,6 +178,85 @@ fn gif_has_the_frames_and_the_drones_where_the_plan_puts_them() {
             assert!(!near([p[0], p[1], p[2]], colors[0], 40), "{p:?}");
         }
     }
+}
+
+/// A mixed fleet's large drone is drawn larger (its body radius three times the others'), and
+/// the legend names the types in the top right corner.
+#[test]
+fn gif_draws_a_mixed_fleets_types_by_size_with_a_legend() {
+    use aeroswarm_plan::fleet::{VehicleType, Vehicles};
+    let kind = |name: &str, sep: f64, body: f64| VehicleType {
+        name: name.into(),
+        separation: aeroswarm_plan::Separation::sphere(sep),
+        body_radius_m: body,
+        max_speed_horizontal_mps: 10.0,
+        max_speed_vertical_mps: 5.0,
+        max_accel_mps2: 6.0,
+        ground: false,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    folder_typed(
+        dir.path(),
+        None,
+        Some(Vehicles {
+            types: vec![kind("small", SEP, 0.25), kind("big", 4.0, 0.75)],
+            of_drone: vec![0, 0, 1],
+        }),
+    );
+    let f = ShowFolder::open(dir.path()).unwrap();
+    let opts = GifOptions {
+        fps: 1.0,
+        size: (320, 240),
+        trail: 0,
+        ..GifOptions::default()
+    };
+    let path = dir.path().join("swarm.gif");
+    render_gif(&f, &opts, &path, &|_, _| {}).unwrap();
+    let file = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+    let frames: Vec<_> = image::codecs::gif::GifDecoder::new(file)
+        .unwrap()
+        .into_frames()
+        .collect_frames()
+        .unwrap();
+    let img = frames[0].buffer();
+    let scene = Scene::new(&f, &opts);
+    let px = scene.project(0.0, &f.planned(0.0)).unwrap();
+    let colors = aeroswarm_viz::colors::colors_for_phase(&f, f.phase_at(0.0));
+    let r = scene.dot_radius();
+    // Two and a half small radii to the side: inside the big drone's dot, outside the small's.
+    let lit = |d: usize| {
+        let (x, y) = px[d];
+        let off = (2.5 * r as f64).round() as i32;
+        let p = img.get_pixel((x + off) as u32, y as u32);
+        near([p[0], p[1], p[2]], colors[d], 40)
+    };
+    assert!(lit(2), "the big drone's dot reaches 2.5 small radii");
+    assert!(!lit(0), "the small drone's does not");
+    // The legend: grey pixels in the top right corner, more than the same show of one type
+    // has there.
+    let grey = |img: &image::RgbaImage| {
+        (200..320)
+            .flat_map(|x| (0..40).map(move |y| (x, y)))
+            .filter(|&(x, y)| {
+                let p = img.get_pixel(x, y);
+                near([p[0], p[1], p[2]], [170, 170, 170], 20)
+            })
+            .count()
+    };
+    let (plain_dir, plain) = opened();
+    let plain_path = plain_dir.path().join("swarm.gif");
+    render_gif(&plain, &opts, &plain_path, &|_, _| {}).unwrap();
+    let file = std::io::BufReader::new(std::fs::File::open(&plain_path).unwrap());
+    let plain_frames: Vec<_> = image::codecs::gif::GifDecoder::new(file)
+        .unwrap()
+        .into_frames()
+        .collect_frames()
+        .unwrap();
+    let (typed, one) = (grey(img), grey(plain_frames[0].buffer()));
+    assert!(
+        typed > one + 20,
+        "a legend is drawn ({typed} grey pixels against {one})"
+    );
 }
 
 /// A no-fly box is drawn as a wire frame in the volumes' colour: the middles of its four

@@ -125,14 +125,24 @@ def clearance(a, b, sep):
     return math.sqrt((dx * dx + dy * dy) / (h * h) + dz * dz / (v * v))
 
 
-def closest(points, ground, sep):
+def pair_separation(sep, vehicles, i, j):
+    """The separation drones i and j keep: the show's, or in a mixed fleet the larger of their
+    two types' on each axis."""
+    if not vehicles:
+        return sep
+    a, b = (vehicles["types"][vehicles["of_drone"][k]]["separation"] for k in (i, j))
+    return {"horizontal_m": max(a["horizontal_m"], b["horizontal_m"]),
+            "vertical_m": max(a["vertical_m"], b["vertical_m"])}
+
+
+def closest(points, ground, sep, vehicles=None):
     """(clearance, pair, centre distance) of the pair with the smallest clearance."""
     best = (math.inf, None, math.inf)
     for i in range(len(points)):
         for j in range(i + 1, len(points)):
             if ground is not None and (points[i][2] <= ground + 0.05 or points[j][2] <= ground + 0.05):
                 continue
-            c = clearance(points[i], points[j], sep)
+            c = clearance(points[i], points[j], pair_separation(sep, vehicles, i, j))
             if c < best[0]:
                 best = (c, (i, j), math.dist(points[i], points[j]))
     return best
@@ -148,6 +158,7 @@ def main():
     n = len(traj["drones"])
     ground = plan.get("ground_z_m")
     sep = traj["limits"]["separation"]
+    vehicles = traj["limits"].get("vehicles")
     if source == "flown":
         times, frames = read_states(os.path.join(folder, "states.csv"), n)
         expect = lambda t: flown_positions(times, frames, t)  # noqa: E731
@@ -196,7 +207,7 @@ def main():
         if source == "flown":
             best = (math.inf, None, None, None)
             for tt, fr in zip(times, frames):
-                c, pair, d = closest(fr, ground, sep)
+                c, pair, d = closest(fr, ground, sep, vehicles)
                 if c < best[0] - 1e-12:
                     best = (c, pair, tt, d)
             want_c, want_pair, want_t, want_d = best
@@ -265,6 +276,33 @@ def main():
             check(edges >= 12 * len(volumes["volumes"]) // 2, f"{len(volumes['volumes'])} no-fly volumes drawn ({edges} edges)")
         else:
             check(edges == 0, "no volumes drawn without them")
+
+        # A mixed fleet: each drone at its type's dot size, the legend counts the types, and
+        # coloured by type every drone of a type shows one colour, each type its own.
+        if vehicles:
+            of = vehicles["of_drone"]
+            check(page.evaluate("window.__aeroswarm.types()") == of, "the page knows each drone's type")
+            radii = [t["body_radius_m"] for t in vehicles["types"]]
+            small = min(r for r in radii if r > 0)
+            sizes = page.evaluate("window.__aeroswarm.sizes()")
+            want_sizes = [min(6.0, max(1.0, radii[t] / small)) for t in of]
+            check(max(abs(a - b) for a, b in zip(sizes, want_sizes)) < 1e-6,
+                  "each drone is drawn at its type's size (body radius against the smallest)")
+            legend = page.locator("#types .type").all_inner_texts()
+            want_legend = [f"{t['name']} × {of.count(k)}" for k, t in enumerate(vehicles["types"])]
+            check([x.strip() for x in legend] == want_legend, f"the legend lists {want_legend} (got {legend})")
+            page.evaluate("window.__aeroswarm.colorByType(true)")
+            shown = page.evaluate("window.__aeroswarm.colors()")
+            by_type = {}
+            for d, t in enumerate(of):
+                by_type.setdefault(t, set()).add(tuple(shown[3 * d:3 * d + 3]))
+            check(all(len(c) == 1 for c in by_type.values()), "coloured by type: one colour per type")
+            check(len({next(iter(c)) for c in by_type.values()}) == len(by_type), "and each type its own")
+            page.screenshot(path=os.path.join(artefacts, f"viewer-{source}-types.png"))
+            page.evaluate("window.__aeroswarm.colorByType(false)")
+        else:
+            check(page.evaluate("window.__aeroswarm.types()") is None, "no types without a mixed fleet")
+            check(page.locator("#types").is_hidden(), "and no type legend")
 
         page.locator("#trails").check()
         lit_trails = page.evaluate("window.__aeroswarm.litPixels()")
