@@ -168,6 +168,9 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
         for (d, p) in all.iter().enumerate() {
             write(&cf.join(format!("drone_{d}.csv")), &crazyflie::csv(p))?;
         }
+        if let Some(v) = &verified.envelope.vehicles {
+            write(&cf.join("types.csv"), &export::types_csv(v))?;
+        }
         let most = all.iter().map(Vec::len).max().unwrap_or(0);
         wrote.push(format!(
             "{n} Crazyswarm2 trajectories (at most {most} of {} pieces; worst refit {:.3} m at 1 kHz, {:.4} m over continuous time, certified against {:.4}x the separation; refits peak at {:.2}/{:.2} m/s, {:.2} m/s²) to {}",
@@ -217,6 +220,9 @@ pub fn export(dir: &Path, o: &ExportOpts) -> Result<()> {
                 &dir_csv.join(format!("drone_{d}.csv")),
                 &export::drone_csv(plan, d, o.rate, &color),
             )?;
+        }
+        if let Some(v) = &verified.envelope.vehicles {
+            write(&dir_csv.join("types.csv"), &export::types_csv(v))?;
         }
         wrote.push(format!("{n} per-drone CSVs to {}", dir_csv.display()));
     }

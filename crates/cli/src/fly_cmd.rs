@@ -62,7 +62,8 @@ pub struct FlyOpts {
     /// One MAVLink link per drone, in drone order (`udpout:HOST:PORT`, ...), system id 1 each.
     #[arg(long, value_delimiter = ',', conflicts_with = "fleet")]
     pub mavlink: Vec<String>,
-    /// A fleet file (JSON: `{"links": [...], "vehicles": [{"link": 0, "system_id": 1}, ...]}`)
+    /// A fleet file (JSON: `{"links": [...], "vehicles": [{"link": 0, "system_id": 1}, ...]}`;
+    /// in a mixed fleet each vehicle also names its `"type"`)
     /// for several vehicles per link and more than 255 in all.
     #[arg(long)]
     pub fleet: Option<PathBuf>,
@@ -300,6 +301,9 @@ pub fn fly(dir: &Path, o: &FlyOpts) -> Result<()> {
         }
     };
     fleet.check(n).map_err(|e| invalid(format!("error: {e}")))?;
+    fleet
+        .check_types(base.envelope.vehicles.as_ref())
+        .map_err(|e| invalid(format!("error: {e}")))?;
     if o.mission {
         let origin = o
             .origin

@@ -350,13 +350,38 @@ fn print_report(report: &aeroswarm_sim::Report) {
         report.closest.drones[1],
         report.closest.t_s,
         report.closest.clearance,
-        report.separation,
+        if report.types.is_empty() {
+            report.separation.to_string()
+        } else {
+            format!("{} (each pair its types')", report.separation)
+        },
         if report.separation_kept {
             "kept"
         } else {
             "VIOLATED"
         }
     );
+    // A mixed fleet: each type's closest pair, in the pair's own separation.
+    for t in &report.types {
+        if t.closest.clearance.is_finite() {
+            println!(
+                "  {} × {}: closest {:.3} m (drones {} and {} at t = {:.2} s, clearance {:.3} in the pair's separation), worst formation error {:.3} m",
+                t.name,
+                t.drones,
+                t.closest.distance_m,
+                t.closest.drones[0],
+                t.closest.drones[1],
+                t.closest.t_s,
+                t.closest.clearance,
+                t.error_max_m
+            );
+        } else {
+            println!(
+                "  {} × {}: never within two separations, worst formation error {:.3} m",
+                t.name, t.drones, t.error_max_m
+            );
+        }
+    }
     for f in &report.failures {
         println!(
             "  drone {} failed ({}) at {:.2} s: {}",

@@ -3056,3 +3056,206 @@ fn a_show_with_every_feature_plans_flies_renders_exports_and_imports() {
     // The export's 0.01 m fit and the file's millimetres.
     assert!(worst < 0.012, "imported positions stray {worst} m");
 }
+
+/// A small mixed fleet (12 show drones, 3 camera drones keeping 5 m / 7 m, 3 rovers): each
+/// type on its own pads and slots.
+const SMALL_MIXED: &str = r#"version = 1
+name = "small mixed"
+drones = 18
+[start]
+kind = "grid"
+spacing = 2.5
+[limits]
+min_separation = 1.5
+max_speed_horizontal = 6.0
+max_speed_vertical = 3.0
+max_acceleration = 3.0
+altitude_floor = 8.0
+altitude_ceiling = 60.0
+geofence = { min = [-80.0, -80.0, 0.0], max = [80.0, 80.0, 60.0] }
+[[vehicles]]
+name = "show"
+count = 12
+[[vehicles]]
+name = "camera"
+count = 3
+separation = 5.0
+separation_vertical = 7.0
+body_radius = 0.5
+max_speed_horizontal = 3.0
+start = { kind = "grid", spacing = 8.0, origin = [0.0, -30.0, 0.0] }
+[[vehicles]]
+name = "rover"
+count = 3
+kind = "ground"
+separation = 2.0
+max_speed_horizontal = 1.5
+max_acceleration = 1.0
+start = { kind = "grid", spacing = 4.0, origin = [0.0, 30.0, 0.0] }
+[[formations]]
+name = "ring"
+transition = "auto"
+hold = 16.0
+vehicles = ["show", "camera", "rover"]
+motion = { degrees = 60.0 }
+[formations.pattern]
+kind = "union"
+[[formations.pattern.parts]]
+kind = "circle"
+radius = 6.0
+count = 12
+translate = [0.0, 0.0, 20.0]
+[[formations.pattern.parts]]
+kind = "line"
+length = 16.0
+count = 3
+translate = [0.0, -20.0, 12.0]
+[[formations.pattern.parts]]
+kind = "circle"
+radius = 5.0
+count = 3
+"#;
+
+#[test]
+fn a_mixed_fleet_plans_certifies_per_pair_flies_replans_exports_and_refuses_tampering() {
+    let dir = tempfile::tempdir().unwrap();
+    let show = dir.path().join("mixed.toml");
+    std::fs::write(&show, SMALL_MIXED).unwrap();
+    let plan = dir.path().join("plan");
+    let o = plan_ok(show.to_str().unwrap(), &plan, "5");
+    let out = text(&o.stdout);
+    assert!(out.contains("show–camera"), "{out}");
+    let cert = json(&plan.join("certificate.json"));
+    assert_eq!(cert["certified"], true, "{cert}");
+    // Every class above the smallest separation reported with its own closest approach.
+    let classes = cert["pair_classes"].as_array().unwrap();
+    assert_eq!(classes.len(), 2, "{cert}");
+    for c in classes {
+        assert!(
+            c["min_clearance"].as_f64().unwrap_or(f64::INFINITY) >= 1.0,
+            "{c}"
+        );
+    }
+    // Each type took only its own slots, flew within its own limits and the rovers kept to
+    // the ground (checked from the trajectories, independently of the certificate).
+    let file: aeroswarm_plan::file::TrajectoriesFile =
+        serde_json::from_slice(&std::fs::read(plan.join("trajectories.json")).unwrap()).unwrap();
+    let (p, env) = file.to_plan().unwrap();
+    let v = env
+        .vehicles
+        .clone()
+        .expect("the table rides in trajectories.json");
+    assert_eq!(v.counts(), vec![12, 3, 3]);
+    let phases = json(&plan.join("plan.json"))["phases"].clone();
+    let ring = phases
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|ph| ph["name"] == "ring")
+        .unwrap()
+        .clone();
+    let t_arrive = ring["start_s"].as_f64().unwrap() + ring["transition_s"].as_f64().unwrap();
+    for d in 0..18 {
+        let at = p.sample(d, t_arrive).position;
+        match v.of_drone[d] {
+            0 => assert!((at.z - 20.0).abs() < 1e-6, "show drone {d} at {at}"),
+            1 => assert!((at.z - 12.0).abs() < 1e-6 && (at.y + 20.0).abs() < 1e-6),
+            _ => assert!(at.z.abs() < 1e-9 && (at.xy().norm() - 5.0).abs() < 1e-6),
+        }
+        let limit = v.type_of(d).max_speed_horizontal_mps;
+        for q in &p.segments[d] {
+            assert!(q.peaks().0 <= limit * (1.0 + 1e-9), "drone {d}");
+            if v.type_of(d).ground {
+                assert!(
+                    q.p0.z.abs() < 1e-9 && q.p1.z.abs() < 1e-9,
+                    "rover {d} left the ground"
+                );
+            }
+        }
+    }
+    let mut worst = f64::INFINITY;
+    for k in 0..=4000 {
+        let t = p.duration_s * k as f64 / 4000.0;
+        let pos: Vec<_> = (0..18).map(|d| p.sample(d, t).position).collect();
+        for a in 0..18 {
+            for b in a + 1..18 {
+                let on_ground = pos[a].z < 1e-6 && pos[b].z < 1e-6;
+                if !on_ground {
+                    worst = worst.min(v.pair(a, b).clearance(&(pos[a] - pos[b])));
+                }
+            }
+        }
+    }
+    assert!(worst >= 1.0 - 1e-6, "sampled clearance {worst}");
+    // Flown in the simulator: every pair kept in its own separation, metrics per type.
+    let sim = dir.path().join("sim");
+    let o = run(&[
+        "sim",
+        show.to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let report = json(&sim.join("report.json"));
+    assert_eq!(report["separation_kept"], true, "{}", report["closest"]);
+    let types = report["types"].as_array().unwrap();
+    assert_eq!(types.len(), 3);
+    assert_eq!(types[1]["name"], "camera");
+    assert_eq!(types[2]["drones"], 3);
+    // Losing a camera mid-show: the others keep their slots, the table follows them.
+    let re = dir.path().join("re");
+    let o = run(&[
+        "replan",
+        plan.to_str().unwrap(),
+        "--lost",
+        "13",
+        "--at",
+        &format!("{}", t_arrive + 1.0),
+        "--out",
+        re.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let summary = json(&re.join("plan.json"));
+    let of = summary["limits"]["vehicles"]["of_drone"]
+        .as_array()
+        .unwrap();
+    assert_eq!(of.iter().filter(|t| **t == 1).count(), 2, "{of:?}");
+    let o = run(&["certify", re.to_str().unwrap()]);
+    assert!(o.status.success(), "{}{}", text(&o.stdout), text(&o.stderr));
+    // Exports carry the types.
+    let csv = dir.path().join("csv");
+    let o = run(&[
+        "export",
+        plan.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--crazyflie",
+        dir.path().join("cf").to_str().unwrap(),
+        "--skyc",
+        dir.path().join("show.skyc").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let types_csv = std::fs::read_to_string(csv.join("types.csv")).unwrap();
+    assert!(
+        types_csv
+            .lines()
+            .nth(14)
+            .unwrap()
+            .starts_with("13,camera,false,0.5,5,7,")
+    );
+    assert!(dir.path().join("cf/types.csv").is_file());
+    // A camera's separation lowered by hand in trajectories.json: certified only against
+    // limits that differ from plan.json's and the show's, so refused (exit 4).
+    let path = plan.join("trajectories.json");
+    let mut t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    t["limits"]["vehicles"]["types"][1]["separation"]["horizontal_m"] = 1.5.into();
+    std::fs::write(&path, serde_json::to_string(&t).unwrap()).unwrap();
+    let o = run(&["certify", plan.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o.stdout));
+    assert!(
+        text(&o.stdout).contains("`vehicles`"),
+        "{}",
+        text(&o.stdout)
+    );
+}

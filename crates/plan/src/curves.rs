@@ -396,7 +396,17 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
         max_yaw_rate_rad_s: None,
         pair_classes: Vec::new(),
     };
-    if let Err(e) = limits.check() {
+    let check = limits.check().and_then(|()| match &limits.vehicles {
+        Some(v) if v.of_drone.len() != n => Err(crate::LimitError {
+            field: "vehicles",
+            message: format!(
+                "`of_drone` names {} drones, the show has {n}",
+                v.of_drone.len()
+            ),
+        }),
+        _ => Ok(()),
+    });
+    if let Err(e) = check {
         cert.violations.push(Violation::InvalidLimits {
             field: e.field.to_string(),
             message: e.message,
@@ -450,9 +460,25 @@ pub fn certify_curves(curves: &Curves, limits: &Envelope) -> Certificate {
 fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) -> Vec<Violation> {
     let mut out = Vec::new();
     for d in 0..curves.len() {
-        // Before its first piece a drone is at rest; after its last too.
+        // Before its first piece a drone is at rest; after its last too. A mixed fleet's
+        // drone keeps its type's limits, a ground robot the ground (its control points' hull
+        // holds the piece).
         let mut v_before = Vec3::zeros();
+        let own = limits.limits_of(d);
+        let ground = limits.ground_z_m.filter(|_| limits.is_ground(d));
         for p in curves.pieces(d) {
+            if let Some(g) = ground {
+                let off = p.ctrl.iter().map(|c| (c.z - g).abs()).fold(0.0, f64::max);
+                if off > 1e-6 {
+                    out.push(Violation::Limit {
+                        what: "ground".into(),
+                        drone: d,
+                        time_s: p.t0,
+                        value: off,
+                        limit: 0.0,
+                    });
+                }
+            }
             if let Some(position) = outside(p, limits) {
                 out.push(Violation::Geofence {
                     drone: d,
@@ -490,9 +516,9 @@ fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) 
             cert.max_speed_vertical_mps = cert.max_speed_vertical_mps.max(vz);
             cert.max_accel_mps2 = cert.max_accel_mps2.max(acc);
             for (what, value, limit) in [
-                ("speed_horizontal", vh, limits.max_speed_horizontal_mps),
-                ("speed_vertical", vz, limits.max_speed_vertical_mps),
-                ("acceleration", acc, limits.max_accel_mps2),
+                ("speed_horizontal", vh, own.max_speed_horizontal_mps),
+                ("speed_vertical", vz, own.max_speed_vertical_mps),
+                ("acceleration", acc, own.max_accel_mps2),
             ] {
                 // NaN (a piece too short to divide by) is a violation too.
                 if value.is_nan() || value > limit * (1.0 + 1e-9) {
@@ -735,12 +761,45 @@ fn slices(curves: &Curves, sep: &crate::Separation) -> Vec<f64> {
 
 /// The separation over the whole span: the closest approach (if any pair came within
 /// [`MEASURED`]), one violation per pair (its worst moment), and the pairs measured.
+/// In a mixed fleet, every pair is measured in the envelope's separation, then each class of
+/// pairs that keeps more in its own ([`crate::fleet::Vehicles::classes_above`]); the closest
+/// approach is the smallest clearance of all.
 fn separation(curves: &Curves, limits: &Envelope) -> (Option<Approach>, Vec<Approach>, usize) {
+    let (mut best, mut bad, mut pairs) = separation_in(curves, limits, &limits.separation, None);
+    if let Some(v) = &limits.vehicles {
+        let t = v.types.len();
+        for class in v.classes_above(&limits.separation) {
+            let wants = |a: usize, b: usize| {
+                class.wants[usize::from(v.of_drone[a]) * t + usize::from(v.of_drone[b])]
+            };
+            let (b, more, p) = separation_in(curves, limits, &class.separation, Some(&wants));
+            if let Some(b) = b
+                && best.is_none_or(|x| b.clearance < x.clearance)
+            {
+                best = Some(b);
+            }
+            bad.extend(more);
+            pairs += p;
+        }
+    }
+    (best, bad, pairs)
+}
+
+/// Which pairs a pass measures (all when `None`).
+type Wants<'a> = Option<&'a (dyn Fn(usize, usize) -> bool + Sync)>;
+
+/// [`separation`] in the separation `sep` for the pairs `wants` names.
+fn separation_in(
+    curves: &Curves,
+    limits: &Envelope,
+    sep: &crate::Separation,
+    wants: Wants<'_>,
+) -> (Option<Approach>, Vec<Approach>, usize) {
     let n = curves.len();
     if n < 2 {
         return (None, Vec::new(), 0);
     }
-    let sep = limits.separation;
+    let sep = *sep;
     let cuts = slices(curves, &sep);
     let parked = parked(curves, limits.ground_z_m);
     // First the pairs whose boxes come within one separation (the only ones that can break
@@ -748,7 +807,7 @@ fn separation(curves: &Curves, limits: &Envelope) -> (Option<Approach>, Vec<Appr
     // is nearer than the closest approach found, the pairs that could still be closer.
     let first: Vec<(Found, f64)> = cuts
         .par_windows(2)
-        .map(|w| slice(curves, &sep, &parked, (w[0], w[1]), (0.0, 1.0)))
+        .map(|w| slice(curves, (&sep, wants), &parked, (w[0], w[1]), (0.0, 1.0)))
         .collect();
     let mut found = Found::default();
     let mut again = Vec::new();
@@ -763,7 +822,7 @@ fn separation(curves: &Curves, limits: &Envelope) -> (Option<Approach>, Vec<Appr
         .map(|&(k, _)| {
             slice(
                 curves,
-                &sep,
+                (&sep, wants),
                 &parked,
                 (cuts[k], cuts[k + 1]),
                 (1.0, closest),
@@ -813,7 +872,7 @@ impl Found {
 /// [`MEASURED`], of the pairs farther than `far`.
 fn slice(
     curves: &Curves,
-    sep: &crate::Separation,
+    (sep, wants): (&crate::Separation, Wants<'_>),
     parked: &[(f64, f64)],
     (t0, t1): (f64, f64),
     (near, far): (f64, f64),
@@ -854,7 +913,7 @@ fn slice(
     let mut visit = |i: usize, j: usize| {
         let ((lo, hi, a), (lo2, hi2, b)) = (boxes[i], boxes[j]);
         let gap = (lo2 - hi).sup(&(lo - hi2)).sup(&Vec3::zeros()).norm();
-        if gap < near || gap >= reach || both_parked(a, b) {
+        if gap < near || gap >= reach || both_parked(a, b) || wants.is_some_and(|w| !w(a, b)) {
             return;
         }
         if gap >= far {

@@ -94,6 +94,18 @@ impl Envelope {
         Envelope { separation, ..self }
     }
 
+    /// These limits with every separation (the envelope's and, in a mixed fleet, each type's)
+    /// times `k`: what a plan must keep for pieces that stray from it (`k ≥ 1`).
+    pub fn separations_scaled_by(&self, k: f64) -> Envelope {
+        let mut e = self.clone().with_separation(self.separation.scaled_by(k));
+        if let Some(v) = e.vehicles.as_mut() {
+            for t in &mut v.types {
+                t.separation = t.separation.scaled_by(k);
+            }
+        }
+        e
+    }
+
     /// The speed and acceleration limits, as the quintic timing takes them.
     pub fn plan_limits(&self) -> PlanLimits {
         PlanLimits {

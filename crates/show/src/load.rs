@@ -918,6 +918,14 @@ fn check_formation(
             fleet
         }
     };
+    if fleet_of.vehicles.is_some() && n < fleet {
+        cx.error(
+            &format!("{key}.drones"),
+            "a mixed fleet flies every formation with all its drones (spares are parked by \
+             type in no version yet)",
+        );
+        return None;
+    }
     if f.spares.is_some() && n == fleet {
         cx.warn(
             &format!("{key}.spares"),

@@ -724,3 +724,240 @@ fn image_colours_follow_the_pattern_frame() {
     );
     assert_eq!(c[3], [0, 0, 255], "x = 3 m is its third");
 }
+
+/// A mixed fleet: four show drones and two large ones that keep 3 m, each type on its own
+/// part of the formation.
+const MIXED: &str = r#"version = 1
+drones = 6
+
+[start]
+kind = "grid"
+spacing = 3.0
+
+[limits]
+min_separation = 1.0
+geofence = { min = [-50.0, -50.0, 0.0], max = [50.0, 50.0, 60.0] }
+
+[[vehicles]]
+name = "show"
+count = 4
+
+[[vehicles]]
+name = "big"
+count = 2
+separation = 3.0
+start = { kind = "grid", spacing = 4.0, origin = [0.0, -20.0, 0.0] }
+
+[[formations]]
+name = "pair"
+transition = 4.0
+hold = 1.0
+vehicles = ["show", "big"]
+
+[formations.pattern]
+kind = "union"
+
+[[formations.pattern.parts]]
+kind = "circle"
+radius = 2.0
+count = 4
+translate = [0.0, 0.0, 10.0]
+
+[[formations.pattern.parts]]
+kind = "line"
+length = 6.0
+count = 2
+translate = [0.0, -10.0, 10.0]
+"#;
+
+const MIXED_CASES: &[Case] = &[
+    Case {
+        name: "counts that do not add up to the fleet",
+        from: "count = 4\n",
+        to: "count = 3\n",
+        at: Some("vehicles]]"),
+        says: &["`vehicles`", "add up to 5, but the show has 6 drones"],
+    },
+    Case {
+        name: "a type below the show's separation",
+        from: "separation = 3.0",
+        to: "separation = 0.5",
+        at: Some("0.5"),
+        says: &["`vehicles[1].separation`", "must be within [1, 1000] m"],
+    },
+    Case {
+        name: "a type faster than the show allows",
+        from: "separation = 3.0",
+        to: "separation = 3.0\nmax_speed_horizontal = 50.0",
+        at: Some("50.0\nstart"),
+        says: &["`vehicles[1].max_speed_horizontal`", "at most the show's"],
+    },
+    Case {
+        name: "two types of one name",
+        from: "name = \"big\"",
+        to: "name = \"show\"",
+        at: Some("\"show\"\ncount = 2"),
+        says: &["`vehicles[1].name`", "`show` names two types"],
+    },
+    Case {
+        name: "a body wider than its separation allows",
+        from: "separation = 3.0",
+        to: "separation = 3.0\nbody_radius = 2.0",
+        at: Some("2.0\nstart"),
+        says: &["`vehicles[1].body_radius`", "half the type's separation"],
+    },
+    Case {
+        name: "a formation naming a type the show has not",
+        from: "vehicles = [\"show\", \"big\"]",
+        to: "vehicles = [\"show\", \"blimp\"]",
+        at: Some("\"blimp\""),
+        says: &[
+            "`formations[0].vehicles[1]`",
+            "no vehicle type `blimp`",
+            "`show`, `big`",
+        ],
+    },
+    Case {
+        name: "fewer entries than parts",
+        from: "vehicles = [\"show\", \"big\"]",
+        to: "vehicles = [\"show\"]",
+        at: Some("[\"show\"]"),
+        says: &[
+            "`formations[0].vehicles`",
+            "a `union` of 2 parts, the list has 1",
+        ],
+    },
+    Case {
+        name: "a part with the wrong number of points for its type",
+        from: "count = 4\ntranslate = [0.0, 0.0, 10.0]\n\n[[formations.pattern.parts]]\nkind = \"line\"\nlength = 6.0\ncount = 2",
+        to: "count = 3\ntranslate = [0.0, 0.0, 10.0]\n\n[[formations.pattern.parts]]\nkind = \"line\"\nlength = 6.0\ncount = 3",
+        at: Some("[\"show\", \"big\"]"),
+        says: &[
+            "`formations[0].vehicles`",
+            "3 slots for `show`, which has 4 drones",
+        ],
+    },
+    Case {
+        name: "choices that share a type",
+        from: "vehicles = [\"show\", \"big\"]",
+        to: "vehicles = [\"show\", [\"show\", \"big\"]]",
+        at: Some("[\"show\", [\"show\""),
+        says: &["`show|big`", "share a type"],
+    },
+    Case {
+        name: "points closer than the large type keeps",
+        from: "length = 6.0",
+        to: "length = 2.0",
+        at: Some("pattern]\nkind = \"union\""),
+        says: &[
+            "`formations[0].pattern`",
+            "points 4 and 5 are 2.000 m apart",
+            "(3 m side by side",
+        ],
+    },
+    Case {
+        name: "spares in a mixed fleet",
+        from: "name = \"pair\"",
+        to: "name = \"pair\"\ndrones = 5",
+        at: Some("5\ntransition"),
+        says: &[
+            "`formations[0].drones`",
+            "every formation with all its drones",
+        ],
+    },
+    Case {
+        name: "a type's pads closer than it keeps",
+        from: "spacing = 4.0, origin",
+        to: "spacing = 2.0, origin",
+        at: Some("{ kind = \"grid\", spacing = 2.0"),
+        says: &[
+            "`vehicles[1].start`",
+            "drones 4 (big) and 5 (big) start 2.00 m apart",
+        ],
+    },
+    Case {
+        name: "ground robots that start in the air",
+        from: "separation = 3.0\nstart = { kind = \"grid\", spacing = 4.0, origin = [0.0, -20.0, 0.0] }",
+        to: "separation = 3.0\nkind = \"ground\"\nstart = { kind = \"grid\", spacing = 4.0, origin = [0.0, -20.0, 1.0] }",
+        at: Some("{ kind = \"grid\", spacing = 4.0"),
+        says: &["`vehicles[1].start`", "must start on the ground (z = 0 m)"],
+    },
+    Case {
+        name: "ground robots a formation does not place",
+        from: "separation = 3.0\nstart = { kind = \"grid\", spacing = 4.0, origin = [0.0, -20.0, 0.0] }\n\n[[formations]]\nname = \"pair\"\ntransition = 4.0\nhold = 1.0\nvehicles = [\"show\", \"big\"]\n",
+        to: "separation = 3.0\nkind = \"ground\"\nstart = { kind = \"grid\", spacing = 4.0, origin = [0.0, -20.0, 0.0] }\n\n[[formations]]\nname = \"pair\"\ntransition = 4.0\nhold = 1.0\n",
+        at: Some("[[formations]]"),
+        says: &[
+            "`formations[0].vehicles`",
+            "the fleet has ground robots (`big`)",
+        ],
+    },
+];
+
+#[test]
+fn every_malformed_mixed_fleet_fails_with_its_message_at_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("mixed.toml");
+    std::fs::write(&p, MIXED).unwrap();
+    let l = load(&p).unwrap();
+    assert_eq!(l.show.vehicles.as_ref().unwrap().counts(), vec![4, 2]);
+    let mut failures = Vec::new();
+    for c in MIXED_CASES {
+        assert!(
+            MIXED.contains(c.from),
+            "{}: base lacks {:?}",
+            c.name,
+            c.from
+        );
+        let text = MIXED.replacen(c.from, c.to, 1);
+        std::fs::write(&p, &text).unwrap();
+        let diags = match load(&p) {
+            Err(ShowError::Invalid(d)) => d,
+            other => {
+                failures.push(format!(
+                    "{}: expected an invalid show, got {other:?}",
+                    c.name
+                ));
+                continue;
+            }
+        };
+        let d = &diags[0];
+        let shown = d.to_string();
+        for s in c.says {
+            if !shown.contains(s) {
+                failures.push(format!("{}: message lacks {s:?}:\n{shown}", c.name));
+            }
+        }
+        let want = c.at.map(|a| {
+            line_col(
+                &text,
+                text.find(a)
+                    .unwrap_or_else(|| panic!("{}: marker {a:?}", c.name)),
+            )
+        });
+        if d.position != want {
+            failures.push(format!(
+                "{}: position {:?}, want {want:?}:\n{shown}",
+                c.name, d.position
+            ));
+        }
+    }
+    // A formation naming types in a show of one type.
+    let plain = BASE.replacen("hold = 1.0", "hold = 1.0\nvehicles = [\"show\"]", 1);
+    std::fs::write(&p, &plain).unwrap();
+    match load(&p) {
+        Err(ShowError::Invalid(d)) => assert!(
+            d[0].to_string().contains("the show has no `[[vehicles]]`"),
+            "{}",
+            d[0]
+        ),
+        other => failures.push(format!("vehicles without types: {other:?}")),
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n\n{}",
+        failures.len(),
+        MIXED_CASES.len(),
+        failures.join("\n\n")
+    );
+}

@@ -471,7 +471,7 @@ pub fn pieces(
                 let (a, b) = (&spans[i], &spans[i + 1]);
                 let (piece, err) = refit(plan, d, a.t0, a.duration + b.duration);
                 let pb = piece_bounds(plan, d, a.t0, &piece, envelope.max_accel_mps2);
-                within_limits(&pb, envelope, fit.limit_margin)
+                within_limits(&pb, &envelope.limits_of(d), fit.limit_margin)
                     .is_none()
                     .then_some((err, i, piece))
             })
@@ -521,19 +521,22 @@ fn derivative(c: &[f64; 8], n: u32, t: f64) -> f64 {
 /// A bound on the `n`-th derivative's size over the piece: per axis `Σ k!/(k−n)! |c_k| T^(k−n)`,
 /// combined over the three axes as a Euclidean norm.
 fn derivative_bound(p: &Piece, n: u32) -> f64 {
-    p.coef[..3]
-        .iter()
-        .map(|c| {
-            (n as usize..8)
-                .map(|k| {
-                    let f: f64 = (0..n).map(|j| (k as u32 - j) as f64).product();
-                    f * c[k].abs() * p.duration.powi(k as i32 - n as i32)
-                })
-                .sum::<f64>()
-        })
+    (0..3)
+        .map(|a| axis_bound(p, n, a))
         .map(|b| b * b)
         .sum::<f64>()
         .sqrt()
+}
+
+/// [`derivative_bound`] of axis `a` alone.
+fn axis_bound(p: &Piece, n: u32, a: usize) -> f64 {
+    let c = &p.coef[a];
+    (n as usize..8)
+        .map(|k| {
+            let f: f64 = (0..n).map(|j| (k as u32 - j) as f64).product();
+            f * c[k].abs() * p.duration.powi(k as i32 - n as i32)
+        })
+        .sum::<f64>()
 }
 
 /// How drone `d`'s pieces fly, bounded over continuous time.
@@ -611,14 +614,15 @@ fn outside(pieces: &[Piece], t0: f64, envelope: &Envelope) -> Option<(f64, Vec3)
         if p.refitted {
             let steps = ((p.duration * 1000.0).ceil() as usize).max(1);
             let h = p.duration / steps as f64;
-            let margin = derivative_bound(p, 2) * h * h / 8.0;
+            // Per axis: a piece level in height (a ground robot's) does not stray in it.
+            let margin = [0, 1, 2].map(|a| axis_bound(p, 2, a) * h * h / 8.0);
             for k in 0..=steps {
                 let t = p.duration * k as f64 / steps as f64;
                 let q = p.eval(t);
                 let fenced = envelope.geofence.is_none_or(|f| {
-                    (0..3).all(|a| q[a] - margin >= f.min[a] && q[a] + margin <= f.max[a])
+                    (0..3).all(|a| q[a] - margin[a] >= f.min[a] && q[a] + margin[a] <= f.max[a])
                 });
-                if !fenced || q.z + margin > envelope.altitude_ceiling_m {
+                if !fenced || q.z + margin[2] > envelope.altitude_ceiling_m {
                     return Some((start + t, q));
                 }
             }
@@ -653,21 +657,21 @@ impl Default for Fit {
 /// limit (within a micrometre's rounding, as the planner's own certificate allows).
 fn within_limits(
     b: &PieceBounds,
-    envelope: &Envelope,
+    limits: &aeroswarm_plan::PlanLimits,
     margin: f64,
 ) -> Option<(&'static str, f64, f64)> {
     [
         (
             "horizontal speed (m/s)",
             b.speed_horizontal_mps,
-            envelope.max_speed_horizontal_mps,
+            limits.max_speed_horizontal_mps,
         ),
         (
             "vertical speed (m/s)",
             b.speed_vertical_mps,
-            envelope.max_speed_vertical_mps,
+            limits.max_speed_vertical_mps,
         ),
-        ("acceleration (m/s²)", b.accel_mps2, envelope.max_accel_mps2),
+        ("acceleration (m/s²)", b.accel_mps2, limits.max_accel_mps2),
     ]
     .into_iter()
     .map(|(what, value, limit)| (what, value, limit * (1.0 + margin)))
@@ -704,7 +708,10 @@ pub fn certify_pieces(
         peaks.speed_horizontal_mps = peaks.speed_horizontal_mps.max(b.speed_horizontal_mps);
         peaks.speed_vertical_mps = peaks.speed_vertical_mps.max(b.speed_vertical_mps);
         peaks.accel_mps2 = peaks.accel_mps2.max(b.accel_mps2);
-        if let Some((what, value, limit)) = within_limits(&b, envelope, fit.limit_margin) {
+        // A mixed fleet's drone within its own type's limits.
+        if let Some((what, value, limit)) =
+            within_limits(&b, &envelope.limits_of(d), fit.limit_margin)
+        {
             return Err(ExportError::RefitLimit {
                 drone: d,
                 what,
@@ -734,7 +741,7 @@ pub fn certify_pieces(
             });
         }
     }
-    let narrowed = envelope.clone().with_separation(sep.scaled_by(scale));
+    let narrowed = envelope.separations_scaled_by(scale);
     let certificate = aeroswarm_plan::certify(plan, &narrowed);
     if !certificate.certified {
         return Err(ExportError::RefitNotCertified {

@@ -6,6 +6,32 @@ use aeroswarm_plan::Plan;
 
 use crate::geodetic::Origin;
 
+/// A mixed fleet's `types.csv`, written beside per-drone files so a show tool or a launch
+/// script knows which airframe flies which file: `drone,type,ground,body_radius_m,
+/// separation_m,separation_vertical_m,max_speed_horizontal_mps,max_speed_vertical_mps,
+/// max_accel_mps2`.
+pub fn types_csv(v: &aeroswarm_plan::fleet::Vehicles) -> String {
+    let mut out = String::from(
+        "drone,type,ground,body_radius_m,separation_m,separation_vertical_m,\
+         max_speed_horizontal_mps,max_speed_vertical_mps,max_accel_mps2\n",
+    );
+    for d in 0..v.of_drone.len() {
+        let t = v.type_of(d);
+        out.push_str(&format!(
+            "{d},{},{},{},{},{},{},{},{}\n",
+            t.name,
+            t.ground,
+            t.body_radius_m,
+            t.separation.horizontal_m,
+            t.separation.vertical_m,
+            t.max_speed_horizontal_mps,
+            t.max_speed_vertical_mps,
+            t.max_accel_mps2
+        ));
+    }
+    out
+}
+
 /// Drone `d`'s CSV at `rate_hz`: `t,x,y,z,r,g,b` (s, m ENU, 0–255), colours from `color(d, t)`,
 /// and `yaw_deg` (ENU: 0 east, counter-clockwise, unwrapped) when the plan has headings.
 pub fn drone_csv(

@@ -159,6 +159,11 @@ pub struct Vehicle {
     /// did not start at the show's origin (PX4 and ArduPilot start it where they booted).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub local_origin: Option<[f64; 3]>,
+    /// Which vehicle type of a mixed fleet it is (the show's `[[vehicles]]` name): checked
+    /// against the type the plan gives its drone, so a small drone never flies a large one's
+    /// trajectory.
+    #[serde(rename = "type", default, skip_serializing_if = "Option::is_none")]
+    pub vehicle_type: Option<String>,
 }
 
 /// Links and which vehicle flies which drone.
@@ -180,6 +185,7 @@ impl Fleet {
                     link,
                     system_id: 1,
                     local_origin: None,
+                    vehicle_type: None,
                 })
                 .collect(),
         }
@@ -207,6 +213,37 @@ impl Fleet {
                     "drone {d}: system id {} is 0, 255 (the ground station's) or used twice on link {}",
                     v.system_id, v.link
                 )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the vehicles' types against the plan's mixed-fleet table: with one, every
+    /// vehicle must name the type of the drone it flies; without one, none may name a type.
+    pub fn check_types(
+        &self,
+        table: Option<&aeroswarm_plan::fleet::Vehicles>,
+    ) -> Result<(), OffboardError> {
+        for (d, v) in self.vehicles.iter().enumerate() {
+            match (table, &v.vehicle_type) {
+                (None, None) => {}
+                (None, Some(t)) => {
+                    return Err(OffboardError::Fleet(format!(
+                        "drone {d}: the vehicle says it is a `{t}`, but the plan has no vehicle \
+                         types"
+                    )));
+                }
+                (Some(tab), got) => {
+                    let want = &tab.type_of(d).name;
+                    if got.as_ref() != Some(want) {
+                        return Err(OffboardError::Fleet(format!(
+                            "drone {d} is a `{want}` in the plan, but its vehicle {}: a mixed \
+                             fleet's fleet file names each vehicle's `type`",
+                            got.as_ref()
+                                .map_or("names no type".to_string(), |g| format!("is a `{g}`"))
+                        )));
+                    }
+                }
             }
         }
         Ok(())
@@ -635,4 +672,47 @@ pub enum Progress<'a> {
     Preflight(&'a [preflight::Check]),
     /// About once a second: show time and every drone's report.
     Status(f64, &'a [DroneReport]),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aeroswarm_plan::fleet::{VehicleType, Vehicles};
+
+    #[test]
+    fn a_mixed_fleets_vehicles_must_name_the_type_of_the_drone_they_fly() {
+        let kind = |name: &str| VehicleType {
+            name: name.into(),
+            separation: aeroswarm_types::Separation::sphere(2.0),
+            body_radius_m: 0.2,
+            max_speed_horizontal_mps: 5.0,
+            max_speed_vertical_mps: 2.0,
+            max_accel_mps2: 3.0,
+            ground: false,
+        };
+        let table = Vehicles {
+            types: vec![kind("show"), kind("camera")],
+            of_drone: vec![0, 1],
+        };
+        let mut fleet = Fleet::one_per_link(&["udpin:127.0.0.1:14550".into(), "x".into()]);
+        // No types named: refused for a mixed plan, fine for a plain one.
+        assert!(fleet.check_types(Some(&table)).is_err());
+        assert!(fleet.check_types(None).is_ok());
+        fleet.vehicles[0].vehicle_type = Some("show".into());
+        fleet.vehicles[1].vehicle_type = Some("show".into());
+        let e = fleet.check_types(Some(&table)).unwrap_err().to_string();
+        assert!(
+            e.contains("drone 1 is a `camera`") && e.contains("is a `show`"),
+            "{e}"
+        );
+        fleet.vehicles[1].vehicle_type = Some("camera".into());
+        assert!(fleet.check_types(Some(&table)).is_ok());
+        assert!(
+            fleet.check_types(None).is_err(),
+            "a type named for a plan without types"
+        );
+        // The file's key is `type`.
+        let json = serde_json::to_value(&fleet.vehicles[1]).unwrap();
+        assert_eq!(json["type"], "camera");
+    }
 }
