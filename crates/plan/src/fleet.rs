@@ -15,8 +15,7 @@
 use aeroswarm_types::{Separation, Vec3};
 use serde::{Deserialize, Serialize};
 
-/// Most vehicle types in one fleet (the pair table is types², checked once per certificate).
-pub const MAX_VEHICLE_TYPES: usize = 64;
+pub use aeroswarm_types::limits::MAX_VEHICLE_TYPES;
 
 /// One kind of vehicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

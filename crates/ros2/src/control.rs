@@ -693,18 +693,27 @@ impl<'a, 'r> Node<'a, 'r> {
 
     /// The closest pair of live drones in their poses, in metres and in clearance of the
     /// envelope's separation (heights scaled for a downwash ellipsoid).
+    /// In a mixed fleet (the plan's table, one entry per drone of the controller) each pair in
+    /// its own types' separation.
     fn observe_separation(&mut self) {
-        let live: Vec<Vec3> = (0..self.cfg.drones)
+        let (ids, live): (Vec<usize>, Vec<Vec3>) = (0..self.cfg.drones)
             .filter(|&d| self.alive[d])
-            .filter_map(|d| self.latest[d].map(|l| l.0))
-            .collect();
+            .filter_map(|d| self.latest[d].map(|l| (d, l.0)))
+            .unzip();
         if live.len() < 2 {
             return;
         }
         if let Some(cp) = aeroswarm_types::spatial::closest_pair(&live) {
             self.report.observed_closest_m = self.report.observed_closest_m.min(cp.distance_m);
         }
-        if let Some(c) = self.cfg.envelope.separation.closest_pair(&live) {
+        let sep = &self.cfg.envelope.separation;
+        let closest = match &self.cfg.envelope.vehicles {
+            Some(v) if v.of_drone.len() == self.cfg.drones => {
+                v.closest_pair(&live, Some(&ids), sep)
+            }
+            _ => sep.closest_pair(&live),
+        };
+        if let Some(c) = closest {
             self.report.observed_min_clearance =
                 self.report.observed_min_clearance.min(c.clearance);
         }

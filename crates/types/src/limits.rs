@@ -62,6 +62,9 @@ pub const MAX_LIGHT_KEYS_TOTAL: usize = 20_000_000;
 pub const MAX_TURN_RAD: f64 = 200.0 * std::f64::consts::PI;
 /// Most obstacles and no-fly volumes of a show (`limits.no_fly`).
 pub const MAX_NO_FLY: usize = 1_000;
+/// Most vehicle types of a mixed fleet (`[[vehicles]]`; the certificate's pair table is
+/// types², checked once per certificate).
+pub const MAX_VEHICLE_TYPES: usize = 64;
 /// Largest yaw-rate limit (rad/s, ten turns a second): `limits.max_yaw_rate_deg`, and the
 /// `max_yaw_rate_rad_s` a plan file may carry.
 pub const MAX_YAW_RATE_RAD_S: f64 = 20.0 * std::f64::consts::PI;
@@ -209,6 +212,11 @@ pub fn table() -> Vec<Limit> {
             "MAX_NO_FLY",
             MAX_NO_FLY.to_string(),
             "obstacles and no-fly volumes of a show",
+        ),
+        row(
+            "MAX_VEHICLE_TYPES",
+            MAX_VEHICLE_TYPES.to_string(),
+            "vehicle types of a mixed fleet",
         ),
         row(
             "MAX_YAW_RATE_RAD_S",
