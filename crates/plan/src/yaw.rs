@@ -351,7 +351,9 @@ fn drone_track(
             // No piece shorter than a file allows: a turn too small for one takes that long
             // (slower), started that much earlier where the steady piece before has room, so
             // it still ends when due.
-            let dur = need.max(MIN_SEGMENT_S);
+            // (A nanosecond over, so that `end - begin` rounded at show times up to a day
+            // never falls below it.)
+            let dur = need.max(MIN_SEGMENT_S + 1e-9);
             let mut begin = (wanted_start.max(free_s).max(arrived_s) - (dur - need)).max(free_s);
             // Nor a steady piece that short: start that little earlier.
             if begin - free_s < MIN_SEGMENT_S {
