@@ -516,6 +516,17 @@ fn report(cert: &aeroswarm_plan::Certificate, json: bool, disagree: &[Disagreeme
         }
     }
     if !json {
+        // A mixed fleet: what was checked, class by class.
+        if let Some(v) = &cert.limits.vehicles {
+            let names: Vec<String> = v
+                .types
+                .iter()
+                .zip(v.counts())
+                .map(|(t, c)| format!("{c} {} ({})", t.name, t.separation))
+                .collect();
+            println!("  vehicle types: {}", names.join(", "));
+        }
+        print_classes(cert);
         for d in disagree {
             for x in &d.differences {
                 println!(

@@ -818,3 +818,217 @@ fn replan_of_a_lying_certificate_is_not_certified() {
         "export of the replan",
     );
 }
+
+/// A hand-written mixed-fleet trajectory file: drone `k` holds at `points[k]` for 10 s, its
+/// boundary at a time of its own (so the sweep has a window per drone), of type `of[k]`.
+fn mixed_file(points: &[[f64; 3]], of: &[u16], types: serde_json::Value) -> serde_json::Value {
+    let drones: Vec<_> = points
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let tb = 1.0 + 8.0 * k as f64 / points.len() as f64;
+            serde_json::json!({ "id": k, "segments": [
+                { "t0": 0.0, "duration_s": tb, "p0": p, "p1": p },
+                { "t0": tb, "duration_s": 10.0 - tb, "p0": p, "p1": p },
+            ]})
+        })
+        .collect();
+    serde_json::json!({
+        "format": "aeroswarm-trajectories", "version": 1, "frame": "ENU", "duration_s": 10.0,
+        "limits": {
+            "separation": { "horizontal_m": 1.5, "vertical_m": 1.5 },
+            "max_speed_horizontal_mps": 8.0, "max_speed_vertical_mps": 3.0,
+            "max_accel_mps2": 3.0, "altitude_ceiling_m": null,
+            "vehicles": { "types": types, "of_drone": of },
+        },
+        "drones": drones,
+    })
+}
+
+fn kind(name: &str, sep: f64, speed: f64) -> serde_json::Value {
+    serde_json::json!({
+        "name": name, "separation": { "horizontal_m": sep, "vertical_m": sep },
+        "body_radius_m": 0.1, "max_speed_horizontal_mps": speed,
+        "max_speed_vertical_mps": 3.0, "max_accel_mps2": 3.0,
+    })
+}
+
+#[test]
+fn hostile_mixed_fleet_tables_are_refused_or_checked_in_bounded_time() {
+    let dir = tempfile::tempdir().unwrap();
+    // 2,000 small drones 2.9 m apart and one of a 1 km type 7 km away: the large type's
+    // pass looks only around its own drone (it once listed every small pair in a cell 2 km
+    // wide, one window per drone), and the plan certifies.
+    let mut points: Vec<[f64; 3]> = (0..2000)
+        .map(|i| [2.9 * (i % 45) as f64, 2.9 * (i / 45) as f64, 20.0])
+        .collect();
+    points.push([7000.0, 7000.0, 20.0]);
+    let mut of = vec![0u16; 2000];
+    of.push(1);
+    let path = dir.path().join("far.json");
+    let f = mixed_file(
+        &points,
+        &of,
+        serde_json::json!([kind("show", 1.5, 8.0), kind("blimp", 1000.0, 8.0)]),
+    );
+    std::fs::write(&path, f.to_string()).unwrap();
+    let o = limited(dir.path(), &["certify", path.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A type faster than the fleet's own limits: refused, not trusted.
+    let f = mixed_file(
+        &points[..3],
+        &[0, 0, 1],
+        serde_json::json!([kind("show", 1.5, 8.0), kind("fast", 1.5, 50.0)]),
+    );
+    std::fs::write(&path, f.to_string()).unwrap();
+    let o = limited(dir.path(), &["certify", path.to_str().unwrap()]);
+    expect(
+        &o,
+        1,
+        &["`limits.vehicles`", "at most the fleet's"],
+        "a type faster than the fleet",
+    );
+    // A table naming the wrong number of drones: bad input with the field.
+    let f = mixed_file(
+        &points[..3],
+        &[0, 0],
+        serde_json::json!([kind("show", 1.5, 8.0)]),
+    );
+    std::fs::write(&path, f.to_string()).unwrap();
+    let o = limited(dir.path(), &["certify", path.to_str().unwrap()]);
+    expect(
+        &o,
+        1,
+        &[
+            "`limits.vehicles.of_drone`",
+            "names 2 drones, the file has 3",
+        ],
+        "short of_drone",
+    );
+    // A show whose counts would overflow a sum: refused at the count.
+    let show = dir.path().join("wrap.toml");
+    std::fs::write(
+        &show,
+        "version = 1\ndrones = 6\n[start]\nkind = \"grid\"\nspacing = 3.0\n\
+         [[vehicles]]\nname = \"a\"\ncount = 8\n\
+         [[vehicles]]\nname = \"b\"\ncount = 18446744073709551614\n\
+         [[formations]]\npattern = { kind = \"circle\", radius = 9.0 }\n\
+         placement = { centre = [0.0, 0.0, 10.0] }\ntransition = \"auto\"\n",
+    )
+    .unwrap();
+    let o = limited(dir.path(), &["validate", show.to_str().unwrap()]);
+    // (Past TOML's 64-bit signed integers the file has no positions to give.)
+    expect(
+        &o,
+        1,
+        &["wrap.toml", "`vehicles[1].count`", "MAX_DRONES"],
+        "an overflowing count",
+    );
+    let text = std::fs::read_to_string(&show).unwrap();
+    std::fs::write(&show, text.replace("18446744073709551614", "4000000000")).unwrap();
+    let o = limited(dir.path(), &["validate", show.to_str().unwrap()]);
+    expect(
+        &o,
+        1,
+        &["wrap.toml:11:9", "`vehicles[1].count`", "MAX_DRONES"],
+        "a huge count",
+    );
+}
+
+#[test]
+fn a_mixed_plans_tampered_tables_and_original_ids_are_caught() {
+    let dir = tempfile::tempdir().unwrap();
+    let show = dir.path().join("two.toml");
+    std::fs::write(
+        &show,
+        r#"version = 1
+drones = 6
+[start]
+kind = "grid"
+spacing = 3.0
+[limits]
+min_separation = 1.0
+geofence = { min = [-50.0, -50.0, 0.0], max = [50.0, 50.0, 60.0] }
+[[vehicles]]
+name = "show"
+count = 4
+[[vehicles]]
+name = "camera"
+count = 2
+separation = 4.0
+start = { kind = "grid", spacing = 5.0, origin = [0.0, -20.0, 0.0] }
+[[formations]]
+transition = "auto"
+hold = 2.0
+vehicles = ["show", "camera"]
+[formations.pattern]
+kind = "union"
+[[formations.pattern.parts]]
+kind = "circle"
+radius = 2.0
+count = 4
+translate = [0.0, 0.0, 10.0]
+[[formations.pattern.parts]]
+kind = "line"
+length = 8.0
+count = 2
+translate = [0.0, -12.0, 10.0]
+"#,
+    )
+    .unwrap();
+    let plan = dir.path().join("plan");
+    let o = limited(
+        dir.path(),
+        &[
+            "plan",
+            show.to_str().unwrap(),
+            "--out",
+            plan.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = plan.join("plan.json");
+    let honest = read_value(&summary);
+    // `original_ids` on a plan that lost nothing, relabelling the show's table to match a
+    // camera made a show drone: refused as bad input, not used.
+    let mut v = honest.clone();
+    v["original_ids"] = serde_json::json!([0, 1, 2, 3, 0, 5]);
+    write_value(&summary, &v);
+    let o = limited(dir.path(), &["certify", plan.to_str().unwrap()]);
+    expect(
+        &o,
+        1,
+        &["`original_ids` without `lost`"],
+        "original_ids without a loss",
+    );
+    // A type out of range in plan.json's table: a difference named, never a panic.
+    let mut v = honest.clone();
+    v["limits"]["vehicles"]["of_drone"][5] = 7.into();
+    write_value(&summary, &v);
+    let o = limited(dir.path(), &["certify", plan.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains("drone 5 is of type 7, which is not in the table"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    write_value(&summary, &honest);
+    let o = limited(dir.path(), &["certify", plan.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -741,6 +741,36 @@ impl PlanFolder {
             .map_err(|e| MissionError::Invalid(format!("{}: {e}", path.display())))
     }
 
+    /// `plan.json`'s `original_ids` before they relabel the show's table: only after a loss,
+    /// one per drone of the plan, each a distinct drone of the show's fleet.
+    fn check_original_ids(
+        &self,
+        ids: &[usize],
+        summary: &PlanSummary,
+        (drones, fleet): (Option<usize>, usize),
+    ) -> Result<(), MissionError> {
+        let bad = |why: String| {
+            Err(MissionError::Invalid(format!(
+                "{}: `original_ids` {why}",
+                self.path("plan.json").display()
+            )))
+        };
+        if summary.lost.is_none() {
+            return bad("without `lost`: only a replanned plan names its drones' originals".into());
+        }
+        let n = drones.unwrap_or(summary.drones);
+        if ids.len() != n || summary.drones != n {
+            return bad(format!("names {} drones, the plan has {n}", ids.len()));
+        }
+        let mut seen = ids.to_vec();
+        seen.sort_unstable();
+        seen.dedup();
+        if seen.len() != ids.len() || seen.last().is_some_and(|&d| d >= fleet) {
+            return bad(format!("must name distinct drones of the show's {fleet}"));
+        }
+        Ok(())
+    }
+
     /// Compares the limits certified against with every other description of the plan in the
     /// folder: `plan.json` (and the show it names, when that file is still there) and the
     /// limits `certificate.json` says it used.
@@ -781,7 +811,11 @@ impl PlanFolder {
                         // After a gap-fill a mixed fleet's table is the show's for the
                         // drones that fly on.
                         let from_show = match &summary.original_ids {
-                            Some(ids) => crate::envelope_of(&raw).for_drones(ids),
+                            Some(ids) => {
+                                let n = limits.vehicles.as_ref().map(|v| v.of_drone.len());
+                                self.check_original_ids(ids, &summary, (n, raw.drones))?;
+                                crate::envelope_of(&raw).for_drones(ids)
+                            }
                             None => crate::envelope_of(&raw),
                         };
                         add(format!("the show `{}`", show.display()), &from_show);

@@ -640,6 +640,9 @@ impl PairFilter<'_> {
     fn involves(&self, d: usize) -> bool {
         self.class.involves[usize::from(self.of_drone[d])]
     }
+    fn anchor(&self, d: usize) -> bool {
+        self.class.anchors[usize::from(self.of_drone[d])]
+    }
     fn wants(&self, a: usize, b: usize) -> bool {
         let (ta, tb) = (usize::from(self.of_drone[a]), usize::from(self.of_drone[b]));
         self.class.wants[ta * self.types + tb]
@@ -778,8 +781,7 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
     // cells hold every such pair (slices keep each drone's reach near or below 1).
     let reach_max = movers.iter().map(|m| m.reach).fold(0.0, f64::max);
     let grid = Grid::build(&mids, EXACT_BELOW + 2.0 * reach_max);
-    grid.for_each_neighbour_pair(|x, y| {
-        let (x, y) = (x as usize, y as usize);
+    let mut visit = |x: usize, y: usize| {
         let (mx, my) = (&movers[x], &movers[y]);
         let gap = (mx.mid - my.mid).norm() - mx.reach - my.reach;
         if gap >= EXACT_BELOW || !s.wants(s.ids[x], s.ids[y]) {
@@ -808,7 +810,24 @@ fn check_slice(s: &Slice<'_>, sep: &Separation, t0: f64, t1: f64) -> Found {
             narrow(mx.q, my.q, sep, t0, t1)
         };
         col.add(x.min(y), ordered(s.ids[x], s.ids[y]), c, proven, when);
-    });
+    };
+    match s.filter {
+        None => grid.for_each_neighbour_pair(|x, y| visit(x as usize, y as usize)),
+        // A class's pass: every pair it measures has an anchor (a drone of the type whose
+        // separation the class keeps), so only the anchors look for neighbours: a few large
+        // drones among many small ones cost their own neighbours, not every small pair in a
+        // cell as wide as their separation.
+        Some(f) => {
+            for x in (0..movers.len()).filter(|&x| f.anchor(s.ids[x])) {
+                let r = EXACT_BELOW + movers[x].reach + reach_max;
+                grid.for_each_candidate(&mids[x], r, |y| {
+                    if y != x && !(f.anchor(s.ids[y]) && y < x) {
+                        visit(x, y);
+                    }
+                });
+            }
+        }
+    }
     check_parked(s, t0, t1, &mut col);
     col.finish()
 }
@@ -834,11 +853,20 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
         return;
     }
     let grid = Grid::build(&points, EXACT_BELOW);
+    // A class's pass: a mover that is no anchor meets only the parked anchors (a grid of
+    // their own), so many small movers never walk a cell of many small parked drones.
+    let anchored: Option<(Vec<usize>, Grid)> = s.filter.map(|f| {
+        let ks: Vec<usize> = (0..s.parked.len())
+            .filter(|&k| f.anchor(s.parked[k].0))
+            .collect();
+        let pts: Vec<Vec3> = ks.iter().map(|&k| points[k]).collect();
+        (ks, Grid::build(&pts, EXACT_BELOW))
+    });
     for (x, m) in s.movers.iter().enumerate() {
         if !near(m) {
             continue;
         }
-        grid.for_each_candidate(&m.mid, EXACT_BELOW + m.reach, |k| {
+        let mut each = |k: usize| {
             let (d, p, world) = s.parked[k];
             if !s.wants(s.ids[x], d) {
                 return;
@@ -867,7 +895,14 @@ fn check_parked(s: &Slice<'_>, t0: f64, t1: f64, col: &mut Collector) {
                 When::At(t0)
             };
             col.add(x, ordered(s.ids[x], d), c, c, when);
-        });
+        };
+        let r = EXACT_BELOW + m.reach;
+        match (&anchored, s.filter) {
+            (Some((ks, g)), Some(f)) if !f.anchor(s.ids[x]) => {
+                g.for_each_candidate(&m.mid, r, |j| each(ks[j]));
+            }
+            _ => grid.for_each_candidate(&m.mid, r, each),
+        }
     }
 }
 

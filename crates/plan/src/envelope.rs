@@ -305,7 +305,7 @@ impl Envelope {
             );
         }
         if let Some(v) = &self.vehicles {
-            v.check(&self.separation, v.of_drone.len())
+            v.check(&self.separation, &self.plan_limits(), v.of_drone.len())
                 .map_err(|message| LimitError {
                     field: "vehicles",
                     message,
@@ -439,23 +439,14 @@ impl Envelope {
                 other: text(other.ground_z_m),
             });
         }
-        // The vehicle table compared exactly, as written, like the volumes.
+        // The vehicle table compared exactly, as written, like the volumes; said by its first
+        // difference (a type's values, or a drone's type).
         if self.vehicles != other.vehicles {
-            let show = |v: &Option<crate::fleet::Vehicles>| {
-                v.as_ref().map_or("none".to_string(), |v| {
-                    let names: Vec<String> = v
-                        .types
-                        .iter()
-                        .zip(v.counts())
-                        .map(|(t, c)| format!("{c} {}", t.name))
-                        .collect();
-                    format!("{} ({:?})", names.join(", "), v.types)
-                })
-            };
+            let (checked, other) = vehicles_difference(&self.vehicles, &other.vehicles);
             out.push(LimitDifference {
                 field: "vehicles",
-                checked: show(&self.vehicles),
-                other: show(&other.vehicles),
+                checked,
+                other,
             });
         }
         // The volumes compared exactly, as written: a certificate of other volumes says
@@ -470,6 +461,64 @@ impl Envelope {
             });
         }
         out
+    }
+}
+
+/// The first place two vehicle tables differ, as each says it: the number of types, a
+/// type's values, or a drone's type.
+fn vehicles_difference(
+    a: &Option<crate::fleet::Vehicles>,
+    b: &Option<crate::fleet::Vehicles>,
+) -> (String, String) {
+    use crate::fleet::{VehicleType, Vehicles};
+    let kind = |t: &VehicleType| {
+        format!(
+            "`{}`: separation {}, body {} m, {}/{} m/s, {} m/s²{}",
+            t.name,
+            t.separation,
+            t.body_radius_m,
+            t.max_speed_horizontal_mps,
+            t.max_speed_vertical_mps,
+            t.max_accel_mps2,
+            if t.ground { ", ground" } else { "" }
+        )
+    };
+    let whole = |v: &Vehicles| {
+        let names: Vec<String> = v
+            .types
+            .iter()
+            .zip(v.counts())
+            .map(|(t, c)| format!("{c} {}", t.name))
+            .collect();
+        format!("{} types ({})", v.types.len(), names.join(", "))
+    };
+    let of = |v: &Vehicles, d: usize| match v.of_drone.get(d) {
+        Some(&t) => match v.types.get(usize::from(t)) {
+            Some(ty) => format!("drone {d} is a `{}`", ty.name),
+            None => format!("drone {d} is of type {t}, which is not in the table"),
+        },
+        None => format!("no drone {d} ({} drones)", v.of_drone.len()),
+    };
+    match (a, b) {
+        (Some(x), Some(y)) => {
+            if x.types.len() != y.types.len() {
+                return (whole(x), whole(y));
+            }
+            if let Some(k) = (0..x.types.len()).find(|&k| x.types[k] != y.types[k]) {
+                return (
+                    format!("type {k} {}", kind(&x.types[k])),
+                    format!("type {k} {}", kind(&y.types[k])),
+                );
+            }
+            let n = x.of_drone.len().max(y.of_drone.len());
+            let d = (0..n)
+                .find(|&d| x.of_drone.get(d) != y.of_drone.get(d))
+                .unwrap_or(0);
+            (of(x, d), of(y, d))
+        }
+        (Some(x), None) => (whole(x), "none".into()),
+        (None, Some(y)) => ("none".into(), whole(y)),
+        (None, None) => ("none".into(), "none".into()),
     }
 }
 

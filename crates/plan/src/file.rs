@@ -255,6 +255,18 @@ impl TrajectoriesFile {
                 format!("at most {MAX_DRONES} drones, got {}", self.drones.len()),
             );
         }
+        if let Some(v) = &self.limits.vehicles
+            && v.of_drone.len() != self.drones.len()
+        {
+            return field(
+                "limits.vehicles.of_drone",
+                format!(
+                    "names {} drones, the file has {}",
+                    v.of_drone.len(),
+                    self.drones.len()
+                ),
+            );
+        }
         let total: usize = self.drones.iter().map(|d| d.segments.len()).sum();
         if total > MAX_SEGMENTS {
             return field(

@@ -70,6 +70,10 @@ pub struct PairClass {
     pub wants: Vec<bool>,
     /// Per type, whether any of its pairs is in the class.
     pub involves: Vec<bool>,
+    /// Per type, whether it is an anchor: every pair of the class has one (the type whose
+    /// own separation is the class's, or both types when neither alone is), so a pass need
+    /// only search around the anchors.
+    pub anchors: Vec<bool>,
 }
 
 impl Vehicles {
@@ -92,11 +96,14 @@ impl Vehicles {
         }
     }
 
-    /// How many drones each type has.
+    /// How many drones each type has (entries naming no type are not counted: a table read
+    /// from a file is only trusted after [`Vehicles::check`]).
     pub fn counts(&self) -> Vec<usize> {
         let mut c = vec![0; self.types.len()];
         for &t in &self.of_drone {
-            c[usize::from(t)] += 1;
+            if let Some(n) = c.get_mut(usize::from(t)) {
+                *n += 1;
+            }
         }
         c
     }
@@ -123,6 +130,7 @@ impl Vehicles {
                             separation: s,
                             wants: vec![false; t * t],
                             involves: vec![false; t],
+                            anchors: vec![false; t],
                         });
                         out.len() - 1
                     }
@@ -132,6 +140,16 @@ impl Vehicles {
                 c.wants[b * t + a] = true;
                 c.involves[a] = true;
                 c.involves[b] = true;
+                let (sa, sb) = (self.types[a].separation, self.types[b].separation);
+                match (sa == s, sb == s) {
+                    (true, false) => c.anchors[a] = true,
+                    (false, true) => c.anchors[b] = true,
+                    // Both the class's (a pair of one type), or neither alone.
+                    _ => {
+                        c.anchors[a] = true;
+                        c.anchors[b] = true;
+                    }
+                }
             }
         }
         out
@@ -181,36 +199,42 @@ impl Vehicles {
             distance_m: dist,
             clearance: c,
         };
-        let widest = self
+        // How much farther than in `base` each type's pairs reach.
+        let ratio: Vec<f64> = self
             .types
             .iter()
             .map(|t| {
                 (t.separation.horizontal_m / base.horizontal_m)
                     .max(t.separation.vertical_m / base.vertical_m)
             })
-            .fold(1.0, f64::max);
-        // Every pair with its own clearance below `c` is within `c · widest` in `base`.
-        let reach = c * widest;
-        if !(reach.is_finite() && reach > 0.0) || widest == 1.0 {
+            .collect();
+        if !(c.is_finite() && c > 0.0) || ratio.iter().all(|&r| r == 1.0) {
             return Some(best);
         }
+        // A pair with its own clearance below `c` is within `c` times the larger of its two
+        // types' ratios in `base`: each point searches as far as its own, so the larger of the
+        // pair finds it, and the many small ones search only within `c`, where no other point
+        // is (`c` is at most the smallest clearance in `base`).
         let scaled: Vec<Vec3> = points.iter().map(|p| base.scale(p)).collect();
-        let grid = aeroswarm_types::spatial::Grid::build(&scaled, reach);
-        grid.for_each_neighbour_pair(|x, y| {
-            let (a, b) = (x.min(y) as usize, x.max(y) as usize);
-            if (scaled[a] - scaled[b]).norm() >= reach {
-                return;
-            }
-            let (c, dist) = own(a, b);
-            if (c, a, b) < (best.clearance, best.a, best.b) {
-                best = aeroswarm_types::separation::ClosestByClearance {
-                    a,
-                    b,
-                    distance_m: dist,
-                    clearance: c,
-                };
-            }
-        });
+        let grid = aeroswarm_types::spatial::Grid::build(&scaled, c);
+        for (i, p) in scaled.iter().enumerate() {
+            let r = c * ratio[usize::from(self.of_drone[id(i)])];
+            grid.for_each_candidate(p, r, |j| {
+                if j == i {
+                    return;
+                }
+                let (a, b) = (i.min(j), i.max(j));
+                let (c, dist) = own(a, b);
+                if (c, a, b) < (best.clearance, best.a, best.b) {
+                    best = aeroswarm_types::separation::ClosestByClearance {
+                        a,
+                        b,
+                        distance_m: dist,
+                        clearance: c,
+                    };
+                }
+            });
+        }
         Some(best)
     }
 
@@ -226,35 +250,43 @@ impl Vehicles {
     ) -> Vec<Option<aeroswarm_types::separation::ClosestByClearance>> {
         let mut out: Vec<Option<aeroswarm_types::separation::ClosestByClearance>> =
             vec![None; self.types.len()];
-        let reach = cap
-            * self
-                .types
-                .iter()
-                .map(|t| t.separation.horizontal_m.max(t.separation.vertical_m))
-                .fold(0.0, f64::max);
-        if points.len() < 2 || !(reach.is_finite() && reach > 0.0) {
+        // Each point searches within `cap` times its own type's reach (a pair below `cap` is
+        // within the larger of its two), on a grid as fine as the smallest.
+        let reach: Vec<f64> = self
+            .types
+            .iter()
+            .map(|t| cap * t.separation.horizontal_m.max(t.separation.vertical_m))
+            .collect();
+        let finest = reach.iter().copied().fold(f64::INFINITY, f64::min);
+        if points.len() < 2 || !(finest.is_finite() && finest > 0.0) {
             return out;
         }
-        let grid = aeroswarm_types::spatial::Grid::build(points, reach);
-        grid.for_each_neighbour_pair(|x, y| {
-            let (a, b) = (x.min(y) as usize, x.max(y) as usize);
-            let d = points[a] - points[b];
-            let c = self.pair(ids[a], ids[b]).clearance(&d);
-            if c >= cap {
-                return;
-            }
-            for t in [self.of_drone[ids[a]], self.of_drone[ids[b]]] {
-                let slot = &mut out[usize::from(t)];
-                if slot.is_none_or(|o| (c, a, b) < (o.clearance, o.a, o.b)) {
-                    *slot = Some(aeroswarm_types::separation::ClosestByClearance {
-                        a,
-                        b,
-                        distance_m: d.norm(),
-                        clearance: c,
-                    });
+        let grid = aeroswarm_types::spatial::Grid::build(points, finest);
+        for (i, p) in points.iter().enumerate() {
+            grid.for_each_candidate(p, reach[usize::from(self.of_drone[ids[i]])], |j| {
+                // (A pair found from both ends is taken twice: the minimum is the same.)
+                if j == i {
+                    return;
                 }
-            }
-        });
+                let (a, b) = (i.min(j), i.max(j));
+                let d = points[a] - points[b];
+                let c = self.pair(ids[a], ids[b]).clearance(&d);
+                if c >= cap {
+                    return;
+                }
+                for t in [self.of_drone[ids[a]], self.of_drone[ids[b]]] {
+                    let slot = &mut out[usize::from(t)];
+                    if slot.is_none_or(|o| (c, a, b) < (o.clearance, o.a, o.b)) {
+                        *slot = Some(aeroswarm_types::separation::ClosestByClearance {
+                            a,
+                            b,
+                            distance_m: d.norm(),
+                            clearance: c,
+                        });
+                    }
+                }
+            });
+        }
         out
     }
 
@@ -263,9 +295,15 @@ impl Vehicles {
         self.types.iter().any(|t| t.ground)
     }
 
-    /// Checks the table against the limits table and against `base`, the envelope's
-    /// separation, which every type must keep at least; `drones` is the plan's fleet.
-    pub fn check(&self, base: &Separation, drones: usize) -> Result<(), String> {
+    /// Checks the table against the limits table and against the envelope: every type keeps
+    /// at least its separation `base` and at most `fleet`'s speeds and acceleration (so what
+    /// the fleet-wide limits say holds for every drone); `drones` is the plan's fleet.
+    pub fn check(
+        &self,
+        base: &Separation,
+        fleet: &crate::PlanLimits,
+        drones: usize,
+    ) -> Result<(), String> {
         use aeroswarm_types::limits::*;
         if self.types.is_empty() || self.types.len() > MAX_VEHICLE_TYPES {
             return Err(format!(
@@ -326,17 +364,23 @@ impl Vehicles {
                 (
                     "max_speed_horizontal_mps",
                     v.max_speed_horizontal_mps,
-                    MAX_SPEED_MPS,
+                    MAX_SPEED_MPS.min(fleet.max_speed_horizontal_mps),
                 ),
                 (
                     "max_speed_vertical_mps",
                     v.max_speed_vertical_mps,
-                    MAX_SPEED_MPS,
+                    MAX_SPEED_MPS.min(fleet.max_speed_vertical_mps),
                 ),
-                ("max_accel_mps2", v.max_accel_mps2, MAX_ACCEL_MPS2),
+                (
+                    "max_accel_mps2",
+                    v.max_accel_mps2,
+                    MAX_ACCEL_MPS2.min(fleet.max_accel_mps2),
+                ),
             ] {
                 if !(x > 0.0 && x <= max) {
-                    return Err(at(format!("`{what}` must be within (0, {max}], got {x}")));
+                    return Err(at(format!(
+                        "`{what}` must be within (0, {max}] (at most the fleet's), got {x}"
+                    )));
                 }
             }
         }
@@ -494,6 +538,23 @@ mod tests {
                 }
             }
             proptest::prop_assert!((got.clearance - want).abs() <= 1e-12 * want.max(1.0));
+            // Per type, the closest pair with one of its drones below a clearance of 2.
+            let ids: Vec<usize> = (0..points.len()).collect();
+            let per = v.closest_per_type(&points, &ids, 2.0);
+            for t in 0..3u16 {
+                let mut want = f64::INFINITY;
+                for a in 0..points.len() {
+                    for b in a + 1..points.len() {
+                        if v.of_drone[a] == t || v.of_drone[b] == t {
+                            want = want.min(v.pair(a, b).clearance(&(points[a] - points[b])));
+                        }
+                    }
+                }
+                match per[usize::from(t)] {
+                    Some(c) => proptest::prop_assert!((c.clearance - want).abs() <= 1e-12 * want.max(1.0)),
+                    None => proptest::prop_assert!(want >= 2.0, "type {t}: missed {want}"),
+                }
+            }
         }
     }
 
@@ -520,9 +581,22 @@ mod tests {
         assert_eq!(classes.len(), 2);
         assert!(classes[0].wants[1] && classes[0].wants[3] && classes[0].wants[4 + 1]);
         assert!(classes[1].wants[2] && classes[1].wants[6] && !classes[1].wants[8]);
-        assert!(v.check(&Separation::sphere(1.5), 5).is_ok());
-        assert!(v.check(&Separation::sphere(2.0), 5).is_err());
-        assert!(v.check(&Separation::sphere(1.5), 4).is_err());
+        let fleet = crate::PlanLimits {
+            max_speed_horizontal_mps: 5.0,
+            max_speed_vertical_mps: 2.0,
+            max_accel_mps2: 3.0,
+        };
+        assert!(v.check(&Separation::sphere(1.5), &fleet, 5).is_ok());
+        assert!(v.check(&Separation::sphere(2.0), &fleet, 5).is_err());
+        assert!(v.check(&Separation::sphere(1.5), &fleet, 4).is_err());
+        let slow = crate::PlanLimits {
+            max_speed_horizontal_mps: 4.0,
+            ..fleet
+        };
+        assert!(
+            v.check(&Separation::sphere(1.5), &slow, 5).is_err(),
+            "a type faster than the fleet"
+        );
         assert_eq!(v.without(1).of_drone, vec![0, 1, 1, 2]);
     }
 }

@@ -908,7 +908,7 @@ pub fn plan_with_progress(
     let n = input.start.len();
     let vehicles = input.envelope.vehicles.as_ref();
     if let Some(v) = vehicles {
-        v.check(&input.envelope.separation, n)
+        v.check(&input.envelope.separation, &l, n)
             .map_err(|message| PlanError::Vehicles {
                 name: "fleet".into(),
                 message,

@@ -78,6 +78,18 @@ pub(crate) fn check_vehicles(
         );
         return None;
     }
+    use aeroswarm_types::limits::MAX_DRONES;
+    if let Some(i) = raw.vehicles.iter().position(|v| v.count > MAX_DRONES) {
+        cx.error(
+            &format!("vehicles[{i}].count"),
+            format!(
+                "at most {MAX_DRONES} drones (MAX_DRONES), got {}",
+                raw.vehicles[i].count
+            ),
+        );
+        return None;
+    }
+    // No overflow: at most MAX_VEHICLE_TYPES counts of at most MAX_DRONES each.
     let total: usize = raw.vehicles.iter().map(|v| v.count).sum();
     if total != raw.drones {
         cx.error(
@@ -251,7 +263,11 @@ pub(crate) fn start_positions(
 /// type would break the larger separation.
 pub(crate) fn check_start_spacing(raw: &ShowFile, start: &[Vec3], v: &Vehicles, cx: &mut Ctx<'_>) {
     let need = |a: usize, b: usize| v.pair(a, b);
-    if let Some((a, b, d)) = too_close(start, v, &need) {
+    let reach = |d: usize| {
+        let s = &v.type_of(d).separation;
+        s.horizontal_m.max(s.vertical_m)
+    };
+    if let Some((a, b, d)) = too_close(start, reach, &need) {
         let t = usize::from(v.of_drone[a].max(v.of_drone[b]));
         let key = if raw.vehicles[t].start.is_some() {
             format!("vehicles[{t}].start")
@@ -272,34 +288,45 @@ pub(crate) fn check_start_spacing(raw: &ShowFile, start: &[Vec3], v: &Vehicles, 
     }
 }
 
-/// The first pair `(a, b, distance)` of `points` with a clearance below 1 under `need(a, b)`,
+/// A pair `(a, b, distance)` of `points` with a clearance below 1 under `need(a, b)` (the
+/// first found around the first point that has one); `reach_of(k)` bounds the distance at which
+/// point `k` can be too close to another (its own widest separation).
 fn too_close(
     points: &[Vec3],
-    v: &Vehicles,
+    reach_of: impl Fn(usize) -> f64,
     need: &dyn Fn(usize, usize) -> Separation,
 ) -> Option<(usize, usize, f64)> {
-    let reach = v
-        .types
-        .iter()
-        .map(|t| t.separation.horizontal_m.max(t.separation.vertical_m))
-        .fold(0.0, f64::max);
-    let grid = aeroswarm_types::spatial::Grid::build(points, reach.max(1e-6));
-    let mut found: Option<(usize, usize, f64)> = None;
+    // Each point searches as far as its own widest separation: a pair too close is within the
+    // larger of its two points' reach, so the larger finds it; on a grid as fine as the
+    // smallest reach, a few large vehicles cost their own neighbours, not a pass over every
+    // pair of small ones within the largest reach.
+    let finest = (0..points.len())
+        .map(&reach_of)
+        .fold(f64::INFINITY, f64::min);
+    if !(finest.is_finite() && finest > 0.0) {
+        return None;
+    }
+    let grid = aeroswarm_types::spatial::Grid::build(points, finest);
+    // The first point (in order) with a pair too close gives the answer: a valid set costs
+    // each point its few neighbours within its own reach (they keep it apart), an invalid one
+    // stops there.
     for (i, p) in points.iter().enumerate() {
-        grid.for_each_candidate(p, reach, |j| {
-            if j <= i {
+        let mut found: Option<(usize, usize, f64)> = None;
+        grid.for_each_candidate(p, reach_of(i), |j| {
+            if j == i {
                 return;
             }
-            let d = points[j] - p;
-            if need(i, j).clearance(&d) < 1.0 && found.is_none_or(|f| (i, j) < (f.0, f.1)) {
-                found = Some((i, j, d.norm()));
+            let (a, b) = (i.min(j), i.max(j));
+            let d = points[b] - points[a];
+            if need(a, b).clearance(&d) < 1.0 && found.is_none_or(|f| (a, b) < (f.0, f.1)) {
+                found = Some((a, b, d.norm()));
             }
         });
         if found.is_some() {
-            break;
+            return found;
         }
     }
-    found
+    None
 }
 
 /// A formation's slot groups in a mixed fleet, from its `vehicles` key: ground robots' points
@@ -510,7 +537,11 @@ pub(crate) fn slot_groups(
             vertical_m: x.vertical_m.max(y.vertical_m),
         }
     };
-    if let Some((a, b, d)) = too_close(points, v, &need) {
+    let reach = |k: usize| {
+        let s = &widest[usize::from(sg.of_slot[k])];
+        s.horizontal_m.max(s.vertical_m)
+    };
+    if let Some((a, b, d)) = too_close(points, reach, &need) {
         cx.error_help(
             &format!("{key}.pattern"),
             format!(
