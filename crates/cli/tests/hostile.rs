@@ -657,7 +657,8 @@ fn tampered_plan_json_limits_and_phases_are_caught() {
             "/original_ids",
             serde_json::json!([]),
             1,
-            "`original_ids` must name 12 distinct",
+            // On a plan that lost nothing, refused before it could relabel the show's table.
+            "`original_ids` without `lost`",
         ),
     ];
     for (pointer, value, code, says) in cases {
