@@ -312,7 +312,8 @@ pub struct ClosestPair {
 /// The exact closest pair of `points` (ties broken by the smallest `(a, b)`), or `None` when
 /// there are fewer than two points. Expected cost near `O(n)` for spread-out sets.
 ///
-/// The grid's cell size starts at an estimate of the typical spacing and doubles until some pair
+/// The grid's cell size starts at an estimate of the typical spacing (or, when smaller, the
+/// closest distance between neighbours along the longest axis) and doubles until some pair
 /// shares neighbouring cells; the best pair found then is exact, because any closer pair is
 /// within one cell of each other.
 pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
@@ -342,7 +343,18 @@ pub fn closest_pair(points: &[Vec3]) -> Option<ClosestPair> {
     let (d0, n) = (dims[0], n as f64);
     let by_face = d0 * ((dims[1] / d0).max(1e-6) / n).sqrt();
     let by_volume = d0 * ((dims[1] / d0) * (dims[2] / d0) / n).cbrt();
-    let mut cell = by_face.max(by_volume).max(diag * 1e-9);
+    // An upper bound on the closest distance from the points themselves: neighbours in order
+    // along the box's longest axis. Never larger than the true closest pair's cell needs, and
+    // not fooled by one point far from the rest (which spreads the box, and so the estimate,
+    // over empty space: every point of the bulk would share a few cells).
+    let axis = (0..3).max_by(|&a, &b| s[a].total_cmp(&s[b])).unwrap_or(0);
+    let mut order: Vec<u32> = (0..points.len() as u32).collect();
+    order.sort_unstable_by(|&i, &j| points[i as usize][axis].total_cmp(&points[j as usize][axis]));
+    let upper = order
+        .windows(2)
+        .map(|w| (points[w[0] as usize] - points[w[1] as usize]).norm())
+        .fold(f64::INFINITY, f64::min);
+    let mut cell = by_face.max(by_volume).min(upper).max(diag * 1e-9);
     loop {
         // At the last size, cells start at the box's corner: a cell as wide as the whole box
         // then puts every pair in neighbouring cells. (From the world's origin it need not:
@@ -448,6 +460,20 @@ mod tests {
                 .prop_map(|(x, y, z)| Vec3::new(x, y, z)),
             0..120,
         )
+    }
+
+    #[test]
+    fn one_far_point_does_not_hide_the_closest_pair_of_the_bulk() {
+        // A 30 × 30 grid 2.9 m apart with one point 5 km away and one pair 1 m apart.
+        let mut p: Vec<Vec3> = (0..900)
+            .map(|i| Vec3::new(2.9 * (i % 30) as f64, 2.9 * (i / 30) as f64, 20.0))
+            .collect();
+        p.push(Vec3::new(5000.0, 5000.0, 20.0));
+        p[437].x += 1.9;
+        let fast = closest_pair(&p).unwrap();
+        assert_eq!(Some(fast), closest_pair_brute(&p));
+        assert_eq!((fast.a, fast.b), (437, 438));
+        assert!((fast.distance_m - 1.0).abs() < 1e-9);
     }
 
     proptest! {
