@@ -158,7 +158,7 @@ impl FlightPlanner {
 
     /// The envelope of a plan of the drones `ids` (of the envelope's table), without the
     /// parked points.
-    fn envelope_of(&self, ids: &[usize]) -> aeroswarm_plan::Envelope {
+    fn table_envelope(&self, ids: &[usize]) -> aeroswarm_plan::Envelope {
         self.envelope.for_drones(ids)
     }
 
@@ -195,7 +195,7 @@ impl FlightPlanner {
     /// [`FlightPlanner::certified`] for a plan of the drones `ids` of a mixed fleet's table
     /// (the parked points keep their drones' types).
     fn certified_as(&self, plan: &Plan, ids: &[usize]) -> bool {
-        let mut envelope = self.envelope_of(ids);
+        let mut envelope = self.table_envelope(ids);
         if let Some(v) = envelope.vehicles.as_mut() {
             v.of_drone.extend(&self.parked_types);
         }
@@ -259,7 +259,7 @@ impl FlightPlanner {
         self.parked.extend(standing);
         let input = aeroswarm_plan::gapfill::ReplanInput {
             parked: self.parked.clone(),
-            ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.envelope_of(&self.ids))
+            ..aeroswarm_plan::gapfill::ReplanInput::new(lost, at_s, self.table_envelope(&self.ids))
         };
         if let Ok(r) = aeroswarm_plan::gapfill::replan(current, &input)
             && self.certified_as(&r.plan, &self.ids_after(&r.original_ids))
@@ -399,7 +399,7 @@ impl FlightPlanner {
         let r = aeroswarm_plan::gapfill::return_to_ground(
             current,
             at_s,
-            &self.envelope_of(&self.ids),
+            &self.table_envelope(&self.ids),
             &self.parked,
         )
         .ok()?;

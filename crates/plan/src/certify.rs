@@ -935,16 +935,7 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
                     let b = q.bounds();
                     (b.min.z, b.max.z)
                 };
-                let off = (lo - g).abs().max((hi - g).abs());
-                if off > 1e-6 {
-                    violations.push(Violation::Limit {
-                        what: "ground".to_string(),
-                        drone: d,
-                        time_s: q.t0,
-                        value: off,
-                        limit: 0.0,
-                    });
-                }
+                violations.extend(off_ground(d, q.t0, [lo, hi].into_iter(), g));
             }
             for (what, value, limit) in [
                 ("speed_horizontal", h, own.max_speed_horizontal_mps),
@@ -984,6 +975,25 @@ fn limit_violations(plan: &Plan, limits: &Envelope) -> ([f64; 3], Vec<Violation>
         }
     }
     ([vh_max, vz_max, a_max], violations)
+}
+
+/// A ground robot's piece starting at `time_s` whose heights (`z`, bounding it) leave the
+/// ground `g` by more than a micrometre, as a violation; the segment and the Bézier
+/// certificates share it.
+pub(crate) fn off_ground(
+    drone: usize,
+    time_s: f64,
+    z: impl Iterator<Item = f64>,
+    g: f64,
+) -> Option<Violation> {
+    let off = z.map(|z| (z - g).abs()).fold(0.0, f64::max);
+    (off > 1e-6).then(|| Violation::Limit {
+        what: "ground".to_string(),
+        drone,
+        time_s,
+        value: off,
+        limit: 0.0,
+    })
 }
 
 /// Most slices one window between segment boundaries is cut into. Past it slices are longer

@@ -468,16 +468,12 @@ fn limit_violations(curves: &Curves, limits: &Envelope, cert: &mut Certificate) 
         let ground = limits.ground_z_m.filter(|_| limits.is_ground(d));
         for p in curves.pieces(d) {
             if let Some(g) = ground {
-                let off = p.ctrl.iter().map(|c| (c.z - g).abs()).fold(0.0, f64::max);
-                if off > 1e-6 {
-                    out.push(Violation::Limit {
-                        what: "ground".into(),
-                        drone: d,
-                        time_s: p.t0,
-                        value: off,
-                        limit: 0.0,
-                    });
-                }
+                out.extend(crate::certify::off_ground(
+                    d,
+                    p.t0,
+                    p.ctrl.iter().map(|c| c.z),
+                    g,
+                ));
             }
             if let Some(position) = outside(p, limits) {
                 out.push(Violation::Geofence {

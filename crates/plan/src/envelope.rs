@@ -153,14 +153,6 @@ impl Envelope {
             .is_some_and(|v| d < v.of_drone.len() && v.type_of(d).ground)
     }
 
-    /// These limits without drone `lost` (a mixed fleet's table loses its entry).
-    pub fn without(&self, lost: usize) -> Envelope {
-        Envelope {
-            vehicles: self.vehicles.as_ref().map(|v| v.without(lost)),
-            ..self.clone()
-        }
-    }
-
     /// These limits for a plan of the drones `ids` (indices into this envelope's fleet, in the
     /// new plan's order, as a gap-fill's `original_ids`): a mixed fleet's table follows them.
     pub fn for_drones(&self, ids: &[usize]) -> Envelope {

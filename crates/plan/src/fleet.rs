@@ -112,11 +112,11 @@ impl Vehicles {
     /// drone left are not paired). The pairs keeping `base` itself are the envelope's.
     pub fn classes_above(&self, base: &Separation) -> Vec<PairClass> {
         let t = self.types.len();
-        let present: Vec<bool> = self.counts().iter().map(|&c| c > 0).collect();
+        let counts = self.counts();
         let mut out: Vec<PairClass> = Vec::new();
         for a in 0..t {
             for b in a..t {
-                if !(present[a] && present[b]) || (a == b && self.counts()[a] < 2) {
+                if counts[a] == 0 || counts[b] == 0 || (a == b && counts[a] < 2) {
                     continue;
                 }
                 let s = self.pair_of_types(a, b);
@@ -153,18 +153,6 @@ impl Vehicles {
             }
         }
         out
-    }
-
-    /// The table without drone `lost` (the others keep their order).
-    pub fn without(&self, lost: usize) -> Vehicles {
-        let mut of_drone = self.of_drone.clone();
-        if lost < of_drone.len() {
-            of_drone.remove(lost);
-        }
-        Vehicles {
-            types: self.types.clone(),
-            of_drone,
-        }
     }
 
     /// The table for the drones `ids` (indices into this one), in that order.
@@ -597,6 +585,6 @@ mod tests {
             v.check(&Separation::sphere(1.5), &slow, 5).is_err(),
             "a type faster than the fleet"
         );
-        assert_eq!(v.without(1).of_drone, vec![0, 1, 1, 2]);
+        assert_eq!(v.subset(&[0, 2, 3, 4]).of_drone, vec![0, 1, 1, 2]);
     }
 }

@@ -17,13 +17,7 @@ impl Sim {
     ) -> (Option<(f64, usize, usize)>, f64) {
         let sep = self.cfg.envelope.separation;
         // A mixed fleet: each pair in its own separation.
-        if let Some(v) = self
-            .cfg
-            .envelope
-            .vehicles
-            .as_ref()
-            .filter(|v| v.of_drone.len() == positions.len())
-        {
+        if let Some(v) = self.vehicles() {
             let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
             return match v.closest_pair(&pts, Some(ids), &sep) {
                 Some(c) => (Some((c.distance_m, ids[c.a], ids[c.b])), c.clearance),
@@ -225,16 +219,20 @@ impl Sim {
         }
     }
 
-    /// A mixed fleet's per-type row: each type's closest pair (in its pairs' own separations,
-    /// below a clearance of 2) and formation errors.
-    fn type_metrics(&mut self, positions: &[Vec3], ids: &[usize], errors: &[f64], t: f64) {
-        let Some(v) = self
-            .cfg
+    /// A mixed fleet's table, one type per simulated drone (the config's envelope is the
+    /// fleet's as it started, which the simulated drones stay: the lost ones remain bodies).
+    fn vehicles(&self) -> Option<&aeroswarm_plan::fleet::Vehicles> {
+        self.cfg
             .envelope
             .vehicles
             .as_ref()
-            .filter(|v| v.of_drone.len() == positions.len())
-        else {
+            .filter(|v| v.of_drone.len() == self.bodies.len())
+    }
+
+    /// A mixed fleet's per-type row: each type's closest pair (in its pairs' own separations,
+    /// below a clearance of 2) and formation errors.
+    fn type_metrics(&mut self, positions: &[Vec3], ids: &[usize], errors: &[f64], t: f64) {
+        let Some(v) = self.vehicles() else {
             return;
         };
         let pts: Vec<Vec3> = ids.iter().map(|&d| positions[d]).collect();
