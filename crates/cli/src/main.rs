@@ -231,6 +231,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // The libraries (RustDDS above all) report through `log`: `RUST_LOG=rustdds=info` shows
+    // discovery as it happens, the first thing to read when a fleet does not come up. Silent
+    // unless asked, so the CLI's own output stays what the docs show.
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("off"))
+        .format_timestamp_micros()
+        .init();
     // ROS 2 nodes take `--ros-args ...` as any ROS node does (a stock `ros2 launch` appends
     // them); they are taken out before the flags are parsed.
     #[cfg(feature = "ros2")]
