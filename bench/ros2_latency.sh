@@ -12,7 +12,8 @@
 # Per-drone topics are also run Cyclone DDS against Cyclone (bench/ros2_cyclone.py, the same
 # topics, QoS and rates), printed on the row below ours with the ratios ours/Cyclone.
 # With --agents the fleet is N `ros2 agent` processes, one DDS participant per drone (latency:
-# the median of the agents' p50 and the largest of their p99).
+# the median of the agents' p50 and the largest of their p99), run as
+# examples/ros2/fifty.launch.toml runs them: without parameter services and /rosout.
 # Usage: bench/ros2_latency.sh [N ...] [--seconds S] [--swarm-topics] [--agents] [--no-cyclone]
 #        (default: 10 100 500 1000, 30 s)
 set -euo pipefail
@@ -49,8 +50,8 @@ for n in "${sizes[@]}"; do
   fleet=()
   if [ "$agents" = 1 ]; then
     for i in $(seq 0 $((n - 1))); do
-      ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 agent --id "$i" --start "$((3 * i)),0,5" \
-        --pose-rate 50 --stamped > "$out/agent-$n-$i.log" 2>&1 &
+      ip netns exec "$ns" env ROS_DOMAIN_ID=$domain $B ros2 agent --id "$i" --start "$((3 * i)),0,5" --no-parameter-services \
+        --pose-rate 50 --stamped --ros-args --disable-rosout-logs > "$out/agent-$n-$i.log" 2>&1 &
       fleet+=("$!")
     done
   else

@@ -13,6 +13,7 @@
 #     headings: the controller's angular.z against the plan's yaw tracks;
 #  3. `aeroswarm launch`: fifty agent processes and the controller; one killed mid-show, the
 #     rest gap-filled and separation kept (judged from the recording);
+#  3b. what a default and a lean agent (--no-parameter-services, --disable-rosout-logs) announce;
 #  4. the domain bridge between domains, checked by Cyclone participants in three domains, then
 #     from a domain_bridge file (QoS from the source, reversed, bidirectional, remapped);
 #  5. ground robots (unicycles) about a moving /formation_center, watched by a Cyclone peer;
@@ -154,14 +155,25 @@ set +e
 inns env ROS_DOMAIN_ID=23 timeout 60 $B ros2 control --plan "$work/fifty" --start-timeout 3 > "$work/no-fleet.log" 2>&1
 rc=$?
 set -e
-if [ "$rc" -eq 5 ] && grep -q '"event":"start_timed_out","reason":"no pose from /drone_0 yet"' "$work/no-fleet.log" \
+if [ "$rc" -eq 5 ] && grep -q '"event":"start_timed_out","reason":"no pose from /drone_0 yet (0 publisher(s) of /drone_0/pose discovered)"' "$work/no-fleet.log" \
   && grep -q "did not start within --start-timeout: no pose from /drone_0 yet" "$work/no-fleet.log"; then
-  echo "ok: ros2 control --start-timeout 3 without a fleet ends with exit 5, saying it had no pose from /drone_0"
+  echo "ok: ros2 control --start-timeout 3 without a fleet ends with exit 5, saying it had no pose from /drone_0 and discovered no publisher of it"
   echo "ros2 start timeout: 1 checks passed" > "$work/no-fleet.count"
   count "$work/no-fleet.count"
 else
   echo "FAIL: ros2 control --start-timeout without a fleet: exit $rc"; cat "$work/no-fleet.log"; exit 1
 fi
+
+echo "== 3b. lean agents: no parameter services, no /rosout (how the fifty-agent launch runs them)"
+ip netns exec "$ns" env ROS_DOMAIN_ID=27 $B ros2 agent --id 0 --start 0,0,1 --run-for 60 \
+  > "$work/agent-default.log" 2>&1 &
+fat=$!; pids+=("$fat")
+ip netns exec "$ns" env ROS_DOMAIN_ID=27 $B ros2 agent --id 1 --start 3,0,1 --run-for 60 \
+  --no-parameter-services --ros-args --disable-rosout-logs > "$work/agent-lean.log" 2>&1 &
+lean=$!; pids+=("$lean")
+inns "$venv/bin/python" crates/ros2/tests/endpoints_peer.py 27 | tee "$work/endpoints.log"
+kill -INT "$fat" "$lean"; wait "$fat" "$lean"
+count "$work/endpoints.log"
 
 echo "== 4. the domain bridge"
 ip netns exec "$ns" $B ros2 bridge --from 21 --to 22 --topics /chatter:std_msgs/msg/String --run-for 90 \

@@ -181,6 +181,11 @@ pub struct Common {
     /// cmd_vel as geometry_msgs/TwistStamped, stamped with the pose it answers.
     #[arg(long)]
     stamped: bool,
+    /// Start no ROS 2 parameter services (rclcpp's `start_parameter_services(false)`): twelve
+    /// DDS endpoints fewer for every other participant to discover, for fleets of node
+    /// processes on one machine (examples/ros2/fifty.launch.toml).
+    #[arg(long)]
+    no_parameter_services: bool,
 }
 
 fn domain() -> Result<u16> {
@@ -287,6 +292,14 @@ pub(crate) fn print_line(line: &str) {
 /// Runs a node with its ROS arguments (names, namespace, remapping).
 pub fn ros2(c: &Ros2Cmd, ros_args: &RosArgs) -> Result<()> {
     let domain_id = domain()?;
+    let mut ros_args = ros_args.clone();
+    if let Ros2Cmd::Control { common, .. }
+    | Ros2Cmd::Sim { common, .. }
+    | Ros2Cmd::Agent { common, .. } = c
+    {
+        ros_args.no_parameter_services = common.no_parameter_services;
+    }
+    let ros_args = &ros_args;
     let stop = stop_flag()?;
     match c {
         Ros2Cmd::Control {

@@ -83,7 +83,8 @@ pub fn split_topic(topic: &str) -> Result<(String, String), Ros2Error> {
 /// The node's options: its settings declared as ROS 2 parameters, which `ros2 param list|get`
 /// (the `rcl_interfaces` services ros2-client starts) read. They are read-only: a node's
 /// settings are fixed when it starts, and a set request is refused with the reason.
-fn parameters(settings: &[crate::rosargs::Param]) -> NodeOptions {
+fn parameters(ros_args: &RosArgs) -> NodeOptions {
+    let settings = &ros_args.settings;
     use crate::rosargs::ParamValue as P;
     use ros2_client::ParameterValue as V;
     fn value(v: &P) -> V {
@@ -137,7 +138,9 @@ fn parameters(settings: &[crate::rosargs::Param]) -> NodeOptions {
         .iter()
         .map(|p| (p.name.clone(), value(&p.value)))
         .collect();
-    let mut o = NodeOptions::new();
+    let mut o = NodeOptions::new()
+        .enable_rosout(!ros_args.disable_rosout)
+        .start_parameter_services(!ros_args.no_parameter_services);
     for (name, v) in &fixed {
         o = o.declare_parameter(name, v.clone());
     }
@@ -169,7 +172,7 @@ impl Bus {
         let node = ctx
             .new_node(
                 NodeName::new(&names.namespace, &names.name).map_err(dds)?,
-                parameters(&ros_args.settings),
+                parameters(ros_args),
             )
             .map_err(dds)?;
         let recorder = match record {
@@ -286,6 +289,13 @@ impl Bus {
     /// Remote subscriptions matched to `p` (DDS discovery, kept by [`spin`](Self::spin)).
     pub fn subscribers<M: Message>(&self, p: &Pub<M>) -> usize {
         p.inner.get_subscription_count(&self.node)
+    }
+
+    /// Remote publishers discovered on `s`'s topic (as [`subscribers`](Self::subscribers)):
+    /// tells a drone whose pose never arrives because discovery never announced its writer
+    /// from one whose writer is known but sends nothing here.
+    pub fn publishers<M: Message>(&self, s: &Sub<M>) -> usize {
+        s.inner.get_publisher_count(&self.node)
     }
 
     /// Records a raw sample seen on `topic` (the bridge).

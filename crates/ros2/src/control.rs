@@ -756,7 +756,14 @@ impl<'a, 'r> Node<'a, 'r> {
         for d in 0..cfg.drones {
             let want = plan.sample(d, 0.0).position;
             match self.latest[d] {
-                None => return Some(format!("no pose from /drone_{d} yet")),
+                None => {
+                    // Which side of discovery is missing (the topic's publishers this node
+                    // knows), for a drone that never comes up.
+                    let known = self.topics.poses.get(d).map_or(0, |s| bus.publishers(s));
+                    return Some(format!(
+                        "no pose from /drone_{d} yet ({known} publisher(s) of /drone_{d}/pose discovered)"
+                    ));
+                }
                 Some((p, _, _)) if (p - want).norm() > 1.0 => {
                     return Some(format!(
                         "drone {d} is {:.1} m from its start",

@@ -103,6 +103,13 @@ pub struct RosArgs {
     /// The node's settings as they stand after parsing (every flag, given or default, by its
     /// parameter name), offered read-only through the ROS 2 parameter services.
     pub settings: Vec<Param>,
+    /// `--disable-rosout-logs` (rcl's flag; `--enable-rosout-logs` undoes it): the node
+    /// creates no `/rosout` writer.
+    pub disable_rosout: bool,
+    /// Not a ROS argument: set from the node's own `--no-parameter-services`, which leaves
+    /// out the six `rcl_interfaces` services (twelve DDS endpoints), as rclcpp's
+    /// `NodeOptions::start_parameter_services(false)` does.
+    pub no_parameter_services: bool,
 }
 
 impl RosArgs {
@@ -160,7 +167,10 @@ pub fn split(
                     "{a}: DDS security (SROS 2 enclaves) is not supported by these nodes"
                 )));
             }
-            f if ["rosout", "stdout", "external-lib"].iter().any(|k| {
+            "--disable-rosout-logs" => ros.disable_rosout = true,
+            "--enable-rosout-logs" => ros.disable_rosout = false,
+            // The nodes log JSON lines on stdout whatever these say.
+            f if ["stdout", "external-lib"].iter().any(|k| {
                 f == format!("--enable-{k}-logs") || f == format!("--disable-{k}-logs")
             }) => {}
             _ => unknown.push(a),
@@ -652,6 +662,12 @@ mod tests {
         }
         let (_, ros) = split(args("--ros-args --log-level debug --disable-rosout-logs")).unwrap();
         assert_eq!(ros.log_level.as_deref(), Some("debug"));
+        assert!(ros.disable_rosout);
+        let (_, ros) = split(args(
+            "--ros-args --disable-rosout-logs --enable-rosout-logs",
+        ))
+        .unwrap();
+        assert!(!ros.disable_rosout, "the last of the two wins, as in rcl");
     }
 
     #[test]
