@@ -759,9 +759,13 @@ impl<'a, 'r> Node<'a, 'r> {
                 None => {
                     // Which side of discovery is missing (the topic's publishers this node
                     // knows), for a drone that never comes up.
-                    let known = self.topics.poses.get(d).map_or(0, |s| bus.publishers(s));
+                    let (known, topic) = match (&self.topics.swarm, self.topics.poses.get(d)) {
+                        (Some((s, _)), _) => (bus.publishers(s), s.topic()),
+                        (None, Some(s)) => (bus.publishers(s), s.topic()),
+                        (None, None) => (0, ""),
+                    };
                     return Some(format!(
-                        "no pose from /drone_{d} yet ({known} publisher(s) of /drone_{d}/pose discovered)"
+                        "no pose from /drone_{d} yet ({known} publisher(s) of {topic} discovered)"
                     ));
                 }
                 Some((p, _, _)) if (p - want).norm() > 1.0 => {

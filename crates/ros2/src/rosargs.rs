@@ -119,6 +119,7 @@ impl RosArgs {
             && self.params.is_empty()
             && self.params_files.is_empty()
             && self.log_level.is_none()
+            && !self.disable_rosout
     }
 }
 
@@ -663,6 +664,11 @@ mod tests {
         let (_, ros) = split(args("--ros-args --log-level debug --disable-rosout-logs")).unwrap();
         assert_eq!(ros.log_level.as_deref(), Some("debug"));
         assert!(ros.disable_rosout);
+        let (_, ros) = split(args("--ros-args --disable-rosout-logs")).unwrap();
+        assert!(
+            !ros.is_empty(),
+            "a node that takes no ROS arguments refuses this one too"
+        );
         let (_, ros) = split(args(
             "--ros-args --disable-rosout-logs --enable-rosout-logs",
         ))

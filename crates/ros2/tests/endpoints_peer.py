@@ -24,36 +24,48 @@ def main():
     dp = DomainParticipant(int(sys.argv[1]))
     pubs = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
     subs = BuiltinDataReader(dp, BuiltinTopicDcpsSubscription)
-    by_participant = collections.defaultdict(set)
-    end = time.time() + 30
+    # participant -> {endpoint key: topic}
+    by_participant = collections.defaultdict(dict)
+    end = time.time() + 40
 
     def agent(i):
-        """The topics of the participant that announces drone i's pose."""
-        for topics in by_participant.values():
-            if f"rt/drone_{i}/pose" in topics:
-                return topics
-        return set()
+        """The endpoints of the participant that announces drone i's pose."""
+        for endpoints in by_participant.values():
+            if f"rt/drone_{i}/pose" in endpoints.values():
+                return endpoints
+        return {}
 
+    def complete():
+        fat, lean = set(agent(0).values()), set(agent(1).values())
+        return (all(t.format(i=0) in fat for t in OWN) and all(t.format(i=1) in lean for t in OWN)
+                and all(f"rr/drone_0_agent/{s}Reply" in fat for s in SERVICES))
+
+    stable_since = None
     while time.time() < end:
         for s in pubs.take(N=500) + subs.take(N=500):
             if hasattr(s, "topic_name"):
-                by_participant[str(s.participant_key)].add(s.topic_name)
-        fat, lean = agent(0), agent(1)
-        # Both complete: every own topic, and the default agent's last service.
-        if all(t.format(i=0) in fat for t in OWN) and all(t.format(i=1) in lean for t in OWN) \
-                and "rr/drone_0_agent/set_parameters_atomicallyReply" in fat and time.time() > end - 25:
-            break
+                by_participant[str(s.participant_key)][str(s.key)] = s.topic_name
+        counts = (len(agent(0)), len(agent(1)))
+        if complete():
+            # Both complete and unchanged for 3 s: nothing announced late is missed.
+            if stable_since is None or stable_since[1] != counts:
+                stable_since = (time.time(), counts)
+            elif time.time() - stable_since[0] >= 3.0:
+                break
         time.sleep(0.1)
     fat, lean = agent(0), agent(1)
-    for i, topics in ((0, fat), (1, lean)):
+    fat_topics, lean_topics = set(fat.values()), set(lean.values())
+    for i, topics in ((0, fat_topics), (1, lean_topics)):
         check(all(t.format(i=i) in topics for t in OWN),
               f"agent {i} announces its pose, cmd_vel and /swarm/vehicles endpoints")
-    check(all(f"rq/drone_0_agent/{s}Request" in fat and f"rr/drone_0_agent/{s}Reply" in fat for s in SERVICES)
-          and "rt/rosout" in fat,
-          f"a default agent announces the six parameter services and /rosout ({len(fat)} endpoint topics)")
-    check(not any(t.startswith(("rq/", "rr/")) for t in lean) and "rt/rosout" not in lean,
+    check(all(f"rq/drone_0_agent/{s}Request" in fat_topics and f"rr/drone_0_agent/{s}Reply" in fat_topics
+              for s in SERVICES) and "rt/rosout" in fat_topics,
+          "a default agent announces the six parameter services and /rosout")
+    check(not any(t.startswith(("rq/", "rr/")) for t in lean_topics) and "rt/rosout" not in lean_topics,
           "an agent with --no-parameter-services --disable-rosout-logs announces neither "
-          f"({len(lean)} endpoint topics: {', '.join(sorted(lean))})")
+          f"({', '.join(sorted(lean_topics))})")
+    check(len(fat) == 20 and len(lean) == 7,
+          f"endpoints announced: {len(fat)} by the default agent (20), {len(lean)} by the lean one (7)")
     print(f"ros2 lean agents: {passed()} checks passed")
 
 
