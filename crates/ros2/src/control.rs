@@ -33,6 +33,7 @@ use crate::msgs::{
     TwistStamped,
 };
 use crate::qos;
+use crate::stampclock::StampClock;
 
 /// A gap-fill replanner: given the plan being flown, the index (in it) of a drone that was
 /// dropped and the show time, a certified plan for the others (`ids[k]`: which trajectory of
@@ -470,14 +471,28 @@ impl Topics {
     }
 }
 
+/// A drone's latest pose, as the controller heard it.
+#[derive(Clone, Copy, Debug)]
+struct Heard {
+    position: Vec3,
+    /// The sender's stamp (its clock), echoed on stamped commands.
+    stamp: Time,
+    /// When it arrived (node time): silence is judged from this.
+    received_s: f64,
+    /// When it was measured (node time), estimated from the stamp: feedback is judged at this.
+    measured_s: f64,
+}
+
 /// What the node knows and does, carried from one tick to the next. A tick goes through the
 /// named steps of [`Node::tick`] in order.
 struct Node<'a, 'r> {
     cfg: &'a ControlConfig,
     topics: Topics,
     replan: Option<&'a mut Replan<'r>>,
-    /// Latest pose, its stamp and when it arrived (node time), per drone.
-    latest: Vec<Option<(Vec3, Time, f64)>>,
+    /// Latest pose per drone.
+    latest: Vec<Option<Heard>>,
+    /// Each drone's clock offset, learned from its poses' stamps.
+    clocks: Vec<StampClock>,
     /// Each drone's heading from its last pose (rad, ENU).
     yaw: Vec<Option<f64>>,
     alive: Vec<bool>,
@@ -514,6 +529,7 @@ impl<'a, 'r> Node<'a, 'r> {
             topics,
             replan,
             latest: vec![None; cfg.drones],
+            clocks: vec![StampClock::default(); cfg.drones],
             yaw: vec![None; cfg.drones],
             alive: vec![true; cfg.drones],
             hold: vec![None; cfg.drones],
@@ -593,7 +609,12 @@ impl<'a, 'r> Node<'a, 'r> {
             let v = Vec3::new(q.x, q.y, q.z);
             if v.iter().all(|x| x.is_finite()) {
                 self.yaw[i] = yaw.is_finite().then_some(yaw);
-                self.latest[i] = Some((v, stamp, now));
+                self.latest[i] = Some(Heard {
+                    position: v,
+                    stamp,
+                    received_s: now,
+                    measured_s: self.clocks[i].measured(stamp.secs(), now),
+                });
                 self.report.poses[i] += 1;
                 self.report.pose_span_s[i].get_or_insert((now, now)).1 = now;
                 self.rejoin(i, log);
@@ -675,7 +696,7 @@ impl<'a, 'r> Node<'a, 'r> {
         let mut dropped = Vec::new();
         for d in 0..self.cfg.drones {
             if self.alive[d]
-                && let Some((_, _, at)) = self.latest[d]
+                && let Some(Heard { received_s: at, .. }) = self.latest[d]
                 && now - at > self.cfg.pose_timeout_s
             {
                 self.alive[d] = false;
@@ -698,7 +719,7 @@ impl<'a, 'r> Node<'a, 'r> {
     fn observe_separation(&mut self) {
         let (ids, live): (Vec<usize>, Vec<Vec3>) = (0..self.cfg.drones)
             .filter(|&d| self.alive[d])
-            .filter_map(|d| self.latest[d].map(|l| (d, l.0)))
+            .filter_map(|d| self.latest[d].map(|l| (d, l.position)))
             .unzip();
         if live.len() < 2 {
             return;
@@ -768,7 +789,7 @@ impl<'a, 'r> Node<'a, 'r> {
                         "no pose from /drone_{d} yet ({known} publisher(s) of {topic} discovered)"
                     ));
                 }
-                Some((p, _, _)) if (p - want).norm() > 1.0 => {
+                Some(Heard { position: p, .. }) if (p - want).norm() > 1.0 => {
                     return Some(format!(
                         "drone {d} is {:.1} m from its start",
                         (p - want).norm()
@@ -943,7 +964,7 @@ impl<'a, 'r> Node<'a, 'r> {
                     .latest
                     .iter()
                     .flatten()
-                    .map(|l| l.1)
+                    .map(|l| l.stamp)
                     .max_by(|a, b| a.secs().total_cmp(&b.secs()))
                     .unwrap_or_default(),
                 frame_id: "map".into(),
@@ -954,14 +975,19 @@ impl<'a, 'r> Node<'a, 'r> {
             if !self.alive[d] {
                 continue;
             }
-            let Some((here, pose_stamp, _)) = self.latest[d] else {
+            let Some(heard) = self.latest[d] else {
                 continue;
             };
+            let here = heard.position;
             let target = self.hold[d].get_or_insert(here);
             let (p, v_ff, w) = match self.active.as_ref().and_then(|a| a.slot[d].map(|k| (a, k))) {
                 Some((a, k)) => {
                     let t = now - a.t0;
-                    let s = a.plan.sample(k, t.min(a.plan.duration_s));
+                    // The pose is compared with where the plan was when it was measured, not
+                    // now: feedback on a pose tens of milliseconds old against the plan of now
+                    // pushes a moving drone ahead of its trajectory (stampclock.rs).
+                    let then = (heard.measured_s - a.t0).clamp(0.0, a.plan.duration_s);
+                    let s = a.plan.sample(k, then);
                     let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
                     let w = a.plan.yaw.get(k).map_or(0.0, |track| {
                         let (y, rate, _) = aeroswarm_plan::yaw::sample(track, t);
@@ -1000,7 +1026,7 @@ impl<'a, 'r> Node<'a, 'r> {
                 CmdVel::Stamped(p) => {
                     p.publish(TwistStamped {
                         header: Header {
-                            stamp: pose_stamp,
+                            stamp: heard.stamp,
                             frame_id: "map".into(),
                         },
                         twist: tw,
@@ -1024,7 +1050,7 @@ impl<'a, 'r> Node<'a, 'r> {
         let cfg = self.cfg;
         let mut worst: f64 = 0.0;
         for d in 0..cfg.drones {
-            if let (Some(k), Some((p, _, _))) = (a.slot[d], self.latest[d]) {
+            if let (Some(k), Some(Heard { position: p, .. })) = (a.slot[d], self.latest[d]) {
                 worst = worst.max((a.plan.sample(k, a.plan.duration_s).position - p).norm());
             }
         }
@@ -1049,7 +1075,7 @@ impl<'a, 'r> Node<'a, 'r> {
                 .collect();
             let start: Vec<Vec3> = ids
                 .iter()
-                .filter_map(|&d| self.latest[d].map(|l| l.0))
+                .filter_map(|&d| self.latest[d].map(|l| l.position))
                 .collect();
             let event = match plan_command(&cmd, &start, cfg) {
                 Ok((plan, cert)) if cert.certified => {
@@ -1155,7 +1181,7 @@ fn handle_command(
     text: &str,
     now: f64,
     last_command: &mut f64,
-    latest: &[Option<(Vec3, Time, f64)>],
+    latest: &[Option<Heard>],
     alive: &[bool],
     in_show: bool,
     cfg: &ControlConfig,
@@ -1175,7 +1201,10 @@ fn handle_command(
     if let Some(missing) = ids.iter().find(|&&d| latest[d].is_none()) {
         return Err(format!("no pose from /drone_{missing} yet"));
     }
-    let start: Vec<Vec3> = ids.iter().filter_map(|&d| latest[d].map(|l| l.0)).collect();
+    let start: Vec<Vec3> = ids
+        .iter()
+        .filter_map(|&d| latest[d].map(|l| l.position))
+        .collect();
     let (plan, cert) = plan_command(&cmd, &start, cfg)?;
     if !cert.certified {
         return Err(format!(
@@ -1284,7 +1313,14 @@ mod tests {
         let cfg = ControlConfig::default();
         let latest: Vec<_> = line(4)
             .into_iter()
-            .map(|p| Some((p, Time::default(), 0.0)))
+            .map(|p| {
+                Some(Heard {
+                    position: p,
+                    stamp: Time::default(),
+                    received_s: 0.0,
+                    measured_s: 0.0,
+                })
+            })
             .collect();
         let alive = vec![true; 4];
         let text = r#"{"pattern_type": "circle", "scale": 5, "center": [4, 0, 6]}"#;

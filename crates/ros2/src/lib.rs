@@ -14,6 +14,7 @@
 //!   mapping and merging, CBBA over the network — and a player of `aeroswarm coop` scenarios;
 //! - [`ground`]: the controller's ground-robot mode (unicycles about a moving centre);
 //! - [`vehicle`] and [`sim`]: the simulator node and the per-drone agent;
+//! - [`stampclock`]: when a pose was measured, on the receiver's clock, from its sender's stamp;
 //! - [`bridge`]: topics forwarded between DDS domains, one participant in each;
 //! - [`launch`]: a swarm of nodes from a launch file, supervised;
 //! - [`rosargs`]: `--ros-args` (remapping, namespaces, node names, parameters) by rcl's rules;
@@ -31,5 +32,6 @@ pub mod raw;
 pub mod record;
 pub mod rosargs;
 pub mod sim;
+pub mod stampclock;
 pub mod vehicle;
 pub mod yaml;
