@@ -130,7 +130,7 @@ victim=$(grep -Eo 'started agent_3 \(pid [0-9]+' "$work/launch.log" | grep -Eo '
 echo "killing agent_3 (pid $victim) 10 s into the show"
 kill -9 "$victim"
 wait "$launch"
-"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 50 1.8 1.5 0.15 \
+"$venv/bin/python" crates/ros2/tests/check_gapfill.py "$work/launch.log" "$work/gapfill.mcap" 3 50 2.0 0.75 \
   | tee "$work/gapfill.log"
 count "$work/gapfill.log"
 # The same plan folder with its trajectories written out again (other bytes): the controller

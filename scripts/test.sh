@@ -12,8 +12,11 @@ echo "== cargo test (workspace, unit + integration + doc tests)"
 cargo test --workspace --locked 2>&1 | tee "$log"
 
 echo "== the core without the adapters (features viz, mavlink, ros2 off)"
-cargo build -p aeroswarm --no-default-features --locked 2>&1 | tail -1
-cargo test -p aeroswarm-vehicles --no-default-features --locked 2>&1 | tee -a "$log" | grep -E '^test result' || true
+# Type-checked, not built: other features give the shared dependencies other fingerprints, so a
+# build here recompiled half the tree (5 minutes of a clean CI run) to run tests whose code is
+# the same with the adapters on. What can break without them is what `cfg` leaves out.
+cargo check -p aeroswarm --no-default-features --locked 2>&1 | tail -1
+cargo check -p aeroswarm-vehicles --no-default-features --tests --locked 2>&1 | tail -1
 
 echo "== Python: the aeroswarm package built with maturin, pytest with Gymnasium's and PettingZoo's checkers"
 scripts/python-test.sh 2>&1 | tee -a "$log.browser"

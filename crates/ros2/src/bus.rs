@@ -306,7 +306,7 @@ impl Bus {
             schema: schema.into(),
             offer: Offer::Remote(self.ctx.domain_participant()),
         };
-        record_into(&self.recorder, &self.record_error, &channel, cdr);
+        record_into(&self.recorder, &self.record_error, &channel, cdr, now_ns());
     }
 
     /// Stops recording (the file moves into place); messages recorded per topic.
@@ -351,6 +351,7 @@ fn record_into(
     err: &Rc<RefCell<Option<RecordError>>>,
     channel: &Channel,
     cdr: &[u8],
+    time_ns: u64,
 ) {
     let mut r = rec.borrow_mut();
     let Some(r) = r.as_mut() else { return };
@@ -363,7 +364,7 @@ fn record_into(
         &channel.schema,
         &|| channel.offered_qos(),
         cdr,
-        now_ns(),
+        time_ns,
     ) {
         *err.borrow_mut() = Some(e);
     }
@@ -389,12 +390,13 @@ impl Tap {
             error: bus.record_error.clone(),
         }
     }
-    fn record<M: Message>(&self, m: &M) {
+    /// Records `m` as of `time_ns` (ns since the epoch: when it was sent, or received).
+    fn record<M: Message>(&self, m: &M, time_ns: u64) {
         if self.recorder.borrow().is_none() {
             return;
         }
         match crate::raw::to_cdr(m) {
-            Ok(cdr) => record_into(&self.recorder, &self.error, &self.channel, &cdr),
+            Ok(cdr) => record_into(&self.recorder, &self.error, &self.channel, &cdr, time_ns),
             Err(e) => {
                 *self.error.borrow_mut() = Some(RecordError::Io {
                     path: self.channel.topic.clone().into(),
@@ -414,7 +416,7 @@ pub struct Pub<M: Message> {
 impl<M: Message> Pub<M> {
     /// Publishes (and records) `m`; false when DDS refused it.
     pub fn publish(&self, m: M) -> bool {
-        self.tap.record(&m);
+        self.tap.record(&m, now_ns());
         self.inner.publish(m).is_ok()
     }
     /// The topic.
@@ -432,11 +434,23 @@ pub struct Sub<M: Message> {
 impl<M: Message> Sub<M> {
     /// The next message, if one has arrived (undecodable samples are skipped).
     pub fn take(&self) -> Option<M> {
+        self.take_aged().map(|(m, _)| m)
+    }
+    /// The next message and how long ago DDS received it (s, wall clock): a node that takes
+    /// its messages once a tick learns when each one actually arrived. Recorded when taken, so
+    /// that a recording's log times keep the order its messages were written in.
+    pub fn take_aged(&self) -> Option<(M, f64)> {
         loop {
             match self.inner.take() {
-                Ok(Some((m, _))) => {
-                    self.tap.record(&m);
-                    return Some(m);
+                Ok(Some((m, info))) => {
+                    let now = now_ns();
+                    let at = info
+                        .received_timestamp()
+                        .and_then(|t| u64::try_from(t.to_nanos()).ok())
+                        .filter(|&t| t <= now)
+                        .unwrap_or(now);
+                    self.tap.record(&m, now);
+                    return Some((m, (now - at) as f64 * 1e-9));
                 }
                 Ok(None) => return None,
                 Err(_) => continue,

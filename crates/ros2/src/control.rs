@@ -33,7 +33,7 @@ use crate::msgs::{
     TwistStamped,
 };
 use crate::qos;
-use crate::stampclock::StampClock;
+use crate::stampclock::{self, StampClock};
 
 /// A gap-fill replanner: given the plan being flown, the index (in it) of a drone that was
 /// dropped and the show time, a certified plan for the others (`ids[k]`: which trajectory of
@@ -582,38 +582,45 @@ impl<'a, 'r> Node<'a, 'r> {
     /// reports of which drones receive their commands.
     fn take_poses(&mut self, bus: &Bus, now: f64, log: &mut dyn FnMut(&str)) {
         let drones = self.cfg.drones;
-        let mut arrived: Vec<(usize, Point, Time, f64)> = Vec::new();
+        // (drone, position, stamp, heading, how long ago DDS received it)
+        let mut arrived: Vec<(usize, Point, Time, f64, f64)> = Vec::new();
         if let Some((sub, _)) = &self.topics.swarm {
-            while let Some(m) = sub.take() {
+            while let Some((m, age)) = sub.take_aged() {
                 let stamp = m.header.stamp;
                 arrived.extend(
                     m.poses
                         .into_iter()
                         .take(drones)
                         .enumerate()
-                        .map(|(i, p)| (i, p.position, stamp, yaw_of(&p.orientation))),
+                        .map(|(i, p)| (i, p.position, stamp, yaw_of(&p.orientation), age)),
                 );
             }
         }
         for (i, sub) in self.topics.poses.iter().enumerate() {
-            while let Some(p) = sub.take() {
+            while let Some((p, age)) = sub.take_aged() {
                 arrived.push((
                     i,
                     p.pose.position,
                     p.header.stamp,
                     yaw_of(&p.pose.orientation),
+                    age,
                 ));
             }
         }
-        for (i, q, stamp, yaw) in arrived {
+        for (i, q, stamp, yaw, age) in arrived {
             let v = Vec3::new(q.x, q.y, q.z);
             if v.iter().all(|x| x.is_finite()) {
                 self.yaw[i] = yaw.is_finite().then_some(yaw);
+                let measured_s = if self.cfg.use_sim_time {
+                    stampclock::on_shared_clock(stamp.secs(), now)
+                } else {
+                    self.clocks[i].measured(stamp.secs(), now - age)
+                };
                 self.latest[i] = Some(Heard {
                     position: v,
                     stamp,
                     received_s: now,
-                    measured_s: self.clocks[i].measured(stamp.secs(), now),
+                    measured_s,
                 });
                 self.report.poses[i] += 1;
                 self.report.pose_span_s[i].get_or_insert((now, now)).1 = now;
@@ -700,6 +707,7 @@ impl<'a, 'r> Node<'a, 'r> {
                 && now - at > self.cfg.pose_timeout_s
             {
                 self.alive[d] = false;
+                self.clocks[d] = StampClock::default();
                 dropped.push(d);
                 self.report.dropped.push(d);
                 self.say(
@@ -990,7 +998,9 @@ impl<'a, 'r> Node<'a, 'r> {
                     let s = a.plan.sample(k, then);
                     let ahead = a.plan.sample(k, (t + cfg.lead_s).min(a.plan.duration_s));
                     let w = a.plan.yaw.get(k).map_or(0.0, |track| {
-                        let (y, rate, _) = aeroswarm_plan::yaw::sample(track, t);
+                        // The heading error, like the position error, at the pose's time.
+                        let (y, _, _) = aeroswarm_plan::yaw::sample(track, then);
+                        let (_, rate, _) = aeroswarm_plan::yaw::sample(track, t);
                         yaw_rate_command((y, rate), self.yaw[d], cfg.gain, &cfg.envelope)
                     });
                     (s.position, ahead.velocity, w)
